@@ -1,0 +1,41 @@
+# Set-up is part of both targets: the first `make run` or `make test` creates .venv and
+# installs the pinned requirements into it.
+#   make run    the lateral_force_model node on the study rig's feed, printing predictions
+#   make test   ruff, mypy (strict) and pytest; what CI runs (.ci/run)
+
+SHELL := /bin/bash
+VENV := .venv
+PYTHON := $(VENV)/bin/python
+READY := $(VENV)/.ready
+
+# DDS stays on this machine, in a domain of this run's own (0 < id <= 100).
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+export ROS_DOMAIN_ID := $(shell echo $$(( $$$$ % 100 + 1 )))
+unexport ROS_LOCALHOST_ONLY
+export AMENT_PREFIX_PATH := $(CURDIR)/$(VENV)$(if $(AMENT_PREFIX_PATH),:$(AMENT_PREFIX_PATH))
+
+.PHONY: run test
+
+run: $(READY)
+	$(PYTHON) -m pipe_conveyor_monitor.tools.model_demo
+
+test: $(READY)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/mypy
+	$(PYTHON) -m pytest
+
+# With an importable rclpy (a sourced ROS 2 install), the venv sees it through the system
+# site packages and the ROS wheels are not installed: mixing two ROS builds breaks both.
+$(READY): requirements.txt
+	@if python3 -c 'import rclpy' 2>/dev/null; then \
+		echo "setup: using the installed ROS 2 (rclpy importable); no ROS wheels"; \
+		python3 -m venv --system-site-packages $(VENV); \
+		grep -v '^ros-' requirements.txt > $(VENV)/requirements.txt; \
+	else \
+		echo "setup: no rclpy found; installing the ROS 2 wheels from PyPI"; \
+		python3 -m venv $(VENV); \
+		cp requirements.txt $(VENV)/requirements.txt; \
+	fi
+	$(PYTHON) -m pip install --quiet --disable-pip-version-check -r $(VENV)/requirements.txt
+	touch $@

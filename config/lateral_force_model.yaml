@@ -1,0 +1,27 @@
+# lateral_force_model parameters for the study's test rig (../shared/DOMAIN.md), SI units.
+# fractal_dimension and scale were fitted with
+#   calibrate config/calibration/study_rig_dem.csv --params-file config/lateral_force_model.yaml
+# (test/tools/test_calibrate.py checks that this file still matches that fit).
+/**/lateral_force_model:
+  ros__parameters:
+    # calibration (fitted)
+    fractal_dimension: 2.49406    # Q, 1
+    scale: 0.460476               # C, 1
+    # plant
+    inner_diameter: 0.25          # D1, m
+    belt_thickness: 0.012         # m (not stated by the study; 8-16 mm is usual)
+    filling_height: 1.0           # h, m
+    bulk_density: 1200.0          # kg/m^3
+    moisture_fraction: 0.0        # W, 1 (not stated by the study)
+    dynamic_coefficient: 1.0      # k_g, 1
+    material_friction: 0.6        # f1, coal-coal
+    belt_friction: 0.5            # f2, coal-belt
+    friction_ordering: walker     # eq. 2 radicand f1^2 - f2^2 (as published it is negative here)
+    belt_speed: 2.0               # m/s, until belt/speed arrives
+    # warnings and health
+    fill_ratio_limit: 0.75        # 1; design practice runs pipe conveyors at 71-77 % fill
+    max_lump_size: 0.05           # m; the largest calibrated size
+    feed_timeout: 5.0             # s
+    diagnostic_period: 1.0        # s
+    hardware_id: pipe_conveyor_study_rig
+    frame_id: gauge_0

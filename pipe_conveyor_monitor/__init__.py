@@ -1,0 +1,1 @@
+"""Lateral-force monitor for the vertical section of a pipe belt conveyor."""

@@ -1,0 +1,1 @@
+"""Health and overload classification (no ROS in here)."""

@@ -1,0 +1,182 @@
+"""Health of the lateral-force model: is the feed complete, fresh, physical, inside limits?
+
+Pure and clock-free: every method takes the current time ``now`` in seconds (ROS time in
+the node, so ``use_sim_time`` and playback work). The status fails closed: ERROR "no feed
+yet" until every required input has arrived.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+
+from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.physics.errors import ModelDomainError
+from pipe_conveyor_monitor.physics.validation import (
+    require_non_negative,
+    require_positive,
+)
+
+__all__ = ["FeedHealth", "FeedInput", "FeedLimits", "FeedTracker", "HealthReport"]
+
+
+class FeedInput(enum.Enum):
+    """The model's inputs, with the topic each comes from."""
+
+    PARTICLE_SIZE = "feed/particle_size"
+    MASS_FLOW = "feed/mass_flow"
+    BELT_SPEED = "belt/speed"
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class FeedLimits:
+    """Fill ratio above which the feed is an overfeed (dimensionless), largest acceptable
+    lump (m), and how long inputs may pause before the model is STALE (s)."""
+
+    fill_ratio_limit: float
+    max_lump_size: float
+    feed_timeout: float
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class HealthReport:
+    """Level, one-line message and key/value details for a DiagnosticStatus."""
+
+    level: Level
+    message: str
+    values: dict[str, str]
+
+
+@dataclasses.dataclass
+class _Reading:
+    value: float
+    time: float
+
+
+class FeedTracker:
+    """Newest accepted value and receipt time (s) of each input; rejects and counts the rest.
+
+    Belt speed is optional: until a measurement arrives, ``default_belt_speed`` (m/s) is used
+    and the speed is not required to stay fresh.
+    """
+
+    def __init__(self, default_belt_speed: float) -> None:
+        self.default_belt_speed = default_belt_speed
+        self._readings: dict[FeedInput, _Reading] = {}
+        self.dropped_count = 0
+        self.last_rejection: str | None = None
+        self.last_rejection_time: float | None = None
+
+    def accept(self, source: FeedInput, value: float, now: float) -> bool:
+        """Store ``value`` if it is physical; otherwise count it and return False."""
+        try:
+            if source is FeedInput.MASS_FLOW:
+                require_non_negative(source.value, value, "kg/s")
+            else:
+                require_positive(source.value, value, "m" if source is FeedInput.PARTICLE_SIZE else "m/s")
+        except ModelDomainError as error:
+            self.dropped_count += 1
+            self.last_rejection = f"{type(error).__name__}: {error}"
+            self.last_rejection_time = now
+            return False
+        self._readings[source] = _Reading(value=float(value), time=now)
+        return True
+
+    def value(self, source: FeedInput) -> float | None:
+        reading = self._readings.get(source)
+        return None if reading is None else reading.value
+
+    @property
+    def belt_speed(self) -> float:
+        """Measured belt speed if one arrived, else the default, m/s."""
+        measured = self.value(FeedInput.BELT_SPEED)
+        return self.default_belt_speed if measured is None else measured
+
+    def missing(self) -> list[FeedInput]:
+        """Required inputs that have not arrived yet."""
+        return [s for s in (FeedInput.PARTICLE_SIZE, FeedInput.MASS_FLOW) if s not in self._readings]
+
+    def newest_time(self) -> float | None:
+        """Receipt time of the newest accepted input, s (the prediction's stamp)."""
+        return max((r.time for r in self._readings.values()), default=None)
+
+    def oldest_time(self) -> float | None:
+        """Receipt time of the least recently refreshed input, s."""
+        return min((r.time for r in self._readings.values()), default=None)
+
+
+class FeedHealth:
+    """Classifies the model's state into a :class:`HealthReport`.
+
+    ERROR: the model cannot predict (its ModelDomainError by name) or no feed yet.
+    STALE: an input has not been refreshed for longer than the feed timeout.
+    WARN: fill ratio above its limit, particle size above the maximum lump, or an input
+    dropped within the last feed timeout. OK otherwise.
+    """
+
+    def __init__(self, limits: FeedLimits) -> None:
+        self.limits = limits
+
+    def assess(
+        self,
+        feed: FeedTracker,
+        now: float,
+        *,
+        fill_ratio: float | None,
+        defect: ModelDomainError | None,
+    ) -> HealthReport:
+        values = self._values(feed, fill_ratio)
+        if defect is not None:
+            return HealthReport(
+                level=Level.ERROR, message=f"{type(defect).__name__}: {defect}", values=values
+            )
+        missing = feed.missing()
+        if missing:
+            names = ", ".join(s.value for s in missing)
+            return HealthReport(level=Level.ERROR, message=f"no feed yet ({names})", values=values)
+        oldest = feed.oldest_time()
+        assert oldest is not None
+        if now - oldest > self.limits.feed_timeout:
+            return HealthReport(
+                level=Level.STALE,
+                message=f"feed inputs stopped {now - oldest:.1f} s ago "
+                f"(timeout {self.limits.feed_timeout:g} s)",
+                values=values,
+            )
+        warnings = self._warnings(feed, now, fill_ratio)
+        if warnings:
+            return HealthReport(level=Level.WARN, message="; ".join(warnings), values=values)
+        return HealthReport(level=Level.OK, message="predicting", values=values)
+
+    def _warnings(self, feed: FeedTracker, now: float, fill_ratio: float | None) -> list[str]:
+        warnings = []
+        if fill_ratio is not None and fill_ratio > self.limits.fill_ratio_limit:
+            warnings.append(
+                f"overfeed: fill ratio {fill_ratio:.3f} above limit {self.limits.fill_ratio_limit:g}"
+            )
+        size = feed.value(FeedInput.PARTICLE_SIZE)
+        if size is not None and size > self.limits.max_lump_size:
+            warnings.append(
+                f"oversize lumps: particle size {size:g} m above {self.limits.max_lump_size:g} m"
+            )
+        if (
+            feed.last_rejection_time is not None
+            and now - feed.last_rejection_time <= self.limits.feed_timeout
+        ):
+            warnings.append(f"dropped input ({feed.last_rejection})")
+        return warnings
+
+    @staticmethod
+    def _values(feed: FeedTracker, fill_ratio: float | None) -> dict[str, str]:
+        def show(value: float | None) -> str:
+            return "none" if value is None else f"{value:.6g}"
+
+        return {
+            "particle_size_m": show(feed.value(FeedInput.PARTICLE_SIZE)),
+            "mass_flow_kg_s": show(feed.value(FeedInput.MASS_FLOW)),
+            "belt_speed_m_s": show(feed.belt_speed),
+            "belt_speed_measured": str(feed.value(FeedInput.BELT_SPEED) is not None).lower(),
+            "fill_ratio": show(fill_ratio),
+            "dropped_inputs": str(feed.dropped_count),
+            "last_rejected_input": feed.last_rejection or "none",
+        }

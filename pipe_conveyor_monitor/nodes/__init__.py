@@ -1,0 +1,1 @@
+"""rclpy nodes: thin shells that wire parameters, topics and timers to the pure modules."""

@@ -1,0 +1,67 @@
+"""Range checks shared by the physics functions; each raises a named ModelDomainError."""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from pipe_conveyor_monitor.physics.errors import NonFiniteInputError, NonPhysicalInputError
+
+__all__ = ["require_finite", "require_in_range", "require_non_negative", "require_positive"]
+
+ArrayLike = npt.ArrayLike
+FloatArray = npt.NDArray[np.float64]
+
+
+def require_finite(name: str, value: ArrayLike) -> FloatArray:
+    """Return ``value`` as a float array, raising NonFiniteInputError if any element is NaN/inf."""
+    array = np.asarray(value, dtype=np.float64)
+    if not np.all(np.isfinite(array)):
+        raise NonFiniteInputError(f"{name} must be finite, got {_show(array)}")
+    return array
+
+
+def require_positive(name: str, value: ArrayLike, unit: str = "") -> FloatArray:
+    """Return ``value`` as a finite float array whose elements are all > 0."""
+    array = require_finite(name, value)
+    if np.any(array <= 0.0):
+        raise NonPhysicalInputError(f"{name} must be > 0{_unit(unit)}, got {_show(array)}")
+    return array
+
+
+def require_non_negative(name: str, value: ArrayLike, unit: str = "") -> FloatArray:
+    """Return ``value`` as a finite float array whose elements are all >= 0."""
+    array = require_finite(name, value)
+    if np.any(array < 0.0):
+        raise NonPhysicalInputError(f"{name} must be >= 0{_unit(unit)}, got {_show(array)}")
+    return array
+
+
+def require_in_range(
+    name: str,
+    value: ArrayLike,
+    low: float,
+    high: float,
+    *,
+    low_inclusive: bool,
+    high_inclusive: bool,
+    unit: str = "",
+) -> FloatArray:
+    """Return ``value`` as a finite float array inside the given interval."""
+    array = require_finite(name, value)
+    above_low = array >= low if low_inclusive else array > low
+    below_high = array <= high if high_inclusive else array < high
+    if not np.all(above_low & below_high):
+        interval = f"{'[' if low_inclusive else '('}{low:g}, {high:g}{']' if high_inclusive else ')'}"
+        raise NonPhysicalInputError(
+            f"{name} must lie in {interval}{_unit(unit)}, got {_show(array)}"
+        )
+    return array
+
+
+def _unit(unit: str) -> str:
+    return f" {unit}" if unit else ""
+
+
+def _show(array: FloatArray) -> str:
+    return f"{float(array):g}" if array.ndim == 0 else np.array2string(array, threshold=8)

@@ -1,0 +1,1 @@
+"""Review and calibration tools (command-line programs; no ROS needed to run them)."""

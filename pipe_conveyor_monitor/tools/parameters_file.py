@@ -1,0 +1,48 @@
+"""ROS 2 parameters files of the lateral_force_model node (what ``--params-file`` reads).
+
+The file is keyed ``/**/lateral_force_model`` so that it applies in any namespace.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from pipe_conveyor_monitor.tools.errors import ToolInputError
+
+__all__ = ["NODE_KEY", "read_node_parameters", "write_node_parameters"]
+
+NODE_KEY = "/**/lateral_force_model"
+_NODE_NAME = "lateral_force_model"
+
+
+def read_node_parameters(path: Path) -> dict[str, Any]:
+    """The ``ros__parameters`` of the lateral_force_model node in a parameters file.
+
+    Accepts any key whose last path element is ``lateral_force_model``, or ``/**``.
+
+    Raises:
+        ToolInputError: unreadable or invalid YAML, or no section for the node.
+    """
+    try:
+        document = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as error:
+        raise ToolInputError(f"{path}: cannot read: {error.strerror}") from error
+    except yaml.YAMLError as error:
+        raise ToolInputError(f"{path}: not valid YAML: {error}") from error
+    if isinstance(document, dict):
+        for key, section in document.items():
+            if str(key).rsplit("/", 1)[-1] in (_NODE_NAME, "**") and isinstance(section, dict):
+                parameters = section.get("ros__parameters")
+                if isinstance(parameters, dict):
+                    return parameters
+    raise ToolInputError(f"{path}: no 'lateral_force_model: ros__parameters:' section")
+
+
+def write_node_parameters(path: Path, parameters: dict[str, Any], comment: str) -> None:
+    """Write ``parameters`` as a parameters file for the node, ``comment`` on top."""
+    header = "".join(f"# {line}\n" for line in comment.splitlines())
+    body = yaml.safe_dump({NODE_KEY: {"ros__parameters": parameters}}, sort_keys=False)
+    path.write_text(header + body, encoding="utf-8")

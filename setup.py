@@ -1,0 +1,34 @@
+"""ament_python build of pipe_conveyor_monitor (colcon build, or pip for the .venv)."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "pipe_conveyor_monitor"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    package_data={PACKAGE: ["py.typed"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/config/calibration", glob("config/calibration/*.csv")),
+        (f"share/{PACKAGE}/msg_schemas", glob("msg_schemas/*")),
+    ],
+    install_requires=["setuptools", "numpy", "scipy", "PyYAML"],
+    zip_safe=True,
+    maintainer="pipe_conveyor_monitor maintainers",
+    maintainer_email="maintainers@pipe-conveyor-monitor.invalid",
+    description="Lateral-force monitor for the vertical section of a pipe belt conveyor.",
+    license="Apache-2.0",
+    python_requires=">=3.10",
+    entry_points={
+        "console_scripts": [
+            f"lateral_force_model = {PACKAGE}.nodes.lateral_force_model:main",
+            f"calibrate = {PACKAGE}.tools.calibrate:main",
+        ],
+    },
+)
