@@ -1,10 +1,16 @@
 """ament_python build of pipe_conveyor_monitor (colcon build, or pip for the .venv)."""
 
-from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
 PACKAGE = "pipe_conveyor_monitor"
+
+
+def files(pattern: str) -> list[str]:
+    """Repository files matching ``pattern``, for data_files."""
+    return sorted(str(path) for path in Path().glob(pattern))
+
 
 setup(
     name=PACKAGE,
@@ -14,9 +20,9 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
-        (f"share/{PACKAGE}/config/calibration", glob("config/calibration/*.csv")),
-        (f"share/{PACKAGE}/msg_schemas", glob("msg_schemas/*")),
+        (f"share/{PACKAGE}/config", files("config/*.yaml")),
+        (f"share/{PACKAGE}/config/calibration", files("config/calibration/*.csv")),
+        (f"share/{PACKAGE}/msg_schemas", files("msg_schemas/*")),
     ],
     install_requires=["setuptools", "numpy", "scipy", "PyYAML"],
     zip_safe=True,

@@ -31,7 +31,8 @@ class FeedInput(enum.Enum):
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class FeedLimits:
     """Fill ratio above which the feed is an overfeed (dimensionless), largest acceptable
-    lump (m), and how long inputs may pause before the model is STALE (s)."""
+    lump (m), and how long inputs may pause before the model is STALE (s).
+    """
 
     fill_ratio_limit: float
     max_lump_size: float
@@ -73,7 +74,9 @@ class FeedTracker:
             if source is FeedInput.MASS_FLOW:
                 require_non_negative(source.value, value, "kg/s")
             else:
-                require_positive(source.value, value, "m" if source is FeedInput.PARTICLE_SIZE else "m/s")
+                require_positive(
+                    source.value, value, "m" if source is FeedInput.PARTICLE_SIZE else "m/s"
+                )
         except ModelDomainError as error:
             self.dropped_count += 1
             self.last_rejection = f"{type(error).__name__}: {error}"
@@ -94,7 +97,9 @@ class FeedTracker:
 
     def missing(self) -> list[FeedInput]:
         """Required inputs that have not arrived yet."""
-        return [s for s in (FeedInput.PARTICLE_SIZE, FeedInput.MASS_FLOW) if s not in self._readings]
+        return [
+            s for s in (FeedInput.PARTICLE_SIZE, FeedInput.MASS_FLOW) if s not in self._readings
+        ]
 
     def newest_time(self) -> float | None:
         """Receipt time of the newest accepted input, s (the prediction's stamp)."""
@@ -152,7 +157,8 @@ class FeedHealth:
         warnings = []
         if fill_ratio is not None and fill_ratio > self.limits.fill_ratio_limit:
             warnings.append(
-                f"overfeed: fill ratio {fill_ratio:.3f} above limit {self.limits.fill_ratio_limit:g}"
+                f"overfeed: fill ratio {fill_ratio:.3f} "
+                f"above limit {self.limits.fill_ratio_limit:g}"
             )
         size = feed.value(FeedInput.PARTICLE_SIZE)
         if size is not None and size > self.limits.max_lump_size:

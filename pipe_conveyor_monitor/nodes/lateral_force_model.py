@@ -10,6 +10,7 @@ stamped with the receipt time of the newest feed input), ``model/fill_ratio``
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from typing import Any
 
 import rclpy
@@ -31,7 +32,7 @@ from pipe_conveyor_monitor.detection.feed_health import (
     HealthReport,
 )
 from pipe_conveyor_monitor.detection.levels import Level
-from pipe_conveyor_monitor.nodes.ros_parameters import declare_dataclass, declare_spec
+from pipe_conveyor_monitor.nodes.ros_parameters import declare_model_parameters, declare_spec
 from pipe_conveyor_monitor.physics.errors import ModelDomainError
 from pipe_conveyor_monitor.physics.fill import fill_ratio
 from pipe_conveyor_monitor.physics.parameters import (
@@ -48,27 +49,43 @@ NODE_PARAMETERS: dict[str, tuple[Any, ParameterSpec, bool]] = {
     # name: (default, spec, read_only)
     "belt_speed": (
         2.0,
-        ParameterSpec(description="belt speed used until belt/speed arrives", unit="m/s", low=0.01, high=20.0),
+        ParameterSpec(
+            description="belt speed used until belt/speed arrives", unit="m/s", low=0.01, high=20.0
+        ),
         False,
     ),
     "fill_ratio_limit": (
         0.75,
-        ParameterSpec(description="fill ratio above which the feed is an overfeed (WARN)", unit="1", low=0.0, high=5.0),
+        ParameterSpec(
+            description="fill ratio above which the feed is an overfeed (WARN)",
+            unit="1",
+            low=0.0,
+            high=5.0,
+        ),
         False,
     ),
     "max_lump_size": (
         0.05,
-        ParameterSpec(description="largest acceptable particle size (WARN above)", unit="m", low=0.0, high=1.0),
+        ParameterSpec(
+            description="largest acceptable particle size (WARN above)", unit="m", low=0.0, high=1.0
+        ),
         False,
     ),
     "feed_timeout": (
         5.0,
-        ParameterSpec(description="feed silence after which the model is STALE", unit="s", low=0.01, high=3600.0),
+        ParameterSpec(
+            description="feed silence after which the model is STALE",
+            unit="s",
+            low=0.01,
+            high=3600.0,
+        ),
         False,
     ),
     "diagnostic_period": (
         1.0,
-        ParameterSpec(description="period of the /diagnostics report", unit="s", low=0.01, high=60.0),
+        ParameterSpec(
+            description="period of the /diagnostics report", unit="s", low=0.01, high=60.0
+        ),
         True,
     ),
     "hardware_id": (
@@ -88,9 +105,9 @@ MODEL_FIELDS = tuple(f.name for f in dataclasses.fields(ModelParameters))
 class LateralForceModelNode(Node):
     """Thin shell around :class:`LateralForceModel` and :class:`FeedHealth`."""
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
         super().__init__("lateral_force_model", **kwargs)
-        declare_dataclass(self, ModelParameters())
+        declare_model_parameters(self, ModelParameters())
         for name, (default, spec, read_only) in NODE_PARAMETERS.items():
             declare_spec(self, name, default, spec, read_only=read_only)
 
@@ -112,9 +129,7 @@ class LateralForceModelNode(Node):
         self._fill_pub = self.create_publisher(Float64, "model/fill_ratio", STREAM_QOS)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", STREAM_QOS)
         for source in FeedInput:
-            self.create_subscription(
-                Float64, source.value, self._feed_callback(source), STREAM_QOS
-            )
+            self.create_subscription(Float64, source.value, self._feed_callback(source), STREAM_QOS)
         self.create_timer(self._float("diagnostic_period"), self._publish_diagnostics)
 
     # --- parameters ---------------------------------------------------------------------
@@ -139,9 +154,7 @@ class LateralForceModelNode(Node):
         try:
             LateralForceModel(model_parameters_from(values))
         except ModelDomainError as error:
-            return SetParametersResult(
-                successful=False, reason=f"{type(error).__name__}: {error}"
-            )
+            return SetParametersResult(successful=False, reason=f"{type(error).__name__}: {error}")
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, parameters: list[Parameter[Any]]) -> None:
@@ -163,7 +176,7 @@ class LateralForceModelNode(Node):
 
     # --- feed and prediction ------------------------------------------------------------
 
-    def _feed_callback(self, source: FeedInput) -> Any:
+    def _feed_callback(self, source: FeedInput) -> Callable[[Float64], None]:
         def callback(message: Float64) -> None:
             now = self.get_clock().now()
             if not self._feed.accept(source, message.data, now.nanoseconds * 1e-9):
@@ -181,7 +194,12 @@ class LateralForceModelNode(Node):
     def _predict(self) -> None:
         size = self._feed.value(FeedInput.PARTICLE_SIZE)
         flow = self._feed.value(FeedInput.MASS_FLOW)
-        if self._model_parameters is None or size is None or flow is None or self._newest_stamp is None:
+        if (
+            self._model_parameters is None
+            or size is None
+            or flow is None
+            or self._newest_stamp is None
+        ):
             self._report_if_changed()
             return
         speed = self._feed.belt_speed

@@ -11,9 +11,13 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from pipe_conveyor_monitor.physics.parameters import ParameterSpec, parameter_spec
+from pipe_conveyor_monitor.physics.parameters import (
+    ModelParameters,
+    ParameterSpec,
+    parameter_spec,
+)
 
-__all__ = ["declare_dataclass", "declare_spec", "descriptor"]
+__all__ = ["declare_model_parameters", "declare_spec", "descriptor"]
 
 
 def descriptor(spec: ParameterSpec, *, read_only: bool = False) -> ParameterDescriptor:
@@ -28,14 +32,19 @@ def descriptor(spec: ParameterSpec, *, read_only: bool = False) -> ParameterDesc
 
 
 def declare_spec(
-    node: Node, name: str, default: Any, spec: ParameterSpec, *, read_only: bool = False
+    node: Node,
+    name: str,
+    default: float | str | bool | enum.Enum,
+    spec: ParameterSpec,
+    *,
+    read_only: bool = False,
 ) -> Parameter[Any]:
     """Declare one parameter; enum defaults are declared as their string value."""
     value = default.value if isinstance(default, enum.Enum) else default
     return node.declare_parameter(name, value, descriptor(spec, read_only=read_only))
 
 
-def declare_dataclass(node: Node, defaults: Any) -> None:
-    """Declare one parameter per field of the dataclass instance ``defaults``."""
+def declare_model_parameters(node: Node, defaults: ModelParameters) -> None:
+    """Declare one parameter per field of :class:`ModelParameters`, defaulting to ``defaults``."""
     for field in dataclasses.fields(defaults):
         declare_spec(node, field.name, getattr(defaults, field.name), parameter_spec(field))

@@ -61,7 +61,8 @@ class PointError:
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class CalibrationResult:
     """Fitted parameters, their standard errors (None without degrees of freedom), and the
-    relative error of each fitted point."""
+    relative error of each fitted point.
+    """
 
     parameters: ModelParameters
     fractal_dimension_stderr: float | None
@@ -111,9 +112,12 @@ def fit(
     q, log_c = (float(v) for v in solution.x)
     if not 2.0 + _Q_MARGIN < q < 3.0 - _Q_MARGIN:
         raise CalibrationError(
-            f"the fit ends on the bound of Q ({q:.6f}): the data do not follow d^(3-Q) with 2 < Q < 3"
+            f"the fit ends on the bound of Q ({q:.6f}): "
+            "the data do not follow d^(3-Q) with 2 < Q < 3"
         )
-    q_stderr, log_c_stderr = _standard_errors(solution.jac, solution.fun)
+    q_stderr, log_c_stderr = _standard_errors(
+        np.asarray(solution.jac, dtype=np.float64), np.asarray(solution.fun, dtype=np.float64)
+    )
     scale = float(np.exp(log_c))
     fitted = dataclasses.replace(base, fractal_dimension=q, scale=scale)
     return CalibrationResult(

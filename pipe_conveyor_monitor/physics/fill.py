@@ -1,5 +1,6 @@
 """Fill ratio of the tube from the feed: the share of the inner cross-section the material
-needs at the current feed rate and belt speed. Above 1 the tube cannot carry the feed."""
+needs at the current feed rate and belt speed. Above 1 the tube cannot carry the feed.
+"""
 
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ def fill_ratio(
     belt_speed: npt.ArrayLike,
     inner_diameter: npt.ArrayLike,
 ) -> FloatArray:
-    """phi = (m_dot / (rho_b v)) / (pi D1^2 / 4), dimensionless.
+    """Phi = (m_dot / (rho_b v)) / (pi D1^2 / 4), dimensionless.
 
     ``mass_flow`` m_dot in kg/s (>= 0), ``bulk_density`` rho_b in kg/m^3, ``belt_speed`` v in
     m/s, ``inner_diameter`` D1 in m. The study rig at rated feed (600 t/h, 2 m/s,

@@ -52,7 +52,8 @@ def fractal_dimension_from_crushing(
 ) -> FloatArray:
     """Q = w + ln P / ln b for a crushing rule that turns one particle into P b^w pieces of
     size 1/b (``pieces`` P > 0, ``size_ratio`` b > 1, ``exponent`` w; all dimensionless).
-    The result is not range-checked: a rule outside 2 < Q < 3 is the caller's finding."""
+    The result is not range-checked: a rule outside 2 < Q < 3 is the caller's finding.
+    """
     p = require_positive("pieces P", pieces)
     b = require_in_range(
         "size ratio b", size_ratio, 1.0, np.inf, low_inclusive=False, high_inclusive=False
@@ -82,7 +83,8 @@ def particle_count_in_section(
     moisture_fraction: npt.ArrayLike,
 ) -> FloatArray:
     """Eq. 10-11: count of spherical particles of size d that fill the column, from
-    N (4 pi / 3) (d / 2)^3 = (pi D1^2 / 4) h (1 - W)  (dimensionless count)."""
+    N (4 pi / 3) (d / 2)^3 = (pi D1^2 / 4) h (1 - W)  (dimensionless count).
+    """
     d = require_positive("particle size d", particle_size, "m")
     d1 = require_positive("inner diameter D1", inner_diameter, "m")
     h = require_positive("filling height h", filling_height, "m")

@@ -12,8 +12,9 @@ Deviations from the published text, each deliberate:
   the printed form and the Walker/Janssen ordering sqrt(f1^2 - f2^2); there is no default.
 * Eq. 4 puts a h (an acceleration times a height, m^2/s^2) inside exp(); it is implemented
   as printed, with a in m/s^2 and h in m, because the study calibrated against that form.
-* Eq. 7 is implemented as printed, for either sign of a'. Solving the layer balance of eq. 6 exactly gives the
-  limit rho g n / a' and the rate a' / mu instead; the two agree only for mu = 1.
+* Eq. 7 is implemented as printed, for either sign of a'. Solving the layer balance of
+  eq. 6 exactly gives the limit rho g n / a' and the rate a' / mu instead; the two agree
+  only for mu = 1.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import enum
 
 import numpy as np
 import numpy.typing as npt
-from scipy.constants import g as STANDARD_GRAVITY
+from scipy import constants
 
 from pipe_conveyor_monitor.physics.errors import FrictionBalanceError, NegativeRadicandError
 from pipe_conveyor_monitor.physics.validation import (
@@ -46,6 +47,8 @@ __all__ = [
 ]
 
 FloatArray = npt.NDArray[np.float64]
+STANDARD_GRAVITY: float = constants.g
+"""g, m/s^2."""
 
 
 class FrictionOrdering(enum.Enum):
@@ -75,10 +78,8 @@ def stress_ratio(
     """
     f1 = require_non_negative("material friction f1", material_friction)
     f2 = require_non_negative("belt friction f2", belt_friction)
-    if ordering is FrictionOrdering.AS_PUBLISHED:
-        radicand = f2**2 - f1**2
-    else:
-        radicand = f1**2 - f2**2
+    published = ordering is FrictionOrdering.AS_PUBLISHED
+    radicand = f2**2 - f1**2 if published else f1**2 - f2**2
     if np.any(radicand < 0.0):
         raise NegativeRadicandError(
             f"eq. 2 radicand {_radicand_text(ordering)} is negative for f1={f1}, f2={f2} "
@@ -93,8 +94,12 @@ def stress_ratio(
 def acceleration_from_dynamic_coefficient(dynamic_coefficient: npt.ArrayLike) -> FloatArray:
     """Vertical acceleration a_v = (k_g - 1) g, m/s^2, from the dynamic coefficient k_g >= 1."""
     k_g = require_in_range(
-        "dynamic coefficient k_g", dynamic_coefficient, 1.0, np.inf,
-        low_inclusive=True, high_inclusive=False,
+        "dynamic coefficient k_g",
+        dynamic_coefficient,
+        1.0,
+        np.inf,
+        low_inclusive=True,
+        high_inclusive=False,
     )
     return np.asarray((k_g - 1.0) * STANDARD_GRAVITY, dtype=np.float64)
 
@@ -119,7 +124,8 @@ def wall_friction_balance(
 ) -> FloatArray:
     """f2 L2 - f1 L1 in m: belt friction on the outer perimeter minus material friction on
     the inner one (L1 = pi D1, L2 = pi (D1 + 2 t)). Negative for coal on rubber at any
-    realistic belt thickness, which is the regime eq. 5-8 and 12 cannot handle."""
+    realistic belt thickness, which is the regime eq. 5-8 and 12 cannot handle.
+    """
     f1 = require_non_negative("material friction f1", material_friction)
     f2 = require_non_negative("belt friction f2", belt_friction)
     d1 = require_positive("inner diameter D1", inner_diameter, "m")
@@ -181,7 +187,9 @@ def lateral_stress_limit(
     d1 = require_positive("inner diameter D1", inner_diameter, "m")
     mu = require_positive("collapse coefficient mu", collapse)
     balance = require_positive_friction_balance(friction_balance, "eq. 8")
-    return np.asarray(rho * STANDARD_GRAVITY * np.pi * d1**2 / (4.0 * mu * balance), dtype=np.float64)
+    return np.asarray(
+        rho * STANDARD_GRAVITY * np.pi * d1**2 / (4.0 * mu * balance), dtype=np.float64
+    )
 
 
 def require_positive_friction_balance(friction_balance: npt.ArrayLike, equation: str) -> FloatArray:

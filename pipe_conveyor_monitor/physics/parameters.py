@@ -26,7 +26,8 @@ __all__ = [
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class ParameterSpec:
     """What a parameter means: ``unit`` (SI, "1" when dimensionless) and the closed range
-    [low, high] a plant may set; the model's own checks may be stricter (open intervals)."""
+    [low, high] a plant may set; the model's own checks may be stricter (open intervals).
+    """
 
     description: str
     unit: str
@@ -34,7 +35,8 @@ class ParameterSpec:
     high: float = math.inf
 
 
-def _field(default: Any, description: str, unit: str, low: float, high: float) -> Any:
+def _field(default: float, description: str, unit: str, low: float, high: float) -> Any:  # noqa: ANN401
+    # Any, as dataclasses.field's own overloads return it where a default is expected.
     spec = ParameterSpec(description=description, unit=unit, low=low, high=high)
     return dataclasses.field(default=default, metadata={"spec": spec})
 
@@ -42,7 +44,8 @@ def _field(default: Any, description: str, unit: str, low: float, high: float) -
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class ModelParameters:
     """Defaults: the study rig (DOMAIN.md), calibrated on the study's DEM table with
-    ``calibrate config/calibration/study_rig_dem.csv``."""
+    ``calibrate config/calibration/study_rig_dem.csv``.
+    """
 
     fractal_dimension: float = _field(
         2.49406, "Q, fractal dimension of the crushed material (2 < Q < 3), fitted", "1", 2.0, 3.0

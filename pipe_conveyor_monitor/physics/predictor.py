@@ -91,7 +91,7 @@ class LateralForceModel:
 
     @property
     def stress_ratio(self) -> float:
-        """n of eq. 2 for these parameters, dimensionless."""
+        """N of eq. 2 for these parameters, dimensionless."""
         return self._stress_ratio
 
     @property
@@ -100,7 +100,7 @@ class LateralForceModel:
         return self._lateral_stress
 
     def fill_ratio(self, mass_flow: npt.ArrayLike, belt_speed: npt.ArrayLike) -> FloatArray:
-        """phi for ``mass_flow`` (kg/s) at ``belt_speed`` (m/s), dimensionless."""
+        """Phi for ``mass_flow`` (kg/s) at ``belt_speed`` (m/s), dimensionless."""
         return fill_ratio(
             mass_flow,
             bulk_density=self._parameters.bulk_density,
@@ -109,8 +109,9 @@ class LateralForceModel:
         )
 
     def load_factor(self, mass_flow: npt.ArrayLike, belt_speed: npt.ArrayLike) -> FloatArray:
-        """phi D1^2 sigma_c(h) / (1 - W), in N: the part of the prediction that neither C
-        nor Q touches (what calibration fits against)."""
+        """Phi D1^2 sigma_c(h) / (1 - W), in N: the part of the prediction that neither C
+        nor Q touches (what calibration fits against).
+        """
         return np.asarray(self.fill_ratio(mass_flow, belt_speed) * self._force_per_fill)
 
     def size_term(self, particle_size: npt.ArrayLike, fractal_dimension: float) -> FloatArray:

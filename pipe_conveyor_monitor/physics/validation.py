@@ -52,7 +52,9 @@ def require_in_range(
     above_low = array >= low if low_inclusive else array > low
     below_high = array <= high if high_inclusive else array < high
     if not np.all(above_low & below_high):
-        interval = f"{'[' if low_inclusive else '('}{low:g}, {high:g}{']' if high_inclusive else ')'}"
+        interval = (
+            f"{'[' if low_inclusive else '('}{low:g}, {high:g}{']' if high_inclusive else ')'}"
+        )
         raise NonPhysicalInputError(
             f"{name} must lie in {interval}{_unit(unit)}, got {_show(array)}"
         )

@@ -51,7 +51,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("data", type=Path, help="CSV of measured points to fit")
     parser.add_argument("--params-file", type=Path, help="plant parameters to start from")
     parser.add_argument(
-        "--belt-speed", type=float, help="belt speed of the data, m/s (default: params file, else 2.0)"
+        "--belt-speed",
+        type=float,
+        help="belt speed of the data, m/s (default: params file, else 2.0)",
     )
     parser.add_argument("--output", type=Path, help="write the fitted parameters file here")
     parser.add_argument("--evaluate", type=Path, help="CSV of further points to predict")
@@ -122,20 +124,26 @@ def _row(error: PointError) -> dict[str, float]:
 def _text(report: dict[str, Any]) -> str:
     def estimate(entry: dict[str, Any]) -> str:
         se = entry["standard_error"]
-        return f"{entry['value']:.6g}" + (" (no standard error: no degrees of freedom)" if se is None else f" +/- {se:.2g}")
+        return f"{entry['value']:.6g}" + (
+            " (no standard error: no degrees of freedom)" if se is None else f" +/- {se:.2g}"
+        )
 
     lines = [
-        f"calibrated on {report['data']} ({len(report['fit'])} points, belt speed {report['belt_speed_m_s']:g} m/s)",
+        f"calibrated on {report['data']} ({len(report['fit'])} points, "
+        f"belt speed {report['belt_speed_m_s']:g} m/s)",
         f"  fractal dimension Q = {estimate(report['fractal_dimension'])}",
         f"  scale C             = {estimate(report['scale'])}",
     ]
     for title in ("fit", "evaluation"):
         if report[title]:
             lines.append(f"{title}:")
-            lines.append("  particle_size_m  mass_flow_kg_s  measured_n  predicted_n  relative_error")
+            lines.append(
+                "  particle_size_m  mass_flow_kg_s  measured_n  predicted_n  relative_error"
+            )
             lines.extend(
-                f"  {r['particle_size_m']:15.4g}  {r['mass_flow_kg_s']:14.5g}  {r['measured_n']:10.4g}"
-                f"  {r['predicted_n']:11.4g}  {100 * r['relative_error']:+13.2f} %"
+                f"  {r['particle_size_m']:15.4g}  {r['mass_flow_kg_s']:14.5g}"
+                f"  {r['measured_n']:10.4g}  {r['predicted_n']:11.4g}"
+                f"  {100 * r['relative_error']:+13.2f} %"
                 for r in report[title]
             )
     if report["output"]:

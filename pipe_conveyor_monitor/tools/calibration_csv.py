@@ -1,4 +1,7 @@
-"""Reading calibration points from CSV: header ``particle_size_m,mass_flow_kg_s,lateral_force_n``."""
+"""Reading calibration points from CSV.
+
+The header is ``particle_size_m,mass_flow_kg_s,lateral_force_n`` (m, kg/s, N).
+"""
 
 from __future__ import annotations
 

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
@@ -37,7 +38,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="model_demo", description=__doc__.split("\n\n")[0])
     parser.add_argument("--params-file", help="parameters file for lateral_force_model")
     arguments = parser.parse_args(argv)
-    ros_args = ["--ros-args", "--params-file", arguments.params_file] if arguments.params_file else []
+    ros_args = (
+        ["--ros-args", "--params-file", arguments.params_file] if arguments.params_file else []
+    )
     context = Context()
     rclpy.init(args=["model_demo", *ros_args], context=context)
     executor = SingleThreadedExecutor(context=context)
@@ -80,24 +83,30 @@ def _run(executor: SingleThreadedExecutor, feed: Node) -> None:
     flow_pub.publish(Float64(data=RATED_MASS_FLOW))
     print("particle size   mass flow   fill ratio   predicted force   study (DEM)   error")
     for size, study_force in STUDY_FEED:
-        expected = len(predictions) + 1
         size_pub.publish(Float64(data=size))
         spin_until(
             executor,
-            lambda: len(predictions) >= expected and len(fill_ratios) >= expected,
+            _grown(predictions, fill_ratios),
             timeout_s=TIMEOUT_S,
             awaiting=f"a prediction for {size} m",
         )
         force = predictions[-1].wrench.force.x
         print(
             f"{size * 1e3:10.0f} mm  {RATED_MASS_FLOW:7.2f} kg/s  {fill_ratios[-1]:10.3f}"
-            f"  {force:14.2f} N  {study_force:10.1f} N  {100 * (force - study_force) / study_force:+5.1f} %"
+            f"  {force:14.2f} N  {study_force:10.1f} N"
+            f"  {100 * (force - study_force) / study_force:+5.1f} %"
         )
     spin_until(
         executor, lambda: bool(diagnostics), timeout_s=TIMEOUT_S, awaiting="a diagnostics report"
     )
     status = diagnostics[-1].status[0]
     print(f"diagnostics: {Level(status.level[0]).name}: {status.message}")
+
+
+def _grown(*streams: list[Any]) -> Callable[[], bool]:
+    """A predicate that holds once every one of ``streams`` has one more entry than now."""
+    targets = [len(stream) + 1 for stream in streams]
+    return lambda: all(len(s) >= t for s, t in zip(streams, targets, strict=True))
 
 
 if __name__ == "__main__":

@@ -1,0 +1,70 @@
+# Topic contract of pipe_conveyor_monitor. Names are relative (a namespace moves them)
+# unless they start with '/'. Units are SI (REP 103); "1" means dimensionless.
+# test/nodes/test_topic_contract.py checks every node against this file through the graph.
+qos_profiles:
+  stream: {reliability: reliable, durability: volatile, history: keep_last, depth: 10}
+
+topics:
+  - name: feed/particle_size
+    type: std_msgs/msg/Float64
+    publishers: [external]        # the plant's feed measurement (or a scenario)
+    subscribers: [lateral_force_model]
+    qos: stream
+    units: m
+    fields:
+      data: particle (lump) size d of the feed, m; > 0, else dropped and counted
+
+  - name: feed/mass_flow
+    type: std_msgs/msg/Float64
+    publishers: [external]
+    subscribers: [lateral_force_model]
+    qos: stream
+    units: kg/s
+    fields:
+      data: mass flow of the feed, kg/s; >= 0, else dropped and counted
+
+  - name: belt/speed
+    type: std_msgs/msg/Float64
+    publishers: [external]        # optional; parameter belt_speed until it arrives
+    subscribers: [lateral_force_model]
+    qos: stream
+    units: m/s
+    fields:
+      data: belt speed v, m/s; > 0, else dropped and counted
+
+  - name: model/lateral_force
+    type: geometry_msgs/msg/WrenchStamped
+    publishers: [lateral_force_model]
+    subscribers: []
+    qos: stream
+    units: N
+    fields:
+      header.stamp: receipt time of the newest feed input the prediction uses (ROS time)
+      header.frame_id: the gauge frame the prediction is for (parameter frame_id)
+      wrench.force.x: predicted lateral force on the belt at the gauge, N (never NaN; nothing is published when the model cannot predict)
+      wrench.force.y: unused, 0
+      wrench.force.z: unused, 0
+      wrench.torque: unused, 0
+
+  - name: model/fill_ratio
+    type: std_msgs/msg/Float64
+    publishers: [lateral_force_model]
+    subscribers: []
+    qos: stream
+    units: "1"
+    fields:
+      data: share of the tube's inner cross-section the feed needs, m_dot / (rho v) / (pi D1^2 / 4); above 1 the tube cannot carry it
+
+  - name: /diagnostics
+    type: diagnostic_msgs/msg/DiagnosticArray
+    publishers: [lateral_force_model]
+    subscribers: []
+    qos: stream
+    units: ""
+    fields:
+      header.stamp: time of the report (ROS time)
+      status[].level: 0 OK, 1 WARN, 2 ERROR (model cannot predict, by the defect's class name; or no feed yet), 3 STALE (feed stopped)
+      status[].name: "<node's fully qualified name>: lateral force prediction"
+      status[].hardware_id: parameter hardware_id (the conveyor)
+      status[].message: what the level means now
+      status[].values: particle_size_m, mass_flow_kg_s, belt_speed_m_s, belt_speed_measured, fill_ratio, predicted_force_n, dropped_inputs, last_rejected_input

@@ -1,0 +1,102 @@
+"""The model's health from feed, limits and defects, on explicit times (seconds)."""
+
+from __future__ import annotations
+
+import pytest
+
+from pipe_conveyor_monitor.detection.feed_health import (
+    FeedHealth,
+    FeedInput,
+    FeedLimits,
+    FeedTracker,
+)
+from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.physics.errors import NegativeRadicandError
+
+LIMITS = FeedLimits(fill_ratio_limit=0.75, max_lump_size=0.05, feed_timeout=5.0)
+HEALTH = FeedHealth(LIMITS)
+
+
+def fed(size: float = 0.03, flow: float = 50.0, at: float = 100.0) -> FeedTracker:
+    feed = FeedTracker(default_belt_speed=2.0)
+    assert feed.accept(FeedInput.PARTICLE_SIZE, size, at)
+    assert feed.accept(FeedInput.MASS_FLOW, flow, at)
+    return feed
+
+
+def test_it_fails_closed_until_size_and_mass_flow_have_arrived() -> None:
+    feed = FeedTracker(default_belt_speed=2.0)
+    report = HEALTH.assess(feed, 0.0, fill_ratio=None, defect=None)
+    assert report.level is Level.ERROR
+    assert report.message == "no feed yet (feed/particle_size, feed/mass_flow)"
+    feed.accept(FeedInput.MASS_FLOW, 50.0, 1.0)
+    assert HEALTH.assess(feed, 1.0, fill_ratio=0.4, defect=None).message == (
+        "no feed yet (feed/particle_size)"
+    )
+
+
+def test_a_complete_fresh_feed_inside_the_limits_is_ok() -> None:
+    report = HEALTH.assess(fed(), 101.0, fill_ratio=0.4, defect=None)
+    assert report.level is Level.OK
+    assert report.values["particle_size_m"] == "0.03"
+    assert report.values["belt_speed_measured"] == "false"
+
+
+@pytest.mark.parametrize(
+    ("size", "fill", "message"),
+    [
+        (0.03, 1.41, "overfeed: fill ratio 1.410 above limit 0.75"),
+        (0.08, 0.4, "oversize lumps: particle size 0.08 m above 0.05 m"),
+    ],
+)
+def test_overfeed_and_oversize_lumps_warn(size: float, fill: float, message: str) -> None:
+    report = HEALTH.assess(fed(size=size), 101.0, fill_ratio=fill, defect=None)
+    assert report.level is Level.WARN
+    assert report.message == message
+
+
+def test_a_feed_silent_for_longer_than_the_timeout_is_stale() -> None:
+    feed = fed(at=100.0)
+    assert HEALTH.assess(feed, 105.0, fill_ratio=0.4, defect=None).level is Level.OK
+    report = HEALTH.assess(feed, 105.5, fill_ratio=0.4, defect=None)
+    assert report.level is Level.STALE
+    assert report.message == "feed inputs stopped 5.5 s ago (timeout 5 s)"
+
+
+def test_a_measured_belt_speed_replaces_the_default_and_must_stay_fresh() -> None:
+    feed = fed(at=100.0)
+    feed.accept(FeedInput.BELT_SPEED, 1.5, 90.0)
+    assert feed.belt_speed == 1.5
+    assert HEALTH.assess(feed, 101.0, fill_ratio=0.4, defect=None).level is Level.STALE
+
+
+def test_a_defect_is_an_error_named_by_its_class() -> None:
+    defect = NegativeRadicandError("eq. 2 radicand f2^2 - f1^2 is negative")
+    report = HEALTH.assess(fed(), 101.0, fill_ratio=0.4, defect=defect)
+    assert report.level is Level.ERROR
+    assert report.message == "NegativeRadicandError: eq. 2 radicand f2^2 - f1^2 is negative"
+
+
+@pytest.mark.parametrize(
+    ("source", "value", "error"),
+    [
+        (FeedInput.PARTICLE_SIZE, float("nan"), "NonFiniteInputError"),
+        (FeedInput.PARTICLE_SIZE, 0.0, "NonPhysicalInputError"),
+        (FeedInput.MASS_FLOW, -3.0, "NonPhysicalInputError"),
+        (FeedInput.BELT_SPEED, float("inf"), "NonFiniteInputError"),
+    ],
+)
+def test_a_non_physical_input_is_dropped_counted_and_warned_about(
+    source: FeedInput, value: float, error: str
+) -> None:
+    feed = fed(at=100.0)
+    assert not feed.accept(source, value, 101.0)
+    assert feed.value(source) != value
+    report = HEALTH.assess(feed, 102.0, fill_ratio=0.4, defect=None)
+    assert report.level is Level.WARN
+    assert report.message.startswith(f"dropped input ({error}: {source.value} must be")
+    assert report.values["dropped_inputs"] == "1"
+    # the warning clears once the feed timeout has passed without further drops
+    feed.accept(FeedInput.PARTICLE_SIZE, 0.03, 106.5)
+    feed.accept(FeedInput.MASS_FLOW, 50.0, 106.5)
+    assert HEALTH.assess(feed, 106.5, fill_ratio=0.4, defect=None).level is Level.OK

@@ -1,0 +1,165 @@
+"""The lateral_force_model node in an rclpy executor: predictions, health, parameters."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import pytest
+from model_probe import RATED_FLOW, ModelProbe, values
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from ros_harness import RosHarness
+from rosgraph_msgs.msg import Clock
+
+from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
+from pipe_conveyor_monitor.physics.parameters import ModelParameters
+from pipe_conveyor_monitor.physics.predictor import LateralForceModel
+
+EXPECTED = LateralForceModel(ModelParameters())
+FAST_DIAGNOSTICS = Parameter("diagnostic_period", value=0.05)
+
+
+def start(ros: RosHarness, *overrides: Parameter[Any], namespace: str = "/") -> ModelProbe:
+    ros.add(
+        LateralForceModelNode(
+            context=ros.context,
+            namespace=namespace,
+            parameter_overrides=[FAST_DIAGNOSTICS, *overrides],
+        )
+    )
+    probe = ModelProbe(ros, namespace)
+    probe.wait_for_model()
+    return probe
+
+
+def test_it_fails_closed_then_predicts_the_model_value_stamped_at_the_feed(ros: RosHarness) -> None:
+    probe = start(ros)
+    probe.wait_for_status(Level.ERROR, "no feed yet (feed/particle_size, feed/mass_flow)")
+    before = probe.node.get_clock().now().nanoseconds
+    probe.feed(flow=RATED_FLOW, size=0.03)
+    force = probe.wait_for_forces(1)
+    after = probe.node.get_clock().now().nanoseconds
+    assert force.wrench.force.x == pytest.approx(
+        float(EXPECTED.predict(0.03, RATED_FLOW, 2.0)), rel=1e-12
+    )
+    assert force.header.frame_id == "gauge_0"
+    stamp = force.header.stamp.sec * 10**9 + force.header.stamp.nanosec
+    assert before <= stamp <= after
+    ros.spin_until(lambda: bool(probe.fill_ratios), awaiting="the fill ratio")
+    assert probe.fill_ratios[-1] == pytest.approx(1.4147, abs=1e-4)
+    status = probe.wait_for_status(Level.WARN, "overfeed: fill ratio 1.415 above limit 0.75")
+    assert status.hardware_id == "pipe_conveyor"
+    assert float(values(status)["predicted_force_n"]) == pytest.approx(
+        force.wrench.force.x, rel=1e-5
+    )
+
+
+def test_a_feed_inside_the_limits_is_ok_and_a_measured_belt_speed_is_used(ros: RosHarness) -> None:
+    probe = start(ros)
+    probe.feed(flow=40.0, size=0.03)
+    first = probe.wait_for_forces(1).wrench.force.x
+    probe.wait_for_status(Level.OK, "predicting")
+    probe.feed(speed=4.0)
+    assert probe.wait_for_forces(2).wrench.force.x == pytest.approx(first / 2, rel=1e-12)
+    probe.wait_for_more_statuses(3)  # reports already in flight when force 2 arrived
+    assert probe.statuses[-1].level[0] == Level.OK
+    assert values(probe.statuses[-1])["belt_speed_measured"] == "true"
+
+
+def test_a_nan_input_is_dropped_counted_and_never_published(ros: RosHarness) -> None:
+    probe = start(ros)
+    probe.feed(flow=40.0, size=0.03)
+    probe.wait_for_forces(1)
+    probe.feed(size=math.nan)
+    probe.feed(size=0.04)
+    force = probe.wait_for_forces(2)
+    assert len(probe.forces) == 2
+    assert all(math.isfinite(f.wrench.force.x) for f in probe.forces)
+    assert force.wrench.force.x == pytest.approx(
+        float(EXPECTED.predict(0.04, 40.0, 2.0)), rel=1e-12
+    )
+    status = probe.wait_for_status(Level.WARN, "dropped input (NonFiniteInputError")
+    assert values(status)["dropped_inputs"] == "1"
+
+
+def test_parameter_changes_are_validated_like_ros2_param_set(ros: RosHarness) -> None:
+    probe = start(ros)
+    probe.feed(flow=40.0, size=0.03)
+    first = probe.wait_for_forces(1).wrench.force.x
+    client = AsyncParameterClient(probe.node, "/lateral_force_model")
+    ros.spin_until(client.services_are_ready, awaiting="the parameter services")
+
+    def set_parameter(parameter: Parameter[Any]) -> Any:
+        future = client.set_parameters([parameter])
+        ros.spin_until(future.done, awaiting=f"the answer to setting {parameter.name}")
+        result = future.result()
+        assert result is not None
+        return result.results[0]
+
+    out_of_range = set_parameter(Parameter("fractal_dimension", value=3.5))
+    assert not out_of_range.successful
+    defect = set_parameter(Parameter("friction_ordering", value="as_published"))
+    assert not defect.successful
+    assert defect.reason.startswith("NegativeRadicandError: eq. 2 radicand f2^2 - f1^2 is negative")
+    read_only = set_parameter(Parameter("hardware_id", value="other"))
+    assert not read_only.successful
+    accepted = set_parameter(Parameter("scale", value=2 * ModelParameters().scale))
+    assert accepted.successful
+    assert probe.wait_for_forces(2).wrench.force.x == pytest.approx(2 * first, rel=1e-12)
+
+
+def test_a_model_in_a_defect_regime_reports_it_and_publishes_no_force(ros: RosHarness) -> None:
+    probe = start(ros, Parameter("friction_ordering", value="as_published"))
+    probe.wait_for_status(Level.ERROR, "NegativeRadicandError: eq. 2 radicand")
+    probe.feed(flow=40.0, size=0.03)
+    ros.spin_until(lambda: bool(probe.fill_ratios), awaiting="the fill ratio")
+    probe.wait_for_more_statuses(3)
+    assert probe.forces == []
+    assert values(probe.statuses[-1])["particle_size_m"] == "0.03"
+    assert probe.statuses[-1].level[0] == Level.ERROR
+
+
+def test_a_silent_feed_goes_stale_on_ros_time(ros: RosHarness) -> None:
+    """With use_sim_time the node's clock is /clock: the test moves time, nothing sleeps."""
+    probe = start(ros, Parameter("use_sim_time", value=True), Parameter("feed_timeout", value=1.0))
+    clock = probe.node.create_publisher(Clock, "/clock", 10)
+    now_ns = 100 * 10**9
+
+    def tick(seconds: float) -> None:
+        nonlocal now_ns
+        now_ns += int(seconds * 1e9)
+        message = Clock()
+        message.clock.sec, message.clock.nanosec = divmod(now_ns, 10**9)
+        clock.publish(message)
+
+    tick(0.0)
+    ros.spin_until(
+        lambda: clock.get_subscription_count() > 0, awaiting="the node to subscribe to /clock"
+    )
+    probe.feed(flow=40.0, size=0.03)
+    force = probe.wait_for_forces(1)
+    assert force.header.stamp.sec == 100
+    for _ in range(30):
+        tick(0.1)
+        probe.wait_for_more_statuses(1)
+        if probe.statuses[-1].level[0] == Level.STALE:
+            break
+    status = probe.statuses[-1]
+    assert status.level[0] == Level.STALE
+    assert status.message.startswith("feed inputs stopped 1.")
+    probe.feed(size=0.03, flow=40.0)
+    probe.wait_for_status(Level.OK)
+
+
+def test_model_parameters_are_declared_with_units_and_ranges(ros: RosHarness) -> None:
+    node = ros.add(LateralForceModelNode(context=ros.context))
+    for field in dataclasses.fields(ModelParameters):
+        descriptor = node.describe_parameter(field.name)
+        assert descriptor.description
+    diameter = node.describe_parameter("inner_diameter")
+    assert diameter.description.endswith("[m]")
+    assert diameter.floating_point_range[0].from_value == 0.05
+    assert node.describe_parameter("hardware_id").read_only
