@@ -24,6 +24,8 @@ def descriptor(spec: ParameterSpec, *, read_only: bool = False) -> ParameterDesc
     """ParameterDescriptor with the unit in the description and the closed range, if any."""
     unit = f" [{spec.unit}]" if spec.unit else ""
     result = ParameterDescriptor(description=f"{spec.description}{unit}", read_only=read_only)
+    if spec.choices:
+        result.additional_constraints = f"one of: {', '.join(spec.choices)}"
     if math.isfinite(spec.low) and math.isfinite(spec.high):
         result.floating_point_range = [
             FloatingPointRange(from_value=spec.low, to_value=spec.high, step=0.0)

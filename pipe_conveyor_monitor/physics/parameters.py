@@ -33,6 +33,8 @@ class ParameterSpec:
     unit: str
     low: float = -math.inf
     high: float = math.inf
+    choices: tuple[str, ...] = ()
+    """The values a string parameter may take (empty: any)."""
 
 
 def _field(default: float, description: str, unit: str, low: float, high: float) -> Any:  # noqa: ANN401
@@ -82,6 +84,7 @@ class ModelParameters:
                     "'as_published' = f2^2 - f1^2 (negative for f1 > f2)"
                 ),
                 unit="",
+                choices=tuple(m.value for m in FrictionOrdering),
             )
         },
     )

@@ -163,3 +163,5 @@ def test_model_parameters_are_declared_with_units_and_ranges(ros: RosHarness) ->
     assert diameter.description.endswith("[m]")
     assert diameter.floating_point_range[0].from_value == 0.05
     assert node.describe_parameter("hardware_id").read_only
+    ordering = node.describe_parameter("friction_ordering")
+    assert ordering.additional_constraints == "one of: as_published, walker"
