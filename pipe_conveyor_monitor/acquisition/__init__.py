@@ -1,0 +1,1 @@
+"""Acquisition: bridge sources and the signal chain from bridge reading to force (no ROS)."""

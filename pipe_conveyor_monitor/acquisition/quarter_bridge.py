@@ -1,0 +1,57 @@
+"""Quarter-bridge (type I) strain gauge: bridge output to strain.
+
+With Vr = (Vout / Vex)_loaded - (Vout / Vex)_unloaded (dimensionless voltage ratio),
+strain = -4 Vr / (GF (1 + 2 Vr)) x (1 + R_lead / R_gauge)   (dimensionless, m/m).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["QuarterBridge"]
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class QuarterBridge:
+    """A quarter bridge with one active gauge.
+
+    Defaults: the study rig's 120 ohm gauges at 5 V excitation; gauge factor 2.0 (foil
+    gauges; the study does not state it).
+    """
+
+    gauge_factor: float = 2.0
+    gauge_resistance: float = 120.0
+    """R_gauge, ohm."""
+    lead_resistance: float = 0.0
+    """R_lead, ohm, of one lead wire in series with the gauge."""
+    excitation: float = 5.0
+    """Vex, V."""
+
+    def __post_init__(self) -> None:
+        for name in ("gauge_factor", "gauge_resistance", "excitation"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
+        if not self.lead_resistance >= 0.0:
+            raise ValueError(f"lead_resistance must be >= 0 ohm, got {self.lead_resistance!r}")
+
+    def voltage_ratio(self, output: npt.ArrayLike, unloaded_output: npt.ArrayLike) -> FloatArray:
+        """Vr from the bridge output voltage and the unloaded output voltage (both V)."""
+        vout = np.asarray(output, dtype=np.float64)
+        return np.asarray(
+            (vout - np.asarray(unloaded_output, dtype=np.float64)) / self.excitation,
+            dtype=np.float64,
+        )
+
+    def strain(self, ratio: npt.ArrayLike) -> FloatArray:
+        """Strain (m/m) from the voltage ratio Vr; non-finite Vr stays non-finite."""
+        vr = np.asarray(ratio, dtype=np.float64)
+        lead_correction = 1.0 + self.lead_resistance / self.gauge_resistance
+        return np.asarray(
+            -4.0 * vr / (self.gauge_factor * (1.0 + 2.0 * vr)) * lead_correction,
+            dtype=np.float64,
+        )

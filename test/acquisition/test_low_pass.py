@@ -1,0 +1,74 @@
+"""The streaming 20 Hz low-pass: measured response, block-size invariance, non-finite input."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pipe_conveyor_monitor.acquisition.low_pass import LowPassDesign, StreamingLowPass
+
+RATE = 1000.0
+DESIGN = LowPassDesign(cutoff_hz=20.0, order=4, sample_rate_hz=RATE)
+
+
+def measured_gain_db(frequency_hz: float, *, block: int = 256) -> float:
+    """Steady-state gain of the streaming filter for a sine, measured from its output."""
+    t = np.arange(int(10 * RATE)) / RATE
+    sine = np.sin(2 * np.pi * frequency_hz * t)
+    lp = StreamingLowPass(DESIGN, channels=1)
+    out = np.concatenate([lp.process(sine[i : i + block, None]) for i in range(0, t.size, block)])
+    settled = slice(t.size // 2, None)
+    amplitude_in = np.sqrt(2 * np.mean(sine[settled] ** 2))
+    amplitude_out = np.sqrt(2 * np.mean(out[settled, 0] ** 2))
+    return float(20 * np.log10(amplitude_out / amplitude_in))
+
+
+def test_the_cut_off_is_minus_3_db_within_half_a_db() -> None:
+    assert measured_gain_db(20.0) == pytest.approx(-3.01, abs=0.5)
+
+
+def test_mains_pickup_at_50_hz_is_attenuated_by_more_than_30_db() -> None:
+    assert measured_gain_db(50.0) < -30.0
+
+
+def test_the_2_hz_idler_ripple_passes_within_a_tenth_of_a_db() -> None:
+    assert measured_gain_db(2.0) == pytest.approx(0.0, abs=0.1)
+
+
+@settings(max_examples=25, deadline=None)
+@given(blocks=st.lists(st.integers(1, 700), min_size=1, max_size=12))
+def test_blocks_of_any_size_give_the_output_of_filtering_whole(blocks: list[int]) -> None:
+    rng = np.random.default_rng(7)
+    signal_in = rng.normal(size=(sum(blocks), 3)).cumsum(axis=0)
+    whole = StreamingLowPass(DESIGN, channels=3).process(signal_in)
+    streaming = StreamingLowPass(DESIGN, channels=3)
+    edges = np.cumsum([0, *blocks])
+    pieces = [streaming.process(signal_in[a:b]) for a, b in itertools.pairwise(edges)]
+    np.testing.assert_allclose(np.concatenate(pieces), whole, rtol=1e-12, atol=1e-12)
+
+
+def test_a_constant_signal_passes_unchanged_from_the_first_sample() -> None:
+    out = StreamingLowPass(DESIGN, channels=2).process(np.full((50, 2), 1.5e-3))
+    np.testing.assert_allclose(out, 1.5e-3, rtol=1e-9)
+
+
+def test_nan_samples_are_held_at_the_last_value_counted_and_never_reach_the_state() -> None:
+    clean = np.full((100, 2), 2.0)
+    dirty = clean.copy()
+    dirty[40:45, 1] = np.nan
+    dirty[70, 1] = np.inf
+    lp = StreamingLowPass(DESIGN, channels=2)
+    out = lp.process(dirty)
+    assert np.all(np.isfinite(out))
+    np.testing.assert_allclose(out, 2.0, rtol=1e-9)
+    assert lp.non_finite_count.tolist() == [0, 6]
+    assert np.all(np.isfinite(lp.process(clean)))
+
+
+def test_a_cut_off_at_or_above_nyquist_is_refused_with_the_reason() -> None:
+    with pytest.raises(ValueError, match=r"below the Nyquist frequency of 40 Hz sampling"):
+        LowPassDesign(cutoff_hz=20.0, sample_rate_hz=40.0)
