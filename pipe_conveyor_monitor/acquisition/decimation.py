@@ -1,0 +1,54 @@
+"""Decimation of the filtered stream to the publish rate, block by block.
+
+Keeps every ``factor``-th sample counting from the first sample ever seen, whatever the block
+sizes, so that decimating in blocks equals decimating the whole signal. The low-pass ahead
+of it is the anti-alias filter: at the default 100 Hz publish rate the 20 Hz cut-off sits
+well below the 50 Hz Nyquist frequency.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["Decimator", "decimation_factor"]
+
+
+def decimation_factor(sample_rate_hz: float, publish_rate_hz: float) -> int:
+    """sample_rate / publish_rate as a whole number.
+
+    Raises:
+        ValueError: the rates are not positive or their ratio is not a whole number >= 1.
+    """
+    if not (sample_rate_hz > 0.0 and publish_rate_hz > 0.0):
+        raise ValueError(
+            f"rates must be > 0 Hz, got sample {sample_rate_hz!r}, publish {publish_rate_hz!r}"
+        )
+    ratio = sample_rate_hz / publish_rate_hz
+    factor = round(ratio)
+    if factor < 1 or abs(ratio - factor) > 1e-9 * ratio:
+        raise ValueError(
+            f"publish rate {publish_rate_hz:g} Hz must divide the sample rate "
+            f"{sample_rate_hz:g} Hz a whole number of times (ratio {ratio:g})"
+        )
+    return factor
+
+
+class Decimator:
+    """Which rows of successive blocks to keep: every ``factor``-th sample of the stream."""
+
+    def __init__(self, factor: int) -> None:
+        if factor < 1:
+            raise ValueError(f"factor must be >= 1, got {factor}")
+        self.factor = factor
+        self._offset = 0  # index in the next block of the next sample to keep
+
+    def reset(self) -> None:
+        """Start again: the next sample is kept."""
+        self._offset = 0
+
+    def indices(self, length: int) -> npt.NDArray[np.intp]:
+        """Row indices to keep from the next block of ``length`` rows; advances the phase."""
+        kept = np.arange(self._offset, length, self.factor)
+        self._offset = (self._offset - length) % self.factor
+        return kept
