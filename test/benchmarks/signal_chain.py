@@ -1,0 +1,57 @@
+"""Throughput of the signal chain on one core: quarter bridge -> 20 Hz low-pass -> decimation.
+
+    PYTHONPATH=. .venv/bin/python test/benchmarks/signal_chain.py [--channels 16] [--rate 10000]
+
+Prints samples per second (one sample = one channel's reading) and the real-time factor.
+A benchmark, not a test: nothing here asserts a time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+from pipe_conveyor_monitor.acquisition.decimation import Decimator, decimation_factor
+from pipe_conveyor_monitor.acquisition.low_pass import LowPassDesign, StreamingLowPass
+from pipe_conveyor_monitor.acquisition.quarter_bridge import QuarterBridge
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--channels", type=int, default=16)
+    parser.add_argument("--rate", type=float, default=10_000.0, help="sample rate, Hz")
+    parser.add_argument("--block", type=int, default=1000, help="samples per block")
+    parser.add_argument("--seconds", type=float, default=60.0, help="signal length, s")
+    arguments = parser.parse_args()
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+
+    rng = np.random.default_rng(1)
+    ratios = -1e-4 + 1e-6 * rng.standard_normal((arguments.block, arguments.channels))
+    bridge = QuarterBridge()
+    low_pass = StreamingLowPass(
+        LowPassDesign(cutoff_hz=20.0, order=4, sample_rate_hz=arguments.rate), arguments.channels
+    )
+    decimator = Decimator(decimation_factor(arguments.rate, 100.0))
+    blocks = int(arguments.seconds * arguments.rate / arguments.block)
+
+    start = time.perf_counter()
+    for _ in range(blocks):
+        filtered = low_pass.process(bridge.strain(ratios))
+        filtered[decimator.indices(filtered.shape[0])]
+    elapsed = time.perf_counter() - start
+
+    samples = blocks * arguments.block * arguments.channels
+    print(
+        f"{arguments.channels} channels at {arguments.rate:g} Hz, blocks of {arguments.block}: "
+        f"{samples / elapsed:.3g} samples/s on one core, "
+        f"{arguments.seconds / elapsed:.1f} x real time "
+        f"({elapsed:.2f} s for {arguments.seconds:g} s of signal)"
+    )
+
+
+if __name__ == "__main__":
+    main()
