@@ -101,10 +101,6 @@ class FeedTracker:
             s for s in (FeedInput.PARTICLE_SIZE, FeedInput.MASS_FLOW) if s not in self._readings
         ]
 
-    def newest_time(self) -> float | None:
-        """Receipt time of the newest accepted input, s (the prediction's stamp)."""
-        return max((r.time for r in self._readings.values()), default=None)
-
     def oldest_time(self) -> float | None:
         """Receipt time of the least recently refreshed input, s."""
         return min((r.time for r in self._readings.values()), default=None)

@@ -130,7 +130,9 @@ class LateralForceModelNode(Node):
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", STREAM_QOS)
         for source in FeedInput:
             self.create_subscription(Float64, source.value, self._feed_callback(source), STREAM_QOS)
-        self.create_timer(self._float("diagnostic_period"), self._publish_diagnostics)
+        self.create_timer(
+            self._float("diagnostic_period"), lambda: self._publish_diagnostics(self._report())
+        )
 
     # --- parameters ---------------------------------------------------------------------
 
@@ -233,11 +235,11 @@ class LateralForceModelNode(Node):
         )
 
     def _report_if_changed(self) -> None:
-        if self._report().level != self._reported_level:
-            self._publish_diagnostics()
-
-    def _publish_diagnostics(self) -> None:
         report = self._report()
+        if report.level != self._reported_level:
+            self._publish_diagnostics(report)
+
+    def _publish_diagnostics(self, report: HealthReport) -> None:
         self._reported_level = report.level
         predicted = "none" if self._force is None else f"{self._force:.6g}"
         status = DiagnosticStatus(

@@ -27,7 +27,7 @@ def fill_ratio(
     belt_speed: npt.ArrayLike,
     inner_diameter: npt.ArrayLike,
 ) -> FloatArray:
-    """Phi = (m_dot / (rho_b v)) / (pi D1^2 / 4), dimensionless.
+    """Fill ratio phi = (m_dot / (rho_b v)) / (pi D1^2 / 4), dimensionless.
 
     ``mass_flow`` m_dot in kg/s (>= 0), ``bulk_density`` rho_b in kg/m^3, ``belt_speed`` v in
     m/s, ``inner_diameter`` D1 in m. The study rig at rated feed (600 t/h, 2 m/s,

@@ -81,26 +81,10 @@ class LateralForceModel:
         a_prime = janssen_coefficient(balance, n, p.inner_diameter)
         stress = lateral_stress(p.filling_height, p.bulk_density, n, mu, a_prime)
         self._parameters = parameters
-        self._stress_ratio = float(n)
-        self._lateral_stress = float(stress)
         self._force_per_fill = float(p.inner_diameter**2 * stress / (1.0 - moisture))
 
-    @property
-    def parameters(self) -> ModelParameters:
-        return self._parameters
-
-    @property
-    def stress_ratio(self) -> float:
-        """N of eq. 2 for these parameters, dimensionless."""
-        return self._stress_ratio
-
-    @property
-    def lateral_stress(self) -> float:
-        """sigma_c(h) of eq. 7 at the filling height, Pa."""
-        return self._lateral_stress
-
     def fill_ratio(self, mass_flow: npt.ArrayLike, belt_speed: npt.ArrayLike) -> FloatArray:
-        """Phi for ``mass_flow`` (kg/s) at ``belt_speed`` (m/s), dimensionless."""
+        """Fill ratio phi for ``mass_flow`` (kg/s) at ``belt_speed`` (m/s), dimensionless."""
         return fill_ratio(
             mass_flow,
             bulk_density=self._parameters.bulk_density,
@@ -109,8 +93,8 @@ class LateralForceModel:
         )
 
     def load_factor(self, mass_flow: npt.ArrayLike, belt_speed: npt.ArrayLike) -> FloatArray:
-        """Phi D1^2 sigma_c(h) / (1 - W), in N: the part of the prediction that neither C
-        nor Q touches (what calibration fits against).
+        """Load factor phi D1^2 sigma_c(h) / (1 - W), in N: the part of the prediction that
+        neither C nor Q touches (what calibration fits against).
         """
         return np.asarray(self.fill_ratio(mass_flow, belt_speed) * self._force_per_fill)
 

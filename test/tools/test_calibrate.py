@@ -8,7 +8,6 @@ from typing import Any
 
 import pytest
 import yaml
-from rclpy.parameter import Parameter
 from ros_harness import RosHarness
 
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
@@ -97,7 +96,6 @@ def test_output_is_a_parameters_file_the_node_runs_with(
     assert node.get_parameter("fractal_dimension").value == report["fractal_dimension"]["value"]
     assert node.get_parameter("scale").value == report["scale"]["value"]
     assert node.get_parameter("hardware_id").value == "pipe_conveyor_study_rig"
-    assert isinstance(node.get_parameter("scale"), Parameter)
 
 
 def test_the_text_report_names_the_values_and_errors(capsys: pytest.CaptureFixture[str]) -> None:
