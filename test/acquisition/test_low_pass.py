@@ -6,6 +6,7 @@ import itertools
 
 import numpy as np
 import pytest
+from filter_response import measured_gain_db
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -15,28 +16,16 @@ RATE = 1000.0
 DESIGN = LowPassDesign(cutoff_hz=20.0, order=4, sample_rate_hz=RATE)
 
 
-def measured_gain_db(frequency_hz: float, *, block: int = 256) -> float:
-    """Steady-state gain of the streaming filter for a sine, measured from its output."""
-    t = np.arange(int(10 * RATE)) / RATE
-    sine = np.sin(2 * np.pi * frequency_hz * t)
-    lp = StreamingLowPass(DESIGN, channels=1)
-    out = np.concatenate([lp.process(sine[i : i + block, None]) for i in range(0, t.size, block)])
-    settled = slice(t.size // 2, None)
-    amplitude_in = np.sqrt(2 * np.mean(sine[settled] ** 2))
-    amplitude_out = np.sqrt(2 * np.mean(out[settled, 0] ** 2))
-    return float(20 * np.log10(amplitude_out / amplitude_in))
-
-
 def test_the_cut_off_is_minus_3_db_within_half_a_db() -> None:
-    assert measured_gain_db(20.0) == pytest.approx(-3.01, abs=0.5)
+    assert measured_gain_db(DESIGN, 20.0) == pytest.approx(-3.01, abs=0.5)
 
 
 def test_mains_pickup_at_50_hz_is_attenuated_by_more_than_30_db() -> None:
-    assert measured_gain_db(50.0) < -30.0
+    assert measured_gain_db(DESIGN, 50.0) < -30.0
 
 
 def test_the_2_hz_idler_ripple_passes_within_a_tenth_of_a_db() -> None:
-    assert measured_gain_db(2.0) == pytest.approx(0.0, abs=0.1)
+    assert measured_gain_db(DESIGN, 2.0) == pytest.approx(0.0, abs=0.1)
 
 
 @settings(max_examples=25, deadline=None)

@@ -1,9 +1,10 @@
-"""Throughput of the signal chain on one core: quarter bridge -> 20 Hz low-pass -> decimation.
+"""Figures of the signal chain: the 20 Hz low-pass's measured response (4th order, 1 kHz),
+and the throughput on one core of quarter bridge -> low-pass -> decimation.
 
-    PYTHONPATH=. .venv/bin/python test/benchmarks/signal_chain.py [--channels 16] [--rate 10000]
+    PYTHONPATH=.:test .venv/bin/python test/benchmarks/signal_chain.py [--channels 16]
 
-Prints samples per second (one sample = one channel's reading) and the real-time factor.
-A benchmark, not a test: nothing here asserts a time.
+Prints the gain at 2, 20 and 50 Hz, samples per second (one sample = one channel's reading)
+and the real-time factor. A benchmark, not a test: nothing here asserts a time.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import os
 import time
 
 import numpy as np
+from filter_response import measured_gain_db
 
 from pipe_conveyor_monitor.acquisition.decimation import Decimator, decimation_factor
 from pipe_conveyor_monitor.acquisition.low_pass import LowPassDesign, StreamingLowPass
@@ -28,6 +30,12 @@ def main() -> None:
     arguments = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+
+    response = LowPassDesign(cutoff_hz=20.0, order=4, sample_rate_hz=1000.0)
+    gains = ", ".join(
+        f"{f:g} Hz {measured_gain_db(response, f):+.2f} dB" for f in (2.0, 20.0, 50.0)
+    )
+    print(f"low-pass 20 Hz, order 4, 1 kHz, measured in blocks of 256: {gains}")
 
     rng = np.random.default_rng(1)
     ratios = -1e-4 + 1e-6 * rng.standard_normal((arguments.block, arguments.channels))
