@@ -7,7 +7,7 @@ sample (no start-up step from zero).
 
 Non-finite samples never reach the filter state (one NaN would poison an IIR filter for
 good): each is replaced by the channel's last finite value (a zero-order hold bridging the
-gap, which keeps the channels aligned in time) and counted. A channel that has had no
+gap, which keeps the channels aligned in time). A channel that has had no
 finite value yet holds at 0. A longer outage is the caller's to detect (a gap in the time
 stamps), answered with :meth:`StreamingLowPass.reset`.
 """
@@ -63,7 +63,6 @@ class StreamingLowPass:
         self._unit_state = signal.sosfilt_zi(self._sos)  # (sections, 2) for a unit step
         self._state: FloatArray | None = None
         self._last_finite = np.full(channels, np.nan)
-        self.non_finite_count = np.zeros(channels, dtype=np.int64)
 
     def reset(self) -> None:
         """Forget the state: the next block starts in steady state at its first sample."""
@@ -88,7 +87,6 @@ class StreamingLowPass:
         if finite.all():
             self._last_finite = samples[-1].copy()
             return samples
-        self.non_finite_count += (~finite).sum(axis=0)
         # index of the latest finite sample at or before each row, per channel (-1: none yet)
         rows = np.where(finite, np.arange(samples.shape[0])[:, np.newaxis], -1)
         latest = np.maximum.accumulate(rows, axis=0)

@@ -55,3 +55,14 @@ class QuarterBridge:
             -4.0 * vr / (self.gauge_factor * (1.0 + 2.0 * vr)) * lead_correction,
             dtype=np.float64,
         )
+
+    def ratio(self, strain: npt.ArrayLike) -> FloatArray:
+        """The inverse of :meth:`strain`: Vr = -GF e / (4 + 2 GF e),
+        with e = strain / (1 + R_lead / R_gauge).
+        """
+        gf_strain = (
+            self.gauge_factor
+            * np.asarray(strain, dtype=np.float64)
+            / (1.0 + self.lead_resistance / self.gauge_resistance)
+        )
+        return np.asarray(-gf_strain / (4.0 + 2.0 * gf_strain), dtype=np.float64)

@@ -10,14 +10,14 @@ from __future__ import annotations
 import dataclasses
 import enum
 
-from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.detection.levels import HealthReport, Level
 from pipe_conveyor_monitor.physics.errors import ModelDomainError
 from pipe_conveyor_monitor.physics.validation import (
     require_non_negative,
     require_positive,
 )
 
-__all__ = ["FeedHealth", "FeedInput", "FeedLimits", "FeedTracker", "HealthReport"]
+__all__ = ["FeedHealth", "FeedInput", "FeedLimits", "FeedTracker"]
 
 
 class FeedInput(enum.Enum):
@@ -37,15 +37,6 @@ class FeedLimits:
     fill_ratio_limit: float
     max_lump_size: float
     feed_timeout: float
-
-
-@dataclasses.dataclass(frozen=True, kw_only=True)
-class HealthReport:
-    """Level, one-line message and key/value details for a DiagnosticStatus."""
-
-    level: Level
-    message: str
-    values: dict[str, str]
 
 
 @dataclasses.dataclass

@@ -1,10 +1,11 @@
-"""Health levels, numbered as diagnostic_msgs/DiagnosticStatus numbers them."""
+"""Health levels, numbered as diagnostic_msgs/DiagnosticStatus numbers them, and a report."""
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 
-__all__ = ["Level"]
+__all__ = ["HealthReport", "Level"]
 
 
 class Level(enum.IntEnum):
@@ -14,3 +15,12 @@ class Level(enum.IntEnum):
     WARN = 1
     ERROR = 2
     STALE = 3
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class HealthReport:
+    """Level, one-line message and key/value details for a DiagnosticStatus."""
+
+    level: Level
+    message: str
+    values: dict[str, str]

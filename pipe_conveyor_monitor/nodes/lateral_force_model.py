@@ -29,9 +29,8 @@ from pipe_conveyor_monitor.detection.feed_health import (
     FeedInput,
     FeedLimits,
     FeedTracker,
-    HealthReport,
 )
-from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.detection.levels import HealthReport, Level
 from pipe_conveyor_monitor.nodes.ros_parameters import declare_model_parameters, declare_spec
 from pipe_conveyor_monitor.physics.errors import ModelDomainError
 from pipe_conveyor_monitor.physics.fill import fill_ratio

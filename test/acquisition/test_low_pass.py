@@ -45,7 +45,7 @@ def test_a_constant_signal_passes_unchanged_from_the_first_sample() -> None:
     np.testing.assert_allclose(out, 1.5e-3, rtol=1e-9)
 
 
-def test_nan_samples_are_held_at_the_last_value_counted_and_never_reach_the_state() -> None:
+def test_nan_samples_are_held_at_the_last_value_and_never_reach_the_state() -> None:
     clean = np.full((100, 2), 2.0)
     dirty = clean.copy()
     dirty[40:45, 1] = np.nan
@@ -54,7 +54,6 @@ def test_nan_samples_are_held_at_the_last_value_counted_and_never_reach_the_stat
     out = lp.process(dirty)
     assert np.all(np.isfinite(out))
     np.testing.assert_allclose(out, 2.0, rtol=1e-9)
-    assert lp.non_finite_count.tolist() == [0, 6]
     assert np.all(np.isfinite(lp.process(clean)))
 
 

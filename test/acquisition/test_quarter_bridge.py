@@ -37,3 +37,9 @@ def test_an_unstrained_bridge_reads_zero_and_nan_stays_nan() -> None:
 def test_non_positive_bridge_constants_are_refused(field: str) -> None:
     with pytest.raises(ValueError, match=f"{field} must be > 0"):
         QuarterBridge(**{field: 0.0})
+
+
+def test_ratio_inverts_strain_with_lead_correction() -> None:
+    bridge = QuarterBridge(lead_resistance=1.5)
+    strain = np.array([-2.0e-3, 0.0, 5.0e-4, 3.0e-3])
+    np.testing.assert_allclose(bridge.strain(bridge.ratio(strain)), strain, rtol=1e-12)

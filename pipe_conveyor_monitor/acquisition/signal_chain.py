@@ -1,0 +1,164 @@
+"""The signal chain of one gauge station: bridge readings in, filtered strain and force out.
+
+Per block of samples (no per-sample Python loop): quarter-bridge conversion to strain,
+saturation flags (|Vout/Vex| at the converter's full scale), the streaming low-pass,
+decimation to the publish rate, and force from the plant calibration.
+
+A gap in the time stamps longer than ``gap_timeout_s`` (or time running backwards) starts the
+filter and the decimation afresh at the first sample after it, since filtering across the
+gap would smear old and new signal together. Non-finite samples are bridged inside the filter
+(see :mod:`low_pass`); the outputs they produce are marked not valid, so that a held value is
+never passed on as a measurement.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+
+import numpy as np
+import numpy.typing as npt
+
+from pipe_conveyor_monitor.acquisition.decimation import Decimator, decimation_factor
+from pipe_conveyor_monitor.acquisition.force_calibration import ForceCalibration
+from pipe_conveyor_monitor.acquisition.low_pass import LowPassDesign, StreamingLowPass
+from pipe_conveyor_monitor.acquisition.quarter_bridge import QuarterBridge
+from pipe_conveyor_monitor.acquisition.samples import SampleBlock
+
+__all__ = ["ChainCounters", "ChainOutput", "ChainSettings", "SignalChain"]
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class ChainSettings:
+    """Bridge, filter, publish rate (Hz), converter full scale (|Vout/Vex|, V/V) and the
+    time-stamp gap (s) beyond which the filter starts afresh.
+    """
+
+    bridge: QuarterBridge = dataclasses.field(default_factory=QuarterBridge)
+    low_pass: LowPassDesign = dataclasses.field(default_factory=LowPassDesign)
+    publish_rate_hz: float = 100.0
+    full_scale_ratio: float = 2.0e-3
+    gap_timeout_s: float = 0.1
+
+    def __post_init__(self) -> None:
+        decimation_factor(self.low_pass.sample_rate_hz, self.publish_rate_hz)
+        if not self.full_scale_ratio > 0.0:
+            raise ValueError(f"full_scale_ratio must be > 0 V/V, got {self.full_scale_ratio!r}")
+        if not self.gap_timeout_s > 1.0 / self.low_pass.sample_rate_hz:
+            raise ValueError(
+                f"gap_timeout_s {self.gap_timeout_s!r} must exceed one sample period "
+                f"({1.0 / self.low_pass.sample_rate_hz:g} s)"
+            )
+
+
+@dataclasses.dataclass(frozen=True)
+class ChainOutput:
+    """Decimated rows: time (ns, (m,)), filtered strain (dimensionless) and force (N), both
+    (m, gauges), and ``valid`` (m, gauges): False where the input sample was not finite.
+    """
+
+    times_ns: npt.NDArray[np.int64]
+    strain: FloatArray
+    force: FloatArray
+    valid: BoolArray
+
+    def __len__(self) -> int:
+        return int(self.times_ns.shape[0])
+
+
+@dataclasses.dataclass
+class ChainCounters:
+    """Running totals since the chain was built: input rows, and per gauge the non-finite
+    and the saturated samples; how many times a gap restarted the filter.
+    """
+
+    samples: int
+    non_finite: npt.NDArray[np.int64]
+    saturated: npt.NDArray[np.int64]
+    filter_restarts: int = 0
+
+
+class SignalChain:
+    """Bridge readings of ``channels`` gauges to filtered strain and force, block by block."""
+
+    def __init__(
+        self, settings: ChainSettings, calibration: ForceCalibration, channels: int
+    ) -> None:
+        if len(calibration.gains) != channels:
+            raise ValueError(f"calibration has {len(calibration.gains)} gauges, not {channels}")
+        self.channels = channels
+        self.calibration = calibration
+        self.counters = ChainCounters(
+            samples=0,
+            non_finite=np.zeros(channels, dtype=np.int64),
+            saturated=np.zeros(channels, dtype=np.int64),
+        )
+        self._last_time_ns: int | None = None
+        self.reconfigure(settings)
+
+    def reconfigure(self, settings: ChainSettings) -> None:
+        """Use new settings; the filter starts afresh at the next sample."""
+        self.settings = settings
+        self._filter = StreamingLowPass(settings.low_pass, self.channels)
+        self._decimator = Decimator(
+            decimation_factor(settings.low_pass.sample_rate_hz, settings.publish_rate_hz)
+        )
+
+    def process(self, block: SampleBlock) -> ChainOutput:
+        """Filtered, decimated strain and force of ``block``'s rows (any number, even 0)."""
+        if block.channels != self.channels:
+            raise ValueError(f"block has {block.channels} channels, expected {self.channels}")
+        outputs = [self._process_segment(segment) for segment in self._segments(block)]
+        if not outputs:
+            empty = np.empty((0, self.channels))
+            return ChainOutput(np.empty(0, dtype=np.int64), empty, empty, empty.astype(bool))
+        return ChainOutput(
+            np.concatenate([o.times_ns for o in outputs]),
+            np.vstack([o.strain for o in outputs]),
+            np.vstack([o.force for o in outputs]),
+            np.vstack([o.valid for o in outputs]),
+        )
+
+    def _segments(self, block: SampleBlock) -> list[SampleBlock]:
+        """``block`` split where the stamps jump; the filter restarts before each jump."""
+        if len(block) == 0:
+            return []
+        gap_ns = self.settings.gap_timeout_s * 1e9
+        previous = block.times_ns[0] if self._last_time_ns is None else self._last_time_ns
+        steps = np.diff(block.times_ns, prepend=previous)
+        breaks = np.flatnonzero((steps > gap_ns) | (steps < 0))
+        self._last_time_ns = int(block.times_ns[-1])
+        bounds = np.unique([0, *breaks.tolist(), len(block)]).tolist()
+        segments = []
+        for start, stop in itertools.pairwise(bounds):
+            if start in breaks:
+                self._restart()
+            segments.append(SampleBlock(block.times_ns[start:stop], block.ratio[start:stop]))
+        return segments
+
+    def _restart(self) -> None:
+        self._filter.reset()
+        self._decimator.reset()
+        self.counters.filter_restarts += 1
+
+    def _process_segment(self, segment: SampleBlock) -> ChainOutput:
+        ratio = segment.ratio
+        finite = np.isfinite(ratio)
+        self.counters.samples += len(segment)
+        self.counters.non_finite += (~finite).sum(axis=0)
+        self.counters.saturated += (finite & (np.abs(ratio) >= self.settings.full_scale_ratio)).sum(
+            axis=0
+        )
+        # inf becomes NaN before the conversion, where inf / inf would raise a warning
+        strain = self._filter.process(self.settings.bridge.strain(np.where(finite, ratio, np.nan)))
+        kept = self._decimator.indices(len(segment))
+        kept_strain = strain[kept]
+        return ChainOutput(
+            segment.times_ns[kept],
+            kept_strain,
+            self.calibration.force(kept_strain),
+            finite[kept],
+        )

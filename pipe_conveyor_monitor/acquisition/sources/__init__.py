@@ -1,0 +1,1 @@
+"""Where bridge samples come from: the simulated rig, a Modbus TCP transmitter, a TDMS file."""
