@@ -2,6 +2,10 @@
 
 With Vr = (Vout / Vex)_loaded - (Vout / Vex)_unloaded (dimensionless voltage ratio),
 strain = -4 Vr / (GF (1 + 2 Vr)) x (1 + R_lead / R_gauge)   (dimensionless, m/m).
+
+The sources deliver Vout / Vex as read; the unloaded bridge's own imbalance is then part of
+the strain and is removed with the other zero offsets by the tare (exact to first order in
+the imbalance, which a bridge transmitter keeps small).
 """
 
 from __future__ import annotations
@@ -20,8 +24,8 @@ FloatArray = npt.NDArray[np.float64]
 class QuarterBridge:
     """A quarter bridge with one active gauge.
 
-    Defaults: the study rig's 120 ohm gauges at 5 V excitation; gauge factor 2.0 (foil
-    gauges; the study does not state it).
+    Defaults: the study rig's 120 ohm gauges; gauge factor 2.0 (foil gauges; the study
+    does not state it).
     """
 
     gauge_factor: float = 2.0
@@ -29,23 +33,13 @@ class QuarterBridge:
     """R_gauge, ohm."""
     lead_resistance: float = 0.0
     """R_lead, ohm, of one lead wire in series with the gauge."""
-    excitation: float = 5.0
-    """Vex, V."""
 
     def __post_init__(self) -> None:
-        for name in ("gauge_factor", "gauge_resistance", "excitation"):
+        for name in ("gauge_factor", "gauge_resistance"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
         if not self.lead_resistance >= 0.0:
             raise ValueError(f"lead_resistance must be >= 0 ohm, got {self.lead_resistance!r}")
-
-    def voltage_ratio(self, output: npt.ArrayLike, unloaded_output: npt.ArrayLike) -> FloatArray:
-        """Vr from the bridge output voltage and the unloaded output voltage (both V)."""
-        vout = np.asarray(output, dtype=np.float64)
-        return np.asarray(
-            (vout - np.asarray(unloaded_output, dtype=np.float64)) / self.excitation,
-            dtype=np.float64,
-        )
 
     def strain(self, ratio: npt.ArrayLike) -> FloatArray:
         """Strain (m/m) from the voltage ratio Vr; non-finite Vr stays non-finite."""

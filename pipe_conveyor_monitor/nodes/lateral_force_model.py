@@ -31,7 +31,11 @@ from pipe_conveyor_monitor.detection.feed_health import (
     FeedTracker,
 )
 from pipe_conveyor_monitor.detection.levels import HealthReport, Level
-from pipe_conveyor_monitor.nodes.ros_parameters import declare_model_parameters, declare_spec
+from pipe_conveyor_monitor.nodes.ros_parameters import (
+    NodeParameter,
+    declare_model_parameters,
+    declare_node_parameters,
+)
 from pipe_conveyor_monitor.physics.errors import ModelDomainError
 from pipe_conveyor_monitor.physics.fill import fill_ratio
 from pipe_conveyor_monitor.physics.parameters import (
@@ -44,16 +48,14 @@ from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 __all__ = ["LateralForceModelNode", "main"]
 
 STREAM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-NODE_PARAMETERS: dict[str, tuple[Any, ParameterSpec, bool]] = {
-    # name: (default, spec, read_only)
-    "belt_speed": (
+NODE_PARAMETERS: dict[str, NodeParameter] = {
+    "belt_speed": NodeParameter(
         2.0,
         ParameterSpec(
             description="belt speed used until belt/speed arrives", unit="m/s", low=0.01, high=20.0
         ),
-        False,
     ),
-    "fill_ratio_limit": (
+    "fill_ratio_limit": NodeParameter(
         0.75,
         ParameterSpec(
             description="fill ratio above which the feed is an overfeed (WARN)",
@@ -61,16 +63,14 @@ NODE_PARAMETERS: dict[str, tuple[Any, ParameterSpec, bool]] = {
             low=0.0,
             high=5.0,
         ),
-        False,
     ),
-    "max_lump_size": (
+    "max_lump_size": NodeParameter(
         0.05,
         ParameterSpec(
             description="largest acceptable particle size (WARN above)", unit="m", low=0.0, high=1.0
         ),
-        False,
     ),
-    "feed_timeout": (
+    "feed_timeout": NodeParameter(
         5.0,
         ParameterSpec(
             description="feed silence after which the model is STALE",
@@ -78,21 +78,20 @@ NODE_PARAMETERS: dict[str, tuple[Any, ParameterSpec, bool]] = {
             low=0.01,
             high=3600.0,
         ),
-        False,
     ),
-    "diagnostic_period": (
+    "diagnostic_period": NodeParameter(
         1.0,
         ParameterSpec(
             description="period of the /diagnostics report", unit="s", low=0.01, high=60.0
         ),
-        True,
+        read_only=True,
     ),
-    "hardware_id": (
+    "hardware_id": NodeParameter(
         "pipe_conveyor",
         ParameterSpec(description="hardware id of the diagnostics (the conveyor)", unit=""),
         True,
     ),
-    "frame_id": (
+    "frame_id": NodeParameter(
         "gauge_0",
         ParameterSpec(description="frame of the gauge the prediction is for", unit=""),
         False,
@@ -107,8 +106,7 @@ class LateralForceModelNode(Node):
     def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
         super().__init__("lateral_force_model", **kwargs)
         declare_model_parameters(self, ModelParameters())
-        for name, (default, spec, read_only) in NODE_PARAMETERS.items():
-            declare_spec(self, name, default, spec, read_only=read_only)
+        declare_node_parameters(self, NODE_PARAMETERS)
 
         self._feed = FeedTracker(default_belt_speed=self._float("belt_speed"))
         self._health = FeedHealth(self._limits(self._current_values()))

@@ -15,11 +15,6 @@ def test_minus_one_millivolt_per_volt_is_2004_microstrain_at_gauge_factor_2() ->
     assert float(QuarterBridge().strain(-0.001)) == pytest.approx(0.004 / 1.996, rel=1e-12)
 
 
-def test_voltage_ratio_is_the_change_of_output_per_volt_of_excitation() -> None:
-    bridge = QuarterBridge(excitation=5.0)
-    assert float(bridge.voltage_ratio(0.0125 - 0.005, 0.0125)) == pytest.approx(-0.001, rel=1e-12)
-
-
 def test_lead_resistance_scales_the_strain_by_one_plus_its_share() -> None:
     """1.2 ohm of lead on a 120 ohm gauge reads 1 % low without the correction."""
     plain = float(QuarterBridge().strain(-0.0005))
@@ -33,7 +28,7 @@ def test_an_unstrained_bridge_reads_zero_and_nan_stays_nan() -> None:
     assert math.isnan(strain[1])
 
 
-@pytest.mark.parametrize("field", ["gauge_factor", "gauge_resistance", "excitation"])
+@pytest.mark.parametrize("field", ["gauge_factor", "gauge_resistance"])
 def test_non_positive_bridge_constants_are_refused(field: str) -> None:
     with pytest.raises(ValueError, match=f"{field} must be > 0"):
         QuarterBridge(**{field: 0.0})

@@ -1,0 +1,105 @@
+"""Health of each strain gauge channel, from the source's state and the chain's counters.
+
+Per gauge, worst first: ERROR when the source is down (with its reason) or no sample has
+arrived yet; STALE when the last sample is older than the timeout; WARN when samples were
+saturated or more than a fraction were non-finite since the previous report; else OK.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import numpy.typing as npt
+
+from pipe_conveyor_monitor.detection.levels import HealthReport, Level
+
+__all__ = ["CounterWindow", "GaugeLimits", "GaugeWindow", "SourceState", "assess_gauge"]
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class GaugeLimits:
+    """Sample silence after which a gauge is STALE (s); the non-finite share of the samples
+    above which it is WARN (1).
+    """
+
+    stale_timeout: float
+    max_dropped_fraction: float
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class SourceState:
+    """The source's state: up or down with a message; receipt time (s) of the newest samples."""
+
+    up: bool
+    message: str
+    last_sample_time: float | None
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class GaugeWindow:
+    """What one gauge saw since the previous report."""
+
+    samples: int
+    non_finite: int
+    saturated: int
+
+
+class CounterWindow:
+    """Turns running per-gauge totals into per-report windows."""
+
+    def __init__(self, channels: int) -> None:
+        self._taken = np.zeros((3, channels), dtype=np.int64)
+
+    def peek(
+        self, samples: int, non_finite: npt.NDArray[np.int64], saturated: npt.NDArray[np.int64]
+    ) -> list[GaugeWindow]:
+        """The windows since the last :meth:`take`, per gauge, without closing them."""
+        totals = np.vstack([np.full_like(non_finite, samples), non_finite, saturated])
+        delta = totals - self._taken
+        return [
+            GaugeWindow(samples=int(s), non_finite=int(n), saturated=int(x)) for s, n, x in delta.T
+        ]
+
+    def take(
+        self, samples: int, non_finite: npt.NDArray[np.int64], saturated: npt.NDArray[np.int64]
+    ) -> list[GaugeWindow]:
+        """The windows since the last take, per gauge; the next window starts now."""
+        windows = self.peek(samples, non_finite, saturated)
+        self._taken = np.vstack([np.full_like(non_finite, samples), non_finite, saturated])
+        return windows
+
+
+def assess_gauge(
+    source: SourceState, window: GaugeWindow, now: float, limits: GaugeLimits
+) -> HealthReport:
+    """The level and message of one gauge at ``now`` (s)."""
+    values = {
+        "source": source.message,
+        "samples": str(window.samples),
+        "non_finite_samples": str(window.non_finite),
+        "saturated_samples": str(window.saturated),
+    }
+    if not source.up:
+        return HealthReport(
+            level=Level.ERROR, message=f"source down: {source.message}", values=values
+        )
+    if source.last_sample_time is None:
+        return HealthReport(level=Level.ERROR, message="no samples yet", values=values)
+    silence = now - source.last_sample_time
+    if silence > limits.stale_timeout:
+        return HealthReport(
+            level=Level.STALE,
+            message=f"no samples for {silence:.3g} s (timeout {limits.stale_timeout:g} s)",
+            values=values,
+        )
+    warnings = []
+    if window.saturated:
+        warnings.append(
+            f"{window.saturated} saturated samples (reading at the converter's full scale)"
+        )
+    if window.samples and window.non_finite > limits.max_dropped_fraction * window.samples:
+        warnings.append(f"{window.non_finite} of {window.samples} samples dropped as non-finite")
+    if warnings:
+        return HealthReport(level=Level.WARN, message="; ".join(warnings), values=values)
+    return HealthReport(level=Level.OK, message="measuring", values=values)

@@ -1,0 +1,17 @@
+"""Waiting for another thread's work in tests: poll a condition until a deadline."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+POLL_S = 0.01
+
+
+def wait_until(predicate: Callable[[], bool], *, awaiting: str, timeout_s: float = 10.0) -> None:
+    """Return once ``predicate()`` holds; fail naming ``awaiting`` after ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"timed out after {timeout_s} s awaiting {awaiting}")
+        time.sleep(POLL_S)
