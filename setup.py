@@ -22,9 +22,10 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", files("config/*.yaml")),
         (f"share/{PACKAGE}/config/calibration", files("config/calibration/*.csv")),
+        (f"share/{PACKAGE}/config/scenarios", files("config/scenarios/*.yaml")),
         (f"share/{PACKAGE}/msg_schemas", files("msg_schemas/*")),
     ],
-    install_requires=["setuptools", "numpy", "scipy", "PyYAML"],
+    install_requires=["setuptools", "numpy", "scipy", "PyYAML", "pymodbus", "npTDMS"],
     zip_safe=True,
     maintainer="pipe_conveyor_monitor maintainers",
     maintainer_email="maintainers@pipe-conveyor-monitor.invalid",
@@ -34,6 +35,7 @@ setup(
     entry_points={
         "console_scripts": [
             f"lateral_force_model = {PACKAGE}.nodes.lateral_force_model:main",
+            f"strain_sensor = {PACKAGE}.nodes.strain_sensor:main",
             f"calibrate = {PACKAGE}.tools.calibrate:main",
         ],
     },

@@ -3,12 +3,14 @@
 # test/nodes/test_topic_contract.py checks every node against this file through the graph.
 qos_profiles:
   stream: {reliability: reliable, durability: volatile, history: keep_last, depth: 10}
+  # sensor data: best effort; deep enough for one read's burst (fast TDMS replay, many gauges)
+  sensor: {reliability: best_effort, durability: volatile, history: keep_last, depth: 1000}
 
 topics:
   - name: feed/particle_size
     type: std_msgs/msg/Float64
     publishers: [external]        # the plant's feed measurement (or a scenario)
-    subscribers: [lateral_force_model]
+    subscribers: [lateral_force_model, strain_sensor]   # strain_sensor: simulated source only
     qos: stream
     units: m
     fields:
@@ -17,7 +19,7 @@ topics:
   - name: feed/mass_flow
     type: std_msgs/msg/Float64
     publishers: [external]
-    subscribers: [lateral_force_model]
+    subscribers: [lateral_force_model, strain_sensor]   # strain_sensor: simulated source only
     qos: stream
     units: kg/s
     fields:
@@ -26,7 +28,7 @@ topics:
   - name: belt/speed
     type: std_msgs/msg/Float64
     publishers: [external]        # optional; parameter belt_speed until it arrives
-    subscribers: [lateral_force_model]
+    subscribers: [lateral_force_model, strain_sensor]   # strain_sensor: simulated source only
     qos: stream
     units: m/s
     fields:
@@ -55,16 +57,52 @@ topics:
     fields:
       data: share of the tube's inner cross-section the feed needs, m_dot / (rho v) / (pi D1^2 / 4); above 1 the tube cannot carry it
 
+  - name: belt/strain
+    type: geometry_msgs/msg/Vector3Stamped
+    publishers: [strain_sensor]
+    subscribers: []
+    qos: sensor
+    units: "1"
+    fields:
+      header.stamp: acquisition time of the sample (the source's clock; a TDMS replay keeps the recorded times)
+      header.frame_id: the gauge (parameter gauges); one message per gauge per sample at publish_rate
+      vector.x: filtered strain along the gauge axis, dimensionless (m/m); samples that were not finite are not published
+      vector.y: unused, 0
+      vector.z: unused, 0
+
+  - name: belt/lateral_force
+    type: geometry_msgs/msg/WrenchStamped
+    publishers: [strain_sensor]
+    subscribers: []
+    qos: sensor
+    units: N
+    fields:
+      header.stamp: acquisition time of the sample, as belt/strain
+      header.frame_id: the gauge, as belt/strain
+      wrench.force.x: measured lateral force k (strain - strain_0), N, with the plant calibration (force_gains, strain_offsets)
+      wrench.force.y: unused, 0
+      wrench.force.z: unused, 0
+      wrench.torque: unused, 0
+
   - name: /diagnostics
     type: diagnostic_msgs/msg/DiagnosticArray
-    publishers: [lateral_force_model]
+    publishers: [lateral_force_model, strain_sensor]
     subscribers: []
     qos: stream
     units: ""
     fields:
       header.stamp: time of the report (ROS time)
-      status[].level: 0 OK, 1 WARN, 2 ERROR (model cannot predict, by the defect's class name; or no feed yet), 3 STALE (feed stopped)
-      status[].name: "<node's fully qualified name>: lateral force prediction"
+      status[].level: "lateral_force_model: 0 OK, 1 WARN, 2 ERROR (model cannot predict, by the defect's class name; or no feed yet), 3 STALE (feed stopped). strain_sensor, per gauge: 0 OK, 1 WARN (saturated samples, or non-finite samples above max_dropped_fraction), 2 ERROR (source down, with the reason; or no samples yet), 3 STALE (no samples for stale_timeout)"
+      status[].name: "<node's fully qualified name>: lateral force prediction | <node's fully qualified name>: gauge <frame_id>"
       status[].hardware_id: parameter hardware_id (the conveyor)
       status[].message: what the level means now
-      status[].values: particle_size_m, mass_flow_kg_s, belt_speed_m_s, belt_speed_measured, fill_ratio, predicted_force_n, dropped_inputs, last_rejected_input
+      status[].values: "lateral_force_model: particle_size_m, mass_flow_kg_s, belt_speed_m_s, belt_speed_measured, fill_ratio, predicted_force_n, dropped_inputs, last_rejected_input. strain_sensor: source, samples, non_finite_samples, saturated_samples (since the previous report), latest_force_n"
+
+services:
+  - name: strain_sensor/tare         # the node's private ~/tare
+    type: std_srvs/srv/Trigger
+    servers: [strain_sensor]
+    fields:
+      request: empty
+      response.success: true when the last tare_window of filtered strain was steady (standard deviation <= tare_max_deviation on every gauge) and became strain_offsets
+      response.message: "the new offsets (strain_offsets = [...]) or why the tare was refused"

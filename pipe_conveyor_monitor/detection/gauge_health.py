@@ -12,6 +12,7 @@ import dataclasses
 import numpy as np
 import numpy.typing as npt
 
+from pipe_conveyor_monitor.acquisition.signal_chain import ChainCounters
 from pipe_conveyor_monitor.detection.levels import HealthReport, Level
 
 __all__ = ["CounterWindow", "GaugeLimits", "GaugeWindow", "SourceState", "assess_gauge"]
@@ -46,27 +47,27 @@ class GaugeWindow:
 
 
 class CounterWindow:
-    """Turns running per-gauge totals into per-report windows."""
+    """Turns a chain's running per-gauge totals into per-report windows."""
 
     def __init__(self, channels: int) -> None:
         self._taken = np.zeros((3, channels), dtype=np.int64)
 
-    def peek(
-        self, samples: int, non_finite: npt.NDArray[np.int64], saturated: npt.NDArray[np.int64]
-    ) -> list[GaugeWindow]:
+    @staticmethod
+    def _totals(counters: ChainCounters) -> npt.NDArray[np.int64]:
+        samples = np.full_like(counters.non_finite, counters.samples)
+        return np.vstack([samples, counters.non_finite, counters.saturated])
+
+    def peek(self, counters: ChainCounters) -> list[GaugeWindow]:
         """The windows since the last :meth:`take`, per gauge, without closing them."""
-        totals = np.vstack([np.full_like(non_finite, samples), non_finite, saturated])
-        delta = totals - self._taken
+        delta = self._totals(counters) - self._taken
         return [
             GaugeWindow(samples=int(s), non_finite=int(n), saturated=int(x)) for s, n, x in delta.T
         ]
 
-    def take(
-        self, samples: int, non_finite: npt.NDArray[np.int64], saturated: npt.NDArray[np.int64]
-    ) -> list[GaugeWindow]:
+    def take(self, counters: ChainCounters) -> list[GaugeWindow]:
         """The windows since the last take, per gauge; the next window starts now."""
-        windows = self.peek(samples, non_finite, saturated)
-        self._taken = np.vstack([np.full_like(non_finite, samples), non_finite, saturated])
+        windows = self.peek(counters)
+        self._taken = self._totals(counters)
         return windows
 
 

@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
+import pytest
 import yaml
 from model_probe import ModelProbe, values
+from rclpy.node import Node
+from rclpy.qos import QoSDurabilityPolicy, QoSReliabilityPolicy
 from ros_harness import RosHarness
 
 from pipe_conveyor_monitor.detection.levels import Level
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
+from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
 
 CONTRACT = yaml.safe_load(
     (Path(__file__).parents[2] / "msg_schemas" / "topics.yaml").read_text(encoding="utf-8")
@@ -43,32 +48,83 @@ def test_every_contract_entry_is_complete() -> None:
         assert set(topic) == {"name", "type", "publishers", "subscribers", "qos", "units", "fields"}
         assert topic["qos"] in CONTRACT["qos_profiles"]
         assert topic["fields"]
+    for service in CONTRACT["services"]:
+        assert set(service) == {"name", "type", "servers", "fields"}
 
 
-def test_the_model_node_publishes_and_subscribes_exactly_what_the_contract_says(
-    ros: RosHarness,
-) -> None:
+NODES: dict[str, Callable[..., Node]] = {
+    "lateral_force_model": LateralForceModelNode,
+    "strain_sensor": StrainSensorNode,
+}
+PARAMETER_SERVICES = {
+    "describe_parameters",
+    "get_parameter_types",
+    "get_parameters",
+    "get_type_description",
+    "list_parameters",
+    "set_parameters",
+    "set_parameters_atomically",
+}
+DURABILITY = {
+    "volatile": QoSDurabilityPolicy.VOLATILE,
+    "transient_local": QoSDurabilityPolicy.TRANSIENT_LOCAL,
+}
+RELIABILITY = {
+    "reliable": QoSReliabilityPolicy.RELIABLE,
+    "best_effort": QoSReliabilityPolicy.BEST_EFFORT,
+}
+
+
+@pytest.mark.parametrize("node_name", sorted(NODES))
+def test_each_node_offers_exactly_what_the_contract_says(ros: RosHarness, node_name: str) -> None:
     namespace = "/conveyor_7"
-    ros.add(LateralForceModelNode(context=ros.context, namespace=namespace))
+    ros.add(NODES[node_name](context=ros.context, namespace=namespace))
     observer = ros.node("contract_observer")
-    expected_publications = contract_topics("lateral_force_model", "publishers", namespace)
-    expected_subscriptions = contract_topics("lateral_force_model", "subscribers", namespace)
+    expected_publications = contract_topics(node_name, "publishers", namespace)
+    expected_subscriptions = contract_topics(node_name, "subscribers", namespace)
+    expected_services = {
+        (f"{namespace}/{s['name']}", s["type"])
+        for s in CONTRACT["services"]
+        if node_name in s["servers"]
+    }
 
     def published() -> set[tuple[str, str]]:
-        return graph_topics(
-            observer.get_publisher_names_and_types_by_node("lateral_force_model", namespace)
-        )
+        return graph_topics(observer.get_publisher_names_and_types_by_node(node_name, namespace))
 
     def subscribed() -> set[tuple[str, str]]:
-        return graph_topics(
-            observer.get_subscriber_names_and_types_by_node("lateral_force_model", namespace)
-        )
+        return graph_topics(observer.get_subscriber_names_and_types_by_node(node_name, namespace))
+
+    def served() -> set[tuple[str, str]]:
+        return {
+            (name, kind)
+            for name, kinds in observer.get_service_names_and_types_by_node(node_name, namespace)
+            for kind in kinds
+            if not name.startswith(f"{namespace}/{node_name}/") or name.endswith("/tare")
+        }
 
     ros.spin_until(
-        lambda: published() == expected_publications and subscribed() == expected_subscriptions,
-        awaiting=f"the graph to show publications {sorted(expected_publications)} "
-        f"and subscriptions {sorted(expected_subscriptions)}",
+        lambda: (
+            published() == expected_publications
+            and subscribed() == expected_subscriptions
+            and served() >= expected_services
+            and {n for n, _ in served()} - {n for n, _ in expected_services} == set()
+        ),
+        awaiting=f"the graph to show publications {sorted(expected_publications)}, "
+        f"subscriptions {sorted(expected_subscriptions)} and services {sorted(expected_services)}",
     )
+    for topic in CONTRACT["topics"]:
+        if node_name not in topic["publishers"]:
+            continue
+        name = topic["name"] if topic["name"].startswith("/") else f"{namespace}/{topic['name']}"
+        profile = CONTRACT["qos_profiles"][topic["qos"]]
+        offered = [
+            info.qos_profile
+            for info in observer.get_publishers_info_by_topic(name)
+            if info.node_name == node_name
+        ]
+        # DDS does not announce the history depth; reliability and durability it does
+        assert [q.reliability for q in offered] == [RELIABILITY[profile["reliability"]]]
+        assert [q.durability for q in offered] == [DURABILITY[profile["durability"]]]
 
 
 def test_two_conveyors_in_one_graph_do_not_hear_each_other(ros: RosHarness) -> None:

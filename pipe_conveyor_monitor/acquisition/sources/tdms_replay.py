@@ -38,7 +38,7 @@ class TdmsReplaySettings:
     excitation: float = 5.0
     realtime: bool = True
     sample_rate_hz: float | None = None
-    chunk_s: float = 1.0
+    chunk_s: float = 0.5
 
 
 class TdmsReplay:

@@ -48,7 +48,12 @@ def test_real_time_replay_gives_the_recorded_rows_due_by_now_with_recorded_stamp
     source.close()
 
 
-def test_fast_replay_takes_a_chunk_per_read_until_the_end(recording: Path) -> None:
+def test_fast_replay_takes_half_a_second_per_read_or_the_chunk_asked_for_until_the_end(
+    recording: Path,
+) -> None:
+    source = replay(recording, realtime=False)
+    assert [len(source.read(0)) for _ in range(2)] == [500, 500]
+    source.close()
     source = replay(recording, realtime=False, chunk_s=1.0)
     lengths = [len(source.read(0)) for _ in range(4)]
     assert lengths == [1000, 1000, 1000, 0]

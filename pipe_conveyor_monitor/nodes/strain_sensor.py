@@ -1,0 +1,295 @@
+"""strain_sensor node: bridge samples to filtered strain and measured lateral force.
+
+Takes samples from the source chosen by the ``source`` parameter (simulated rig, Modbus TCP,
+TDMS replay) every ``read_period``, runs them through the signal chain and publishes, per
+gauge and per decimated sample, ``belt/strain`` (geometry_msgs/Vector3Stamped, vector.x
+strain) and ``belt/lateral_force`` (geometry_msgs/WrenchStamped, force.x in N), stamped with
+the sample's acquisition time and framed by the gauge, with sensor-data QoS. Samples that
+were not finite are not published. Offers ``~/tare`` (std_srvs/Trigger) and reports each
+gauge on ``/diagnostics``. The simulated rig follows the feed on ``feed/particle_size``,
+``feed/mass_flow`` and ``belt/speed``. See msg_schemas/topics.yaml.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
+
+from pipe_conveyor_monitor.acquisition.force_calibration import TareRefusedError, tare_offsets
+from pipe_conveyor_monitor.acquisition.recent_rows import RecentRows
+from pipe_conveyor_monitor.acquisition.signal_chain import ChainOutput, SignalChain
+from pipe_conveyor_monitor.acquisition.sources.simulated_rig import SimulatedRig
+from pipe_conveyor_monitor.acquisition.sources.source import (
+    BridgeSource,
+    SourceConfigError,
+    SourceStatus,
+)
+from pipe_conveyor_monitor.detection.feed_health import FeedInput, FeedTracker
+from pipe_conveyor_monitor.detection.gauge_health import (
+    CounterWindow,
+    GaugeWindow,
+    SourceState,
+    assess_gauge,
+)
+from pipe_conveyor_monitor.detection.levels import HealthReport, Level
+from pipe_conveyor_monitor.nodes.bridge_sources import open_source
+from pipe_conveyor_monitor.nodes.lateral_force_model import STREAM_QOS
+from pipe_conveyor_monitor.nodes.ros_parameters import declare_node_parameters
+from pipe_conveyor_monitor.nodes.strain_sensor_parameters import (
+    STRAIN_SENSOR_PARAMETERS,
+    calibration_from,
+    chain_settings_from,
+    gauge_limits_from,
+)
+
+__all__ = ["SENSOR_QOS", "StrainSensorNode", "main"]
+
+SENSOR_QOS = QoSProfile(
+    depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST
+)
+"""Sensor-data QoS (best effort, volatile), deep enough for one read's burst: up to 50 rows
+per gauge in a fast TDMS replay, for up to 20 gauges."""
+
+
+class StrainSensorNode(Node):
+    """Thin shell around a :class:`BridgeSource` and the :class:`SignalChain`."""
+
+    def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
+        super().__init__("strain_sensor", **kwargs)
+        declare_node_parameters(self, STRAIN_SENSOR_PARAMETERS)
+        values = self._values()
+        self._gauges = [str(g) for g in values["gauges"]]
+        self._feed = FeedTracker(default_belt_speed=float(values["simulated.belt_speed"]))
+        self._source: BridgeSource | None = None
+        self._rig: SimulatedRig | None = None
+        self._source_failure = ""
+        self._read_failure = ""
+        try:
+            self._source = open_source(values, self._clock_ns)
+            self._rig = self._source if isinstance(self._source, SimulatedRig) else None
+        except (SourceConfigError, ValueError) as error:
+            self._source_failure = f"{type(error).__name__}: {error}"
+            self.get_logger().error(f"source {values['source']!r} cannot start: {error}")
+        self._chain = SignalChain(
+            chain_settings_from(values, self._sample_rate()),
+            calibration_from(values),
+            channels=len(self._gauges),
+        )
+        self._limits = gauge_limits_from(values)
+        self._tare_rows = self._tare_buffer(values)
+        self._window = CounterWindow(len(self._gauges))
+        self._last_sample_time: float | None = None
+        self._latest_force = np.full(len(self._gauges), np.nan)
+        self._reported: tuple[Level, ...] | None = None
+
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+        self._strain_pub = self.create_publisher(Vector3Stamped, "belt/strain", SENSOR_QOS)
+        self._force_pub = self.create_publisher(WrenchStamped, "belt/lateral_force", SENSOR_QOS)
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", STREAM_QOS)
+        if self._rig is not None:
+            for feed_input in FeedInput:
+                self.create_subscription(
+                    Float64, feed_input.value, self._feed_callback(feed_input), STREAM_QOS
+                )
+        self.create_service(Trigger, "~/tare", self._tare)
+        self.create_timer(float(values["read_period"]), self._read)
+        self.create_timer(float(values["diagnostic_period"]), self._publish_diagnostics)
+
+    # --- parameters ---------------------------------------------------------------------
+
+    def _values(self) -> dict[str, Any]:
+        return {name: self.get_parameter(name).value for name in STRAIN_SENSOR_PARAMETERS}
+
+    def _clock_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _sample_rate(self) -> float:
+        if self._source is None:
+            return float(self.get_parameter("sample_rate").value)
+        return self._source.sample_rate_hz
+
+    def _tare_buffer(self, values: dict[str, Any]) -> RecentRows:
+        rows = max(1, round(float(values["tare_window"]) * float(values["publish_rate"])))
+        return RecentRows(rows, len(self._gauges))
+
+    def _validate_parameters(self, parameters: list[Parameter[Any]]) -> SetParametersResult:
+        values = self._values() | {p.name: p.value for p in parameters}
+        try:
+            chain_settings_from(values, self._sample_rate())
+            calibration_from(values)
+        except ValueError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, parameters: list[Parameter[Any]]) -> None:
+        values = self._values()
+        settings = chain_settings_from(values, self._sample_rate())
+        if settings != self._chain.settings:
+            self._chain.reconfigure(settings)
+            self.get_logger().info(f"signal chain reconfigured: {settings.low_pass}")
+        self._chain.calibration = calibration_from(values)
+        self._limits = gauge_limits_from(values)
+        if self._tare_buffer(values).capacity != self._tare_rows.capacity:
+            self._tare_rows = self._tare_buffer(values)
+
+    # --- samples ------------------------------------------------------------------------
+
+    def _feed_callback(self, feed_input: FeedInput) -> Any:  # noqa: ANN401 (a callback)
+        def callback(message: Float64) -> None:
+            if not self._feed.accept(feed_input, message.data, self._clock_ns() * 1e-9):
+                self.get_logger().warning(
+                    f"dropped {feed_input.value} = {message.data!r}: {self._feed.last_rejection}",
+                    throttle_duration_sec=5.0,
+                )
+                return
+            size = self._feed.value(FeedInput.PARTICLE_SIZE)
+            flow = self._feed.value(FeedInput.MASS_FLOW)
+            if size is not None and flow is not None and self._rig is not None:
+                self._rig.set_feed(size, flow, self._feed.belt_speed)
+
+        return callback
+
+    def _read(self) -> None:
+        if self._source is None:
+            self._report_if_changed()
+            return
+        now_ns = self._clock_ns()
+        try:
+            block = self._source.read(now_ns)
+        except (OSError, ValueError) as error:  # e.g. a TDMS file truncated under the replay
+            self._read_failure = f"reading failed: {type(error).__name__}: {error}"
+            self.get_logger().error(self._read_failure, throttle_duration_sec=5.0)
+            self._report_if_changed()
+            return
+        self._read_failure = ""
+        if len(block):
+            self._last_sample_time = now_ns * 1e-9
+            output = self._chain.process(block)
+            self._publish(output)
+            self._remember_latest_force(output)
+            self._tare_rows.append(np.where(output.valid, output.strain, np.nan))
+        self._report_if_changed()
+
+    def _publish(self, output: ChainOutput) -> None:
+        for row, stamp_ns in enumerate(output.times_ns.tolist()):
+            stamp = Time(nanoseconds=stamp_ns).to_msg()
+            for column, frame in enumerate(self._gauges):
+                if not output.valid[row, column]:
+                    continue
+                strain = Vector3Stamped()
+                strain.header.stamp = stamp
+                strain.header.frame_id = frame
+                strain.vector.x = float(output.strain[row, column])
+                self._strain_pub.publish(strain)
+                force = WrenchStamped()
+                force.header.stamp = stamp
+                force.header.frame_id = frame
+                force.wrench.force.x = float(output.force[row, column])
+                self._force_pub.publish(force)
+
+    def _remember_latest_force(self, output: ChainOutput) -> None:
+        if len(output) == 0:
+            return
+        rows = np.arange(len(output))[:, np.newaxis]
+        newest_valid = np.where(output.valid, rows, -1).max(axis=0)
+        columns = np.flatnonzero(newest_valid >= 0)
+        self._latest_force[columns] = output.force[newest_valid[columns], columns]
+
+    # --- tare ---------------------------------------------------------------------------
+
+    def _tare(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        window = self._tare_rows.rows()
+        try:
+            offsets = tare_offsets(
+                window,
+                min_samples=self._tare_rows.capacity,
+                max_deviation=float(self.get_parameter("tare_max_deviation").value),
+            )
+        except TareRefusedError as error:
+            response.success = False
+            response.message = str(error)
+            self.get_logger().warning(f"tare refused: {error}")
+            return response
+        as_list = [float(x) for x in offsets]
+        result = self.set_parameters([Parameter("strain_offsets", value=as_list)])[0]
+        response.success = result.successful
+        response.message = f"strain_offsets = {as_list}" if result.successful else result.reason
+        self.get_logger().info(f"tare: {response.message}")
+        return response
+
+    # --- diagnostics --------------------------------------------------------------------
+
+    def _source_state(self) -> SourceState:
+        if self._source is None or self._read_failure:
+            status = SourceStatus(up=False, message=self._source_failure or self._read_failure)
+        else:
+            status = self._source.status()
+        return SourceState(
+            up=status.up, message=status.message, last_sample_time=self._last_sample_time
+        )
+
+    def _reports(self, windows: list[GaugeWindow]) -> list[HealthReport]:
+        source = self._source_state()
+        now = self._clock_ns() * 1e-9
+        return [assess_gauge(source, window, now, self._limits) for window in windows]
+
+    def _report_if_changed(self) -> None:
+        levels = tuple(r.level for r in self._reports(self._window.peek(self._chain.counters)))
+        if levels != self._reported:
+            self._publish_diagnostics()
+
+    def _publish_diagnostics(self) -> None:
+        reports = self._reports(self._window.take(self._chain.counters))
+        self._reported = tuple(r.level for r in reports)
+        hardware_id = str(self.get_parameter("hardware_id").value)
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        for frame, report, force in zip(self._gauges, reports, self._latest_force, strict=True):
+            values = report.values | {
+                "latest_force_n": f"{force:.6g}" if np.isfinite(force) else "none"
+            }
+            array.status.append(
+                DiagnosticStatus(
+                    level=bytes([int(report.level)]),
+                    name=f"{self.get_fully_qualified_name()}: gauge {frame}",
+                    message=report.message,
+                    hardware_id=hardware_id,
+                    values=[KeyValue(key=k, value=v) for k, v in values.items()],
+                )
+            )
+        self._diagnostics_pub.publish(array)
+
+    def destroy_node(self) -> None:
+        """Close the source (threads, connections, files) with the node."""
+        if self._source is not None:
+            self._source.close()
+            self._source = None
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> None:
+    rclpy.init(args=args)
+    node: StrainSensorNode | None = None
+    try:
+        node = StrainSensorNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

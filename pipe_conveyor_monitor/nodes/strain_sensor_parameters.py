@@ -1,0 +1,276 @@
+"""The strain_sensor node's parameters, and the pure settings each group of them makes.
+
+Every value is SI (REP 103); bridge readings are ratios Vout / Vex (V/V). Names with a dot
+belong to one source and are read only when that source is selected.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from pipe_conveyor_monitor.acquisition.force_calibration import ForceCalibration
+from pipe_conveyor_monitor.acquisition.low_pass import LowPassDesign
+from pipe_conveyor_monitor.acquisition.quarter_bridge import QuarterBridge
+from pipe_conveyor_monitor.acquisition.reading_units import ReadingUnit
+from pipe_conveyor_monitor.acquisition.signal_chain import ChainSettings
+from pipe_conveyor_monitor.acquisition.sources.modbus_tcp import (
+    ModbusSettings,
+    RegisterDataType,
+    RegisterMap,
+    RegisterType,
+)
+from pipe_conveyor_monitor.acquisition.sources.tdms_replay import TdmsReplaySettings
+from pipe_conveyor_monitor.detection.gauge_health import GaugeLimits
+from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter
+from pipe_conveyor_monitor.physics.parameters import ParameterSpec
+
+__all__ = [
+    "SOURCES",
+    "STRAIN_SENSOR_PARAMETERS",
+    "calibration_from",
+    "chain_settings_from",
+    "gauge_limits_from",
+    "modbus_settings_from",
+    "tdms_settings_from",
+]
+
+SOURCES = ("simulated", "modbus", "tdms")
+UNITS = tuple(unit.value for unit in ReadingUnit)
+
+
+def _spec(
+    description: str,
+    unit: str,
+    low: float | None = None,
+    high: float | None = None,
+    choices: tuple[str, ...] = (),
+) -> ParameterSpec:
+    return ParameterSpec(
+        description=description,
+        unit=unit,
+        low=float("-inf") if low is None else low,
+        high=float("inf") if high is None else high,
+        choices=choices,
+    )
+
+
+STRAIN_SENSOR_PARAMETERS: dict[str, NodeParameter] = {
+    "source": NodeParameter(
+        "simulated", _spec("where bridge samples come from", "", choices=SOURCES), read_only=True
+    ),
+    "gauges": NodeParameter(
+        ["gauge_0"], _spec("frame id of each gauge channel, in channel order", ""), read_only=True
+    ),
+    "force_gains": NodeParameter(
+        [1.0e5], _spec("k, lateral force per unit strain of each gauge (plant calibration)", "N")
+    ),
+    "strain_offsets": NodeParameter(
+        [0.0], _spec("strain_0, strain of each gauge with the belt running empty (~/tare)", "1")
+    ),
+    "gauge_factor": NodeParameter(2.0, _spec("GF, gauge factor", "1", 0.5, 10.0)),
+    "gauge_resistance": NodeParameter(120.0, _spec("R_gauge, gauge resistance", "ohm", 1.0, 1e5)),
+    "lead_resistance": NodeParameter(
+        0.0, _spec("R_lead, resistance of one lead wire", "ohm", 0.0, 1e3)
+    ),
+    "excitation": NodeParameter(
+        5.0, _spec("Vex, bridge excitation (for readings in V)", "V", 0.1, 50.0), read_only=True
+    ),
+    "sample_rate": NodeParameter(
+        1000.0,
+        _spec(
+            "rate of the samples (simulated rig, Modbus poll); TDMS files state theirs",
+            "Hz",
+            1.0,
+            1.0e5,
+        ),
+        read_only=True,
+    ),
+    "cutoff_frequency": NodeParameter(
+        20.0, _spec("low-pass cut-off (-3 dB), below half the sample rate", "Hz", 0.01, 5.0e4)
+    ),
+    "filter_order": NodeParameter(4, _spec("order of the Butterworth low-pass", "1", 1, 12)),
+    "publish_rate": NodeParameter(
+        100.0,
+        _spec(
+            "rate of belt/strain and belt/lateral_force; divides the sample rate", "Hz", 0.1, 1.0e4
+        ),
+    ),
+    "full_scale": NodeParameter(
+        2.0e-3, _spec("|Vout / Vex| at the converter's full scale (saturation)", "V/V", 1e-6, 1.0)
+    ),
+    "gap_timeout": NodeParameter(
+        0.1, _spec("gap in the sample stamps that restarts the filter", "s", 1e-4, 60.0)
+    ),
+    "read_period": NodeParameter(
+        0.01, _spec("period of taking samples from the source", "s", 1e-3, 1.0), read_only=True
+    ),
+    "tare_window": NodeParameter(
+        2.0, _spec("length of the unloaded signal ~/tare averages", "s", 0.1, 600.0)
+    ),
+    "tare_max_deviation": NodeParameter(
+        5.0e-6,
+        _spec("largest standard deviation of strain ~/tare accepts as steady", "1", 0.0, 1.0),
+    ),
+    "stale_timeout": NodeParameter(
+        1.0, _spec("sample silence after which a gauge is STALE", "s", 0.01, 3600.0)
+    ),
+    "max_dropped_fraction": NodeParameter(
+        0.01,
+        _spec("share of non-finite samples per report above which a gauge is WARN", "1", 0.0, 1.0),
+    ),
+    "diagnostic_period": NodeParameter(
+        1.0, _spec("period of the /diagnostics report", "s", 0.01, 60.0), read_only=True
+    ),
+    "hardware_id": NodeParameter(
+        "pipe_conveyor", _spec("hardware id of the diagnostics (the conveyor)", ""), read_only=True
+    ),
+    # source: simulated
+    "simulated.scenario": NodeParameter(
+        "", _spec("scenario file of gauge events (empty: none)", ""), read_only=True
+    ),
+    "simulated.plant_bias": NodeParameter(
+        1.08, _spec("true force over the model's prediction", "1", 0.1, 10.0), read_only=True
+    ),
+    "simulated.zero_offset": NodeParameter(
+        3.0e-5,
+        _spec("true strain of each simulated gauge on an empty belt", "1", -1e-2, 1e-2),
+        read_only=True,
+    ),
+    "simulated.belt_speed": NodeParameter(
+        2.0, _spec("belt speed until belt/speed arrives", "m/s", 0.01, 20.0), read_only=True
+    ),
+    "simulated.seed": NodeParameter(
+        0, _spec("seed of the gauge noise", "1", 0, 2**31 - 1), read_only=True
+    ),
+    # source: modbus
+    "modbus.host": NodeParameter(
+        "127.0.0.1", _spec("address of the transmitter or PLC", ""), read_only=True
+    ),
+    "modbus.port": NodeParameter(502, _spec("TCP port", "1", 1, 65535), read_only=True),
+    "modbus.unit_id": NodeParameter(
+        1, _spec("Modbus unit (device) id", "1", 0, 255), read_only=True
+    ),
+    "modbus.register_type": NodeParameter(
+        "input",
+        _spec(
+            "register table read (input: code 4, holding: code 3)",
+            "",
+            choices=tuple(t.value for t in RegisterType),
+        ),
+        read_only=True,
+    ),
+    "modbus.addresses": NodeParameter(
+        [0], _spec("first register of each gauge channel (0-based)", "1"), read_only=True
+    ),
+    "modbus.data_type": NodeParameter(
+        "int16",
+        _spec("encoding of a reading", "", choices=tuple(t.value for t in RegisterDataType)),
+        read_only=True,
+    ),
+    "modbus.scales": NodeParameter(
+        [1.0e-3], _spec("per channel, modbus.unit per raw count", "modbus.unit"), read_only=True
+    ),
+    "modbus.unit": NodeParameter(
+        "mV/V", _spec("unit of the scaled readings", "", choices=UNITS), read_only=True
+    ),
+    "modbus.timeout": NodeParameter(0.5, _spec("request timeout", "s", 0.01, 30.0), read_only=True),
+    "modbus.max_backoff": NodeParameter(
+        5.0, _spec("longest delay between reconnection attempts", "s", 0.1, 600.0), read_only=True
+    ),
+    # source: tdms
+    "tdms.path": NodeParameter("", _spec("TDMS file to replay", ""), read_only=True),
+    "tdms.group": NodeParameter("bridge", _spec("group holding the channels", ""), read_only=True),
+    "tdms.channels": NodeParameter(
+        [""], _spec("channels in gauge order (['']: all of the group)", ""), read_only=True
+    ),
+    "tdms.unit": NodeParameter(
+        "mV/V", _spec("unit of the scaled values", "", choices=UNITS), read_only=True
+    ),
+    "tdms.scale": NodeParameter(
+        1.0, _spec("tdms.unit per stored value", "tdms.unit"), read_only=True
+    ),
+    "tdms.realtime": NodeParameter(
+        True,
+        _spec("replay at the recorded pace (false: as fast as possible)", ""),
+        read_only=True,
+    ),
+}
+
+
+def _floats(values: Mapping[str, Any], name: str) -> tuple[float, ...]:
+    return tuple(float(x) for x in values[name])
+
+
+def chain_settings_from(values: Mapping[str, Any], sample_rate_hz: float) -> ChainSettings:
+    """The signal chain's settings; raises ValueError with the reason."""
+    return ChainSettings(
+        bridge=QuarterBridge(
+            gauge_factor=float(values["gauge_factor"]),
+            gauge_resistance=float(values["gauge_resistance"]),
+            lead_resistance=float(values["lead_resistance"]),
+        ),
+        low_pass=LowPassDesign(
+            cutoff_hz=float(values["cutoff_frequency"]),
+            order=int(values["filter_order"]),
+            sample_rate_hz=sample_rate_hz,
+        ),
+        publish_rate_hz=float(values["publish_rate"]),
+        full_scale_ratio=float(values["full_scale"]),
+        gap_timeout_s=float(values["gap_timeout"]),
+    )
+
+
+def calibration_from(values: Mapping[str, Any]) -> ForceCalibration:
+    """Gains and zero offsets, one per gauge; raises ValueError with the reason."""
+    gauges = len(values["gauges"])
+    gains, offsets = _floats(values, "force_gains"), _floats(values, "strain_offsets")
+    if len(gains) != gauges or len(offsets) != gauges:
+        raise ValueError(
+            f"force_gains ({len(gains)}) and strain_offsets ({len(offsets)}) need one entry "
+            f"per gauge ({gauges})"
+        )
+    return ForceCalibration(gains=gains, offsets=offsets)
+
+
+def gauge_limits_from(values: Mapping[str, Any]) -> GaugeLimits:
+    """Thresholds of the gauge diagnostics."""
+    return GaugeLimits(
+        stale_timeout=float(values["stale_timeout"]),
+        max_dropped_fraction=float(values["max_dropped_fraction"]),
+    )
+
+
+def modbus_settings_from(values: Mapping[str, Any]) -> ModbusSettings:
+    """The Modbus source's settings; raises SourceConfigError with the reason."""
+    return ModbusSettings(
+        host=str(values["modbus.host"]),
+        port=int(values["modbus.port"]),
+        unit_id=int(values["modbus.unit_id"]),
+        registers=RegisterMap(
+            register_type=RegisterType(values["modbus.register_type"]),
+            addresses=tuple(int(a) for a in values["modbus.addresses"]),
+            data_type=RegisterDataType(values["modbus.data_type"]),
+            scales=_floats(values, "modbus.scales"),
+            unit=ReadingUnit(values["modbus.unit"]),
+        ),
+        poll_rate_hz=float(values["sample_rate"]),
+        timeout_s=float(values["modbus.timeout"]),
+        max_backoff_s=float(values["modbus.max_backoff"]),
+        excitation=float(values["excitation"]),
+    )
+
+
+def tdms_settings_from(values: Mapping[str, Any]) -> TdmsReplaySettings:
+    """The TDMS replay's settings."""
+    return TdmsReplaySettings(
+        path=Path(str(values["tdms.path"])),
+        group=str(values["tdms.group"]),
+        channels=tuple(str(c) for c in values["tdms.channels"] if c),
+        unit=ReadingUnit(values["tdms.unit"]),
+        scale=float(values["tdms.scale"]),
+        excitation=float(values["excitation"]),
+        realtime=bool(values["tdms.realtime"]),
+        sample_rate_hz=float(values["sample_rate"]),
+    )

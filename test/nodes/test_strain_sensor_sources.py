@@ -1,0 +1,114 @@
+"""The strain_sensor node on real inputs: a Modbus TCP server on loopback, a TDMS file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from modbus_server import HOST, LoopbackModbusServer, free_port
+from model_probe import values
+from rclpy.parameter import Parameter
+from ros_harness import RosHarness
+from sensor_probe import SensorProbe, stamp_ns
+from tdms_files import GROUP, write_recording
+
+from pipe_conveyor_monitor.acquisition.quarter_bridge import QuarterBridge
+from pipe_conveyor_monitor.detection.levels import Level
+
+READ_INPUT = 4
+GAIN = 1.0e5  # N per unit strain, the default
+
+
+def expected_force(millivolt_per_volt: float) -> float:
+    """Force of a steady reading: k x quarter-bridge strain of Vr = reading."""
+    return GAIN * float(QuarterBridge().strain(millivolt_per_volt * 1e-3))
+
+
+def test_modbus_readings_become_forces_and_the_node_rides_out_a_server_outage(
+    ros: RosHarness,
+) -> None:
+    port = free_port()
+    probe = SensorProbe(ros)
+    probe.start(
+        Parameter("source", value="modbus"),
+        Parameter("gauges", value=["gauge_0", "gauge_1"]),
+        Parameter("force_gains", value=[GAIN, GAIN]),
+        Parameter("strain_offsets", value=[0.0, 0.0]),
+        Parameter("modbus.host", value=HOST),
+        Parameter("modbus.port", value=port),
+        Parameter("modbus.addresses", value=[0, 1]),
+        Parameter("modbus.scales", value=[1.0e-3, 1.0e-3]),  # counts of 1 uV/V
+        Parameter("modbus.max_backoff", value=0.4),
+        Parameter("sample_rate", value=200.0),
+        Parameter("diagnostic_period", value=0.1),
+    )
+    status = probe.wait_for_status("gauge_0", Level.ERROR, "source down")
+    assert f"{HOST}:{port}" in status.message
+    with LoopbackModbusServer(port) as server:
+        server.set_registers(0, [65536 - 600, 65536 - 300])  # -0.6 and -0.3 mV/V
+        probe.wait_for_status("gauge_0", Level.OK, "measuring")
+        probe.wait_for_force_stamps(0.3)
+        for frame, reading in (("gauge_0", -0.6), ("gauge_1", -0.3)):
+            _, force = probe.force_series(frame)
+            np.testing.assert_allclose(force, expected_force(reading), rtol=1e-9)
+        assert expected_force(-0.6) == pytest.approx(120.14, abs=0.01)
+
+        server.stop()
+        outage = probe.wait_for_status("gauge_1", Level.ERROR, "source down")
+        assert "retrying" in outage.message
+        server.start()
+        server.set_registers(0, [65536 - 900, 65536 - 300])
+        resumed_at = len(probe.statuses)
+        probe.ros.spin_until(
+            lambda: any(s.message == "measuring" for s in probe.statuses[resumed_at:]),
+            awaiting="measuring again after the outage",
+        )
+        new = len(probe.forces)
+        probe.ros.spin_until(lambda: len(probe.forces) > new + 20, awaiting="forces again")
+        latest = [m for m in probe.forces[new:] if m.header.frame_id == "gauge_0"][-1]
+        assert latest.wrench.force.x == pytest.approx(expected_force(-0.9), rel=1e-6)
+        assert set(server.request_codes) == {READ_INPUT}
+
+
+def test_a_tdms_recording_replays_as_fast_as_possible_with_its_recorded_stamps(
+    ros: RosHarness, tmp_path: Path
+) -> None:
+    start = np.datetime64("2026-03-04T05:06:07", "ns")
+    rate = 1000
+    level = np.r_[np.full(2 * rate, -0.2), np.full(2 * rate, -0.5)]  # mV/V, a step at 2 s
+    path = write_recording(
+        tmp_path / "incident.tdms",
+        {"g0": level, "g1": level / 2.0},
+        increment_s=1.0 / rate,
+        start=start,
+    )
+    probe = SensorProbe(ros)
+    probe.start(
+        Parameter("source", value="tdms"),
+        Parameter("gauges", value=["gauge_0", "gauge_1"]),
+        Parameter("force_gains", value=[GAIN, GAIN]),
+        Parameter("strain_offsets", value=[0.0, 0.0]),
+        Parameter("tdms.path", value=str(path)),
+        Parameter("tdms.group", value=GROUP),
+        Parameter("tdms.channels", value=["g0", "g1"]),
+        Parameter("tdms.realtime", value=False),
+    )
+    last_stamp = int(start.astype(np.int64)) + 3_990_000_000
+    probe.ros.spin_until(
+        lambda: sum(stamp_ns(m) == last_stamp for m in probe.forces) == 2,
+        awaiting="the last sample of the recording on both gauges",
+    )
+    times, force = probe.force_series("gauge_0")
+    _, force_1 = probe.force_series("gauge_1")
+    origin = min(stamp_ns(m) for m in probe.forces)
+    assert origin == int(start.astype(np.int64))
+    steady_before = (times > 0.5) & (times < 2.0)
+    steady_after = times > 2.5
+    np.testing.assert_allclose(force[steady_before], expected_force(-0.2), rtol=1e-6)
+    np.testing.assert_allclose(force[steady_after], expected_force(-0.5), rtol=1e-6)
+    np.testing.assert_allclose(force_1[steady_after], expected_force(-0.25), rtol=1e-6)
+    assert times[-1] == pytest.approx(3.99)
+    assert len(times) == len(force_1) == 400  # every decimated sample, none lost
+    finished = probe.wait_for_status("gauge_0", Level.STALE, "no samples for")
+    assert values(finished)["source"] == ("replay of incident.tdms finished (4000 samples)")
