@@ -4,6 +4,7 @@ them: package prefix from ament_index_python, then lib/pipe_conveyor_monitor/<ex
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shlex
@@ -14,7 +15,10 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from geometry_msgs.msg import WrenchStamped
 from ros_harness import RosHarness
+
+from pipe_conveyor_monitor.nodes.strain_sensor import SENSOR_QOS
 
 REPO = Path(__file__).parents[1]
 PACKAGE = "pipe_conveyor_monitor"
@@ -85,28 +89,30 @@ def test_share_holds_package_xml_config_and_the_topic_contract(package_prefix: P
     assert (share / "package.xml").is_file()
     assert (share / "config" / "lateral_force_model.yaml").is_file()
     assert (share / "config" / "calibration" / "study_rig_dem.csv").is_file()
+    assert (share / "config" / "scenarios" / "oversize_lumps.yaml").is_file()
     assert (share / "msg_schemas" / "topics.yaml").is_file()
     assert (
         package_prefix / "share" / "ament_index" / "resource_index" / "packages" / PACKAGE
     ).is_file()
 
 
-@pytest.mark.parametrize("name", ["lateral_force_model", "calibrate"])
+@pytest.mark.parametrize("name", ["lateral_force_model", "strain_sensor", "calibrate"])
 def test_every_console_script_is_where_ros2_run_looks(package_prefix: Path, name: str) -> None:
     assert os.access(executable(package_prefix, name), os.X_OK)
 
 
-@pytest.fixture
-def running_model(workspace: Path, package_prefix: Path) -> Iterator[subprocess.Popen[str]]:
-    share = package_prefix / "share" / PACKAGE
+@contextlib.contextmanager
+def installed_node(
+    workspace: Path, package_prefix: Path, name: str, *ros_args: str
+) -> Iterator[subprocess.Popen[str]]:
+    """The installed executable ``name`` running in ``/colcon_check`` with ``ros_args``."""
     process = subprocess.Popen(
         [
-            str(executable(package_prefix, "lateral_force_model")),
+            str(executable(package_prefix, name)),
             "--ros-args",
             "-r",
             "__ns:=/colcon_check",
-            "--params-file",
-            str(share / "config" / "lateral_force_model.yaml"),
+            *ros_args,
         ],
         cwd=workspace,
         env=sourced_environment(workspace)
@@ -124,6 +130,24 @@ def running_model(workspace: Path, package_prefix: Path) -> Iterator[subprocess.
         if process.poll() is None:
             process.kill()
             process.wait(timeout=10)
+
+
+def stop_with_sigint(process: subprocess.Popen[str]) -> None:
+    """SIGINT, as Ctrl-C; the node must exit 0 without a traceback."""
+    process.send_signal(signal.SIGINT)
+    output, _ = process.communicate(timeout=15)
+    assert process.returncode == 0, output
+    assert "Traceback" not in output
+
+
+@pytest.fixture
+def running_model(workspace: Path, package_prefix: Path) -> Iterator[subprocess.Popen[str]]:
+    share = package_prefix / "share" / PACKAGE
+    config = str(share / "config" / "lateral_force_model.yaml")
+    with installed_node(
+        workspace, package_prefix, "lateral_force_model", "--params-file", config
+    ) as process:
+        yield process
 
 
 def test_the_installed_node_runs_with_ros_args_and_stops_cleanly_on_sigint(
@@ -150,10 +174,32 @@ def test_the_installed_node_runs_with_ros_args_and_stops_cleanly_on_sigint(
         ),
         awaiting="the installed node to advertise /colcon_check/model/lateral_force",
     )
-    running_model.send_signal(signal.SIGINT)
-    output, _ = running_model.communicate(timeout=15)
-    assert running_model.returncode == 0, output
-    assert "Traceback" not in output
+    stop_with_sigint(running_model)
+
+
+def test_the_installed_strain_sensor_measures_the_installed_scenario_across_processes(
+    workspace: Path, package_prefix: Path, ros: RosHarness
+) -> None:
+    share = package_prefix / "share" / PACKAGE
+    observer = ros.node("install_observer", namespace="/colcon_check")
+    forces: list[WrenchStamped] = []
+    observer.create_subscription(WrenchStamped, "belt/lateral_force", forces.append, SENSOR_QOS)
+    with installed_node(
+        workspace,
+        package_prefix,
+        "strain_sensor",
+        "--params-file",
+        str(share / "config" / "strain_sensor.yaml"),
+        "-p",
+        f"simulated.scenario:={share / 'config' / 'scenarios' / 'oversize_lumps.yaml'}",
+    ) as process:
+        ros.spin_until(
+            lambda: len(forces) >= 10, awaiting="forces from the installed node", timeout_s=30.0
+        )
+        # an empty belt (no feed) reads the simulated gauge's untared zero offset: 3e-5 x 1e5 N
+        assert forces[-1].wrench.force.x == pytest.approx(3.0, abs=0.5)
+        assert forces[-1].header.frame_id == "gauge_0"
+        stop_with_sigint(process)
 
 
 def test_the_installed_calibrate_fits_the_installed_table(

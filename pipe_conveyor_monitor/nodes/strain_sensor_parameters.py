@@ -98,7 +98,8 @@ STRAIN_SENSOR_PARAMETERS: dict[str, NodeParameter] = {
         ),
     ),
     "full_scale": NodeParameter(
-        2.0e-3, _spec("|Vout / Vex| at the converter's full scale (saturation)", "V/V", 1e-6, 1.0)
+        2.0e-3,
+        _spec("abs(Vout / Vex) at the converter's full scale (saturation)", "V/V", 1e-6, 1.0),
     ),
     "gap_timeout": NodeParameter(
         0.1, _spec("gap in the sample stamps that restarts the filter", "s", 1e-4, 60.0)
@@ -193,7 +194,10 @@ STRAIN_SENSOR_PARAMETERS: dict[str, NodeParameter] = {
     ),
     "tdms.realtime": NodeParameter(
         True,
-        _spec("replay at the recorded pace (false: as fast as possible)", ""),
+        _spec(
+            "replay at the recorded pace (false: 0.5 s of recording per read, as fast as possible)",
+            "",
+        ),
         read_only=True,
     ),
 }

@@ -1,5 +1,7 @@
 """Figures of the signal chain: the 20 Hz low-pass's measured response (4th order, 1 kHz),
-and the throughput on one core of quarter bridge -> low-pass -> decimation.
+and the throughput on one core of the whole :class:`SignalChain` (quarter bridge, saturation
+and non-finite accounting, low-pass, decimation to 100 Hz, force calibration), fed blocks of
+samples stamped as a source delivers them.
 
     PYTHONPATH=.:test .venv/bin/python test/benchmarks/signal_chain.py [--channels 16]
 
@@ -16,9 +18,10 @@ import time
 import numpy as np
 from filter_response import measured_gain_db
 
-from pipe_conveyor_monitor.acquisition.decimation import Decimator, decimation_factor
-from pipe_conveyor_monitor.acquisition.low_pass import LowPassDesign, StreamingLowPass
-from pipe_conveyor_monitor.acquisition.quarter_bridge import QuarterBridge
+from pipe_conveyor_monitor.acquisition.force_calibration import ForceCalibration
+from pipe_conveyor_monitor.acquisition.low_pass import LowPassDesign
+from pipe_conveyor_monitor.acquisition.samples import SampleBlock
+from pipe_conveyor_monitor.acquisition.signal_chain import ChainSettings, SignalChain
 
 
 def main() -> None:
@@ -26,7 +29,7 @@ def main() -> None:
     parser.add_argument("--channels", type=int, default=16)
     parser.add_argument("--rate", type=float, default=10_000.0, help="sample rate, Hz")
     parser.add_argument("--block", type=int, default=1000, help="samples per block")
-    parser.add_argument("--seconds", type=float, default=60.0, help="signal length, s")
+    parser.add_argument("--seconds", type=float, default=600.0, help="signal length, s")
     arguments = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
@@ -39,17 +42,20 @@ def main() -> None:
 
     rng = np.random.default_rng(1)
     ratios = -1e-4 + 1e-6 * rng.standard_normal((arguments.block, arguments.channels))
-    bridge = QuarterBridge()
-    low_pass = StreamingLowPass(
-        LowPassDesign(cutoff_hz=20.0, order=4, sample_rate_hz=arguments.rate), arguments.channels
+    settings = ChainSettings(
+        low_pass=LowPassDesign(cutoff_hz=20.0, order=4, sample_rate_hz=arguments.rate),
+        publish_rate_hz=100.0,
     )
-    decimator = Decimator(decimation_factor(arguments.rate, 100.0))
+    chain = SignalChain(
+        settings, ForceCalibration.uniform(arguments.channels, 1.0e5), arguments.channels
+    )
+    period_ns = round(1e9 / arguments.rate)
+    offsets_ns = period_ns * np.arange(arguments.block, dtype=np.int64)
     blocks = int(arguments.seconds * arguments.rate / arguments.block)
 
     start = time.perf_counter()
-    for _ in range(blocks):
-        filtered = low_pass.process(bridge.strain(ratios))
-        filtered[decimator.indices(filtered.shape[0])]
+    for k in range(blocks):
+        chain.process(SampleBlock(k * arguments.block * period_ns + offsets_ns, ratios))
     elapsed = time.perf_counter() - start
 
     samples = blocks * arguments.block * arguments.channels
