@@ -13,11 +13,9 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -36,6 +34,7 @@ from pipe_conveyor_monitor.nodes.ros_parameters import (
     declare_model_parameters,
     declare_node_parameters,
 )
+from pipe_conveyor_monitor.nodes.spinning import run_node
 from pipe_conveyor_monitor.physics.errors import ModelDomainError
 from pipe_conveyor_monitor.physics.fill import fill_ratio
 from pipe_conveyor_monitor.physics.parameters import (
@@ -255,14 +254,5 @@ class LateralForceModelNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node: LateralForceModelNode | None = None
-    try:
-        node = LateralForceModelNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    """Console script: run the node until Ctrl-C."""
+    run_node(LateralForceModelNode, args)

@@ -12,14 +12,13 @@ gauge on ``/diagnostics``. The simulated rig follows the feed on ``feed/particle
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -47,6 +46,7 @@ from pipe_conveyor_monitor.detection.levels import HealthReport, Level
 from pipe_conveyor_monitor.nodes.bridge_sources import open_source
 from pipe_conveyor_monitor.nodes.lateral_force_model import STREAM_QOS
 from pipe_conveyor_monitor.nodes.ros_parameters import declare_node_parameters
+from pipe_conveyor_monitor.nodes.spinning import run_node
 from pipe_conveyor_monitor.nodes.strain_sensor_parameters import (
     STRAIN_SENSOR_PARAMETERS,
     calibration_from,
@@ -148,7 +148,7 @@ class StrainSensorNode(Node):
 
     # --- samples ------------------------------------------------------------------------
 
-    def _feed_callback(self, feed_input: FeedInput) -> Any:  # noqa: ANN401 (a callback)
+    def _feed_callback(self, feed_input: FeedInput) -> Callable[[Float64], None]:
         def callback(message: Float64) -> None:
             if not self._feed.accept(feed_input, message.data, self._clock_ns() * 1e-9):
                 self.get_logger().warning(
@@ -282,14 +282,5 @@ class StrainSensorNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node: StrainSensorNode | None = None
-    try:
-        node = StrainSensorNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    """Console script: run the node until Ctrl-C."""
+    run_node(StrainSensorNode, args)

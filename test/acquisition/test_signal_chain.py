@@ -31,6 +31,11 @@ def block(ratio: np.ndarray, start_ns: int = 0) -> SampleBlock:
     return SampleBlock(start_ns + PERIOD_NS * np.arange(rows.shape[0], dtype=np.int64), rows)
 
 
+def steady(strain: float, rows: int, start_ns: int = 0) -> SampleBlock:
+    """Both gauges at one strain for ``rows`` samples."""
+    return block(np.tile(QuarterBridge().ratio(np.array([strain, strain])), (rows, 1)), start_ns)
+
+
 def chain() -> SignalChain:
     return SignalChain(SETTINGS, CALIBRATION, channels=2)
 
@@ -64,13 +69,9 @@ def test_blocks_of_any_size_give_the_output_of_one_block(sizes: list[int]) -> No
 
 
 def test_a_gap_longer_than_the_timeout_restarts_the_filter_at_the_new_level() -> None:
-    low, high = (
-        QuarterBridge().ratio(np.array([1.0e-4, 1.0e-4])),
-        QuarterBridge().ratio(np.array([5.0e-4, 5.0e-4])),
-    )
     signal_chain = chain()
-    signal_chain.process(block(np.tile(low, (500, 1))))
-    after_gap = signal_chain.process(block(np.tile(high, (200, 1)), start_ns=700 * PERIOD_NS))
+    signal_chain.process(steady(1.0e-4, rows=500))
+    after_gap = signal_chain.process(steady(5.0e-4, rows=200, start_ns=700 * PERIOD_NS))
     assert signal_chain.counters.filter_restarts == 1
     # restarted in steady state at the new level: no step response smeared over the gap
     np.testing.assert_allclose(after_gap.strain, 5.0e-4, rtol=1e-9)
@@ -78,13 +79,9 @@ def test_a_gap_longer_than_the_timeout_restarts_the_filter_at_the_new_level() ->
 
 
 def test_a_gap_within_the_timeout_is_filtered_through() -> None:
-    low, high = (
-        QuarterBridge().ratio(np.array([1.0e-4, 1.0e-4])),
-        QuarterBridge().ratio(np.array([5.0e-4, 5.0e-4])),
-    )
     signal_chain = chain()
-    signal_chain.process(block(np.tile(low, (500, 1))))
-    after = signal_chain.process(block(np.tile(high, (200, 1)), start_ns=550 * PERIOD_NS))
+    signal_chain.process(steady(1.0e-4, rows=500))
+    after = signal_chain.process(steady(5.0e-4, rows=200, start_ns=550 * PERIOD_NS))
     assert signal_chain.counters.filter_restarts == 0
     assert after.strain[0, 0] < 2.0e-4  # the step response of the filter, not a restart
 
