@@ -5,10 +5,12 @@ initialisation; and the ``ros`` fixture (context, executor, nodes, clean shutdow
 from __future__ import annotations
 
 import os
+import sys
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
 os.environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
+os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)  # the venv holds the ROS packages
 
 from collections.abc import Iterator
 
