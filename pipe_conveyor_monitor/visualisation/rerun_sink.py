@@ -1,0 +1,171 @@
+"""The supervisor's signals on a rerun timeline, and the blueprint that lays them out.
+
+Entities (all scalars SI): ``/conveyor/force/measured/<gauge>`` and
+``/conveyor/force/predicted`` (N) with ``/conveyor/force/absolute_limit`` (N),
+``/conveyor/strain/<gauge>`` (1), ``/conveyor/feed/fill_ratio`` (1),
+``/conveyor/feed/particle_size`` (m), ``/conveyor/feed/mass_flow`` (kg/s), and the
+warnings as a text log ``/conveyor/warnings``. The timeline ``stamp`` carries the message
+stamps. Sinks: none, spawn (a local viewer), connect (a viewer's gRPC URL), save (an .rrd
+file), serve (a viewer with web server on 127.0.0.1 only, started as a subprocess).
+
+Rerun is a view, never a dependency of monitoring: the first failure of any call is kept as
+:attr:`RerunSink.failure` and the sink stops logging; nothing is raised to the caller.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+__all__ = ["RerunSettings", "RerunSink", "SinkMode", "blueprint"]
+
+TIMELINE = "stamp"
+
+
+class SinkMode(enum.Enum):
+    """Where the stream goes."""
+
+    NONE = "none"
+    SPAWN = "spawn"
+    CONNECT = "connect"
+    SAVE = "save"
+    SERVE = "serve"
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class RerunSettings:
+    """Sink, its URL (connect), .rrd path (save) or ports (serve: gRPC and web viewer)."""
+
+    mode: SinkMode = SinkMode.NONE
+    url: str = "rerun+http://127.0.0.1:9876/proxy"
+    path: Path = Path("recordings/monitor.rrd")
+    grpc_port: int = 9876
+    web_port: int = 9090
+    application_id: str = "pipe_conveyor_monitor"
+
+
+def blueprint() -> rrb.Blueprint:
+    """Measured vs predicted force with the limit in one view; strain; feed; warnings."""
+    return rrb.Blueprint(
+        rrb.Vertical(
+            rrb.TimeSeriesView(
+                origin="/conveyor/force", name="lateral force: measured vs predicted (N)"
+            ),
+            rrb.Horizontal(
+                rrb.TimeSeriesView(origin="/conveyor/strain", name="strain"),
+                rrb.TimeSeriesView(
+                    origin="/conveyor/feed",
+                    name="fill ratio",
+                    contents="/conveyor/feed/fill_ratio",
+                ),
+            ),
+            rrb.TextLogView(origin="/conveyor/warnings", name="warnings"),
+            row_shares=[3, 2, 1],
+        ),
+        collapse_panels=True,
+    )
+
+
+class RerunSink:
+    """Logs to one rerun recording stream; silent after its first failure."""
+
+    def __init__(self, settings: RerunSettings) -> None:
+        self.settings = settings
+        self.failure: str | None = None
+        self._viewer: subprocess.Popen[bytes] | None = None
+        self._stream: rr.RecordingStream | None = None
+        if settings.mode is SinkMode.NONE:
+            return
+        try:
+            self._stream = self._open(settings)
+            self._stream.send_blueprint(blueprint())
+        except (
+            Exception
+        ) as error:  # rerun's failures, whatever their type, must not stop monitoring
+            self._fail(error)
+
+    @property
+    def active(self) -> bool:
+        """Logging (a sink is configured and has not failed)."""
+        return self._stream is not None and self.failure is None
+
+    def _open(self, settings: RerunSettings) -> rr.RecordingStream:
+        stream = rr.RecordingStream(settings.application_id)
+        if settings.mode is SinkMode.SAVE:
+            settings.path.parent.mkdir(parents=True, exist_ok=True)
+            stream.save(settings.path, default_blueprint=blueprint())
+        elif settings.mode is SinkMode.SPAWN:
+            stream.spawn(default_blueprint=blueprint())
+        elif settings.mode is SinkMode.CONNECT:
+            stream.connect_grpc(settings.url, default_blueprint=blueprint())
+        else:  # SERVE: rerun's own server binds every interface; the viewer binary binds ours
+            self._viewer = subprocess.Popen(
+                [
+                    str(Path(sys.executable).parent / "rerun"),
+                    "--serve-web",
+                    "--bind",
+                    "127.0.0.1",
+                    "--port",
+                    str(settings.grpc_port),
+                    "--web-viewer-port",
+                    str(settings.web_port),
+                ],
+                env=os.environ | {"CI": "1"},  # keeps the viewer's analytics off
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+            stream.connect_grpc(
+                f"rerun+http://127.0.0.1:{settings.grpc_port}/proxy", default_blueprint=blueprint()
+            )
+        return stream
+
+    def scalar(self, entity: str, stamp_ns: int, value: float) -> None:
+        """One value of a time series at ``stamp_ns``."""
+        self._log(entity, stamp_ns, rr.Scalars(value))
+
+    def measured_force(self, gauge: str, stamp_ns: int, force: float) -> None:
+        """Measured lateral force (N) of a gauge."""
+        self.scalar(f"/conveyor/force/measured/{gauge}", stamp_ns, force)
+
+    def predicted_force(self, stamp_ns: int, force: float, absolute_limit: float) -> None:
+        """Predicted lateral force (N), with the absolute limit (N) drawn alongside."""
+        self.scalar("/conveyor/force/predicted", stamp_ns, force)
+        self.scalar("/conveyor/force/absolute_limit", stamp_ns, absolute_limit)
+
+    def warning(self, stamp_ns: int, text: str, level: str) -> None:
+        """A text log entry (level: rerun's names, e.g. WARN, ERROR, INFO)."""
+        self._log("/conveyor/warnings", stamp_ns, rr.TextLog(text, level=level))
+
+    def close(self) -> None:
+        """Flush and end the stream (and a served viewer)."""
+        if self._stream is not None:
+            try:
+                self._stream.flush(timeout_sec=5.0)
+                self._stream.disconnect()
+            except Exception as error:  # as above
+                self._fail(error)
+            self._stream = None
+        if self._viewer is not None:
+            self._viewer.terminate()
+            self._viewer.wait(timeout=10)
+            self._viewer = None
+
+    def _log(self, entity: str, stamp_ns: int, archetype: rr.AsComponents) -> None:
+        if not self.active or self._stream is None:
+            return
+        try:
+            self._stream.set_time(TIMELINE, timestamp=np.datetime64(stamp_ns, "ns"))
+            self._stream.log(entity, archetype)
+        except Exception as error:  # as above
+            self._fail(error)
+
+    def _fail(self, error: Exception) -> None:
+        self.failure = f"rerun {self.settings.mode.value}: {type(error).__name__}: {error}"

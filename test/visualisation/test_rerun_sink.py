@@ -1,0 +1,66 @@
+"""The rerun sink's .rrd read back with rerun's own API."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pyarrow as pa
+import rerun as rr
+
+from pipe_conveyor_monitor.visualisation.rerun_sink import (
+    TIMELINE,
+    RerunSettings,
+    RerunSink,
+    SinkMode,
+)
+
+T0 = 1_765_000_000_000_000_000
+
+
+def read_rrd(path: Path) -> pa.Table:
+    """Every column of the recording, indexed by the stamp timeline (loopback server)."""
+    with rr.server.Server(host="127.0.0.1", datasets={"rec": [str(path)]}) as server:
+        client = server.client()  # client and dataset must outlive the query
+        dataset = client.get_dataset("rec")
+        return dataset.reader(index=TIMELINE).to_arrow_table()
+
+
+def column_values(table: pa.Table, entity: str) -> list[float]:
+    (name,) = [n for n in table.column_names if n.startswith(f"{entity}:Scalars")]
+    return [row[0] for row in table.column(name).to_pylist() if row is not None]
+
+
+def test_the_saved_recording_holds_the_force_series_as_logged(tmp_path: Path) -> None:
+    path = tmp_path / "monitor.rrd"
+    sink = RerunSink(RerunSettings(mode=SinkMode.SAVE, path=path))
+    measured = [30.0 + 0.5 * k for k in range(20)]
+    for k, force in enumerate(measured):
+        sink.measured_force("gauge_0", T0 + k * 10_000_000, force)
+    sink.predicted_force(T0, 28.5, absolute_limit=150.0)
+    sink.warning(T0 + 100_000_000, "exceeds_prediction on gauge_0", "WARN")
+    sink.close()
+    assert sink.failure is None
+    table = read_rrd(path)
+    assert column_values(table, "/conveyor/force/measured/gauge_0") == measured
+    assert column_values(table, "/conveyor/force/predicted") == [28.5]
+    assert column_values(table, "/conveyor/force/absolute_limit") == [150.0]
+    stamps = [int(t.value) for t in table.column(TIMELINE).to_pylist() if t is not None]
+    assert min(stamps) == T0  # the timeline is the message stamps
+
+
+def test_a_sink_that_cannot_start_keeps_the_reason_and_logs_nothing(tmp_path: Path) -> None:
+    blocker = tmp_path / "occupied"
+    blocker.write_text("not a directory", encoding="utf-8")
+    sink = RerunSink(RerunSettings(mode=SinkMode.SAVE, path=blocker / "monitor.rrd"))
+    assert sink.failure is not None
+    assert sink.failure.startswith("rerun save:")
+    sink.measured_force("gauge_0", T0, 1.0)  # no exception
+    sink.close()
+
+
+def test_no_sink_is_inactive_and_silent() -> None:
+    sink = RerunSink(RerunSettings())
+    assert not sink.active
+    sink.measured_force("gauge_0", T0, 1.0)
+    sink.close()
+    assert sink.failure is None
