@@ -5,12 +5,14 @@ qos_profiles:
   stream: {reliability: reliable, durability: volatile, history: keep_last, depth: 10}
   # sensor data: best effort; deep enough for one read's burst (fast TDMS replay, many gauges)
   sensor: {reliability: best_effort, durability: volatile, history: keep_last, depth: 1000}
+  # events: a late subscriber (a viewer, a recorder) still gets the last ones
+  events: {reliability: reliable, durability: transient_local, history: keep_last, depth: 10}
 
 topics:
   - name: feed/particle_size
     type: std_msgs/msg/Float64
     publishers: [external]        # the plant's feed measurement (or a scenario)
-    subscribers: [lateral_force_model, strain_sensor]   # strain_sensor: simulated source only
+    subscribers: [lateral_force_model, strain_sensor, supervisor]   # strain_sensor: simulated source only
     qos: stream
     units: m
     fields:
@@ -19,7 +21,7 @@ topics:
   - name: feed/mass_flow
     type: std_msgs/msg/Float64
     publishers: [external]
-    subscribers: [lateral_force_model, strain_sensor]   # strain_sensor: simulated source only
+    subscribers: [lateral_force_model, strain_sensor, supervisor]   # strain_sensor: simulated source only
     qos: stream
     units: kg/s
     fields:
@@ -28,7 +30,7 @@ topics:
   - name: belt/speed
     type: std_msgs/msg/Float64
     publishers: [external]        # optional; parameter belt_speed until it arrives
-    subscribers: [lateral_force_model, strain_sensor]   # strain_sensor: simulated source only
+    subscribers: [lateral_force_model, strain_sensor, supervisor]   # strain_sensor: simulated source only
     qos: stream
     units: m/s
     fields:
@@ -37,7 +39,7 @@ topics:
   - name: model/lateral_force
     type: geometry_msgs/msg/WrenchStamped
     publishers: [lateral_force_model]
-    subscribers: []
+    subscribers: [supervisor]
     qos: stream
     units: N
     fields:
@@ -51,7 +53,7 @@ topics:
   - name: model/fill_ratio
     type: std_msgs/msg/Float64
     publishers: [lateral_force_model]
-    subscribers: []
+    subscribers: [supervisor]
     qos: stream
     units: "1"
     fields:
@@ -60,7 +62,7 @@ topics:
   - name: belt/strain
     type: geometry_msgs/msg/Vector3Stamped
     publishers: [strain_sensor]
-    subscribers: []
+    subscribers: [supervisor]
     qos: sensor
     units: "1"
     fields:
@@ -73,7 +75,7 @@ topics:
   - name: belt/lateral_force
     type: geometry_msgs/msg/WrenchStamped
     publishers: [strain_sensor]
-    subscribers: []
+    subscribers: [supervisor]
     qos: sensor
     units: N
     fields:
@@ -86,17 +88,30 @@ topics:
 
   - name: /diagnostics
     type: diagnostic_msgs/msg/DiagnosticArray
-    publishers: [lateral_force_model, strain_sensor]
-    subscribers: []
+    publishers: [lateral_force_model, strain_sensor, supervisor]
+    subscribers: [supervisor]
     qos: stream
     units: ""
     fields:
       header.stamp: time of the report (ROS time)
       status[].level: "lateral_force_model: 0 OK, 1 WARN, 2 ERROR (model cannot predict, by the defect's class name; or no feed yet), 3 STALE (feed stopped). strain_sensor, per gauge: 0 OK, 1 WARN (saturated samples, or non-finite samples above max_dropped_fraction), 2 ERROR (source down, with the reason; or no samples yet), 3 STALE (no samples for stale_timeout)"
-      status[].name: "<node's fully qualified name>: lateral force prediction | <node's fully qualified name>: gauge <frame_id>"
+      status[].name: "<node's fully qualified name>: lateral force prediction | ...: gauge <frame_id> | ...: overload | ...: recording | ...: rerun"
       status[].hardware_id: parameter hardware_id (the conveyor)
       status[].message: what the level means now
-      status[].values: "lateral_force_model: particle_size_m, mass_flow_kg_s, belt_speed_m_s, belt_speed_measured, fill_ratio, predicted_force_n, dropped_inputs, last_rejected_input. strain_sensor: source, samples, non_finite_samples, saturated_samples (since the previous report), latest_force_n"
+      status[].values: "lateral_force_model: particle_size_m, mass_flow_kg_s, belt_speed_m_s, belt_speed_measured, fill_ratio, predicted_force_n, dropped_inputs, last_rejected_input. strain_sensor: source, samples, non_finite_samples, saturated_samples (since the previous report), latest_force_n. supervisor overload: open_incidents, incidents, predicted_force_n, measured_force_n.<gauge>, absolute_limit_n, prediction_tolerance; recording: file, files, written, not_written; rerun: mode, failure"
+
+  - name: supervisor/overload
+    type: diagnostic_msgs/msg/DiagnosticStatus
+    publishers: [supervisor]
+    subscribers: [supervisor]
+    qos: events
+    units: ""
+    fields:
+      level: the rule's level when an incident opens (1 WARN, 2 ERROR, 3 STALE); 0 OK when it clears
+      name: "<supervisor's fully qualified name>: <rule> on <subject> (rule absolute_limit, exceeds_prediction, overfeed, oversize, stale_measurement, stale_prediction; subject a gauge frame, feed, prediction or measurement)"
+      message: "the incident in words, e.g. 'exceeds_prediction on gauge_0: measured 92.1 N is 1.91 x the predicted 48.2 N (limit 1.20 x)'"
+      hardware_id: parameter conveyor_id
+      values: "rule, subject, state (opened | cleared), start_s, end_s (ROS time; stamps of the measurement for the force rules), peak, limit, measured_force_n, predicted_force_n, ratio"
 
 services:
   - name: strain_sensor/tare         # the node's private ~/tare

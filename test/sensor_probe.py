@@ -15,8 +15,8 @@ from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
 from pipe_conveyor_monitor.detection.levels import Level
-from pipe_conveyor_monitor.nodes.lateral_force_model import STREAM_QOS
-from pipe_conveyor_monitor.nodes.strain_sensor import SENSOR_QOS, StrainSensorNode
+from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS, STREAM_QOS
+from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
 
 NS_PER_S = 1_000_000_000
 

@@ -18,7 +18,7 @@ import pytest
 from geometry_msgs.msg import WrenchStamped
 from ros_harness import RosHarness
 
-from pipe_conveyor_monitor.nodes.strain_sensor import SENSOR_QOS
+from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS
 
 REPO = Path(__file__).parents[1]
 PACKAGE = "pipe_conveyor_monitor"

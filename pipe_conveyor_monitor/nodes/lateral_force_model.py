@@ -18,7 +18,6 @@ from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 from std_msgs.msg import Float64
 
@@ -29,6 +28,7 @@ from pipe_conveyor_monitor.detection.feed_health import (
     FeedTracker,
 )
 from pipe_conveyor_monitor.detection.levels import HealthReport, Level
+from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.nodes.ros_parameters import (
     NodeParameter,
     declare_model_parameters,
@@ -46,7 +46,6 @@ from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 
 __all__ = ["LateralForceModelNode", "main"]
 
-STREAM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 NODE_PARAMETERS: dict[str, NodeParameter] = {
     "belt_speed": NodeParameter(
         2.0,

@@ -21,7 +21,6 @@ from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.time import Time
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
@@ -44,7 +43,7 @@ from pipe_conveyor_monitor.detection.gauge_health import (
 )
 from pipe_conveyor_monitor.detection.levels import HealthReport, Level
 from pipe_conveyor_monitor.nodes.bridge_sources import open_source
-from pipe_conveyor_monitor.nodes.lateral_force_model import STREAM_QOS
+from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.ros_parameters import declare_node_parameters
 from pipe_conveyor_monitor.nodes.spinning import run_node
 from pipe_conveyor_monitor.nodes.strain_sensor_parameters import (
@@ -54,13 +53,7 @@ from pipe_conveyor_monitor.nodes.strain_sensor_parameters import (
     gauge_limits_from,
 )
 
-__all__ = ["SENSOR_QOS", "StrainSensorNode", "main"]
-
-SENSOR_QOS = QoSProfile(
-    depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST
-)
-"""Sensor-data QoS (best effort, volatile), deep enough for one read's burst: up to 50 rows
-per gauge in a fast TDMS replay, for up to 20 gauges."""
+__all__ = ["StrainSensorNode", "main"]
 
 
 class StrainSensorNode(Node):

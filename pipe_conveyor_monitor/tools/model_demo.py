@@ -23,7 +23,8 @@ from rclpy.node import Node
 from std_msgs.msg import Float64
 
 from pipe_conveyor_monitor.detection.levels import Level
-from pipe_conveyor_monitor.nodes.lateral_force_model import STREAM_QOS, LateralForceModelNode
+from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
+from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.nodes.spinning import SpinTimeoutError, spin_until
 
 __all__ = ["STUDY_FEED", "main"]

@@ -1,0 +1,159 @@
+"""The supervisor node's parameters, and the settings they make (SI units throughout)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from pipe_conveyor_monitor.detection.overload import DetectionLimits
+from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter
+from pipe_conveyor_monitor.physics.parameters import ParameterSpec
+from pipe_conveyor_monitor.recording.mcap_recorder import RecordingSettings
+from pipe_conveyor_monitor.visualisation.rerun_sink import RerunSettings, SinkMode
+
+__all__ = [
+    "SUPERVISOR_PARAMETERS",
+    "detection_limits_from",
+    "recording_settings_from",
+    "rerun_settings_from",
+]
+
+_LIMITS = DetectionLimits()
+_RERUN = RerunSettings()
+
+
+def _p(
+    default: Any,  # noqa: ANN401 (any parameter type)
+    description: str,
+    unit: str = "",
+    low: float = float("-inf"),
+    high: float = float("inf"),
+    *,
+    choices: tuple[str, ...] = (),
+    read_only: bool = False,
+) -> NodeParameter:
+    spec = ParameterSpec(description=description, unit=unit, low=low, high=high, choices=choices)
+    return NodeParameter(default, spec, read_only=read_only)
+
+
+SUPERVISOR_PARAMETERS: dict[str, NodeParameter] = {
+    "absolute_limit": _p(
+        _LIMITS.absolute_limit,
+        "measured force above which the belt is at risk (ERROR)",
+        "N",
+        0.0,
+        1.0e6,
+    ),
+    "prediction_tolerance": _p(
+        _LIMITS.prediction_tolerance,
+        "share by which measured may exceed predicted before a WARN; above the model's error",
+        "1",
+        0.0,
+        10.0,
+    ),
+    "debounce": _p(
+        _LIMITS.debounce,
+        "time measured must exceed the prediction before the WARN",
+        "s",
+        0.0,
+        600.0,
+    ),
+    "fill_ratio_limit": _p(
+        _LIMITS.fill_ratio_limit,
+        "fill ratio above which the feed is an overfeed (WARN)",
+        "1",
+        0.0,
+        5.0,
+    ),
+    "max_lump_size": _p(
+        _LIMITS.max_lump_size, "particle size above which lumps are oversize (WARN)", "m", 0.0, 1.0
+    ),
+    "stale_timeout": _p(
+        _LIMITS.stale_timeout,
+        "silence of measurement or prediction after which it is STALE",
+        "s",
+        0.01,
+        3600.0,
+    ),
+    "hysteresis": _p(
+        _LIMITS.hysteresis,
+        "share of a threshold the value must fall below it to clear",
+        "1",
+        0.0,
+        0.5,
+    ),
+    "conveyor_id": _p("pipe_conveyor", "hardware id of the diagnostics", read_only=True),
+    "diagnostic_period": _p(
+        1.0, "period of the /diagnostics report", "s", 0.01, 60.0, read_only=True
+    ),
+    "recording.enabled": _p(True, "record every topic to MCAP", read_only=True),
+    "recording.all_topics": _p(False, "also record every other topic in the graph", read_only=True),
+    "recording.directory": _p("recordings", "directory of the MCAP files", read_only=True),
+    "recording.prefix": _p("pipe_conveyor", "start of the MCAP file names", read_only=True),
+    "recording.split_size": _p(
+        512 * 1024 * 1024,
+        "file size after which a new file starts",
+        "byte",
+        1024,
+        2**40,
+        read_only=True,
+    ),
+    "recording.split_duration": _p(
+        3600.0, "duration after which a new file starts", "s", 1.0, 7 * 86400.0, read_only=True
+    ),
+    "recording.flush_period": _p(
+        0.5,
+        "period of writing buffered messages out (what a crash can lose)",
+        "s",
+        0.05,
+        1.0,
+        read_only=True,
+    ),
+    "rerun.mode": _p(
+        "none", "rerun sink", choices=tuple(m.value for m in SinkMode), read_only=True
+    ),
+    "rerun.url": _p(_RERUN.url, "viewer gRPC URL (mode connect)", read_only=True),
+    "rerun.path": _p(str(_RERUN.path), ".rrd file (mode save)", read_only=True),
+    "rerun.grpc_port": _p(
+        _RERUN.grpc_port, "gRPC port on 127.0.0.1 (mode serve)", "1", 1, 65535, read_only=True
+    ),
+    "rerun.web_port": _p(
+        _RERUN.web_port, "web viewer port on 127.0.0.1 (mode serve)", "1", 1, 65535, read_only=True
+    ),
+}
+
+
+def detection_limits_from(values: Mapping[str, Any]) -> DetectionLimits:
+    """The detector's thresholds."""
+    return DetectionLimits(
+        absolute_limit=float(values["absolute_limit"]),
+        prediction_tolerance=float(values["prediction_tolerance"]),
+        debounce=float(values["debounce"]),
+        fill_ratio_limit=float(values["fill_ratio_limit"]),
+        max_lump_size=float(values["max_lump_size"]),
+        stale_timeout=float(values["stale_timeout"]),
+        hysteresis=float(values["hysteresis"]),
+    )
+
+
+def recording_settings_from(values: Mapping[str, Any]) -> RecordingSettings:
+    """The recorder's settings."""
+    return RecordingSettings(
+        directory=Path(str(values["recording.directory"])),
+        prefix=str(values["recording.prefix"]),
+        split_bytes=int(values["recording.split_size"]),
+        split_seconds=float(values["recording.split_duration"]),
+        flush_period_s=float(values["recording.flush_period"]),
+    )
+
+
+def rerun_settings_from(values: Mapping[str, Any]) -> RerunSettings:
+    """The rerun sink's settings."""
+    return RerunSettings(
+        mode=SinkMode(values["rerun.mode"]),
+        url=str(values["rerun.url"]),
+        path=Path(str(values["rerun.path"])),
+        grpc_port=int(values["rerun.grpc_port"]),
+        web_port=int(values["rerun.web_port"]),
+    )

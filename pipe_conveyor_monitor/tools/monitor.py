@@ -1,0 +1,156 @@
+"""monitor: the whole suite in one process, on a scenario (the demo) or on real inputs.
+
+    monitor [--scenario FILE] [--output DIR] [--until-interrupted] [--params-file FILE]
+
+On a scenario (default: config/scenarios/oversize_lumps.yaml) it runs strain_sensor on the
+simulated rig, lateral_force_model, the scenario's feed and supervisor on one multi-threaded
+executor, records to DIR (default recordings/: MCAP files and monitor.rrd), stops when the
+scenario ends (or at Ctrl-C with --until-interrupted) and prints the incidents detected.
+With --params-file and no --scenario it starts the suite on the plant's inputs (the file
+selects e.g. the Modbus source and the calibration; feed/* come from the plant) and runs
+until Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from pipe_conveyor_monitor.acquisition.sources.scenario import (
+    Scenario,
+    ScenarioError,
+    load_scenario,
+)
+from pipe_conveyor_monitor.detection.overload import Incident
+from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
+from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
+from pipe_conveyor_monitor.nodes.scenario_feed import ScenarioFeedNode
+from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
+from pipe_conveyor_monitor.nodes.strain_sensor_parameters import STRAIN_SENSOR_PARAMETERS
+from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
+from pipe_conveyor_monitor.nodes.topic_contract import contract_path
+
+__all__ = ["main"]
+
+DEFAULT_SCENARIO = contract_path().parents[1] / "config" / "scenarios" / "oversize_lumps.yaml"
+WAIT_STEP_S = 0.1
+SIMULATED_ZERO_OFFSET = float(STRAIN_SENSOR_PARAMETERS["simulated.zero_offset"].default)  # type: ignore[arg-type]
+
+
+def spin(executor: MonitorExecutor) -> None:
+    """Spin until the executor is shut down or the context is (Ctrl-C, SIGTERM)."""
+    with contextlib.suppress(ExternalShutdownException):
+        executor.spin()
+
+
+def build_nodes(
+    context: Context, scenario: Scenario | None, scenario_path: Path | None, output: Path
+) -> tuple[SupervisorNode, list[Node]]:
+    """The suite's nodes in ``context``: supervisor first, then the others."""
+    supervisor = SupervisorNode(
+        context=context,
+        parameter_overrides=[
+            Parameter("recording.directory", value=str(output)),
+            Parameter("rerun.mode", value="save"),
+            Parameter("rerun.path", value=str(output / "monitor.rrd")),
+        ],
+    )
+    sensor_overrides = (
+        []
+        if scenario_path is None
+        else [
+            Parameter("simulated.scenario", value=str(scenario_path)),
+            # as if tared at commissioning: the simulated gauges' true zero
+            Parameter("strain_offsets", value=[SIMULATED_ZERO_OFFSET]),
+        ]
+    )
+    nodes: list[Node] = [
+        StrainSensorNode(context=context, parameter_overrides=sensor_overrides),
+        LateralForceModelNode(context=context),
+    ]
+    if scenario is not None:
+        nodes.append(ScenarioFeedNode(scenario, feed_period=0.1, context=context))
+    return supervisor, nodes
+
+
+def describe(incident: Incident, origin: float) -> str:
+    """One line: when (s from the start), how long, and what."""
+    end = "open" if incident.end is None else f"{incident.end - origin:6.2f} s"
+    start = f"{incident.start - origin:6.2f} s"
+    return f"  {start} .. {end}  {incident.level.name:5}  {incident.describe()}"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="monitor", description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "--scenario", type=Path, help=f"scenario file (default {DEFAULT_SCENARIO.name})"
+    )
+    parser.add_argument(
+        "--output", type=Path, default=Path("recordings"), help="recordings directory"
+    )
+    parser.add_argument("--until-interrupted", action="store_true", help="run until Ctrl-C")
+    parser.add_argument("--params-file", type=Path, help="ROS parameters file for every node")
+    arguments = parser.parse_args(argv)
+
+    real_inputs = arguments.params_file is not None and arguments.scenario is None
+    scenario_path = None if real_inputs else (arguments.scenario or DEFAULT_SCENARIO)
+    try:
+        scenario = None if scenario_path is None else load_scenario(scenario_path)
+    except ScenarioError as error:
+        parser.exit(1, f"monitor: error: {error}\n")
+    ros_args = (
+        []
+        if arguments.params_file is None
+        else ["--ros-args", "--params-file", str(arguments.params_file)]
+    )
+
+    context = Context()
+    rclpy.init(args=ros_args, context=context)
+    executor = MonitorExecutor(context=context)
+    supervisor, others = build_nodes(context, scenario, scenario_path, arguments.output)
+    for node in (supervisor, *others):
+        executor.add_node(node)
+    origin = supervisor.get_clock().now().nanoseconds / 1e9
+    inputs = "the plant's inputs" if real_inputs else scenario_path
+    print(f"monitor: {inputs}, recording to {arguments.output}/")
+    spinning = threading.Thread(target=spin, args=(executor,), daemon=True)
+    spinning.start()
+    deadline = (
+        None
+        if scenario is None or arguments.until_interrupted
+        else time.monotonic() + scenario.duration
+    )
+    try:
+        while context.ok() and (deadline is None or time.monotonic() < deadline):
+            time.sleep(WAIT_STEP_S)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        executor.shutdown(timeout_sec=10.0)
+        spinning.join(timeout=10.0)
+        for node in others:
+            node.destroy_node()
+        incidents = supervisor.incidents
+        files = supervisor.recorded_files
+        supervisor.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+    print(f"incidents ({len(incidents)}), times from the start:")
+    for incident in incidents:
+        print(describe(incident, origin))
+    print("recorded: " + ", ".join(str(f) for f in (*files, arguments.output / "monitor.rrd")))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
