@@ -1,6 +1,7 @@
 # Set-up is part of both targets: the first `make run` or `make test` creates .venv and
 # installs the pinned requirements into it.
-#   make run    the lateral_force_model node on the study rig's feed, printing predictions
+#   make run    the monitor demo: the whole suite on the default scenario (about 40 s),
+#               printing the incidents; MCAP files and monitor.rrd in recordings/
 #   make test   ruff, mypy (strict) and pytest; what CI runs (.ci/run)
 
 SHELL := /bin/bash
@@ -17,7 +18,7 @@ export AMENT_PREFIX_PATH := $(CURDIR)/$(VENV)$(if $(AMENT_PREFIX_PATH),:$(AMENT_
 .PHONY: run test
 
 run: $(READY)
-	$(PYTHON) -m pipe_conveyor_monitor.tools.model_demo
+	$(PYTHON) -m pipe_conveyor_monitor.tools.monitor
 
 test: $(READY)
 	$(VENV)/bin/ruff check .
@@ -38,4 +39,5 @@ $(READY): requirements.txt
 		cp requirements.txt $(VENV)/requirements.txt; \
 	fi
 	$(PYTHON) -m pip install --quiet --disable-pip-version-check -r $(VENV)/requirements.txt
+	CI=1 $(VENV)/bin/rerun analytics disable > /dev/null  # the viewer would phone home later
 	touch $@

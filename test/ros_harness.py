@@ -10,7 +10,7 @@ from typing import Any, TypeVar
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
 
 from pipe_conveyor_monitor.nodes.spinning import spin_until
@@ -23,10 +23,10 @@ DEFAULT_TIMEOUT_S = 10.0
 class RosHarness:
     """Context manager owning an rclpy context, its executor and the nodes added to it."""
 
-    def __init__(self) -> None:
+    def __init__(self, executor: type[Executor] = SingleThreadedExecutor) -> None:
         self.context = Context()
         rclpy.init(context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = executor(context=self.context)
         self._nodes: list[Node] = []
 
     def __enter__(self) -> RosHarness:

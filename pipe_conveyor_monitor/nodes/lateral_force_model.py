@@ -255,3 +255,7 @@ class LateralForceModelNode(Node):
 def main(args: list[str] | None = None) -> None:
     """Console script: run the node until Ctrl-C."""
     run_node(LateralForceModelNode, args)
+
+
+if __name__ == "__main__":
+    main()

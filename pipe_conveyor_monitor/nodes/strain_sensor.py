@@ -277,3 +277,7 @@ class StrainSensorNode(Node):
 def main(args: list[str] | None = None) -> None:
     """Console script: run the node until Ctrl-C."""
     run_node(StrainSensorNode, args)
+
+
+if __name__ == "__main__":
+    main()

@@ -16,7 +16,6 @@ import importlib
 import threading
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -44,7 +43,11 @@ from pipe_conveyor_monitor.nodes.supervisor_parameters import (
     rerun_settings_from,
 )
 from pipe_conveyor_monitor.nodes.topic_contract import contract_topics
-from pipe_conveyor_monitor.recording.mcap_recorder import ChannelSpec, McapRecorder
+from pipe_conveyor_monitor.recording.mcap_recorder import (
+    ChannelSpec,
+    McapRecorder,
+    RecorderStatus,
+)
 from pipe_conveyor_monitor.recording.message_definitions import (
     MessageDefinitionError,
     ros2msg_definition,
@@ -56,6 +59,9 @@ __all__ = ["SupervisorNode", "main"]
 
 NS_PER_S = 1_000_000_000
 INFINITE_NS = 2147483647 * NS_PER_S  # rmw's infinite duration, and beyond
+RECORDING_DEPTH = 1000
+"""History of the recording subscriptions: room for a burst while a callback is slow (a
+reliable reader with a full history drops the oldest messages)."""
 RERUN_LEVELS = {Level.OK: "INFO", Level.WARN: "WARN", Level.ERROR: "ERROR", Level.STALE: "WARN"}
 
 
@@ -97,6 +103,7 @@ class SupervisorNode(Node):
         self._measured: dict[str, float] = {}
         self._predicted: float | None = None
         self._types: dict[str, str] = {}
+        self._definitions: dict[str, str] = {}
         self._registered: set[str] = set()
         self._decoders: dict[str, Callable[[Any, int], None]] = {
             self._resolve("belt/lateral_force"): self._on_measured,
@@ -119,7 +126,16 @@ class SupervisorNode(Node):
         )
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", STREAM_QOS)
         for topic in contract_topics():
-            self._subscribe(self._resolve(topic.name), topic.type_name, CONTRACT_QOS[topic.qos])
+            profile = CONTRACT_QOS[topic.qos]
+            self._subscribe(
+                self._resolve(topic.name),
+                topic.type_name,
+                QoSProfile(
+                    depth=RECORDING_DEPTH,
+                    reliability=profile.reliability,
+                    durability=profile.durability,
+                ),
+            )
         if values["recording.all_topics"]:
             self.create_timer(1.0, self._discover_topics)
         if self._recorder is not None:
@@ -131,10 +147,13 @@ class SupervisorNode(Node):
         """Every incident so far, in opening order."""
         return list(self._detector.incidents)
 
-    @property
-    def recorded_files(self) -> list[Path]:
-        """The MCAP files written so far."""
-        return [] if self._recorder is None else list(self._recorder.status.files)
+    def recorder_status(self) -> RecorderStatus:
+        """The recorder's state (files, counts, failure)."""
+        if self._recorder is None:
+            return RecorderStatus(
+                ok=True, message="recording disabled", path=None, files=(), written=0, not_written=0
+            )
+        return self._recorder.status
 
     # --- parameters ---------------------------------------------------------------------
 
@@ -162,6 +181,11 @@ class SupervisorNode(Node):
 
     def _subscribe(self, topic: str, type_name: str, qos: QoSProfile) -> None:
         self._types[topic] = type_name
+        try:
+            self._definitions[topic] = ros2msg_definition(type_name)
+        except MessageDefinitionError as error:
+            self.get_logger().warning(f"recording {topic} without its definition: {error}")
+            self._definitions[topic] = ""
 
         def callback(data: bytes, info: MessageInfo) -> None:
             self._on_message(topic, data, info)
@@ -191,7 +215,7 @@ class SupervisorNode(Node):
             q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered
         )
         return QoSProfile(
-            depth=1000,
+            depth=RECORDING_DEPTH,
             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
         )
@@ -227,16 +251,11 @@ class SupervisorNode(Node):
             )
             for q in (info.qos_profile for info in self.get_publishers_info_by_topic(topic))
         ]
-        try:
-            definition = ros2msg_definition(type_name)
-        except MessageDefinitionError as error:
-            self.get_logger().warning(f"recording {topic} without its definition: {error}")
-            definition = ""
         self._recorder.add_channel(
             ChannelSpec(
                 topic=topic,
                 type_name=type_name,
-                definition=definition,
+                definition=self._definitions[topic],
                 offered_qos=offered_qos_profiles(offered),
             )
         )
@@ -292,11 +311,16 @@ class SupervisorNode(Node):
         incident = transition.incident
         level = incident.level if transition.opened else Level.OK
         state = "opened" if transition.opened else "cleared"
-        text = f"{state}: {incident.describe()}"
+        if transition.opened:
+            text = f"opened: {incident.describe()}"
+        else:
+            lasted = (incident.end or transition.time) - incident.start
+            text = f"cleared after {lasted:.2f} s (peak: {incident.describe()})"
         values = {
             "rule": incident.rule.value,
             "subject": incident.subject,
             "state": state,
+            "time_s": f"{transition.time:.3f}",
             "start_s": f"{incident.start:.3f}",
             "end_s": "" if incident.end is None else f"{incident.end:.3f}",
             "peak": f"{incident.peak:.6g}",
@@ -348,9 +372,7 @@ class SupervisorNode(Node):
         return self._status("overload", self._detector.level(), message, values)
 
     def _recording_status(self) -> DiagnosticStatus:
-        if self._recorder is None:
-            return self._status("recording", Level.OK, "recording disabled", {})
-        status = self._recorder.status
+        status = self.recorder_status()
         values = {
             "file": "" if status.path is None else str(status.path),
             "files": str(len(status.files)),
@@ -379,3 +401,7 @@ class SupervisorNode(Node):
 def main(args: list[str] | None = None) -> None:
     """Console script: run the node until Ctrl-C or SIGTERM."""
     run_node(SupervisorNode, args)
+
+
+if __name__ == "__main__":
+    main()

@@ -19,12 +19,14 @@ import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.task import Future
 
 from pipe_conveyor_monitor.acquisition.sources.scenario import (
     Scenario,
@@ -47,14 +49,18 @@ WAIT_STEP_S = 0.1
 SIMULATED_ZERO_OFFSET = float(STRAIN_SENSOR_PARAMETERS["simulated.zero_offset"].default)  # type: ignore[arg-type]
 
 
-def spin(executor: MonitorExecutor) -> None:
-    """Spin until the executor is shut down or the context is (Ctrl-C, SIGTERM)."""
+def spin(executor: MonitorExecutor, stop: Future[bool]) -> None:
+    """Spin until ``stop`` is done or the context shuts down (Ctrl-C, SIGTERM)."""
     with contextlib.suppress(ExternalShutdownException):
-        executor.spin()
+        executor.spin_until_future_complete(stop)
 
 
 def build_nodes(
-    context: Context, scenario: Scenario | None, scenario_path: Path | None, output: Path
+    context: Context,
+    scenario: Scenario | None,
+    scenario_path: Path | None,
+    output: Path,
+    supervisor_overrides: Sequence[Parameter[Any]] = (),
 ) -> tuple[SupervisorNode, list[Node]]:
     """The suite's nodes in ``context``: supervisor first, then the others."""
     supervisor = SupervisorNode(
@@ -63,6 +69,7 @@ def build_nodes(
             Parameter("recording.directory", value=str(output)),
             Parameter("rerun.mode", value="save"),
             Parameter("rerun.path", value=str(output / "monitor.rrd")),
+            *supervisor_overrides,
         ],
     )
     sensor_overrides = (
@@ -123,7 +130,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     origin = supervisor.get_clock().now().nanoseconds / 1e9
     inputs = "the plant's inputs" if real_inputs else scenario_path
     print(f"monitor: {inputs}, recording to {arguments.output}/")
-    spinning = threading.Thread(target=spin, args=(executor,), daemon=True)
+    stop: Future[bool] = Future(executor=executor)
+    spinning = threading.Thread(target=spin, args=(executor, stop), daemon=True)
     spinning.start()
     deadline = (
         None
@@ -136,12 +144,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         pass
     finally:
-        executor.shutdown(timeout_sec=10.0)
+        # the spinning thread leaves first: shutting the executor down under it would destroy
+        # the guard conditions its wait set is using
+        stop.set_result(True)
         spinning.join(timeout=10.0)
+        executor.shutdown(timeout_sec=10.0)
         for node in others:
             node.destroy_node()
         incidents = supervisor.incidents
-        files = supervisor.recorded_files
+        files = supervisor.recorder_status().files
         supervisor.destroy_node()
         rclpy.try_shutdown(context=context)
 

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import pyarrow as pa
-import rerun as rr
+from rrd_files import column_values, read_rrd
 
 from pipe_conveyor_monitor.visualisation.rerun_sink import (
     TIMELINE,
@@ -15,19 +14,6 @@ from pipe_conveyor_monitor.visualisation.rerun_sink import (
 )
 
 T0 = 1_765_000_000_000_000_000
-
-
-def read_rrd(path: Path) -> pa.Table:
-    """Every column of the recording, indexed by the stamp timeline (loopback server)."""
-    with rr.server.Server(host="127.0.0.1", datasets={"rec": [str(path)]}) as server:
-        client = server.client()  # client and dataset must outlive the query
-        dataset = client.get_dataset("rec")
-        return dataset.reader(index=TIMELINE).to_arrow_table()
-
-
-def column_values(table: pa.Table, entity: str) -> list[float]:
-    (name,) = [n for n in table.column_names if n.startswith(f"{entity}:Scalars")]
-    return [row[0] for row in table.column(name).to_pylist() if row is not None]
 
 
 def test_the_saved_recording_holds_the_force_series_as_logged(tmp_path: Path) -> None:
