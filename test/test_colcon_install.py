@@ -96,7 +96,9 @@ def test_share_holds_package_xml_config_and_the_topic_contract(package_prefix: P
     ).is_file()
 
 
-@pytest.mark.parametrize("name", ["lateral_force_model", "strain_sensor", "calibrate"])
+@pytest.mark.parametrize(
+    "name", ["lateral_force_model", "strain_sensor", "supervisor", "monitor", "calibrate"]
+)
 def test_every_console_script_is_where_ros2_run_looks(package_prefix: Path, name: str) -> None:
     assert os.access(executable(package_prefix, name), os.X_OK)
 

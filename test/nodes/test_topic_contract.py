@@ -9,12 +9,14 @@ import pytest
 import yaml
 from model_probe import ModelProbe, values
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSDurabilityPolicy, QoSReliabilityPolicy
 from ros_harness import RosHarness
 
 from pipe_conveyor_monitor.detection.levels import Level
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
 from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
+from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 
 CONTRACT = yaml.safe_load(
     (Path(__file__).parents[2] / "msg_schemas" / "topics.yaml").read_text(encoding="utf-8")
@@ -55,6 +57,7 @@ def test_every_contract_entry_is_complete() -> None:
 NODES: dict[str, Callable[..., Node]] = {
     "lateral_force_model": LateralForceModelNode,
     "strain_sensor": StrainSensorNode,
+    "supervisor": SupervisorNode,
 }
 PARAMETER_SERVICES = {
     "describe_parameters",
@@ -76,9 +79,15 @@ RELIABILITY = {
 
 
 @pytest.mark.parametrize("node_name", sorted(NODES))
-def test_each_node_offers_exactly_what_the_contract_says(ros: RosHarness, node_name: str) -> None:
+def test_each_node_offers_exactly_what_the_contract_says(
+    ros: RosHarness, node_name: str, tmp_path: Path
+) -> None:
     namespace = "/conveyor_7"
-    ros.add(NODES[node_name](context=ros.context, namespace=namespace))
+    recordings = Parameter("recording.directory", value=str(tmp_path))
+    overrides = [recordings] if node_name == "supervisor" else []
+    ros.add(
+        NODES[node_name](context=ros.context, namespace=namespace, parameter_overrides=overrides)
+    )
     observer = ros.node("contract_observer")
     expected_publications = contract_topics(node_name, "publishers", namespace)
     expected_subscriptions = contract_topics(node_name, "subscribers", namespace)

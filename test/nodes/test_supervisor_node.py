@@ -1,0 +1,106 @@
+"""The supervisor node on its own: recording other topics, and monitoring on when recording
+and the viewer fail.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import WrenchStamped
+from mcap_files import read_with_rosbags
+from model_probe import values
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from ros_harness import RosHarness
+from std_msgs.msg import String
+
+from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, SENSOR_QOS, STREAM_QOS
+from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
+
+
+def start(ros: RosHarness, *overrides: Parameter[Any]) -> SupervisorNode:
+    return ros.add(SupervisorNode(context=ros.context, parameter_overrides=list(overrides)))
+
+
+def test_with_all_topics_it_records_a_topic_outside_the_contract(
+    ros: RosHarness, tmp_path: Path
+) -> None:
+    latched = QoSProfile(
+        depth=50,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
+    publisher = ros.node("operator_notes").create_publisher(String, "/operator/notes", latched)
+    for k in range(20):
+        publisher.publish(String(data=f"note {k}"))
+    supervisor = start(
+        ros,
+        Parameter("recording.directory", value=str(tmp_path)),
+        Parameter("recording.all_topics", value=True),
+        Parameter("diagnostic_period", value=60.0),  # nothing of its own to record meanwhile
+    )
+    ros.spin_until(
+        lambda: supervisor.recorder_status().written >= 20, awaiting="the notes recorded"
+    )
+    ros.executor.remove_node(supervisor)
+    supervisor.destroy_node()
+    recorded = read_with_rosbags(list(supervisor.recorder_status().files))
+    notes = [r.message.data for r in recorded if r.topic == "/operator/notes"]
+    assert notes == [f"note {k}" for k in range(20)]  # the latched history, through matched QoS
+
+
+def test_monitoring_goes_on_when_recording_and_the_viewer_fail(
+    ros: RosHarness, tmp_path: Path
+) -> None:
+    blocker = tmp_path / "not_a_directory"
+    blocker.write_text("a file where the recordings should go", encoding="utf-8")
+    probe = ros.node("probe")
+    statuses: list[DiagnosticStatus] = []
+    events: list[DiagnosticStatus] = []
+    probe.create_subscription(
+        DiagnosticArray, "/diagnostics", lambda m: statuses.extend(m.status), STREAM_QOS
+    )
+    probe.create_subscription(DiagnosticStatus, "supervisor/overload", events.append, EVENT_QOS)
+    measured = probe.create_publisher(WrenchStamped, "belt/lateral_force", SENSOR_QOS)
+    predicted = probe.create_publisher(WrenchStamped, "model/lateral_force", STREAM_QOS)
+    start(
+        ros,
+        Parameter("recording.directory", value=str(blocker / "recordings")),
+        Parameter("rerun.mode", value="save"),
+        Parameter("rerun.path", value=str(blocker / "monitor.rrd")),
+        Parameter("diagnostic_period", value=0.1),
+        Parameter("debounce", value=0.0),
+    )
+    ros.spin_until(
+        lambda: measured.get_subscription_count() > 0 and predicted.get_subscription_count() > 0,
+        awaiting="the supervisor subscribed",
+    )
+    prediction = WrenchStamped()
+    prediction.wrench.force.x = 30.0
+    predicted.publish(prediction)
+    ros.spin_until(
+        lambda: any(
+            s.name == "/supervisor: overload" and "30" in values(s)["predicted_force_n"]
+            for s in statuses
+        ),
+        awaiting="the prediction taken",
+    )
+    force = WrenchStamped()
+    force.header.frame_id = "gauge_0"
+    force.wrench.force.x = 60.0
+    measured.publish(force)
+    ros.spin_until(lambda: bool(events), awaiting="the overload event")
+    assert values(events[0])["rule"] == "exceeds_prediction"
+
+    def latest(part: str) -> DiagnosticStatus:
+        return [s for s in statuses if s.name == f"/supervisor: {part}"][-1]
+
+    recording = latest("recording")
+    assert recording.level == b"\x02"
+    assert recording.message.startswith("cannot open")
+    assert int(values(recording)["not_written"]) > 0
+    viewer = latest("rerun")
+    assert viewer.level == b"\x01"
+    assert viewer.message.startswith("rerun save:")
