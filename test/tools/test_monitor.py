@@ -2,10 +2,18 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
+from mcap_files import read_with_rosbags
+from tdms_files import write_recording
+from waiting import wait_until
 
 from pipe_conveyor_monitor.tools.monitor import DEFAULT_SCENARIO, main
 
@@ -45,3 +53,59 @@ def test_a_bad_scenario_is_one_error_line(
         main(["--scenario", str(tmp_path / "missing.yaml")])
     assert exit_info.value.code == 1
     assert capsys.readouterr().err.startswith("monitor: error: ")
+
+
+def test_with_a_parameters_file_it_runs_the_suite_on_real_inputs_until_ctrl_c(
+    tmp_path: Path,
+) -> None:
+    recording = write_recording(
+        tmp_path / "plant.tdms", {"g0": np.full(60_000, -0.3)}, increment_s=0.001
+    )
+    params = tmp_path / "plant.yaml"
+    params.write_text(
+        yaml.safe_dump(
+            {
+                "/**/strain_sensor": {
+                    "ros__parameters": {"source": "tdms", "tdms": {"path": str(recording)}}
+                },
+                "/**/supervisor": {"ros__parameters": {"conveyor_id": "conveyor_9"}},
+            }
+        ),
+        encoding="utf-8",
+    )
+    output = tmp_path / "out"
+    process = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "pipe_conveyor_monitor.tools.monitor",
+            "--params-file",
+            str(params),
+            "--output",
+            str(output),
+        ],
+        env=os.environ | {"PYTHONPATH": str(Path(__file__).parents[2])},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        wait_until(lambda: any(output.glob("*.mcap")), awaiting="the recording", timeout_s=30.0)
+        (mcap,) = output.glob("*.mcap")
+        wait_until(lambda: mcap.stat().st_size > 20_000, awaiting="measurements recorded")
+        process.send_signal(signal.SIGINT)
+        printed, _ = process.communicate(timeout=20)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate(timeout=10)
+    assert process.returncode == 0, printed
+    assert "monitor: the plant's inputs" in printed
+    assert "Traceback" not in printed
+    forces = [
+        r.message.wrench.force.x
+        for r in read_with_rosbags([mcap])
+        if r.topic == "/belt/lateral_force"
+    ]
+    assert forces
+    assert forces[-1] == pytest.approx(1.0e5 * 4 * 0.3e-3 / (2.0 * (1 - 0.6e-3)), rel=1e-6)
