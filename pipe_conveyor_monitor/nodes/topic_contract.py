@@ -30,7 +30,7 @@ def contract_path() -> Path:
     """msg_schemas/topics.yaml of the installed package, else of this checkout."""
     try:
         share = Path(get_package_share_directory(PACKAGE))
-    except PackageNotFoundError:
+    except (PackageNotFoundError, OSError):  # OSError: no AMENT_PREFIX_PATH at all
         share = Path(__file__).resolve().parents[2]
     return share / "msg_schemas" / "topics.yaml"
 

@@ -63,8 +63,8 @@ def _msg_text(type_name: str) -> str:
     package, _, name = type_name.split("/")
     try:
         share = Path(get_package_share_directory(package))
-    except PackageNotFoundError as error:
-        raise MessageDefinitionError(f"no package {package!r} for {type_name}") from error
+    except (PackageNotFoundError, OSError) as error:  # OSError: no AMENT_PREFIX_PATH at all
+        raise MessageDefinitionError(f"no package {package!r} for {type_name}: {error}") from error
     path = share / "msg" / f"{name}.msg"
     try:
         return path.read_text(encoding="utf-8")

@@ -11,17 +11,19 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import tempfile
 from pathlib import Path
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
+os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)  # the venv holds the ROS packages
 
-import yaml
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from model_probe import values
 from ros_harness import RosHarness
+from scenario_files import lump_scenario
 from sensor_probe import NS_PER_S, stamp_ns
 
 from pipe_conveyor_monitor.acquisition.sources.scenario import load_scenario
@@ -33,16 +35,8 @@ LUMP_START_S = 2.5
 
 
 def one_run(directory: Path) -> float:
-    scenario_path = directory / "lump.yaml"
-    scenario_path.write_text(
-        yaml.safe_dump(
-            {
-                "duration": 4.0,
-                "feed": [{"time": 0.0, "particle_size": 0.03, "mass_flow": 83.3}],
-                "events": [{"kind": "lump", "start": LUMP_START_S, "duration": 1.0, "force": 40.0}],
-            }
-        ),
-        encoding="utf-8",
+    scenario_path = lump_scenario(
+        directory / "lump.yaml", duration=4.0, lump_start=LUMP_START_S, lump_duration=1.0
     )
     with RosHarness(executor=MonitorExecutor) as ros:
         forces: list[WrenchStamped] = []

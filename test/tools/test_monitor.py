@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import yaml
 from mcap_files import read_with_rosbags
+from scenario_files import lump_scenario
 from tdms_files import write_recording
 from waiting import wait_until
 
@@ -21,16 +22,8 @@ from pipe_conveyor_monitor.tools.monitor import DEFAULT_SCENARIO, main
 def test_it_runs_the_scenario_and_prints_the_incident_with_its_recordings(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    scenario = tmp_path / "short.yaml"
-    scenario.write_text(
-        yaml.safe_dump(
-            {
-                "duration": 4.0,
-                "feed": [{"time": 0.0, "particle_size": 0.03, "mass_flow": 83.3}],
-                "events": [{"kind": "lump", "start": 1.5, "duration": 1.5, "force": 40.0}],
-            }
-        ),
-        encoding="utf-8",
+    scenario = lump_scenario(
+        tmp_path / "short.yaml", duration=4.0, lump_start=1.5, lump_duration=1.5
     )
     output = tmp_path / "out"
     assert main(["--scenario", str(scenario), "--output", str(output)]) == 0

@@ -8,7 +8,6 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from mcap_files import counts, read_with_rosbags
@@ -17,6 +16,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from ros_harness import RosHarness
 from rrd_files import column_values, read_rrd
+from scenario_files import lump_scenario
 from sensor_probe import NS_PER_S, stamp_ns
 from std_msgs.msg import Float64
 
@@ -66,16 +66,8 @@ def ros() -> Any:
 def test_the_injected_overload_is_warned_within_debounce_and_every_message_is_recorded(
     ros: RosHarness, tmp_path: Path
 ) -> None:
-    scenario_path = tmp_path / "lump.yaml"
-    scenario_path.write_text(
-        yaml.safe_dump(
-            {
-                "duration": 5.0,
-                "feed": [{"time": 0.0, "particle_size": 0.03, "mass_flow": 83.3}],
-                "events": [{"kind": "lump", "start": LUMP_START_S, "duration": 2.0, "force": 40.0}],
-            }
-        ),
-        encoding="utf-8",
+    scenario_path = lump_scenario(
+        tmp_path / "lump.yaml", duration=5.0, lump_start=LUMP_START_S, lump_duration=2.0
     )
     scenario = load_scenario(scenario_path)
     output = tmp_path / "recordings"
