@@ -105,6 +105,7 @@ class SupervisorNode(Node):
         self._types: dict[str, str] = {}
         self._definitions: dict[str, str] = {}
         self._registered: set[str] = set()
+        self._reported_health: tuple[str | None, str | None] = (None, None)
         self._decoders: dict[str, Callable[[Any, int], None]] = {
             self._resolve("belt/lateral_force"): self._on_measured,
             self._resolve("model/lateral_force"): self._on_predicted,
@@ -138,8 +139,7 @@ class SupervisorNode(Node):
             )
         if values["recording.all_topics"]:
             self.create_timer(1.0, self._discover_topics)
-        if self._recorder is not None:
-            self.create_timer(float(values["recording.flush_period"]), self._recorder.flush)
+        self.create_timer(float(values["recording.flush_period"]), self._housekeeping)
         self.create_timer(float(values["diagnostic_period"]), self._tick)
 
     @property
@@ -295,6 +295,28 @@ class SupervisorNode(Node):
         self._rerun.scalar(f"/conveyor/strain/{gauge}", stamp_ns(message), message.vector.x)
 
     # --- transitions and diagnostics ----------------------------------------------------
+
+    def _housekeeping(self) -> None:
+        """Write out the recorder's chunk; log and report a change of its health or the
+        viewer's.
+        """
+        if self._recorder is not None:
+            self._recorder.flush()
+        recording = self.recorder_status()
+        health = (None if recording.ok else recording.message, self._rerun.failure)
+        if health == self._reported_health:
+            return
+        (recording_was, viewer_was), self._reported_health = self._reported_health, health
+        log = self.get_logger()
+        if health[0] != recording_was:
+            if health[0] is None:
+                log.info(f"recording again: {recording.message}")
+            else:
+                log.error(f"recording failed, monitoring goes on: {health[0]}")
+        if health[1] is not None and health[1] != viewer_was:
+            log.warning(f"viewer stopped, monitoring goes on: {health[1]}")
+        with self._lock:
+            self._publish_diagnostics()
 
     def _tick(self) -> None:
         with self._lock:

@@ -11,8 +11,9 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from mcap_files import read_with_rosbags
 from model_probe import values
+from rcl_interfaces.msg import Log
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_rosout_default
 from ros_harness import RosHarness
 from std_msgs.msg import String
 
@@ -63,6 +64,10 @@ def test_monitoring_goes_on_when_recording_and_the_viewer_fail(
         DiagnosticArray, "/diagnostics", lambda m: statuses.extend(m.status), STREAM_QOS
     )
     probe.create_subscription(DiagnosticStatus, "supervisor/overload", events.append, EVENT_QOS)
+    logged: list[str] = []
+    probe.create_subscription(
+        Log, "/rosout", lambda m: logged.append(m.msg), qos_profile_rosout_default
+    )
     measured = probe.create_publisher(WrenchStamped, "belt/lateral_force", SENSOR_QOS)
     predicted = probe.create_publisher(WrenchStamped, "model/lateral_force", STREAM_QOS)
     start(
@@ -104,3 +109,10 @@ def test_monitoring_goes_on_when_recording_and_the_viewer_fail(
     viewer = latest("rerun")
     assert viewer.level == b"\x01"
     assert viewer.message.startswith("rerun save:")
+    ros.spin_until(
+        lambda: (
+            any("recording failed, monitoring goes on: cannot open" in m for m in logged)
+            and any("viewer stopped, monitoring goes on: rerun save:" in m for m in logged)
+        ),
+        awaiting="the failures in the log",
+    )
