@@ -7,23 +7,15 @@ code of every request it receives, so a test can check that the client only read
 from __future__ import annotations
 
 import asyncio
-import socket
 import threading
 from types import TracebackType
 
+from loopback import HOST
 from pymodbus.pdu import ModbusPDU
 from pymodbus.server import ModbusTcpServer
 from pymodbus.simulator import DataType, SimData, SimDevice
 
-HOST = "127.0.0.1"
 WRITE_REGISTERS = 16
-
-
-def free_port() -> int:
-    """A TCP port on loopback that nothing listens on now."""
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
-        probe.bind((HOST, 0))
-        return int(probe.getsockname()[1])
 
 
 class LoopbackModbusServer:

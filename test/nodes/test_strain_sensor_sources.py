@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from modbus_server import HOST, LoopbackModbusServer, free_port
+from loopback import HOST, free_port
+from modbus_server import LoopbackModbusServer
 from model_probe import values
 from rclpy.parameter import Parameter
 from ros_harness import RosHarness

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from loopback import free_port
 from rrd_files import column_values, read_rrd
+from waiting import wait_until
 
 from pipe_conveyor_monitor.visualisation.rerun_sink import (
     TIMELINE,
@@ -50,3 +52,32 @@ def test_no_sink_is_inactive_and_silent() -> None:
     sink.measured_force("gauge_0", T0, 1.0)
     sink.close()
     assert sink.failure is None
+
+
+def listening_addresses(port: int) -> set[str]:
+    """Local addresses (hex, as the kernel lists them) listening on TCP ``port``."""
+    found = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text(encoding="ascii").splitlines()[1:]:
+            fields = line.split()
+            address, hex_port = fields[1].rsplit(":", 1)
+            if fields[3] == "0A" and int(hex_port, 16) == port:  # 0A: LISTEN
+                found.add(address)
+    return found
+
+
+def test_serve_binds_the_viewer_to_loopback_only() -> None:
+    grpc_port, web_port = free_port(), free_port()
+    sink = RerunSink(RerunSettings(mode=SinkMode.SERVE, grpc_port=grpc_port, web_port=web_port))
+    try:
+        wait_until(
+            lambda: bool(listening_addresses(grpc_port) and listening_addresses(web_port)),
+            awaiting="the viewer listening",
+        )
+        sink.measured_force("gauge_0", T0, 1.0)
+        loopback = "0100007F"  # 127.0.0.1
+        assert listening_addresses(grpc_port) == {loopback}
+        assert listening_addresses(web_port) == {loopback}
+        assert sink.failure is None
+    finally:
+        sink.close()

@@ -7,7 +7,8 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from modbus_server import HOST, LoopbackModbusServer, free_port
+from loopback import HOST, free_port
+from modbus_server import LoopbackModbusServer
 from pymodbus.client import ModbusTcpClient
 from waiting import wait_until
 
