@@ -33,13 +33,13 @@ from pipe_conveyor_monitor.nodes.ros_parameters import (
     NodeParameter,
     declare_model_parameters,
     declare_node_parameters,
+    node_parameter,
 )
 from pipe_conveyor_monitor.nodes.spinning import run_node
 from pipe_conveyor_monitor.physics.errors import ModelDomainError
 from pipe_conveyor_monitor.physics.fill import fill_ratio
 from pipe_conveyor_monitor.physics.parameters import (
     ModelParameters,
-    ParameterSpec,
     model_parameters_from,
 )
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
@@ -47,53 +47,25 @@ from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 __all__ = ["LateralForceModelNode", "main"]
 
 NODE_PARAMETERS: dict[str, NodeParameter] = {
-    "belt_speed": NodeParameter(
-        2.0,
-        ParameterSpec(
-            description="belt speed used until belt/speed arrives", unit="m/s", low=0.01, high=20.0
-        ),
+    "belt_speed": node_parameter(
+        2.0, "belt speed used until belt/speed arrives", "m/s", 0.01, 20.0
     ),
-    "fill_ratio_limit": NodeParameter(
-        0.75,
-        ParameterSpec(
-            description="fill ratio above which the feed is an overfeed (WARN)",
-            unit="1",
-            low=0.0,
-            high=5.0,
-        ),
+    "fill_ratio_limit": node_parameter(
+        0.75, "fill ratio above which the feed is an overfeed (WARN)", "1", 0.0, 5.0
     ),
-    "max_lump_size": NodeParameter(
-        0.05,
-        ParameterSpec(
-            description="largest acceptable particle size (WARN above)", unit="m", low=0.0, high=1.0
-        ),
+    "max_lump_size": node_parameter(
+        0.05, "largest acceptable particle size (WARN above)", "m", 0.0, 1.0
     ),
-    "feed_timeout": NodeParameter(
-        5.0,
-        ParameterSpec(
-            description="feed silence after which the model is STALE",
-            unit="s",
-            low=0.01,
-            high=3600.0,
-        ),
+    "feed_timeout": node_parameter(
+        5.0, "feed silence after which the model is STALE", "s", 0.01, 3600.0
     ),
-    "diagnostic_period": NodeParameter(
-        1.0,
-        ParameterSpec(
-            description="period of the /diagnostics report", unit="s", low=0.01, high=60.0
-        ),
-        read_only=True,
+    "diagnostic_period": node_parameter(
+        1.0, "period of the /diagnostics report", "s", 0.01, 60.0, read_only=True
     ),
-    "hardware_id": NodeParameter(
-        "pipe_conveyor",
-        ParameterSpec(description="hardware id of the diagnostics (the conveyor)", unit=""),
-        True,
+    "hardware_id": node_parameter(
+        "pipe_conveyor", "hardware id of the diagnostics (the conveyor)", read_only=True
     ),
-    "frame_id": NodeParameter(
-        "gauge_0",
-        ParameterSpec(description="frame of the gauge the prediction is for", unit=""),
-        False,
-    ),
+    "frame_id": node_parameter("gauge_0", "frame of the gauge the prediction is for"),
 }
 MODEL_FIELDS = tuple(f.name for f in dataclasses.fields(ModelParameters))
 

@@ -24,6 +24,7 @@ __all__ = [
     "declare_node_parameters",
     "declare_spec",
     "descriptor",
+    "node_parameter",
 ]
 
 ParameterValue = float | int | str | bool | enum.Enum | list[float] | list[int] | list[str]
@@ -85,3 +86,18 @@ def declare_node_parameters(node: Node, parameters: dict[str, NodeParameter]) ->
     """Declare each of ``parameters`` on ``node``."""
     for name, parameter in parameters.items():
         declare_spec(node, name, parameter.default, parameter.spec, read_only=parameter.read_only)
+
+
+def node_parameter(
+    default: ParameterValue,
+    description: str,
+    unit: str = "",
+    low: float = -math.inf,
+    high: float = math.inf,
+    *,
+    choices: tuple[str, ...] = (),
+    read_only: bool = False,
+) -> NodeParameter:
+    """A :class:`NodeParameter` from its default, meaning, unit and closed range [low, high]."""
+    spec = ParameterSpec(description=description, unit=unit, low=low, high=high, choices=choices)
+    return NodeParameter(default, spec, read_only=read_only)

@@ -23,8 +23,7 @@ from pipe_conveyor_monitor.acquisition.sources.modbus_tcp import (
 )
 from pipe_conveyor_monitor.acquisition.sources.tdms_replay import TdmsReplaySettings
 from pipe_conveyor_monitor.detection.gauge_health import GaugeLimits
-from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter
-from pipe_conveyor_monitor.physics.parameters import ParameterSpec
+from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter, node_parameter
 
 __all__ = [
     "SOURCES",
@@ -40,164 +39,134 @@ SOURCES = ("simulated", "modbus", "tdms")
 UNITS = tuple(unit.value for unit in ReadingUnit)
 
 
-def _spec(
-    description: str,
-    unit: str,
-    low: float | None = None,
-    high: float | None = None,
-    choices: tuple[str, ...] = (),
-) -> ParameterSpec:
-    return ParameterSpec(
-        description=description,
-        unit=unit,
-        low=float("-inf") if low is None else low,
-        high=float("inf") if high is None else high,
-        choices=choices,
-    )
-
-
 STRAIN_SENSOR_PARAMETERS: dict[str, NodeParameter] = {
-    "source": NodeParameter(
-        "simulated", _spec("where bridge samples come from", "", choices=SOURCES), read_only=True
+    "source": node_parameter(
+        "simulated", "where bridge samples come from", choices=SOURCES, read_only=True
     ),
-    "gauges": NodeParameter(
-        ["gauge_0"], _spec("frame id of each gauge channel, in channel order", ""), read_only=True
+    "gauges": node_parameter(
+        ["gauge_0"], "frame id of each gauge channel, in channel order", read_only=True
     ),
-    "force_gains": NodeParameter(
-        [1.0e5], _spec("k, lateral force per unit strain of each gauge (plant calibration)", "N")
+    "force_gains": node_parameter(
+        [1.0e5], "k, lateral force per unit strain of each gauge (plant calibration)", "N"
     ),
-    "strain_offsets": NodeParameter(
-        [0.0], _spec("strain_0, strain of each gauge with the belt running empty (~/tare)", "1")
+    "strain_offsets": node_parameter(
+        [0.0], "strain_0, strain of each gauge with the belt running empty (~/tare)", "1"
     ),
-    "gauge_factor": NodeParameter(2.0, _spec("GF, gauge factor", "1", 0.5, 10.0)),
-    "gauge_resistance": NodeParameter(120.0, _spec("R_gauge, gauge resistance", "ohm", 1.0, 1e5)),
-    "lead_resistance": NodeParameter(
-        0.0, _spec("R_lead, resistance of one lead wire", "ohm", 0.0, 1e3)
+    "gauge_factor": node_parameter(2.0, "GF, gauge factor", "1", 0.5, 10.0),
+    "gauge_resistance": node_parameter(120.0, "R_gauge, gauge resistance", "ohm", 1.0, 100000.0),
+    "lead_resistance": node_parameter(
+        0.0, "R_lead, resistance of one lead wire", "ohm", 0.0, 1000.0
     ),
-    "excitation": NodeParameter(
-        5.0, _spec("Vex, bridge excitation (for readings in V)", "V", 0.1, 50.0), read_only=True
+    "excitation": node_parameter(
+        5.0, "Vex, bridge excitation (for readings in V)", "V", 0.1, 50.0, read_only=True
     ),
-    "sample_rate": NodeParameter(
+    "sample_rate": node_parameter(
         1000.0,
-        _spec(
-            "rate of the samples (simulated rig, Modbus poll); TDMS files state theirs",
-            "Hz",
-            1.0,
-            1.0e5,
-        ),
+        "rate of the samples (simulated rig, Modbus poll); TDMS files state theirs",
+        "Hz",
+        1.0,
+        100000.0,
         read_only=True,
     ),
-    "cutoff_frequency": NodeParameter(
-        20.0, _spec("low-pass cut-off (-3 dB), below half the sample rate", "Hz", 0.01, 5.0e4)
+    "cutoff_frequency": node_parameter(
+        20.0, "low-pass cut-off (-3 dB), below half the sample rate", "Hz", 0.01, 50000.0
     ),
-    "filter_order": NodeParameter(4, _spec("order of the Butterworth low-pass", "1", 1, 12)),
-    "publish_rate": NodeParameter(
+    "filter_order": node_parameter(4, "order of the Butterworth low-pass", "1", 1, 12),
+    "publish_rate": node_parameter(
         100.0,
-        _spec(
-            "rate of belt/strain and belt/lateral_force; divides the sample rate", "Hz", 0.1, 1.0e4
-        ),
+        "rate of belt/strain and belt/lateral_force; divides the sample rate",
+        "Hz",
+        0.1,
+        10000.0,
     ),
-    "full_scale": NodeParameter(
-        2.0e-3,
-        _spec("abs(Vout / Vex) at the converter's full scale (saturation)", "V/V", 1e-6, 1.0),
+    "full_scale": node_parameter(
+        0.002, "abs(Vout / Vex) at the converter's full scale (saturation)", "V/V", 1e-06, 1.0
     ),
-    "gap_timeout": NodeParameter(
-        0.1, _spec("gap in the sample stamps that restarts the filter", "s", 1e-4, 60.0)
+    "gap_timeout": node_parameter(
+        0.1, "gap in the sample stamps that restarts the filter", "s", 0.0001, 60.0
     ),
-    "read_period": NodeParameter(
-        0.01, _spec("period of taking samples from the source", "s", 1e-3, 1.0), read_only=True
+    "read_period": node_parameter(
+        0.01, "period of taking samples from the source", "s", 0.001, 1.0, read_only=True
     ),
-    "tare_window": NodeParameter(
-        2.0, _spec("length of the unloaded signal ~/tare averages", "s", 0.1, 600.0)
+    "tare_window": node_parameter(
+        2.0, "length of the unloaded signal ~/tare averages", "s", 0.1, 600.0
     ),
-    "tare_max_deviation": NodeParameter(
-        5.0e-6,
-        _spec("largest standard deviation of strain ~/tare accepts as steady", "1", 0.0, 1.0),
+    "tare_max_deviation": node_parameter(
+        5e-06, "largest standard deviation of strain ~/tare accepts as steady", "1", 0.0, 1.0
     ),
-    "stale_timeout": NodeParameter(
-        1.0, _spec("sample silence after which a gauge is STALE", "s", 0.01, 3600.0)
+    "stale_timeout": node_parameter(
+        1.0, "sample silence after which a gauge is STALE", "s", 0.01, 3600.0
     ),
-    "max_dropped_fraction": NodeParameter(
-        0.01,
-        _spec("share of non-finite samples per report above which a gauge is WARN", "1", 0.0, 1.0),
+    "max_dropped_fraction": node_parameter(
+        0.01, "share of non-finite samples per report above which a gauge is WARN", "1", 0.0, 1.0
     ),
-    "diagnostic_period": NodeParameter(
-        1.0, _spec("period of the /diagnostics report", "s", 0.01, 60.0), read_only=True
+    "diagnostic_period": node_parameter(
+        1.0, "period of the /diagnostics report", "s", 0.01, 60.0, read_only=True
     ),
-    "hardware_id": NodeParameter(
-        "pipe_conveyor", _spec("hardware id of the diagnostics (the conveyor)", ""), read_only=True
+    "hardware_id": node_parameter(
+        "pipe_conveyor", "hardware id of the diagnostics (the conveyor)", read_only=True
     ),
     # source: simulated
-    "simulated.scenario": NodeParameter(
-        "", _spec("scenario file of gauge events (empty: none)", ""), read_only=True
+    "simulated.scenario": node_parameter(
+        "", "scenario file of gauge events (empty: none)", read_only=True
     ),
-    "simulated.plant_bias": NodeParameter(
-        1.08, _spec("true force over the model's prediction", "1", 0.1, 10.0), read_only=True
+    "simulated.plant_bias": node_parameter(
+        1.08, "true force over the model's prediction", "1", 0.1, 10.0, read_only=True
     ),
-    "simulated.zero_offset": NodeParameter(
-        3.0e-5,
-        _spec("true strain of each simulated gauge on an empty belt", "1", -1e-2, 1e-2),
+    "simulated.zero_offset": node_parameter(
+        3e-05,
+        "true strain of each simulated gauge on an empty belt",
+        "1",
+        -0.01,
+        0.01,
         read_only=True,
     ),
-    "simulated.belt_speed": NodeParameter(
-        2.0, _spec("belt speed until belt/speed arrives", "m/s", 0.01, 20.0), read_only=True
+    "simulated.belt_speed": node_parameter(
+        2.0, "belt speed until belt/speed arrives", "m/s", 0.01, 20.0, read_only=True
     ),
-    "simulated.seed": NodeParameter(
-        0, _spec("seed of the gauge noise", "1", 0, 2**31 - 1), read_only=True
+    "simulated.seed": node_parameter(
+        0, "seed of the gauge noise", "1", 0, 2**31 - 1, read_only=True
     ),
     # source: modbus
-    "modbus.host": NodeParameter(
-        "127.0.0.1", _spec("address of the transmitter or PLC", ""), read_only=True
-    ),
-    "modbus.port": NodeParameter(502, _spec("TCP port", "1", 1, 65535), read_only=True),
-    "modbus.unit_id": NodeParameter(
-        1, _spec("Modbus unit (device) id", "1", 0, 255), read_only=True
-    ),
-    "modbus.register_type": NodeParameter(
+    "modbus.host": node_parameter("127.0.0.1", "address of the transmitter or PLC", read_only=True),
+    "modbus.port": node_parameter(502, "TCP port", "1", 1, 65535, read_only=True),
+    "modbus.unit_id": node_parameter(1, "Modbus unit (device) id", "1", 0, 255, read_only=True),
+    "modbus.register_type": node_parameter(
         "input",
-        _spec(
-            "register table read (input: code 4, holding: code 3)",
-            "",
-            choices=tuple(t.value for t in RegisterType),
-        ),
+        "register table read (input: code 4, holding: code 3)",
+        choices=tuple(t.value for t in RegisterType),
         read_only=True,
     ),
-    "modbus.addresses": NodeParameter(
-        [0], _spec("first register of each gauge channel (0-based)", "1"), read_only=True
+    "modbus.addresses": node_parameter(
+        [0], "first register of each gauge channel (0-based)", "1", read_only=True
     ),
-    "modbus.data_type": NodeParameter(
+    "modbus.data_type": node_parameter(
         "int16",
-        _spec("encoding of a reading", "", choices=tuple(t.value for t in RegisterDataType)),
+        "encoding of a reading",
+        choices=tuple(t.value for t in RegisterDataType),
         read_only=True,
     ),
-    "modbus.scales": NodeParameter(
-        [1.0e-3], _spec("per channel, modbus.unit per raw count", "modbus.unit"), read_only=True
+    "modbus.scales": node_parameter(
+        [0.001], "per channel, modbus.unit per raw count", "modbus.unit", read_only=True
     ),
-    "modbus.unit": NodeParameter(
-        "mV/V", _spec("unit of the scaled readings", "", choices=UNITS), read_only=True
+    "modbus.unit": node_parameter(
+        "mV/V", "unit of the scaled readings", choices=UNITS, read_only=True
     ),
-    "modbus.timeout": NodeParameter(0.5, _spec("request timeout", "s", 0.01, 30.0), read_only=True),
-    "modbus.max_backoff": NodeParameter(
-        5.0, _spec("longest delay between reconnection attempts", "s", 0.1, 600.0), read_only=True
+    "modbus.timeout": node_parameter(0.5, "request timeout", "s", 0.01, 30.0, read_only=True),
+    "modbus.max_backoff": node_parameter(
+        5.0, "longest delay between reconnection attempts", "s", 0.1, 600.0, read_only=True
     ),
     # source: tdms
-    "tdms.path": NodeParameter("", _spec("TDMS file to replay", ""), read_only=True),
-    "tdms.group": NodeParameter("bridge", _spec("group holding the channels", ""), read_only=True),
-    "tdms.channels": NodeParameter(
-        [""], _spec("channels in gauge order (['']: all of the group)", ""), read_only=True
+    "tdms.path": node_parameter("", "TDMS file to replay", read_only=True),
+    "tdms.group": node_parameter("bridge", "group holding the channels", read_only=True),
+    "tdms.channels": node_parameter(
+        [""], "channels in gauge order (['']: all of the group)", read_only=True
     ),
-    "tdms.unit": NodeParameter(
-        "mV/V", _spec("unit of the scaled values", "", choices=UNITS), read_only=True
-    ),
-    "tdms.scale": NodeParameter(
-        1.0, _spec("tdms.unit per stored value", "tdms.unit"), read_only=True
-    ),
-    "tdms.realtime": NodeParameter(
+    "tdms.unit": node_parameter("mV/V", "unit of the scaled values", choices=UNITS, read_only=True),
+    "tdms.scale": node_parameter(1.0, "tdms.unit per stored value", "tdms.unit", read_only=True),
+    "tdms.realtime": node_parameter(
         True,
-        _spec(
-            "replay at the recorded pace (false: 0.5 s of recording per read, as fast as possible)",
-            "",
-        ),
+        "replay at the recorded pace (false: 0.5 s of recording per read, as fast as possible)",
         read_only=True,
     ),
 }

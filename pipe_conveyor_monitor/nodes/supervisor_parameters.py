@@ -7,8 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from pipe_conveyor_monitor.detection.overload import DetectionLimits
-from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter
-from pipe_conveyor_monitor.physics.parameters import ParameterSpec
+from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter, node_parameter
 from pipe_conveyor_monitor.recording.mcap_recorder import RecordingSettings
 from pipe_conveyor_monitor.visualisation.rerun_sink import RerunSettings, SinkMode
 
@@ -23,75 +22,70 @@ _LIMITS = DetectionLimits()
 _RERUN = RerunSettings()
 
 
-def _p(
-    default: Any,  # noqa: ANN401 (any parameter type)
-    description: str,
-    unit: str = "",
-    low: float = float("-inf"),
-    high: float = float("inf"),
-    *,
-    choices: tuple[str, ...] = (),
-    read_only: bool = False,
-) -> NodeParameter:
-    spec = ParameterSpec(description=description, unit=unit, low=low, high=high, choices=choices)
-    return NodeParameter(default, spec, read_only=read_only)
-
-
 SUPERVISOR_PARAMETERS: dict[str, NodeParameter] = {
-    "absolute_limit": _p(
+    "absolute_limit": node_parameter(
         _LIMITS.absolute_limit,
         "measured force above which the belt is at risk (ERROR)",
         "N",
         0.0,
-        1.0e6,
+        1000000.0,
     ),
-    "prediction_tolerance": _p(
+    "prediction_tolerance": node_parameter(
         _LIMITS.prediction_tolerance,
         "share by which measured may exceed predicted before a WARN; above the model's error",
         "1",
         0.0,
         10.0,
     ),
-    "debounce": _p(
+    "debounce": node_parameter(
         _LIMITS.debounce,
         "time measured must exceed the prediction before the WARN",
         "s",
         0.0,
         600.0,
     ),
-    "fill_ratio_limit": _p(
+    "fill_ratio_limit": node_parameter(
         _LIMITS.fill_ratio_limit,
         "fill ratio above which the feed is an overfeed (WARN)",
         "1",
         0.0,
         5.0,
     ),
-    "max_lump_size": _p(
+    "max_lump_size": node_parameter(
         _LIMITS.max_lump_size, "particle size above which lumps are oversize (WARN)", "m", 0.0, 1.0
     ),
-    "stale_timeout": _p(
+    "stale_timeout": node_parameter(
         _LIMITS.stale_timeout,
         "silence of measurement or prediction after which it is STALE",
         "s",
         0.01,
         3600.0,
     ),
-    "hysteresis": _p(
+    "hysteresis": node_parameter(
         _LIMITS.hysteresis,
         "share of a threshold the value must fall below it to clear",
         "1",
         0.0,
         0.5,
     ),
-    "conveyor_id": _p("pipe_conveyor", "hardware id of the diagnostics", read_only=True),
-    "diagnostic_period": _p(
+    "conveyor_id": node_parameter(
+        "pipe_conveyor", "hardware id of the diagnostics", read_only=True
+    ),
+    "diagnostic_period": node_parameter(
         1.0, "period of the /diagnostics report", "s", 0.01, 60.0, read_only=True
     ),
-    "recording.enabled": _p(True, "record every topic to MCAP", read_only=True),
-    "recording.all_topics": _p(False, "also record every other topic in the graph", read_only=True),
-    "recording.directory": _p("recordings", "directory of the MCAP files", read_only=True),
-    "recording.prefix": _p("pipe_conveyor", "start of the MCAP file names", read_only=True),
-    "recording.split_size": _p(
+    # recording
+    "recording.enabled": node_parameter(True, "record every topic to MCAP", read_only=True),
+    "recording.all_topics": node_parameter(
+        False, "also record every other topic in the graph", read_only=True
+    ),
+    "recording.directory": node_parameter(
+        "recordings", "directory of the MCAP files", read_only=True
+    ),
+    "recording.prefix": node_parameter(
+        "pipe_conveyor", "start of the MCAP file names", read_only=True
+    ),
+    "recording.split_size": node_parameter(
         512 * 1024 * 1024,
         "file size after which a new file starts",
         "byte",
@@ -99,10 +93,10 @@ SUPERVISOR_PARAMETERS: dict[str, NodeParameter] = {
         2**40,
         read_only=True,
     ),
-    "recording.split_duration": _p(
-        3600.0, "duration after which a new file starts", "s", 1.0, 7 * 86400.0, read_only=True
+    "recording.split_duration": node_parameter(
+        3600.0, "duration after which a new file starts", "s", 1.0, 604800.0, read_only=True
     ),
-    "recording.flush_period": _p(
+    "recording.flush_period": node_parameter(
         0.5,
         "period of writing buffered messages out (what a crash can lose)",
         "s",
@@ -110,15 +104,16 @@ SUPERVISOR_PARAMETERS: dict[str, NodeParameter] = {
         1.0,
         read_only=True,
     ),
-    "rerun.mode": _p(
+    # rerun
+    "rerun.mode": node_parameter(
         "none", "rerun sink", choices=tuple(m.value for m in SinkMode), read_only=True
     ),
-    "rerun.url": _p(_RERUN.url, "viewer gRPC URL (mode connect)", read_only=True),
-    "rerun.path": _p(str(_RERUN.path), ".rrd file (mode save)", read_only=True),
-    "rerun.grpc_port": _p(
+    "rerun.url": node_parameter(_RERUN.url, "viewer gRPC URL (mode connect)", read_only=True),
+    "rerun.path": node_parameter(str(_RERUN.path), ".rrd file (mode save)", read_only=True),
+    "rerun.grpc_port": node_parameter(
         _RERUN.grpc_port, "gRPC port on 127.0.0.1 (mode serve)", "1", 1, 65535, read_only=True
     ),
-    "rerun.web_port": _p(
+    "rerun.web_port": node_parameter(
         _RERUN.web_port, "web viewer port on 127.0.0.1 (mode serve)", "1", 1, 65535, read_only=True
     ),
 }
