@@ -103,6 +103,7 @@ class SupervisorNode(Node):
         self._measured: dict[str, float] = {}
         self._predicted: float | None = None
         self._types: dict[str, str] = {}
+        self._classes: dict[str, type[Any]] = {}
         self._definitions: dict[str, str] = {}
         self._registered: set[str] = set()
         self._reported_health: tuple[str | None, str | None] = (None, None)
@@ -190,8 +191,9 @@ class SupervisorNode(Node):
         def callback(data: bytes, info: MessageInfo) -> None:
             self._on_message(topic, data, info)
 
+        self._classes[topic] = message_class(type_name)
         self.create_subscription(
-            message_class(type_name),
+            self._classes[topic],
             topic,
             callback,
             qos,
@@ -230,7 +232,7 @@ class SupervisorNode(Node):
             )
         decode = self._decoders.get(topic)
         if decode is not None:
-            message = deserialize_message(data, message_class(self._types[topic]))
+            message = deserialize_message(data, self._classes[topic])
             with self._lock:
                 decode(message, self._clock_ns())
 
