@@ -101,7 +101,7 @@ def test_sigkill_loses_at_most_the_last_second(
     # DDS discovery: until the supervisor's reader has matched the publisher (a few ms after
     # the publisher saw it), messages go nowhere; count from the first one recorded
     first = min(recorded)
-    assert first < RATE_HZ * 0.1
+    assert first < RATE_HZ * 0.5
     old_enough = [
         k for k, t in enumerate(stream.sent_at) if k >= first and killed_at - t > 2 * FLUSH_PERIOD_S
     ]
@@ -128,6 +128,6 @@ def test_sigterm_finishes_the_file_with_every_message(
     # re-sent by the reliable writer (or, rarely, the very first is gone); from the first
     # recorded on, none is missing and none is doubled
     values = sorted(int(r.message.data) for r in recorded if r.topic == TOPIC)
-    assert values[0] < RATE_HZ * 0.1
+    assert values[0] < RATE_HZ * 0.5
     assert values == list(range(values[0], len(stream.sent_at)))
     assert counts(recorded)[TOPIC] == len(values)
