@@ -19,7 +19,6 @@ from collections.abc import Callable
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -91,7 +90,7 @@ class SupervisorNode(Node):
     def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
         super().__init__("supervisor", **kwargs)
         declare_node_parameters(self, SUPERVISOR_PARAMETERS)
-        values = {name: self.get_parameter(name).value for name in SUPERVISOR_PARAMETERS}
+        values = self._values()
         self._detector = OverloadDetector(detection_limits_from(values), self._now())
         self._conveyor_id = str(values["conveyor_id"])
         self._recorder = (
@@ -120,7 +119,6 @@ class SupervisorNode(Node):
         # the recorder locks itself, the lock below guards detection and the viewer.
         self._subscriptions_group = ReentrantCallbackGroup()
         self._lock = threading.RLock()
-        self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
         self._overload_pub = self.create_publisher(
@@ -161,15 +159,8 @@ class SupervisorNode(Node):
     def _values(self) -> dict[str, Any]:
         return {name: self.get_parameter(name).value for name in SUPERVISOR_PARAMETERS}
 
-    def _validate_parameters(self, parameters: list[Parameter[Any]]) -> SetParametersResult:
-        values = self._values() | {p.name: p.value for p in parameters}
-        try:
-            detection_limits_from(values)
-        except (TypeError, ValueError) as error:
-            return SetParametersResult(successful=False, reason=str(error))
-        return SetParametersResult(successful=True)
-
     def _apply_parameters(self, parameters: list[Parameter[Any]]) -> None:
+        """New thresholds take effect at once (their ranges are the descriptors')."""
         self._detector.limits = detection_limits_from(self._values())
 
     # --- subscriptions ------------------------------------------------------------------

@@ -13,6 +13,7 @@ from mcap_files import read_with_rosbags
 from model_probe import values
 from rcl_interfaces.msg import Log
 from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_rosout_default
 from ros_harness import RosHarness
 from std_msgs.msg import String
@@ -116,3 +117,31 @@ def test_monitoring_goes_on_when_recording_and_the_viewer_fail(
         ),
         awaiting="the failures in the log",
     )
+
+
+def test_a_threshold_set_live_takes_effect_and_one_out_of_range_is_refused(
+    ros: RosHarness, tmp_path: Path
+) -> None:
+    probe = ros.node("probe")
+    events: list[DiagnosticStatus] = []
+    probe.create_subscription(DiagnosticStatus, "supervisor/overload", events.append, EVENT_QOS)
+    measured = probe.create_publisher(WrenchStamped, "belt/lateral_force", SENSOR_QOS)
+    start(ros, Parameter("recording.directory", value=str(tmp_path)))
+    client = AsyncParameterClient(probe, "/supervisor")
+    ros.spin_until(client.services_are_ready, awaiting="the parameter services")
+
+    def set_limit(newtons: float) -> Any:
+        future = client.set_parameters([Parameter("absolute_limit", value=newtons)])
+        ros.spin_until(future.done, awaiting="set_parameters")
+        return future.result().results[0]  # type: ignore[union-attr]
+
+    assert not set_limit(-1.0).successful
+    assert set_limit(50.0).successful
+    ros.spin_until(lambda: measured.get_subscription_count() > 0, awaiting="the subscription")
+    force = WrenchStamped()
+    force.header.frame_id = "gauge_0"
+    force.wrench.force.x = 60.0
+    measured.publish(force)
+    ros.spin_until(lambda: bool(events), awaiting="the overload event")
+    assert (values(events[0])["rule"], values(events[0])["limit"]) == ("absolute_limit", "50")
+    assert events[0].level == b"\x02"
