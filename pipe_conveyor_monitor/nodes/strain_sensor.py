@@ -25,9 +25,13 @@ from rclpy.time import Time
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
-from pipe_conveyor_monitor.acquisition.force_calibration import TareRefusedError, tare_offsets
+from pipe_conveyor_monitor.acquisition.force_calibration import (
+    ForceCalibration,
+    TareRefusedError,
+    tare_offsets,
+)
 from pipe_conveyor_monitor.acquisition.recent_rows import RecentRows
-from pipe_conveyor_monitor.acquisition.signal_chain import ChainOutput, SignalChain
+from pipe_conveyor_monitor.acquisition.signal_chain import ChainOutput, ChainSettings, SignalChain
 from pipe_conveyor_monitor.acquisition.sources.simulated_rig import SimulatedRig
 from pipe_conveyor_monitor.acquisition.sources.source import (
     BridgeSource,
@@ -72,14 +76,18 @@ class StrainSensorNode(Node):
         try:
             self._source = open_source(values, self._clock_ns)
             self._rig = self._source if isinstance(self._source, SimulatedRig) else None
+            settings = chain_settings_from(values, self._sample_rate())
+            calibration = calibration_from(values)
         except (SourceConfigError, ValueError) as error:
+            # the node stays up and says why it measures nothing
             self._source_failure = f"{type(error).__name__}: {error}"
             self.get_logger().error(f"source {values['source']!r} cannot start: {error}")
-        self._chain = SignalChain(
-            chain_settings_from(values, self._sample_rate()),
-            calibration_from(values),
-            channels=len(self._gauges),
-        )
+            if self._source is not None:
+                self._source.close()
+            self._source = self._rig = None
+            settings = ChainSettings()
+            calibration = ForceCalibration.uniform(len(self._gauges), 1.0)
+        self._chain = SignalChain(settings, calibration, channels=len(self._gauges))
         self._limits = gauge_limits_from(values)
         self._tare_rows = self._tare_buffer(values)
         self._window = CounterWindow(len(self._gauges))

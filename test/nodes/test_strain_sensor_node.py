@@ -16,6 +16,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from ros_harness import RosHarness
 from sensor_probe import NS_PER_S, SensorProbe, stamp_ns
+from tdms_files import write_recording
 
 from pipe_conveyor_monitor.detection.levels import Level
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
@@ -160,14 +161,28 @@ def ripple_amplitude(forces: list[WrenchStamped]) -> float:
     return float(2.0 * np.abs(np.mean(force * np.exp(-2j * np.pi * 2.0 * times))))
 
 
+@pytest.mark.parametrize(
+    ("overrides", "reason"),
+    [
+        (
+            [Parameter("tdms.path", value="/nonexistent/incident.tdms")],
+            "SourceConfigError: cannot open TDMS file",
+        ),
+        (
+            [Parameter("sample_rate", value=250.0)],  # the file states none: this is its rate
+            "ValueError: publish rate 100 Hz must divide the sample rate 250 Hz",
+        ),
+    ],
+)
 def test_a_source_that_cannot_start_is_an_error_and_the_node_stays_up(
-    ros: RosHarness, tmp_path: Path
+    ros: RosHarness, tmp_path: Path, overrides: list[Parameter[Any]], reason: str
 ) -> None:
+    recording = write_recording(tmp_path / "bare.tdms", {"g0": np.zeros(500)}, increment_s=None)
     probe = SensorProbe(ros)
     probe.start(
-        Parameter("source", value="tdms"), Parameter("tdms.path", value=str(tmp_path / "no.tdms"))
+        Parameter("source", value="tdms"), Parameter("tdms.path", value=str(recording)), *overrides
     )
-    status = probe.wait_for_status("gauge_0", Level.ERROR, "source down: SourceConfigError")
-    assert "cannot open TDMS file" in status.message
+    status = probe.wait_for_status("gauge_0", Level.ERROR, "source down: ")
+    assert status.message.startswith(f"source down: {reason}")
     reports = len(probe.statuses)
     ros.spin_until(lambda: len(probe.statuses) > reports, awaiting="the next periodic report")
