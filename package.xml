@@ -21,7 +21,8 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-pymodbus</exec_depend>
-  <!-- npTDMS has no rosdep key: requirements.txt installs it (npTDMS==1.13.0) -->
+  <!-- npTDMS, mcap, zstandard and rerun-sdk come from pip (requirements.txt pins them;
+       the README's colcon route installs them), not rosdep -->
 
   <test_depend>rosgraph_msgs</test_depend>
   <test_depend>python3-pytest</test_depend>
