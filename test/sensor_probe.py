@@ -17,13 +17,9 @@ from std_srvs.srv import Trigger
 from pipe_conveyor_monitor.detection.levels import Level
 from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
+from pipe_conveyor_monitor.nodes.supervisor import NS_PER_S, stamp_ns
 
-NS_PER_S = 1_000_000_000
-
-
-def stamp_ns(message: WrenchStamped | Vector3Stamped) -> int:
-    """The header stamp in ns."""
-    return int(message.header.stamp.sec) * NS_PER_S + int(message.header.stamp.nanosec)
+__all__ = ["NS_PER_S", "SensorProbe", "stamp_ns"]
 
 
 class SensorProbe:

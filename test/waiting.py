@@ -1,4 +1,9 @@
-"""Waiting for another thread's work in tests: poll a condition until a deadline."""
+"""Waiting for another thread's or process's work in tests: a predicate with a deadline.
+
+For what has no ROS entity to spin on and no event to wait for (a Modbus source's poll
+thread, a subprocess's files, a viewer's listening socket) the predicate is polled every
+``POLL_S``; ROS work waits through ``RosHarness.spin_until`` instead.
+"""
 
 from __future__ import annotations
 

@@ -57,12 +57,6 @@ class ForceCalibration:
             dtype=np.float64,
         )
 
-    def with_offsets(self, offsets: npt.ArrayLike) -> ForceCalibration:
-        """This calibration with new zero offsets."""
-        return dataclasses.replace(
-            self, offsets=tuple(float(x) for x in np.asarray(offsets, dtype=np.float64))
-        )
-
 
 def tare_offsets(window: npt.ArrayLike, *, min_samples: int, max_deviation: float) -> FloatArray:
     """Zero offsets: the mean of an unloaded strain window shaped (samples, gauges).

@@ -35,7 +35,3 @@ class RecentRows:
         kept = min(self._count, self.capacity)
         positions = (self._count - kept + np.arange(kept)) % self.capacity
         return self._rows[positions]
-
-    def clear(self) -> None:
-        """Forget every row."""
-        self._count = 0

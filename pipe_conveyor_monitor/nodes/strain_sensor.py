@@ -144,8 +144,9 @@ class StrainSensorNode(Node):
             self.get_logger().info(f"signal chain reconfigured: {settings.low_pass}")
         self._chain.calibration = calibration_from(values)
         self._limits = gauge_limits_from(values)
-        if self._tare_buffer(values).capacity != self._tare_rows.capacity:
-            self._tare_rows = self._tare_buffer(values)
+        tare_rows = self._tare_buffer(values)
+        if tare_rows.capacity != self._tare_rows.capacity:
+            self._tare_rows = tare_rows
 
     # --- samples ------------------------------------------------------------------------
 

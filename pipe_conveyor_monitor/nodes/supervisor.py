@@ -54,7 +54,7 @@ from pipe_conveyor_monitor.recording.message_definitions import (
 from pipe_conveyor_monitor.recording.qos_metadata import OfferedQos, offered_qos_profiles
 from pipe_conveyor_monitor.visualisation.rerun_sink import RerunSink
 
-__all__ = ["SupervisorNode", "main"]
+__all__ = ["NS_PER_S", "SupervisorNode", "main", "message_class", "stamp_ns"]
 
 NS_PER_S = 1_000_000_000
 INFINITE_NS = 2147483647 * NS_PER_S  # rmw's infinite duration, and beyond

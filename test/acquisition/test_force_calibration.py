@@ -39,7 +39,11 @@ def test_tare_takes_the_mean_of_a_steady_unloaded_window() -> None:
     offsets = tare_offsets(window, min_samples=100, max_deviation=1.0e-6)
     np.testing.assert_allclose(offsets, [2.0e-5, -3.0e-5], atol=2.0e-8)
     np.testing.assert_allclose(
-        CALIBRATION.with_offsets(offsets).force(window).mean(axis=0), 0.0, atol=1e-9
+        ForceCalibration(gains=CALIBRATION.gains, offsets=tuple(offsets))
+        .force(window)
+        .mean(axis=0),
+        0.0,
+        atol=1e-9,
     )
 
 

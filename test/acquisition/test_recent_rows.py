@@ -20,10 +20,3 @@ def test_it_holds_the_last_rows_in_order_whatever_the_block_sizes(
         recent.append(stream[start : start + size])
         start += size
     np.testing.assert_array_equal(recent.rows(), stream[max(0, len(stream) - capacity) :])
-
-
-def test_clear_forgets_everything() -> None:
-    recent = RecentRows(4, channels=1)
-    recent.append(np.ones((3, 1)))
-    recent.clear()
-    assert recent.rows().shape == (0, 1)

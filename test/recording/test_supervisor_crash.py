@@ -17,7 +17,6 @@ from mcap_files import counts, read_linearly, read_with_rosbags
 from rclpy.serialization import deserialize_message
 from ros_harness import RosHarness
 from std_msgs.msg import Float64
-from waiting import wait_until
 
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 
@@ -118,7 +117,7 @@ def test_sigterm_finishes_the_file_with_every_message(
     stream = SteadyPublisher(ros)
     stream.run(1.0)
     path_ready = tmp_path / "recordings"
-    wait_until(lambda: any(path_ready.glob("*.mcap")), awaiting="the recording file")
+    ros.spin_until(lambda: any(path_ready.glob("*.mcap")), awaiting="the recording file")
     ros.spin_until(lambda: time.monotonic() - stream.sent_at[-1] > 0.5, awaiting="delivery")
     supervisor.send_signal(signal.SIGTERM)
     output, _ = supervisor.communicate(timeout=15)

@@ -8,8 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from diagnostic_msgs.msg import DiagnosticStatus
 from mcap_files import counts, read_with_rosbags
 from model_probe import values
 from rclpy.node import Node
@@ -18,24 +17,17 @@ from ros_harness import RosHarness
 from rrd_files import column_values, read_rrd
 from scenario_files import lump_scenario
 from sensor_probe import NS_PER_S, stamp_ns
-from std_msgs.msg import Float64
 
 from pipe_conveyor_monitor.acquisition.sources.scenario import load_scenario
 from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
 from pipe_conveyor_monitor.nodes.qos import CONTRACT_QOS
 from pipe_conveyor_monitor.nodes.scenario_feed import ScenarioFeedNode
+from pipe_conveyor_monitor.nodes.supervisor import message_class
 from pipe_conveyor_monitor.nodes.topic_contract import contract_topics
 from pipe_conveyor_monitor.tools.monitor import build_nodes
 
 LUMP_START_S, DEBOUNCE_S = 2.5, 0.5
 FILTER_DELAY_S = 0.05  # group delay of the 4th-order 20 Hz Butterworth is about 0.03 s
-CLASSES = {
-    "std_msgs/msg/Float64": Float64,
-    "geometry_msgs/msg/WrenchStamped": WrenchStamped,
-    "geometry_msgs/msg/Vector3Stamped": Vector3Stamped,
-    "diagnostic_msgs/msg/DiagnosticArray": DiagnosticArray,
-    "diagnostic_msgs/msg/DiagnosticStatus": DiagnosticStatus,
-}
 
 
 class Observer:
@@ -47,7 +39,7 @@ class Observer:
             name = node.resolve_topic_name(topic.name)
             self.received[name] = []
             node.create_subscription(
-                CLASSES[topic.type_name],
+                message_class(topic.type_name),
                 name,
                 self.received[name].append,
                 CONTRACT_QOS[topic.qos],
