@@ -18,9 +18,7 @@
     belt_friction: 0.5            # f2, coal-belt
     friction_ordering: walker     # eq. 2 radicand f1^2 - f2^2 (as published it is negative here)
     belt_speed: 2.0               # m/s, until belt/speed arrives
-    # warnings and health
-    fill_ratio_limit: 0.75        # 1; design practice runs pipe conveyors at 71-77 % fill
-    max_lump_size: 0.05           # m; the largest calibrated size
+    # health (the feed limits, fill ratio and lump size, are the supervisor's)
     feed_timeout: 5.0             # s
     diagnostic_period: 1.0        # s
     hardware_id: pipe_conveyor_study_rig

@@ -110,7 +110,7 @@ topics:
       level: the rule's level when an incident opens (1 WARN, 2 ERROR, 3 STALE); 0 OK when it clears
       name: "<supervisor's fully qualified name>: <rule> on <subject> (rule absolute_limit, exceeds_prediction, overfeed, oversize, stale_measurement, stale_prediction; subject a gauge frame, feed, prediction or measurement)"
       message: "the incident in words, e.g. 'exceeds_prediction on gauge_0: measured 92.1 N is 1.91 x the predicted 48.2 N (limit 1.20 x)'"
-      hardware_id: parameter conveyor_id
+      hardware_id: parameter hardware_id (the conveyor)
       values: "rule, subject, state (opened | cleared), start_s, end_s (ROS time; stamps of the measurement for the force rules), peak, limit, measured_force_n, predicted_force_n, ratio"
 
 services:

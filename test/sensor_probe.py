@@ -15,9 +15,9 @@ from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
 from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.nodes.messages import NS_PER_S, stamp_ns
 from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
-from pipe_conveyor_monitor.nodes.supervisor import NS_PER_S, stamp_ns
 
 __all__ = ["NS_PER_S", "SensorProbe", "stamp_ns"]
 

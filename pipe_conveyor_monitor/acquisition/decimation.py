@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from pipe_conveyor_monitor.acquisition.errors import ChainSettingsError
+
 __all__ = ["Decimator", "decimation_factor"]
 
 
@@ -18,16 +20,16 @@ def decimation_factor(sample_rate_hz: float, publish_rate_hz: float) -> int:
     """sample_rate / publish_rate as a whole number.
 
     Raises:
-        ValueError: the rates are not positive or their ratio is not a whole number >= 1.
+        ChainSettingsError: the rates are not positive or their ratio is not a whole number >= 1.
     """
     if not (sample_rate_hz > 0.0 and publish_rate_hz > 0.0):
-        raise ValueError(
+        raise ChainSettingsError(
             f"rates must be > 0 Hz, got sample {sample_rate_hz!r}, publish {publish_rate_hz!r}"
         )
     ratio = sample_rate_hz / publish_rate_hz
     factor = round(ratio)
     if factor < 1 or abs(ratio - factor) > 1e-9 * ratio:
-        raise ValueError(
+        raise ChainSettingsError(
             f"publish rate {publish_rate_hz:g} Hz must divide the sample rate "
             f"{sample_rate_hz:g} Hz a whole number of times (ratio {ratio:g})"
         )
@@ -39,7 +41,7 @@ class Decimator:
 
     def __init__(self, factor: int) -> None:
         if factor < 1:
-            raise ValueError(f"factor must be >= 1, got {factor}")
+            raise ChainSettingsError(f"factor must be >= 1, got {factor}")
         self.factor = factor
         self._offset = 0  # index in the next block of the next sample to keep
 

@@ -11,13 +11,11 @@ import dataclasses
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["ForceCalibration", "TareRefusedError", "tare_offsets"]
+from pipe_conveyor_monitor.acquisition.errors import ChainSettingsError, TareRefusedError
+
+__all__ = ["ForceCalibration", "tare_offsets"]
 
 FloatArray = npt.NDArray[np.float64]
-
-
-class TareRefusedError(ValueError):
-    """The strain window cannot serve as the unloaded zero (too short or not steady)."""
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -29,13 +27,15 @@ class ForceCalibration:
 
     def __post_init__(self) -> None:
         if len(self.gains) != len(self.offsets):
-            raise ValueError(
+            raise ChainSettingsError(
                 f"{len(self.gains)} gains but {len(self.offsets)} offsets: one of each per gauge"
             )
         if not all(np.isfinite(self.gains)) or not all(np.isfinite(self.offsets)):
-            raise ValueError(f"gains {self.gains} and offsets {self.offsets} must be finite")
+            raise ChainSettingsError(
+                f"gains {self.gains} and offsets {self.offsets} must be finite"
+            )
         if any(gain == 0.0 for gain in self.gains):
-            raise ValueError(f"gains must not be 0 N per unit strain, got {self.gains}")
+            raise ChainSettingsError(f"gains must not be 0 N per unit strain, got {self.gains}")
 
     @classmethod
     def uniform(cls, channels: int, gain: float) -> ForceCalibration:

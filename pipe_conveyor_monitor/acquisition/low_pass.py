@@ -20,6 +20,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy import signal
 
+from pipe_conveyor_monitor.acquisition.errors import ChainSettingsError, SampleShapeError
+
 __all__ = ["LowPassDesign", "StreamingLowPass"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -36,12 +38,12 @@ class LowPassDesign:
     def __post_init__(self) -> None:
         nyquist = self.sample_rate_hz / 2.0
         if not 0.0 < self.cutoff_hz < nyquist:
-            raise ValueError(
+            raise ChainSettingsError(
                 f"cut-off {self.cutoff_hz!r} Hz must lie in (0, {nyquist:g}) Hz, "
                 f"below the Nyquist frequency of {self.sample_rate_hz:g} Hz sampling"
             )
         if not 1 <= self.order <= 12:
-            raise ValueError(f"order must lie in [1, 12], got {self.order!r}")
+            raise ChainSettingsError(f"order must lie in [1, 12], got {self.order!r}")
 
     def sections(self) -> FloatArray:
         """Second-order sections of the design (scipy's ``sos`` layout)."""
@@ -56,7 +58,7 @@ class StreamingLowPass:
 
     def __init__(self, design: LowPassDesign, channels: int) -> None:
         if channels < 1:
-            raise ValueError(f"channels must be >= 1, got {channels}")
+            raise ChainSettingsError(f"channels must be >= 1, got {channels}")
         self.design = design
         self.channels = channels
         self._sos = design.sections()
@@ -73,7 +75,9 @@ class StreamingLowPass:
         """Filtered block, same shape (samples, channels)."""
         samples = np.array(block, dtype=np.float64, ndmin=2)
         if samples.shape[1] != self.channels:
-            raise ValueError(f"block has {samples.shape[1]} channels, expected {self.channels}")
+            raise SampleShapeError(
+                f"block has {samples.shape[1]} channels, expected {self.channels}"
+            )
         if samples.shape[0] == 0:
             return samples
         samples = self._bridge_non_finite(samples)

@@ -15,6 +15,8 @@ import dataclasses
 import numpy as np
 import numpy.typing as npt
 
+from pipe_conveyor_monitor.acquisition.errors import ChainSettingsError
+
 __all__ = ["QuarterBridge"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -37,9 +39,11 @@ class QuarterBridge:
     def __post_init__(self) -> None:
         for name in ("gauge_factor", "gauge_resistance"):
             if not getattr(self, name) > 0.0:
-                raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
+                raise ChainSettingsError(f"{name} must be > 0, got {getattr(self, name)!r}")
         if not self.lead_resistance >= 0.0:
-            raise ValueError(f"lead_resistance must be >= 0 ohm, got {self.lead_resistance!r}")
+            raise ChainSettingsError(
+                f"lead_resistance must be >= 0 ohm, got {self.lead_resistance!r}"
+            )
 
     def strain(self, ratio: npt.ArrayLike) -> FloatArray:
         """Strain (m/m) from the voltage ratio Vr; non-finite Vr stays non-finite."""

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from pipe_conveyor_monitor.acquisition.errors import ChainSettingsError
+
 __all__ = ["RecentRows"]
 
 
@@ -13,7 +15,7 @@ class RecentRows:
 
     def __init__(self, capacity: int, channels: int) -> None:
         if capacity < 1:
-            raise ValueError(f"capacity must be >= 1 row, got {capacity}")
+            raise ChainSettingsError(f"capacity must be >= 1 row, got {capacity}")
         self._rows = np.full((capacity, channels), np.nan)
         self._count = 0  # rows ever appended
 

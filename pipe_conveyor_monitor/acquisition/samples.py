@@ -7,6 +7,8 @@ import dataclasses
 import numpy as np
 import numpy.typing as npt
 
+from pipe_conveyor_monitor.acquisition.errors import SampleShapeError
+
 __all__ = ["SampleBlock"]
 
 
@@ -24,7 +26,7 @@ class SampleBlock:
 
     def __post_init__(self) -> None:
         if self.ratio.ndim != 2 or self.times_ns.shape != (self.ratio.shape[0],):
-            raise ValueError(
+            raise SampleShapeError(
                 f"times {self.times_ns.shape} and ratio {self.ratio.shape} do not match: "
                 "expected (n,) and (n, channels)"
             )

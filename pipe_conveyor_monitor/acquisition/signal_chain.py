@@ -20,6 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pipe_conveyor_monitor.acquisition.decimation import Decimator, decimation_factor
+from pipe_conveyor_monitor.acquisition.errors import ChainSettingsError, SampleShapeError
 from pipe_conveyor_monitor.acquisition.force_calibration import ForceCalibration
 from pipe_conveyor_monitor.acquisition.low_pass import LowPassDesign, StreamingLowPass
 from pipe_conveyor_monitor.acquisition.quarter_bridge import QuarterBridge
@@ -46,9 +47,11 @@ class ChainSettings:
     def __post_init__(self) -> None:
         decimation_factor(self.low_pass.sample_rate_hz, self.publish_rate_hz)
         if not self.full_scale_ratio > 0.0:
-            raise ValueError(f"full_scale_ratio must be > 0 V/V, got {self.full_scale_ratio!r}")
+            raise ChainSettingsError(
+                f"full_scale_ratio must be > 0 V/V, got {self.full_scale_ratio!r}"
+            )
         if not self.gap_timeout_s > 1.0 / self.low_pass.sample_rate_hz:
-            raise ValueError(
+            raise ChainSettingsError(
                 f"gap_timeout_s {self.gap_timeout_s!r} must exceed one sample period "
                 f"({1.0 / self.low_pass.sample_rate_hz:g} s)"
             )
@@ -88,7 +91,9 @@ class SignalChain:
         self, settings: ChainSettings, calibration: ForceCalibration, channels: int
     ) -> None:
         if len(calibration.gains) != channels:
-            raise ValueError(f"calibration has {len(calibration.gains)} gauges, not {channels}")
+            raise ChainSettingsError(
+                f"calibration has {len(calibration.gains)} gauges, not {channels}"
+            )
         self.channels = channels
         self.calibration = calibration
         self.counters = ChainCounters(
@@ -110,7 +115,7 @@ class SignalChain:
     def process(self, block: SampleBlock) -> ChainOutput:
         """Filtered, decimated strain and force of ``block``'s rows (any number, even 0)."""
         if block.channels != self.channels:
-            raise ValueError(f"block has {block.channels} channels, expected {self.channels}")
+            raise SampleShapeError(f"block has {block.channels} channels, expected {self.channels}")
         outputs = [self._process_segment(segment) for segment in self._segments(block)]
         if not outputs:
             empty = np.empty((0, self.channels))

@@ -1,8 +1,9 @@
-"""Health of the lateral-force model: is the feed complete, fresh, physical, inside limits?
+"""Health of the lateral-force model's inputs: is the feed complete, fresh and physical?
 
 Pure and clock-free: every method takes the current time ``now`` in seconds (ROS time in
 the node, so ``use_sim_time`` and playback work). The status fails closed: ERROR "no feed
-yet" until every required input has arrived.
+yet" until every required input has arrived. Whether the feed itself overloads the belt
+(fill ratio, lump size) is the supervisor's judgement (:mod:`overload`), not the model's.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from pipe_conveyor_monitor.physics.validation import (
     require_positive,
 )
 
-__all__ = ["FeedHealth", "FeedInput", "FeedLimits", "FeedTracker"]
+__all__ = ["FeedHealth", "FeedInput", "FeedTracker"]
 
 
 class FeedInput(enum.Enum):
@@ -26,17 +27,6 @@ class FeedInput(enum.Enum):
     PARTICLE_SIZE = "feed/particle_size"
     MASS_FLOW = "feed/mass_flow"
     BELT_SPEED = "belt/speed"
-
-
-@dataclasses.dataclass(frozen=True, kw_only=True)
-class FeedLimits:
-    """Fill ratio above which the feed is an overfeed (dimensionless), largest acceptable
-    lump (m), and how long inputs may pause before the model is STALE (s).
-    """
-
-    fill_ratio_limit: float
-    max_lump_size: float
-    feed_timeout: float
 
 
 @dataclasses.dataclass
@@ -77,6 +67,7 @@ class FeedTracker:
         return True
 
     def value(self, source: FeedInput) -> float | None:
+        """The newest accepted value of ``source`` (None before the first)."""
         reading = self._readings.get(source)
         return None if reading is None else reading.value
 
@@ -101,13 +92,12 @@ class FeedHealth:
     """Classifies the model's state into a :class:`HealthReport`.
 
     ERROR: the model cannot predict (its ModelDomainError by name) or no feed yet.
-    STALE: an input has not been refreshed for longer than the feed timeout.
-    WARN: fill ratio above its limit, particle size above the maximum lump, or an input
-    dropped within the last feed timeout. OK otherwise.
+    STALE: an input has not been refreshed for longer than ``feed_timeout`` (s).
+    WARN: an input was dropped within the last ``feed_timeout``. OK otherwise.
     """
 
-    def __init__(self, limits: FeedLimits) -> None:
-        self.limits = limits
+    def __init__(self, feed_timeout: float) -> None:
+        self.feed_timeout = feed_timeout
 
     def assess(
         self,
@@ -128,36 +118,21 @@ class FeedHealth:
             return HealthReport(level=Level.ERROR, message=f"no feed yet ({names})", values=values)
         oldest = feed.oldest_time()
         assert oldest is not None
-        if now - oldest > self.limits.feed_timeout:
+        if now - oldest > self.feed_timeout:
             return HealthReport(
                 level=Level.STALE,
                 message=f"feed inputs stopped {now - oldest:.1f} s ago "
-                f"(timeout {self.limits.feed_timeout:g} s)",
+                f"(timeout {self.feed_timeout:g} s)",
                 values=values,
-            )
-        warnings = self._warnings(feed, now, fill_ratio)
-        if warnings:
-            return HealthReport(level=Level.WARN, message="; ".join(warnings), values=values)
-        return HealthReport(level=Level.OK, message="predicting", values=values)
-
-    def _warnings(self, feed: FeedTracker, now: float, fill_ratio: float | None) -> list[str]:
-        warnings = []
-        if fill_ratio is not None and fill_ratio > self.limits.fill_ratio_limit:
-            warnings.append(
-                f"overfeed: fill ratio {fill_ratio:.3f} "
-                f"above limit {self.limits.fill_ratio_limit:g}"
-            )
-        size = feed.value(FeedInput.PARTICLE_SIZE)
-        if size is not None and size > self.limits.max_lump_size:
-            warnings.append(
-                f"oversize lumps: particle size {size:g} m above {self.limits.max_lump_size:g} m"
             )
         if (
             feed.last_rejection_time is not None
-            and now - feed.last_rejection_time <= self.limits.feed_timeout
+            and now - feed.last_rejection_time <= self.feed_timeout
         ):
-            warnings.append(f"dropped input ({feed.last_rejection})")
-        return warnings
+            return HealthReport(
+                level=Level.WARN, message=f"dropped input ({feed.last_rejection})", values=values
+            )
+        return HealthReport(level=Level.OK, message="predicting", values=values)
 
     @staticmethod
     def _values(feed: FeedTracker, fill_ratio: float | None) -> dict[str, str]:

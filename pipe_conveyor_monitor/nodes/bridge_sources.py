@@ -5,12 +5,13 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from pipe_conveyor_monitor.acquisition.errors import SourceConfigError
 from pipe_conveyor_monitor.acquisition.force_calibration import ForceCalibration
 from pipe_conveyor_monitor.acquisition.quarter_bridge import QuarterBridge
 from pipe_conveyor_monitor.acquisition.sources.modbus_tcp import ModbusTcpSource
-from pipe_conveyor_monitor.acquisition.sources.scenario import ScenarioError, load_scenario
+from pipe_conveyor_monitor.acquisition.sources.scenario import load_scenario
 from pipe_conveyor_monitor.acquisition.sources.simulated_rig import RigSettings, SimulatedRig
-from pipe_conveyor_monitor.acquisition.sources.source import BridgeSource, SourceConfigError
+from pipe_conveyor_monitor.acquisition.sources.source import BridgeSource
 from pipe_conveyor_monitor.acquisition.sources.tdms_replay import TdmsReplay
 from pipe_conveyor_monitor.nodes.strain_sensor_parameters import (
     calibration_from,
@@ -28,7 +29,7 @@ def open_source(values: Mapping[str, Any], clock_ns: Callable[[], int]) -> Bridg
 
     Raises:
         SourceConfigError: the source cannot start from these parameters (the reason).
-        ValueError: a parameter value is out of its domain.
+        ChainSettingsError: the bridge or calibration parameters are out of their domain.
     """
     kind = values["source"]
     if kind == "simulated":
@@ -54,12 +55,7 @@ def simulated_rig_from(values: Mapping[str, Any]) -> SimulatedRig:
     """
     plant = calibration_from(values)
     gauges = len(plant.gains)
-    try:
-        scenario = (
-            load_scenario(values["simulated.scenario"]) if values["simulated.scenario"] else None
-        )
-    except ScenarioError as error:
-        raise SourceConfigError(str(error)) from error
+    scenario = load_scenario(values["simulated.scenario"]) if values["simulated.scenario"] else None
     settings = RigSettings(
         sample_rate_hz=float(values["sample_rate"]),
         bridge=QuarterBridge(

@@ -12,32 +12,22 @@ gauge on ``/diagnostics``. The simulated rig follows the feed on ``feed/particle
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.time import Time
-from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
-from pipe_conveyor_monitor.acquisition.force_calibration import (
-    ForceCalibration,
-    TareRefusedError,
-    tare_offsets,
-)
+from pipe_conveyor_monitor.acquisition.errors import AcquisitionError, TareRefusedError
+from pipe_conveyor_monitor.acquisition.force_calibration import ForceCalibration, tare_offsets
 from pipe_conveyor_monitor.acquisition.recent_rows import RecentRows
 from pipe_conveyor_monitor.acquisition.signal_chain import ChainOutput, ChainSettings, SignalChain
 from pipe_conveyor_monitor.acquisition.sources.simulated_rig import SimulatedRig
-from pipe_conveyor_monitor.acquisition.sources.source import (
-    BridgeSource,
-    SourceConfigError,
-    SourceStatus,
-)
+from pipe_conveyor_monitor.acquisition.sources.source import BridgeSource, SourceStatus
 from pipe_conveyor_monitor.detection.feed_health import FeedInput, FeedTracker
 from pipe_conveyor_monitor.detection.gauge_health import (
     CounterWindow,
@@ -45,9 +35,12 @@ from pipe_conveyor_monitor.detection.gauge_health import (
     SourceState,
     assess_gauge,
 )
-from pipe_conveyor_monitor.detection.levels import HealthReport, Level
+from pipe_conveyor_monitor.detection.levels import HealthReport
 from pipe_conveyor_monitor.nodes.bridge_sources import open_source
-from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS, STREAM_QOS
+from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsReporter, Reports
+from pipe_conveyor_monitor.nodes.feed_inputs import subscribe_feed
+from pipe_conveyor_monitor.nodes.messages import NS_PER_S, stamp_from_ns
+from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS
 from pipe_conveyor_monitor.nodes.ros_parameters import declare_node_parameters
 from pipe_conveyor_monitor.nodes.spinning import run_node
 from pipe_conveyor_monitor.nodes.strain_sensor_parameters import (
@@ -78,7 +71,7 @@ class StrainSensorNode(Node):
             self._rig = self._source if isinstance(self._source, SimulatedRig) else None
             settings = chain_settings_from(values, self._sample_rate())
             calibration = calibration_from(values)
-        except (SourceConfigError, ValueError) as error:
+        except AcquisitionError as error:
             # the node stays up and says why it measures nothing
             self._source_failure = f"{type(error).__name__}: {error}"
             self.get_logger().error(f"source {values['source']!r} cannot start: {error}")
@@ -93,22 +86,22 @@ class StrainSensorNode(Node):
         self._window = CounterWindow(len(self._gauges))
         self._last_sample_time: float | None = None
         self._latest_force = np.full(len(self._gauges), np.nan)
-        self._reported: tuple[Level, ...] | None = None
 
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
         self._strain_pub = self.create_publisher(Vector3Stamped, "belt/strain", SENSOR_QOS)
         self._force_pub = self.create_publisher(WrenchStamped, "belt/lateral_force", SENSOR_QOS)
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", STREAM_QOS)
+        self._diagnostics = DiagnosticsReporter(
+            self,
+            hardware_id=str(values["hardware_id"]),
+            period_s=float(values["diagnostic_period"]),
+            collect=lambda: self._reports(self._window.take(self._chain.counters)),
+        )
         if self._rig is not None:
-            for feed_input in FeedInput:
-                self.create_subscription(
-                    Float64, feed_input.value, self._feed_callback(feed_input), STREAM_QOS
-                )
+            subscribe_feed(self, self._feed, on_accepted=self._on_feed)
         self.create_service(Trigger, "~/tare", self._tare)
         self.create_timer(float(values["read_period"]), self._read)
-        self.create_timer(float(values["diagnostic_period"]), self._publish_diagnostics)
 
     # --- parameters ---------------------------------------------------------------------
 
@@ -116,6 +109,7 @@ class StrainSensorNode(Node):
         return {name: self.get_parameter(name).value for name in STRAIN_SENSOR_PARAMETERS}
 
     def _clock_ns(self) -> int:
+        """ROS time now, ns (the sources' clock)."""
         return self.get_clock().now().nanoseconds
 
     def _sample_rate(self) -> float:
@@ -132,8 +126,8 @@ class StrainSensorNode(Node):
         try:
             chain_settings_from(values, self._sample_rate())
             calibration_from(values)
-        except ValueError as error:
-            return SetParametersResult(successful=False, reason=str(error))
+        except AcquisitionError as error:
+            return SetParametersResult(successful=False, reason=f"{type(error).__name__}: {error}")
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, parameters: list[Parameter[Any]]) -> None:
@@ -150,20 +144,11 @@ class StrainSensorNode(Node):
 
     # --- samples ------------------------------------------------------------------------
 
-    def _feed_callback(self, feed_input: FeedInput) -> Callable[[Float64], None]:
-        def callback(message: Float64) -> None:
-            if not self._feed.accept(feed_input, message.data, self._clock_ns() * 1e-9):
-                self.get_logger().warning(
-                    f"dropped {feed_input.value} = {message.data!r}: {self._feed.last_rejection}",
-                    throttle_duration_sec=5.0,
-                )
-                return
-            size = self._feed.value(FeedInput.PARTICLE_SIZE)
-            flow = self._feed.value(FeedInput.MASS_FLOW)
-            if size is not None and flow is not None and self._rig is not None:
-                self._rig.set_feed(size, flow, self._feed.belt_speed)
-
-        return callback
+    def _on_feed(self, feed_input: FeedInput, received: Time) -> None:
+        size = self._feed.value(FeedInput.PARTICLE_SIZE)
+        flow = self._feed.value(FeedInput.MASS_FLOW)
+        if size is not None and flow is not None and self._rig is not None:
+            self._rig.set_feed(size, flow, self._feed.belt_speed)
 
     def _read(self) -> None:
         if self._source is None:
@@ -179,7 +164,7 @@ class StrainSensorNode(Node):
             return
         self._read_failure = ""
         if len(block):
-            self._last_sample_time = now_ns * 1e-9
+            self._last_sample_time = now_ns / NS_PER_S
             output = self._chain.process(block)
             self._publish(output)
             self._remember_latest_force(output)
@@ -187,8 +172,8 @@ class StrainSensorNode(Node):
         self._report_if_changed()
 
     def _publish(self, output: ChainOutput) -> None:
-        for row, stamp_ns in enumerate(output.times_ns.tolist()):
-            stamp = Time(nanoseconds=stamp_ns).to_msg()
+        for row, time_ns in enumerate(output.times_ns.tolist()):
+            stamp = stamp_from_ns(time_ns)
             for column, frame in enumerate(self._gauges):
                 if not output.valid[row, column]:
                     continue
@@ -244,36 +229,27 @@ class StrainSensorNode(Node):
             up=status.up, message=status.message, last_sample_time=self._last_sample_time
         )
 
-    def _reports(self, windows: list[GaugeWindow]) -> list[HealthReport]:
+    def _reports(self, windows: list[GaugeWindow]) -> Reports:
+        """One report per gauge, ``gauge <frame>``, from its window since the last report."""
         source = self._source_state()
-        now = self._clock_ns() * 1e-9
-        return [assess_gauge(source, window, now, self._limits) for window in windows]
+        now = self._clock_ns() / NS_PER_S
+        reports: dict[str, HealthReport] = {}
+        for frame, window, force in zip(self._gauges, windows, self._latest_force, strict=True):
+            report = assess_gauge(source, window, now, self._limits)
+            latest = f"{force:.6g}" if np.isfinite(force) else "none"
+            reports[f"gauge {frame}"] = HealthReport(
+                level=report.level,
+                message=report.message,
+                values=report.values
+                | {
+                    "latest_force_n": latest,
+                    "filter_restarts": str(self._chain.counters.filter_restarts),
+                },
+            )
+        return reports
 
     def _report_if_changed(self) -> None:
-        levels = tuple(r.level for r in self._reports(self._window.peek(self._chain.counters)))
-        if levels != self._reported:
-            self._publish_diagnostics()
-
-    def _publish_diagnostics(self) -> None:
-        reports = self._reports(self._window.take(self._chain.counters))
-        self._reported = tuple(r.level for r in reports)
-        hardware_id = str(self.get_parameter("hardware_id").value)
-        array = DiagnosticArray()
-        array.header.stamp = self.get_clock().now().to_msg()
-        for frame, report, force in zip(self._gauges, reports, self._latest_force, strict=True):
-            values = report.values | {
-                "latest_force_n": f"{force:.6g}" if np.isfinite(force) else "none"
-            }
-            array.status.append(
-                DiagnosticStatus(
-                    level=bytes([int(report.level)]),
-                    name=f"{self.get_fully_qualified_name()}: gauge {frame}",
-                    message=report.message,
-                    hardware_id=hardware_id,
-                    values=[KeyValue(key=k, value=v) for k, v in values.items()],
-                )
-            )
-        self._diagnostics_pub.publish(array)
+        self._diagnostics.publish_if_changed(self._reports(self._window.peek(self._chain.counters)))
 
     def destroy_node(self) -> None:
         """Close the source (threads, connections, files) with the node."""

@@ -6,10 +6,12 @@ belong to one source and are read only when that source is selected.
 
 from __future__ import annotations
 
+import enum
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
+from pipe_conveyor_monitor.acquisition.errors import ChainSettingsError, SourceConfigError
 from pipe_conveyor_monitor.acquisition.force_calibration import ForceCalibration
 from pipe_conveyor_monitor.acquisition.low_pass import LowPassDesign
 from pipe_conveyor_monitor.acquisition.quarter_bridge import QuarterBridge
@@ -172,12 +174,24 @@ STRAIN_SENSOR_PARAMETERS: dict[str, NodeParameter] = {
 }
 
 
+E = TypeVar("E", bound=enum.Enum)
+
+
 def _floats(values: Mapping[str, Any], name: str) -> tuple[float, ...]:
     return tuple(float(x) for x in values[name])
 
 
+def _choice(kind: type[E], values: Mapping[str, Any], name: str) -> E:
+    """The member of ``kind`` parameter ``name`` names; SourceConfigError if none does."""
+    try:
+        return kind(values[name])
+    except ValueError:
+        choices = ", ".join(str(member.value) for member in kind)
+        raise SourceConfigError(f"{name} must be one of {choices}, got {values[name]!r}") from None
+
+
 def chain_settings_from(values: Mapping[str, Any], sample_rate_hz: float) -> ChainSettings:
-    """The signal chain's settings; raises ValueError with the reason."""
+    """The signal chain's settings; raises ChainSettingsError with the reason."""
     return ChainSettings(
         bridge=QuarterBridge(
             gauge_factor=float(values["gauge_factor"]),
@@ -196,11 +210,11 @@ def chain_settings_from(values: Mapping[str, Any], sample_rate_hz: float) -> Cha
 
 
 def calibration_from(values: Mapping[str, Any]) -> ForceCalibration:
-    """Gains and zero offsets, one per gauge; raises ValueError with the reason."""
+    """Gains and zero offsets, one per gauge; raises ChainSettingsError with the reason."""
     gauges = len(values["gauges"])
     gains, offsets = _floats(values, "force_gains"), _floats(values, "strain_offsets")
     if len(gains) != gauges or len(offsets) != gauges:
-        raise ValueError(
+        raise ChainSettingsError(
             f"force_gains ({len(gains)}) and strain_offsets ({len(offsets)}) need one entry "
             f"per gauge ({gauges})"
         )
@@ -222,11 +236,11 @@ def modbus_settings_from(values: Mapping[str, Any]) -> ModbusSettings:
         port=int(values["modbus.port"]),
         unit_id=int(values["modbus.unit_id"]),
         registers=RegisterMap(
-            register_type=RegisterType(values["modbus.register_type"]),
+            register_type=_choice(RegisterType, values, "modbus.register_type"),
             addresses=tuple(int(a) for a in values["modbus.addresses"]),
-            data_type=RegisterDataType(values["modbus.data_type"]),
+            data_type=_choice(RegisterDataType, values, "modbus.data_type"),
             scales=_floats(values, "modbus.scales"),
-            unit=ReadingUnit(values["modbus.unit"]),
+            unit=_choice(ReadingUnit, values, "modbus.unit"),
         ),
         poll_rate_hz=float(values["sample_rate"]),
         timeout_s=float(values["modbus.timeout"]),
@@ -236,12 +250,12 @@ def modbus_settings_from(values: Mapping[str, Any]) -> ModbusSettings:
 
 
 def tdms_settings_from(values: Mapping[str, Any]) -> TdmsReplaySettings:
-    """The TDMS replay's settings."""
+    """The TDMS replay's settings; raises SourceConfigError with the reason."""
     return TdmsReplaySettings(
         path=Path(str(values["tdms.path"])),
         group=str(values["tdms.group"]),
         channels=tuple(str(c) for c in values["tdms.channels"] if c),
-        unit=ReadingUnit(values["tdms.unit"]),
+        unit=_choice(ReadingUnit, values, "tdms.unit"),
         scale=float(values["tdms.scale"]),
         excitation=float(values["excitation"]),
         realtime=bool(values["tdms.realtime"]),

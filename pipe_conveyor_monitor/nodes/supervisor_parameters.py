@@ -68,8 +68,8 @@ SUPERVISOR_PARAMETERS: dict[str, NodeParameter] = {
         0.0,
         0.5,
     ),
-    "conveyor_id": node_parameter(
-        "pipe_conveyor", "hardware id of the diagnostics", read_only=True
+    "hardware_id": node_parameter(
+        "pipe_conveyor", "hardware id of the diagnostics (the conveyor)", read_only=True
     ),
     "diagnostic_period": node_parameter(
         1.0, "period of the /diagnostics report", "s", 0.01, 60.0, read_only=True

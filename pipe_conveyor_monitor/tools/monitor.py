@@ -28,11 +28,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
-from pipe_conveyor_monitor.acquisition.sources.scenario import (
-    Scenario,
-    ScenarioError,
-    load_scenario,
-)
+from pipe_conveyor_monitor.acquisition.errors import ScenarioError
+from pipe_conveyor_monitor.acquisition.sources.scenario import Scenario, load_scenario
 from pipe_conveyor_monitor.detection.overload import Incident
 from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode

@@ -7,6 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from pipe_conveyor_monitor.acquisition.decimation import Decimator, decimation_factor
+from pipe_conveyor_monitor.acquisition.errors import ChainSettingsError
 
 
 def test_10_khz_published_at_100_hz_keeps_every_100th_sample() -> None:
@@ -15,7 +16,7 @@ def test_10_khz_published_at_100_hz_keeps_every_100th_sample() -> None:
 
 @pytest.mark.parametrize(("sample", "publish"), [(1000.0, 300.0), (100.0, 200.0), (0.0, 100.0)])
 def test_rates_that_do_not_divide_are_refused(sample: float, publish: float) -> None:
-    with pytest.raises(ValueError, match="must"):
+    with pytest.raises(ChainSettingsError, match="must"):
         decimation_factor(sample, publish)
 
 

@@ -5,11 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipe_conveyor_monitor.acquisition.force_calibration import (
-    ForceCalibration,
-    TareRefusedError,
-    tare_offsets,
-)
+from pipe_conveyor_monitor.acquisition.errors import ChainSettingsError, TareRefusedError
+from pipe_conveyor_monitor.acquisition.force_calibration import ForceCalibration, tare_offsets
 
 CALIBRATION = ForceCalibration(gains=(1.0e5, 2.0e5), offsets=(1.0e-4, -5.0e-5))
 
@@ -25,11 +22,11 @@ def test_strain_inverts_force() -> None:
 
 
 def test_a_calibration_needs_one_finite_nonzero_gain_and_one_offset_per_gauge() -> None:
-    with pytest.raises(ValueError, match="one of each per gauge"):
+    with pytest.raises(ChainSettingsError, match="one of each per gauge"):
         ForceCalibration(gains=(1.0, 2.0), offsets=(0.0,))
-    with pytest.raises(ValueError, match="must not be 0"):
+    with pytest.raises(ChainSettingsError, match="must not be 0"):
         ForceCalibration(gains=(0.0,), offsets=(0.0,))
-    with pytest.raises(ValueError, match="finite"):
+    with pytest.raises(ChainSettingsError, match="finite"):
         ForceCalibration(gains=(float("nan"),), offsets=(0.0,))
 
 

@@ -10,6 +10,7 @@ from filter_response import measured_gain_db
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from pipe_conveyor_monitor.acquisition.errors import ChainSettingsError
 from pipe_conveyor_monitor.acquisition.low_pass import LowPassDesign, StreamingLowPass
 
 RATE = 1000.0
@@ -58,5 +59,5 @@ def test_nan_samples_are_held_at_the_last_value_and_never_reach_the_state() -> N
 
 
 def test_a_cut_off_at_or_above_nyquist_is_refused_with_the_reason() -> None:
-    with pytest.raises(ValueError, match=r"below the Nyquist frequency of 40 Hz sampling"):
+    with pytest.raises(ChainSettingsError, match=r"below the Nyquist frequency of 40 Hz sampling"):
         LowPassDesign(cutoff_hz=20.0, sample_rate_hz=40.0)

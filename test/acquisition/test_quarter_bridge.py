@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from pipe_conveyor_monitor.acquisition.errors import ChainSettingsError
 from pipe_conveyor_monitor.acquisition.quarter_bridge import QuarterBridge
 
 
@@ -30,7 +31,7 @@ def test_an_unstrained_bridge_reads_zero_and_nan_stays_nan() -> None:
 
 @pytest.mark.parametrize("field", ["gauge_factor", "gauge_resistance"])
 def test_non_positive_bridge_constants_are_refused(field: str) -> None:
-    with pytest.raises(ValueError, match=f"{field} must be > 0"):
+    with pytest.raises(ChainSettingsError, match=f"{field} must be > 0"):
         QuarterBridge(**{field: 0.0})
 
 

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from pipe_conveyor_monitor.acquisition.errors import ChainSettingsError
 from pipe_conveyor_monitor.acquisition.force_calibration import ForceCalibration
 from pipe_conveyor_monitor.acquisition.low_pass import LowPassDesign
 from pipe_conveyor_monitor.acquisition.quarter_bridge import QuarterBridge
@@ -116,10 +117,10 @@ def test_readings_at_the_converter_full_scale_are_counted_as_saturated() -> None
 
 
 def test_settings_refuse_a_publish_rate_that_does_not_divide_the_sample_rate() -> None:
-    with pytest.raises(ValueError, match="whole number of times"):
+    with pytest.raises(ChainSettingsError, match="whole number of times"):
         ChainSettings(low_pass=LowPassDesign(sample_rate_hz=1000.0), publish_rate_hz=300.0)
 
 
 def test_settings_refuse_a_gap_timeout_shorter_than_a_sample() -> None:
-    with pytest.raises(ValueError, match="one sample period"):
+    with pytest.raises(ChainSettingsError, match="one sample period"):
         ChainSettings(low_pass=LowPassDesign(sample_rate_hz=1000.0), gap_timeout_s=0.0005)

@@ -4,17 +4,11 @@ from __future__ import annotations
 
 import pytest
 
-from pipe_conveyor_monitor.detection.feed_health import (
-    FeedHealth,
-    FeedInput,
-    FeedLimits,
-    FeedTracker,
-)
+from pipe_conveyor_monitor.detection.feed_health import FeedHealth, FeedInput, FeedTracker
 from pipe_conveyor_monitor.detection.levels import Level
 from pipe_conveyor_monitor.physics.errors import NegativeRadicandError
 
-LIMITS = FeedLimits(fill_ratio_limit=0.75, max_lump_size=0.05, feed_timeout=5.0)
-HEALTH = FeedHealth(LIMITS)
+HEALTH = FeedHealth(feed_timeout=5.0)
 
 
 def fed(size: float = 0.03, flow: float = 50.0, at: float = 100.0) -> FeedTracker:
@@ -42,17 +36,11 @@ def test_a_complete_fresh_feed_inside_the_limits_is_ok() -> None:
     assert report.values["belt_speed_measured"] == "false"
 
 
-@pytest.mark.parametrize(
-    ("size", "fill", "message"),
-    [
-        (0.03, 1.41, "overfeed: fill ratio 1.410 above limit 0.75"),
-        (0.08, 0.4, "oversize lumps: particle size 0.08 m above 0.05 m"),
-    ],
-)
-def test_overfeed_and_oversize_lumps_warn(size: float, fill: float, message: str) -> None:
-    report = HEALTH.assess(fed(size=size), 101.0, fill_ratio=fill, defect=None)
-    assert report.level is Level.WARN
-    assert report.message == message
+def test_an_overfed_tube_and_oversize_lumps_are_not_the_models_to_judge() -> None:
+    """The supervisor owns the feed limits; the model reports the values it predicts from."""
+    report = HEALTH.assess(fed(size=0.08), 101.0, fill_ratio=1.41, defect=None)
+    assert report.level is Level.OK
+    assert (report.values["particle_size_m"], report.values["fill_ratio"]) == ("0.08", "1.41")
 
 
 def test_a_feed_silent_for_longer_than_the_timeout_is_stale() -> None:
@@ -90,8 +78,9 @@ def test_a_non_physical_input_is_dropped_counted_and_warned_about(
     source: FeedInput, value: float, error: str
 ) -> None:
     feed = fed(at=100.0)
+    before = feed.value(source)  # the size or flow fed at 100 s; no belt speed was measured
     assert not feed.accept(source, value, 101.0)
-    assert feed.value(source) != value
+    assert feed.value(source) == before  # the last good value stays, the bad one is not stored
     report = HEALTH.assess(feed, 102.0, fill_ratio=0.4, defect=None)
     assert report.level is Level.WARN
     assert report.message.startswith(f"dropped input ({error}: {source.value} must be")

@@ -50,7 +50,9 @@ def test_it_fails_closed_then_predicts_the_model_value_stamped_at_the_feed(ros: 
     assert before <= stamp <= after
     ros.spin_until(lambda: bool(probe.fill_ratios), awaiting="the fill ratio")
     assert probe.fill_ratios[-1] == pytest.approx(1.4147, abs=1e-4)
-    status = probe.wait_for_status(Level.WARN, "overfeed: fill ratio 1.415 above limit 0.75")
+    # an overfed tube is the supervisor's to warn about; the model predicts and says so
+    status = probe.wait_for_status(Level.OK, "predicting")
+    assert values(status)["fill_ratio"] == "1.41471"
     assert status.hardware_id == "pipe_conveyor"
     assert float(values(status)["predicted_force_n"]) == pytest.approx(
         force.wrench.force.x, rel=1e-5
@@ -64,9 +66,12 @@ def test_a_feed_inside_the_limits_is_ok_and_a_measured_belt_speed_is_used(ros: R
     probe.wait_for_status(Level.OK, "predicting")
     probe.feed(speed=4.0)
     assert probe.wait_for_forces(2).wrench.force.x == pytest.approx(first / 2, rel=1e-12)
-    probe.wait_for_more_statuses(3)  # reports already in flight when force 2 arrived
+    ros.spin_until(
+        lambda: values(probe.statuses[-1])["belt_speed_measured"] == "true",
+        awaiting="a report on the measured belt speed",
+    )
     assert probe.statuses[-1].level[0] == Level.OK
-    assert values(probe.statuses[-1])["belt_speed_measured"] == "true"
+    assert values(probe.statuses[-1])["belt_speed_m_s"] == "4"
 
 
 def test_a_nan_input_is_dropped_counted_and_never_published(ros: RosHarness) -> None:

@@ -170,7 +170,7 @@ def ripple_amplitude(forces: list[WrenchStamped]) -> float:
         ),
         (
             [Parameter("sample_rate", value=250.0)],  # the file states none: this is its rate
-            "ValueError: publish rate 100 Hz must divide the sample rate 250 Hz",
+            "ChainSettingsError: publish rate 100 Hz must divide the sample rate 250 Hz",
         ),
     ],
 )

@@ -61,7 +61,7 @@ def test_with_a_parameters_file_it_runs_the_suite_on_real_inputs_until_ctrl_c(
                 "/**/strain_sensor": {
                     "ros__parameters": {"source": "tdms", "tdms": {"path": str(recording)}}
                 },
-                "/**/supervisor": {"ros__parameters": {"conveyor_id": "conveyor_9"}},
+                "/**/supervisor": {"ros__parameters": {"hardware_id": "conveyor_9"}},
             }
         ),
         encoding="utf-8",

@@ -20,9 +20,9 @@ from sensor_probe import NS_PER_S, stamp_ns
 
 from pipe_conveyor_monitor.acquisition.sources.scenario import load_scenario
 from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
+from pipe_conveyor_monitor.nodes.messages import message_class
 from pipe_conveyor_monitor.nodes.qos import CONTRACT_QOS
 from pipe_conveyor_monitor.nodes.scenario_feed import ScenarioFeedNode
-from pipe_conveyor_monitor.nodes.supervisor import message_class
 from pipe_conveyor_monitor.nodes.topic_contract import contract_topics
 from pipe_conveyor_monitor.tools.monitor import build_nodes
 

@@ -22,9 +22,10 @@ import numpy.typing as npt
 from pymodbus.client import ModbusTcpClient
 from pymodbus.exceptions import ModbusException
 
+from pipe_conveyor_monitor.acquisition.errors import SourceConfigError
 from pipe_conveyor_monitor.acquisition.reading_units import ReadingUnit
 from pipe_conveyor_monitor.acquisition.samples import SampleBlock
-from pipe_conveyor_monitor.acquisition.sources.source import SourceConfigError, SourceStatus
+from pipe_conveyor_monitor.acquisition.sources.source import SourceStatus
 
 __all__ = ["ModbusSettings", "ModbusTcpSource", "RegisterDataType", "RegisterMap", "RegisterType"]
 

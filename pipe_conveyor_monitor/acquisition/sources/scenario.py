@@ -31,11 +31,9 @@ import numpy as np
 import numpy.typing as npt
 import yaml
 
-__all__ = ["EventKind", "FeedStep", "RigEvent", "Scenario", "ScenarioError", "load_scenario"]
+from pipe_conveyor_monitor.acquisition.errors import ScenarioError
 
-
-class ScenarioError(ValueError):
-    """A scenario file that cannot be used, with the entry and the reason."""
+__all__ = ["EventKind", "FeedStep", "RigEvent", "Scenario", "load_scenario"]
 
 
 class EventKind(enum.Enum):

@@ -20,11 +20,12 @@ import dataclasses
 import numpy as np
 import numpy.typing as npt
 
+from pipe_conveyor_monitor.acquisition.errors import SourceConfigError
 from pipe_conveyor_monitor.acquisition.force_calibration import ForceCalibration
 from pipe_conveyor_monitor.acquisition.quarter_bridge import QuarterBridge
 from pipe_conveyor_monitor.acquisition.samples import SampleBlock
 from pipe_conveyor_monitor.acquisition.sources.scenario import EventKind, Scenario
-from pipe_conveyor_monitor.acquisition.sources.source import SourceConfigError, SourceStatus
+from pipe_conveyor_monitor.acquisition.sources.source import SourceStatus
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 
 __all__ = ["RigSettings", "SimulatedRig"]

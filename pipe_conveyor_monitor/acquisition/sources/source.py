@@ -7,11 +7,7 @@ from typing import Protocol
 
 from pipe_conveyor_monitor.acquisition.samples import SampleBlock
 
-__all__ = ["BridgeSource", "SourceConfigError", "SourceStatus"]
-
-
-class SourceConfigError(ValueError):
-    """A source cannot start from its settings (a missing file, an unknown channel, ...)."""
+__all__ = ["BridgeSource", "SourceStatus"]
 
 
 @dataclasses.dataclass(frozen=True)

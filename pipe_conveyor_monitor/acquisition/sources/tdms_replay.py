@@ -16,9 +16,10 @@ from pathlib import Path
 import numpy as np
 from nptdms import TdmsChannel, TdmsFile
 
+from pipe_conveyor_monitor.acquisition.errors import SourceConfigError
 from pipe_conveyor_monitor.acquisition.reading_units import ReadingUnit
 from pipe_conveyor_monitor.acquisition.samples import SampleBlock
-from pipe_conveyor_monitor.acquisition.sources.source import SourceConfigError, SourceStatus
+from pipe_conveyor_monitor.acquisition.sources.source import SourceStatus
 
 __all__ = ["TdmsReplay", "TdmsReplaySettings"]
 

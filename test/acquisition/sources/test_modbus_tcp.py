@@ -12,6 +12,7 @@ from modbus_server import LoopbackModbusServer
 from pymodbus.client import ModbusTcpClient
 from waiting import wait_until
 
+from pipe_conveyor_monitor.acquisition.errors import SourceConfigError
 from pipe_conveyor_monitor.acquisition.reading_units import ReadingUnit
 from pipe_conveyor_monitor.acquisition.samples import SampleBlock
 from pipe_conveyor_monitor.acquisition.sources.modbus_tcp import (
@@ -21,7 +22,6 @@ from pipe_conveyor_monitor.acquisition.sources.modbus_tcp import (
     RegisterMap,
     RegisterType,
 )
-from pipe_conveyor_monitor.acquisition.sources.source import SourceConfigError
 
 READ_HOLDING, READ_INPUT = 3, 4
 

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
+from pipe_conveyor_monitor.acquisition.errors import ScenarioError
 from pipe_conveyor_monitor.acquisition.sources.scenario import (
     EventKind,
-    ScenarioError,
     load_scenario,
     scenario_from_mapping,
 )

@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pipe_conveyor_monitor.acquisition.errors import SourceConfigError
 from pipe_conveyor_monitor.acquisition.force_calibration import ForceCalibration
 from pipe_conveyor_monitor.acquisition.samples import SampleBlock
 from pipe_conveyor_monitor.acquisition.signal_chain import ChainSettings, SignalChain
 from pipe_conveyor_monitor.acquisition.sources.scenario import Scenario, scenario_from_mapping
 from pipe_conveyor_monitor.acquisition.sources.simulated_rig import RigSettings, SimulatedRig
-from pipe_conveyor_monitor.acquisition.sources.source import SourceConfigError
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 

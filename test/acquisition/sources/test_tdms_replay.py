@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from tdms_files import GROUP, write_recording
 
+from pipe_conveyor_monitor.acquisition.errors import SourceConfigError
 from pipe_conveyor_monitor.acquisition.reading_units import ReadingUnit
-from pipe_conveyor_monitor.acquisition.sources.source import SourceConfigError
 from pipe_conveyor_monitor.acquisition.sources.tdms_replay import TdmsReplay, TdmsReplaySettings
 
 START = np.datetime64("2026-03-04T05:06:07", "ns")

@@ -1,0 +1,91 @@
+"""What the supervisor says about overloads: one report per transition (for the event topic,
+the log and the viewer) and the overload status of ``/diagnostics``. Pure formatting.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+
+from pipe_conveyor_monitor.detection.levels import HealthReport, Level
+from pipe_conveyor_monitor.detection.overload import DetectionLimits, Incident, Transition
+
+__all__ = ["TransitionReport", "overload_report", "transition_report"]
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class TransitionReport:
+    """One incident opened or cleared.
+
+    ``part``: ``<rule> on <subject>``; ``report.level``: the rule's level when it opens, OK
+    when it clears; ``report.message``: the line to log; ``report.values``: rule, subject,
+    state, times (s) and the values at the peak, as text.
+    """
+
+    part: str
+    opened: bool
+    rule_level: Level
+    report: HealthReport
+
+
+def _number(value: float | None, digits: int = 6) -> str:
+    return "" if value is None else f"{value:.{digits}g}"
+
+
+def transition_report(transition: Transition) -> TransitionReport:
+    """The report of one transition."""
+    incident = transition.incident
+    if transition.opened:
+        message = f"opened: {incident.describe()}"
+    else:
+        lasted = (incident.end or transition.time) - incident.start
+        message = f"cleared after {lasted:.2f} s (peak: {incident.describe()})"
+    values = {
+        "rule": incident.rule.value,
+        "subject": incident.subject,
+        "state": "opened" if transition.opened else "cleared",
+        "time_s": f"{transition.time:.3f}",
+        "start_s": f"{incident.start:.3f}",
+        "end_s": "" if incident.end is None else f"{incident.end:.3f}",
+        "peak": _number(incident.peak),
+        "limit": _number(incident.limit),
+        "measured_force_n": _number(incident.measured),
+        "predicted_force_n": _number(incident.predicted),
+    }
+    if incident.measured is not None and incident.predicted:
+        values["ratio"] = _number(incident.measured / incident.predicted, 4)
+    return TransitionReport(
+        part=f"{incident.rule.value} on {incident.subject}",
+        opened=transition.opened,
+        rule_level=incident.level,
+        report=HealthReport(
+            level=incident.level if transition.opened else Level.OK,
+            message=message,
+            values=values,
+        ),
+    )
+
+
+def overload_report(
+    open_incidents: list[Incident],
+    *,
+    incident_count: int,
+    limits: DetectionLimits,
+    predicted: float | None,
+    measured: Mapping[str, float],
+) -> HealthReport:
+    """The overload status: the worst open incident's level, every open incident in words,
+    the counts, the newest forces (N) and the force thresholds.
+    """
+    values = {
+        "open_incidents": str(len(open_incidents)),
+        "incidents": str(incident_count),
+        "predicted_force_n": "none" if predicted is None else _number(predicted),
+        "absolute_limit_n": f"{limits.absolute_limit:g}",
+        "prediction_tolerance": f"{limits.prediction_tolerance:g}",
+    } | {f"measured_force_n.{gauge}": _number(force) for gauge, force in measured.items()}
+    return HealthReport(
+        level=max((i.level for i in open_incidents), default=Level.OK),
+        message="; ".join(i.describe() for i in open_incidents) or "no overload",
+        values=values,
+    )

@@ -1,0 +1,73 @@
+"""A node's statuses on ``/diagnostics``: the part of ros/diagnostics' diagnostic_updater that
+the nodes use (diagnostic_updater is not on PyPI, so it cannot be a dependency here).
+
+Each status is named ``<node's fully qualified name>: <part>`` and carries the node's hardware
+id (the conveyor). The reporter publishes every ``period_s`` and, between periods, at once
+when the level of any part changes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+
+from pipe_conveyor_monitor.detection.levels import HealthReport, Level
+from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
+
+__all__ = ["DiagnosticsReporter", "diagnostic_status"]
+
+Reports = Mapping[str, HealthReport]
+"""The node's reports now, by part name, in the order they are published."""
+
+
+def diagnostic_status(name: str, report: HealthReport, hardware_id: str) -> DiagnosticStatus:
+    """A DiagnosticStatus of ``report`` named ``name``."""
+    return DiagnosticStatus(
+        level=bytes([int(report.level)]),
+        name=name,
+        message=report.message,
+        hardware_id=hardware_id,
+        values=[KeyValue(key=k, value=v) for k, v in report.values.items()],
+    )
+
+
+class DiagnosticsReporter:
+    """Publishes the reports ``collect()`` returns, periodically and on a change of level."""
+
+    def __init__(
+        self,
+        node: Node,
+        *,
+        hardware_id: str,
+        period_s: float,
+        collect: Callable[[], Reports],
+    ) -> None:
+        self.hardware_id = hardware_id
+        self._node = node
+        self._collect = collect
+        self._published_levels: tuple[Level, ...] | None = None
+        self._publisher = node.create_publisher(DiagnosticArray, "/diagnostics", STREAM_QOS)
+        node.create_timer(period_s, self.publish)
+
+    def status_name(self, part: str) -> str:
+        """``<node's fully qualified name>: <part>``."""
+        return f"{self._node.get_fully_qualified_name()}: {part}"
+
+    def status(self, part: str, report: HealthReport) -> DiagnosticStatus:
+        """The DiagnosticStatus of one part, as this node names it."""
+        return diagnostic_status(self.status_name(part), report, self.hardware_id)
+
+    def publish(self) -> None:
+        """Collect the reports and publish them now."""
+        reports = self._collect()
+        self._published_levels = tuple(report.level for report in reports.values())
+        array = DiagnosticArray(status=[self.status(p, r) for p, r in reports.items()])
+        array.header.stamp = self._node.get_clock().now().to_msg()
+        self._publisher.publish(array)
+
+    def publish_if_changed(self, preview: Reports) -> None:
+        """Publish now if a level in ``preview`` differs from the last published ones."""
+        if tuple(report.level for report in preview.values()) != self._published_levels:
+            self.publish()

@@ -1,0 +1,48 @@
+"""The feed a node listens to: ``feed/particle_size`` (m), ``feed/mass_flow`` (kg/s) and
+``belt/speed`` (m/s), each value checked by a :class:`FeedTracker` before it is used.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from rclpy.node import Node
+from rclpy.time import Time
+from std_msgs.msg import Float64
+
+from pipe_conveyor_monitor.detection.feed_health import FeedInput, FeedTracker
+from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
+
+__all__ = ["subscribe_feed"]
+
+DROP_LOG_THROTTLE_S = 5.0
+
+
+def subscribe_feed(
+    node: Node,
+    tracker: FeedTracker,
+    *,
+    on_accepted: Callable[[FeedInput, Time], None],
+    on_dropped: Callable[[FeedInput], None] = lambda _: None,
+) -> None:
+    """Subscribe ``node`` to every :class:`FeedInput`. A value ``tracker`` accepts is passed
+    on with its receipt time (ROS time); one it drops is logged (at most every 5 s) and
+    reported to ``on_dropped``.
+    """
+
+    def callback_for(feed_input: FeedInput) -> Callable[[Float64], None]:
+        def callback(message: Float64) -> None:
+            now = node.get_clock().now()
+            if tracker.accept(feed_input, message.data, now.nanoseconds * 1e-9):
+                on_accepted(feed_input, now)
+                return
+            node.get_logger().warning(
+                f"dropped {feed_input.value} = {message.data!r}: {tracker.last_rejection}",
+                throttle_duration_sec=DROP_LOG_THROTTLE_S,
+            )
+            on_dropped(feed_input)
+
+        return callback
+
+    for feed_input in FeedInput:
+        node.create_subscription(Float64, feed_input.value, callback_for(feed_input), STREAM_QOS)

@@ -1,0 +1,162 @@
+"""The supervisor's subscriptions as serialized bytes, each message recorded as it arrived.
+
+Subscribes to every contract topic in the node's namespace (and, on request, to every other
+topic that appears in the graph, with a QoS matched to its publishers), registers each topic
+with the recorder at its first message (definition and the publishers' offered QoS, as
+rosbag2 does), writes the bytes with their receive and source times, and hands them on.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from typing import Any
+
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import MessageInfo
+
+from pipe_conveyor_monitor.nodes.messages import NS_PER_S, message_class
+from pipe_conveyor_monitor.nodes.qos import CONTRACT_QOS
+from pipe_conveyor_monitor.nodes.topic_contract import contract_topics
+from pipe_conveyor_monitor.recording.mcap_recorder import ChannelSpec, McapRecorder
+from pipe_conveyor_monitor.recording.message_definitions import (
+    MessageDefinitionError,
+    ros2msg_definition,
+)
+from pipe_conveyor_monitor.recording.qos_metadata import OfferedQos, offered_qos_profiles
+
+__all__ = ["RECORDING_DEPTH", "RecordingBridge"]
+
+RECORDING_DEPTH = 1000
+"""History of the recording subscriptions: room for a burst while a callback is slow (a
+reliable reader with a full history drops the oldest messages)."""
+INFINITE_NS = 2147483647 * NS_PER_S
+"""rmw's infinite duration; anything at or beyond it is infinite too."""
+GRAPH_INFRASTRUCTURE = ("/rosout", "/parameter_events")
+
+MessageHandler = Callable[[str, bytes], None]
+"""Called with the resolved topic and the serialized message, after it was recorded."""
+
+
+def _policy_name(policy: Any) -> str:  # noqa: ANN401 (an rclpy QoS policy enum)
+    return str(policy.name).lower()
+
+
+def _duration_ns(duration: Any) -> int | None:  # noqa: ANN401 (rclpy Duration)
+    """A QoS duration in ns, None for infinite. rmw reports an unset deadline, lifespan or
+    lease as 0 ("default"), which for these policies means no limit: infinite too.
+    """
+    ns = int(duration.nanoseconds)
+    return None if ns >= INFINITE_NS or ns == 0 else ns
+
+
+class RecordingBridge:
+    """Raw subscriptions of ``node``; each message goes to ``recorder`` (None: not recording),
+    then to ``on_message``. Callbacks run in one reentrant group: on a multi-threaded
+    executor every message gets a worker at once (the recorder locks itself).
+    """
+
+    def __init__(
+        self, node: Node, recorder: McapRecorder | None, on_message: MessageHandler
+    ) -> None:
+        self._node = node
+        self._recorder = recorder
+        self._on_message = on_message
+        self._types: dict[str, str] = {}
+        self._definitions: dict[str, str] = {}
+        self._registered: set[str] = set()
+        self._lock = threading.Lock()
+        self._group = ReentrantCallbackGroup()
+
+    @property
+    def topics(self) -> dict[str, str]:
+        """Type of every subscribed topic, by resolved name."""
+        return dict(self._types)
+
+    def subscribe_contract(self) -> None:
+        """Every contract topic, with the contract's reliability and durability."""
+        for topic in contract_topics():
+            profile = CONTRACT_QOS[topic.qos]
+            self.subscribe(
+                self._node.resolve_topic_name(topic.name),
+                topic.type_name,
+                QoSProfile(
+                    depth=RECORDING_DEPTH,
+                    reliability=profile.reliability,
+                    durability=profile.durability,
+                ),
+            )
+
+    def discover(self) -> None:
+        """Every topic of the graph not subscribed yet (one type only), with matched QoS."""
+        for topic, types in self._node.get_topic_names_and_types():
+            if topic in self._types or len(types) != 1 or topic in GRAPH_INFRASTRUCTURE:
+                continue
+            self.subscribe(topic, types[0], self._matching_qos(topic))
+
+    def subscribe(self, topic: str, type_name: str, qos: QoSProfile) -> None:
+        """Record ``topic`` (resolved) of ``type_name`` (``package/msg/Name``)."""
+        self._types[topic] = type_name
+        try:
+            self._definitions[topic] = ros2msg_definition(type_name)
+        except MessageDefinitionError as error:
+            self._node.get_logger().warning(f"recording {topic} without its definition: {error}")
+            self._definitions[topic] = ""
+
+        def callback(data: bytes, info: MessageInfo) -> None:
+            self._receive(topic, data, info)
+
+        self._node.create_subscription(
+            message_class(type_name), topic, callback, qos, raw=True, callback_group=self._group
+        )
+
+    def _matching_qos(self, topic: str) -> QoSProfile:
+        """What a recorder must ask for to hear every publisher of ``topic``."""
+        offered = [info.qos_profile for info in self._node.get_publishers_info_by_topic(topic)]
+        reliable = bool(offered) and all(
+            q.reliability == ReliabilityPolicy.RELIABLE for q in offered
+        )
+        latched = bool(offered) and all(
+            q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered
+        )
+        return QoSProfile(
+            depth=RECORDING_DEPTH,
+            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+        )
+
+    def _receive(self, topic: str, data: bytes, info: MessageInfo) -> None:
+        if self._recorder is not None:
+            with self._lock:
+                if topic not in self._registered:
+                    self._register(self._recorder, topic)
+            self._recorder.write(
+                topic, data, int(info["received_timestamp"]), int(info["source_timestamp"])
+            )
+        self._on_message(topic, data)
+
+    def _register(self, recorder: McapRecorder, topic: str) -> None:
+        offered = [
+            OfferedQos(
+                history=_policy_name(q.history),
+                depth=int(q.depth),
+                reliability=_policy_name(q.reliability),
+                durability=_policy_name(q.durability),
+                deadline_ns=_duration_ns(q.deadline),
+                lifespan_ns=_duration_ns(q.lifespan),
+                liveliness=_policy_name(q.liveliness),
+                liveliness_lease_duration_ns=_duration_ns(q.liveliness_lease_duration),
+            )
+            for q in (info.qos_profile for info in self._node.get_publishers_info_by_topic(topic))
+        ]
+        recorder.add_channel(
+            ChannelSpec(
+                topic=topic,
+                type_name=self._types[topic],
+                definition=self._definitions[topic],
+                offered_qos=offered_qos_profiles(offered),
+            )
+        )
+        self._registered.add(topic)
