@@ -1,4 +1,4 @@
-# lateral_force_model parameters for the study's test rig (../shared/DOMAIN.md), SI units.
+# lateral_force_model parameters for the study's test rig (README, "The model"), SI units.
 # fractal_dimension and scale were fitted with
 #   calibrate config/calibration/study_rig_dem.csv --params-file config/lateral_force_model.yaml
 # (test/tools/test_calibrate.py checks that this file still matches that fit).

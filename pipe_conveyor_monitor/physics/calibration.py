@@ -25,7 +25,7 @@ __all__ = [
     "CalibrationError",
     "CalibrationPoint",
     "CalibrationResult",
-    "PointError",
+    "PointPrediction",
     "evaluate",
     "fit",
 ]
@@ -48,7 +48,7 @@ class CalibrationPoint:
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
-class PointError:
+class PointPrediction:
     """A point, the model's prediction for it (N) and (predicted - measured) / measured."""
 
     particle_size: float
@@ -67,7 +67,7 @@ class CalibrationResult:
     parameters: ModelParameters
     fractal_dimension_stderr: float | None
     scale_stderr: float | None
-    fit_errors: tuple[PointError, ...]
+    fitted_points: tuple[PointPrediction, ...]
 
 
 def fit(
@@ -125,18 +125,18 @@ def fit(
         fractal_dimension_stderr=q_stderr,
         # delta method: se(C) = C se(ln C)
         scale_stderr=None if log_c_stderr is None else scale * log_c_stderr,
-        fit_errors=evaluate(LateralForceModel(fitted), points, belt_speed=belt_speed),
+        fitted_points=evaluate(LateralForceModel(fitted), points, belt_speed=belt_speed),
     )
 
 
 def evaluate(
     model: LateralForceModel, points: Sequence[CalibrationPoint], *, belt_speed: float
-) -> tuple[PointError, ...]:
+) -> tuple[PointPrediction, ...]:
     """Predict each point with ``model`` at ``belt_speed`` (m/s) and give its relative error."""
     sizes, flows, forces = _columns(points)
     predicted = model.predict(sizes, flows, belt_speed)
     return tuple(
-        PointError(
+        PointPrediction(
             particle_size=float(d),
             mass_flow=float(m),
             measured=float(f),

@@ -8,7 +8,6 @@ and the message carries the offending values.
 from __future__ import annotations
 
 __all__ = [
-    "FrictionBalanceError",
     "ModelDomainError",
     "NegativeRadicandError",
     "NonFiniteInputError",
@@ -22,10 +21,6 @@ class ModelDomainError(ValueError):
 
 class NegativeRadicandError(ModelDomainError):
     """Eq. 2: the radicand under the inner square root of the stress ratio n is negative."""
-
-
-class FrictionBalanceError(ModelDomainError):
-    """Eq. 5-8, 12: the wall-friction balance f2 L2 - f1 L1 is zero or negative."""
 
 
 class NonPhysicalInputError(ModelDomainError):

@@ -1,4 +1,4 @@
-"""Janssen-type stress equations of the study (eq. 2 and 4-8), vectorised over numpy arrays.
+"""Janssen-type stress equations of the study (eq. 2 and 4-7), vectorised over numpy arrays.
 
 Symbols and units (SI): f1 material-material friction, f2 material-belt friction (both
 dimensionless); D1 inner tube diameter, m; L1 = pi D1 and L2 = pi D2 the inner and outer
@@ -15,6 +15,9 @@ Deviations from the published text, each deliberate:
 * Eq. 7 is implemented as printed, for either sign of a'. Solving the layer balance of
   eq. 6 exactly gives the limit rho g n / a' and the rate a' / mu instead; the two agree
   only for mu = 1.
+* Eq. 8, the deep-column limit rho g pi D1^2 / (4 mu (f2 L2 - f1 L1)) of eq. 7, is not
+  implemented: for coal on rubber f2 L2 - f1 L1 < 0 and the limit does not exist (eq. 7
+  grows without bound with depth). The predictor uses eq. 7 at the filling height.
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import constants
 
-from pipe_conveyor_monitor.physics.errors import FrictionBalanceError, NegativeRadicandError
+from pipe_conveyor_monitor.physics.errors import NegativeRadicandError
 from pipe_conveyor_monitor.physics.validation import (
     require_finite,
     require_in_range,
@@ -40,8 +43,6 @@ __all__ = [
     "collapse_coefficient",
     "janssen_coefficient",
     "lateral_stress",
-    "lateral_stress_limit",
-    "require_positive_friction_balance",
     "stress_ratio",
     "wall_friction_balance",
 ]
@@ -139,7 +140,7 @@ def janssen_coefficient(
     """Eq. 5-6: a' = 4 (f2 L2 - f1 L1) n / (pi D1^2), in 1/m.
 
     Negative when the friction balance is (coal on rubber): the sign is returned, not hidden;
-    eq. 7 stays finite at a finite height, eq. 8 and 12 refuse it.
+    eq. 7 stays finite at a finite height.
     """
     balance = require_finite("friction balance f2 L2 - f1 L1", friction_balance)
     n = require_positive("stress ratio n", ratio)
@@ -170,40 +171,6 @@ def lateral_stress(
     return np.asarray(
         rho * STANDARD_GRAVITY * n * h / mu * _relaxation(a_prime * h), dtype=np.float64
     )
-
-
-def lateral_stress_limit(
-    density: npt.ArrayLike,
-    inner_diameter: npt.ArrayLike,
-    collapse: npt.ArrayLike,
-    friction_balance: npt.ArrayLike,
-) -> FloatArray:
-    """Eq. 8: deep-column limit sigma_c = rho g pi D1^2 / (4 mu (f2 L2 - f1 L1)), in Pa.
-
-    Raises:
-        FrictionBalanceError: f2 L2 - f1 L1 <= 0 (the limit would be negative or infinite).
-    """
-    rho = require_positive("density rho", density, "kg/m^3")
-    d1 = require_positive("inner diameter D1", inner_diameter, "m")
-    mu = require_positive("collapse coefficient mu", collapse)
-    balance = require_positive_friction_balance(friction_balance, "eq. 8")
-    return np.asarray(
-        rho * STANDARD_GRAVITY * np.pi * d1**2 / (4.0 * mu * balance), dtype=np.float64
-    )
-
-
-def require_positive_friction_balance(friction_balance: npt.ArrayLike, equation: str) -> FloatArray:
-    """f2 L2 - f1 L1 (m) as a float array, raising FrictionBalanceError unless it is > 0.
-
-    ``equation`` names the equation that needs it, for the message.
-    """
-    balance = require_finite("friction balance f2 L2 - f1 L1", friction_balance)
-    if np.any(balance <= 0.0):
-        raise FrictionBalanceError(
-            f"friction balance f2 L2 - f1 L1 = {balance} m is not positive: the belt's friction "
-            f"does not outweigh the material's, and {equation} is negative or unbounded"
-        )
-    return balance
 
 
 def _relaxation(x: FloatArray) -> FloatArray:

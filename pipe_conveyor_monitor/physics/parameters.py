@@ -45,8 +45,8 @@ def _field(default: float, description: str, unit: str, low: float, high: float)
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class ModelParameters:
-    """Defaults: the study rig (DOMAIN.md), calibrated on the study's DEM table with
-    ``calibrate config/calibration/study_rig_dem.csv``.
+    """Defaults: the study's test rig (README, "The model"), calibrated on the study's DEM
+    table with ``calibrate config/calibration/study_rig_dem.csv``.
     """
 
     fractal_dimension: float = _field(

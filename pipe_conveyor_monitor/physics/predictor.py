@@ -1,6 +1,6 @@
 """The calibrated lateral-force predictor the ``lateral_force_model`` node runs.
 
-Derivation, from the study's equations (numbers refer to the study, see DOMAIN.md):
+Derivation, from the study's equations (numbered as in the study; README, "The model"):
 
 1. Eq. 12 says the lateral stress grows with particle size as d^(3-Q). That power comes
    from the fractal count N(d) = K d^(-Q) (eq. 9) times the particle volume (pi/6) d^3
@@ -10,12 +10,13 @@ Derivation, from the study's equations (numbers refer to the study, see DOMAIN.m
    ratio phi (``fill.py``). This is where feed rate and belt speed enter.
 2. d^(3-Q) needs a length scale to be a number; the tube's inner diameter D1 is the one the
    particles are counted in, so the size term is (d / D1)^(3-Q).
-3. Eq. 12's magnitude rests on 1 / (f2 L2 - f1 L1), which is negative for coal on rubber
-   (DOMAIN.md, second defect), so it cannot be used as printed. The stress scale is taken
-   instead from eq. 7 at the filling height h, sigma_c(h) = rho g n h / mu x
-   (1 - exp(-a' h)) / (a' h), which stays finite for either sign of a' and carries the
-   dependence on friction (n, eq. 2; a', eq. 5-6), density, geometry and the column's
-   motion (mu, eq. 4, with a_v = (k_g - 1) g).
+3. Eq. 12's magnitude, like eq. 8's deep-column limit, rests on 1 / (f2 L2 - f1 L1), which
+   is negative for coal on rubber (f2 = 0.5 on the outer perimeter against f1 = 0.6 on the
+   inner one: pi (t - 0.025) m for a belt t thick), so neither is used (nor implemented).
+   The stress scale is taken instead from eq. 7 at the filling height h,
+   sigma_c(h) = rho g n h / mu x (1 - exp(-a' h)) / (a' h), which stays finite for either
+   sign of a' and carries the dependence on friction (n, eq. 2; a', eq. 5-6), density,
+   geometry and the column's motion (mu, eq. 4, with a_v = (k_g - 1) g).
 4. Eq. 12's moisture term 1 / (1 - W) is kept.
 5. Force on the gauge = stress x an effective area that scales with D1^2 times a constant of
    the installation (where the gauge sits, how the belt carries the load); that constant
@@ -37,10 +38,6 @@ import numpy as np
 import numpy.typing as npt
 
 from pipe_conveyor_monitor.physics.fill import fill_ratio
-from pipe_conveyor_monitor.physics.fractal import (
-    require_fractal_dimension,
-    require_moisture_fraction,
-)
 from pipe_conveyor_monitor.physics.janssen import (
     acceleration_from_dynamic_coefficient,
     collapse_coefficient,
@@ -50,7 +47,11 @@ from pipe_conveyor_monitor.physics.janssen import (
     wall_friction_balance,
 )
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
-from pipe_conveyor_monitor.physics.validation import require_positive
+from pipe_conveyor_monitor.physics.validation import (
+    require_fractal_dimension,
+    require_moisture_fraction,
+    require_positive,
+)
 
 __all__ = ["LateralForceModel"]
 

@@ -7,7 +7,14 @@ import numpy.typing as npt
 
 from pipe_conveyor_monitor.physics.errors import NonFiniteInputError, NonPhysicalInputError
 
-__all__ = ["require_finite", "require_in_range", "require_non_negative", "require_positive"]
+__all__ = [
+    "require_finite",
+    "require_fractal_dimension",
+    "require_in_range",
+    "require_moisture_fraction",
+    "require_non_negative",
+    "require_positive",
+]
 
 ArrayLike = npt.ArrayLike
 FloatArray = npt.NDArray[np.float64]
@@ -59,6 +66,24 @@ def require_in_range(
             f"{name} must lie in {interval}{_unit(unit)}, got {_show(array)}"
         )
     return array
+
+
+def require_fractal_dimension(value: ArrayLike) -> FloatArray:
+    """Q, the fractal dimension of the crushed material, as a float array; raises
+    NonPhysicalInputError unless 2 < Q < 3.
+    """
+    return require_in_range(
+        "fractal dimension Q", value, 2.0, 3.0, low_inclusive=False, high_inclusive=False
+    )
+
+
+def require_moisture_fraction(value: ArrayLike) -> FloatArray:
+    """W, the moisture mass fraction, as a float array; raises NonPhysicalInputError unless
+    0 <= W < 1.
+    """
+    return require_in_range(
+        "moisture fraction W", value, 0.0, 1.0, low_inclusive=True, high_inclusive=False
+    )
 
 
 def _unit(unit: str) -> str:

@@ -18,7 +18,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from pipe_conveyor_monitor.physics.calibration import CalibrationResult, PointError, evaluate, fit
+from pipe_conveyor_monitor.physics.calibration import (
+    CalibrationResult,
+    PointPrediction,
+    evaluate,
+    fit,
+)
 from pipe_conveyor_monitor.physics.errors import ModelDomainError
 from pipe_conveyor_monitor.physics.parameters import (
     ModelParameters,
@@ -27,7 +32,7 @@ from pipe_conveyor_monitor.physics.parameters import (
 )
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 from pipe_conveyor_monitor.tools.calibration_csv import read_calibration_csv
-from pipe_conveyor_monitor.tools.errors import ToolInputError
+from pipe_conveyor_monitor.tools.errors import ToolError
 from pipe_conveyor_monitor.tools.parameters_file import read_node_parameters, write_node_parameters
 
 __all__ = ["main"]
@@ -39,7 +44,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     arguments = _parser().parse_args(argv)
     try:
         report = _run(arguments)
-    except (ToolInputError, ModelDomainError) as error:
+    except (ToolError, ModelDomainError) as error:
         print(f"calibrate: error: {type(error).__name__}: {error}", file=sys.stderr)
         return 1
     print(json.dumps(report, indent=2) if arguments.json else _text(report))
@@ -72,7 +77,7 @@ def _run(arguments: argparse.Namespace) -> dict[str, Any]:
         else node_parameters.get("belt_speed", DEFAULT_BELT_SPEED)
     )
     result = fit(read_calibration_csv(arguments.data), base, belt_speed=belt_speed)
-    evaluation: tuple[PointError, ...] = ()
+    evaluation: tuple[PointPrediction, ...] = ()
     if arguments.evaluate:
         evaluation = evaluate(
             LateralForceModel(result.parameters),
@@ -92,7 +97,7 @@ def _run(arguments: argparse.Namespace) -> dict[str, Any]:
 
 def _report(
     result: CalibrationResult,
-    evaluation: Sequence[PointError],
+    evaluation: Sequence[PointPrediction],
     belt_speed: float,
     arguments: argparse.Namespace,
 ) -> dict[str, Any]:
@@ -103,7 +108,7 @@ def _report(
             "standard_error": result.fractal_dimension_stderr,
         },
         "scale": {"value": fitted.scale, "standard_error": result.scale_stderr},
-        "fit": [_row(e) for e in result.fit_errors],
+        "fit": [_row(e) for e in result.fitted_points],
         "evaluation": [_row(e) for e in evaluation],
         "data": str(arguments.data),
         "belt_speed_m_s": belt_speed,
@@ -111,13 +116,13 @@ def _report(
     }
 
 
-def _row(error: PointError) -> dict[str, float]:
+def _row(point: PointPrediction) -> dict[str, float]:
     return {
-        "particle_size_m": error.particle_size,
-        "mass_flow_kg_s": error.mass_flow,
-        "measured_n": error.measured,
-        "predicted_n": error.predicted,
-        "relative_error": error.relative_error,
+        "particle_size_m": point.particle_size,
+        "mass_flow_kg_s": point.mass_flow,
+        "measured_n": point.measured,
+        "predicted_n": point.predicted,
+        "relative_error": point.relative_error,
     }
 
 

@@ -19,10 +19,10 @@ STUDY_TABLE = [
 
 
 def test_the_studys_table_gives_q_249_within_3_2_percent() -> None:
-    """DOMAIN.md: a power law fitted to the table gives Q = 2.49 and errors within 3.2 %."""
+    """A power law fitted to the study's table gives Q = 2.49 and errors within 3.2 %."""
     result = fit(STUDY_TABLE, ModelParameters(), belt_speed=2.0)
     assert result.parameters.fractal_dimension == pytest.approx(2.49, abs=0.005)
-    assert max(abs(e.relative_error) for e in result.fit_errors) < 0.033
+    assert max(abs(e.relative_error) for e in result.fitted_points) < 0.033
     assert result.fractal_dimension_stderr is not None
     assert 0 < result.fractal_dimension_stderr < 0.05
     assert result.scale_stderr is not None
@@ -49,14 +49,14 @@ def test_data_made_by_the_model_are_recovered_exactly_across_feed_rates() -> Non
     result = fit(points, ModelParameters(), belt_speed=2.5)
     assert result.parameters.fractal_dimension == pytest.approx(2.7, rel=1e-9)
     assert result.parameters.scale == pytest.approx(1.3, rel=1e-9)
-    assert np.allclose([e.relative_error for e in result.fit_errors], 0.0, atol=1e-9)
+    assert np.allclose([e.relative_error for e in result.fitted_points], 0.0, atol=1e-9)
 
 
 def test_two_points_fit_exactly_but_have_no_standard_errors() -> None:
     result = fit(STUDY_TABLE[:2], ModelParameters(), belt_speed=2.0)
     assert result.fractal_dimension_stderr is None
     assert result.scale_stderr is None
-    assert max(abs(e.relative_error) for e in result.fit_errors) < 1e-9
+    assert max(abs(e.relative_error) for e in result.fitted_points) < 1e-9
 
 
 @pytest.mark.parametrize(

@@ -9,7 +9,7 @@ from pipe_conveyor_monitor.physics.fill import fill_ratio, tube_cross_section
 
 
 def test_rated_feed_of_the_study_rig_needs_141_percent_of_the_tube() -> None:
-    """600 t/h at 2 m/s with 1200 kg/m^3 in a 250 mm tube (DOMAIN.md)."""
+    """600 t/h at 2 m/s with 1200 kg/m^3 in a 250 mm tube (the study's rated feed)."""
     phi = fill_ratio(600 / 3.6, bulk_density=1200.0, belt_speed=2.0, inner_diameter=0.25)
     assert float(phi) == pytest.approx(1.41, abs=0.005)
     assert float(tube_cross_section(0.25)) == pytest.approx(0.049, abs=5e-4)

@@ -1,4 +1,4 @@
-"""Eq. 2 and 4-8 on the study rig's numbers and their limits."""
+"""Eq. 2 and 4-7 on the study rig's numbers, values worked by hand, and their limits."""
 
 from __future__ import annotations
 
@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from pipe_conveyor_monitor.physics.errors import (
-    FrictionBalanceError,
     NegativeRadicandError,
     NonFiniteInputError,
     NonPhysicalInputError,
@@ -18,7 +17,6 @@ from pipe_conveyor_monitor.physics.janssen import (
     collapse_coefficient,
     janssen_coefficient,
     lateral_stress,
-    lateral_stress_limit,
     stress_ratio,
     wall_friction_balance,
 )
@@ -29,7 +27,7 @@ D1 = 0.25
 
 
 def test_walker_ordering_gives_the_domain_brief_ratio_for_coal_on_rubber() -> None:
-    """sqrt(f1^2 - f2^2) with f1 = 0.6, f2 = 0.5 gives n = 0.298 (DOMAIN.md)."""
+    """sqrt(f1^2 - f2^2) with f1 = 0.6, f2 = 0.5 gives n = 0.298."""
     n = stress_ratio(COAL_COAL, COAL_BELT, ordering=FrictionOrdering.WALKER)
     assert float(n) == pytest.approx(0.298, abs=5e-4)
 
@@ -40,16 +38,15 @@ def test_printed_ordering_is_a_named_error_for_the_studys_own_frictions() -> Non
 
 
 def test_printed_ordering_is_real_when_the_belt_grips_harder_than_the_material() -> None:
+    """f1 = 0.3, f2 = 0.5: sqrt(0.25 - 0.09) = 0.4, so n = 1 / (1.5 + 2 x 1.118034 x 0.9)."""
     n = stress_ratio(0.3, 0.5, ordering=FrictionOrdering.AS_PUBLISHED)
-    expected = 1 / (1 + 2 * 0.25 + 2 * np.sqrt(1.25) * (0.5 + np.sqrt(0.25 - 0.09)))
-    assert float(n) == pytest.approx(expected, rel=1e-12)
+    assert float(n) == pytest.approx(0.2847007, rel=1e-6)
 
 
 @pytest.mark.parametrize("ordering", list(FrictionOrdering))
 def test_both_orderings_agree_when_the_frictions_are_equal(ordering: FrictionOrdering) -> None:
-    assert float(stress_ratio(0.5, 0.5, ordering=ordering)) == pytest.approx(
-        1 / (1 + 0.5 + 2 * np.sqrt(1.25) * 0.5), rel=1e-12
-    )
+    """f1 = f2 = 1/2: n = 1 / (3/2 + sqrt(5)/2) = (3 - sqrt(5)) / 2."""
+    assert float(stress_ratio(0.5, 0.5, ordering=ordering)) == pytest.approx(0.3819660, rel=1e-6)
 
 
 def test_stress_ratio_is_vectorised_and_refuses_negative_and_nan_friction() -> None:
@@ -71,8 +68,8 @@ def test_collapse_coefficient_follows_its_series_near_zero_and_the_formula_far_f
     assert collapse_coefficient(x, 1.0) == pytest.approx(
         1 - x / 2 + x**2 / 6 - x**3 / 24, rel=1e-12
     )
-    a, h = 4.905, 2.0
-    assert float(collapse_coefficient(a, h)) == pytest.approx((1 - np.exp(-a * h)) / (a * h))
+    # a h = 9.81: (1 - exp(-9.81)) / 9.81, exp(-9.81) = 5.5e-5
+    assert float(collapse_coefficient(4.905, 2.0)) == pytest.approx(0.1019312, rel=1e-6)
 
 
 def test_dynamic_coefficient_gives_the_vertical_acceleration() -> None:
@@ -85,18 +82,16 @@ def test_dynamic_coefficient_gives_the_vertical_acceleration() -> None:
 
 @pytest.mark.parametrize("belt_thickness", [0.008, 0.012, 0.016])
 def test_friction_balance_is_negative_for_coal_on_rubber(belt_thickness: float) -> None:
-    """About -0.04 m for an 8-16 mm belt (DOMAIN.md): pi (t - 0.025) m."""
+    """About -0.04 m for an 8-16 mm belt : pi (t - 0.025) m."""
     balance = wall_friction_balance(COAL_COAL, COAL_BELT, D1, belt_thickness)
     assert float(balance) == pytest.approx(np.pi * (belt_thickness - 0.025), rel=1e-12)
     assert -0.054 < float(balance) < -0.028
 
 
 def test_janssen_coefficient_keeps_the_sign_of_the_friction_balance() -> None:
-    n = 0.3
-    assert float(janssen_coefficient(-0.04, n, D1)) == pytest.approx(
-        -4 * 0.04 * n / (np.pi * D1**2)
-    )
-    assert float(janssen_coefficient(0.04, n, D1)) > 0
+    """4 x (-0.04 m) x 0.3 / (pi x 0.0625 m^2) = -0.048 / 0.19635 = -0.24446 1/m."""
+    assert float(janssen_coefficient(-0.04, 0.3, D1)) == pytest.approx(-0.2444620, rel=1e-6)
+    assert float(janssen_coefficient(0.04, 0.3, D1)) == pytest.approx(0.2444620, rel=1e-6)
 
 
 def test_lateral_stress_without_wall_friction_is_n_times_the_hydrostatic_stress() -> None:
@@ -106,10 +101,12 @@ def test_lateral_stress_without_wall_friction_is_n_times_the_hydrostatic_stress(
 
 
 def test_lateral_stress_of_a_deep_column_tends_to_the_limit_of_eq_8() -> None:
-    balance, n, mu, rho = 0.05, 0.3, 0.9, 1200.0
-    a_prime = janssen_coefficient(balance, n, D1)
-    deep = lateral_stress(1e3, rho, n, mu, a_prime)
-    assert float(deep) == pytest.approx(float(lateral_stress_limit(rho, D1, mu, balance)), rel=1e-9)
+    """Eq. 8 for a positive friction balance of 0.05 m, mu = 0.9, 1200 kg/m^3:
+    rho g pi D1^2 / (4 mu (f2 L2 - f1 L1)) = 1200 x 9.80665 x 0.19635 / 0.18 = 12836.87 Pa.
+    """
+    a_prime = janssen_coefficient(0.05, 0.3, D1)
+    deep = lateral_stress(1e3, 1200.0, 0.3, 0.9, a_prime)
+    assert float(deep) == pytest.approx(12836.87, rel=1e-6)
 
 
 def test_lateral_stress_is_finite_for_coal_on_rubber_but_grows_faster_than_hydrostatic() -> None:
@@ -120,8 +117,3 @@ def test_lateral_stress_is_finite_for_coal_on_rubber_but_grows_faster_than_hydro
     hydrostatic = n * 1200.0 * STANDARD_GRAVITY * heights
     assert np.all(np.isfinite(stress))
     assert np.all(np.diff(stress / hydrostatic) > 0)
-
-
-def test_limit_of_eq_8_is_a_named_error_when_the_friction_balance_is_not_positive() -> None:
-    with pytest.raises(FrictionBalanceError, match=r"f2 L2 - f1 L1 = -0.04 m.*eq. 8"):
-        lateral_stress_limit(1200.0, D1, 1.0, -0.04)
