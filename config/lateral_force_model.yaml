@@ -21,5 +21,5 @@
     # health (the feed limits, fill ratio and lump size, are the supervisor's)
     feed_timeout: 5.0             # s
     diagnostic_period: 1.0        # s
-    hardware_id: pipe_conveyor_study_rig
+    hardware_id: pipe_conveyor
     frame_id: gauge_0

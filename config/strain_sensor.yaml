@@ -1,6 +1,6 @@
-# strain_sensor: one gauge on the simulated rig (the defaults, written out). SI units;
-# bridge readings are Vout / Vex (V/V). Every parameter, its unit and range:
-# `ros2 param describe /strain_sensor <name>` or pipe_conveyor_monitor/nodes/strain_sensor_parameters.py.
+# strain_sensor: one gauge on the simulated rig, every parameter written out at its default
+# (a test holds this file to the declared table). SI units; bridge readings are Vout / Vex
+# (V/V). Units and ranges: `ros2 param describe /strain_sensor <name>`, or the README.
 /**/strain_sensor:
   ros__parameters:
     source: simulated                 # simulated | modbus | tdms
@@ -17,12 +17,34 @@
     publish_rate: 100.0               # Hz
     full_scale: 2.0e-3                # V/V (2 mV/V converter range)
     gap_timeout: 0.1                  # s
+    read_period: 0.01                 # s
     tare_window: 2.0                  # s
     tare_max_deviation: 5.0e-6        # strain
     stale_timeout: 1.0                # s
     max_dropped_fraction: 0.01
-    hardware_id: pipe_conveyor_study_rig
+    diagnostic_period: 1.0            # s
+    hardware_id: pipe_conveyor
     simulated:
       scenario: ""                    # e.g. config/scenarios/oversize_lumps.yaml
       plant_bias: 1.08
       zero_offset: 3.0e-5
+      belt_speed: 2.0                 # m/s, until belt/speed arrives
+      seed: 0
+    modbus:                           # read only with source: modbus
+      host: 127.0.0.1
+      port: 502
+      unit_id: 1
+      register_type: input            # input (function code 4) | holding (3); never writes
+      addresses: [0]                  # first register of each gauge channel
+      data_type: int16                # int16 | uint16 | int32 | float32
+      scales: [0.001]                 # modbus.unit per count, per channel
+      unit: mV/V                      # V | mV/V
+      timeout: 0.5                    # s
+      max_backoff: 5.0                # s
+    tdms:                             # read only with source: tdms
+      path: ""
+      group: bridge
+      channels: [""]                  # [""]: every channel of the group
+      unit: mV/V                      # V | mV/V
+      scale: 1.0
+      realtime: true

@@ -23,7 +23,7 @@ DEFAULT_TIMEOUT_S = 10.0
 class RosHarness:
     """Context manager owning an rclpy context, its executor and the nodes added to it."""
 
-    def __init__(self, executor: type[Executor] = SingleThreadedExecutor) -> None:
+    def __init__(self, executor: Callable[..., Executor] = SingleThreadedExecutor) -> None:
         self.context = Context()
         rclpy.init(context=self.context)
         self.executor = executor(context=self.context)

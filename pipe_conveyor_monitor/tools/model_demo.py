@@ -27,7 +27,7 @@ from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNod
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.nodes.spinning import SpinTimeoutError, spin_until
 
-__all__ = ["STUDY_FEED", "main"]
+__all__ = ["main"]
 
 RATED_MASS_FLOW = 600.0 / 3.6  # kg/s (600 t/h)
 STUDY_FEED = ((0.010, 31.5), (0.020, 44.9), (0.030, 57.2), (0.040, 64.3), (0.050, 70.1))

@@ -58,12 +58,13 @@ def main() -> None:
         chain.process(SampleBlock(k * arguments.block * period_ns + offsets_ns, ratios))
     elapsed = time.perf_counter() - start
 
-    samples = blocks * arguments.block * arguments.channels
+    rows = blocks * arguments.block
+    signal_s = rows / arguments.rate  # what was processed, whole blocks only
     print(
         f"{arguments.channels} channels at {arguments.rate:g} Hz, blocks of {arguments.block}: "
-        f"{samples / elapsed:.3g} samples/s on one core, "
-        f"{arguments.seconds / elapsed:.1f} x real time "
-        f"({elapsed:.2f} s for {arguments.seconds:g} s of signal)"
+        f"{rows * arguments.channels / elapsed:.3g} samples/s on one core, "
+        f"{signal_s / elapsed:.1f} x real time "
+        f"({elapsed:.2f} s for {signal_s:g} s of signal)"
     )
 
 

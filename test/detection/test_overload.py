@@ -125,11 +125,11 @@ def test_silence_is_stale_and_the_next_input_clears_it() -> None:
         Rule.STALE_PREDICTION,
     }
     assert watch.tick(4.0) == []
-    (gauge_stale,) = watch.tick(5.1)[:1]
-    assert (gauge_stale.incident.rule, gauge_stale.incident.subject) == (
-        Rule.STALE_MEASUREMENT,
-        "gauge_0",
-    )
+    # both went quiet at 3 s: each is stale on its own subject at 5.1 s
+    assert {(t.incident.rule, t.incident.subject, t.opened) for t in watch.tick(5.1)} == {
+        (Rule.STALE_MEASUREMENT, "gauge_0", True),
+        (Rule.STALE_PREDICTION, "prediction", True),
+    }
 
 
 def test_without_a_prediction_only_the_absolute_limit_applies() -> None:

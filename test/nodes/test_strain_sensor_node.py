@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 import pytest
 import yaml
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from model_probe import values
 from rclpy.parameter import Parameter
@@ -89,7 +90,7 @@ def test_each_gauge_reports_nan_bursts_saturation_and_dropouts(
     # nothing held or made up is published for the gauge whose converter gave NaN
     assert not ((times_a >= 0.3 + 1e-6) & (times_a < 0.5 - 1e-6)).any()
     assert ((times_b >= 0.3) & (times_b < 0.5)).sum() == 20
-    # no samples at all during the dropout, and the filter restarts after it
+    # no samples at all during the dropout
     assert not ((times_b > 1.0 + 1e-6) & (times_b < 1.5 - 1e-6)).any()
     dropped = probe.wait_for_status("gauge_a", Level.WARN, "dropped as non-finite")
     assert int(values(dropped)["non_finite_samples"]) > 0
@@ -97,10 +98,13 @@ def test_each_gauge_reports_nan_bursts_saturation_and_dropouts(
     probe.wait_for_status("gauge_a", Level.STALE, "no samples for")
     probe.wait_for_status("gauge_b", Level.STALE, "no samples for")
     recovered_at = len(probe.statuses)
-    probe.ros.spin_until(
-        lambda: any(s.level == bytes([int(Level.OK)]) for s in probe.statuses[recovered_at:]),
-        awaiting="OK again after the dropout",
-    )
+
+    def recovered() -> list[DiagnosticStatus]:
+        return [s for s in probe.statuses[recovered_at:] if s.level == bytes([int(Level.OK)])]
+
+    probe.ros.spin_until(lambda: bool(recovered()), awaiting="OK again after the dropout")
+    # the filter started afresh after the gap, once: the dropout was the only one
+    assert values(recovered()[0])["filter_restarts"] == "1"
 
 
 def test_tare_zeroes_an_empty_belt_and_refuses_a_loaded_one(ros: RosHarness) -> None:

@@ -14,16 +14,20 @@ from ros_harness import RosHarness
 from sensor_probe import SensorProbe, stamp_ns
 from tdms_files import GROUP, write_recording
 
-from pipe_conveyor_monitor.acquisition.quarter_bridge import QuarterBridge
 from pipe_conveyor_monitor.detection.levels import Level
 
 READ_INPUT = 4
 GAIN = 1.0e5  # N per unit strain, the default
-
-
-def expected_force(millivolt_per_volt: float) -> float:
-    """Force of a steady reading: k x quarter-bridge strain of Vr = reading."""
-    return GAIN * float(QuarterBridge().strain(millivolt_per_volt * 1e-3))
+FORCE_N = {
+    -0.2: 40.016006,
+    -0.25: 50.025013,
+    -0.3: 60.036022,
+    -0.5: 100.100100,
+    -0.6: 120.144173,
+    -0.9: 180.324584,
+}
+"""Steady readings (mV/V) as forces, by hand: Vr = reading x 1e-3, strain = -4 Vr / (2 (1 +
+2 Vr)), F = 1e5 N x strain; e.g. -0.6 mV/V: 2.4e-3 / 1.9976 = 1.2014417e-3, 120.144173 N."""
 
 
 def test_modbus_readings_become_forces_and_the_node_rides_out_a_server_outage(
@@ -52,8 +56,7 @@ def test_modbus_readings_become_forces_and_the_node_rides_out_a_server_outage(
         probe.wait_for_force_stamps(0.3)
         for frame, reading in (("gauge_0", -0.6), ("gauge_1", -0.3)):
             _, force = probe.force_series(frame)
-            np.testing.assert_allclose(force, expected_force(reading), rtol=1e-9)
-        assert expected_force(-0.6) == pytest.approx(120.14, abs=0.01)
+            np.testing.assert_allclose(force, FORCE_N[reading], rtol=1e-8)
 
         server.stop()
         outage = probe.wait_for_status("gauge_1", Level.ERROR, "source down")
@@ -68,7 +71,7 @@ def test_modbus_readings_become_forces_and_the_node_rides_out_a_server_outage(
         new = len(probe.forces)
         probe.ros.spin_until(lambda: len(probe.forces) > new + 20, awaiting="forces again")
         latest = [m for m in probe.forces[new:] if m.header.frame_id == "gauge_0"][-1]
-        assert latest.wrench.force.x == pytest.approx(expected_force(-0.9), rel=1e-6)
+        assert latest.wrench.force.x == pytest.approx(FORCE_N[-0.9], rel=1e-8)
         assert set(server.request_codes) == {READ_INPUT}
 
 
@@ -106,9 +109,9 @@ def test_a_tdms_recording_replays_as_fast_as_possible_with_its_recorded_stamps(
     assert origin == int(start.astype(np.int64))
     steady_before = (times > 0.5) & (times < 2.0)
     steady_after = times > 2.5
-    np.testing.assert_allclose(force[steady_before], expected_force(-0.2), rtol=1e-6)
-    np.testing.assert_allclose(force[steady_after], expected_force(-0.5), rtol=1e-6)
-    np.testing.assert_allclose(force_1[steady_after], expected_force(-0.25), rtol=1e-6)
+    np.testing.assert_allclose(force[steady_before], FORCE_N[-0.2], rtol=1e-6)
+    np.testing.assert_allclose(force[steady_after], FORCE_N[-0.5], rtol=1e-6)
+    np.testing.assert_allclose(force_1[steady_after], FORCE_N[-0.25], rtol=1e-6)
     assert times[-1] == pytest.approx(3.99)
     assert len(times) == len(force_1) == 400  # every decimated sample, none lost
     finished = probe.wait_for_status("gauge_0", Level.STALE, "no samples for")

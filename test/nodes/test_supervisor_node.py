@@ -88,7 +88,7 @@ def test_monitoring_goes_on_when_recording_and_the_viewer_fail(
     predicted.publish(prediction)
     ros.spin_until(
         lambda: any(
-            s.name == "/supervisor: overload" and "30" in values(s)["predicted_force_n"]
+            s.name == "/supervisor: overload" and values(s)["predicted_force_n"] == "30"
             for s in statuses
         ),
         awaiting="the prediction taken",

@@ -22,15 +22,31 @@ CONTRACT = yaml.safe_load(
     (Path(__file__).parents[2] / "msg_schemas" / "topics.yaml").read_text(encoding="utf-8")
 )
 INFRASTRUCTURE = {"/rosout", "/parameter_events"}
+SUPERVISOR_SUBSCRIPTIONS = {
+    # decoded for detection and the viewer
+    ("belt/lateral_force", "geometry_msgs/msg/WrenchStamped"),
+    ("model/lateral_force", "geometry_msgs/msg/WrenchStamped"),
+    ("model/fill_ratio", "std_msgs/msg/Float64"),
+    ("feed/particle_size", "std_msgs/msg/Float64"),
+    ("feed/mass_flow", "std_msgs/msg/Float64"),
+    ("belt/strain", "geometry_msgs/msg/Vector3Stamped"),
+    # recorded only
+    ("belt/speed", "std_msgs/msg/Float64"),
+    ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
+    ("supervisor/overload", "diagnostic_msgs/msg/DiagnosticStatus"),
+}
+"""What the supervisor must hear, written here: it builds its subscriptions from the
+contract file, so the file cannot be the test's expectation for it."""
+
+
+def qualified(name: str, namespace: str) -> str:
+    return name if name.startswith("/") else f"{namespace.rstrip('/')}/{name}"
 
 
 def contract_topics(node_name: str, role: str, namespace: str) -> set[tuple[str, str]]:
     """(fully qualified topic, type) of the contract's topics ``node_name`` has ``role`` in."""
     return {
-        (
-            t["name"] if t["name"].startswith("/") else f"{namespace.rstrip('/')}/{t['name']}",
-            t["type"],
-        )
+        (qualified(t["name"], namespace), t["type"])
         for t in CONTRACT["topics"]
         if node_name in t[role]
     }
@@ -90,7 +106,11 @@ def test_each_node_offers_exactly_what_the_contract_says(
     )
     observer = ros.node("contract_observer")
     expected_publications = contract_topics(node_name, "publishers", namespace)
-    expected_subscriptions = contract_topics(node_name, "subscribers", namespace)
+    expected_subscriptions = (
+        {(qualified(name, namespace), kind) for name, kind in SUPERVISOR_SUBSCRIPTIONS}
+        if node_name == "supervisor"
+        else contract_topics(node_name, "subscribers", namespace)
+    )
     expected_services = {
         (f"{namespace}/{s['name']}", s["type"])
         for s in CONTRACT["services"]
@@ -134,6 +154,12 @@ def test_each_node_offers_exactly_what_the_contract_says(
         # DDS does not announce the history depth; reliability and durability it does
         assert [q.reliability for q in offered] == [RELIABILITY[profile["reliability"]]]
         assert [q.durability for q in offered] == [DURABILITY[profile["durability"]]]
+
+
+def test_the_contract_lists_the_supervisor_as_a_subscriber_of_what_it_must_hear() -> None:
+    assert contract_topics("supervisor", "subscribers", "/") == {
+        (qualified(name, "/"), kind) for name, kind in SUPERVISOR_SUBSCRIPTIONS
+    }
 
 
 def test_two_conveyors_in_one_graph_do_not_hear_each_other(ros: RosHarness) -> None:

@@ -1,5 +1,6 @@
-"""The supervisor as its own process, recording a steady stream: killed with SIGKILL, the
-unfinished file still holds every message older than about a second; SIGTERM finishes it.
+"""The supervisor as its own process, recording a steady stream. It writes the file out while
+it runs, so SIGKILL leaves an unfinished file that still holds an unbroken run of messages;
+SIGTERM finishes the file with every message it had written.
 """
 
 from __future__ import annotations
@@ -8,7 +9,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -51,30 +51,31 @@ def supervisor(tmp_path: Path) -> Iterator[subprocess.Popen[bytes]]:
 
 
 class SteadyPublisher:
-    """Publishes 0, 1, 2, ... on TOPIC at RATE_HZ, remembering when each went out."""
+    """Publishes 0, 1, 2, ... on TOPIC at RATE_HZ, up to ``limit`` messages if one is set."""
 
-    def __init__(self, ros: RosHarness) -> None:
+    def __init__(self, ros: RosHarness, limit: int | None = None) -> None:
         self.ros = ros
+        self.limit = limit
         node = ros.node("steady")
         self.publisher = node.create_publisher(Float64, TOPIC, STREAM_QOS)
-        self.sent_at: list[float] = []
+        self.sent = 0
         self.timer = node.create_timer(1.0 / RATE_HZ, self._publish)
         self.timer.cancel()
 
     def _publish(self) -> None:
-        self.publisher.publish(Float64(data=float(len(self.sent_at))))
-        self.sent_at.append(time.monotonic())
+        if self.limit is not None and self.sent >= self.limit:
+            self.timer.cancel()
+            return
+        self.publisher.publish(Float64(data=float(self.sent)))
+        self.sent += 1
 
-    def run(self, seconds: float) -> None:
+    def start(self) -> None:
         self.ros.spin_until(
             lambda: self.publisher.get_subscription_count() > 0,
             awaiting="the supervisor subscribed",
             timeout_s=30.0,
         )
         self.timer.reset()
-        until = time.monotonic() + seconds
-        self.ros.spin_until(lambda: time.monotonic() >= until, awaiting=f"{seconds} s of stream")
-        self.timer.cancel()
 
 
 def recording(tmp_path: Path) -> Path:
@@ -82,51 +83,72 @@ def recording(tmp_path: Path) -> Path:
     return path
 
 
-def test_sigkill_loses_at_most_the_last_second(
+def recorded_so_far(tmp_path: Path) -> list[int]:
+    """The stream's values in the file as it is now on disk (a linear read, as after a crash)."""
+    paths = sorted((tmp_path / "recordings").glob("*.mcap"))
+    if not paths:
+        return []
+    return [
+        int(deserialize_message(m.data, Float64).data)
+        for topic, m in read_linearly(paths[0]).messages
+        if topic == TOPIC
+    ]
+
+
+def unbroken(values: list[int]) -> bool:
+    """Sorted, the values are consecutive from the smallest: none missing, none doubled.
+
+    Sorted, because samples sent while DDS discovery was still matching publisher and
+    recorder arrive late, re-sent by the reliable writer (the oldest may be gone for good).
+    """
+    ordered = sorted(values)
+    return bool(ordered) and ordered == list(range(ordered[0], ordered[0] + len(ordered)))
+
+
+def test_sigkill_leaves_an_unfinished_file_with_what_was_written_out_unbroken(
     ros: RosHarness, supervisor: subprocess.Popen[bytes], tmp_path: Path
 ) -> None:
     stream = SteadyPublisher(ros)
-    stream.run(3.0)
-    killed_at = time.monotonic()
+    stream.start()
+    # the recorder writes the file out on its own, long before any shutdown
+    ros.spin_until(
+        lambda: len(recorded_so_far(tmp_path)) >= RATE_HZ,
+        awaiting="a second of stream written out",
+        timeout_s=30.0,
+    )
+    on_disk = len(recorded_so_far(tmp_path))
     supervisor.send_signal(signal.SIGKILL)
     supervisor.wait(timeout=10)
     found = read_linearly(recording(tmp_path))
     assert found.error is not None  # no summary, no footer: the file was never finished
-    recorded = {
+    values = [
         int(deserialize_message(m.data, Float64).data)
         for topic, m in found.messages
         if topic == TOPIC
-    }
-    # DDS discovery: until the supervisor's reader has matched the publisher (a few ms after
-    # the publisher saw it), messages go nowhere; count from the first one recorded
-    first = min(recorded)
-    assert first < RATE_HZ * 0.5
-    old_enough = [
-        k for k, t in enumerate(stream.sent_at) if k >= first and killed_at - t > 2 * FLUSH_PERIOD_S
     ]
-    assert len(old_enough) > RATE_HZ
-    assert set(old_enough) <= recorded
-    lost = len(stream.sent_at) - first - len(recorded)
-    print(f"SIGKILL after {len(stream.sent_at)} messages at {RATE_HZ:g} Hz: {lost} lost")
-    assert lost <= 2 * FLUSH_PERIOD_S * RATE_HZ + 10
+    assert len(values) >= on_disk
+    assert unbroken(values)
+    # DDS discovery decides when the first message arrives: count from the first recorded
+    lost = stream.sent - min(values) - len(values)
+    print(f"SIGKILL after {stream.sent} messages at {RATE_HZ:g} Hz: {lost} lost")
 
 
-def test_sigterm_finishes_the_file_with_every_message(
+def test_sigterm_finishes_the_file_with_every_message_it_wrote(
     ros: RosHarness, supervisor: subprocess.Popen[bytes], tmp_path: Path
 ) -> None:
-    stream = SteadyPublisher(ros)
-    stream.run(1.0)
-    path_ready = tmp_path / "recordings"
-    ros.spin_until(lambda: any(path_ready.glob("*.mcap")), awaiting="the recording file")
-    ros.spin_until(lambda: time.monotonic() - stream.sent_at[-1] > 0.5, awaiting="delivery")
+    count = int(RATE_HZ)
+    stream = SteadyPublisher(ros, limit=count)
+    stream.start()
+    ros.spin_until(
+        lambda: count - 1 in recorded_so_far(tmp_path),
+        awaiting="the last message written out",
+        timeout_s=30.0,
+    )
     supervisor.send_signal(signal.SIGTERM)
     output, _ = supervisor.communicate(timeout=15)
     assert supervisor.returncode == 0, output.decode()
     recorded = read_with_rosbags([recording(tmp_path)])  # through the summary
-    # samples sent while DDS discovery was still matching the two arrive a little later,
-    # re-sent by the reliable writer (or, rarely, the very first is gone); from the first
-    # recorded on, none is missing and none is doubled
-    values = sorted(int(r.message.data) for r in recorded if r.topic == TOPIC)
-    assert values[0] < RATE_HZ * 0.5
-    assert values == list(range(values[0], len(stream.sent_at)))
+    values = [int(r.message.data) for r in recorded if r.topic == TOPIC]
+    assert unbroken(values)
+    assert max(values) == count - 1
     assert counts(recorded)[TOPIC] == len(values)

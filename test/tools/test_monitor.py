@@ -45,7 +45,9 @@ def test_a_bad_scenario_is_one_error_line(
     with pytest.raises(SystemExit) as exit_info:
         main(["--scenario", str(tmp_path / "missing.yaml")])
     assert exit_info.value.code == 1
-    assert capsys.readouterr().err.startswith("monitor: error: ")
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith("monitor: error: ")
+    assert "missing.yaml" in line
 
 
 def test_with_a_parameters_file_it_runs_the_suite_on_real_inputs_until_ctrl_c(

@@ -1,0 +1,28 @@
+# supervisor: every parameter written out at its default (a test holds this file to the
+# declared table). SI units. Units and ranges: `ros2 param describe /supervisor <name>`,
+# or the README.
+/**/supervisor:
+  ros__parameters:
+    absolute_limit: 150.0             # N, measured force above which the belt is at risk (ERROR)
+    prediction_tolerance: 0.2         # 1, measured may exceed predicted by this share (WARN)
+    debounce: 0.5                     # s, for how long before the WARN
+    fill_ratio_limit: 0.75            # 1; design practice runs pipe conveyors at 71-77 % fill
+    max_lump_size: 0.05               # m; the largest calibrated particle size
+    stale_timeout: 2.0                # s
+    hysteresis: 0.05                  # 1, share of a threshold to fall below it to clear
+    hardware_id: pipe_conveyor
+    diagnostic_period: 1.0            # s
+    recording:
+      enabled: true
+      all_topics: false               # also every other topic of the graph
+      directory: recordings
+      prefix: pipe_conveyor
+      split_size: 536870912           # byte (512 MiB)
+      split_duration: 3600.0          # s
+      flush_period: 0.5               # s: what a crash can lose
+    rerun:
+      mode: none                      # none | spawn | connect | save | serve
+      url: rerun+http://127.0.0.1:9876/proxy
+      path: recordings/monitor.rrd
+      grpc_port: 9876
+      web_port: 9090

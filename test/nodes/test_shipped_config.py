@@ -1,0 +1,122 @@
+"""The parameters files in config/: each names only parameters its node declares, with values
+the node takes as they are written; the defaults files hold every parameter at its default.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+from rclpy.node import Node
+from ros_harness import RosHarness
+
+from pipe_conveyor_monitor.nodes.lateral_force_model import NODE_PARAMETERS, LateralForceModelNode
+from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
+from pipe_conveyor_monitor.nodes.strain_sensor_parameters import (
+    STRAIN_SENSOR_PARAMETERS,
+    calibration_from,
+    chain_settings_from,
+    modbus_settings_from,
+)
+from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
+from pipe_conveyor_monitor.nodes.supervisor_parameters import SUPERVISOR_PARAMETERS
+from pipe_conveyor_monitor.physics.parameters import ModelParameters
+
+CONFIG = Path(__file__).parents[2] / "config"
+
+
+def plain(value: Any) -> Any:
+    return value.value if isinstance(value, enum.Enum) else value
+
+
+DECLARED: dict[str, dict[str, Any]] = {
+    "strain_sensor": {name: p.default for name, p in STRAIN_SENSOR_PARAMETERS.items()},
+    "lateral_force_model": {
+        f.name: plain(getattr(ModelParameters(), f.name))
+        for f in dataclasses.fields(ModelParameters)
+    }
+    | {name: p.default for name, p in NODE_PARAMETERS.items()},
+    "supervisor": {name: p.default for name, p in SUPERVISOR_PARAMETERS.items()},
+}
+NODES: dict[str, Callable[..., Node]] = {
+    "strain_sensor": StrainSensorNode,
+    "lateral_force_model": LateralForceModelNode,
+    "supervisor": SupervisorNode,
+}
+SHIPPED = {
+    "strain_sensor.yaml": "strain_sensor",
+    "strain_sensor_six_gauges.yaml": "strain_sensor",
+    "lateral_force_model.yaml": "lateral_force_model",
+    "supervisor.yaml": "supervisor",
+}
+DEFAULTS_FILES = ("strain_sensor.yaml", "lateral_force_model.yaml", "supervisor.yaml")
+
+
+def flattened(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """ROS parameter names of a nested ros__parameters mapping (``modbus: {host: ..}``)."""
+    names: dict[str, Any] = {}
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            names |= flattened(value, f"{prefix}{key}.")
+        else:
+            names[f"{prefix}{key}"] = value
+    return names
+
+
+def written(file_name: str) -> dict[str, Any]:
+    """The parameters the file itself sets, by ROS name."""
+    document = yaml.safe_load((CONFIG / file_name).read_text(encoding="utf-8"))
+    (key,) = document
+    assert key == f"/**/{SHIPPED[file_name]}", "a file applies to its node in any namespace"
+    return flattened(document[key]["ros__parameters"])
+
+
+def test_every_parameters_file_in_config_is_checked_here() -> None:
+    assert {p.name for p in CONFIG.glob("*.yaml")} == set(SHIPPED)
+
+
+@pytest.mark.parametrize("file_name", sorted(SHIPPED))
+def test_a_file_names_only_parameters_its_node_declares(file_name: str) -> None:
+    unknown = set(written(file_name)) - set(DECLARED[SHIPPED[file_name]])
+    assert not unknown
+
+
+@pytest.mark.parametrize("file_name", DEFAULTS_FILES)
+def test_a_defaults_file_holds_every_parameter_at_its_default(file_name: str) -> None:
+    assert written(file_name) == DECLARED[SHIPPED[file_name]]
+
+
+@pytest.mark.parametrize("file_name", sorted(SHIPPED))
+def test_the_node_starts_with_the_file_and_holds_its_values(
+    ros: RosHarness, file_name: str, tmp_path: Path
+) -> None:
+    values = written(file_name)
+    node_name = SHIPPED[file_name]
+    cli_args = ["--ros-args", "--params-file", str(CONFIG / file_name)]
+    if node_name == "supervisor":  # nothing of this test's in the checkout
+        cli_args += ["-p", f"recording.directory:={tmp_path}"]
+        values["recording.directory"] = str(tmp_path)
+    node = ros.add(NODES[node_name](context=ros.context, cli_args=cli_args))
+    held = {name: node.get_parameter(name).value for name in values}
+    assert held == values
+
+
+@pytest.mark.parametrize("file_name", ["strain_sensor.yaml", "strain_sensor_six_gauges.yaml"])
+def test_a_strain_sensor_file_makes_the_studys_20_hz_chain_for_every_gauge(file_name: str) -> None:
+    values = DECLARED["strain_sensor"] | written(file_name)
+    settings = chain_settings_from(values, float(values["sample_rate"]))
+    assert settings.low_pass.cutoff_hz == 20.0
+    assert len(calibration_from(values).gains) == len(values["gauges"])
+
+
+def test_the_six_gauge_station_reads_one_float_per_gauge_in_one_request() -> None:
+    values = DECLARED["strain_sensor"] | written("strain_sensor_six_gauges.yaml")
+    settings = modbus_settings_from(values)
+    assert len(values["gauges"]) == 6
+    assert settings.registers.data_type.value == "float32"
+    assert (settings.registers.start, settings.registers.count) == (0, 12)
