@@ -71,6 +71,17 @@ class ChainOutput:
     def __len__(self) -> int:
         return int(self.times_ns.shape[0])
 
+    def newest_valid_force(self, *, into: FloatArray) -> None:
+        """Write each gauge's newest valid force (N) into ``into`` (shape (gauges,)); a gauge
+        with no valid row in this output keeps its entry.
+        """
+        if len(self) == 0:
+            return
+        rows = np.arange(len(self))[:, np.newaxis]
+        newest = np.where(self.valid, rows, -1).max(axis=0)
+        columns = np.flatnonzero(newest >= 0)
+        into[columns] = self.force[newest[columns], columns]
+
 
 @dataclasses.dataclass
 class ChainCounters:

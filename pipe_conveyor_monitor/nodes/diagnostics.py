@@ -15,8 +15,19 @@ from rclpy.node import Node
 
 from pipe_conveyor_monitor.detection.levels import HealthReport, Level
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
+from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter, node_parameter
 
-__all__ = ["DiagnosticsReporter", "diagnostic_status"]
+__all__ = ["DIAGNOSTICS_PARAMETERS", "DiagnosticsReporter", "diagnostic_status"]
+
+DIAGNOSTICS_PARAMETERS: dict[str, NodeParameter] = {
+    "diagnostic_period": node_parameter(
+        1.0, "period of the /diagnostics report", "s", 0.01, 60.0, read_only=True
+    ),
+    "hardware_id": node_parameter(
+        "pipe_conveyor", "hardware id of the diagnostics (the conveyor)", read_only=True
+    ),
+}
+"""Every node's: how often it reports, and the conveyor its statuses belong to."""
 
 Reports = Mapping[str, HealthReport]
 """The node's reports now, by part name, in the order they are published."""

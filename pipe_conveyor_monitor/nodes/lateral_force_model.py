@@ -21,7 +21,11 @@ from std_msgs.msg import Float64
 
 from pipe_conveyor_monitor.detection.feed_health import FeedHealth, FeedInput, FeedTracker
 from pipe_conveyor_monitor.detection.levels import HealthReport
-from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsReporter, Reports
+from pipe_conveyor_monitor.nodes.diagnostics import (
+    DIAGNOSTICS_PARAMETERS,
+    DiagnosticsReporter,
+    Reports,
+)
 from pipe_conveyor_monitor.nodes.feed_inputs import subscribe_feed
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.nodes.ros_parameters import (
@@ -45,12 +49,7 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
     "feed_timeout": node_parameter(
         5.0, "feed silence after which the model is STALE", "s", 0.01, 3600.0
     ),
-    "diagnostic_period": node_parameter(
-        1.0, "period of the /diagnostics report", "s", 0.01, 60.0, read_only=True
-    ),
-    "hardware_id": node_parameter(
-        "pipe_conveyor", "hardware id of the diagnostics (the conveyor)", read_only=True
-    ),
+    **DIAGNOSTICS_PARAMETERS,
     "frame_id": node_parameter("gauge_0", "frame of the gauge the prediction is for"),
 }
 MODEL_FIELDS = tuple(f.name for f in dataclasses.fields(ModelParameters))

@@ -167,7 +167,7 @@ class StrainSensorNode(Node):
             self._last_sample_time = now_ns / NS_PER_S
             output = self._chain.process(block)
             self._publish(output)
-            self._remember_latest_force(output)
+            output.newest_valid_force(into=self._latest_force)
             self._tare_rows.append(np.where(output.valid, output.strain, np.nan))
         self._report_if_changed()
 
@@ -187,14 +187,6 @@ class StrainSensorNode(Node):
                 force.header.frame_id = frame
                 force.wrench.force.x = float(output.force[row, column])
                 self._force_pub.publish(force)
-
-    def _remember_latest_force(self, output: ChainOutput) -> None:
-        if len(output) == 0:
-            return
-        rows = np.arange(len(output))[:, np.newaxis]
-        newest_valid = np.where(output.valid, rows, -1).max(axis=0)
-        columns = np.flatnonzero(newest_valid >= 0)
-        self._latest_force[columns] = output.force[newest_valid[columns], columns]
 
     # --- tare ---------------------------------------------------------------------------
 

@@ -25,6 +25,7 @@ from pipe_conveyor_monitor.acquisition.sources.modbus_tcp import (
 )
 from pipe_conveyor_monitor.acquisition.sources.tdms_replay import TdmsReplaySettings
 from pipe_conveyor_monitor.detection.gauge_health import GaugeLimits
+from pipe_conveyor_monitor.nodes.diagnostics import DIAGNOSTICS_PARAMETERS
 from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter, node_parameter
 
 __all__ = [
@@ -102,12 +103,7 @@ STRAIN_SENSOR_PARAMETERS: dict[str, NodeParameter] = {
     "max_dropped_fraction": node_parameter(
         0.01, "share of non-finite samples per report above which a gauge is WARN", "1", 0.0, 1.0
     ),
-    "diagnostic_period": node_parameter(
-        1.0, "period of the /diagnostics report", "s", 0.01, 60.0, read_only=True
-    ),
-    "hardware_id": node_parameter(
-        "pipe_conveyor", "hardware id of the diagnostics (the conveyor)", read_only=True
-    ),
+    **DIAGNOSTICS_PARAMETERS,
     # source: simulated
     "simulated.scenario": node_parameter(
         "", "scenario file of gauge events (empty: none)", read_only=True

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from pipe_conveyor_monitor.detection.overload import DetectionLimits
+from pipe_conveyor_monitor.nodes.diagnostics import DIAGNOSTICS_PARAMETERS
 from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter, node_parameter
 from pipe_conveyor_monitor.recording.mcap_recorder import RecordingSettings
 from pipe_conveyor_monitor.visualisation.rerun_sink import RerunSettings, SinkMode
@@ -68,12 +69,7 @@ SUPERVISOR_PARAMETERS: dict[str, NodeParameter] = {
         0.0,
         0.5,
     ),
-    "hardware_id": node_parameter(
-        "pipe_conveyor", "hardware id of the diagnostics (the conveyor)", read_only=True
-    ),
-    "diagnostic_period": node_parameter(
-        1.0, "period of the /diagnostics report", "s", 0.01, 60.0, read_only=True
-    ),
+    **DIAGNOSTICS_PARAMETERS,
     # recording
     "recording.enabled": node_parameter(True, "record every topic to MCAP", read_only=True),
     "recording.all_topics": node_parameter(

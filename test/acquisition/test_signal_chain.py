@@ -106,6 +106,18 @@ def test_non_finite_samples_are_counted_per_gauge_and_their_outputs_are_not_vali
     assert np.flatnonzero(~out.valid[:, 1]).tolist() == [2, 3, 5]  # rows 20, 30 and 50
 
 
+def test_the_newest_valid_force_of_each_gauge_skips_rows_that_were_not_finite() -> None:
+    ratio = np.tile(QuarterBridge().ratio(np.array([3.0e-4, 3.0e-4])), (100, 1))
+    ratio[60:, 1] = np.nan  # gauge 1 has no valid output after row 50
+    out = chain().process(block(ratio))
+    newest = np.array([np.nan, np.nan])
+    out.newest_valid_force(into=newest)
+    assert newest.tolist() == [out.force[-1, 0], out.force[5, 1]]
+    nothing_valid = chain().process(block(np.full((10, 2), np.nan)))
+    nothing_valid.newest_valid_force(into=newest)
+    assert newest.tolist() == [out.force[-1, 0], out.force[5, 1]]  # kept
+
+
 def test_readings_at_the_converter_full_scale_are_counted_as_saturated() -> None:
     ratio = np.full((100, 2), -1.0e-3)
     ratio[10:15, 0] = -2.0e-3

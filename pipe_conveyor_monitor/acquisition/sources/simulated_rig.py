@@ -121,6 +121,7 @@ class SimulatedRig:
         if self._start_ns is None:
             self._start_ns = now_ns
         rate = self.settings.sample_rate_hz
+        # rows 0 .. floor(elapsed x rate) are due: row 0 is taken at the start itself
         due = int((now_ns - self._start_ns) * rate // 1_000_000_000) + 1
         self._next_index = max(self._next_index, due - int(MAX_CATCH_UP_S * rate))
         indices = np.arange(self._next_index, due, dtype=np.int64)

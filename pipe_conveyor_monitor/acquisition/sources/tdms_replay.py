@@ -77,6 +77,7 @@ class TdmsReplay:
         if self._replay_start_ns is None:
             self._replay_start_ns = now_ns
         if self.settings.realtime:
+            # rows 0 .. floor(elapsed x rate) are due: row 0 is replayed at the start itself
             due = int((now_ns - self._replay_start_ns) * self._rate // 1_000_000_000) + 1
         else:
             due = self._next + max(1, round(self.settings.chunk_s * self._rate))
