@@ -41,7 +41,7 @@ setup(
     maintainer_email="maintainers@pipe-conveyor-monitor.invalid",
     description="Lateral-force monitor for the vertical section of a pipe belt conveyor.",
     license="Apache-2.0",
-    python_requires=">=3.10",
+    python_requires=">=3.11",
     entry_points={
         "console_scripts": [
             f"lateral_force_model = {PACKAGE}.nodes.lateral_force_model:main",

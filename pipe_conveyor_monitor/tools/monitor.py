@@ -94,6 +94,14 @@ def describe(incident: Incident, origin: float) -> str:
     return f"  {start} .. {end}  {incident.level.name:5}  {incident.describe()}"
 
 
+def _shown(path: Path) -> str:
+    """``path`` relative to the working directory when it lies below it."""
+    resolved = path.resolve()
+    return (
+        str(resolved.relative_to(Path.cwd())) if resolved.is_relative_to(Path.cwd()) else str(path)
+    )
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="monitor", description=__doc__.split("\n\n")[0])
     parser.add_argument(
@@ -125,7 +133,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for node in (supervisor, *others):
         executor.add_node(node)
     origin = supervisor.get_clock().now().nanoseconds / 1e9
-    inputs = "the plant's inputs" if real_inputs else scenario_path
+    inputs = "the plant's inputs" if scenario_path is None else _shown(scenario_path)
     print(f"monitor: {inputs}, recording to {arguments.output}/")
     stop: Future[bool] = Future(executor=executor)
     spinning = threading.Thread(target=spin, args=(executor, stop), daemon=True)

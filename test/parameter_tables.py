@@ -1,0 +1,72 @@
+"""Each node's parameter table as the README shows it, rendered from the declarations."""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+
+from pipe_conveyor_monitor.nodes.lateral_force_model import NODE_PARAMETERS
+from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter
+from pipe_conveyor_monitor.nodes.strain_sensor_parameters import STRAIN_SENSOR_PARAMETERS
+from pipe_conveyor_monitor.nodes.supervisor_parameters import SUPERVISOR_PARAMETERS
+from pipe_conveyor_monitor.physics.parameters import ModelParameters, parameter_spec
+
+HEADER = "| parameter | default | unit | range | meaning |\n|---|---|---|---|---|"
+
+
+def _number(value: float) -> str:
+    """Whole numbers written out (1099511627776, not 1.09951e+12), others as %g."""
+    if float(value).is_integer():
+        return str(int(value))
+    return f"{value:g}"
+
+
+def _value(value: object) -> str:
+    if isinstance(value, enum.Enum):
+        return _value(value.value)
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, float | int):
+        return _number(value)
+    if isinstance(value, list):
+        return f"`[{', '.join(_value(v) if v != '' else repr(v) for v in value)}]`"
+    return str(value) if value != "" else '""'
+
+
+def _row(name: str, parameter: NodeParameter) -> str:
+    spec = parameter.spec
+    if spec.choices:
+        allowed = ", ".join(f"`{c}`" for c in spec.choices)
+    elif math.isfinite(spec.low) and math.isfinite(spec.high):
+        allowed = f"[{_number(spec.low)}, {_number(spec.high)}]"
+    else:
+        allowed = ""
+    meaning = spec.description + (" (read-only)" if parameter.read_only else "")
+    return f"| `{name}` | {_value(parameter.default)} | {spec.unit} | {allowed} | {meaning} |"
+
+
+def table(parameters: dict[str, NodeParameter]) -> str:
+    """The Markdown table of ``parameters``, in declaration order."""
+    return "\n".join([HEADER, *(_row(name, p) for name, p in parameters.items())])
+
+
+def model_node_parameters() -> dict[str, NodeParameter]:
+    """The lateral_force_model's parameters: the model's fields, then the node's own."""
+    defaults = ModelParameters()
+    fields = {
+        f.name: NodeParameter(getattr(defaults, f.name), parameter_spec(f))
+        for f in dataclasses.fields(ModelParameters)
+    }
+    return fields | NODE_PARAMETERS
+
+
+TABLES = {
+    "lateral_force_model": model_node_parameters(),
+    "strain_sensor": STRAIN_SENSOR_PARAMETERS,
+    "supervisor": SUPERVISOR_PARAMETERS,
+}
+
+if __name__ == "__main__":
+    for node, parameters in TABLES.items():
+        print(f"## {node}\n{table(parameters)}\n")
