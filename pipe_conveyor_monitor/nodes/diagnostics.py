@@ -17,7 +17,7 @@ from pipe_conveyor_monitor.detection.levels import HealthReport, Level
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter, node_parameter
 
-__all__ = ["DIAGNOSTICS_PARAMETERS", "DiagnosticsReporter", "diagnostic_status"]
+__all__ = ["DIAGNOSTICS_PARAMETERS", "DiagnosticsReporter", "Reports"]
 
 DIAGNOSTICS_PARAMETERS: dict[str, NodeParameter] = {
     "diagnostic_period": node_parameter(
@@ -31,17 +31,6 @@ DIAGNOSTICS_PARAMETERS: dict[str, NodeParameter] = {
 
 Reports = Mapping[str, HealthReport]
 """The node's reports now, by part name, in the order they are published."""
-
-
-def diagnostic_status(name: str, report: HealthReport, hardware_id: str) -> DiagnosticStatus:
-    """A DiagnosticStatus of ``report`` named ``name``."""
-    return DiagnosticStatus(
-        level=bytes([int(report.level)]),
-        name=name,
-        message=report.message,
-        hardware_id=hardware_id,
-        values=[KeyValue(key=k, value=v) for k, v in report.values.items()],
-    )
 
 
 class DiagnosticsReporter:
@@ -62,13 +51,15 @@ class DiagnosticsReporter:
         self._publisher = node.create_publisher(DiagnosticArray, "/diagnostics", STREAM_QOS)
         node.create_timer(period_s, self.publish)
 
-    def status_name(self, part: str) -> str:
-        """``<node's fully qualified name>: <part>``."""
-        return f"{self._node.get_fully_qualified_name()}: {part}"
-
     def status(self, part: str, report: HealthReport) -> DiagnosticStatus:
-        """The DiagnosticStatus of one part, as this node names it."""
-        return diagnostic_status(self.status_name(part), report, self.hardware_id)
+        """The DiagnosticStatus of one part: ``<node's fully qualified name>: <part>``."""
+        return DiagnosticStatus(
+            level=bytes([int(report.level)]),
+            name=f"{self._node.get_fully_qualified_name()}: {part}",
+            message=report.message,
+            hardware_id=self.hardware_id,
+            values=[KeyValue(key=k, value=v) for k, v in report.values.items()],
+        )
 
     def publish(self) -> None:
         """Collect the reports and publish them now."""

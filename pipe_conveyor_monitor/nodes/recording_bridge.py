@@ -70,11 +70,6 @@ class RecordingBridge:
         self._lock = threading.Lock()
         self._group = ReentrantCallbackGroup()
 
-    @property
-    def topics(self) -> dict[str, str]:
-        """Type of every subscribed topic, by resolved name."""
-        return dict(self._types)
-
     def subscribe_contract(self) -> None:
         """Every contract topic, with the contract's reliability and durability."""
         for topic in contract_topics():

@@ -11,11 +11,10 @@ from rclpy.node import Node
 from std_msgs.msg import Float64
 
 from pipe_conveyor_monitor.acquisition.sources.scenario import Scenario
+from pipe_conveyor_monitor.nodes.messages import NS_PER_S
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 
 __all__ = ["ScenarioFeedNode"]
-
-NS_PER_S = 1_000_000_000
 
 
 class ScenarioFeedNode(Node):
