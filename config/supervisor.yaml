@@ -10,6 +10,10 @@
     max_lump_size: 0.05               # m; the largest calibrated particle size
     stale_timeout: 2.0                # s
     hysteresis: 0.05                  # 1, share of a threshold to fall below it to clear
+    gauges: [gauge_0]                 # frame ids supervised; [] learns them from traffic
+    stamp_tolerance: 2.0              # s, stamp vs clock; beyond it a measurement is refused
+    forget_gauge_after: 60.0          # s, a learnt gauge silent this long is let go
+    input_fault_hold: 10.0            # s, the inputs status stays WARN this long after a refusal
     hardware_id: pipe_conveyor
     diagnostic_period: 1.0            # s
     recording:

@@ -46,13 +46,16 @@ class QuarterBridge:
             )
 
     def strain(self, ratio: npt.ArrayLike) -> FloatArray:
-        """Strain (m/m) from the voltage ratio Vr; non-finite Vr stays non-finite."""
+        """Strain (m/m) from the voltage ratio Vr; non-finite Vr stays non-finite, and Vr =
+        -0.5 (where the equation divides by zero) gives a non-finite strain, not a warning.
+        """
         vr = np.asarray(ratio, dtype=np.float64)
         lead_correction = 1.0 + self.lead_resistance / self.gauge_resistance
-        return np.asarray(
-            -4.0 * vr / (self.gauge_factor * (1.0 + 2.0 * vr)) * lead_correction,
-            dtype=np.float64,
-        )
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # Vr = -0.5: inf
+            return np.asarray(
+                -4.0 * vr / (self.gauge_factor * (1.0 + 2.0 * vr)) * lead_correction,
+                dtype=np.float64,
+            )
 
     def ratio(self, strain: npt.ArrayLike) -> FloatArray:
         """The inverse of :meth:`strain`: Vr = -GF e / (4 + 2 GF e),

@@ -8,7 +8,9 @@ A gap in the time stamps longer than ``gap_timeout_s`` (or time running backward
 filter and the decimation afresh at the first sample after it, since filtering across the
 gap would smear old and new signal together. Non-finite samples are bridged inside the filter
 (see :mod:`low_pass`); the outputs they produce are marked not valid, so that a held value is
-never passed on as a measurement.
+never passed on as a measurement. So are outputs whose strain or force is not finite (a
+reading of exactly -0.5 V/V, where the bridge equation divides by zero; a force that
+overflows the calibration).
 """
 
 from __future__ import annotations
@@ -163,18 +165,19 @@ class SignalChain:
     def _process_segment(self, segment: SampleBlock) -> ChainOutput:
         ratio = segment.ratio
         finite = np.isfinite(ratio)
+        # inf becomes NaN before the conversion, where inf / inf would raise a warning
+        raw_strain = self.settings.bridge.strain(np.where(finite, ratio, np.nan))
+        usable = np.isfinite(raw_strain)  # also false where a reading of -0.5 V/V divides by 0
         self.counters.samples += len(segment)
-        self.counters.non_finite += (~finite).sum(axis=0)
+        self.counters.non_finite += (~usable).sum(axis=0)
         self.counters.saturated += (finite & (np.abs(ratio) >= self.settings.full_scale_ratio)).sum(
             axis=0
         )
-        # inf becomes NaN before the conversion, where inf / inf would raise a warning
-        strain = self._filter.process(self.settings.bridge.strain(np.where(finite, ratio, np.nan)))
+        strain = self._filter.process(raw_strain)
         kept = self._decimator.indices(len(segment))
         kept_strain = strain[kept]
-        return ChainOutput(
-            segment.times_ns[kept],
-            kept_strain,
-            self.calibration.force(kept_strain),
-            finite[kept],
-        )
+        with np.errstate(over="ignore", invalid="ignore"):
+            force = self.calibration.force(kept_strain)
+        # nothing held by the filter or overflowing goes out as a measurement
+        valid = usable[kept] & np.isfinite(force) & np.isfinite(kept_strain)
+        return ChainOutput(segment.times_ns[kept], kept_strain, force, valid)

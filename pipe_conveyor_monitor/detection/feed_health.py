@@ -1,5 +1,9 @@
 """Health of the lateral-force model's inputs: is the feed complete, fresh and physical?
 
+Each input must be plausible (:class:`FeedBounds`): a particle smaller than the tube, a belt
+speed in the range the belt_speed parameter allows, a mass flow the tube could carry at ten
+times a full tube at the fastest speed. Anything else is dropped and counted.
+
 Pure and clock-free: every method takes the current time ``now`` in seconds (ROS time in
 the node, so ``use_sim_time`` and playback work). The status fails closed: ERROR "no feed
 yet" until every required input has arrived. Whether the feed itself overloads the belt
@@ -13,12 +17,13 @@ import enum
 
 from pipe_conveyor_monitor.detection.levels import HealthReport, Level
 from pipe_conveyor_monitor.physics.errors import ModelDomainError
-from pipe_conveyor_monitor.physics.validation import (
-    require_non_negative,
-    require_positive,
-)
+from pipe_conveyor_monitor.physics.fill import tube_cross_section
+from pipe_conveyor_monitor.physics.validation import require_in_range
 
-__all__ = ["FeedHealth", "FeedInput", "FeedTracker"]
+__all__ = ["PLAUSIBLE_FILL_RATIO", "FeedBounds", "FeedHealth", "FeedInput", "FeedTracker"]
+
+PLAUSIBLE_FILL_RATIO = 10.0
+"""Fill ratio of the largest plausible mass flow: far above any overfeed limit (at most 5)."""
 
 
 class FeedInput(enum.Enum):
@@ -27,6 +32,71 @@ class FeedInput(enum.Enum):
     PARTICLE_SIZE = "feed/particle_size"
     MASS_FLOW = "feed/mass_flow"
     BELT_SPEED = "belt/speed"
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class FeedBounds:
+    """The plausible feed: particle size in (0, ``max_particle_size``) m, belt speed in
+    [``min_belt_speed``, ``max_belt_speed``] m/s, mass flow in [0, ``max_mass_flow``] kg/s.
+    """
+
+    max_particle_size: float
+    min_belt_speed: float
+    max_belt_speed: float
+    max_mass_flow: float
+
+    @classmethod
+    def of_tube(
+        cls,
+        *,
+        inner_diameter: float,
+        bulk_density: float,
+        min_belt_speed: float,
+        max_belt_speed: float,
+    ) -> FeedBounds:
+        """Bounds of a tube D1 (m) carrying material of ``bulk_density`` (kg/m^3): sizes
+        below D1, mass flow up to PLAUSIBLE_FILL_RATIO x rho v_max pi D1^2 / 4.
+        """
+        area = float(tube_cross_section(inner_diameter))
+        return cls(
+            max_particle_size=inner_diameter,
+            min_belt_speed=min_belt_speed,
+            max_belt_speed=max_belt_speed,
+            max_mass_flow=PLAUSIBLE_FILL_RATIO * bulk_density * max_belt_speed * area,
+        )
+
+    def check(self, source: FeedInput, value: float) -> None:
+        """Raise the NonPhysicalInputError (NonFiniteInputError) of an implausible value."""
+        if source is FeedInput.PARTICLE_SIZE:
+            require_in_range(
+                source.value,
+                value,
+                0.0,
+                self.max_particle_size,
+                low_inclusive=False,
+                high_inclusive=False,
+                unit="m (below the tube's inner diameter)",
+            )
+        elif source is FeedInput.BELT_SPEED:
+            require_in_range(
+                source.value,
+                value,
+                self.min_belt_speed,
+                self.max_belt_speed,
+                low_inclusive=True,
+                high_inclusive=True,
+                unit="m/s",
+            )
+        else:
+            require_in_range(
+                source.value,
+                value,
+                0.0,
+                self.max_mass_flow,
+                low_inclusive=True,
+                high_inclusive=True,
+                unit=f"kg/s ({PLAUSIBLE_FILL_RATIO:g} x a full tube at the fastest belt)",
+            )
 
 
 @dataclasses.dataclass
@@ -42,22 +112,18 @@ class FeedTracker:
     and the speed is not required to stay fresh.
     """
 
-    def __init__(self, default_belt_speed: float) -> None:
+    def __init__(self, default_belt_speed: float, bounds: FeedBounds) -> None:
         self.default_belt_speed = default_belt_speed
+        self.bounds = bounds
         self._readings: dict[FeedInput, _Reading] = {}
         self.dropped_count = 0
         self.last_rejection: str | None = None
         self.last_rejection_time: float | None = None
 
     def accept(self, source: FeedInput, value: float, now: float) -> bool:
-        """Store ``value`` if it is physical; otherwise count it and return False."""
+        """Store ``value`` if it is plausible; otherwise count it and return False."""
         try:
-            if source is FeedInput.MASS_FLOW:
-                require_non_negative(source.value, value, "kg/s")
-            else:
-                require_positive(
-                    source.value, value, "m" if source is FeedInput.PARTICLE_SIZE else "m/s"
-                )
+            self.bounds.check(source, value)
         except ModelDomainError as error:
             self.dropped_count += 1
             self.last_rejection = f"{type(error).__name__}: {error}"

@@ -16,19 +16,29 @@ fraction of the threshold; staleness clears on the next input). The force rules 
 measurement's stamps (acquisition time), the feed rules on arrival times, staleness on
 :meth:`OverloadDetector.tick`'s clock. Every opening and clearing is a :class:`Transition`
 of an :class:`Incident` with its start, end and peak values.
+
+Inputs pass an :class:`~.input_screen.InputScreen` first: what it refuses (a foreign gauge,
+a non-finite value, a stamp off the clock or not later than the gauge's previous one) is
+counted there and never opens, extends or clears an incident, nor refreshes staleness.
+Detection's clock only moves forward: an arrival a little before the latest is taken at
+the latest; one more than ``stamp_tolerance`` before it (ROS time restarting under
+playback) ends every open incident and starts detection afresh.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import enum
+import math
 
+from pipe_conveyor_monitor.detection.input_screen import InputScreen, ScreenLimits
 from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.detection.numbers import fixed
 
 __all__ = ["DetectionLimits", "Incident", "OverloadDetector", "Rule", "Transition"]
 
 BEFORE_FIRST_MEASUREMENT = "measurement"
-"""The subject of staleness before any gauge has been heard of."""
+"""The subject of staleness while no gauge is known (gauges learnt from traffic)."""
 
 
 class Rule(enum.Enum):
@@ -95,59 +105,82 @@ class Incident:
     def _what(self) -> str:
         match self.rule:
             case Rule.ABSOLUTE_LIMIT:
-                return f"measured {self.peak:.1f} N above the limit {self.limit:g} N"
+                return f"measured {fixed(self.peak)} N above the limit {self.limit:g} N"
             case Rule.EXCEEDS_PREDICTION:
                 return (
-                    f"measured {self.measured or 0.0:.1f} N is {self.peak:.2f} x the predicted "
-                    f"{self.predicted or 0.0:.1f} N (limit {self.limit:.2f} x)"
+                    f"measured {fixed(self.measured or 0.0)} N is {fixed(self.peak, 2)} x the "
+                    f"predicted {fixed(self.predicted or 0.0)} N (limit {self.limit:.2f} x)"
                 )
             case Rule.OVERFEED:
-                return f"fill ratio {self.peak:.3f} above the limit {self.limit:g}"
+                return f"fill ratio {fixed(self.peak, 3)} above the limit {self.limit:g}"
             case Rule.OVERSIZE:
-                return f"particle size {self.peak * 1e3:.0f} mm above {self.limit * 1e3:.0f} mm"
+                return (
+                    f"particle size {fixed(self.peak * 1e3, 0)} mm above "
+                    f"{fixed(self.limit * 1e3, 0)} mm"
+                )
             case Rule.STALE_MEASUREMENT:
-                return f"no measured force for {self.peak:.1f} s"
+                return f"no measured force for {fixed(self.peak)} s"
             case Rule.STALE_PREDICTION:
-                return f"no prediction for {self.peak:.1f} s"
+                return f"no prediction for {fixed(self.peak)} s"
 
 
 @dataclasses.dataclass(frozen=True)
 class Transition:
-    """An incident opened (``opened``) or cleared, at ``time`` (s); ``incident`` is a copy."""
+    """An incident opened (``opened``) or closed, at ``time`` (s); ``incident`` is a copy.
+
+    A closing with a ``cause`` is not a clearing: detection ended the incident without the
+    value falling back (the clock went back, a learnt gauge was let go).
+    """
 
     time: float
     incident: Incident
     opened: bool
+    cause: str = ""
 
 
 @dataclasses.dataclass
 class _Watch:
-    """The state of one rule on one subject."""
+    """The state of one rule on one subject; ``last_time``: of its latest input (s)."""
 
     pending_since: float | None = None
     incident: Incident | None = None
+    last_time: float | None = None
 
 
 class OverloadDetector:
-    """Feeds each input to its rules and returns the transitions it causes."""
+    """Feeds each usable input to its rules and returns the transitions it causes."""
 
-    def __init__(self, limits: DetectionLimits, start_time: float) -> None:
+    def __init__(
+        self, limits: DetectionLimits, start_time: float, screen: ScreenLimits | None = None
+    ) -> None:
         self.limits = limits
+        self.screen = InputScreen(screen or ScreenLimits())
+        self.incidents: list[Incident] = []
+        """Every incident so far, open and closed, in opening order."""
+        self.notices: list[str] = []
+        """Lines for the log (first refusals, restarts, gauges let go); the caller empties it."""
+        self.used_last_input = False
+        """Whether the screen let the latest input through."""
+        self._now = start_time
+        self._start(start_time)
+
+    def _start(self, now: float) -> None:
         self._watches: dict[tuple[Rule, str], _Watch] = {}
         self._predicted: float | None = None
-        self._last_measurement: dict[str, float] = {}
-        self._last_prediction: float = start_time
-        self._start_time = start_time
-        self.incidents: list[Incident] = []
-        """Every incident so far, open and cleared, in opening order."""
+        self._last_prediction = now
+        self._last_measurement = dict.fromkeys(self.screen.limits.gauges, now)
+        self._no_gauge_since = now
 
     # --- inputs ------------------------------------------------------------------------
 
     def measure(self, gauge: str, force: float, stamp: float, arrival: float) -> list[Transition]:
         """A measured force (N) of ``gauge`` acquired at ``stamp`` and received at ``arrival``."""
-        self._last_measurement[gauge] = arrival
+        transitions = self._advance(arrival)
+        if not self._screened(self.screen.measurement(gauge, force, stamp, self._now)):
+            return transitions
+        self._last_measurement[gauge] = self._now
         limits = self.limits
-        transitions = self._step(
+        transitions += self._step(
             Rule.ABSOLUTE_LIMIT,
             gauge,
             stamp,
@@ -157,41 +190,56 @@ class OverloadDetector:
             measured=force,
             predicted=self._predicted,
         )
-        if self._predicted is not None and self._predicted > 0.0:
+        ratio = _ratio(force, self._predicted)
+        if ratio is not None:
             transitions += self._step(
                 Rule.EXCEEDS_PREDICTION,
                 gauge,
                 stamp,
-                force / self._predicted,
+                ratio,
                 1.0 + limits.prediction_tolerance,
                 debounce=limits.debounce,
                 measured=force,
                 predicted=self._predicted,
             )
-        transitions += self._refresh(Rule.STALE_MEASUREMENT, BEFORE_FIRST_MEASUREMENT, arrival)
-        return transitions + self._refresh(Rule.STALE_MEASUREMENT, gauge, arrival)
+        transitions += self._refresh(Rule.STALE_MEASUREMENT, BEFORE_FIRST_MEASUREMENT, self._now)
+        return transitions + self._refresh(Rule.STALE_MEASUREMENT, gauge, self._now)
 
     def predict(self, force: float, arrival: float) -> list[Transition]:
         """A predicted force (N) received at ``arrival``."""
+        transitions = self._advance(arrival)
+        if not self._screened(self.screen.value("prediction", force, self._now, positive=False)):
+            return transitions
         self._predicted = force
-        self._last_prediction = arrival
-        return self._refresh(Rule.STALE_PREDICTION, "prediction", arrival)
+        self._last_prediction = self._now
+        return transitions + self._refresh(Rule.STALE_PREDICTION, "prediction", self._now)
 
     def fill_ratio(self, value: float, arrival: float) -> list[Transition]:
         """The feed's fill ratio (1), received at ``arrival``."""
-        return self._step(Rule.OVERFEED, "feed", arrival, value, self.limits.fill_ratio_limit)
+        transitions = self._advance(arrival)
+        if not self._screened(self.screen.value("fill_ratio", value, self._now, positive=False)):
+            return transitions
+        threshold = self.limits.fill_ratio_limit
+        return transitions + self._step(Rule.OVERFEED, "feed", self._now, value, threshold)
 
     def particle_size(self, value: float, arrival: float) -> list[Transition]:
         """The feed's particle size (m), received at ``arrival``."""
-        return self._step(Rule.OVERSIZE, "feed", arrival, value, self.limits.max_lump_size)
+        transitions = self._advance(arrival)
+        if not self._screened(self.screen.value("particle_size", value, self._now, positive=True)):
+            return transitions
+        threshold = self.limits.max_lump_size
+        return transitions + self._step(Rule.OVERSIZE, "feed", self._now, value, threshold)
 
     def tick(self, now: float) -> list[Transition]:
-        """Staleness at ``now`` (s): of each gauge seen (or of any measurement, before the
-        first) and of the prediction.
+        """Staleness at ``now`` (s): of each supervised gauge (or of any measurement, while
+        none is known) and of the prediction; learnt gauges silent too long are let go.
         """
+        transitions = self._advance(now)
+        now = self._now
+        for gauge in self.screen.forget_silent(now):
+            transitions += self._let_go(gauge, now)
         timeout = self.limits.stale_timeout
-        transitions: list[Transition] = []
-        arrivals = self._last_measurement or {BEFORE_FIRST_MEASUREMENT: self._start_time}
+        arrivals = self._last_measurement or {BEFORE_FIRST_MEASUREMENT: self._no_gauge_since}
         for gauge, arrival in arrivals.items():
             transitions += self._stale(Rule.STALE_MEASUREMENT, gauge, now, now - arrival, timeout)
         age = now - self._last_prediction
@@ -200,12 +248,51 @@ class OverloadDetector:
     # --- state ------------------------------------------------------------------------
 
     def open_incidents(self) -> list[Incident]:
-        """The incidents not cleared yet."""
+        """The incidents not closed yet."""
         return [w.incident for w in self._watches.values() if w.incident is not None]
 
     def level(self) -> Level:
         """The worst level of the open incidents (OK when none)."""
         return max((i.level for i in self.open_incidents()), default=Level.OK)
+
+    def _screened(self, usable: bool) -> bool:
+        self.notices += self.screen.notices
+        self.screen.notices.clear()
+        self.used_last_input = usable
+        return usable
+
+    def _advance(self, now: float) -> list[Transition]:
+        """Move detection's clock to ``now`` (s), never back; restart on a long way back."""
+        if now >= self._now:
+            self._now = now
+            return []
+        behind = self._now - now
+        if behind <= self.screen.limits.stamp_tolerance:
+            return []  # a little late: taken at the latest time
+        cause = f"the clock went back {fixed(behind, 3)} s"
+        self.notices.append(f"{cause}: detection starts afresh")
+        transitions = [
+            self._end(watch, cause) for watch in self._watches.values() if watch.incident
+        ]
+        self._now = now
+        self.screen.restart(now)
+        self._start(now)
+        return transitions
+
+    def _let_go(self, gauge: str, now: float) -> list[Transition]:
+        self.notices.append(
+            f"{gauge} let go: silent for more than {self.screen.limits.forget_after:g} s"
+        )
+        self._last_measurement.pop(gauge, None)
+        if not self._last_measurement:
+            self._no_gauge_since = now
+        cause = f"{gauge} let go after {self.screen.limits.forget_after:g} s of silence"
+        transitions = []
+        for (_, subject), watch in list(self._watches.items()):
+            if subject == gauge and watch.incident is not None:
+                transitions.append(self._end(watch, cause))
+        self._watches = {key: w for key, w in self._watches.items() if key[1] != gauge}
+        return transitions
 
     def _step(
         self,
@@ -220,6 +307,7 @@ class OverloadDetector:
         predicted: float | None = None,
     ) -> list[Transition]:
         watch = self._watches.setdefault((rule, subject), _Watch())
+        watch.last_time = time
         incident = watch.incident
         if incident is not None:
             if value > incident.peak:
@@ -252,6 +340,7 @@ class OverloadDetector:
     ) -> list[Transition]:
         watch = self._watches.setdefault((rule, subject), _Watch())
         if watch.incident is not None:
+            watch.last_time = now
             watch.incident.peak = max(watch.incident.peak, age)
             return []
         if age <= timeout:
@@ -265,9 +354,25 @@ class OverloadDetector:
         return [self._close(watch, watch.incident, time)]
 
     @staticmethod
-    def _close(watch: _Watch, incident: Incident, time: float) -> Transition:
+    def _close(watch: _Watch, incident: Incident, time: float, cause: str = "") -> Transition:
         incident.end = time
         closed = dataclasses.replace(incident)
         watch.incident = None
         watch.pending_since = None
-        return Transition(time, closed, opened=False)
+        return Transition(time, closed, opened=False, cause=cause)
+
+    def _end(self, watch: _Watch, cause: str) -> Transition:
+        """Close ``watch``'s incident at its latest input, for ``cause``."""
+        assert watch.incident is not None
+        end = max(watch.incident.start, watch.last_time or watch.incident.start)
+        return self._close(watch, watch.incident, end, cause)
+
+
+def _ratio(force: float, predicted: float | None) -> float | None:
+    """Measured / predicted where the relative rule applies: a prediction above 0 N and a
+    finite ratio (a force so large that the ratio overflows is the absolute limit's).
+    """
+    if predicted is None or not predicted > 0.0:
+        return None
+    ratio = force / predicted
+    return ratio if math.isfinite(ratio) else None

@@ -5,9 +5,11 @@ the log and the viewer) and the overload status of ``/diagnostics``. Pure format
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 
 from pipe_conveyor_monitor.detection.levels import HealthReport, Level
+from pipe_conveyor_monitor.detection.numbers import fixed
 from pipe_conveyor_monitor.detection.overload import DetectionLimits, Incident, Transition
 
 __all__ = ["TransitionReport", "overload_report", "transition_report"]
@@ -18,8 +20,9 @@ class TransitionReport:
     """One incident opened or cleared.
 
     ``part``: ``<rule> on <subject>``; ``report.level``: the rule's level when it opens, OK
-    when it clears; ``report.message``: the line to log; ``report.values``: rule, subject,
-    state, times (s) and the values at the peak, as text.
+    when it closes; ``report.message``: the line to log; ``report.values``: rule, subject,
+    state (opened, cleared, or ended when detection closed it for a cause), times (s) and the
+    values at the peak, as text.
     """
 
     part: str
@@ -35,15 +38,18 @@ def _number(value: float | None, digits: int = 6) -> str:
 def transition_report(transition: Transition) -> TransitionReport:
     """The report of one transition."""
     incident = transition.incident
+    lasted = fixed((incident.end or transition.time) - incident.start, 2)
     if transition.opened:
-        message = f"opened: {incident.describe()}"
+        state, message = "opened", f"opened: {incident.describe()}"
+    elif transition.cause:
+        state = "ended"
+        message = f"ended ({transition.cause}) after {lasted} s (peak: {incident.describe()})"
     else:
-        lasted = (incident.end or transition.time) - incident.start
-        message = f"cleared after {lasted:.2f} s (peak: {incident.describe()})"
+        state, message = "cleared", f"cleared after {lasted} s (peak: {incident.describe()})"
     values = {
         "rule": incident.rule.value,
         "subject": incident.subject,
-        "state": "opened" if transition.opened else "cleared",
+        "state": state,
         "time_s": f"{transition.time:.3f}",
         "start_s": f"{incident.start:.3f}",
         "end_s": "" if incident.end is None else f"{incident.end:.3f}",
@@ -53,7 +59,8 @@ def transition_report(transition: Transition) -> TransitionReport:
         "predicted_force_n": _number(incident.predicted),
     }
     if incident.measured is not None and incident.predicted:
-        values["ratio"] = _number(incident.measured / incident.predicted, 4)
+        ratio = incident.measured / incident.predicted
+        values["ratio"] = _number(ratio, 4) if math.isfinite(ratio) else ""
     return TransitionReport(
         part=f"{incident.rule.value} on {incident.subject}",
         opened=transition.opened,

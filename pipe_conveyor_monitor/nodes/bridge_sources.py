@@ -13,7 +13,9 @@ from pipe_conveyor_monitor.acquisition.sources.scenario import load_scenario
 from pipe_conveyor_monitor.acquisition.sources.simulated_rig import RigSettings, SimulatedRig
 from pipe_conveyor_monitor.acquisition.sources.source import BridgeSource
 from pipe_conveyor_monitor.acquisition.sources.tdms_replay import TdmsReplay
+from pipe_conveyor_monitor.detection.feed_health import FeedBounds
 from pipe_conveyor_monitor.nodes.strain_sensor_parameters import (
+    STRAIN_SENSOR_PARAMETERS,
     calibration_from,
     modbus_settings_from,
     tdms_settings_from,
@@ -21,7 +23,7 @@ from pipe_conveyor_monitor.nodes.strain_sensor_parameters import (
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 
-__all__ = ["open_source", "simulated_rig_from"]
+__all__ = ["open_source", "simulated_feed_bounds", "simulated_rig_from"]
 
 
 def open_source(values: Mapping[str, Any], clock_ns: Callable[[], int]) -> BridgeSource:
@@ -47,6 +49,17 @@ def open_source(values: Mapping[str, Any], clock_ns: Callable[[], int]) -> Bridg
             "gauges are configured"
         )
     return source
+
+
+def simulated_feed_bounds() -> FeedBounds:
+    """The feed the simulated rig (the study rig's tube and coal) takes as plausible."""
+    study, speed = ModelParameters(), STRAIN_SENSOR_PARAMETERS["simulated.belt_speed"].spec
+    return FeedBounds.of_tube(
+        inner_diameter=study.inner_diameter,
+        bulk_density=study.bulk_density,
+        min_belt_speed=speed.low,
+        max_belt_speed=speed.high,
+    )
 
 
 def simulated_rig_from(values: Mapping[str, Any]) -> SimulatedRig:

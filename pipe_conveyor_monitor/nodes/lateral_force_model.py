@@ -19,7 +19,12 @@ from rclpy.parameter import Parameter
 from rclpy.time import Time
 from std_msgs.msg import Float64
 
-from pipe_conveyor_monitor.detection.feed_health import FeedHealth, FeedInput, FeedTracker
+from pipe_conveyor_monitor.detection.feed_health import (
+    FeedBounds,
+    FeedHealth,
+    FeedInput,
+    FeedTracker,
+)
 from pipe_conveyor_monitor.detection.levels import HealthReport
 from pipe_conveyor_monitor.nodes.diagnostics import (
     DIAGNOSTICS_PARAMETERS,
@@ -56,6 +61,17 @@ MODEL_FIELDS = tuple(f.name for f in dataclasses.fields(ModelParameters))
 STATUS_PART = "lateral force prediction"
 
 
+def feed_bounds_from(values: dict[str, Any]) -> FeedBounds:
+    """The plausible feed for the plant's tube and material; belt speeds as the parameter's."""
+    speed = NODE_PARAMETERS["belt_speed"].spec
+    return FeedBounds.of_tube(
+        inner_diameter=float(values["inner_diameter"]),
+        bulk_density=float(values["bulk_density"]),
+        min_belt_speed=speed.low,
+        max_belt_speed=speed.high,
+    )
+
+
 class LateralForceModelNode(Node):
     """Thin shell around :class:`LateralForceModel` and :class:`FeedHealth`."""
 
@@ -65,7 +81,7 @@ class LateralForceModelNode(Node):
         declare_node_parameters(self, NODE_PARAMETERS)
         values = self._current_values()
 
-        self._feed = FeedTracker(default_belt_speed=float(values["belt_speed"]))
+        self._feed = FeedTracker(float(values["belt_speed"]), feed_bounds_from(values))
         self._health = FeedHealth(feed_timeout=float(values["feed_timeout"]))
         self._model_parameters: ModelParameters | None = None
         self._model: LateralForceModel | None = None
@@ -73,6 +89,7 @@ class LateralForceModelNode(Node):
         self._apply_model(values)
         self._fill_ratio: float | None = None
         self._force: float | None = None
+        self._feed_failure: ModelDomainError | None = None
         self._newest_stamp: Time | None = None
 
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -110,6 +127,7 @@ class LateralForceModelNode(Node):
     def _apply_parameters(self, parameters: list[Parameter[Any]]) -> None:
         values = self._current_values()
         self._feed.default_belt_speed = float(values["belt_speed"])
+        self._feed.bounds = feed_bounds_from(values)
         self._health.feed_timeout = float(values["feed_timeout"])
         self._apply_model(values)
         self._predict()
@@ -137,20 +155,29 @@ class LateralForceModelNode(Node):
         if parameters is None or size is None or flow is None or self._newest_stamp is None:
             self._diagnostics.publish_if_changed(self._reports())
             return
-        # the fill ratio is a fact of the feed, published even when the model cannot predict
-        self._fill_ratio = float(
-            fill_ratio(
-                flow,
-                bulk_density=parameters.bulk_density,
-                belt_speed=self._feed.belt_speed,
-                inner_diameter=parameters.inner_diameter,
+        self._fill_ratio = self._force = None
+        try:
+            # the fill ratio is a fact of the feed, published even when the model cannot predict
+            self._fill_ratio = float(
+                fill_ratio(
+                    flow,
+                    bulk_density=parameters.bulk_density,
+                    belt_speed=self._feed.belt_speed,
+                    inner_diameter=parameters.inner_diameter,
+                )
             )
-        )
-        self._fill_pub.publish(Float64(data=self._fill_ratio))
-        if self._model is None:
-            self._force = None
-        else:
-            self._force = float(self._model.predict(size, flow, self._feed.belt_speed))
+            if self._model is not None:
+                self._force = float(self._model.predict(size, flow, self._feed.belt_speed))
+            self._feed_failure = None
+        except ModelDomainError as error:  # nothing non-finite goes out
+            self._feed_failure = error
+            self.get_logger().error(
+                f"cannot predict for this feed: {type(error).__name__}: {error}",
+                throttle_duration_sec=5.0,
+            )
+        if self._fill_ratio is not None:
+            self._fill_pub.publish(Float64(data=self._fill_ratio))
+        if self._force is not None:
             force = WrenchStamped()
             force.header.stamp = self._newest_stamp.to_msg()
             force.header.frame_id = str(self.get_parameter("frame_id").value)
@@ -163,7 +190,7 @@ class LateralForceModelNode(Node):
     def _reports(self) -> Reports:
         now = self.get_clock().now().nanoseconds * 1e-9
         report = self._health.assess(
-            self._feed, now, fill_ratio=self._fill_ratio, defect=self._defect
+            self._feed, now, fill_ratio=self._fill_ratio, defect=self._defect or self._feed_failure
         )
         predicted = "none" if self._force is None else f"{self._force:.6g}"
         return {

@@ -36,7 +36,7 @@ from pipe_conveyor_monitor.detection.gauge_health import (
     assess_gauge,
 )
 from pipe_conveyor_monitor.detection.levels import HealthReport
-from pipe_conveyor_monitor.nodes.bridge_sources import open_source
+from pipe_conveyor_monitor.nodes.bridge_sources import open_source, simulated_feed_bounds
 from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsReporter, Reports
 from pipe_conveyor_monitor.nodes.feed_inputs import subscribe_feed
 from pipe_conveyor_monitor.nodes.messages import NS_PER_S, stamp_from_ns
@@ -61,7 +61,7 @@ class StrainSensorNode(Node):
         declare_node_parameters(self, STRAIN_SENSOR_PARAMETERS)
         values = self._values()
         self._gauges = [str(g) for g in values["gauges"]]
-        self._feed = FeedTracker(default_belt_speed=float(values["simulated.belt_speed"]))
+        self._feed = FeedTracker(float(values["simulated.belt_speed"]), simulated_feed_bounds())
         self._source: BridgeSource | None = None
         self._rig: SimulatedRig | None = None
         self._source_failure = ""

@@ -14,6 +14,7 @@ msg_schemas/topics.yaml.
 from __future__ import annotations
 
 import dataclasses
+import math
 import threading
 import time
 from collections.abc import Callable
@@ -40,6 +41,7 @@ from pipe_conveyor_monitor.nodes.supervisor_parameters import (
     detection_limits_from,
     recording_settings_from,
     rerun_settings_from,
+    screen_limits_from,
 )
 from pipe_conveyor_monitor.recording.mcap_recorder import McapRecorder, RecorderStatus
 from pipe_conveyor_monitor.visualisation.rerun_sink import RerunSink
@@ -65,7 +67,10 @@ class SupervisorNode(Node):
         super().__init__("supervisor", **kwargs)
         declare_node_parameters(self, SUPERVISOR_PARAMETERS)
         values = self._values()
-        self._detector = OverloadDetector(detection_limits_from(values), self._now_s())
+        self._detector = OverloadDetector(
+            detection_limits_from(values), self._now_s(), screen_limits_from(values)
+        )
+        self._input_fault_hold = float(values["input_fault_hold"])
         self._recorder = (
             McapRecorder(recording_settings_from(values), time.time_ns)
             if values["recording.enabled"]
@@ -124,7 +129,11 @@ class SupervisorNode(Node):
 
     def _apply_parameters(self, parameters: list[Parameter[Any]]) -> None:
         """New thresholds take effect at once (their ranges are the descriptors')."""
-        self._detector.limits = detection_limits_from(self._values())
+        values = self._values()
+        with self._lock:
+            self._detector.limits = detection_limits_from(values)
+            self._detector.screen.limits = screen_limits_from(values)
+            self._input_fault_hold = float(values["input_fault_hold"])
 
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds / NS_PER_S
@@ -142,31 +151,37 @@ class SupervisorNode(Node):
 
     def _on_measured(self, message: WrenchStamped, arrival_ns: int) -> None:
         gauge, force, stamp = message.header.frame_id, message.wrench.force.x, stamp_ns(message)
-        self._measured[gauge] = force
-        self._rerun.measured_force(gauge, stamp, force)
         self._handle(self._detector.measure(gauge, force, stamp / NS_PER_S, arrival_ns / NS_PER_S))
+        if self._detector.used_last_input:  # the viewer shows what detection used
+            self._measured[gauge] = force
+            self._rerun.measured_force(gauge, stamp, force)
 
     def _on_predicted(self, message: WrenchStamped, arrival_ns: int) -> None:
-        self._predicted = message.wrench.force.x
-        self._rerun.predicted_force(
-            stamp_ns(message), message.wrench.force.x, self._detector.limits.absolute_limit
-        )
-        self._handle(self._detector.predict(message.wrench.force.x, arrival_ns / NS_PER_S))
+        force = message.wrench.force.x
+        self._handle(self._detector.predict(force, arrival_ns / NS_PER_S))
+        if self._detector.used_last_input:
+            self._predicted = force
+            limit = self._detector.limits.absolute_limit
+            self._rerun.predicted_force(stamp_ns(message), force, limit)
 
     def _on_fill_ratio(self, message: Float64, arrival_ns: int) -> None:
-        self._rerun.scalar("/conveyor/feed/fill_ratio", arrival_ns, message.data)
         self._handle(self._detector.fill_ratio(message.data, arrival_ns / NS_PER_S))
+        if self._detector.used_last_input:
+            self._rerun.scalar("/conveyor/feed/fill_ratio", arrival_ns, message.data)
 
     def _on_particle_size(self, message: Float64, arrival_ns: int) -> None:
-        self._rerun.scalar("/conveyor/feed/particle_size", arrival_ns, message.data)
         self._handle(self._detector.particle_size(message.data, arrival_ns / NS_PER_S))
+        if self._detector.used_last_input:
+            self._rerun.scalar("/conveyor/feed/particle_size", arrival_ns, message.data)
 
     def _on_mass_flow(self, message: Float64, arrival_ns: int) -> None:
-        self._rerun.scalar("/conveyor/feed/mass_flow", arrival_ns, message.data)
+        if math.isfinite(message.data):
+            self._rerun.scalar("/conveyor/feed/mass_flow", arrival_ns, message.data)
 
     def _on_strain(self, message: Vector3Stamped, arrival_ns: int) -> None:
-        gauge = message.header.frame_id
-        self._rerun.scalar(f"/conveyor/strain/{gauge}", stamp_ns(message), message.vector.x)
+        gauge, strain = message.header.frame_id, message.vector.x
+        if gauge in self._detector.screen.supervised() and math.isfinite(strain):
+            self._rerun.scalar(f"/conveyor/strain/{gauge}", stamp_ns(message), strain)
 
     # --- transitions and diagnostics ----------------------------------------------------
 
@@ -197,6 +212,9 @@ class SupervisorNode(Node):
             self._handle(self._detector.tick(self._now_s()))
 
     def _handle(self, transitions: list[Transition]) -> None:
+        for notice in self._detector.notices:
+            self.get_logger().warning(notice)
+        self._detector.notices.clear()
         for transition in transitions:
             self._announce(transition)
         if transitions:
@@ -207,7 +225,9 @@ class SupervisorNode(Node):
         report = announced.report
         self._overload_pub.publish(self._diagnostics.status(announced.part, report))
         log = self.get_logger()
-        if not announced.opened:
+        if transition.cause:
+            log.warning(report.message)
+        elif not announced.opened:
             log.info(report.message)
         elif announced.rule_level is Level.ERROR:
             log.error(report.message)
@@ -226,11 +246,13 @@ class SupervisorNode(Node):
                 predicted=self._predicted,
                 measured=self._measured,
             )
+            inputs = self._detector.screen.report(self._now_s(), self._input_fault_hold)
         recording = self.recorder_status()
         viewer = self._rerun
         mode = viewer.settings.mode.value
         return {
             "overload": overload,
+            "inputs": inputs,
             "recording": HealthReport(
                 level=Level.OK if recording.ok else Level.ERROR,
                 message=recording.message,

@@ -6,6 +6,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from pipe_conveyor_monitor.detection.input_screen import ScreenLimits
 from pipe_conveyor_monitor.detection.overload import DetectionLimits
 from pipe_conveyor_monitor.nodes.diagnostics import DIAGNOSTICS_PARAMETERS
 from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter, node_parameter
@@ -17,9 +18,11 @@ __all__ = [
     "detection_limits_from",
     "recording_settings_from",
     "rerun_settings_from",
+    "screen_limits_from",
 ]
 
 _LIMITS = DetectionLimits()
+_SCREEN = ScreenLimits()
 _RERUN = RerunSettings()
 
 
@@ -68,6 +71,32 @@ SUPERVISOR_PARAMETERS: dict[str, NodeParameter] = {
         "1",
         0.0,
         0.5,
+    ),
+    "gauges": node_parameter(
+        list(_SCREEN.gauges),
+        "frame ids of the gauges supervised (empty: learn them from belt/lateral_force)",
+        read_only=True,
+    ),
+    "stamp_tolerance": node_parameter(
+        _SCREEN.stamp_tolerance,
+        "largest distance between a measurement's stamp and the clock; beyond it, refused",
+        "s",
+        0.001,
+        1.0e9,
+    ),
+    "forget_gauge_after": node_parameter(
+        _SCREEN.forget_after,
+        "silence after which a learnt gauge is let go (gauges empty only)",
+        "s",
+        1.0,
+        1.0e6,
+    ),
+    "input_fault_hold": node_parameter(
+        10.0,
+        "how long the inputs status stays WARN after a refused input",
+        "s",
+        0.0,
+        3600.0,
     ),
     **DIAGNOSTICS_PARAMETERS,
     # recording
@@ -125,6 +154,17 @@ def detection_limits_from(values: Mapping[str, Any]) -> DetectionLimits:
         max_lump_size=float(values["max_lump_size"]),
         stale_timeout=float(values["stale_timeout"]),
         hysteresis=float(values["hysteresis"]),
+    )
+
+
+def screen_limits_from(values: Mapping[str, Any]) -> ScreenLimits:
+    """What the detector refuses; ``gauges`` empty (or unset, as ``[]`` in a parameters file
+    leaves it) means: learn them.
+    """
+    return ScreenLimits(
+        gauges=tuple(str(g) for g in values["gauges"] or ()),
+        stamp_tolerance=float(values["stamp_tolerance"]),
+        forget_after=float(values["forget_gauge_after"]),
     )
 
 

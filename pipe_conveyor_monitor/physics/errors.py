@@ -11,6 +11,7 @@ __all__ = [
     "ModelDomainError",
     "NegativeRadicandError",
     "NonFiniteInputError",
+    "NonFiniteResultError",
     "NonPhysicalInputError",
 ]
 
@@ -29,3 +30,7 @@ class NonPhysicalInputError(ModelDomainError):
 
 class NonFiniteInputError(NonPhysicalInputError):
     """An input is NaN or infinite."""
+
+
+class NonFiniteResultError(ModelDomainError):
+    """Every input is finite, the result is not: the computation overflowed."""

@@ -30,6 +30,7 @@ from scipy import constants
 
 from pipe_conveyor_monitor.physics.errors import NegativeRadicandError
 from pipe_conveyor_monitor.physics.validation import (
+    finite_result,
     require_finite,
     require_in_range,
     require_non_negative,
@@ -114,7 +115,7 @@ def collapse_coefficient(acceleration: npt.ArrayLike, height: npt.ArrayLike) -> 
     """
     a = require_finite("vertical acceleration a", acceleration)
     h = require_positive("filling height h", height, "m")
-    return _relaxation(a * h)
+    return finite_result("collapse coefficient mu", lambda: _relaxation(a * h))
 
 
 def wall_friction_balance(
@@ -145,7 +146,7 @@ def janssen_coefficient(
     balance = require_finite("friction balance f2 L2 - f1 L1", friction_balance)
     n = require_positive("stress ratio n", ratio)
     d1 = require_positive("inner diameter D1", inner_diameter, "m")
-    return np.asarray(4.0 * balance * n / (np.pi * d1**2), dtype=np.float64)
+    return finite_result("Janssen coefficient a'", lambda: 4.0 * balance * n / (np.pi * d1**2))
 
 
 def lateral_stress(
@@ -162,14 +163,19 @@ def lateral_stress(
     friction-free column, sigma_c = rho g n h / mu). For a' < 0 (f2 L2 - f1 L1 < 0) the value
     is finite at finite h but grows without bound with depth: the deep-column limit of eq. 8
     does not exist there.
+
+    Raises:
+        NonFiniteResultError: it grows beyond floating point (e.g. f1 = 2, f2 = 0 in a
+            62.5 mm tube 28 m deep, inside the parameters' ranges).
     """
     h = require_positive("filling height h", height, "m")
     rho = require_positive("density rho", density, "kg/m^3")
     n = require_positive("stress ratio n", ratio)
     mu = require_positive("collapse coefficient mu", collapse)
     a_prime = require_finite("Janssen coefficient a'", coefficient)
-    return np.asarray(
-        rho * STANDARD_GRAVITY * n * h / mu * _relaxation(a_prime * h), dtype=np.float64
+    return finite_result(
+        "lateral stress sigma_c(h)",
+        lambda: rho * STANDARD_GRAVITY * n * h / mu * _relaxation(a_prime * h),
     )
 
 

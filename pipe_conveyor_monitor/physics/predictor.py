@@ -48,6 +48,7 @@ from pipe_conveyor_monitor.physics.janssen import (
 )
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
 from pipe_conveyor_monitor.physics.validation import (
+    finite_result,
     require_fractal_dimension,
     require_moisture_fraction,
     require_positive,
@@ -97,13 +98,16 @@ class LateralForceModel:
         """Load factor phi D1^2 sigma_c(h) / (1 - W), in N: the part of the prediction that
         neither C nor Q touches (what calibration fits against).
         """
-        return np.asarray(self.fill_ratio(mass_flow, belt_speed) * self._force_per_fill)
+        fill = self.fill_ratio(mass_flow, belt_speed)
+        return finite_result("load factor", lambda: fill * self._force_per_fill)
 
     def size_term(self, particle_size: npt.ArrayLike, fractal_dimension: float) -> FloatArray:
         """(d / D1)^(3-Q), dimensionless, for ``particle_size`` d in m."""
         d = require_positive("particle size d", particle_size, "m")
         q = float(require_fractal_dimension(fractal_dimension))
-        return np.asarray((d / self._parameters.inner_diameter) ** (3.0 - q), dtype=np.float64)
+        return finite_result(
+            "size term", lambda: (d / self._parameters.inner_diameter) ** (3.0 - q)
+        )
 
     def predict(
         self,
@@ -116,9 +120,10 @@ class LateralForceModel:
 
         Raises:
             NonPhysicalInputError: size <= 0, mass flow < 0, speed <= 0 (or non-finite).
+            NonFiniteResultError: the inputs are finite but the force overflows.
         """
         size = self.size_term(particle_size, self._parameters.fractal_dimension)
-        return np.asarray(
-            self._parameters.scale * self.load_factor(mass_flow, belt_speed) * size,
-            dtype=np.float64,
+        load = self.load_factor(mass_flow, belt_speed)
+        return finite_result(
+            "predicted lateral force", lambda: self._parameters.scale * load * size
         )

@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import numpy.typing as npt
 
-from pipe_conveyor_monitor.physics.errors import NonFiniteInputError, NonPhysicalInputError
+from pipe_conveyor_monitor.physics.errors import (
+    NonFiniteInputError,
+    NonFiniteResultError,
+    NonPhysicalInputError,
+)
 
 __all__ = [
+    "finite_result",
     "require_finite",
     "require_fractal_dimension",
     "require_in_range",
@@ -66,6 +73,17 @@ def require_in_range(
             f"{name} must lie in {interval}{_unit(unit)}, got {_show(array)}"
         )
     return array
+
+
+def finite_result(name: str, compute: Callable[[], ArrayLike]) -> FloatArray:
+    """``compute()`` as a float array, evaluated without overflow warnings; raises
+    NonFiniteResultError naming ``name`` if any element came out NaN or infinite.
+    """
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        result = np.asarray(compute(), dtype=np.float64)
+    if not np.all(np.isfinite(result)):
+        raise NonFiniteResultError(f"{name} is not finite ({_show(result)}): it overflowed")
+    return result
 
 
 def require_fractal_dimension(value: ArrayLike) -> FloatArray:

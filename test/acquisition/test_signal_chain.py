@@ -118,6 +118,17 @@ def test_the_newest_valid_force_of_each_gauge_skips_rows_that_were_not_finite() 
     assert newest.tolist() == [out.force[-1, 0], out.force[5, 1]]  # kept
 
 
+def test_a_reading_where_the_bridge_equation_divides_by_zero_is_never_a_measurement() -> None:
+    ratio = np.tile(QuarterBridge().ratio(np.array([3.0e-4, 3.0e-4])), (100, 1))
+    ratio[30, 0] = -0.5  # 1 + 2 Vr = 0: the strain is infinite
+    signal_chain = chain()
+    out = signal_chain.process(block(ratio))
+    assert signal_chain.counters.non_finite.tolist() == [1, 0]
+    assert np.flatnonzero(~out.valid[:, 0]).tolist() == [3]
+    assert np.isfinite(out.force[out.valid]).all()
+    assert np.isfinite(out.strain).all()  # the filter held the last finite strain
+
+
 def test_readings_at_the_converter_full_scale_are_counted_as_saturated() -> None:
     ratio = np.full((100, 2), -1.0e-3)
     ratio[10:15, 0] = -2.0e-3

@@ -4,22 +4,30 @@ from __future__ import annotations
 
 import pytest
 
-from pipe_conveyor_monitor.detection.feed_health import FeedHealth, FeedInput, FeedTracker
+from pipe_conveyor_monitor.detection.feed_health import (
+    FeedBounds,
+    FeedHealth,
+    FeedInput,
+    FeedTracker,
+)
 from pipe_conveyor_monitor.detection.levels import Level
 from pipe_conveyor_monitor.physics.errors import NegativeRadicandError
 
 HEALTH = FeedHealth(feed_timeout=5.0)
+STUDY_TUBE = FeedBounds.of_tube(
+    inner_diameter=0.25, bulk_density=1200.0, min_belt_speed=0.01, max_belt_speed=20.0
+)
 
 
 def fed(size: float = 0.03, flow: float = 50.0, at: float = 100.0) -> FeedTracker:
-    feed = FeedTracker(default_belt_speed=2.0)
+    feed = FeedTracker(2.0, STUDY_TUBE)
     assert feed.accept(FeedInput.PARTICLE_SIZE, size, at)
     assert feed.accept(FeedInput.MASS_FLOW, flow, at)
     return feed
 
 
 def test_it_fails_closed_until_size_and_mass_flow_have_arrived() -> None:
-    feed = FeedTracker(default_belt_speed=2.0)
+    feed = FeedTracker(2.0, STUDY_TUBE)
     report = HEALTH.assess(feed, 0.0, fill_ratio=None, defect=None)
     assert report.level is Level.ERROR
     assert report.message == "no feed yet (feed/particle_size, feed/mass_flow)"
@@ -83,9 +91,36 @@ def test_a_non_physical_input_is_dropped_counted_and_warned_about(
     assert feed.value(source) == before  # the last good value stays, the bad one is not stored
     report = HEALTH.assess(feed, 102.0, fill_ratio=0.4, defect=None)
     assert report.level is Level.WARN
-    assert report.message.startswith(f"dropped input ({error}: {source.value} must be")
+    assert report.message.startswith(f"dropped input ({error}: {source.value} must ")
     assert report.values["dropped_inputs"] == "1"
     # the warning clears once the feed timeout has passed without further drops
     feed.accept(FeedInput.PARTICLE_SIZE, 0.03, 106.5)
     feed.accept(FeedInput.MASS_FLOW, 50.0, 106.5)
     assert HEALTH.assess(feed, 106.5, fill_ratio=0.4, defect=None).level is Level.OK
+
+
+def test_the_plausible_mass_flow_is_ten_full_tubes_at_the_fastest_belt() -> None:
+    """10 x 1200 kg/m^3 x 20 m/s x pi 0.25^2 / 4 m^2 = 11781 kg/s (42 000 t/h)."""
+    assert STUDY_TUBE.max_mass_flow == pytest.approx(11780.97, rel=1e-6)
+    assert STUDY_TUBE.max_particle_size == 0.25
+
+
+@pytest.mark.parametrize(
+    ("source", "value", "message"),
+    [
+        (FeedInput.PARTICLE_SIZE, 1e308, "feed/particle_size must lie in (0, 0.25) m"),
+        (FeedInput.PARTICLE_SIZE, 0.25, "below the tube's inner diameter"),
+        (FeedInput.MASS_FLOW, 1e308, "feed/mass_flow must lie in [0, 11781] kg/s"),
+        (FeedInput.BELT_SPEED, 1e308, "belt/speed must lie in [0.01, 20] m/s"),
+        (FeedInput.BELT_SPEED, 1e-300, "belt/speed must lie in [0.01, 20] m/s, got 1e-300"),
+    ],
+)
+def test_an_implausible_feed_value_is_dropped_with_its_bounds_named(
+    source: FeedInput, value: float, message: str
+) -> None:
+    feed = fed(at=100.0)
+    assert not feed.accept(source, value, 101.0)
+    assert feed.last_rejection is not None
+    assert feed.last_rejection.startswith("NonPhysicalInputError: ")
+    assert message in feed.last_rejection
+    assert len(feed.last_rejection) < 200  # bounded, whatever the value

@@ -90,6 +90,39 @@ def test_a_nan_input_is_dropped_counted_and_never_published(ros: RosHarness) -> 
     assert values(status)["dropped_inputs"] == "1"
 
 
+@pytest.mark.parametrize(
+    ("bad", "dropped"),
+    [
+        ({"size": 1e308}, "feed/particle_size"),
+        ({"size": 0.3}, "feed/particle_size"),  # larger than the 0.25 m tube
+        ({"flow": 1e308}, "feed/mass_flow"),
+        ({"speed": 1e308}, "belt/speed"),
+        ({"speed": 1e-300}, "belt/speed"),
+        ({"flow": 1e308, "speed": 1e-300}, "belt/speed"),  # the flow is dropped first
+    ],
+)
+def test_an_implausible_feed_value_is_dropped_and_nothing_infinite_goes_out(
+    ros: RosHarness, bad: dict[str, float], dropped: str
+) -> None:
+    probe = start(ros)
+    probe.feed(flow=40.0, size=0.03)
+    probe.wait_for_forces(1)
+    probe.feed(**bad)
+    probe.feed(size=0.04)
+    force = probe.wait_for_forces(2)
+    assert force.wrench.force.x == pytest.approx(float(EXPECTED.predict(0.04, 40.0, 2.0)))
+    ros.spin_until(
+        lambda: values(probe.statuses[-1])["dropped_inputs"] == str(len(bad)),
+        awaiting=f"{len(bad)} dropped inputs reported",
+    )
+    status = probe.wait_for_status(Level.WARN, f"dropped input (NonPhysicalInputError: {dropped}")
+    assert "must lie in" in status.message
+    assert len(status.message) < 200
+    assert all(math.isfinite(f.wrench.force.x) for f in probe.forces)
+    assert all(math.isfinite(r) for r in probe.fill_ratios)
+    assert len(probe.forces) == 2
+
+
 def test_parameter_changes_are_validated_like_ros2_param_set(ros: RosHarness) -> None:
     probe = start(ros)
     probe.feed(flow=40.0, size=0.03)
@@ -125,6 +158,23 @@ def test_a_model_in_a_defect_regime_reports_it_and_publishes_no_force(ros: RosHa
     assert probe.forces == []
     assert values(probe.statuses[-1])["particle_size_m"] == "0.03"
     assert probe.statuses[-1].level[0] == Level.ERROR
+
+
+def test_parameters_whose_stress_overflows_are_a_named_error_not_an_infinite_force(
+    ros: RosHarness,
+) -> None:
+    """Inside every parameter's range, yet eq. 7 grows beyond floating point."""
+    probe = start(
+        ros,
+        Parameter("material_friction", value=2.0),
+        Parameter("belt_friction", value=0.0),
+        Parameter("inner_diameter", value=0.0625),
+        Parameter("filling_height", value=28.0),
+    )
+    probe.wait_for_status(Level.ERROR, "NonFiniteResultError: lateral stress sigma_c(h)")
+    probe.feed(flow=1.0, size=0.01)
+    ros.spin_until(lambda: bool(probe.fill_ratios), awaiting="the fill ratio")
+    assert probe.forces == []
 
 
 def test_a_silent_feed_goes_stale_on_ros_time(ros: RosHarness) -> None:

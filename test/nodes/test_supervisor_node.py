@@ -94,6 +94,7 @@ def test_monitoring_goes_on_when_recording_and_the_viewer_fail(
         awaiting="the prediction taken",
     )
     force = WrenchStamped()
+    force.header.stamp = probe.get_clock().now().to_msg()
     force.header.frame_id = "gauge_0"
     force.wrench.force.x = 60.0
     measured.publish(force)
@@ -139,6 +140,7 @@ def test_a_threshold_set_live_takes_effect_and_one_out_of_range_is_refused(
     assert set_limit(50.0).successful
     ros.spin_until(lambda: measured.get_subscription_count() > 0, awaiting="the subscription")
     force = WrenchStamped()
+    force.header.stamp = probe.get_clock().now().to_msg()
     force.header.frame_id = "gauge_0"
     force.wrench.force.x = 60.0
     measured.publish(force)

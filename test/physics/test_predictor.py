@@ -6,19 +6,22 @@ import dataclasses
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pipe_conveyor_monitor.physics.errors import (
+    ModelDomainError,
     NegativeRadicandError,
     NonFiniteInputError,
     NonPhysicalInputError,
 )
+from pipe_conveyor_monitor.physics.fill import fill_ratio
 from pipe_conveyor_monitor.physics.janssen import FrictionOrdering
 from pipe_conveyor_monitor.physics.parameters import (
     ModelParameters,
     model_parameters_from,
     model_parameters_to_mapping,
+    parameter_spec,
 )
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 
@@ -112,3 +115,77 @@ def test_parameter_values_of_the_wrong_kind_are_named_errors(
 ) -> None:
     with pytest.raises(NonPhysicalInputError, match=match):
         model_parameters_from(values)
+
+
+finite = st.floats(allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=500, deadline=None)
+@given(size=finite, flow=finite, speed=finite)
+def test_any_finite_feed_gives_a_finite_force_or_a_named_error(
+    size: float, flow: float, speed: float
+) -> None:
+    try:
+        force = MODEL.predict(size, flow, speed)
+    except ModelDomainError:
+        return
+    assert np.isfinite(force).all()
+
+
+@settings(max_examples=500, deadline=None)
+@given(flow=finite, speed=finite, density=finite, diameter=finite)
+def test_any_finite_fill_ratio_input_gives_a_finite_ratio_or_a_named_error(
+    flow: float, speed: float, density: float, diameter: float
+) -> None:
+    try:
+        ratio = fill_ratio(flow, bulk_density=density, belt_speed=speed, inner_diameter=diameter)
+    except ModelDomainError:
+        return
+    assert np.isfinite(ratio).all()
+
+
+@settings(max_examples=500, deadline=None)
+@given(
+    values=st.fixed_dictionaries(
+        {
+            field.name: finite
+            for field in dataclasses.fields(ModelParameters)
+            if field.name != "friction_ordering"
+        }
+    ),
+    ordering=st.sampled_from(list(FrictionOrdering)),
+    feed=st.tuples(finite, finite, finite),
+)
+def test_any_finite_parameters_build_a_model_that_predicts_finite_or_a_named_error(
+    values: dict[str, float], ordering: FrictionOrdering, feed: tuple[float, float, float]
+) -> None:
+    try:
+        model = LateralForceModel(ModelParameters(**values, friction_ordering=ordering))
+        force = model.predict(*feed)
+    except ModelDomainError:
+        return
+    assert np.isfinite(force).all()
+
+
+@settings(max_examples=1000, deadline=None)
+@given(
+    values=st.fixed_dictionaries(
+        {
+            field.name: st.floats(parameter_spec(field).low, parameter_spec(field).high)
+            for field in dataclasses.fields(ModelParameters)
+            if field.name != "friction_ordering"
+        }
+    ),
+    ordering=st.sampled_from(list(FrictionOrdering)),
+    feed=st.tuples(finite, finite, finite),
+)
+def test_parameters_anywhere_in_their_declared_ranges_predict_finite_or_a_named_error(
+    values: dict[str, float], ordering: FrictionOrdering, feed: tuple[float, float, float]
+) -> None:
+    """What `ros2 param set` can reach (the descriptors' ranges), with any finite feed."""
+    try:
+        model = LateralForceModel(ModelParameters(**values, friction_ordering=ordering))
+        force = model.predict(*feed)
+    except ModelDomainError:
+        return
+    assert np.isfinite(force).all()

@@ -1,0 +1,204 @@
+"""Inputs a wrong clock, a broken sensor or a foreign publisher sends: refused, counted,
+reported, and without effect on detection; a live overload after them is still warned.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from pipe_conveyor_monitor.detection.input_screen import (
+    MAX_SUBJECTS,
+    OTHER_SUBJECTS,
+    Refusal,
+    ScreenLimits,
+)
+from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.detection.overload import DetectionLimits, OverloadDetector, Rule
+
+T0 = 1_797_000_000.0  # s, a ROS time of today
+LIMITS = DetectionLimits(absolute_limit=150.0, prediction_tolerance=0.2, debounce=0.5)
+SCREEN = ScreenLimits(gauges=("gauge_0",), stamp_tolerance=2.0, forget_after=60.0)
+PREDICTED_N = 19.9
+STEP_S = 0.01
+
+
+def detector() -> OverloadDetector:
+    watch = OverloadDetector(LIMITS, start_time=T0, screen=SCREEN)
+    watch.predict(PREDICTED_N, arrival=T0)
+    return watch
+
+
+def live_overload(watch: OverloadDetector, start: float, seconds: float = 1.0) -> float | None:
+    """40 N (2 x the prediction) on gauge_0 from ``start`` on; the stamp of the opening
+    ``exceeds_prediction`` WARN, measured from ``start`` (None if none opened).
+    """
+    for k in range(round(seconds / STEP_S)):
+        t = start + k * STEP_S
+        for transition in watch.measure("gauge_0", 40.0, stamp=t, arrival=t):
+            if transition.opened and transition.incident.rule is Rule.EXCEEDS_PREDICTION:
+                return transition.time - start
+    return None
+
+
+BAD_MEASUREMENTS = {
+    "stamped 10^6 s ahead": ("gauge_0", 40.0, T0 + 1.0e6, Refusal.STAMP_OFF_CLOCK),
+    "stamped sec = 2^31 - 1": ("gauge_0", 40.0, float(2**31 - 1), Refusal.STAMP_OFF_CLOCK),
+    "stamped 10^6 s behind": ("gauge_0", 40.0, T0 - 1.0e6, Refusal.STAMP_OFF_CLOCK),
+    "stamped 0": ("gauge_0", 40.0, 0.0, Refusal.NO_STAMP),
+    "a NaN force": ("gauge_0", math.nan, T0, Refusal.NOT_FINITE),
+    "an infinite force": ("gauge_0", math.inf, T0, Refusal.NOT_FINITE),
+    "an unknown frame": ("gauge_99", 40.0, T0, Refusal.UNKNOWN_GAUGE),
+    "an empty frame": ("", 40.0, T0, Refusal.UNKNOWN_GAUGE),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_MEASUREMENTS))
+def test_after_a_bad_measurement_a_live_overload_still_opens_within_the_debounce(
+    case: str,
+) -> None:
+    gauge, force, stamp, refusal = BAD_MEASUREMENTS[case]
+    watch = detector()
+    assert watch.measure(gauge, force, stamp, arrival=T0 + 0.5) == []
+    assert watch.screen.refusals[(gauge, refusal)].count == 1
+    assert watch.incidents == []
+    latency = live_overload(watch, start=T0 + 1.0)
+    assert latency is not None
+    assert LIMITS.debounce <= latency <= LIMITS.debounce + 0.05
+
+
+def test_a_zero_stamped_reading_neither_skips_the_debounce_nor_clears_an_error() -> None:
+    watch = detector()
+    t = T0 + 1.0
+    (opened,) = [x for x in watch.measure("gauge_0", 200.0, t, t) if x.opened]
+    assert opened.incident.rule is Rule.ABSOLUTE_LIMIT
+    assert watch.measure("gauge_0", 20.0, stamp=0.0, arrival=t + 0.1) == []
+    assert [i.rule for i in watch.open_incidents()] == [Rule.ABSOLUTE_LIMIT]
+    assert watch.level() is Level.ERROR
+
+
+def test_a_stamp_not_later_than_the_gauges_previous_is_refused() -> None:
+    watch = detector()
+    watch.measure("gauge_0", 10.0, stamp=T0 + 1.0, arrival=T0 + 1.0)
+    assert watch.measure("gauge_0", 200.0, stamp=T0 + 1.0, arrival=T0 + 1.01) == []
+    assert watch.measure("gauge_0", 200.0, stamp=T0 + 0.9, arrival=T0 + 1.02) == []
+    assert watch.screen.refusals[("gauge_0", Refusal.STAMP_NOT_LATER)].count == 2
+    assert watch.incidents == []
+
+
+def test_a_refused_measurement_does_not_refresh_staleness() -> None:
+    watch = detector()
+    stale = watch.tick(T0 + 2.5)
+    assert (Rule.STALE_MEASUREMENT, "gauge_0") in {
+        (t.incident.rule, t.incident.subject) for t in stale
+    }
+    assert watch.measure("gauge_0", math.nan, stamp=T0 + 2.6, arrival=T0 + 2.6) == []
+    assert Rule.STALE_MEASUREMENT in {i.rule for i in watch.open_incidents()}
+
+
+def test_an_absurd_but_finite_force_is_an_error_shown_in_bounded_width() -> None:
+    watch = detector()
+    (opened,) = [x for x in watch.measure("gauge_0", 1.0e308, T0 + 1, T0 + 1) if x.opened]
+    assert opened.incident.rule is Rule.ABSOLUTE_LIMIT
+    assert opened.incident.describe() == (
+        "absolute_limit on gauge_0: measured 1.000e+308 N above the limit 150 N"
+    )
+
+
+def test_non_finite_or_negative_feed_values_and_predictions_are_refused() -> None:
+    watch = detector()
+    t = T0 + 1.0
+    assert watch.particle_size(math.nan, arrival=t) == []
+    assert watch.particle_size(0.0, arrival=t) == []
+    assert watch.fill_ratio(math.inf, arrival=t) == []
+    assert watch.fill_ratio(-1.0, arrival=t) == []
+    assert watch.predict(math.inf, arrival=t) == []
+    assert watch.incidents == []
+    assert set(watch.screen.refusals) == {
+        ("particle_size", Refusal.NOT_FINITE),
+        ("particle_size", Refusal.NOT_POSITIVE),
+        ("fill_ratio", Refusal.NOT_FINITE),
+        ("fill_ratio", Refusal.NEGATIVE),
+        ("prediction", Refusal.NOT_FINITE),
+    }
+    # the prediction before the infinite one still holds
+    assert live_overload(watch, start=T0 + 1.0) == pytest.approx(LIMITS.debounce)
+
+
+def test_an_unknown_frame_is_reported_once_and_never_goes_stale() -> None:
+    watch = detector()
+    for k in range(5):
+        watch.measure("gauge_99", 40.0, stamp=T0 + k, arrival=T0 + k)
+    assert len([n for n in watch.notices if "gauge_99" in n]) == 1
+    subjects = {t.incident.subject for t in watch.tick(T0 + 24.0)}
+    assert "gauge_99" not in subjects
+    assert "gauge_99" not in {i.subject for i in watch.open_incidents()}
+    assert watch.screen.refusals[("gauge_99", Refusal.UNKNOWN_GAUGE)].count == 5
+
+
+def test_the_refusal_report_warns_naming_the_gauge_and_offset_then_clears() -> None:
+    watch = detector()
+    watch.measure("gauge_0", 40.0, stamp=T0 + 1.0e6, arrival=T0)
+    report = watch.screen.report(T0 + 5.0, hold=10.0)
+    assert report.level is Level.WARN
+    assert report.message == (
+        "refused inputs: gauge_0: stamp 1.000e+06 s ahead of the clock (tolerance 2 s) (1 so far)"
+    )
+    assert report.values == {"refused.gauge_0.stamp_off_clock": "1"}
+    assert watch.screen.report(T0 + 10.5, hold=10.0).level is Level.OK
+
+
+def test_a_publisher_inventing_frames_cannot_grow_the_counts_without_bound() -> None:
+    watch = detector()
+    for k in range(10 * MAX_SUBJECTS):
+        watch.measure(f"bogus_{k}" + "x" * 1000, 1.0, stamp=T0, arrival=T0)
+    subjects = {subject for subject, _ in watch.screen.refusals}
+    assert len(subjects) == MAX_SUBJECTS
+    assert OTHER_SUBJECTS in subjects
+    assert max(len(s) for s in subjects) <= 64
+
+
+def test_the_clock_going_back_ends_open_incidents_and_starts_afresh() -> None:
+    watch = detector()
+    t = T0 + 1.0
+    watch.measure("gauge_0", 200.0, stamp=t, arrival=t)
+    watch.measure("gauge_0", 210.0, stamp=t + 0.1, arrival=t + 0.1)
+    back = T0 - 3600.0  # a playback restarting an hour earlier
+    ended = watch.tick(back)
+    (closed,) = [x for x in ended if x.incident.rule is Rule.ABSOLUTE_LIMIT]
+    assert not closed.opened
+    assert closed.cause.startswith("the clock went back 3601.100 s")
+    assert closed.incident.end == pytest.approx(t + 0.1)  # its latest input, not the jump
+    assert watch.open_incidents() == []
+    assert any("detection starts afresh" in n for n in watch.notices)
+    # on the new time base the same gauge is supervised from scratch
+    (opened,) = [x for x in watch.measure("gauge_0", 200.0, back + 0.1, back + 0.1) if x.opened]
+    assert opened.incident.start == pytest.approx(back + 0.1)
+
+
+def test_a_small_step_back_of_the_clock_is_taken_at_the_latest_time() -> None:
+    watch = detector()
+    watch.tick(T0 + 10.0)
+    watch.measure("gauge_0", 10.0, stamp=T0 + 9.5, arrival=T0 + 9.5)  # 0.5 s late: no restart
+    assert not any("afresh" in n for n in watch.notices)
+    assert watch.screen.refusals == {}
+
+
+def test_a_learnt_gauge_that_stops_is_let_go_with_its_incidents() -> None:
+    watch = OverloadDetector(
+        LIMITS, start_time=T0, screen=ScreenLimits(gauges=(), forget_after=60.0)
+    )
+    watch.measure("roller_1", 10.0, stamp=T0 + 1.0, arrival=T0 + 1.0)
+    stale = watch.tick(T0 + 5.0)
+    assert (Rule.STALE_MEASUREMENT, "roller_1") in {
+        (t.incident.rule, t.incident.subject) for t in stale
+    }
+    let_go = watch.tick(T0 + 62.0)
+    (ended,) = [t for t in let_go if t.incident.subject == "roller_1"]
+    assert ended.cause == "roller_1 let go after 60 s of silence"
+    assert watch.screen.supervised() == ()
+    assert any(n.startswith("roller_1 let go") for n in watch.notices)
+    # with no gauge left the measurement as a whole goes stale again, counted from then
+    assert watch.tick(T0 + 63.0) == []
+    assert {t.incident.subject for t in watch.tick(T0 + 64.5)} == {"measurement"}
