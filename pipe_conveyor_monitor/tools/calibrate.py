@@ -1,12 +1,15 @@
 """calibrate: fit the lateral-force model's Q and C to a CSV of measured forces.
 
     calibrate DATA.csv [--params-file BASE.yaml] [--belt-speed V] [--output FIT.yaml]
-              [--evaluate OTHER.csv] [--json]
+              [--evaluate OTHER.csv] [--rows] [--json]
 
-The CSV header is ``particle_size_m,mass_flow_kg_s,lateral_force_n`` (m, kg/s, N). The
-plant's other parameters (geometry, density, friction, ...) come from ``--params-file``
-(the study rig's defaults without it); ``--output`` writes them back with the fitted Q and
-C, as a file ``lateral_force_model --ros-args --params-file FIT.yaml`` accepts.
+The CSV header is ``particle_size_m,mass_flow_kg_s,lateral_force_n`` (m, kg/s, N), with an
+optional ``belt_speed_m_s`` (m/s) per row. The plant's other parameters (geometry, density,
+friction, ...) come from ``--params-file`` (the study rig's defaults without it);
+``--output`` writes them back with the fitted Q and C, as a file
+``lateral_force_model --ros-args --params-file FIT.yaml`` accepts. The report gives the fit,
+a summary of the errors and the doubts about it; ``--rows`` adds the table of every row.
+An unusable input is one line on standard error and exit status 2.
 """
 
 from __future__ import annotations
@@ -18,12 +21,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from pipe_conveyor_monitor.physics.calibration import (
-    CalibrationResult,
-    PointPrediction,
-    evaluate,
-    fit,
-)
+import numpy as np
+import numpy.typing as npt
+
+from pipe_conveyor_monitor.detection.feed_health import FeedBounds
+from pipe_conveyor_monitor.nodes.lateral_force_model import NODE_PARAMETERS
+from pipe_conveyor_monitor.physics.calibration import CalibrationResult, evaluate, fit
 from pipe_conveyor_monitor.physics.errors import ModelDomainError
 from pipe_conveyor_monitor.physics.parameters import (
     ModelParameters,
@@ -31,13 +34,15 @@ from pipe_conveyor_monitor.physics.parameters import (
     model_parameters_to_mapping,
 )
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
-from pipe_conveyor_monitor.tools.calibration_csv import read_calibration_csv
-from pipe_conveyor_monitor.tools.errors import ToolError
+from pipe_conveyor_monitor.tools.calibration_csv import CalibrationTable, read_calibration_csv
+from pipe_conveyor_monitor.tools.errors import ToolError, ToolInputError
 from pipe_conveyor_monitor.tools.parameters_file import read_node_parameters, write_node_parameters
 
 __all__ = ["main"]
 
 DEFAULT_BELT_SPEED = 2.0
+UNUSABLE_INPUT = 2
+WARNING_ROWS_SHOWN = 10
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -46,7 +51,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         report = _run(arguments)
     except (ToolError, ModelDomainError) as error:
         print(f"calibrate: error: {type(error).__name__}: {error}", file=sys.stderr)
-        return 1
+        return UNUSABLE_INPUT
     print(json.dumps(report, indent=2) if arguments.json else _text(report))
     return 0
 
@@ -58,12 +63,23 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--belt-speed",
         type=float,
-        help="belt speed of the data, m/s (default: params file, else 2.0)",
+        help="belt speed of rows without their own, m/s (default: params file, else 2.0)",
     )
     parser.add_argument("--output", type=Path, help="write the fitted parameters file here")
     parser.add_argument("--evaluate", type=Path, help="CSV of further points to predict")
+    parser.add_argument("--rows", action="store_true", help="also report every row")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     return parser
+
+
+def _bounds(base: ModelParameters) -> FeedBounds:
+    speed = NODE_PARAMETERS["belt_speed"].spec
+    return FeedBounds.of_tube(
+        inner_diameter=base.inner_diameter,
+        bulk_density=base.bulk_density,
+        min_belt_speed=speed.low,
+        max_belt_speed=speed.high,
+    )
 
 
 def _run(arguments: argparse.Namespace) -> dict[str, Any]:
@@ -71,19 +87,31 @@ def _run(arguments: argparse.Namespace) -> dict[str, Any]:
         read_node_parameters(arguments.params_file) if arguments.params_file else {}
     )
     base = model_parameters_from(node_parameters)
-    belt_speed = float(
+    LateralForceModel(base)  # the base must be a model before any row is read
+    bounds = _bounds(base)
+    belt_speed = (
         arguments.belt_speed
         if arguments.belt_speed is not None
         else node_parameters.get("belt_speed", DEFAULT_BELT_SPEED)
     )
-    result = fit(read_calibration_csv(arguments.data), base, belt_speed=belt_speed)
-    evaluation: tuple[PointPrediction, ...] = ()
-    if arguments.evaluate:
-        evaluation = evaluate(
-            LateralForceModel(result.parameters),
-            read_calibration_csv(arguments.evaluate),
-            belt_speed=belt_speed,
+    if (
+        isinstance(belt_speed, bool)
+        or not isinstance(belt_speed, int | float)
+        or not bounds.min_belt_speed <= belt_speed <= bounds.max_belt_speed
+    ):
+        raise ToolInputError(
+            f"belt speed must lie in [{bounds.min_belt_speed:g}, {bounds.max_belt_speed:g}] "
+            f"m/s, got {belt_speed!r}"
         )
+    belt_speed = float(belt_speed)
+    table = read_calibration_csv(arguments.data, default_belt_speed=belt_speed, bounds=bounds)
+    result = fit(table.data, base)
+    evaluation = None
+    if arguments.evaluate:
+        other = read_calibration_csv(
+            arguments.evaluate, default_belt_speed=belt_speed, bounds=bounds
+        )
+        evaluation = (other, *evaluate(LateralForceModel(result.parameters), other.data))
     if arguments.output:
         write_node_parameters(
             arguments.output,
@@ -92,38 +120,86 @@ def _run(arguments: argparse.Namespace) -> dict[str, Any]:
             | {"belt_speed": belt_speed},
             comment=f"lateral_force_model parameters calibrated by `calibrate {arguments.data}`",
         )
-    return _report(result, evaluation, belt_speed, arguments)
+    return _report(result, table, evaluation, belt_speed, arguments)
 
 
 def _report(
     result: CalibrationResult,
-    evaluation: Sequence[PointPrediction],
+    table: CalibrationTable,
+    evaluation: tuple[CalibrationTable, npt.NDArray[np.float64], npt.NDArray[np.float64]] | None,
     belt_speed: float,
     arguments: argparse.Namespace,
 ) -> dict[str, Any]:
     fitted: ModelParameters = result.parameters
-    return {
+    report: dict[str, Any] = {
         "fractal_dimension": {
             "value": fitted.fractal_dimension,
             "standard_error": result.fractal_dimension_stderr,
         },
         "scale": {"value": fitted.scale, "standard_error": result.scale_stderr},
-        "fit": [_row(e) for e in result.fitted_points],
-        "evaluation": [_row(e) for e in evaluation],
+        "summary": _summary(table, result.relative_error),
+        "warnings": [
+            {
+                "name": warning.doubt.value,
+                "message": warning.message,
+                "lines": [int(table.lines[r]) for r in warning.rows[:WARNING_ROWS_SHOWN]],
+            }
+            for warning in result.warnings
+        ]
+        + [
+            {"name": "ignored_column", "message": f"column {name!r} ignored", "lines": []}
+            for name in table.ignored_columns
+        ],
+        "evaluation_summary": None,
         "data": str(arguments.data),
         "belt_speed_m_s": belt_speed,
         "output": None if arguments.output is None else str(arguments.output),
     }
+    if evaluation is not None:
+        report["evaluation_summary"] = _summary(evaluation[0], evaluation[2])
+    if arguments.rows:
+        report["fit"] = _rows(table, result.predicted, result.relative_error)
+        report["evaluation"] = [] if evaluation is None else _rows(*evaluation)
+    return report
 
 
-def _row(point: PointPrediction) -> dict[str, float]:
+def _summary(table: CalibrationTable, relative: npt.NDArray[np.float64]) -> dict[str, Any]:
+    worst = int(np.argmax(np.abs(relative)))
     return {
-        "particle_size_m": point.particle_size,
-        "mass_flow_kg_s": point.mass_flow,
-        "measured_n": point.measured,
-        "predicted_n": point.predicted,
-        "relative_error": point.relative_error,
+        "rows": int(relative.size),
+        "max_abs_relative_error": float(abs(relative[worst])),
+        "worst_line": int(table.lines[worst]),
+        "rms_relative_error": float(np.sqrt(np.mean(relative**2))),
     }
+
+
+def _rows(
+    table: CalibrationTable,
+    predicted: npt.NDArray[np.float64],
+    relative: npt.NDArray[np.float64],
+) -> list[dict[str, float]]:
+    data = table.data
+    return [
+        {
+            "line": int(line),
+            "particle_size_m": float(d),
+            "mass_flow_kg_s": float(m),
+            "belt_speed_m_s": float(v),
+            "measured_n": float(f),
+            "predicted_n": float(p),
+            "relative_error": float(r),
+        }
+        for line, d, m, v, f, p, r in zip(
+            table.lines,
+            data.particle_size,
+            data.mass_flow,
+            data.belt_speed,
+            data.lateral_force,
+            predicted,
+            relative,
+            strict=True,
+        )
+    ]
 
 
 def _text(report: dict[str, Any]) -> str:
@@ -133,22 +209,35 @@ def _text(report: dict[str, Any]) -> str:
             " (no standard error: no degrees of freedom)" if se is None else f" +/- {se:.2g}"
         )
 
+    def summary(entry: dict[str, Any]) -> str:
+        return (
+            f"{entry['rows']} rows, relative error RMS {100 * entry['rms_relative_error']:.2f} %, "
+            f"largest {100 * entry['max_abs_relative_error']:.2f} % (line {entry['worst_line']})"
+        )
+
     lines = [
-        f"calibrated on {report['data']} ({len(report['fit'])} points, "
-        f"belt speed {report['belt_speed_m_s']:g} m/s)",
+        f"calibrated on {report['data']} (belt speed {report['belt_speed_m_s']:g} m/s "
+        "where a row states none)",
         f"  fractal dimension Q = {estimate(report['fractal_dimension'])}",
         f"  scale C             = {estimate(report['scale'])}",
+        f"fit: {summary(report['summary'])}",
     ]
+    if report["evaluation_summary"] is not None:
+        lines.append(f"evaluation: {summary(report['evaluation_summary'])}")
+    for warning in report["warnings"]:
+        where = f" (lines {', '.join(map(str, warning['lines']))})" if warning["lines"] else ""
+        lines.append(f"warning: {warning['name']}: {warning['message']}{where}")
     for title in ("fit", "evaluation"):
-        if report[title]:
+        if report.get(title):
             lines.append(f"{title}:")
             lines.append(
-                "  particle_size_m  mass_flow_kg_s  measured_n  predicted_n  relative_error"
+                "  line  particle_size_m  mass_flow_kg_s  belt_speed_m_s  measured_n"
+                "  predicted_n  relative_error"
             )
             lines.extend(
-                f"  {r['particle_size_m']:15.4g}  {r['mass_flow_kg_s']:14.5g}"
-                f"  {r['measured_n']:10.4g}  {r['predicted_n']:11.4g}"
-                f"  {100 * r['relative_error']:+13.2f} %"
+                f"  {r['line']:4d}  {r['particle_size_m']:15.4g}  {r['mass_flow_kg_s']:14.5g}"
+                f"  {r['belt_speed_m_s']:14.4g}  {r['measured_n']:10.4g}"
+                f"  {r['predicted_n']:11.4g}  {100 * r['relative_error']:+13.2f} %"
                 for r in report[title]
             )
     if report["output"]:

@@ -1,62 +1,137 @@
-"""Reading calibration points from CSV.
+"""Reading calibration rows from CSV: one clear error, naming the file and line, for every
+row or file that cannot be used.
 
-The header is ``particle_size_m,mass_flow_kg_s,lateral_force_n`` (m, kg/s, N).
+The header names ``particle_size_m,mass_flow_kg_s,lateral_force_n`` (m, kg/s, N) and, if
+the rows were measured at different belt speeds, ``belt_speed_m_s`` (m/s; an empty cell takes
+the default). Other columns are ignored and named. UTF-8, with or without the byte-order
+mark spreadsheet programs write. Every value must be finite and plausible: a particle
+smaller than the tube, a mass flow above 0 (an empty belt predicts no force to fit) and
+within the model's bounds, a force above 0, a belt speed in the model's range.
 """
 
 from __future__ import annotations
 
+import array
 import csv
+import dataclasses
 import math
 from pathlib import Path
 
-from pipe_conveyor_monitor.physics.calibration import CalibrationPoint
+import numpy as np
+import numpy.typing as npt
+
+from pipe_conveyor_monitor.detection.feed_health import FeedBounds
+from pipe_conveyor_monitor.physics.calibration import CalibrationData
 from pipe_conveyor_monitor.tools.errors import ToolInputError
 
-__all__ = ["COLUMNS", "read_calibration_csv"]
+__all__ = ["COLUMNS", "SPEED_COLUMN", "CalibrationTable", "read_calibration_csv"]
 
 COLUMNS = ("particle_size_m", "mass_flow_kg_s", "lateral_force_n")
+SPEED_COLUMN = "belt_speed_m_s"
 
 
-def read_calibration_csv(path: Path) -> list[CalibrationPoint]:
-    """Points of a calibration CSV, in file order.
+@dataclasses.dataclass(frozen=True)
+class CalibrationTable:
+    """The rows of one file, the file line of each row, and the columns it ignored."""
+
+    path: Path
+    data: CalibrationData
+    lines: npt.NDArray[np.int64]
+    ignored_columns: tuple[str, ...]
+
+
+def read_calibration_csv(
+    path: Path, *, default_belt_speed: float, bounds: FeedBounds
+) -> CalibrationTable:
+    """The rows of a calibration CSV, in file order.
 
     Raises:
-        ToolInputError: unreadable file, missing column, a value that is not a finite number,
-            a size <= 0 m, a mass flow < 0 kg/s, or no data rows.
+        ToolInputError: unreadable or not UTF-8 or not CSV, a missing column, a value that
+            is not a finite number or lies outside its bounds, or no data rows.
     """
+    columns: list[array.array[float]] = [array.array("d") for _ in (*COLUMNS, SPEED_COLUMN)]
+    lines = array.array("q")
+    line = 0
     try:
-        with path.open(newline="", encoding="utf-8") as stream:
-            reader = csv.DictReader(stream)
-            header = reader.fieldnames or []
+        with path.open(newline="", encoding="utf-8-sig") as stream:
+            reader = csv.reader(stream)
+            header = [name.strip() for name in next(reader, [])]
             missing = [c for c in COLUMNS if c not in header]
             if missing:
                 raise ToolInputError(
                     f"{path}: missing column(s) {', '.join(missing)}; "
                     f"the header must name {','.join(COLUMNS)}"
                 )
-            points = [_point(path, reader.line_num, row) for row in reader]
+            wanted = [header.index(c) for c in COLUMNS]
+            speed_at = header.index(SPEED_COLUMN) if SPEED_COLUMN in header else None
+            for row in reader:
+                line = reader.line_num
+                if not any(cell.strip() for cell in row):
+                    continue  # a blank line
+                if len(row) < len(header):
+                    raise ToolInputError(
+                        f"{path}:{line}: {len(row)} value(s), the header names {len(header)}"
+                    )
+                for column, index, name in zip(columns, wanted, COLUMNS, strict=False):
+                    column.append(_number(path, line, name, row[index]))
+                speed = row[speed_at].strip() if speed_at is not None else ""
+                columns[-1].append(
+                    _number(path, line, SPEED_COLUMN, speed) if speed else default_belt_speed
+                )
+                lines.append(line)
+    except UnicodeDecodeError as error:
+        raise ToolInputError(
+            f"{path}: not UTF-8 text (byte {error.start}); save the CSV as UTF-8"
+        ) from None
+    except csv.Error as error:
+        raise ToolInputError(f"{path}:{line + 1}: not CSV: {error}") from None
     except OSError as error:
         raise ToolInputError(f"{path}: cannot read: {error.strerror}") from error
-    if not points:
+    if not lines:
         raise ToolInputError(f"{path}: no data rows")
-    return points
+    line_numbers = np.frombuffer(lines, dtype=np.int64)
+    data = CalibrationData(*(np.frombuffer(c, dtype=np.float64) for c in columns))
+    _check_bounds(path, data, line_numbers, bounds)
+    ignored = tuple(name for name in header if name not in (*COLUMNS, SPEED_COLUMN))
+    return CalibrationTable(path, data, line_numbers, ignored)
 
 
-def _point(path: Path, line: int, row: dict[str, str | None]) -> CalibrationPoint:
-    size, flow, force = (_number(path, line, row, column) for column in COLUMNS)
-    if size <= 0.0:
-        raise ToolInputError(f"{path}:{line}: particle_size_m must be > 0 m, got {size:g}")
-    if flow < 0.0:
-        raise ToolInputError(f"{path}:{line}: mass_flow_kg_s must be >= 0 kg/s, got {flow:g}")
-    return CalibrationPoint(particle_size=size, mass_flow=flow, lateral_force=force)
-
-
-def _number(path: Path, line: int, row: dict[str, str | None], column: str) -> float:
-    text = (row.get(column) or "").strip()
+def _number(path: Path, line: int, name: str, text: str) -> float:
+    """One cell as a finite number; ToolInputError naming the place otherwise."""
     try:
         value = float(text)
     except ValueError:
-        raise ToolInputError(f"{path}:{line}: {column} is not a number: {text!r}") from None
+        shown = text if len(text) <= 40 else text[:40] + "..."
+        raise ToolInputError(f"{path}:{line}: {name} is not a number: {shown!r}") from None
     if not math.isfinite(value):
-        raise ToolInputError(f"{path}:{line}: {column} is not finite: {text!r}")
+        raise ToolInputError(f"{path}:{line}: {name} is not finite: {text.strip()!r}")
     return value
+
+
+def _check_bounds(
+    path: Path, data: CalibrationData, lines: npt.NDArray[np.int64], bounds: FeedBounds
+) -> None:
+    checks = (  # name, values, low, high, unit, whether low and high are excluded
+        ("particle_size_m", data.particle_size, 0.0, bounds.max_particle_size, "m", True, True),
+        ("mass_flow_kg_s", data.mass_flow, 0.0, bounds.max_mass_flow, "kg/s", True, False),
+        ("lateral_force_n", data.lateral_force, 0.0, np.inf, "N", True, False),
+        (
+            SPEED_COLUMN,
+            data.belt_speed,
+            bounds.min_belt_speed,
+            bounds.max_belt_speed,
+            "m/s",
+            False,
+            False,
+        ),
+    )
+    for name, values, low, high, unit, open_low, open_high in checks:
+        outside = (values <= low) if open_low else (values < low)
+        outside |= (values >= high) if open_high else (values > high)
+        bad = np.flatnonzero(outside)
+        if bad.size:
+            interval = f"{'(' if open_low else '['}{low:g}, {high:g}{')' if open_high else ']'}"
+            raise ToolInputError(
+                f"{path}:{lines[bad[0]]}: {name} must lie in {interval} {unit}, "
+                f"got {values[bad[0]]:g}"
+            )

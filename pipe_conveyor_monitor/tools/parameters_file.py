@@ -30,6 +30,8 @@ def read_node_parameters(path: Path) -> dict[str, Any]:
         document = yaml.safe_load(path.read_text(encoding="utf-8"))
     except OSError as error:
         raise ToolInputError(f"{path}: cannot read: {error.strerror}") from error
+    except UnicodeDecodeError as error:
+        raise ToolInputError(f"{path}: not UTF-8 text (byte {error.start})") from None
     except yaml.YAMLError as error:
         raise ToolInputError(f"{path}: not valid YAML: {error}") from error
     if isinstance(document, dict):
@@ -42,7 +44,14 @@ def read_node_parameters(path: Path) -> dict[str, Any]:
 
 
 def write_node_parameters(path: Path, parameters: dict[str, Any], comment: str) -> None:
-    """Write ``parameters`` as a parameters file for the node, ``comment`` on top."""
+    """Write ``parameters`` as a parameters file for the node, ``comment`` on top.
+
+    Raises:
+        ToolInputError: the file cannot be written (a directory, under a file, no room).
+    """
     header = "".join(f"# {line}\n" for line in comment.splitlines())
     body = yaml.safe_dump({NODE_KEY: {"ros__parameters": parameters}}, sort_keys=False)
-    path.write_text(header + body, encoding="utf-8")
+    try:
+        path.write_text(header + body, encoding="utf-8")
+    except OSError as error:
+        raise ToolInputError(f"{path}: cannot write: {error.strerror}") from error

@@ -163,7 +163,8 @@ def test_after_each_bad_measurement_a_live_overload_is_warned_within_the_debounc
         )
         assert plant.inputs_status().level == b"\x01", case
         latency = plant.overload_latency()
-        assert DEBOUNCE_S <= latency <= DEBOUNCE_S + 0.05, (case, latency)
+        # time_s is given to the ms
+        assert DEBOUNCE_S - 0.001 <= latency <= DEBOUNCE_S + 0.05, (case, latency)
     # nothing but the live overloads opened: no absolute limit, no staleness of gauge_99
     assert {values(e)["rule"] for e in plant.events} == {"exceeds_prediction"}
     assert len(plant.opened("exceeds_prediction")) == len(BAD)

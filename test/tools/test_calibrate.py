@@ -1,13 +1,18 @@
-"""calibrate: the report, the parameters file the node accepts, and refusals of bad CSV."""
+"""calibrate: the report, the parameters file the node accepts, its doubts, and one clear
+line (exit 2) for every input it cannot use, whatever the file holds.
+"""
 
 from __future__ import annotations
 
 import json
+import tempfile
 from pathlib import Path
 from typing import Any
 
 import pytest
 import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from ros_harness import RosHarness
 
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
@@ -20,6 +25,10 @@ STUDY_CSV = REPO / "config" / "calibration" / "study_rig_dem.csv"
 SHIPPED_PARAMETERS = REPO / "config" / "lateral_force_model.yaml"
 HEADER = "particle_size_m,mass_flow_kg_s,lateral_force_n\n"
 STUDY_DEM_FORCES = [31.5, 44.9, 57.2, 64.3, 70.1]  # N at 10-50 mm, rated feed: the study's table
+STUDY_ROWS = "".join(
+    f"{d},166.6667,{f}\n"
+    for d, f in zip((0.01, 0.02, 0.03, 0.04, 0.05), STUDY_DEM_FORCES, strict=True)
+)
 
 
 def run_json(capsys: pytest.CaptureFixture[str], *argv: str) -> dict[str, Any]:
@@ -29,26 +38,44 @@ def run_json(capsys: pytest.CaptureFixture[str], *argv: str) -> dict[str, Any]:
     return report
 
 
-def test_json_report_has_the_fit_its_standard_errors_and_each_points_error(
+def refusal(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
+    """The one line calibrate prints when it exits 2."""
+    assert main(list(argv)) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    (line,) = captured.err.splitlines()
+    assert line.startswith("calibrate: error: ")
+    return line
+
+
+def test_json_report_has_the_fit_its_standard_errors_and_a_bounded_summary(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     report = run_json(capsys, str(STUDY_CSV))
-    assert {"fractal_dimension", "scale", "fit", "evaluation"} <= report.keys()
     q = report["fractal_dimension"]
-    assert isinstance(q, dict)
     assert q["value"] == pytest.approx(2.494, abs=1e-3)
     assert 0 < q["standard_error"] < 0.05
+    assert report["summary"]["rows"] == 5
+    assert report["summary"]["max_abs_relative_error"] < 0.033
+    assert report["summary"]["worst_line"] == 4  # the 30 mm row, -3.2 % (the study's table)
+    assert report["warnings"] == []
+    assert "fit" not in report  # the per-row table only with --rows
+
+
+def test_rows_adds_every_row_with_its_file_line(capsys: pytest.CaptureFixture[str]) -> None:
+    report = run_json(capsys, str(STUDY_CSV), "--rows")
     fit = report["fit"]
-    assert isinstance(fit, list)
     assert [row["measured_n"] for row in fit] == STUDY_DEM_FORCES
+    assert [row["line"] for row in fit] == [2, 3, 4, 5, 6]
     assert set(fit[0]) == {
+        "line",
         "particle_size_m",
         "mass_flow_kg_s",
+        "belt_speed_m_s",
         "measured_n",
         "predicted_n",
         "relative_error",
     }
-    assert max(abs(row["relative_error"]) for row in fit) < 0.033
     assert report["evaluation"] == []
 
 
@@ -70,10 +97,8 @@ def test_evaluate_predicts_a_second_csv_with_the_fitted_model(
 ) -> None:
     other = tmp_path / "rig_measured.csv"
     other.write_text(HEADER + "0.03,166.6667,52.0\n0.05,83.33335,33.0\n", encoding="utf-8")
-    report = run_json(capsys, str(STUDY_CSV), "--evaluate", str(other))
+    report = run_json(capsys, str(STUDY_CSV), "--evaluate", str(other), "--rows")
     evaluation, fitted = report["evaluation"], report["fit"]
-    assert isinstance(evaluation, list)
-    assert isinstance(fitted, list)
     assert [row["measured_n"] for row in evaluation] == [52.0, 33.0]
     # the same feed as a fitted point: its prediction, against the new measurement
     assert evaluation[0]["predicted_n"] == pytest.approx(fitted[2]["predicted_n"], rel=1e-12)
@@ -82,6 +107,25 @@ def test_evaluate_predicts_a_second_csv_with_the_fitted_model(
     )
     # half the feed of the 50 mm point: half its force
     assert evaluation[1]["predicted_n"] == pytest.approx(fitted[4]["predicted_n"] / 2, rel=1e-12)
+    assert report["evaluation_summary"]["rows"] == 2
+
+
+def test_a_belt_speed_column_is_used_row_by_row(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Twice the speed, half the material in the section: the same force needs twice the flow."""
+    data = tmp_path / "speeds.csv"
+    rows = "".join(
+        f"{d},{2 * 166.6667},{f},4.0\n"
+        for d, f in zip((0.01, 0.02, 0.03, 0.04, 0.05), STUDY_DEM_FORCES, strict=True)
+    )
+    data.write_text(HEADER.rstrip("\n") + ",belt_speed_m_s\n" + rows, encoding="utf-8")
+    at_four = run_json(capsys, str(data))
+    at_two = run_json(capsys, str(STUDY_CSV))
+    assert at_four["fractal_dimension"]["value"] == pytest.approx(
+        at_two["fractal_dimension"]["value"], rel=1e-6
+    )
+    assert at_four["scale"]["value"] == pytest.approx(at_two["scale"]["value"], rel=1e-6)
 
 
 def test_output_is_a_parameters_file_the_node_runs_with(
@@ -109,22 +153,41 @@ def test_output_is_a_parameters_file_the_node_runs_with(
     assert node.get_parameter("hardware_id").value == "conveyor_7"  # the base file's, kept
 
 
-def test_the_text_report_shows_the_fit_and_each_points_error_in_percent(
+def test_the_text_report_shows_the_fit_and_with_rows_each_rows_error_in_percent(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
     report = run_json(capsys, str(STUDY_CSV))
-    assert main([str(STUDY_CSV)]) == 0
+    assert main([str(STUDY_CSV), "--rows"]) == 0
     text = capsys.readouterr().out.splitlines()
     q = report["fractal_dimension"]
     assert f"  fractal dimension Q = {q['value']:.6g} +/- {q['standard_error']:.2g}" in text
+    assert text[3].startswith("fit: 5 rows, relative error RMS ")
     rows = [line.split() for line in text[text.index("fit:") + 2 :]]
-    assert [float(row[0]) for row in rows] == [0.01, 0.02, 0.03, 0.04, 0.05]
-    for size, _, measured, predicted, percent, _ in rows:
+    assert [int(row[0]) for row in rows] == [2, 3, 4, 5, 6]
+    for _, size, _, _, measured, predicted, percent, _ in rows:
         assert float(measured) == STUDY_DEM_FORCES[round(float(size) * 100) - 1]
         # forces printed to 0.01 N and errors to 0.01 %: recomputed, they agree to 0.03 %
         assert float(percent) == pytest.approx(
             100 * (float(predicted) / float(measured) - 1), abs=0.03
         )
+
+
+def test_doubts_are_named_in_text_and_json_with_their_lines(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    data = tmp_path / "doubtful.csv"
+    rows = STUDY_ROWS + "0.03,166.6667,2900\n" + "0.01,166.6667,31.5\n"
+    data.write_text(HEADER.rstrip("\n") + ",notes\n" + rows.replace("\n", ",x\n"), encoding="utf-8")
+    report = run_json(capsys, str(data))
+    warnings = {w["name"]: w for w in report["warnings"]}
+    assert set(warnings) == {"outliers", "duplicate_rows", "ignored_column"}
+    assert warnings["outliers"]["lines"] == [7]
+    assert warnings["duplicate_rows"]["lines"] == [8]
+    assert main([str(data)]) == 0
+    text = capsys.readouterr().out
+    assert "warning: outliers: 1 row(s) with a relative error whose modified z-score" in text
+    assert "(lines 7)" in text
+    assert "warning: ignored_column: column 'notes' ignored" in text
 
 
 @pytest.mark.parametrize(
@@ -136,26 +199,93 @@ def test_the_text_report_shows_the_fit_and_each_points_error_in_percent(
             ":2: lateral_force_n is not a number: 'thirty'",
         ),
         (HEADER + "0.01,166,30\n", "1 calibration point(s) cannot determine 2 parameters"),
-        (HEADER + "0.01,166,30\n-0.02,166,40\n", ":3: particle_size_m must be > 0 m"),
+        (HEADER + "0.01,166,30\n-0.02,166,40\n", ":3: particle_size_m must lie in (0, 0.25) m"),
         (HEADER + "0.01,166,nan\n0.02,166,40\n", ":2: lateral_force_n is not finite"),
         (HEADER, "no data rows"),
+        (HEADER + "0.01,0,30\n0.02,166,40\n", ":2: mass_flow_kg_s must lie in (0, 11781] kg/s"),
+        (HEADER + "1e308,166,30\n0.02,166,40\n", ":2: particle_size_m must lie in (0, 0.25) m"),
+        (HEADER + "0.01,1e308,30\n0.02,166,40\n", ":2: mass_flow_kg_s must lie in (0, 11781]"),
+        (HEADER + "0.01,166\n", ":2: 2 value(s), the header names 3"),
+        (
+            HEADER.rstrip("\n") + ",belt_speed_m_s\n0.01,166,30,1e-300\n0.02,166,40,2\n",
+            ":2: belt_speed_m_s must lie in [0.01, 20] m/s",
+        ),
+        (HEADER + "0.01,166,30\0\n", ":2: lateral_force_n is not a number: "),
     ],
 )
-def test_bad_csv_is_a_clear_message_and_a_non_zero_exit(
+def test_bad_csv_is_one_clear_line_and_exit_2(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], content: str, message: str
 ) -> None:
     data = tmp_path / "bad.csv"
     data.write_text(content, encoding="utf-8")
-    assert main([str(data)]) == 1
-    captured = capsys.readouterr()
-    assert captured.out == ""
-    assert captured.err.startswith("calibrate: error: ")
-    assert message in captured.err
-    assert "Traceback" not in captured.err
+    assert message in refusal(capsys, str(data))
 
 
-def test_a_missing_file_is_a_clear_message(
+def test_a_spreadsheets_byte_order_mark_is_read_as_utf_8(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert main([str(tmp_path / "absent.csv")]) == 1
-    assert "absent.csv: cannot read" in capsys.readouterr().err
+    data = tmp_path / "excel.csv"
+    data.write_text(HEADER + STUDY_ROWS, encoding="utf-8-sig")
+    assert run_json(capsys, str(data))["summary"]["rows"] == 5
+
+
+def test_a_file_that_is_not_utf_8_is_refused_also_for_evaluation(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    latin = tmp_path / "latin.csv"
+    latin.write_bytes((HEADER + "0.01,166,31.5 # \u00b1\n").encode("latin-1"))
+    assert "latin.csv: not UTF-8 text" in refusal(capsys, str(latin))
+    assert "latin.csv: not UTF-8 text" in refusal(capsys, str(STUDY_CSV), "--evaluate", str(latin))
+
+
+def test_an_output_that_cannot_be_written_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    blocker = tmp_path / "a_file"
+    blocker.write_text("", encoding="utf-8")
+    for output in (tmp_path, blocker / "fit.yaml"):
+        assert f"{output}: cannot write" in refusal(capsys, str(STUDY_CSV), "--output", str(output))
+
+
+def test_missing_or_unreadable_inputs_are_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert "absent.csv: cannot read" in refusal(capsys, str(tmp_path / "absent.csv"))
+    assert "cannot read" in refusal(capsys, str(tmp_path))  # a directory
+    assert "belt speed must lie in [0.01, 20] m/s" in refusal(
+        capsys, str(STUDY_CSV), "--belt-speed", "1e308"
+    )
+
+
+@settings(
+    max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    text=st.one_of(
+        st.text(),
+        st.lists(
+            st.lists(
+                st.one_of(
+                    st.floats().map(repr), st.sampled_from(["", "x", "0", "1e308", "-1"]), st.text()
+                ),
+                min_size=0,
+                max_size=5,
+            ),
+            max_size=8,
+        ).map(lambda rows: HEADER + "\n".join(",".join(r) for r in rows)),
+    )
+)
+def test_any_file_gives_a_fit_or_one_clear_line_never_a_traceback(
+    capsys: pytest.CaptureFixture[str], text: str
+) -> None:
+    with tempfile.TemporaryDirectory() as directory:
+        data = Path(directory) / "any.csv"
+        data.write_text(text, encoding="utf-8", errors="surrogateescape")
+        status = main([str(data), "--json"])
+    captured = capsys.readouterr()
+    if status == 0:
+        assert "fractal_dimension" in json.loads(captured.out)
+    else:
+        assert status == 2
+        (line,) = captured.err.splitlines()
+        assert line.startswith("calibrate: error: ")
