@@ -16,7 +16,7 @@ topics:
     qos: stream
     units: m
     fields:
-      data: particle (lump) size d of the feed, m; > 0, else dropped and counted
+      data: "particle (lump) size d of the feed, m; the model drops and counts a value outside (0, inner_diameter); the supervisor refuses one that is not finite or not above 0"
 
   - name: feed/mass_flow
     type: std_msgs/msg/Float64
@@ -25,7 +25,7 @@ topics:
     qos: stream
     units: kg/s
     fields:
-      data: mass flow of the feed, kg/s; >= 0, else dropped and counted
+      data: "mass flow of the feed, kg/s; the model drops and counts a value outside [0, 10 x rho x 20 m/s x pi D1^2 / 4] (ten full tubes at the fastest belt)"
 
   - name: belt/speed
     type: std_msgs/msg/Float64
@@ -34,7 +34,7 @@ topics:
     qos: stream
     units: m/s
     fields:
-      data: belt speed v, m/s; > 0, else dropped and counted
+      data: "belt speed v, m/s; the model drops and counts a value outside [0.01, 20] (the belt_speed parameter's range)"
 
   - name: model/lateral_force
     type: geometry_msgs/msg/WrenchStamped
@@ -79,8 +79,8 @@ topics:
     qos: sensor
     units: N
     fields:
-      header.stamp: acquisition time of the sample, as belt/strain
-      header.frame_id: the gauge, as belt/strain
+      header.stamp: "acquisition time of the sample, as belt/strain; the supervisor uses a measurement only if its stamp is not 0, lies within stamp_tolerance of its clock and is later than the gauge's previous one"
+      header.frame_id: "the gauge, as belt/strain; the supervisor supervises only its gauges (parameter gauges)"
       wrench.force.x: measured lateral force k (strain - strain_0), N, with the plant calibration (force_gains, strain_offsets)
       wrench.force.y: unused, 0
       wrench.force.z: unused, 0
@@ -95,10 +95,10 @@ topics:
     fields:
       header.stamp: time of the report (ROS time)
       status[].level: "lateral_force_model: 0 OK, 1 WARN, 2 ERROR (model cannot predict, by the defect's class name; or no feed yet), 3 STALE (feed stopped). strain_sensor, per gauge: 0 OK, 1 WARN (saturated samples, or non-finite samples above max_dropped_fraction), 2 ERROR (source down, with the reason; or no samples yet), 3 STALE (no samples for stale_timeout)"
-      status[].name: "<node's fully qualified name>: lateral force prediction | ...: gauge <frame_id> | ...: overload | ...: recording | ...: rerun"
+      status[].name: "<node's fully qualified name>: lateral force prediction | ...: gauge <frame_id> | ...: overload | ...: inputs | ...: recording | ...: rerun"
       status[].hardware_id: parameter hardware_id (the conveyor)
       status[].message: what the level means now
-      status[].values: "lateral_force_model: particle_size_m, mass_flow_kg_s, belt_speed_m_s, belt_speed_measured, fill_ratio, predicted_force_n, dropped_inputs, last_rejected_input. strain_sensor: source, samples, non_finite_samples, saturated_samples (since the previous report), latest_force_n. supervisor overload: open_incidents, incidents, predicted_force_n, measured_force_n.<gauge>, absolute_limit_n, prediction_tolerance; recording: file, files, written, not_written; rerun: mode, failure"
+      status[].values: "lateral_force_model: particle_size_m, mass_flow_kg_s, belt_speed_m_s, belt_speed_measured, fill_ratio, predicted_force_n, dropped_inputs, last_rejected_input. strain_sensor: source, samples, non_finite_samples, saturated_samples (since the previous report), latest_force_n, filter_restarts. supervisor overload: open_incidents, incidents, predicted_force_n, measured_force_n.<gauge>, absolute_limit_n, prediction_tolerance; inputs (WARN while an input was refused within input_fault_hold): refused.<subject>.<reason> counts (reasons unknown_gauge, not_finite, negative, not_positive, no_stamp, stamp_off_clock, stamp_not_later); recording: file, files, written, not_written; rerun: mode, failure"
 
   - name: supervisor/overload
     type: diagnostic_msgs/msg/DiagnosticStatus
@@ -107,11 +107,11 @@ topics:
     qos: events
     units: ""
     fields:
-      level: the rule's level when an incident opens (1 WARN, 2 ERROR, 3 STALE); 0 OK when it clears
+      level: the rule's level when an incident opens (1 WARN, 2 ERROR, 3 STALE); 0 OK when it closes
       name: "<supervisor's fully qualified name>: <rule> on <subject> (rule absolute_limit, exceeds_prediction, overfeed, oversize, stale_measurement, stale_prediction; subject a gauge frame, feed, prediction or measurement)"
       message: "the incident in words, e.g. 'exceeds_prediction on gauge_0: measured 92.1 N is 1.91 x the predicted 48.2 N (limit 1.20 x)'"
       hardware_id: parameter hardware_id (the conveyor)
-      values: "rule, subject, state (opened | cleared), start_s, end_s (ROS time; stamps of the measurement for the force rules), peak, limit, measured_force_n, predicted_force_n, ratio"
+      values: "rule, subject, state (opened | cleared | ended: closed by detection, the cause in the message: the clock went back, a learnt gauge let go), time_s, start_s, end_s (ROS time; stamps of the measurement for the force rules), peak, limit, measured_force_n, predicted_force_n, ratio"
 
 services:
   - name: strain_sensor/tare         # the node's private ~/tare

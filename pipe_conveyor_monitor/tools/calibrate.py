@@ -229,7 +229,7 @@ def _text(report: dict[str, Any]) -> str:
         lines.append(f"warning: {warning['name']}: {warning['message']}{where}")
     for title in ("fit", "evaluation"):
         if report.get(title):
-            lines.append(f"{title}:")
+            lines.append(f"{title} rows:")
             lines.append(
                 "  line  particle_size_m  mass_flow_kg_s  belt_speed_m_s  measured_n"
                 "  predicted_n  relative_error"

@@ -142,6 +142,7 @@ BAD = {
     "a NaN force": (math.nan, 0, "gauge_0", "not_finite"),
     "an infinite force": (math.inf, 0, "gauge_0", "not_finite"),
     "frame gauge_99": (OVERLOAD_N, 0, "gauge_99", "unknown_gauge"),
+    "an empty frame": (OVERLOAD_N, 0, "", "unknown_gauge"),
 }
 
 
@@ -169,6 +170,18 @@ def test_after_each_bad_measurement_a_live_overload_is_warned_within_the_debounc
     assert {values(e)["rule"] for e in plant.events} == {"exceeds_prediction"}
     assert len(plant.opened("exceeds_prediction")) == len(BAD)
     assert sum("refused gauge_99" in line for line in plant.logged) == 1
+
+
+def test_an_infinite_prediction_is_refused_and_the_one_before_still_holds(
+    ros: RosHarness, plant: Plant
+) -> None:
+    plant.predict(math.inf)
+    ros.spin_until(
+        lambda: values(plant.inputs_status()).get("refused.prediction.not_finite") == "1",
+        awaiting="the infinite prediction refused",
+    )
+    latency = plant.overload_latency()  # 40 N against the 19.9 N held
+    assert DEBOUNCE_S - 0.001 <= latency <= DEBOUNCE_S + 0.05
 
 
 def test_an_open_error_survives_a_zero_stamped_reading(ros: RosHarness, plant: Plant) -> None:

@@ -162,7 +162,7 @@ def test_the_text_report_shows_the_fit_and_with_rows_each_rows_error_in_percent(
     q = report["fractal_dimension"]
     assert f"  fractal dimension Q = {q['value']:.6g} +/- {q['standard_error']:.2g}" in text
     assert text[3].startswith("fit: 5 rows, relative error RMS ")
-    rows = [line.split() for line in text[text.index("fit:") + 2 :]]
+    rows = [line.split() for line in text[text.index("fit rows:") + 2 :]]
     assert [int(row[0]) for row in rows] == [2, 3, 4, 5, 6]
     for _, size, _, _, measured, predicted, percent, _ in rows:
         assert float(measured) == STUDY_DEM_FORCES[round(float(size) * 100) - 1]
