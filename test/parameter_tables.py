@@ -2,15 +2,13 @@
 
 from __future__ import annotations
 
-import dataclasses
 import enum
 import math
 
-from pipe_conveyor_monitor.nodes.lateral_force_model import NODE_PARAMETERS
+from pipe_conveyor_monitor.nodes.lateral_force_model import model_node_parameters
 from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter
 from pipe_conveyor_monitor.nodes.strain_sensor_parameters import STRAIN_SENSOR_PARAMETERS
 from pipe_conveyor_monitor.nodes.supervisor_parameters import SUPERVISOR_PARAMETERS
-from pipe_conveyor_monitor.physics.parameters import ModelParameters, parameter_spec
 
 HEADER = "| parameter | default | unit | range | meaning |\n|---|---|---|---|---|"
 
@@ -49,16 +47,6 @@ def _row(name: str, parameter: NodeParameter) -> str:
 def table(parameters: dict[str, NodeParameter]) -> str:
     """The Markdown table of ``parameters``, in declaration order."""
     return "\n".join([HEADER, *(_row(name, p) for name, p in parameters.items())])
-
-
-def model_node_parameters() -> dict[str, NodeParameter]:
-    """The lateral_force_model's parameters: the model's fields, then the node's own."""
-    defaults = ModelParameters()
-    fields = {
-        f.name: NodeParameter(getattr(defaults, f.name), parameter_spec(f))
-        for f in dataclasses.fields(ModelParameters)
-    }
-    return fields | NODE_PARAMETERS
 
 
 TABLES = {

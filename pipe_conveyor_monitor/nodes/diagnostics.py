@@ -3,7 +3,9 @@ the nodes use (diagnostic_updater is not on PyPI, so it cannot be a dependency h
 
 Each status is named ``<node's fully qualified name>: <part>`` and carries the node's hardware
 id (the conveyor). The reporter publishes every ``period_s`` and, between periods, at once
-when the level of any part changes.
+when the level of any part changes; with ``log_changes`` it also logs each change of a part's
+level once, with its message (the cause of a fault reaches the console and journald, not
+only /diagnostics).
 """
 
 from __future__ import annotations
@@ -43,10 +45,13 @@ class DiagnosticsReporter:
         hardware_id: str,
         period_s: float,
         collect: Callable[[], Reports],
+        log_changes: bool = False,
     ) -> None:
         self.hardware_id = hardware_id
         self._node = node
         self._collect = collect
+        self._log_changes = log_changes
+        self._part_levels: dict[str, Level] = {}
         self._published_levels: tuple[Level, ...] | None = None
         self._publisher = node.create_publisher(DiagnosticArray, "/diagnostics", STREAM_QOS)
         node.create_timer(period_s, self.publish)
@@ -65,9 +70,25 @@ class DiagnosticsReporter:
         """Collect the reports and publish them now."""
         reports = self._collect()
         self._published_levels = tuple(report.level for report in reports.values())
+        if self._log_changes:
+            self._log(reports)
         array = DiagnosticArray(status=[self.status(p, r) for p, r in reports.items()])
         array.header.stamp = self._node.get_clock().now().to_msg()
         self._publisher.publish(array)
+
+    def _log(self, reports: Reports) -> None:
+        log = self._node.get_logger()
+        for part, report in reports.items():
+            if self._part_levels.get(part, Level.OK) == report.level:
+                continue
+            self._part_levels[part] = report.level
+            line = f"{part}: {report.level.name}: {report.message}"
+            if report.level is Level.OK:
+                log.info(line)
+            elif report.level is Level.WARN:
+                log.warning(line)
+            else:
+                log.error(line)
 
     def publish_if_changed(self, preview: Reports) -> None:
         """Publish now if a level in ``preview`` differs from the last published ones."""

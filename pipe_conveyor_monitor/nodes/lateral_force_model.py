@@ -32,17 +32,22 @@ from pipe_conveyor_monitor.nodes.diagnostics import (
     Reports,
 )
 from pipe_conveyor_monitor.nodes.feed_inputs import subscribe_feed
+from pipe_conveyor_monitor.nodes.process import run_node
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.nodes.ros_parameters import (
     NodeParameter,
-    declare_model_parameters,
+    check_parameters,
     declare_node_parameters,
     node_parameter,
+    reject_unknown_parameters,
 )
-from pipe_conveyor_monitor.nodes.spinning import run_node
 from pipe_conveyor_monitor.physics.errors import ModelDomainError
 from pipe_conveyor_monitor.physics.fill import fill_ratio
-from pipe_conveyor_monitor.physics.parameters import ModelParameters, model_parameters_from
+from pipe_conveyor_monitor.physics.parameters import (
+    ModelParameters,
+    model_parameters_from,
+    parameter_spec,
+)
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 
 __all__ = ["LateralForceModelNode", "main"]
@@ -61,6 +66,21 @@ MODEL_FIELDS = tuple(f.name for f in dataclasses.fields(ModelParameters))
 STATUS_PART = "lateral force prediction"
 
 
+def model_node_parameters() -> dict[str, NodeParameter]:
+    """Every parameter of the node: the model's fields (the study rig's defaults), then the
+    node's own.
+    """
+    defaults = ModelParameters()
+    fields = {
+        f.name: NodeParameter(getattr(defaults, f.name), parameter_spec(f))
+        for f in dataclasses.fields(ModelParameters)
+    }
+    return fields | NODE_PARAMETERS
+
+
+PARAMETERS = model_node_parameters()
+
+
 def feed_bounds_from(values: dict[str, Any]) -> FeedBounds:
     """The plausible feed for the plant's tube and material; belt speeds as the parameter's."""
     speed = NODE_PARAMETERS["belt_speed"].spec
@@ -77,8 +97,8 @@ class LateralForceModelNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
         super().__init__("lateral_force_model", **kwargs)
-        declare_model_parameters(self, ModelParameters())
-        declare_node_parameters(self, NODE_PARAMETERS)
+        declare_node_parameters(self, PARAMETERS)
+        reject_unknown_parameters(self)
         values = self._current_values()
 
         self._feed = FeedTracker(float(values["belt_speed"]), feed_bounds_from(values))
@@ -101,6 +121,7 @@ class LateralForceModelNode(Node):
             self,
             hardware_id=str(values["hardware_id"]),
             period_s=float(values["diagnostic_period"]),
+            log_changes=True,
             collect=self._reports,
         )
         subscribe_feed(
@@ -117,6 +138,9 @@ class LateralForceModelNode(Node):
         return {name: self.get_parameter(name).value for name in names}
 
     def _validate_parameters(self, parameters: list[Parameter[Any]]) -> SetParametersResult:
+        checked = check_parameters(PARAMETERS, parameters)
+        if not checked.successful:
+            return checked
         values = self._current_values() | {p.name: p.value for p in parameters}
         try:
             LateralForceModel(model_parameters_from(values))
@@ -203,8 +227,8 @@ class LateralForceModelNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    """Console script: run the node until Ctrl-C."""
-    run_node(LateralForceModelNode, args)
+    """Console script: run the node until SIGINT or SIGTERM (exit 0; 2 if it cannot start)."""
+    raise SystemExit(run_node(LateralForceModelNode, "lateral_force_model", args))
 
 
 if __name__ == "__main__":

@@ -1,42 +1,81 @@
-"""Declaring ROS parameters from ParameterSpecs, and reading them back typed."""
+"""Declaring a node's parameters from its table, so that a bad value is a clear error.
+
+Every parameter gets a descriptor (unit in the description, the closed range, the choices).
+What a hand-edited parameters file, ``-p`` or ``ros2 param set`` may send is checked here,
+and a value the node cannot use is a :class:`ParameterError` naming the node, parameter,
+value and reason (the node's process prints it as one line):
+
+- a whole number where a double is declared is taken as that double (``absolute_limit:
+  100``, ``ros2 param set ... publish_rate 7``), in lists too;
+- a value of the wrong type, outside its range or not among its choices is refused;
+- a list that must name something (``gauges``) may not be empty or repeat an entry;
+- a parameter the node does not have is an error naming it, with the closest known name.
+"""
 
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import enum
 import math
 from typing import Any
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from pipe_conveyor_monitor.physics.parameters import (
-    ModelParameters,
-    ParameterSpec,
-    parameter_spec,
-)
+from pipe_conveyor_monitor.physics.parameters import ParameterSpec
 
 __all__ = [
     "NodeParameter",
+    "ParameterError",
     "ParameterValue",
-    "declare_model_parameters",
+    "check_parameters",
     "declare_node_parameters",
-    "declare_spec",
     "descriptor",
     "node_parameter",
+    "reject_unknown_parameters",
 ]
 
 ParameterValue = float | int | str | bool | enum.Enum | list[float] | list[int] | list[str]
+ROS_OWN_PARAMETERS = frozenset({"use_sim_time", "start_type_description_service"})
+
+
+class ParameterError(ValueError):
+    """A parameter value ``node`` cannot start with; the message names the parameter, the
+    value and the reason.
+    """
+
+    def __init__(self, node: str, message: str) -> None:
+        super().__init__(message)
+        self.node = node
 
 
 @dataclasses.dataclass(frozen=True)
 class NodeParameter:
-    """A node's parameter: its default, what it means, and whether it is fixed at start-up."""
+    """A node's parameter: its default, what it means, and whether it is fixed at start-up;
+    for a list, the fewest entries it needs and whether they must differ.
+    """
 
     default: ParameterValue
     spec: ParameterSpec
     read_only: bool = False
+    min_items: int = 0
+    distinct: bool = False
+
+    @property
+    def is_double(self) -> bool:
+        """Declared as a double (or a list of doubles)."""
+        sample = (
+            self.default[0] if isinstance(self.default, list) and self.default else self.default
+        )
+        return isinstance(sample, float)
 
 
 def descriptor(
@@ -60,32 +99,120 @@ def descriptor(
     return result
 
 
-def declare_spec(
-    node: Node,
-    name: str,
-    default: ParameterValue,
-    spec: ParameterSpec,
-    *,
-    read_only: bool = False,
-) -> Parameter[Any]:
-    """Declare one parameter; enum defaults are declared as their string value."""
-    value = default.value if isinstance(default, enum.Enum) else default
-    integer = isinstance(value, int) and not isinstance(value, bool)
-    return node.declare_parameter(
-        name, value, descriptor(spec, read_only=read_only, integer=integer)
-    )
+def _as_double(parameter: Parameter[Any]) -> Parameter[Any]:
+    """A whole number (or list of them) as the double (list) it stands for."""
+    if parameter.type_ is Parameter.Type.INTEGER:
+        return Parameter(parameter.name, Parameter.Type.DOUBLE, float(parameter.value))
+    if parameter.type_ is Parameter.Type.INTEGER_ARRAY:
+        values = [float(v) for v in parameter.value]
+        return Parameter(parameter.name, Parameter.Type.DOUBLE_ARRAY, values)
+    return parameter
 
 
-def declare_model_parameters(node: Node, defaults: ModelParameters) -> None:
-    """Declare one parameter per field of :class:`ModelParameters`, defaulting to ``defaults``."""
-    for field in dataclasses.fields(defaults):
-        declare_spec(node, field.name, getattr(defaults, field.name), parameter_spec(field))
+def _shown(value: Any) -> str:  # noqa: ANN401 (any parameter value)
+    if value is None:  # what an empty list in a parameters file leaves
+        value = []
+    elif not isinstance(value, str | bytes) and hasattr(value, "__len__"):
+        value = list(value)
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _number(value: float) -> str:
+    return str(int(value)) if float(value).is_integer() else f"{value:g}"
+
+
+def _problem(name: str, value: Any, parameter: NodeParameter) -> str | None:  # noqa: ANN401
+    """Why ``value`` cannot be ``name``'s (None: it can), beyond what rclpy checks."""
+    spec = parameter.spec
+    if spec.choices and value not in spec.choices:
+        return f"must be one of {', '.join(spec.choices)}"
+    if isinstance(parameter.default, list):
+        items = [] if value is None else list(value)
+        if len(items) < parameter.min_items:
+            return f"must name at least {parameter.min_items} entry"
+        repeated = sorted({str(v) for v in items if items.count(v) > 1})
+        if parameter.distinct and repeated:
+            return f"repeats {', '.join(repeated)}: each entry must be distinct"
+    return None
 
 
 def declare_node_parameters(node: Node, parameters: dict[str, NodeParameter]) -> None:
-    """Declare each of ``parameters`` on ``node``."""
+    """Declare each of ``parameters`` on ``node``, taking whole numbers for doubles.
+
+    Raises:
+        ParameterError: a value from a parameters file or ``-p`` the node cannot use.
+    """
+    overrides: dict[str, Parameter[Any]] = getattr(node, "_parameter_overrides", {})
+    doubles = {name for name, p in parameters.items() if p.is_double}
+    for name in doubles & set(overrides):
+        overrides[name] = _as_double(overrides[name])
     for name, parameter in parameters.items():
-        declare_spec(node, name, parameter.default, parameter.spec, read_only=parameter.read_only)
+        default = parameter.default
+        value = default.value if isinstance(default, enum.Enum) else default
+        integer = isinstance(value, int) and not isinstance(value, bool)
+        describe = descriptor(parameter.spec, read_only=parameter.read_only, integer=integer)
+        try:
+            declared = node.declare_parameter(name, value, describe)
+        except (InvalidParameterTypeException, InvalidParameterValueException) as error:
+            given = overrides[name].value if name in overrides else value
+            raise ParameterError(
+                node.get_name(), f"{name} = {_shown(given)}: {_reason(error, parameter)}"
+            ) from None
+        problem = _problem(name, declared.value, parameter)
+        if problem:
+            raise ParameterError(node.get_name(), f"{name} = {_shown(declared.value)}: {problem}")
+
+    def take_whole_numbers_as_doubles(changed: list[Parameter[Any]]) -> list[Parameter[Any]]:
+        return [_as_double(p) if p.name in doubles else p for p in changed]
+
+    node.add_pre_set_parameters_callback(take_whole_numbers_as_doubles)
+
+
+def _reason(error: Exception, parameter: NodeParameter) -> str:
+    spec = parameter.spec
+    if isinstance(error, InvalidParameterTypeException):
+        kind = type(
+            parameter.default.value
+            if isinstance(parameter.default, enum.Enum)
+            else parameter.default
+        )
+        expected = {float: "a number", int: "a whole number", bool: "true or false", list: "a list"}
+        return f"expects {expected.get(kind, 'text')}"
+    if math.isfinite(spec.low) and math.isfinite(spec.high):
+        unit = f" {spec.unit}" if spec.unit and spec.unit != "1" else ""
+        return f"must lie in [{_number(spec.low)}, {_number(spec.high)}]{unit}"
+    return str(error)
+
+
+def check_parameters(
+    parameters: dict[str, NodeParameter], changed: list[Parameter[Any]]
+) -> SetParametersResult:
+    """An on-set-parameters result for ``changed``: what :func:`declare_node_parameters`
+    would refuse at start-up (choices, list entries), with the reason.
+    """
+    for parameter in changed:
+        declared = parameters.get(parameter.name)
+        problem = None if declared is None else _problem(parameter.name, parameter.value, declared)
+        if problem:
+            return SetParametersResult(successful=False, reason=f"{parameter.name}: {problem}")
+    return SetParametersResult(successful=True)
+
+
+def reject_unknown_parameters(node: Node) -> None:
+    """Raise ParameterError for a parameter given to ``node`` that it does not declare.
+
+    Raises:
+        ParameterError: naming the parameter and the closest declared name.
+    """
+    overrides: dict[str, Parameter[Any]] = getattr(node, "_parameter_overrides", {})
+    declared = [n for n in node.get_parameters_by_prefix("") if n not in ROS_OWN_PARAMETERS]
+    for name in overrides:
+        if node.has_parameter(name):
+            continue
+        closest = difflib.get_close_matches(name, declared, n=1)
+        hint = f" (did you mean {closest[0]!r}?)" if closest else ""
+        raise ParameterError(node.get_name(), f"unknown parameter {name!r}{hint}")
 
 
 def node_parameter(
@@ -97,7 +224,9 @@ def node_parameter(
     *,
     choices: tuple[str, ...] = (),
     read_only: bool = False,
+    min_items: int = 0,
+    distinct: bool = False,
 ) -> NodeParameter:
     """A :class:`NodeParameter` from its default, meaning, unit and closed range [low, high]."""
     spec = ParameterSpec(description=description, unit=unit, low=low, high=high, choices=choices)
-    return NodeParameter(default, spec, read_only=read_only)
+    return NodeParameter(default, spec, read_only=read_only, min_items=min_items, distinct=distinct)

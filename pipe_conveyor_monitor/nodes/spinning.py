@@ -1,17 +1,13 @@
-"""Spinning: a node's process from start to Ctrl-C, and an executor until something has
-happened, with a deadline.
-"""
+"""Spinning an executor until something has happened, with a deadline."""
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
 
-import rclpy
-from rclpy.executors import Executor, ExternalShutdownException
-from rclpy.node import Node
+from rclpy.executors import Executor
 
-__all__ = ["SpinTimeoutError", "run_node", "spin_until"]
+__all__ = ["SpinTimeoutError", "spin_until"]
 
 
 class SpinTimeoutError(TimeoutError):
@@ -37,18 +33,3 @@ def spin_until(
         if remaining <= 0.0:
             raise SpinTimeoutError(f"timed out after {timeout_s:g} s awaiting {awaiting}")
         executor.spin_once(timeout_sec=min(step_s, remaining))
-
-
-def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> None:
-    """A console script's life: init, spin the node until Ctrl-C or shutdown, clean up."""
-    rclpy.init(args=args)
-    node: Node | None = None
-    try:
-        node = make_node()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()

@@ -40,9 +40,13 @@ from pipe_conveyor_monitor.nodes.bridge_sources import open_source, simulated_fe
 from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsReporter, Reports
 from pipe_conveyor_monitor.nodes.feed_inputs import subscribe_feed
 from pipe_conveyor_monitor.nodes.messages import NS_PER_S, stamp_from_ns
+from pipe_conveyor_monitor.nodes.process import run_node
 from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS
-from pipe_conveyor_monitor.nodes.ros_parameters import declare_node_parameters
-from pipe_conveyor_monitor.nodes.spinning import run_node
+from pipe_conveyor_monitor.nodes.ros_parameters import (
+    check_parameters,
+    declare_node_parameters,
+    reject_unknown_parameters,
+)
 from pipe_conveyor_monitor.nodes.strain_sensor_parameters import (
     STRAIN_SENSOR_PARAMETERS,
     calibration_from,
@@ -59,6 +63,7 @@ class StrainSensorNode(Node):
     def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
         super().__init__("strain_sensor", **kwargs)
         declare_node_parameters(self, STRAIN_SENSOR_PARAMETERS)
+        reject_unknown_parameters(self)
         values = self._values()
         self._gauges = [str(g) for g in values["gauges"]]
         self._feed = FeedTracker(float(values["simulated.belt_speed"]), simulated_feed_bounds())
@@ -96,6 +101,7 @@ class StrainSensorNode(Node):
             self,
             hardware_id=str(values["hardware_id"]),
             period_s=float(values["diagnostic_period"]),
+            log_changes=True,
             collect=lambda: self._reports(self._window.take(self._chain.counters)),
         )
         if self._rig is not None:
@@ -122,6 +128,9 @@ class StrainSensorNode(Node):
         return RecentRows(rows, len(self._gauges))
 
     def _validate_parameters(self, parameters: list[Parameter[Any]]) -> SetParametersResult:
+        checked = check_parameters(STRAIN_SENSOR_PARAMETERS, parameters)
+        if not checked.successful:
+            return checked
         values = self._values() | {p.name: p.value for p in parameters}
         try:
             chain_settings_from(values, self._sample_rate())
@@ -244,16 +253,19 @@ class StrainSensorNode(Node):
         self._diagnostics.publish_if_changed(self._reports(self._window.peek(self._chain.counters)))
 
     def destroy_node(self) -> None:
-        """Close the source (threads, connections, files) with the node."""
-        if self._source is not None:
-            self._source.close()
+        """Close the source (threads, connections, files) with the node, also one whose
+        construction failed.
+        """
+        source = getattr(self, "_source", None)
+        if source is not None:
+            source.close()
             self._source = None
         super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> None:
-    """Console script: run the node until Ctrl-C."""
-    run_node(StrainSensorNode, args)
+    """Console script: run the node until SIGINT or SIGTERM (exit 0; 2 if it cannot start)."""
+    raise SystemExit(run_node(StrainSensorNode, "strain_sensor", args))
 
 
 if __name__ == "__main__":

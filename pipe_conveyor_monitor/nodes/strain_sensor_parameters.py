@@ -47,7 +47,11 @@ STRAIN_SENSOR_PARAMETERS: dict[str, NodeParameter] = {
         "simulated", "where bridge samples come from", choices=SOURCES, read_only=True
     ),
     "gauges": node_parameter(
-        ["gauge_0"], "frame id of each gauge channel, in channel order", read_only=True
+        ["gauge_0"],
+        "frame id of each gauge channel, in channel order",
+        read_only=True,
+        min_items=1,
+        distinct=True,
     ),
     "force_gains": node_parameter(
         [1.0e5], "k, lateral force per unit strain of each gauge (plant calibration)", "N"

@@ -18,6 +18,7 @@ import math
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -32,10 +33,14 @@ from pipe_conveyor_monitor.detection.overload import Incident, OverloadDetector,
 from pipe_conveyor_monitor.detection.overload_report import overload_report, transition_report
 from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsReporter, Reports
 from pipe_conveyor_monitor.nodes.messages import NS_PER_S, stamp_ns
+from pipe_conveyor_monitor.nodes.process import run_node
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS
 from pipe_conveyor_monitor.nodes.recording_bridge import RecordingBridge
-from pipe_conveyor_monitor.nodes.ros_parameters import declare_node_parameters
-from pipe_conveyor_monitor.nodes.spinning import run_node
+from pipe_conveyor_monitor.nodes.ros_parameters import (
+    check_parameters,
+    declare_node_parameters,
+    reject_unknown_parameters,
+)
 from pipe_conveyor_monitor.nodes.supervisor_parameters import (
     SUPERVISOR_PARAMETERS,
     detection_limits_from,
@@ -44,7 +49,7 @@ from pipe_conveyor_monitor.nodes.supervisor_parameters import (
     screen_limits_from,
 )
 from pipe_conveyor_monitor.recording.mcap_recorder import McapRecorder, RecorderStatus
-from pipe_conveyor_monitor.visualisation.rerun_sink import RerunSink
+from pipe_conveyor_monitor.visualisation.rerun_sink import RerunSink, SinkMode
 
 __all__ = ["SupervisorNode", "main"]
 
@@ -66,6 +71,7 @@ class SupervisorNode(Node):
     def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
         super().__init__("supervisor", **kwargs)
         declare_node_parameters(self, SUPERVISOR_PARAMETERS)
+        reject_unknown_parameters(self)
         values = self._values()
         self._detector = OverloadDetector(
             detection_limits_from(values), self._now_s(), screen_limits_from(values)
@@ -82,6 +88,9 @@ class SupervisorNode(Node):
         self._reported_failures = _SinkFailures()
         # detection and the viewer see one message at a time (the recorder locks itself)
         self._lock = threading.RLock()
+        self.add_on_set_parameters_callback(
+            lambda changed: check_parameters(SUPERVISOR_PARAMETERS, changed)
+        )
         self.add_post_set_parameters_callback(self._apply_parameters)
 
         self._overload_pub = self.create_publisher(
@@ -123,6 +132,11 @@ class SupervisorNode(Node):
                 ok=True, message="recording disabled", path=None, files=(), written=0, not_written=0
             )
         return self._recorder.status
+
+    def viewer_path(self) -> Path | None:
+        """The .rrd file the viewer stream is saved to (None unless ``rerun.mode`` is save)."""
+        settings = self._rerun.settings
+        return settings.path if settings.mode is SinkMode.SAVE else None
 
     def _values(self) -> dict[str, Any]:
         return {name: self.get_parameter(name).value for name in SUPERVISOR_PARAMETERS}
@@ -271,16 +285,20 @@ class SupervisorNode(Node):
         }
 
     def destroy_node(self) -> None:
-        """Finish the MCAP file (summary, index) and the rerun stream with the node."""
-        if self._recorder is not None:
-            self._recorder.close()
-        self._rerun.close()
+        """Finish the MCAP file (summary, index) and the rerun stream with the node; on a
+        node whose construction failed, whatever was built.
+        """
+        recorder, viewer = getattr(self, "_recorder", None), getattr(self, "_rerun", None)
+        if recorder is not None:
+            recorder.close()
+        if viewer is not None:
+            viewer.close()
         super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> None:
-    """Console script: run the node until Ctrl-C or SIGTERM."""
-    run_node(SupervisorNode, args)
+    """Console script: run the node until SIGINT or SIGTERM (exit 0; 2 if it cannot start)."""
+    raise SystemExit(run_node(SupervisorNode, "supervisor", args))
 
 
 if __name__ == "__main__":

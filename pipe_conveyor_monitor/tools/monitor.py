@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import sys
 import threading
 import time
 from collections.abc import Sequence
@@ -33,6 +34,13 @@ from pipe_conveyor_monitor.acquisition.sources.scenario import Scenario, load_sc
 from pipe_conveyor_monitor.detection.overload import Incident
 from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
+from pipe_conveyor_monitor.nodes.process import (
+    STARTUP_FAILED,
+    StartupError,
+    StopSignal,
+    init_context,
+)
+from pipe_conveyor_monitor.nodes.ros_parameters import ParameterError
 from pipe_conveyor_monitor.nodes.scenario_feed import ScenarioFeedNode
 from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
 from pipe_conveyor_monitor.nodes.strain_sensor_parameters import STRAIN_SENSOR_PARAMETERS
@@ -60,12 +68,21 @@ def build_nodes(
     supervisor_overrides: Sequence[Parameter[Any]] = (),
 ) -> tuple[SupervisorNode, list[Node]]:
     """The suite's nodes in ``context``: supervisor first, then the others."""
+    # on a scenario the demo also saves what the viewer shows; on the plant's inputs the
+    # parameters file says whether and where to stream (an .rrd there would grow unbounded)
+    viewer = (
+        []
+        if scenario_path is None
+        else [
+            Parameter("rerun.mode", value="save"),
+            Parameter("rerun.path", value=str(output / "monitor.rrd")),
+        ]
+    )
     supervisor = SupervisorNode(
         context=context,
         parameter_overrides=[
             Parameter("recording.directory", value=str(output)),
-            Parameter("rerun.mode", value="save"),
-            Parameter("rerun.path", value=str(output / "monitor.rrd")),
+            *viewer,
             *supervisor_overrides,
         ],
     )
@@ -103,6 +120,12 @@ def _shown(path: Path) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the suite; 0 after the scenario or a signal, 2 when it cannot start."""
+    with StopSignal() as stop:  # from here on, SIGINT and SIGTERM stop the suite cleanly
+        return _run(argv, stop)
+
+
+def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
     parser = argparse.ArgumentParser(prog="monitor", description=__doc__.split("\n\n")[0])
     parser.add_argument(
         "--scenario", type=Path, help=f"scenario file (default {DEFAULT_SCENARIO.name})"
@@ -116,27 +139,31 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     real_inputs = arguments.params_file is not None and arguments.scenario is None
     scenario_path = None if real_inputs else (arguments.scenario or DEFAULT_SCENARIO)
-    try:
-        scenario = None if scenario_path is None else load_scenario(scenario_path)
-    except ScenarioError as error:
-        parser.exit(1, f"monitor: error: {error}\n")
     ros_args = (
         []
         if arguments.params_file is None
         else ["--ros-args", "--params-file", str(arguments.params_file)]
     )
-
-    context = Context()
-    rclpy.init(args=ros_args, context=context)
+    try:
+        scenario = None if scenario_path is None else load_scenario(scenario_path)
+        context = init_context(["monitor", *ros_args])
+    except (ScenarioError, StartupError) as error:
+        print(f"monitor: error: {error}", file=sys.stderr)
+        return STARTUP_FAILED
+    try:
+        supervisor, others = build_nodes(context, scenario, scenario_path, arguments.output)
+    except ParameterError as error:
+        print(f"monitor: error: {error.node}: {error}", file=sys.stderr)
+        rclpy.try_shutdown(context=context)  # destroys whatever nodes were built
+        return STARTUP_FAILED
     executor = MonitorExecutor(context=context)
-    supervisor, others = build_nodes(context, scenario, scenario_path, arguments.output)
     for node in (supervisor, *others):
         executor.add_node(node)
     origin = supervisor.get_clock().now().nanoseconds / 1e9
     inputs = "the plant's inputs" if scenario_path is None else _shown(scenario_path)
-    print(f"monitor: {inputs}, recording to {arguments.output}/")
-    stop: Future[bool] = Future(executor=executor)
-    spinning = threading.Thread(target=spin, args=(executor, stop), daemon=True)
+    print(f"monitor: {inputs}, recording to {arguments.output}/", flush=True)
+    done: Future[bool] = Future(executor=executor)
+    spinning = threading.Thread(target=spin, args=(executor, done), daemon=True)
     spinning.start()
     deadline = (
         None
@@ -145,26 +172,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     try:
         while context.ok() and (deadline is None or time.monotonic() < deadline):
-            time.sleep(WAIT_STEP_S)
-    except KeyboardInterrupt:
-        pass
+            if stop.requested.wait(WAIT_STEP_S):
+                break
     finally:
         # the spinning thread leaves first: shutting the executor down under it would destroy
         # the guard conditions its wait set is using
-        stop.set_result(True)
+        done.set_result(True)
         spinning.join(timeout=10.0)
         executor.shutdown(timeout_sec=10.0)
         for node in others:
             node.destroy_node()
         incidents = supervisor.incidents
         files = supervisor.recorder_status().files
+        viewer = supervisor.viewer_path()
         supervisor.destroy_node()
         rclpy.try_shutdown(context=context)
 
     print(f"incidents ({len(incidents)}), times from the start:")
     for incident in incidents:
         print(describe(incident, origin))
-    print("recorded: " + ", ".join(str(f) for f in (*files, arguments.output / "monitor.rrd")))
+    recorded = [*files, *([viewer] if viewer is not None else [])]
+    print("recorded: " + (", ".join(str(f) for f in recorded) or "nothing"))
     return 0
 
 

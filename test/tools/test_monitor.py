@@ -42,9 +42,7 @@ def test_the_default_scenario_ships_with_the_package() -> None:
 def test_a_bad_scenario_is_one_error_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    with pytest.raises(SystemExit) as exit_info:
-        main(["--scenario", str(tmp_path / "missing.yaml")])
-    assert exit_info.value.code == 1
+    assert main(["--scenario", str(tmp_path / "missing.yaml")]) == 2
     (line,) = capsys.readouterr().err.splitlines()
     assert line.startswith("monitor: error: ")
     assert "missing.yaml" in line
