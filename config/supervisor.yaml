@@ -23,6 +23,10 @@
       prefix: pipe_conveyor
       split_size: 536870912           # byte (512 MiB)
       split_duration: 3600.0          # s
+      max_total_size: 10737418240     # byte (10 GiB) of this recorder's files; the oldest go
+      max_age: 2592000.0              # s (30 days); 0: no limit
+      incident_retention: 31536000.0  # s (365 days) a file holding an incident is kept
+      max_lost_fraction: 0.0          # share lost before the supervisor took it: WARN above
       flush_period: 0.5               # s: what a crash can lose
     rerun:
       mode: none                      # none | spawn | connect | save | serve

@@ -17,9 +17,11 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from loopback import free_port
 from mcap.reader import make_reader
 from processes import start, wait_for_handler
 from scenario_files import lump_scenario
+from waiting import wait_until
 
 TRIALS = 4
 """Per executable: signals alternate SIGINT and SIGTERM; delays up to MAX_DELAY_S."""
@@ -92,3 +94,44 @@ def test_a_second_signal_while_stopping_ends_the_process_at_once(tmp_path: Path)
         raise
     assert process.returncode in (0, 128 + signal.SIGTERM), output
     assert "Traceback" not in output
+
+
+def children(pid: int) -> list[int]:
+    """Process ids whose parent is ``pid``."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text(encoding="ascii").rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            found.append(int(stat.parent.name))
+    return found
+
+
+def test_the_viewer_a_supervisor_serves_dies_with_it_even_on_sigkill(tmp_path: Path) -> None:
+    grpc_port, web_port = free_port(), free_port()
+    process = start(
+        "supervisor",
+        [
+            *arguments("supervisor", 98, tmp_path),
+            "-p",
+            "rerun.mode:=serve",
+            "-p",
+            f"rerun.grpc_port:={grpc_port}",
+            "-p",
+            f"rerun.web_port:={web_port}",
+        ],
+        tmp_path,
+    )
+    try:
+        wait_for_handler(process, signal.SIGTERM)
+        wait_until(lambda: bool(children(process.pid)), awaiting="the viewer started")
+        (viewer,) = children(process.pid)
+        process.kill()
+        process.communicate(timeout=10)
+        wait_until(lambda: not Path(f"/proc/{viewer}").exists(), awaiting="the viewer gone")
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate(timeout=10)

@@ -4,6 +4,10 @@ Subscribes to every contract topic in the node's namespace (and, on request, to 
 topic that appears in the graph, with a QoS matched to its publishers), registers each topic
 with the recorder at its first message (definition and the publishers' offered QoS, as
 rosbag2 does), writes the bytes with their receive and source times, and hands them on.
+It counts, per topic, what was lost before the supervisor took it (gaps in the publishers'
+sequence numbers, and DDS's message_lost events), and keeps the recorder's health: flushes
+it, logs a failure once when it starts and once when it ends, and reports both on
+``/diagnostics``.
 """
 
 from __future__ import annotations
@@ -13,19 +17,27 @@ from collections.abc import Callable
 from typing import Any
 
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import MessageInfo
 
+from pipe_conveyor_monitor.detection.levels import HealthReport
 from pipe_conveyor_monitor.nodes.messages import NS_PER_S, message_class
 from pipe_conveyor_monitor.nodes.qos import CONTRACT_QOS
 from pipe_conveyor_monitor.nodes.topic_contract import contract_topics
-from pipe_conveyor_monitor.recording.mcap_recorder import ChannelSpec, McapRecorder
+from pipe_conveyor_monitor.recording.loss_counter import LossCounter, TopicLosses
+from pipe_conveyor_monitor.recording.mcap_recorder import (
+    ChannelSpec,
+    McapRecorder,
+    RecorderStatus,
+)
 from pipe_conveyor_monitor.recording.message_definitions import (
     MessageDefinitionError,
     ros2msg_definition,
 )
 from pipe_conveyor_monitor.recording.qos_metadata import OfferedQos, offered_qos_profiles
+from pipe_conveyor_monitor.recording.recording_report import recording_report
 
 __all__ = ["RECORDING_DEPTH", "RecordingBridge"]
 
@@ -59,16 +71,73 @@ class RecordingBridge:
     """
 
     def __init__(
-        self, node: Node, recorder: McapRecorder | None, on_message: MessageHandler
+        self,
+        node: Node,
+        recorder: McapRecorder | None,
+        on_message: MessageHandler,
+        *,
+        max_lost_fraction: float,
     ) -> None:
         self._node = node
         self._recorder = recorder
         self._on_message = on_message
+        self.max_lost_fraction = max_lost_fraction
         self._types: dict[str, str] = {}
         self._definitions: dict[str, str] = {}
         self._registered: set[str] = set()
         self._lock = threading.Lock()
         self._group = ReentrantCallbackGroup()
+        self._losses = LossCounter()
+        self._reported_losses: dict[str, TopicLosses] = {}
+        self._recording_ok = True
+
+    def status(self) -> RecorderStatus:
+        """The recorder's state (files, counts, failure)."""
+        if self._recorder is None:
+            return RecorderStatus(
+                ok=True, message="recording disabled", path=None, files=(), written=0, not_written=0
+            )
+        return self._recorder.status
+
+    def losses(self) -> dict[str, TopicLosses]:
+        """Per topic: taken, missed before it was taken, and reported lost."""
+        with self._lock:
+            return self._losses.totals()
+
+    def report(self) -> HealthReport:
+        """The recording status; the loss window closes here."""
+        losses = self.losses()
+        report = recording_report(
+            self.status(), losses, self._reported_losses, max_lost_fraction=self.max_lost_fraction
+        )
+        self._reported_losses = losses
+        return report
+
+    def note_incident(self, open_now: bool) -> None:
+        """Whether an incident is open (the files written meanwhile are kept longer)."""
+        if self._recorder is not None:
+            self._recorder.note_incident(open_now)
+
+    def housekeeping(self) -> bool:
+        """Write out the recorder's chunk, log what it did, and a change of its health
+        once; True when the health changed.
+        """
+        if self._recorder is None:
+            return False
+        self._recorder.flush()
+        log = self._node.get_logger()
+        for notice in self._recorder.notices:
+            log.info(notice)
+        self._recorder.notices.clear()
+        status = self._recorder.status
+        if status.ok == self._recording_ok:
+            return False
+        self._recording_ok = status.ok
+        if status.ok:
+            log.info(f"recording again: {status.message} ({status.not_written} not written)")
+        else:
+            log.error(f"recording failed, monitoring goes on: {status.message}")
+        return True
 
     def subscribe_contract(self) -> None:
         """Every contract topic, with the contract's reliability and durability."""
@@ -103,8 +172,18 @@ class RecordingBridge:
         def callback(data: bytes, info: MessageInfo) -> None:
             self._receive(topic, data, info)
 
+        def lost(info: QoSMessageLostInfo) -> None:
+            with self._lock:
+                self._losses.reported_lost(topic, int(info.total_count_change))
+
         self._node.create_subscription(
-            message_class(type_name), topic, callback, qos, raw=True, callback_group=self._group
+            message_class(type_name),
+            topic,
+            callback,
+            qos,
+            raw=True,
+            callback_group=self._group,
+            event_callbacks=SubscriptionEventCallbacks(message_lost=lost),
         )
 
     def _matching_qos(self, topic: str) -> QoSProfile:
@@ -123,10 +202,16 @@ class RecordingBridge:
         )
 
     def _receive(self, topic: str, data: bytes, info: MessageInfo) -> None:
+        gid = info.get("publisher_gid")
+        with self._lock:
+            self._losses.taken(
+                topic,
+                bytes(gid["data"]) if gid else b"",
+                info.get("publication_sequence_number"),
+            )
+            if self._recorder is not None and topic not in self._registered:
+                self._register(self._recorder, topic)
         if self._recorder is not None:
-            with self._lock:
-                if topic not in self._registered:
-                    self._register(self._recorder, topic)
             self._recorder.write(
                 topic, data, int(info["received_timestamp"]), int(info["source_timestamp"])
             )

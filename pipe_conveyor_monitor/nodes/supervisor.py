@@ -13,7 +13,6 @@ msg_schemas/topics.yaml.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import threading
 import time
@@ -48,6 +47,7 @@ from pipe_conveyor_monitor.nodes.supervisor_parameters import (
     rerun_settings_from,
     screen_limits_from,
 )
+from pipe_conveyor_monitor.recording.loss_counter import TopicLosses
 from pipe_conveyor_monitor.recording.mcap_recorder import McapRecorder, RecorderStatus
 from pipe_conveyor_monitor.visualisation.rerun_sink import RerunSink, SinkMode
 
@@ -55,14 +55,6 @@ __all__ = ["SupervisorNode", "main"]
 
 RERUN_LEVELS = {Level.OK: "INFO", Level.WARN: "WARN", Level.ERROR: "ERROR", Level.STALE: "WARN"}
 DISCOVERY_PERIOD_S = 1.0
-
-
-@dataclasses.dataclass(frozen=True)
-class _SinkFailures:
-    """Why recording and the viewer fail now (None: they work)."""
-
-    recording: str | None = None
-    viewer: str | None = None
 
 
 class SupervisorNode(Node):
@@ -78,14 +70,19 @@ class SupervisorNode(Node):
         )
         self._input_fault_hold = float(values["input_fault_hold"])
         self._recorder = (
-            McapRecorder(recording_settings_from(values), time.time_ns)
+            McapRecorder(
+                recording_settings_from(
+                    values, self.get_fully_qualified_name()[1:].replace("/", "_")
+                ),
+                time.time_ns,
+            )
             if values["recording.enabled"]
             else None
         )
         self._rerun = RerunSink(rerun_settings_from(values))
         self._measured: dict[str, float] = {}
         self._predicted: float | None = None
-        self._reported_failures = _SinkFailures()
+        self._reported_viewer_failure: str | None = None
         # detection and the viewer see one message at a time (the recorder locks itself)
         self._lock = threading.RLock()
         self.add_on_set_parameters_callback(
@@ -113,7 +110,12 @@ class SupervisorNode(Node):
                 ("belt/strain", Vector3Stamped, self._on_strain),
             )
         }
-        self._bridge = RecordingBridge(self, self._recorder, self._decode)
+        self._bridge = RecordingBridge(
+            self,
+            self._recorder,
+            self._decode,
+            max_lost_fraction=float(values["recording.max_lost_fraction"]),
+        )
         self._bridge.subscribe_contract()
         if values["recording.all_topics"]:
             self.create_timer(DISCOVERY_PERIOD_S, self._bridge.discover)
@@ -127,11 +129,11 @@ class SupervisorNode(Node):
 
     def recorder_status(self) -> RecorderStatus:
         """The recorder's state (files, counts, failure)."""
-        if self._recorder is None:
-            return RecorderStatus(
-                ok=True, message="recording disabled", path=None, files=(), written=0, not_written=0
-            )
-        return self._recorder.status
+        return self._bridge.status()
+
+    def losses(self) -> dict[str, TopicLosses]:
+        """Per topic: messages taken, and lost before the supervisor took them."""
+        return self._bridge.losses()
 
     def viewer_path(self) -> Path | None:
         """The .rrd file the viewer stream is saved to (None unless ``rerun.mode`` is save)."""
@@ -148,6 +150,7 @@ class SupervisorNode(Node):
             self._detector.limits = detection_limits_from(values)
             self._detector.screen.limits = screen_limits_from(values)
             self._input_fault_hold = float(values["input_fault_hold"])
+            self._bridge.max_lost_fraction = float(values["recording.max_lost_fraction"])
 
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds / NS_PER_S
@@ -201,25 +204,17 @@ class SupervisorNode(Node):
 
     def _housekeeping(self) -> None:
         """Write out the recorder's chunk; log and report a change of its health or the
-        viewer's.
+        viewer's, once.
         """
-        if self._recorder is not None:
-            self._recorder.flush()
-        recording = self.recorder_status()
-        now = _SinkFailures(None if recording.ok else recording.message, self._rerun.failure)
-        was, self._reported_failures = self._reported_failures, now
-        if now == was:
-            return
-        log = self.get_logger()
-        if now.recording != was.recording:
-            if now.recording is None:
-                log.info(f"recording again: {recording.message}")
-            else:
-                log.error(f"recording failed, monitoring goes on: {now.recording}")
-        if now.viewer is not None and now.viewer != was.viewer:
-            log.warning(f"viewer stopped, monitoring goes on: {now.viewer}")
-        with self._lock:
-            self._diagnostics.publish()
+        changed = self._bridge.housekeeping()
+        failure = self._rerun.failure
+        if failure is not None and failure != self._reported_viewer_failure:
+            self.get_logger().warning(f"viewer stopped, monitoring goes on: {failure}")
+            changed = True
+        self._reported_viewer_failure = failure
+        if changed:
+            with self._lock:
+                self._diagnostics.publish()
 
     def _tick(self) -> None:
         with self._lock:
@@ -232,6 +227,7 @@ class SupervisorNode(Node):
         for transition in transitions:
             self._announce(transition)
         if transitions:
+            self._bridge.note_incident(bool(self._detector.open_incidents()))
             self._diagnostics.publish()
 
     def _announce(self, transition: Transition) -> None:
@@ -261,22 +257,12 @@ class SupervisorNode(Node):
                 measured=self._measured,
             )
             inputs = self._detector.screen.report(self._now_s(), self._input_fault_hold)
-        recording = self.recorder_status()
         viewer = self._rerun
         mode = viewer.settings.mode.value
         return {
             "overload": overload,
             "inputs": inputs,
-            "recording": HealthReport(
-                level=Level.OK if recording.ok else Level.ERROR,
-                message=recording.message,
-                values={
-                    "file": "" if recording.path is None else str(recording.path),
-                    "files": str(len(recording.files)),
-                    "written": str(recording.written),
-                    "not_written": str(recording.not_written),
-                },
-            ),
+            "recording": self._bridge.report(),
             "rerun": HealthReport(
                 level=Level.OK if viewer.failure is None else Level.WARN,
                 message=viewer.failure or f"rerun {mode}",

@@ -10,6 +10,7 @@ from pipe_conveyor_monitor.detection.input_screen import ScreenLimits
 from pipe_conveyor_monitor.detection.overload import DetectionLimits
 from pipe_conveyor_monitor.nodes.diagnostics import DIAGNOSTICS_PARAMETERS
 from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter, node_parameter
+from pipe_conveyor_monitor.recording.files import RetentionSettings
 from pipe_conveyor_monitor.recording.mcap_recorder import RecordingSettings
 from pipe_conveyor_monitor.visualisation.rerun_sink import RerunSettings, SinkMode
 
@@ -122,6 +123,38 @@ SUPERVISOR_PARAMETERS: dict[str, NodeParameter] = {
     "recording.split_duration": node_parameter(
         3600.0, "duration after which a new file starts", "s", 1.0, 604800.0, read_only=True
     ),
+    "recording.max_total_size": node_parameter(
+        10 * 1024**3,
+        "total size of this recorder's files beyond which the oldest go (0: no limit)",
+        "byte",
+        0,
+        2**50,
+        read_only=True,
+    ),
+    "recording.max_age": node_parameter(
+        30 * 86400.0,
+        "age beyond which this recorder's files go (0: no limit)",
+        "s",
+        0.0,
+        1.0e9,
+        read_only=True,
+    ),
+    "recording.incident_retention": node_parameter(
+        365 * 86400.0,
+        "age up to which a file that holds an incident is kept, whatever the size (0: always)",
+        "s",
+        0.0,
+        1.0e9,
+        read_only=True,
+    ),
+    "recording.max_lost_fraction": node_parameter(
+        0.0,
+        "share of a topic's messages lost before the supervisor took them, per report, above "
+        "which recording is WARN (0: any loss)",
+        "1",
+        0.0,
+        1.0,
+    ),
     "recording.flush_period": node_parameter(
         0.5,
         "period of writing buffered messages out (what a crash can lose)",
@@ -169,11 +202,17 @@ def screen_limits_from(values: Mapping[str, Any]) -> ScreenLimits:
     )
 
 
-def recording_settings_from(values: Mapping[str, Any]) -> RecordingSettings:
-    """The recorder's settings."""
+def recording_settings_from(values: Mapping[str, Any], identity: str) -> RecordingSettings:
+    """The recorder's settings; ``identity`` (the node's namespace and name) in file names."""
     return RecordingSettings(
         directory=Path(str(values["recording.directory"])),
         prefix=str(values["recording.prefix"]),
+        identity=identity,
+        retention=RetentionSettings(
+            max_total_bytes=int(values["recording.max_total_size"]),
+            max_age_s=float(values["recording.max_age"]),
+            incident_retention_s=float(values["recording.incident_retention"]),
+        ),
         split_bytes=int(values["recording.split_size"]),
         split_seconds=float(values["recording.split_duration"]),
         flush_period_s=float(values["recording.flush_period"]),

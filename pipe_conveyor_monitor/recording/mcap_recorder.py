@@ -3,14 +3,20 @@
 Profile ``ros2``; per type a schema with encoding ``ros2msg`` and the complete definition;
 per topic a channel with message encoding ``cdr`` and metadata ``offered_qos_profiles``;
 messages as they arrived (no decode, no re-encode), log time = receive time. zstd chunks,
-flushed at least every ``flush_period_s`` so that a crash loses at most that much. Files split
-by size and by duration, named ``<prefix>_<UTC start>_<index>.mcap``, and are finished (summary
-and index) by :meth:`McapRecorder.close`.
+flushed at least every ``flush_period_s`` so that a crash loses at most that much. Files
+(:mod:`files`) are named ``<prefix>_<identity>_<UTC start>_<index>.mcap`` (the identity is
+the recording node's namespace and name), created exclusively, split by size and duration,
+finished (summary and index) by :meth:`McapRecorder.close`; a file that was written while an
+incident was open is renamed ``..._incident.mcap`` when it is finished, and retention keeps
+it longer.
 
-A write that fails (disk full, permission, directory removed) never raises: the recorder
-counts the message as not written, reports the reason in :attr:`McapRecorder.status`, drops
-the broken file, and starts a new file at the first write after ``retry_period_s``.
-All methods are thread-safe.
+Counts are true: a message counts as written once the chunk holding it is in the file. A
+write that fails (disk full, permission, the file or directory removed) never raises: the
+messages of the chunk in progress count as not written, the file is cut back to its last
+complete chunk (readable, as after a crash), the failure is the recorder's state until a
+write works again, and new attempts back off from ``retry_period_s`` doubling to
+``max_retry_period_s`` (a file that cannot even be started is removed again). All methods
+are thread-safe.
 """
 
 from __future__ import annotations
@@ -18,31 +24,51 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import datetime
+import os
 import threading
 from collections.abc import Callable
 from pathlib import Path
-from typing import BinaryIO
 
 from mcap.writer import CompressionType, Writer
+
+from pipe_conveyor_monitor.recording.files import (
+    INCIDENT_SUFFIX,
+    CheckedStream,
+    RetentionSettings,
+    create_exclusive,
+    expired,
+    hold_stem,
+    stored_files,
+)
 
 __all__ = ["ChannelSpec", "McapRecorder", "RecorderStatus", "RecordingSettings"]
 
 MIB = 1024 * 1024
+NS_PER_S = 1_000_000_000
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class RecordingSettings:
-    """Where and how to record: directory, file name prefix, split size (bytes) and
-    duration (s), flush period (s), chunk size (bytes), retry period after a failure (s).
+    """Where and how to record: directory, file name prefix and the recorder's identity,
+    split size (bytes) and duration (s), flush period (s), chunk size (bytes), the first and
+    the longest delay between attempts after a failure (s), retention.
     """
 
     directory: Path
     prefix: str = "pipe_conveyor"
+    identity: str = ""
     split_bytes: int = 512 * MIB
     split_seconds: float = 3600.0
     flush_period_s: float = 0.5
     chunk_bytes: int = MIB
     retry_period_s: float = 1.0
+    max_retry_period_s: float = 60.0
+    retention: RetentionSettings = dataclasses.field(default_factory=RetentionSettings)
+
+    @property
+    def stem(self) -> str:
+        """``<prefix>_<identity>``, or the prefix alone without an identity."""
+        return f"{self.prefix}_{self.identity}" if self.identity else self.prefix
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -59,7 +85,7 @@ class ChannelSpec:
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class RecorderStatus:
-    """Healthy or not, why, the current file, and the message counts so far."""
+    """Healthy or not, why, the current file, the files so far, and the message counts."""
 
     ok: bool
     message: str
@@ -72,14 +98,16 @@ class RecorderStatus:
 @dataclasses.dataclass
 class _OpenFile:
     path: Path
-    stream: BinaryIO
+    stream: CheckedStream
     writer: Writer
     started_ns: int
     channel_ids: dict[str, int]
+    written: int = 0  # durable messages in this file
+    incident: bool = False
 
 
 class McapRecorder:
-    """Writes channels and messages; ``clock_ns`` (wall time, ns) names files and splits them."""
+    """Writes channels and messages; ``clock_ns`` (wall time, ns) names, splits and paces."""
 
     def __init__(self, settings: RecordingSettings, clock_ns: Callable[[], int]) -> None:
         self.settings = settings
@@ -91,18 +119,30 @@ class McapRecorder:
         self._index = 0
         self._written = 0
         self._not_written = 0
+        self._pending = 0  # messages in the chunk in progress
         self._failure: str | None = None
-        self._failed_at_ns: int | None = None
+        self._retry_at_ns: int | None = None
+        self._backoff_s = settings.retry_period_s
         self._last_flush_ns = clock_ns()
         self._closed = False
+        self._stem: str | None = None
+        self._lock_fd: int | None = None
+        self._incident_open = False
+        self._failing_since = ""
+        self.notices: list[str] = []
+        """Lines for the log (the name taken, files deleted); the caller empties it."""
 
     @property
     def status(self) -> RecorderStatus:
         """The recorder's state now."""
         with self._lock:
             current = self._file.path if self._file else None
-            idle = "closed" if self._closed else "waiting for the first message"
-            message = self._failure or (f"recording to {current}" if current else idle)
+            if self._failure is not None:
+                message = self._failure
+            elif current is not None:
+                message = f"recording to {current}"
+            else:
+                message = "closed" if self._closed else "waiting for the first message"
             return RecorderStatus(
                 ok=self._failure is None,
                 message=message,
@@ -119,30 +159,37 @@ class McapRecorder:
             if self._file is not None:
                 self._guarded(lambda f: self._register(f, spec))
 
+    def note_incident(self, open_now: bool) -> None:
+        """Whether an incident is open now: every file written meanwhile holds one."""
+        with self._lock:
+            self._incident_open = open_now
+            if open_now and self._file is not None:
+                self._file.incident = True
+
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int) -> bool:
         """Record one serialized message of a declared topic; False if it was not written."""
         with self._lock:
-            if self._closed:
-                self._not_written += 1
-                return False
             now = self._clock_ns()
-            file = self._file_for(now)
+            file = None if self._closed else self._file_for(now)
             if file is None:
                 self._not_written += 1
                 return False
+            before = file.stream.position
             written = self._guarded(
                 lambda f: f.writer.add_message(
                     channel_id=f.channel_ids[topic],
                     log_time=log_time_ns,
                     publish_time=publish_time_ns,
                     data=data,
-                )
+                ),
+                in_flight=1,
             )
             if not written:
-                self._not_written += 1
                 return False
-            self._written += 1
-            if now - self._last_flush_ns >= self.settings.flush_period_s * 1e9:
+            self._pending += 1
+            if file.stream.position != before:  # a full chunk went out, this message in it
+                self._settle(file)
+            if now - self._last_flush_ns >= self.settings.flush_period_s * NS_PER_S:
                 self._flush(now)
             return True
 
@@ -156,49 +203,79 @@ class McapRecorder:
         with self._lock:
             self._closed = True
             self._finish()
+            if self._lock_fd is not None:
+                os.close(self._lock_fd)
+                self._lock_fd = None
 
     # --- with the lock held -------------------------------------------------------------
+
+    def _settle(self, file: _OpenFile) -> None:
+        """The pending messages are in the file now."""
+        file.written += self._pending
+        self._written += self._pending
+        self._pending = 0
 
     def _file_for(self, now: int) -> _OpenFile | None:
         file = self._file
         if file is not None and (
-            now - file.started_ns >= self.settings.split_seconds * 1e9
-            or file.stream.tell() >= self.settings.split_bytes
+            now - file.started_ns >= self.settings.split_seconds * NS_PER_S
+            or file.stream.position >= self.settings.split_bytes
         ):
             self._finish()
             file = None
         if file is None:
-            if self._failed_at_ns is not None and (
-                now - self._failed_at_ns < self.settings.retry_period_s * 1e9
-            ):
+            if self._retry_at_ns is not None and now < self._retry_at_ns:
                 return None
             file = self._open(now)
         return file
 
     def _open(self, now: int) -> _OpenFile | None:
-        started = datetime.datetime.fromtimestamp(now / 1e9, tz=datetime.UTC)
-        name = f"{self.settings.prefix}_{started:%Y%m%dT%H%M%SZ}_{self._index:03d}.mcap"
-        path = self.settings.directory / name
+        directory = self.settings.directory
+        path: Path | None = None
+        stream: CheckedStream | None = None
         try:
-            self.settings.directory.mkdir(parents=True, exist_ok=True)
-            stream = path.open("wb")
+            directory.mkdir(parents=True, exist_ok=True)
+            stem = self._held_stem()
+            path, fd, self._index = create_exclusive(directory, stem, now, self._index)
+            stream = CheckedStream(fd)
             writer = Writer(
-                stream, chunk_size=self.settings.chunk_bytes, compression=CompressionType.ZSTD
+                stream,  # type: ignore[arg-type]
+                chunk_size=self.settings.chunk_bytes,
+                compression=CompressionType.ZSTD,
             )
             writer.start(profile="ros2", library="pipe_conveyor_monitor")
-            file = _OpenFile(path, stream, writer, now, {})
+            file = _OpenFile(path, stream, writer, now, {}, incident=self._incident_open)
             for spec in self._channels.values():
                 self._register(file, spec)
-            stream.flush()
         except OSError as error:
-            self._fail(f"cannot open {path}: {error}", now)
+            if stream is not None:
+                stream.close()
+            if path is not None:  # a file that could not even be started goes again
+                with contextlib.suppress(OSError):
+                    path.unlink()
+            self._fail(f"cannot open a recording in {directory}: {error}", now)
             return None
+        if self._failure is not None:
+            self.notices.append(f"recording again, to {path}")
         self._file = file
         self._files.append(path)
         self._index += 1
         self._failure = None
-        self._failed_at_ns = None
+        self._retry_at_ns = None
+        self._backoff_s = self.settings.retry_period_s
+        if len(self._files) == 1:
+            self._enforce_retention()  # files of this recorder's earlier runs
         return file
+
+    def _held_stem(self) -> str:
+        if self._stem is None:
+            self._stem, self._lock_fd = hold_stem(self.settings.directory, self.settings.stem)
+            if self._stem != self.settings.stem:
+                self.notices.append(
+                    f"another recorder records as {self.settings.stem} in "
+                    f"{self.settings.directory}: this one records as {self._stem}"
+                )
+        return self._stem
 
     @staticmethod
     def _register(file: _OpenFile, spec: ChannelSpec) -> None:
@@ -212,40 +289,89 @@ class McapRecorder:
             metadata={"offered_qos_profiles": spec.offered_qos},
         )
 
-    def _guarded(self, action: Callable[[_OpenFile], object]) -> bool:
+    def _guarded(self, action: Callable[[_OpenFile], object], *, in_flight: int = 0) -> bool:
+        """Run ``action`` on the current file; on a failure the pending messages (and
+        ``in_flight`` more) are not written, and the file is dropped.
+        """
         file = self._file
         if file is None:
+            self._not_written += in_flight
             return False
+        good = file.stream.position
         try:
             action(file)
         except OSError as error:
-            self._fail(f"writing {file.path} failed: {error}", self._clock_ns())
+            self._not_written += in_flight
+            self._abandon(file, good, f"writing {file.path} failed: {error}")
             return False
         return True
 
     def _flush(self, now: int) -> None:
         self._last_flush_ns = now
-        if self._file is not None and not self._file.path.exists():
-            # writes to an unlinked file succeed and are lost: a removed directory or file
-            self._fail(f"{self._file.path} was removed while recording", now)
+        file = self._file
+        if file is None:
             return
-        self._guarded(lambda f: f.writer.flush())
+        if not file.path.exists():
+            # writes to an unlinked file succeed and are lost: nothing of it is recorded
+            self._written -= file.written
+            self._not_written += file.written
+            file.written = 0
+            self._abandon(file, file.stream.position, f"{file.path} was removed while recording")
+            self._files.remove(file.path)
+            return
+        if self._guarded(lambda f: f.writer.flush()):
+            self._settle(file)
+
+    def _abandon(self, file: _OpenFile, good_offset: int, reason: str) -> None:
+        """Count the chunk in progress as lost, cut the file back to ``good_offset`` (its
+        last complete record: readable as after a crash), close it and fail.
+        """
+        self._not_written += self._pending
+        self._pending = 0
+        with contextlib.suppress(OSError):
+            file.stream.cut_to(good_offset)
+        file.stream.close()
+        self._file = None
+        self._fail(reason, self._clock_ns())
 
     def _finish(self) -> None:
         file = self._file
         if file is None:
             return
+        good = file.stream.position
         try:
             file.writer.finish()
-            file.stream.close()
         except OSError as error:
-            self._fail(f"finishing {file.path} failed: {error}", self._clock_ns())
+            self._abandon(file, good, f"finishing {file.path} failed: {error}")
+            return
+        self._settle(file)
+        file.stream.close()
         self._file = None
+        if file.incident:
+            kept = file.path.with_name(f"{file.path.stem}{INCIDENT_SUFFIX}{file.path.suffix}")
+            with contextlib.suppress(OSError):
+                file.path.rename(kept)
+                self._files[self._files.index(file.path)] = kept
+        self._enforce_retention()
+
+    def _enforce_retention(self) -> None:
+        if self._stem is None:
+            return
+        current = self._file.path if self._file else None
+        files = stored_files(self.settings.directory, self._stem, except_path=current)
+        for doomed, reason in expired(files, self._clock_ns() / NS_PER_S, self.settings.retention):
+            with contextlib.suppress(FileNotFoundError):
+                doomed.path.unlink()
+                self.notices.append(f"deleted {doomed.path} ({doomed.size} bytes): {reason}")
 
     def _fail(self, reason: str, now: int) -> None:
-        self._failure = reason
-        self._failed_at_ns = now
-        broken, self._file = self._file, None
-        if broken is not None:
-            with contextlib.suppress(OSError):  # the file is lost; the reason above counts
-                broken.stream.close()
+        first = self._failure is None
+        if first:
+            since = datetime.datetime.fromtimestamp(now / 1e9, tz=datetime.UTC)
+            self._failing_since = f"{since:%Y-%m-%d %H:%M:%S}Z"
+        else:
+            self._backoff_s = min(2.0 * self._backoff_s, self.settings.max_retry_period_s)
+        self._retry_at_ns = now + round(self._backoff_s * NS_PER_S)
+        self._failure = (
+            f"{reason} (failing since {self._failing_since}; next attempt in {self._backoff_s:g} s)"
+        )

@@ -183,9 +183,10 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
         for node in others:
             node.destroy_node()
         incidents = supervisor.incidents
-        files = supervisor.recorder_status().files
+        losses = supervisor.losses()
         viewer = supervisor.viewer_path()
-        supervisor.destroy_node()
+        supervisor.destroy_node()  # finishes the files (and names those holding an incident)
+        files = supervisor.recorder_status().files
         rclpy.try_shutdown(context=context)
 
     print(f"incidents ({len(incidents)}), times from the start:")
@@ -193,6 +194,12 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
         print(describe(incident, origin))
     recorded = [*files, *([viewer] if viewer is not None else [])]
     print("recorded: " + (", ".join(str(f) for f in recorded) or "nothing"))
+    lost = [
+        f"{topic} {entry.missed} of {entry.missed + entry.taken}"
+        for topic, entry in sorted(losses.items())
+        if entry.missed
+    ]
+    print("lost before the supervisor took them: " + ("; ".join(lost) or "none"))
     return 0
 
 

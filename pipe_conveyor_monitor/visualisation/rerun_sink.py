@@ -6,7 +6,9 @@ Entities (all scalars SI): ``/conveyor/force/measured/<gauge>`` and
 ``/conveyor/feed/particle_size`` (m), ``/conveyor/feed/mass_flow`` (kg/s), and the
 warnings as a text log ``/conveyor/warnings``. The timeline ``stamp`` carries the message
 stamps. Sinks: none, spawn (a local viewer), connect (a viewer's gRPC URL), save (an .rrd
-file), serve (a viewer with web server on 127.0.0.1 only, started as a subprocess).
+file), serve (a viewer with web server on 127.0.0.1 only). For spawn and serve the viewer is
+a child process bound to 127.0.0.1 that ends with the sink, and, where util-linux's setpriv
+exists, with this process whatever ends it.
 
 Rerun is a view, never a dependency of monitoring: the first failure of any call is kept as
 :attr:`RerunSink.failure` and the sink stops logging; nothing is raised to the caller.
@@ -17,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -74,6 +77,22 @@ def blueprint() -> rrb.Blueprint:
     )
 
 
+def _start_viewer(arguments: list[str]) -> subprocess.Popen[bytes]:
+    """The rerun viewer binary of this environment, with analytics off; under setpriv
+    (util-linux) it gets SIGTERM when this process dies, however it dies.
+    """
+    command = [str(Path(sys.executable).parent / "rerun"), *arguments]
+    setpriv = shutil.which("setpriv")
+    if setpriv is not None:
+        command = [setpriv, "--pdeathsig", "TERM", *command]
+    return subprocess.Popen(
+        command,
+        env=os.environ | {"CI": "1"},  # keeps the viewer's analytics off
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+
+
 class RerunSink:
     """Logs to one rerun recording stream; silent after its first failure."""
 
@@ -102,30 +121,29 @@ class RerunSink:
         if settings.mode is SinkMode.SAVE:
             settings.path.parent.mkdir(parents=True, exist_ok=True)
             stream.save(settings.path, default_blueprint=blueprint())
-        elif settings.mode is SinkMode.SPAWN:
-            stream.spawn(default_blueprint=blueprint())
         elif settings.mode is SinkMode.CONNECT:
             stream.connect_grpc(settings.url, default_blueprint=blueprint())
-        else:  # SERVE: rerun's own server binds every interface; the viewer binary binds ours
-            self._viewer = subprocess.Popen(
+        else:  # SPAWN and SERVE: the viewer binary, bound to loopback (rerun's own server
+            # binds every interface), started here so that it ends with this process
+            serve = ["--serve-web", "--web-viewer-port", str(settings.web_port)]
+            self._viewer = _start_viewer(
                 [
-                    str(Path(sys.executable).parent / "rerun"),
-                    "--serve-web",
+                    *(serve if settings.mode is SinkMode.SERVE else []),
                     "--bind",
                     "127.0.0.1",
                     "--port",
                     str(settings.grpc_port),
-                    "--web-viewer-port",
-                    str(settings.web_port),
-                ],
-                env=os.environ | {"CI": "1"},  # keeps the viewer's analytics off
-                stdout=subprocess.DEVNULL,
-                stderr=subprocess.DEVNULL,
+                ]
             )
             stream.connect_grpc(
                 f"rerun+http://127.0.0.1:{settings.grpc_port}/proxy", default_blueprint=blueprint()
             )
         return stream
+
+    @property
+    def viewer_pid(self) -> int | None:
+        """The process id of the viewer started for spawn or serve (None: none)."""
+        return None if self._viewer is None else self._viewer.pid
 
     def scalar(self, entity: str, stamp_ns: int, value: float) -> None:
         """One value of a time series at ``stamp_ns``."""
@@ -155,7 +173,11 @@ class RerunSink:
             self._stream = None
         if self._viewer is not None:
             self._viewer.terminate()
-            self._viewer.wait(timeout=10)
+            try:
+                self._viewer.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self._viewer.kill()
+                self._viewer.wait(timeout=10)
             self._viewer = None
 
     def _log(self, entity: str, stamp_ns: int, archetype: rr.AsComponents) -> None:

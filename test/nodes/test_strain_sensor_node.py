@@ -13,8 +13,10 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from model_probe import values
+from rcl_interfaces.msg import Log
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import qos_profile_rosout_default
 from ros_harness import RosHarness
 from sensor_probe import NS_PER_S, SensorProbe, stamp_ns
 from tdms_files import write_recording
@@ -183,10 +185,21 @@ def test_a_source_that_cannot_start_is_an_error_and_the_node_stays_up(
 ) -> None:
     recording = write_recording(tmp_path / "bare.tdms", {"g0": np.zeros(500)}, increment_s=None)
     probe = SensorProbe(ros)
+    logged: list[str] = []
+    probe.node.create_subscription(
+        Log, "/rosout", lambda m: logged.append(m.msg), qos_profile_rosout_default
+    )
     probe.start(
-        Parameter("source", value="tdms"), Parameter("tdms.path", value=str(recording)), *overrides
+        Parameter("source", value="tdms"),
+        Parameter("tdms.path", value=str(recording)),
+        Parameter("diagnostic_period", value=0.1),
+        *overrides,
     )
     status = probe.wait_for_status("gauge_0", Level.ERROR, "source down: ")
     assert status.message.startswith(f"source down: {reason}")
     reports = len(probe.statuses)
-    ros.spin_until(lambda: len(probe.statuses) > reports, awaiting="the next periodic report")
+    ros.spin_until(lambda: len(probe.statuses) > reports + 3, awaiting="more periodic reports")
+    # the cause is in the log too, once (not on every report)
+    assert [m for m in logged if "gauge gauge_0: ERROR: source down" in m] == [
+        f"gauge gauge_0: ERROR: {status.message}"
+    ]

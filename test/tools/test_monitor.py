@@ -33,6 +33,7 @@ def test_it_runs_the_scenario_and_prints_the_incident_with_its_recordings(
     (recording,) = output.glob("*.mcap")
     assert f"recorded: {recording}, {output / 'monitor.rrd'}" in printed
     assert (output / "monitor.rrd").is_file()
+    assert "lost before the supervisor took them: none" in printed
 
 
 def test_the_default_scenario_ships_with_the_package() -> None:
@@ -84,8 +85,8 @@ def test_with_a_parameters_file_it_runs_the_suite_on_real_inputs_until_ctrl_c(
     )
     try:
         wait_until(lambda: any(output.glob("*.mcap")), awaiting="the recording", timeout_s=30.0)
-        (mcap,) = output.glob("*.mcap")
-        wait_until(lambda: mcap.stat().st_size > 20_000, awaiting="measurements recorded")
+        (growing,) = output.glob("*.mcap")
+        wait_until(lambda: growing.stat().st_size > 20_000, awaiting="measurements recorded")
         process.send_signal(signal.SIGINT)
         printed, _ = process.communicate(timeout=20)
     finally:
@@ -95,6 +96,7 @@ def test_with_a_parameters_file_it_runs_the_suite_on_real_inputs_until_ctrl_c(
     assert process.returncode == 0, printed
     assert "monitor: the plant's inputs" in printed
     assert "Traceback" not in printed
+    (mcap,) = output.glob("*.mcap")  # finished, and named for the incidents it holds
     forces = [
         r.message.wrench.force.x
         for r in read_with_rosbags([mcap])

@@ -79,5 +79,8 @@ def test_serve_binds_the_viewer_to_loopback_only() -> None:
         assert listening_addresses(grpc_port) == {loopback}
         assert listening_addresses(web_port) == {loopback}
         assert sink.failure is None
+        viewer = sink.viewer_pid
     finally:
         sink.close()
+    assert viewer is not None
+    assert not Path(f"/proc/{viewer}").exists()  # the viewer ended with the sink
