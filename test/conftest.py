@@ -13,8 +13,10 @@ os.environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)  # the venv holds the ROS packages
 
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
+import rerun_cli
 from ros_harness import RosHarness
 
 
@@ -23,3 +25,26 @@ def ros() -> Iterator[RosHarness]:
     """A fresh rclpy context with its own executor; everything is shut down afterwards."""
     with RosHarness() as harness:
         yield harness
+
+
+def _viewers() -> set[int]:
+    """Process ids of this environment's rerun viewer binary."""
+    binary = str(Path(rerun_cli.__file__).parent / "rerun")
+    found = set()
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            arguments = cmdline.read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if arguments and arguments[0].decode(errors="replace") == binary:
+            found.add(int(cmdline.parent.name))
+    return found
+
+
+@pytest.fixture(scope="session", autouse=True)
+def no_viewer_outlives_the_tests() -> Iterator[None]:
+    """Every rerun viewer a test started has ended when the session does."""
+    before = _viewers()
+    yield
+    left = _viewers() - before
+    assert not left, f"rerun viewers left running: pids {sorted(left)}"

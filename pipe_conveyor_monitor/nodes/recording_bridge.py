@@ -13,6 +13,7 @@ it, logs a failure once when it starts and once when it ends, and reports both o
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -31,6 +32,7 @@ from pipe_conveyor_monitor.recording.mcap_recorder import (
     ChannelSpec,
     McapRecorder,
     RecorderStatus,
+    RecordingSettings,
 )
 from pipe_conveyor_monitor.recording.message_definitions import (
     MessageDefinitionError,
@@ -73,13 +75,13 @@ class RecordingBridge:
     def __init__(
         self,
         node: Node,
-        recorder: McapRecorder | None,
+        settings: RecordingSettings | None,
         on_message: MessageHandler,
         *,
         max_lost_fraction: float,
     ) -> None:
         self._node = node
-        self._recorder = recorder
+        self._recorder = None if settings is None else McapRecorder(settings, time.time_ns)
         self._on_message = on_message
         self.max_lost_fraction = max_lost_fraction
         self._types: dict[str, str] = {}
@@ -112,6 +114,11 @@ class RecordingBridge:
         )
         self._reported_losses = losses
         return report
+
+    def close(self) -> None:
+        """Finish the current file (summary, index)."""
+        if self._recorder is not None:
+            self._recorder.close()
 
     def note_incident(self, open_now: bool) -> None:
         """Whether an incident is open (the files written meanwhile are kept longer)."""

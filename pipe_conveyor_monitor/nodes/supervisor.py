@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 import threading
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -27,7 +26,7 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64
 
-from pipe_conveyor_monitor.detection.levels import HealthReport, Level
+from pipe_conveyor_monitor.detection.levels import Level
 from pipe_conveyor_monitor.detection.overload import Incident, OverloadDetector, Transition
 from pipe_conveyor_monitor.detection.overload_report import overload_report, transition_report
 from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsReporter, Reports
@@ -48,7 +47,7 @@ from pipe_conveyor_monitor.nodes.supervisor_parameters import (
     screen_limits_from,
 )
 from pipe_conveyor_monitor.recording.loss_counter import TopicLosses
-from pipe_conveyor_monitor.recording.mcap_recorder import McapRecorder, RecorderStatus
+from pipe_conveyor_monitor.recording.mcap_recorder import RecorderStatus
 from pipe_conveyor_monitor.visualisation.rerun_sink import RerunSink, SinkMode
 
 __all__ = ["SupervisorNode", "main"]
@@ -69,16 +68,6 @@ class SupervisorNode(Node):
             detection_limits_from(values), self._now_s(), screen_limits_from(values)
         )
         self._input_fault_hold = float(values["input_fault_hold"])
-        self._recorder = (
-            McapRecorder(
-                recording_settings_from(
-                    values, self.get_fully_qualified_name()[1:].replace("/", "_")
-                ),
-                time.time_ns,
-            )
-            if values["recording.enabled"]
-            else None
-        )
         self._rerun = RerunSink(rerun_settings_from(values))
         self._measured: dict[str, float] = {}
         self._predicted: float | None = None
@@ -110,9 +99,10 @@ class SupervisorNode(Node):
                 ("belt/strain", Vector3Stamped, self._on_strain),
             )
         }
+        identity = self.get_fully_qualified_name()[1:].replace("/", "_")
         self._bridge = RecordingBridge(
             self,
-            self._recorder,
+            recording_settings_from(values, identity) if values["recording.enabled"] else None,
             self._decode,
             max_lost_fraction=float(values["recording.max_lost_fraction"]),
         )
@@ -257,26 +247,20 @@ class SupervisorNode(Node):
                 measured=self._measured,
             )
             inputs = self._detector.screen.report(self._now_s(), self._input_fault_hold)
-        viewer = self._rerun
-        mode = viewer.settings.mode.value
         return {
             "overload": overload,
             "inputs": inputs,
             "recording": self._bridge.report(),
-            "rerun": HealthReport(
-                level=Level.OK if viewer.failure is None else Level.WARN,
-                message=viewer.failure or f"rerun {mode}",
-                values={"mode": mode, "failure": viewer.failure or ""},
-            ),
+            "rerun": self._rerun.report(),
         }
 
     def destroy_node(self) -> None:
         """Finish the MCAP file (summary, index) and the rerun stream with the node; on a
         node whose construction failed, whatever was built.
         """
-        recorder, viewer = getattr(self, "_recorder", None), getattr(self, "_rerun", None)
-        if recorder is not None:
-            recorder.close()
+        bridge, viewer = getattr(self, "_bridge", None), getattr(self, "_rerun", None)
+        if bridge is not None:
+            bridge.close()
         if viewer is not None:
             viewer.close()
         super().destroy_node()

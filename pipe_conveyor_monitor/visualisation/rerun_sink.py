@@ -21,12 +21,14 @@ import enum
 import os
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
+import rerun_cli
+
+from pipe_conveyor_monitor.detection.levels import HealthReport, Level
 
 __all__ = ["RerunSettings", "RerunSink", "SinkMode", "blueprint"]
 
@@ -77,11 +79,18 @@ def blueprint() -> rrb.Blueprint:
     )
 
 
+def _viewer_binary() -> str:
+    """The rerun viewer itself: rerun-sdk's ``rerun`` command is a Python script that runs
+    it as a child (which a signal to the script would not reach), so take the binary.
+    """
+    return str(Path(rerun_cli.__file__).parent / "rerun")
+
+
 def _start_viewer(arguments: list[str]) -> subprocess.Popen[bytes]:
     """The rerun viewer binary of this environment, with analytics off; under setpriv
     (util-linux) it gets SIGTERM when this process dies, however it dies.
     """
-    command = [str(Path(sys.executable).parent / "rerun"), *arguments]
+    command = [_viewer_binary(), *arguments]
     setpriv = shutil.which("setpriv")
     if setpriv is not None:
         command = [setpriv, "--pdeathsig", "TERM", *command]
@@ -110,6 +119,15 @@ class RerunSink:
             Exception
         ) as error:  # rerun's failures, whatever their type, must not stop monitoring
             self._fail(error)
+
+    def report(self) -> HealthReport:
+        """The viewer's status: WARN with the first failure, OK otherwise."""
+        mode = self.settings.mode.value
+        return HealthReport(
+            level=Level.OK if self.failure is None else Level.WARN,
+            message=self.failure or f"rerun {mode}",
+            values={"mode": mode, "failure": self.failure or ""},
+        )
 
     @property
     def active(self) -> bool:
