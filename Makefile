@@ -28,7 +28,7 @@ test: $(READY)
 
 # With an importable rclpy (a sourced ROS 2 install), the venv sees it through the system
 # site packages and the ROS wheels are not installed: mixing two ROS builds breaks both.
-$(READY): requirements.txt
+$(READY): requirements.txt test/foxglove/package-lock.json
 	@if python3 -c 'import rclpy' 2>/dev/null; then \
 		echo "setup: using the installed ROS 2 (rclpy importable); no ROS wheels"; \
 		python3 -m venv --system-site-packages $(VENV); \
@@ -40,4 +40,10 @@ $(READY): requirements.txt
 	fi
 	$(PYTHON) -m pip install --quiet --disable-pip-version-check -r $(VENV)/requirements.txt
 	CI=1 $(VENV)/bin/rerun analytics disable > /dev/null  # the viewer would phone home later
+	@# Foxglove's own MCAP readers, for the test that decodes recordings with them
+	@if command -v npm > /dev/null; then \
+		cd test/foxglove && npm ci --no-audit --no-fund --silent; \
+	else \
+		echo "setup: no npm: the Foxglove decoding test will be skipped"; \
+	fi
 	touch $@

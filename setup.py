@@ -35,6 +35,8 @@ setup(
         "mcap",
         "zstandard",
         "rerun-sdk",
+        "mcap-ros2-support",
+        "matplotlib",
     ],
     zip_safe=True,
     maintainer="pipe_conveyor_monitor maintainers",

@@ -21,8 +21,15 @@ Inputs pass an :class:`~.input_screen.InputScreen` first: what it refuses (a for
 a non-finite value, a stamp off the clock or not later than the gauge's previous one) is
 counted there and never opens, extends or clears an incident, nor refreshes staleness.
 Detection's clock only moves forward: an arrival a little before the latest is taken at
-the latest; one more than ``stamp_tolerance`` before it (ROS time restarting under
-playback) ends every open incident and starts detection afresh.
+the latest. The clock jumping (ROS time under a replay: its start, a loop, another replay)
+is no incident: a step back of more than ``stamp_tolerance``, or ahead of more than
+``stamp_tolerance + stale_timeout`` plus the tick period (no live clock skips that much
+between ticks), ends every open incident and starts detection afresh at the new time. A
+clock at 0 (``use_sim_time`` before the first /clock) has not started yet.
+
+A measurement from a gauge reported saturated (:meth:`OverloadDetector.mark_saturated`:
+the strain_sensor says so on /diagnostics) marks the incident it opens or peaks as
+saturated: the value is the converter's full scale, not the force.
 """
 
 from __future__ import annotations
@@ -61,6 +68,9 @@ class Rule(enum.Enum):
         return Level.WARN
 
 
+FORCE_RULES = (Rule.ABSOLUTE_LIMIT, Rule.EXCEEDS_PREDICTION)
+
+
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class DetectionLimits:
     """Thresholds: force (N), tolerance over the prediction (1; above the model's known
@@ -92,6 +102,8 @@ class Incident:
     measured: float | None = None
     predicted: float | None = None
     end: float | None = None
+    saturated: bool = False
+    """A reading at the peak or the opening came from a gauge reported saturated."""
 
     @property
     def level(self) -> Level:
@@ -100,7 +112,8 @@ class Incident:
 
     def describe(self) -> str:
         """One line for logs and diagnostics."""
-        return f"{self.rule.value} on {self.subject}: {self._what()}"
+        saturated = " (saturated: the converter read its full scale)" if self.saturated else ""
+        return f"{self.rule.value} on {self.subject}: {self._what()}{saturated}"
 
     def _what(self) -> str:
         match self.rule:
@@ -151,9 +164,16 @@ class OverloadDetector:
     """Feeds each usable input to its rules and returns the transitions it causes."""
 
     def __init__(
-        self, limits: DetectionLimits, start_time: float, screen: ScreenLimits | None = None
+        self,
+        limits: DetectionLimits,
+        start_time: float,
+        screen: ScreenLimits | None = None,
+        *,
+        tick_period: float = 1.0,
     ) -> None:
         self.limits = limits
+        self.tick_period = tick_period
+        self._saturated: set[str] = set()
         self.screen = InputScreen(screen or ScreenLimits())
         self.incidents: list[Incident] = []
         """Every incident so far, open and closed, in opening order."""
@@ -261,15 +281,31 @@ class OverloadDetector:
         self.used_last_input = usable
         return usable
 
+    def mark_saturated(self, gauge: str, saturated: bool) -> None:
+        """Whether ``gauge``'s readings are at the converter's full scale now."""
+        if saturated:
+            self._saturated.add(gauge)
+        else:
+            self._saturated.discard(gauge)
+
     def _advance(self, now: float) -> list[Transition]:
-        """Move detection's clock to ``now`` (s), never back; restart on a long way back."""
-        if now >= self._now:
+        """Move detection's clock to ``now`` (s), never back; restart when it jumps."""
+        tolerance = self.screen.limits.stamp_tolerance
+        if self._now <= 0.0 < now:  # the clock starts
             self._now = now
+            self._start(now)
             return []
-        behind = self._now - now
-        if behind <= self.screen.limits.stamp_tolerance:
-            return []  # a little late: taken at the latest time
-        cause = f"the clock went back {fixed(behind, 3)} s"
+        if now >= self._now:
+            ahead = now - self._now
+            if ahead <= tolerance + self.limits.stale_timeout + self.tick_period:
+                self._now = now
+                return []
+            cause = f"the clock jumped ahead {fixed(ahead, 3)} s"
+        else:
+            behind = self._now - now
+            if behind <= tolerance:
+                return []  # a little late: taken at the latest time
+            cause = f"the clock went back {fixed(behind, 3)} s"
         self.notices.append(f"{cause}: detection starts afresh")
         transitions = [
             self._end(watch, cause) for watch in self._watches.values() if watch.incident
@@ -309,9 +345,11 @@ class OverloadDetector:
         watch = self._watches.setdefault((rule, subject), _Watch())
         watch.last_time = time
         incident = watch.incident
+        saturated = subject in self._saturated and rule in FORCE_RULES
         if incident is not None:
             if value > incident.peak:
                 incident.peak, incident.measured, incident.predicted = value, measured, predicted
+                incident.saturated |= saturated
             if value < threshold * (1.0 - self.limits.hysteresis):
                 return [self._close(watch, incident, time)]
             return []
@@ -330,6 +368,7 @@ class OverloadDetector:
             peak=value,
             measured=measured,
             predicted=predicted,
+            saturated=saturated,
         )
         watch.incident = opened
         self.incidents.append(opened)

@@ -12,7 +12,7 @@ from pipe_conveyor_monitor.detection.levels import HealthReport, Level
 from pipe_conveyor_monitor.detection.numbers import fixed
 from pipe_conveyor_monitor.detection.overload import DetectionLimits, Incident, Transition
 
-__all__ = ["TransitionReport", "overload_report", "transition_report"]
+__all__ = ["TransitionReport", "incident_record", "overload_report", "transition_report"]
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -57,6 +57,7 @@ def transition_report(transition: Transition) -> TransitionReport:
         "limit": _number(incident.limit),
         "measured_force_n": _number(incident.measured),
         "predicted_force_n": _number(incident.predicted),
+        "saturated": str(incident.saturated).lower(),
     }
     if incident.measured is not None and incident.predicted:
         ratio = incident.measured / incident.predicted
@@ -71,6 +72,23 @@ def transition_report(transition: Transition) -> TransitionReport:
             values=values,
         ),
     )
+
+
+def incident_record(incident: Incident) -> dict[str, object]:
+    """An incident as plain values (s, N, 1; None where it does not apply), for files."""
+    return {
+        "rule": incident.rule.value,
+        "level": incident.level.name,
+        "subject": incident.subject,
+        "start_s": incident.start,
+        "end_s": incident.end,
+        "peak": incident.peak,
+        "limit": incident.limit,
+        "measured_force_n": incident.measured,
+        "predicted_force_n": incident.predicted,
+        "saturated": incident.saturated,
+        "description": incident.describe(),
+    }
 
 
 def overload_report(

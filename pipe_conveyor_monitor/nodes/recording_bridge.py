@@ -4,9 +4,13 @@ Subscribes to every contract topic in the node's namespace (and, on request, to 
 topic that appears in the graph, with a QoS matched to its publishers), registers each topic
 with the recorder at its first message (definition and the publishers' offered QoS, as
 rosbag2 does), writes the bytes with their receive and source times, and hands them on.
-It counts, per topic, what was lost before the supervisor took it (gaps in the publishers'
-sequence numbers, and DDS's message_lost events), and keeps the recorder's health: flushes
-it, logs a failure once when it starts and once when it ends, and reports both on
+It also records ``/rosout`` (the log lines are the operator's account of an incident).
+Times: the receive time as DDS stamped it, or, when the node runs on ``use_sim_time`` (a
+replay), its ROS time, so that a recording of a replay carries the replayed times (file
+names too). It counts, per topic, what was lost before the supervisor took it (gaps in the
+publishers' sequence numbers, and DDS's message_lost events), and keeps the recorder's
+health: flushes it, logs a failure once when it starts and once when it ends, and reports
+both on
 ``/diagnostics``.
 """
 
@@ -31,6 +35,7 @@ from pipe_conveyor_monitor.recording.loss_counter import LossCounter, TopicLosse
 from pipe_conveyor_monitor.recording.mcap_recorder import (
     ChannelSpec,
     McapRecorder,
+    Metadata,
     RecorderStatus,
     RecordingSettings,
 )
@@ -48,7 +53,8 @@ RECORDING_DEPTH = 1000
 reliable reader with a full history drops the oldest messages)."""
 INFINITE_NS = 2147483647 * NS_PER_S
 """rmw's infinite duration; anything at or beyond it is infinite too."""
-GRAPH_INFRASTRUCTURE = ("/rosout", "/parameter_events")
+ROSOUT = "/rosout"
+GRAPH_INFRASTRUCTURE = (ROSOUT, "/parameter_events")
 
 MessageHandler = Callable[[str, bytes], None]
 """Called with the resolved topic and the serialized message, after it was recorded."""
@@ -79,9 +85,15 @@ class RecordingBridge:
         on_message: MessageHandler,
         *,
         max_lost_fraction: float,
+        closing_metadata: Callable[[], Metadata] = dict,
     ) -> None:
         self._node = node
-        self._recorder = None if settings is None else McapRecorder(settings, time.time_ns)
+        self._sim_time = bool(node.get_parameter("use_sim_time").value)
+        self._recorder = (
+            None
+            if settings is None
+            else McapRecorder(settings, self._now_ns, closing_metadata=closing_metadata)
+        )
         self._on_message = on_message
         self.max_lost_fraction = max_lost_fraction
         self._types: dict[str, str] = {}
@@ -115,6 +127,19 @@ class RecordingBridge:
         self._reported_losses = losses
         return report
 
+    def _now_ns(self) -> int:
+        """Wall time, or the node's ROS time on ``use_sim_time`` once it has one."""
+        if self._sim_time:
+            ros = self._node.get_clock().now().nanoseconds
+            if ros > 0:
+                return int(ros)
+        return time.time_ns()
+
+    def set_metadata(self, name: str, data: dict[str, str]) -> None:
+        """A metadata record for every file from now on (nothing without recording)."""
+        if self._recorder is not None:
+            self._recorder.set_metadata(name, data)
+
     def close(self) -> None:
         """Finish the current file (summary, index)."""
         if self._recorder is not None:
@@ -147,7 +172,16 @@ class RecordingBridge:
         return True
 
     def subscribe_contract(self) -> None:
-        """Every contract topic, with the contract's reliability and durability."""
+        """Every contract topic, with the contract's reliability and durability, and the log."""
+        self.subscribe(
+            ROSOUT,
+            "rcl_interfaces/msg/Log",
+            QoSProfile(
+                depth=RECORDING_DEPTH,
+                reliability=ReliabilityPolicy.RELIABLE,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL,
+            ),
+        )
         for topic in contract_topics():
             profile = CONTRACT_QOS[topic.qos]
             self.subscribe(
@@ -219,9 +253,8 @@ class RecordingBridge:
             if self._recorder is not None and topic not in self._registered:
                 self._register(self._recorder, topic)
         if self._recorder is not None:
-            self._recorder.write(
-                topic, data, int(info["received_timestamp"]), int(info["source_timestamp"])
-            )
+            received = self._now_ns() if self._sim_time else int(info["received_timestamp"])
+            self._recorder.write(topic, data, received, int(info["source_timestamp"]))
         self._on_message(topic, data)
 
     def _register(self, recorder: McapRecorder, topic: str) -> None:

@@ -13,13 +13,14 @@ msg_schemas/topics.yaml.
 
 from __future__ import annotations
 
+import json
 import math
 import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -28,11 +29,16 @@ from std_msgs.msg import Float64
 
 from pipe_conveyor_monitor.detection.levels import Level
 from pipe_conveyor_monitor.detection.overload import Incident, OverloadDetector, Transition
-from pipe_conveyor_monitor.detection.overload_report import overload_report, transition_report
+from pipe_conveyor_monitor.detection.overload_report import (
+    incident_record,
+    overload_report,
+    transition_report,
+)
 from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsReporter, Reports
 from pipe_conveyor_monitor.nodes.messages import NS_PER_S, stamp_ns
 from pipe_conveyor_monitor.nodes.process import run_node
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS
+from pipe_conveyor_monitor.nodes.recorded_context import RecordedContext
 from pipe_conveyor_monitor.nodes.recording_bridge import RecordingBridge
 from pipe_conveyor_monitor.nodes.ros_parameters import (
     check_parameters,
@@ -65,7 +71,10 @@ class SupervisorNode(Node):
         reject_unknown_parameters(self)
         values = self._values()
         self._detector = OverloadDetector(
-            detection_limits_from(values), self._now_s(), screen_limits_from(values)
+            detection_limits_from(values),
+            self._now_s(),
+            screen_limits_from(values),
+            tick_period=float(values["diagnostic_period"]),
         )
         self._input_fault_hold = float(values["input_fault_hold"])
         self._rerun = RerunSink(rerun_settings_from(values))
@@ -97,6 +106,7 @@ class SupervisorNode(Node):
                 ("feed/particle_size", Float64, self._on_particle_size),
                 ("feed/mass_flow", Float64, self._on_mass_flow),
                 ("belt/strain", Vector3Stamped, self._on_strain),
+                ("/diagnostics", DiagnosticArray, self._on_diagnostics),
             )
         }
         identity = self.get_fully_qualified_name()[1:].replace("/", "_")
@@ -105,7 +115,9 @@ class SupervisorNode(Node):
             recording_settings_from(values, identity) if values["recording.enabled"] else None,
             self._decode,
             max_lost_fraction=float(values["recording.max_lost_fraction"]),
+            closing_metadata=self._incidents_metadata,
         )
+        RecordedContext(self, str(values["hardware_id"]), self._bridge.set_metadata)
         self._bridge.subscribe_contract()
         if values["recording.all_topics"]:
             self.create_timer(DISCOVERY_PERIOD_S, self._bridge.discover)
@@ -185,6 +197,15 @@ class SupervisorNode(Node):
         if math.isfinite(message.data):
             self._rerun.scalar("/conveyor/feed/mass_flow", arrival_ns, message.data)
 
+    def _on_diagnostics(self, message: DiagnosticArray, arrival_ns: int) -> None:
+        """The strain_sensor's gauge statuses say which readings are at full scale."""
+        prefix = f"{self.get_namespace().rstrip('/')}/strain_sensor: gauge "
+        for status in message.status:
+            if status.name.startswith(prefix):
+                counts = {kv.key: kv.value for kv in status.values}
+                saturated = counts.get("saturated_samples", "0") not in ("", "0")
+                self._detector.mark_saturated(status.name[len(prefix) :], saturated)
+
     def _on_strain(self, message: Vector3Stamped, arrival_ns: int) -> None:
         gauge, strain = message.header.frame_id, message.vector.x
         if gauge in self._detector.screen.supervised() and math.isfinite(strain):
@@ -207,8 +228,18 @@ class SupervisorNode(Node):
                 self._diagnostics.publish()
 
     def _tick(self) -> None:
+        now = self._now_s()
+        if now <= 0.0:  # use_sim_time before the first /clock: no time yet
+            return
         with self._lock:
-            self._handle(self._detector.tick(self._now_s()))
+            self._handle(self._detector.tick(now))
+
+    def _incidents_metadata(self) -> dict[str, dict[str, str]]:
+        """The ``incidents`` record of a finished file: each incident so far, as JSON."""
+        with self._lock:
+            incidents = list(self._detector.incidents)
+        records = [json.dumps(incident_record(incident)) for incident in incidents]
+        return {"incidents": {f"{k:04d}": record for k, record in enumerate(records)}}
 
     def _handle(self, transitions: list[Transition]) -> None:
         for notice in self._detector.notices:

@@ -8,7 +8,9 @@ flushed at least every ``flush_period_s`` so that a crash loses at most that muc
 the recording node's namespace and name), created exclusively, split by size and duration,
 finished (summary and index) by :meth:`McapRecorder.close`; a file that was written while an
 incident was open is renamed ``..._incident.mcap`` when it is finished, and retention keeps
-it longer.
+it longer. Metadata records say what the recording depends on: each file gets every record
+set with :meth:`McapRecorder.set_metadata` (at its start, or when set), and, when it is
+finished, the records of ``closing_metadata`` (the incidents so far).
 
 Counts are true: a message counts as written once the chunk holding it is in the file. A
 write that fails (disk full, permission, the file or directory removed) never raises: the
@@ -45,6 +47,8 @@ __all__ = ["ChannelSpec", "McapRecorder", "RecorderStatus", "RecordingSettings"]
 
 MIB = 1024 * 1024
 NS_PER_S = 1_000_000_000
+Metadata = dict[str, dict[str, str]]
+"""MCAP metadata records by name."""
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -109,9 +113,16 @@ class _OpenFile:
 class McapRecorder:
     """Writes channels and messages; ``clock_ns`` (wall time, ns) names, splits and paces."""
 
-    def __init__(self, settings: RecordingSettings, clock_ns: Callable[[], int]) -> None:
+    def __init__(
+        self,
+        settings: RecordingSettings,
+        clock_ns: Callable[[], int],
+        closing_metadata: Callable[[], Metadata] = dict,
+    ) -> None:
         self.settings = settings
         self._clock_ns = clock_ns
+        self._closing_metadata = closing_metadata
+        self._metadata: Metadata = {}
         self._lock = threading.Lock()
         self._channels: dict[str, ChannelSpec] = {}
         self._file: _OpenFile | None = None
@@ -158,6 +169,13 @@ class McapRecorder:
             self._channels[spec.topic] = spec
             if self._file is not None:
                 self._guarded(lambda f: self._register(f, spec))
+
+    def set_metadata(self, name: str, data: dict[str, str]) -> None:
+        """A metadata record ``name`` for every file from the current one on."""
+        with self._lock:
+            self._metadata[name] = dict(data)
+            if self._file is not None:
+                self._guarded(lambda f: f.writer.add_metadata(name, data))
 
     def note_incident(self, open_now: bool) -> None:
         """Whether an incident is open now: every file written meanwhile holds one."""
@@ -247,6 +265,8 @@ class McapRecorder:
             file = _OpenFile(path, stream, writer, now, {}, incident=self._incident_open)
             for spec in self._channels.values():
                 self._register(file, spec)
+            for name, data in self._metadata.items():
+                writer.add_metadata(name, data)
         except OSError as error:
             if stream is not None:
                 stream.close()
@@ -340,6 +360,8 @@ class McapRecorder:
             return
         good = file.stream.position
         try:
+            for name, data in self._closing_metadata().items():
+                file.writer.add_metadata(name, data)
             file.writer.finish()
         except OSError as error:
             self._abandon(file, good, f"finishing {file.path} failed: {error}")

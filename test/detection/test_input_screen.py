@@ -15,7 +15,12 @@ from pipe_conveyor_monitor.detection.input_screen import (
     ScreenLimits,
 )
 from pipe_conveyor_monitor.detection.levels import Level
-from pipe_conveyor_monitor.detection.overload import DetectionLimits, OverloadDetector, Rule
+from pipe_conveyor_monitor.detection.overload import (
+    DetectionLimits,
+    OverloadDetector,
+    Rule,
+    Transition,
+)
 
 T0 = 1_797_000_000.0  # s, a ROS time of today
 LIMITS = DetectionLimits(absolute_limit=150.0, prediction_tolerance=0.2, debounce=0.5)
@@ -177,9 +182,19 @@ def test_the_clock_going_back_ends_open_incidents_and_starts_afresh() -> None:
     assert opened.incident.start == pytest.approx(back + 0.1)
 
 
+def ticks(watch: OverloadDetector, start: float, end: float) -> list[Transition]:
+    """Ticks every second from ``start`` to ``end`` (s), as the supervisor's timer does."""
+    transitions: list[Transition] = []
+    t = start
+    while t <= end + 1e-9:
+        transitions += watch.tick(t)
+        t += 1.0
+    return transitions
+
+
 def test_a_small_step_back_of_the_clock_is_taken_at_the_latest_time() -> None:
     watch = detector()
-    watch.tick(T0 + 10.0)
+    ticks(watch, T0 + 1.0, T0 + 10.0)
     watch.measure("gauge_0", 10.0, stamp=T0 + 9.5, arrival=T0 + 9.5)  # 0.5 s late: no restart
     assert not any("afresh" in n for n in watch.notices)
     assert watch.screen.refusals == {}
@@ -194,7 +209,7 @@ def test_a_learnt_gauge_that_stops_is_let_go_with_its_incidents() -> None:
     assert (Rule.STALE_MEASUREMENT, "roller_1") in {
         (t.incident.rule, t.incident.subject) for t in stale
     }
-    let_go = watch.tick(T0 + 62.0)
+    let_go = ticks(watch, T0 + 6.0, T0 + 62.0)
     (ended,) = [t for t in let_go if t.incident.subject == "roller_1"]
     assert ended.cause == "roller_1 let go after 60 s of silence"
     assert watch.screen.supervised() == ()
@@ -202,3 +217,34 @@ def test_a_learnt_gauge_that_stops_is_let_go_with_its_incidents() -> None:
     # with no gauge left the measurement as a whole goes stale again, counted from then
     assert watch.tick(T0 + 63.0) == []
     assert {t.incident.subject for t in watch.tick(T0 + 64.5)} == {"measurement"}
+
+
+def test_a_clock_jumping_ahead_raises_no_staleness_and_starts_afresh() -> None:
+    """A replay started after another, hours later: the jump itself is no incident."""
+    watch = detector()
+    watch.measure("gauge_0", 200.0, stamp=T0 + 1.0, arrival=T0 + 1.0)
+    ended = watch.tick(T0 + 7200.0)
+    assert [(t.opened, t.incident.rule) for t in ended] == [(False, Rule.ABSOLUTE_LIMIT)]
+    assert ended[0].cause == "the clock jumped ahead 7199.000 s"
+    assert watch.tick(T0 + 7201.0) == []  # nothing is stale: the references started again
+    assert watch.open_incidents() == []
+
+
+def test_a_clock_that_has_not_started_starts_at_its_first_time() -> None:
+    """use_sim_time before the first /clock: ROS time 0, then the recording's time."""
+    watch = OverloadDetector(LIMITS, start_time=0.0, screen=SCREEN)
+    assert watch.tick(T0) == []
+    assert watch.predict(PREDICTED_N, arrival=T0 + 0.5) == []
+    assert watch.tick(T0 + 1.0) == []  # no stale_prediction "for 1.8e9 s"
+
+
+def test_an_incident_from_a_saturated_gauge_says_so() -> None:
+    watch = detector()
+    watch.mark_saturated("gauge_0", True)
+    (opened,) = [x for x in watch.measure("gauge_0", 432.5, T0 + 1, T0 + 1) if x.opened]
+    assert opened.incident.saturated
+    assert opened.incident.describe().endswith(
+        "above the limit 150 N (saturated: the converter read its full scale)"
+    )
+    watch.mark_saturated("gauge_0", False)
+    assert not [x for x in watch.measure("gauge_0", 10.0, T0 + 2, T0 + 2) if x.opened]

@@ -45,6 +45,7 @@ def test_an_opened_incident_is_announced_at_its_rules_level_with_the_peak_values
         "limit": "1.2",
         "measured_force_n": "75",
         "predicted_force_n": "50",
+        "saturated": "false",
         "ratio": "1.5",
     }
 

@@ -71,7 +71,7 @@ def test_a_file_is_what_rosbag2_writes_and_decodes_with_its_own_definitions(
     (schema,) = summary.schemas.values()
     (channel,) = summary.channels.values()
     assert (schema.name, schema.encoding) == ("geometry_msgs/msg/WrenchStamped", "ros2msg")
-    assert "MSG: geometry_msgs/msg/Wrench\n" in schema.data.decode()
+    assert "MSG: geometry_msgs/Wrench\n" in schema.data.decode()  # as the field names it
     assert (channel.topic, channel.message_encoding) == (TOPIC, "cdr")
     qos = yaml.safe_load(channel.metadata["offered_qos_profiles"])
     assert (qos[0]["reliability"], qos[0]["depth"]) == ("best_effort", 1000)
@@ -157,11 +157,12 @@ def test_a_directory_that_cannot_be_created_is_an_error_not_an_exception(tmp_pat
         ("std_msgs/msg/Float64", []),
         (
             "geometry_msgs/msg/WrenchStamped",
+            # depth first, each type's dependencies sorted, named as the fields name them
             [
-                "std_msgs/msg/Header",
-                "geometry_msgs/msg/Wrench",
-                "builtin_interfaces/msg/Time",
-                "geometry_msgs/msg/Vector3",
+                "geometry_msgs/Wrench",
+                "geometry_msgs/Vector3",
+                "std_msgs/Header",
+                "builtin_interfaces/Time",
             ],
         ),
     ],

@@ -17,6 +17,9 @@ from scenario_files import lump_scenario
 from suite_run import start_suite
 
 from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
+from pipe_conveyor_monitor.recording.loss_counter import TopicLosses
+
+NO_LOSSES = TopicLosses(0, 0, 0)
 
 LUMP_START_S, DEBOUNCE_S = 2.5, 0.5
 FILTER_DELAY_S = 0.05  # group delay of the 4th-order 20 Hz Butterworth is about 0.03 s
@@ -69,15 +72,21 @@ def test_the_injected_overload_is_warned_within_debounce_and_every_message_is_re
     # stop the publishers, let what is in flight arrive, then finish the file
     run.stop_publishers()
     supervisor = run.supervisor
+
+    def recorded_besides_the_log() -> int:
+        status = supervisor.recorder_status()
+        return status.written - supervisor.losses().get("/rosout", NO_LOSSES).taken
+
     ros.spin_until(
-        lambda: supervisor.recorder_status().written == sum(run.observer.counts().values()),
+        lambda: recorded_besides_the_log() == sum(run.observer.counts().values()),
         awaiting="the recorder to have written what the observer received",
     )
     ros.executor.remove_node(supervisor)
     supervisor.destroy_node()
 
     recorded = read_with_rosbags(sorted(output.glob("*.mcap")))
-    assert counts(recorded) == run.observer.counts()
+    assert counts(recorded).pop("/rosout") > 0  # the log is recorded too
+    assert {t: n for t, n in counts(recorded).items() if t != "/rosout"} == run.observer.counts()
     recorded_forces = [
         r.message.wrench.force.x for r in recorded if r.topic == "/belt/lateral_force"
     ]
