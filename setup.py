@@ -51,6 +51,8 @@ setup(
             f"supervisor = {PACKAGE}.nodes.supervisor:main",
             f"monitor = {PACKAGE}.tools.monitor:main",
             f"calibrate = {PACKAGE}.tools.calibrate:main",
+            f"review = {PACKAGE}.tools.review:main",
+            f"replay = {PACKAGE}.tools.replay:main",
         ],
     },
 )

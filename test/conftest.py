@@ -18,6 +18,9 @@ from pathlib import Path
 import pytest
 import rerun_cli
 from ros_harness import RosHarness
+from scenario_files import feed_steps_scenario
+
+from pipe_conveyor_monitor.tools.monitor import main as monitor
 
 
 @pytest.fixture
@@ -48,3 +51,14 @@ def no_viewer_outlives_the_tests() -> Iterator[None]:
     yield
     left = _viewers() - before
     assert not left, f"rerun viewers left running: pids {sorted(left)}"
+
+
+@pytest.fixture(scope="session")
+def feed_steps_recording(tmp_path_factory: pytest.TempPathFactory) -> list[Path]:
+    """The MCAP files the monitor records on the feed-steps scenario (34 s, made once)."""
+    directory = tmp_path_factory.mktemp("feed_steps")
+    scenario = feed_steps_scenario(directory / "steps.yaml")
+    assert monitor(["--scenario", str(scenario), "--output", str(directory / "out")]) == 0
+    files = sorted((directory / "out").glob("*.mcap"))
+    assert files
+    return files

@@ -1,7 +1,9 @@
-"""calibrate: fit the lateral-force model's Q and C to a CSV of measured forces.
+"""calibrate: fit the lateral-force model's Q and C to measured forces, from a CSV or from
+the supervisor's recordings.
 
     calibrate DATA.csv [--params-file BASE.yaml] [--belt-speed V] [--output FIT.yaml]
               [--evaluate OTHER.csv] [--rows] [--json]
+    calibrate --mcap FILE.mcap... [--steady-for S] [--settle S] [--feed-tolerance R] [...]
 
 The CSV header is ``particle_size_m,mass_flow_kg_s,lateral_force_n`` (m, kg/s, N), with an
 optional ``belt_speed_m_s`` (m/s) per row. The plant's other parameters (geometry, density,
@@ -10,6 +12,12 @@ friction, ...) come from ``--params-file`` (the study rig's defaults without it)
 ``lateral_force_model --ros-args --params-file FIT.yaml`` accepts. The report gives the fit,
 a summary of the errors and the doubts about it; ``--rows`` adds the table of every row.
 An unusable input is one line on standard error and exit status 2.
+
+With ``--mcap``, the rows are the recording's steady windows: the feed (particle size, mass
+flow, belt speed) steady for ``--steady-for`` s with no incident open; each row is the mean
+measured force of one gauge after the first ``--settle`` s of its window, and its "line" is
+the window's number in the report. The plant's parameters default to the ones the
+recording holds for its lateral_force_model.
 """
 
 from __future__ import annotations
@@ -34,7 +42,14 @@ from pipe_conveyor_monitor.physics.parameters import (
     model_parameters_to_mapping,
 )
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
+from pipe_conveyor_monitor.review.recordings import Recordings
+from pipe_conveyor_monitor.review.steady_windows import SteadyWindow, WindowSettings
 from pipe_conveyor_monitor.tools.calibration_csv import CalibrationTable, read_calibration_csv
+from pipe_conveyor_monitor.tools.calibration_recordings import (
+    recorded_model_parameters,
+    recorded_windows,
+    window_table,
+)
 from pipe_conveyor_monitor.tools.errors import ToolError, ToolInputError
 from pipe_conveyor_monitor.tools.parameters_file import read_node_parameters, write_node_parameters
 
@@ -58,7 +73,21 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="calibrate", description=__doc__.split("\n\n")[0])
-    parser.add_argument("data", type=Path, help="CSV of measured points to fit")
+    parser.add_argument("data", type=Path, nargs="?", help="CSV of measured points to fit")
+    parser.add_argument("--mcap", type=Path, nargs="+", help="fit the steady windows of these")
+    defaults = WindowSettings()
+    parser.add_argument(
+        "--steady-for", type=float, default=defaults.steady_for, help="s of steady feed (--mcap)"
+    )
+    parser.add_argument(
+        "--settle", type=float, default=defaults.settle, help="s left out at a window's start"
+    )
+    parser.add_argument(
+        "--feed-tolerance",
+        type=float,
+        default=defaults.tolerance,
+        help="relative change of the feed that ends a window",
+    )
     parser.add_argument("--params-file", type=Path, help="plant parameters to start from")
     parser.add_argument(
         "--belt-speed",
@@ -83,8 +112,15 @@ def _bounds(base: ModelParameters) -> FeedBounds:
 
 
 def _run(arguments: argparse.Namespace) -> dict[str, Any]:
+    if (arguments.data is None) == (arguments.mcap is None):
+        raise ToolInputError("give either a CSV file or --mcap FILE...")
+    recordings = Recordings(arguments.mcap) if arguments.mcap else None
     node_parameters: dict[str, Any] = (
-        read_node_parameters(arguments.params_file) if arguments.params_file else {}
+        read_node_parameters(arguments.params_file)
+        if arguments.params_file
+        else recorded_model_parameters(recordings)
+        if recordings
+        else {}
     )
     base = model_parameters_from(node_parameters)
     LateralForceModel(base)  # the base must be a model before any row is read
@@ -104,7 +140,13 @@ def _run(arguments: argparse.Namespace) -> dict[str, Any]:
             f"m/s, got {belt_speed!r}"
         )
     belt_speed = float(belt_speed)
-    table = read_calibration_csv(arguments.data, default_belt_speed=belt_speed, bounds=bounds)
+    if recordings is not None:
+        settings = _window_settings(arguments)
+        windows = recorded_windows(recordings, settings)
+        table = window_table(windows, default_belt_speed=belt_speed, bounds=bounds)
+    else:
+        windows = None
+        table = read_calibration_csv(arguments.data, default_belt_speed=belt_speed, bounds=bounds)
     result = fit(table.data, base)
     evaluation = None
     if arguments.evaluate:
@@ -118,9 +160,51 @@ def _run(arguments: argparse.Namespace) -> dict[str, Any]:
             node_parameters
             | model_parameters_to_mapping(result.parameters)
             | {"belt_speed": belt_speed},
-            comment=f"lateral_force_model parameters calibrated by `calibrate {arguments.data}`",
+            comment="lateral_force_model parameters calibrated by "
+            f"`calibrate {_source(arguments)}`",
         )
-    return _report(result, table, evaluation, belt_speed, arguments)
+    report = _report(result, table, evaluation, belt_speed, arguments)
+    if windows is not None:
+        report["windows"] = [_window_entry(n, w) for n, w in enumerate(windows, start=1)]
+    return report
+
+
+def _source(arguments: argparse.Namespace) -> str:
+    return (
+        str(arguments.data)
+        if arguments.mcap is None
+        else "--mcap " + " ".join(map(str, arguments.mcap))
+    )
+
+
+def _window_settings(arguments: argparse.Namespace) -> WindowSettings:
+    if not arguments.steady_for > arguments.settle >= 0:
+        raise ToolInputError(
+            f"--steady-for ({arguments.steady_for:g} s) must exceed --settle "
+            f"({arguments.settle:g} s), and --settle be >= 0"
+        )
+    if not 0 <= arguments.feed_tolerance < 1:
+        raise ToolInputError(f"--feed-tolerance must lie in [0, 1), got {arguments.feed_tolerance}")
+    return WindowSettings(
+        steady_for=arguments.steady_for,
+        settle=arguments.settle,
+        tolerance=arguments.feed_tolerance,
+    )
+
+
+def _window_entry(number: int, window: SteadyWindow) -> dict[str, Any]:
+    point = window.point
+    return {
+        "window": number,
+        "start": window.start_s,
+        "end": window.end_s,
+        "gauge": window.gauge,
+        "samples": window.samples,
+        "particle_size_m": point.particle_size,
+        "mass_flow_kg_s": point.mass_flow,
+        "belt_speed_m_s": point.belt_speed,
+        "mean_force_n": point.lateral_force,
+    }
 
 
 def _report(
@@ -151,7 +235,7 @@ def _report(
             for name in table.ignored_columns
         ],
         "evaluation_summary": None,
-        "data": str(arguments.data),
+        "data": _source(arguments),
         "belt_speed_m_s": belt_speed,
         "output": None if arguments.output is None else str(arguments.output),
     }
@@ -224,6 +308,15 @@ def _text(report: dict[str, Any]) -> str:
     ]
     if report["evaluation_summary"] is not None:
         lines.append(f"evaluation: {summary(report['evaluation_summary'])}")
+    if "windows" in report:
+        lines.append(f"steady windows ({len(report['windows'])}), the rows of the fit:")
+        origin = min((w["start"] for w in report["windows"]), default=0.0)
+        lines.extend(
+            f"  {w['window']:4d}  {w['start'] - origin:8.2f} s .. {w['end'] - origin:8.2f} s"
+            f"  {w['gauge']}  {1e3 * w['particle_size_m']:.1f} mm  {w['mass_flow_kg_s']:.4g} kg/s"
+            f"  mean {w['mean_force_n']:.4g} N of {w['samples']} samples"
+            for w in report["windows"]
+        )
     for warning in report["warnings"]:
         where = f" (lines {', '.join(map(str, warning['lines']))})" if warning["lines"] else ""
         lines.append(f"warning: {warning['name']}: {warning['message']}{where}")

@@ -24,7 +24,7 @@ from pipe_conveyor_monitor.detection.feed_health import FeedBounds
 from pipe_conveyor_monitor.physics.calibration import CalibrationData
 from pipe_conveyor_monitor.tools.errors import ToolInputError
 
-__all__ = ["COLUMNS", "SPEED_COLUMN", "CalibrationTable", "read_calibration_csv"]
+__all__ = ["COLUMNS", "SPEED_COLUMN", "CalibrationTable", "check_bounds", "read_calibration_csv"]
 
 COLUMNS = ("particle_size_m", "mass_flow_kg_s", "lateral_force_n")
 SPEED_COLUMN = "belt_speed_m_s"
@@ -91,7 +91,7 @@ def read_calibration_csv(
         raise ToolInputError(f"{path}: no data rows")
     line_numbers = np.frombuffer(lines, dtype=np.int64)
     data = CalibrationData(*(np.frombuffer(c, dtype=np.float64) for c in columns))
-    _check_bounds(path, data, line_numbers, bounds)
+    check_bounds(path, data, line_numbers, bounds)
     ignored = tuple(name for name in header if name not in (*COLUMNS, SPEED_COLUMN))
     return CalibrationTable(path, data, line_numbers, ignored)
 
@@ -108,9 +108,10 @@ def _number(path: Path, line: int, name: str, text: str) -> float:
     return value
 
 
-def _check_bounds(
+def check_bounds(
     path: Path, data: CalibrationData, lines: npt.NDArray[np.int64], bounds: FeedBounds
 ) -> None:
+    """Every value within the model's bounds; ToolInputError naming the first row outside."""
     checks = (  # name, values, low, high, unit, whether low and high are excluded
         ("particle_size_m", data.particle_size, 0.0, bounds.max_particle_size, "m", True, True),
         ("mass_flow_kg_s", data.mass_flow, 0.0, bounds.max_mass_flow, "kg/s", True, False),

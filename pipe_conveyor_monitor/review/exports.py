@@ -1,0 +1,160 @@
+"""A recording's signals out to other tools: a CSV of the force streams for a spreadsheet,
+an .rrd with the live supervisor's entity paths and blueprint, and a plot for a person.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime
+import math
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+import matplotlib as mpl
+
+mpl.use("Agg")  # files only, no screen
+import matplotlib.pyplot as plt
+import numpy as np
+
+from pipe_conveyor_monitor.review.report import RecordedIncident
+from pipe_conveyor_monitor.review.streams import Sample, Signal
+from pipe_conveyor_monitor.visualisation.rerun_sink import (
+    RerunSettings,
+    RerunSink,
+    SinkMode,
+)
+
+__all__ = ["write_csv", "write_plot", "write_rrd"]
+
+NS_PER_S = 1_000_000_000
+PLOT_BINS = 1500
+"""Time bins of the plot; each keeps its smallest and largest force (bounded memory)."""
+LEVEL_COLOURS = {1: "#f2c14e", 2: "#d1495b", 3: "#7d7d7d"}
+
+
+def write_csv(path: Path, samples: Iterable[Sample]) -> int:
+    """Rows ``time_s,utc,gauge,measured_force_n,predicted_force_n`` (the latest prediction
+    at that time), one per measured force; returns the number of rows.
+    """
+    rows = 0
+    predicted = math.nan
+    with path.open("w", newline="", encoding="utf-8") as stream:
+        writer = csv.writer(stream)
+        writer.writerow(["time_s", "utc", "gauge", "measured_force_n", "predicted_force_n"])
+        for sample in samples:
+            if sample.signal is Signal.PREDICTED:
+                predicted = sample.value
+            elif sample.signal is Signal.MEASURED:
+                utc = datetime.datetime.fromtimestamp(sample.time_s, tz=datetime.UTC)
+                writer.writerow(
+                    [
+                        f"{sample.time_s:.6f}",
+                        utc.isoformat(timespec="milliseconds").replace("+00:00", "Z"),
+                        sample.gauge,
+                        f"{sample.value:.6g}",
+                        "" if math.isnan(predicted) else f"{predicted:.6g}",
+                    ]
+                )
+                rows += 1
+    return rows
+
+
+def write_rrd(path: Path, samples: Iterable[Sample], absolute_limit: float) -> str | None:
+    """The signals as the live supervisor streams them to rerun, saved to ``path``;
+    None, or the sink's failure.
+    """
+    sink = RerunSink(RerunSettings(mode=SinkMode.SAVE, path=path))
+    for sample in samples:
+        stamp = round(sample.time_s * NS_PER_S)
+        match sample.signal:
+            case Signal.MEASURED:
+                sink.measured_force(sample.gauge, stamp, sample.value)
+            case Signal.PREDICTED:
+                sink.predicted_force(stamp, sample.value, absolute_limit)
+            case Signal.FILL_RATIO | Signal.PARTICLE_SIZE | Signal.MASS_FLOW:
+                sink.scalar(f"/conveyor/feed/{sample.signal.value}", stamp, sample.value)
+            case Signal.EVENT:
+                sink.warning(stamp, sample.text, "WARN")
+            case _:
+                pass
+    sink.close()
+    return sink.failure
+
+
+class _Envelope:
+    """The smallest and largest value in each of PLOT_BINS time bins."""
+
+    def __init__(self, start_s: float, end_s: float) -> None:
+        self.start = start_s
+        self.width = max(end_s - start_s, 1e-9) / PLOT_BINS
+        self.low = np.full(PLOT_BINS, np.nan)
+        self.high = np.full(PLOT_BINS, np.nan)
+
+    def add(self, time_s: float, value: float) -> None:
+        k = min(PLOT_BINS - 1, max(0, int((time_s - self.start) / self.width)))
+        self.low[k] = np.fmin(self.low[k], value)
+        self.high[k] = np.fmax(self.high[k], value)
+
+    def line(self) -> tuple[np.ndarray, np.ndarray]:
+        """Times (s from the start) and values, low then high within each bin."""
+        kept = ~np.isnan(self.low)
+        t = (np.flatnonzero(kept) + 0.5) * self.width
+        times = np.repeat(t, 2)
+        values = np.column_stack([self.low[kept], self.high[kept]]).ravel()
+        return times, values
+
+
+def write_plot(
+    path: Path,
+    samples: Iterable[Sample],
+    *,
+    start_s: float,
+    end_s: float,
+    incidents: Sequence[RecordedIncident],
+    absolute_limit: float | None,
+    fill_ratio_limit: float | None,
+    title: str,
+) -> None:
+    """Measured force per gauge against the prediction and the limit, the fill ratio,
+    incidents shaded by level; time in s from the start.
+    """
+    gauges: dict[str, _Envelope] = {}
+    predicted, fill = _Envelope(start_s, end_s), _Envelope(start_s, end_s)
+    for sample in samples:
+        if sample.signal is Signal.MEASURED:
+            gauges.setdefault(sample.gauge, _Envelope(start_s, end_s)).add(
+                sample.time_s, sample.value
+            )
+        elif sample.signal is Signal.PREDICTED:
+            predicted.add(sample.time_s, sample.value)
+        elif sample.signal is Signal.FILL_RATIO:
+            fill.add(sample.time_s, sample.value)
+    figure, (forces, feed) = plt.subplots(
+        2, 1, figsize=(11, 6.5), sharex=True, gridspec_kw={"height_ratios": [3, 1]}
+    )
+    for gauge, envelope in sorted(gauges.items()):
+        forces.plot(*envelope.line(), linewidth=0.8, label=f"measured, {gauge}")
+    forces.plot(*predicted.line(), color="black", linewidth=1.4, label="predicted")
+    if absolute_limit is not None:
+        forces.axhline(absolute_limit, color="#d1495b", linestyle="--", label="absolute limit")
+    feed.plot(*fill.line(), color="#00798c", linewidth=1.0, label="fill ratio")
+    if fill_ratio_limit is not None:
+        feed.axhline(fill_ratio_limit, color="#f2c14e", linestyle="--", label="fill ratio limit")
+    for incident in incidents:
+        end = incident.end_s if incident.end_s is not None else end_s
+        colour = LEVEL_COLOURS.get(incident.level, "#7d7d7d")
+        for axis in (forces, feed):
+            axis.axvspan(incident.start_s - start_s, end - start_s, color=colour, alpha=0.25)
+    forces.set_ylabel("lateral force (N)")
+    forces.set_title(title)
+    forces.legend(loc="upper left", fontsize=8)
+    forces.grid(alpha=0.3)
+    feed.set_ylabel("fill ratio (1)")
+    feed.set_xlabel(
+        "time from the start of the recording (s); shaded: incidents (yellow WARN, red ERROR)"
+    )
+    feed.legend(loc="upper left", fontsize=8)
+    feed.grid(alpha=0.3)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)

@@ -1,0 +1,97 @@
+"""What-if: the overload detection run again, offline, on a recording's streams, with its
+recorded settings or others, beside the incidents the supervisor raised.
+
+The streams go in as the supervisor took them: forces with their stamps and receipt times,
+predictions, fill ratio and particle size at their receipt, the gauges' saturation reports;
+the detector ticks every ``diagnostic_period`` of recorded time, as the supervisor's timer
+did. Start and end of arrival-based rules (feed, staleness) can differ from the recorded
+ones by the time between receipt by DDS (the recording's log time) and by the supervisor.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterable, Mapping
+
+from pipe_conveyor_monitor.detection.input_screen import ScreenLimits
+from pipe_conveyor_monitor.detection.overload import DetectionLimits, Incident, OverloadDetector
+from pipe_conveyor_monitor.review.streams import Sample, Signal
+from pipe_conveyor_monitor.tools.errors import ToolInputError
+
+__all__ = ["DETECTION_SETTINGS", "detection_settings", "redetect"]
+
+DETECTION_SETTINGS = (
+    *(f.name for f in dataclasses.fields(DetectionLimits)),
+    "stamp_tolerance",
+    "diagnostic_period",
+)
+"""The supervisor parameters detection depends on (``--set`` takes these)."""
+
+
+def detection_settings(
+    recorded: Mapping[str, str], overrides: Mapping[str, str]
+) -> dict[str, float]:
+    """The detection settings: the recorded supervisor parameters, then ``overrides``.
+
+    Raises:
+        ToolInputError: an override that is not a detection setting or not a number.
+    """
+    defaults = DetectionLimits()
+    values: dict[str, float] = {
+        f.name: getattr(defaults, f.name) for f in dataclasses.fields(defaults)
+    }
+    values |= {"stamp_tolerance": ScreenLimits().stamp_tolerance, "diagnostic_period": 1.0}
+    for source, entries in (("recorded", recorded), ("--set", overrides)):
+        for name, text in entries.items():
+            if name not in DETECTION_SETTINGS:
+                if source == "--set":
+                    known = ", ".join(DETECTION_SETTINGS)
+                    raise ToolInputError(f"--set {name}: not a detection setting; one of {known}")
+                continue
+            try:
+                values[name] = float(text)
+            except ValueError:
+                raise ToolInputError(f"{source} {name}={text!r}: not a number") from None
+    return values
+
+
+def redetect(
+    samples: Iterable[Sample], settings: Mapping[str, float], gauges: tuple[str, ...]
+) -> list[Incident]:
+    """The incidents detection raises on ``samples`` with ``settings`` (every incident,
+    closed or still open at the end).
+    """
+    limits = DetectionLimits(
+        **{f.name: settings[f.name] for f in dataclasses.fields(DetectionLimits)}
+    )
+    detector: OverloadDetector | None = None
+    period = settings["diagnostic_period"]
+    next_tick = 0.0
+    for sample in samples:
+        if sample.signal is Signal.EVENT:
+            continue
+        if detector is None:
+            detector = OverloadDetector(
+                limits,
+                sample.received_s,
+                ScreenLimits(gauges=gauges, stamp_tolerance=settings["stamp_tolerance"]),
+                tick_period=period,
+            )
+            next_tick = sample.received_s + period
+        while sample.received_s >= next_tick:
+            detector.tick(next_tick)
+            next_tick += period
+        match sample.signal:
+            case Signal.MEASURED:
+                detector.measure(sample.gauge, sample.value, sample.time_s, sample.received_s)
+            case Signal.PREDICTED:
+                detector.predict(sample.value, sample.received_s)
+            case Signal.FILL_RATIO:
+                detector.fill_ratio(sample.value, sample.received_s)
+            case Signal.PARTICLE_SIZE:
+                detector.particle_size(sample.value, sample.received_s)
+            case Signal.SATURATION:
+                detector.mark_saturated(sample.gauge, bool(sample.value))
+            case _:
+                pass
+    return [] if detector is None else list(detector.incidents)

@@ -1,0 +1,353 @@
+"""The incident report of a recording: what it holds, what stopped, what it was set to, and
+every incident with the feed at its peak, cross-checked against the force streams.
+
+Two passes over the files, memory bounded whatever their size: the first counts every topic
+(gaps found from a sample of its intervals) and decodes the overload events; the second
+reads, for each force incident, only its window of the measured forces and the feed before
+its peak.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import random
+import statistics
+import textwrap
+from collections.abc import Callable, Iterable
+from typing import Any
+
+from pipe_conveyor_monitor.review.recordings import FileSummary, Recordings
+from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
+from pipe_conveyor_monitor.tools.errors import ToolInputError
+
+__all__ = ["RecordedIncident", "Review", "TopicStats", "review"]
+
+NS_PER_S = 1_000_000_000
+FORCE_RULES = ("absolute_limit", "exceeds_prediction")
+GAP_FACTOR = 10.0
+"""A stream's gap: more than this many times its usual interval (the 90th percentile of its
+intervals: streams come in bursts, two feed values at once, a row per gauge)..."""
+MIN_GAP_S = 0.05
+"""...and longer than this."""
+MIN_MESSAGES_FOR_GAPS = 50
+INTERVAL_SAMPLE = 2000
+MAX_GAPS_KEPT = 1000
+FEED_LOOKBACK_S = 10.0
+TEXT_WIDTH = 100
+RECEIPT_SLACK_S = 0.05
+"""The feed that raised an incident may be logged a little after its start (the recorder
+stamps receipt on the same clock, a moment later)."""
+
+
+@dataclasses.dataclass
+class TopicStats:
+    """One topic: its type, how many messages, when the first and last came, its gaps."""
+
+    name: str
+    type_name: str
+    count: int = 0
+    first_ns: int = 0
+    last_ns: int = 0
+    gaps: list[tuple[int, float]] = dataclasses.field(default_factory=list)
+    """(start, ns; length, s) of each gap longer than expected."""
+    _intervals: list[float] = dataclasses.field(default_factory=list, repr=False)
+    _candidates: list[tuple[int, float]] = dataclasses.field(default_factory=list, repr=False)
+
+    def rate_hz(self) -> float:
+        span = (self.last_ns - self.first_ns) / NS_PER_S
+        return (self.count - 1) / span if self.count > 1 and span > 0 else 0.0
+
+    def take(self, log_time_ns: int, rng: random.Random) -> None:
+        if self.count:
+            interval = (log_time_ns - self.last_ns) / NS_PER_S
+            # a reservoir sample of the intervals gives the median in bounded memory
+            if len(self._intervals) < INTERVAL_SAMPLE:
+                self._intervals.append(interval)
+            elif (k := rng.randrange(self.count)) < INTERVAL_SAMPLE:
+                self._intervals[k] = interval
+            if interval > MIN_GAP_S and len(self._candidates) < MAX_GAPS_KEPT:
+                self._candidates.append((self.last_ns, interval))
+        else:
+            self.first_ns = log_time_ns
+        self.count += 1
+        self.last_ns = log_time_ns
+
+    def settle(self) -> None:
+        """Keep the gaps longer than GAP_FACTOR x the usual interval."""
+        if self.count < MIN_MESSAGES_FOR_GAPS or len(self._intervals) < 2:
+            return
+        usual = statistics.quantiles(self._intervals, n=10)[-1]
+        expected = GAP_FACTOR * usual
+        self.gaps = [(start, length) for start, length in self._candidates if length > expected]
+
+
+@dataclasses.dataclass
+class RecordedIncident:
+    """An incident as the supervisor announced it, with what the streams say about it."""
+
+    rule: str
+    subject: str
+    level: int
+    start_s: float
+    end_s: float | None
+    state: str
+    """cleared, ended (detection closed it), or open (still open when the recording ends)."""
+    peak: float
+    limit: float
+    measured_force_n: float | None
+    predicted_force_n: float | None
+    saturated: bool
+    description: str
+    peak_time_s: float | None = None
+    stream_peak_n: float | None = None
+    """The largest measured force of the gauge in the incident, from belt/lateral_force."""
+    agrees: bool | None = None
+    """Whether the announced force at the peak is the stream's (None: not a force rule)."""
+    fill_ratio_at_peak: float | None = None
+    particle_size_at_peak_m: float | None = None
+
+
+@dataclasses.dataclass
+class Review:
+    """Everything the report says."""
+
+    files: list[FileSummary]
+    namespace: str
+    first_ns: int
+    last_ns: int
+    topics: list[TopicStats]
+    settings: dict[str, dict[str, str]]
+    incidents: list[RecordedIncident]
+
+    def as_json(self) -> dict[str, Any]:
+        """The report as plain JSON values (msg_schemas/review.schema.json)."""
+        return {
+            "files": [
+                {
+                    "path": str(f.path),
+                    "messages": f.messages,
+                    "finished": f.finished,
+                    "stopped": f.stopped,
+                }
+                for f in self.files
+            ],
+            "namespace": self.namespace,
+            "start": _iso(self.first_ns),
+            "end": _iso(self.last_ns),
+            "duration_s": (self.last_ns - self.first_ns) / NS_PER_S,
+            "topics": [
+                {
+                    "name": t.name,
+                    "type": t.type_name,
+                    "count": t.count,
+                    "rate_hz": t.rate_hz(),
+                    "gaps": [{"start": _iso(s), "length_s": length} for s, length in t.gaps],
+                }
+                for t in self.topics
+            ],
+            "settings": self.settings,
+            "incidents": [dataclasses.asdict(i) for i in self.incidents],
+        }
+
+    def as_text(self) -> str:
+        """The report for a person."""
+        local = datetime.datetime.fromtimestamp(self.first_ns / NS_PER_S).astimezone()
+        duration = (self.last_ns - self.first_ns) / NS_PER_S
+        lines = [
+            f"recording of {self.namespace or '/'}: {_iso(self.first_ns)} to "
+            f"{_iso(self.last_ns)} ({duration:.1f} s; local start {local:%Y-%m-%d %H:%M:%S %Z})",
+        ]
+        for f in self.files:
+            state = "finished" if f.finished else f"unfinished, read up to {f.stopped}"
+            lines.append(f"  {f.path.name}: {f.messages} messages, {state}")
+        lines.append("topics:")
+        for t in self.topics:
+            lines.append(f"  {t.name:40} {t.type_name:38} {t.count:9d}  {t.rate_hz():8.2f} Hz")
+            for start, length in t.gaps[:5]:
+                lines.append(f"      gap of {length:.3f} s from {_iso(start)}")
+            if len(t.gaps) > 5:
+                lines.append(f"      and {len(t.gaps) - 5} more gaps")
+        lines.append("settings:")
+        for name, record in sorted(self.settings.items()):
+            if name == "incidents":
+                continue
+            shown = ", ".join(f"{k}={v}" for k, v in sorted(record.items()))
+            lines.append(
+                textwrap.fill(
+                    shown,
+                    width=TEXT_WIDTH,
+                    initial_indent=f"  {name}: ",
+                    subsequent_indent="      ",
+                    break_on_hyphens=False,
+                )
+            )
+        lines.append(f"incidents ({len(self.incidents)}):")
+        origin = self.first_ns / NS_PER_S
+        for i in self.incidents:
+            end = "open" if i.end_s is None else f"{i.end_s - origin:8.2f} s"
+            lines.append(f"  {i.start_s - origin:8.2f} s .. {end}  {i.state:7}  {i.description}")
+            extras = []
+            if i.fill_ratio_at_peak is not None:
+                extras.append(f"fill ratio {i.fill_ratio_at_peak:.3f}")
+            if i.particle_size_at_peak_m is not None:
+                extras.append(f"particle size {i.particle_size_at_peak_m * 1e3:.0f} mm")
+            if i.stream_peak_n is not None:
+                check = "agrees" if i.agrees else "DISAGREES"
+                extras.append(f"largest measured {i.stream_peak_n:.1f} N ({check} with the event)")
+            if extras:
+                lines.append("             " + "; ".join(extras))
+        return "\n".join(lines)
+
+
+def _iso(ns: int) -> str:
+    when = datetime.datetime.fromtimestamp(ns / NS_PER_S, tz=datetime.UTC)
+    return when.isoformat(timespec="milliseconds").replace("+00:00", "Z")
+
+
+def _number(value: str) -> float | None:
+    try:
+        return float(value) if value else None
+    except ValueError:
+        return None
+
+
+def review(
+    recordings: Recordings,
+    *,
+    start_ns: int | None = None,
+    end_ns: int | None = None,
+    progress: Callable[[int], None] = lambda _: None,
+) -> Review:
+    """The report of ``recordings`` within [``start_ns``, ``end_ns``).
+
+    Raises:
+        ToolInputError: nothing of this suite in the window.
+    """
+    topics: dict[str, TopicStats] = {}
+    events: list[dict[str, str]] = []
+    rng = random.Random(0)
+    overload: str | None = None
+    for k, message in enumerate(recordings.messages(start_ns=start_ns, end_ns=end_ns)):
+        stats = topics.get(message.topic)
+        if stats is None:
+            stats = topics[message.topic] = TopicStats(message.topic, message.type_name)
+            if message.topic.endswith("/supervisor/overload"):
+                overload = message.topic
+        stats.take(message.log_time_ns, rng)
+        if message.topic == overload:
+            status = message.decoded()
+            events.append(
+                {kv.key: kv.value for kv in status.values}
+                | {
+                    "message": status.message,
+                    "level": str(
+                        status.level[0] if isinstance(status.level, bytes) else status.level
+                    ),
+                }
+            )
+        if k % 100_000 == 0:
+            progress(k)
+    counted = [f.messages for f in recordings.files]  # the window passes below count again
+    if not topics:
+        raise ToolInputError(
+            "no messages in the recording" + (" window" if start_ns or end_ns else "")
+        )
+    suite = SuiteTopics.of(topics)
+    for stats in topics.values():
+        stats.settle()
+    settings: dict[str, dict[str, str]] = {}
+    for summary in recordings.files:
+        settings |= summary.metadata
+    incidents = _incidents(events)
+    for incident in incidents:
+        _cross_check(recordings, suite, incident)
+    for summary, count in zip(recordings.files, counted, strict=True):
+        summary.messages = count
+    return Review(
+        files=recordings.files,
+        namespace=suite.namespace,
+        first_ns=min(t.first_ns for t in topics.values()),
+        last_ns=max(t.last_ns for t in topics.values()),
+        topics=sorted(topics.values(), key=lambda t: t.name),
+        settings=settings,
+        incidents=incidents,
+    )
+
+
+def _incidents(events: Iterable[dict[str, str]]) -> list[RecordedIncident]:
+    """Pair each opening with its closing (same rule, subject and start)."""
+    found: dict[tuple[str, str, str], RecordedIncident] = {}
+    for event in events:
+        key = (event.get("rule", ""), event.get("subject", ""), event.get("start_s", ""))
+        start = _number(event.get("start_s", ""))
+        if start is None:
+            continue
+        if event.get("state") == "opened":
+            found[key] = RecordedIncident(
+                rule=key[0],
+                subject=key[1],
+                level=int(event.get("level", "0") or 0),
+                start_s=start,
+                end_s=None,
+                state="open",
+                peak=_number(event.get("peak", "")) or 0.0,
+                limit=_number(event.get("limit", "")) or 0.0,
+                measured_force_n=_number(event.get("measured_force_n", "")),
+                predicted_force_n=_number(event.get("predicted_force_n", "")),
+                saturated=event.get("saturated") == "true",
+                description=event["message"].removeprefix("opened: "),
+            )
+        elif key in found:
+            incident = found[key]
+            incident.end_s = _number(event.get("end_s", ""))
+            incident.state = event.get("state", "cleared")
+            incident.peak = _number(event.get("peak", "")) or incident.peak
+            incident.measured_force_n = _number(event.get("measured_force_n", ""))
+            incident.predicted_force_n = _number(event.get("predicted_force_n", ""))
+            incident.saturated = event.get("saturated") == "true"
+            text = event["message"]
+            incident.description = (
+                text[text.find("(peak: ") + 7 : -1] if "(peak: " in text else text
+            )
+    return sorted(found.values(), key=lambda i: i.start_s)
+
+
+def _last_value(recordings: Recordings, topic: str, at_s: float) -> float | None:
+    start = int((at_s - FEED_LOOKBACK_S) * NS_PER_S)
+    value = None
+    end = int((at_s + RECEIPT_SLACK_S) * NS_PER_S) + 1
+    for message in recordings.messages(start_ns=start, end_ns=end):
+        if message.topic == topic:
+            value = float(message.decoded().data)
+    return value
+
+
+def _cross_check(recordings: Recordings, suite: SuiteTopics, incident: RecordedIncident) -> None:
+    """The force stream over the incident: its largest force, and whether the force the event
+    gives for the peak is one of its measurements (and when); the feed at the peak.
+    """
+    peak_time = incident.start_s
+    if incident.rule in FORCE_RULES:
+        end = incident.end_s if incident.end_s is not None else incident.start_s + 3600.0
+        announced = incident.measured_force_n
+        window = recordings.messages(
+            start_ns=int((incident.start_s - 1.0) * NS_PER_S), end_ns=int((end + 1.0) * NS_PER_S)
+        )
+        largest: float | None = None
+        incident.agrees = False
+        for message in window:
+            if message.topic != suite.measured:
+                continue
+            force = message.decoded()
+            stamp = force.header.stamp.sec + force.header.stamp.nanosec / NS_PER_S
+            if force.header.frame_id != incident.subject or not incident.start_s <= stamp <= end:
+                continue
+            value = float(force.wrench.force.x)
+            largest = value if largest is None else max(largest, value)
+            if announced is not None and abs(value - announced) <= 1e-5 * max(1.0, abs(value)):
+                incident.agrees, peak_time = True, stamp
+        incident.stream_peak_n = largest
+    incident.peak_time_s = peak_time
+    incident.fill_ratio_at_peak = _last_value(recordings, suite.fill_ratio, peak_time)
+    incident.particle_size_at_peak_m = _last_value(recordings, suite.particle_size, peak_time)

@@ -1,0 +1,95 @@
+"""The suite's signals in a recording, decoded, in log-time order: measured force per gauge
+and predicted force (at their stamps), fill ratio, particle size and mass flow (at their
+receipt: Float64 carries no stamp), belt speed when it was published, the overload events,
+the gauges' saturation reports.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+from collections.abc import Iterator
+
+from pipe_conveyor_monitor.review.recordings import Recordings
+from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
+
+__all__ = ["Sample", "Signal", "samples"]
+
+NS_PER_S = 1_000_000_000
+
+
+class Signal(enum.Enum):
+    """What a sample is."""
+
+    MEASURED = "measured"
+    PREDICTED = "predicted"
+    FILL_RATIO = "fill_ratio"
+    PARTICLE_SIZE = "particle_size"
+    MASS_FLOW = "mass_flow"
+    BELT_SPEED = "belt_speed"
+    SATURATION = "saturation"
+    EVENT = "event"
+
+
+@dataclasses.dataclass(frozen=True)
+class Sample:
+    """One value: its signal, the gauge (measured, saturation), its time and its receipt (s),
+    the value (N, 1, m, kg/s, m/s; 1.0 / 0.0 for saturation); an event's text, rule and
+    state (opened, cleared, ended), with its subject as the gauge.
+    """
+
+    signal: Signal
+    gauge: str
+    time_s: float
+    received_s: float
+    value: float
+    text: str = ""
+    rule: str = ""
+    state: str = ""
+
+
+def samples(
+    recordings: Recordings,
+    suite: SuiteTopics,
+    *,
+    start_ns: int | None = None,
+    end_ns: int | None = None,
+) -> Iterator[Sample]:
+    """Every sample of the suite's signals in the files, in log-time order."""
+    floats = {
+        suite.fill_ratio: Signal.FILL_RATIO,
+        suite.particle_size: Signal.PARTICLE_SIZE,
+        suite.mass_flow: Signal.MASS_FLOW,
+        suite.belt_speed: Signal.BELT_SPEED,
+    }
+    gauge_status = f"{suite.namespace}/strain_sensor: gauge "
+    for message in recordings.messages(start_ns=start_ns, end_ns=end_ns):
+        received = message.log_time_ns / NS_PER_S
+        topic = message.topic
+        if topic in (suite.measured, suite.predicted):
+            decoded = message.decoded()
+            stamp = decoded.header.stamp.sec + decoded.header.stamp.nanosec / NS_PER_S
+            signal = Signal.MEASURED if topic == suite.measured else Signal.PREDICTED
+            yield Sample(signal, decoded.header.frame_id, stamp, received, decoded.wrench.force.x)
+        elif topic in floats:
+            yield Sample(floats[topic], "", received, received, float(message.decoded().data))
+        elif topic == suite.overload:
+            status = message.decoded()
+            values = {kv.key: kv.value for kv in status.values}
+            yield Sample(
+                Signal.EVENT,
+                values.get("subject", ""),
+                received,
+                received,
+                0.0,
+                status.message,
+                values.get("rule", ""),
+                values.get("state", ""),
+            )
+        elif topic == "/diagnostics":
+            for status in message.decoded().status:
+                if status.name.startswith(gauge_status):
+                    values = {kv.key: kv.value for kv in status.values}
+                    saturated = values.get("saturated_samples", "0") not in ("", "0")
+                    gauge = status.name[len(gauge_status) :]
+                    yield Sample(Signal.SATURATION, gauge, received, received, float(saturated))

@@ -1,0 +1,68 @@
+"""Where the suite's topics are in a recording: the namespace of its supervisor."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterable
+
+from pipe_conveyor_monitor.tools.errors import ToolInputError
+
+__all__ = ["SuiteTopics"]
+
+MARKERS = ("supervisor/overload", "belt/lateral_force", "model/lateral_force")
+
+
+@dataclasses.dataclass(frozen=True)
+class SuiteTopics:
+    """The suite's topics under one namespace (``""`` for the root)."""
+
+    namespace: str
+
+    @classmethod
+    def of(cls, topics: Iterable[str]) -> SuiteTopics:
+        """The namespace of the first marker topic found.
+
+        Raises:
+            ToolInputError: no topic of this suite (a foreign recording).
+        """
+        names = sorted(topics)
+        for marker in MARKERS:
+            for topic in names:
+                if topic.endswith("/" + marker):
+                    return cls(topic[: -len(marker) - 1])
+        raise ToolInputError(
+            "no topic of this suite in the recording (no supervisor/overload, belt/lateral_force "
+            f"or model/lateral_force; it has {', '.join(names[:8]) or 'no topics'})"
+        )
+
+    def topic(self, name: str) -> str:
+        """The full name of one of the suite's relative topics."""
+        return f"{self.namespace}/{name}"
+
+    @property
+    def overload(self) -> str:
+        return self.topic("supervisor/overload")
+
+    @property
+    def measured(self) -> str:
+        return self.topic("belt/lateral_force")
+
+    @property
+    def predicted(self) -> str:
+        return self.topic("model/lateral_force")
+
+    @property
+    def fill_ratio(self) -> str:
+        return self.topic("model/fill_ratio")
+
+    @property
+    def particle_size(self) -> str:
+        return self.topic("feed/particle_size")
+
+    @property
+    def mass_flow(self) -> str:
+        return self.topic("feed/mass_flow")
+
+    @property
+    def belt_speed(self) -> str:
+        return self.topic("belt/speed")

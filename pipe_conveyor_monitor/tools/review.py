@@ -1,0 +1,174 @@
+"""review: the incident report of the supervisor's recordings.
+
+    review FILE.mcap... [--start T] [--end T] [--json FILE] [--plot FILE.png] [--csv FILE]
+           [--rrd FILE.rrd] [--redetect [--set NAME=VALUE ...]]
+
+Prints the time span, every topic with its type, count, rate and gaps, the recorded
+settings, and the incidents with the feed at their peak, cross-checked against the force
+streams. ``--start``/``--end``: seconds from the start of the recording, or an ISO time.
+``--redetect`` runs detection again on the recorded streams, with the recorded settings and
+any ``--set``, and lists what it would have raised beside what was raised. A file this
+cannot use is one line and exit status 2; a truncated file is read up to its damage.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import json
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from pipe_conveyor_monitor.detection.overload import Incident
+from pipe_conveyor_monitor.review.exports import write_csv, write_plot, write_rrd
+from pipe_conveyor_monitor.review.recordings import Recordings
+from pipe_conveyor_monitor.review.redetect import detection_settings, redetect
+from pipe_conveyor_monitor.review.report import RecordedIncident, Review, review
+from pipe_conveyor_monitor.review.streams import samples
+from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
+from pipe_conveyor_monitor.tools.errors import ToolError, ToolInputError
+from pipe_conveyor_monitor.tools.time_arguments import time_argument
+
+__all__ = ["main"]
+
+NS_PER_S = 1_000_000_000
+UNUSABLE = 2
+MATCH_TOLERANCE_S = 0.05
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Print the report (and write what was asked for); 2 when the files cannot be used."""
+    arguments = _parser().parse_args(argv)
+    try:
+        _run(arguments)
+    except (ToolError, OSError) as error:
+        print(f"review: error: {type(error).__name__}: {error}", file=sys.stderr)
+        return UNUSABLE
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="review", description=__doc__.split("\n\n")[0])
+    parser.add_argument("files", nargs="+", type=Path, help="MCAP files (the parts of a run)")
+    parser.add_argument("--start", help="s from the start of the recording, or an ISO time")
+    parser.add_argument("--end", help="s from the start of the recording, or an ISO time")
+    parser.add_argument("--json", type=Path, help="write the report as JSON here")
+    parser.add_argument("--plot", type=Path, help="write a plot (PNG) here")
+    parser.add_argument("--csv", type=Path, help="write the force streams as CSV here")
+    parser.add_argument("--rrd", type=Path, help="write the recording as rerun data here")
+    parser.add_argument("--redetect", action="store_true", help="run detection again")
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="NAME=VALUE", help="a detection setting"
+    )
+    return parser
+
+
+def _progress() -> Callable[[int], None]:
+    if not sys.stderr.isatty():
+        return lambda _: None
+
+    def show(count: int) -> None:
+        print(f"\rreview: {count} messages read", end="", file=sys.stderr, flush=True)
+
+    return show
+
+
+def _run(arguments: argparse.Namespace) -> None:
+    recordings = Recordings(arguments.files)
+    origin, _ = recordings.span_ns()
+    start = time_argument(arguments.start, origin)
+    end = time_argument(arguments.end, origin)
+    report = review(recordings, start_ns=start, end_ns=end, progress=_progress())
+    if sys.stderr.isatty():
+        print(file=sys.stderr)
+    print(report.as_text())
+    suite = SuiteTopics(report.namespace)
+    supervisor = report.settings.get(f"parameters {report.namespace}/supervisor", {})
+
+    if arguments.json:
+        arguments.json.write_text(json.dumps(report.as_json(), indent=2), encoding="utf-8")
+    if arguments.csv:
+        rows = write_csv(arguments.csv, samples(recordings, suite, start_ns=start, end_ns=end))
+        print(f"wrote {rows} rows to {arguments.csv}")
+    if arguments.rrd:
+        limit = _float(supervisor.get("absolute_limit"), None) or 150.0
+        failure = write_rrd(
+            arguments.rrd, samples(recordings, suite, start_ns=start, end_ns=end), limit
+        )
+        if failure:
+            raise ToolInputError(f"{arguments.rrd}: {failure}")
+        print(f"wrote {arguments.rrd}")
+    if arguments.plot:
+        write_plot(
+            arguments.plot,
+            samples(recordings, suite, start_ns=start, end_ns=end),
+            start_s=report.first_ns / NS_PER_S,
+            end_s=report.last_ns / NS_PER_S,
+            incidents=report.incidents,
+            absolute_limit=_float(supervisor.get("absolute_limit"), None),
+            fill_ratio_limit=_float(supervisor.get("fill_ratio_limit"), None),
+            title=f"{report.namespace or '/'}: recording from {report.as_json()['start']}",
+        )
+        print(f"wrote {arguments.plot}")
+    if arguments.redetect:
+        overrides = dict(_setting(text) for text in arguments.set)
+        settings = detection_settings(supervisor, overrides)
+        gauges = _gauges(supervisor.get("gauges"))
+        found = redetect(samples(recordings, suite, start_ns=start, end_ns=end), settings, gauges)
+        print(_comparison(report, found, overrides))
+
+
+def _float(text: str | None, default: float | None) -> float | None:
+    try:
+        return float(text) if text is not None else default
+    except ValueError:
+        return default
+
+
+def _setting(text: str) -> tuple[str, str]:
+    name, equals, value = text.partition("=")
+    if not equals or not name:
+        raise ToolInputError(f"--set {text!r}: expected NAME=VALUE")
+    return name.strip(), value.strip()
+
+
+def _gauges(text: str | None) -> tuple[str, ...]:
+    if not text:
+        return ("gauge_0",)
+    try:
+        value = ast.literal_eval(text)
+    except (ValueError, SyntaxError):
+        return ("gauge_0",)
+    return tuple(str(g) for g in value) if isinstance(value, list | tuple) else ()
+
+
+def _matches(recorded: RecordedIncident, found: Incident) -> bool:
+    return (
+        recorded.rule == found.rule.value
+        and recorded.subject == found.subject
+        and abs(recorded.start_s - found.start) <= MATCH_TOLERANCE_S
+    )
+
+
+def _comparison(report: Review, found: list[Incident], overrides: dict[str, str]) -> str:
+    origin = report.first_ns / NS_PER_S
+    title = ", ".join(f"{k}={v}" for k, v in overrides.items()) or "the recorded settings"
+    lines = [f"redetected with {title}: {len(found)} incidents ({len(report.incidents)} recorded)"]
+    for incident in found:
+        same = any(_matches(r, incident) for r in report.incidents)
+        end = "open" if incident.end is None else f"{incident.end - origin:8.2f} s"
+        mark = "as recorded" if same else "NEW"
+        lines.append(
+            f"  {incident.start - origin:8.2f} s .. {end}  {mark:11}  {incident.describe()}"
+        )
+    for recorded in report.incidents:
+        if not any(_matches(recorded, i) for i in found):
+            lines.append(
+                f"  {recorded.start_s - origin:8.2f} s  GONE         {recorded.description}"
+            )
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
