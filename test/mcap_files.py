@@ -13,8 +13,10 @@ from pathlib import Path
 from typing import Any
 
 from mcap.exceptions import McapError
+from mcap.reader import make_reader
 from mcap.records import Channel, Message
 from mcap.stream_reader import StreamReader
+from mcap.writer import Writer
 from rosbags.highlevel import AnyReader
 
 
@@ -60,3 +62,48 @@ def read_linearly(path: Path) -> LinearRead:
     except (McapError, EOFError, ValueError, struct.error) as error:
         found.error = f"{type(error).__name__}: {error}"
     return found
+
+
+def split_at(path: Path, at_ns: int, directory: Path) -> list[Path]:
+    """The file as two, as the recorder's split parts would be: messages logged before
+    ``at_ns`` in the first, the rest in the second; schemas, channels and metadata in both.
+    """
+    parts = [directory / f"{path.stem}_part{k}.mcap" for k in (0, 1)]
+    with path.open("rb") as stream, parts[0].open("wb") as first, parts[1].open("wb") as second:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+        assert summary is not None
+        writers, channel_ids = [], []
+        for output in (first, second):
+            writer = Writer(output)
+            writer.start(profile="ros2", library="test")
+            schema_ids = {
+                schema.id: writer.register_schema(schema.name, schema.encoding, schema.data)
+                for schema in summary.schemas.values()
+            }
+            channel_ids.append(
+                {
+                    channel.id: writer.register_channel(
+                        channel.topic,
+                        channel.message_encoding,
+                        schema_ids[channel.schema_id],
+                        dict(channel.metadata),
+                    )
+                    for channel in summary.channels.values()
+                }
+            )
+            for record in reader.iter_metadata():
+                writer.add_metadata(record.name, dict(record.metadata))
+            writers.append(writer)
+        for _, channel, message in reader.iter_messages(log_time_order=False):
+            part = int(message.log_time >= at_ns)
+            writers[part].add_message(
+                channel_ids[part][channel.id],
+                message.log_time,
+                message.data,
+                message.publish_time,
+                message.sequence,
+            )
+        for writer in writers:
+            writer.finish()  # type: ignore[no-untyped-call]
+    return parts

@@ -186,16 +186,16 @@ class SupervisorNode(Node):
     def _on_fill_ratio(self, message: Float64, arrival_ns: int) -> None:
         self._handle(self._detector.fill_ratio(message.data, arrival_ns / NS_PER_S))
         if self._detector.used_last_input:
-            self._rerun.scalar("/conveyor/feed/fill_ratio", arrival_ns, message.data)
+            self._rerun.feed("fill_ratio", arrival_ns, message.data)
 
     def _on_particle_size(self, message: Float64, arrival_ns: int) -> None:
         self._handle(self._detector.particle_size(message.data, arrival_ns / NS_PER_S))
         if self._detector.used_last_input:
-            self._rerun.scalar("/conveyor/feed/particle_size", arrival_ns, message.data)
+            self._rerun.feed("particle_size", arrival_ns, message.data)
 
     def _on_mass_flow(self, message: Float64, arrival_ns: int) -> None:
         if math.isfinite(message.data):
-            self._rerun.scalar("/conveyor/feed/mass_flow", arrival_ns, message.data)
+            self._rerun.feed("mass_flow", arrival_ns, message.data)
 
     def _on_diagnostics(self, message: DiagnosticArray, arrival_ns: int) -> None:
         """The strain_sensor's gauge statuses say which readings are at full scale."""
@@ -209,7 +209,7 @@ class SupervisorNode(Node):
     def _on_strain(self, message: Vector3Stamped, arrival_ns: int) -> None:
         gauge, strain = message.header.frame_id, message.vector.x
         if gauge in self._detector.screen.supervised() and math.isfinite(strain):
-            self._rerun.scalar(f"/conveyor/strain/{gauge}", stamp_ns(message), strain)
+            self._rerun.strain(gauge, stamp_ns(message), strain)
 
     # --- transitions and diagnostics ----------------------------------------------------
 

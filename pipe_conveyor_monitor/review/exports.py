@@ -71,8 +71,10 @@ def write_rrd(path: Path, samples: Iterable[Sample], absolute_limit: float) -> s
                 sink.measured_force(sample.gauge, stamp, sample.value)
             case Signal.PREDICTED:
                 sink.predicted_force(stamp, sample.value, absolute_limit)
+            case Signal.STRAIN:
+                sink.strain(sample.gauge, stamp, sample.value)
             case Signal.FILL_RATIO | Signal.PARTICLE_SIZE | Signal.MASS_FLOW:
-                sink.scalar(f"/conveyor/feed/{sample.signal.value}", stamp, sample.value)
+                sink.feed(sample.signal.value, stamp, sample.value)
             case Signal.EVENT:
                 sink.warning(stamp, sample.text, "WARN")
             case _:

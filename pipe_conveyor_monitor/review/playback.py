@@ -35,12 +35,13 @@ def recorded_qos(offered_qos_profiles: str) -> RecordedQos:
         profiles = yaml.safe_load(offered_qos_profiles) or []
     except yaml.YAMLError:
         return RecordedQos()
-    if not isinstance(profiles, list) or not profiles:
+    entries = [p for p in profiles if isinstance(p, dict)] if isinstance(profiles, list) else []
+    if not entries:
         return RecordedQos()
-    entries = [p for p in profiles if isinstance(p, dict)]
     reliable = all(p.get("reliability") == "reliable" for p in entries)
     latched = all(p.get("durability") == "transient_local" for p in entries)
-    depth = max((int(p.get("depth", 10) or 10) for p in entries), default=10)
+    depths = [p.get("depth") for p in entries]
+    depth = max((d for d in depths if isinstance(d, int) and not isinstance(d, bool)), default=10)
     return RecordedQos(
         reliability="reliable" if reliable else "best_effort",
         durability="transient_local" if latched else "volatile",

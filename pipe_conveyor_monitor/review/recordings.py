@@ -158,9 +158,15 @@ class Recordings:
         try:
             yield from self._decoded(summary, records)
         except (McapError, EOFError, ValueError, struct.error) as error:
-            summary.stopped = f"{type(error).__name__}: {error}"
+            size = summary.path.stat().st_size
+            summary.stopped = (
+                f"{str(error) or type(error).__name__} before byte {size}"
+                if str(error)
+                else f"the last record is cut short at byte {size} (the recorder stopped "
+                "while writing it)"
+            )
         if summary.stopped is None:
-            summary.stopped = "the end of the file, without a summary"
+            summary.stopped = "the end of the file, which has no summary"
 
 
 def _catalogue(path: Path) -> tuple[list[RecordedChannel], tuple[int, int] | None]:

@@ -159,7 +159,7 @@ class Review:
             f"{_iso(self.last_ns)} ({duration:.1f} s; local start {local:%Y-%m-%d %H:%M:%S %Z})",
         ]
         for f in self.files:
-            state = "finished" if f.finished else f"unfinished, read up to {f.stopped}"
+            state = "finished" if f.finished else f"unfinished: read until {f.stopped}"
             lines.append(f"  {f.path.name}: {f.messages} messages, {state}")
         lines.append("topics:")
         for t in self.topics:

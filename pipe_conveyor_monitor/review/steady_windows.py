@@ -32,6 +32,9 @@ class WindowSettings:
     tolerance: float = 0.02
     end_margin: float = 0.2
     """Measurements stamped this close to the window's end may have seen the next feed."""
+    ripple_period: float = 0.0
+    """s: the idler-passing period (idler spacing / belt speed); when above 0, each window
+    is averaged over a whole number of periods, so that the ripple cancels."""
     min_samples: int = 10
 
 
@@ -70,9 +73,12 @@ class _Window:
         if end_s - self.start_s < settings.steady_for:
             return []
         first, last = self.start_s + settings.settle, end_s - settings.end_margin
+        if settings.ripple_period > 0:
+            periods = math.floor((last - first) / settings.ripple_period)
+            last = first + periods * settings.ripple_period
         found = []
         for gauge, measured in sorted(self.forces.items()):
-            kept = [force for stamp, force in measured if first <= stamp <= last]
+            kept = [force for stamp, force in measured if first <= stamp < last]
             if len(kept) < settings.min_samples:
                 continue
             point = CalibrationPoint(

@@ -1,5 +1,5 @@
-"""The suite's signals in a recording, decoded, in log-time order: measured force per gauge
-and predicted force (at their stamps), fill ratio, particle size and mass flow (at their
+"""The suite's signals in a recording, decoded, in log-time order: measured force and strain
+per gauge and predicted force (at their stamps), fill ratio, particle size and mass flow (at their
 receipt: Float64 carries no stamp), belt speed when it was published, the overload events,
 the gauges' saturation reports.
 """
@@ -22,6 +22,7 @@ class Signal(enum.Enum):
     """What a sample is."""
 
     MEASURED = "measured"
+    STRAIN = "strain"
     PREDICTED = "predicted"
     FILL_RATIO = "fill_ratio"
     PARTICLE_SIZE = "particle_size"
@@ -33,8 +34,8 @@ class Signal(enum.Enum):
 
 @dataclasses.dataclass(frozen=True)
 class Sample:
-    """One value: its signal, the gauge (measured, saturation), its time and its receipt (s),
-    the value (N, 1, m, kg/s, m/s; 1.0 / 0.0 for saturation); an event's text, rule and
+    """One value: its signal, the gauge (measured, strain, saturation), its time and its
+    receipt (s), the value (N, 1, m, kg/s, m/s; 1.0 / 0.0 for saturation); an event's text, rule and
     state (opened, cleared, ended), with its subject as the gauge.
     """
 
@@ -71,6 +72,10 @@ def samples(
             stamp = decoded.header.stamp.sec + decoded.header.stamp.nanosec / NS_PER_S
             signal = Signal.MEASURED if topic == suite.measured else Signal.PREDICTED
             yield Sample(signal, decoded.header.frame_id, stamp, received, decoded.wrench.force.x)
+        elif topic == suite.strain:
+            decoded = message.decoded()
+            stamp = decoded.header.stamp.sec + decoded.header.stamp.nanosec / NS_PER_S
+            yield Sample(Signal.STRAIN, decoded.header.frame_id, stamp, received, decoded.vector.x)
         elif topic in floats:
             yield Sample(floats[topic], "", received, received, float(message.decoded().data))
         elif topic == suite.overload:

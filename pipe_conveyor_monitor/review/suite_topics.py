@@ -48,6 +48,10 @@ class SuiteTopics:
         return self.topic("belt/lateral_force")
 
     @property
+    def strain(self) -> str:
+        return self.topic("belt/strain")
+
+    @property
     def predicted(self) -> str:
         return self.topic("model/lateral_force")
 

@@ -3,7 +3,8 @@ the supervisor's recordings.
 
     calibrate DATA.csv [--params-file BASE.yaml] [--belt-speed V] [--output FIT.yaml]
               [--evaluate OTHER.csv] [--rows] [--json]
-    calibrate --mcap FILE.mcap... [--steady-for S] [--settle S] [--feed-tolerance R] [...]
+    calibrate --mcap FILE.mcap... [--steady-for S] [--settle S] [--feed-tolerance R]
+              [--ripple-period S] [...]
 
 The CSV header is ``particle_size_m,mass_flow_kg_s,lateral_force_n`` (m, kg/s, N), with an
 optional ``belt_speed_m_s`` (m/s) per row. The plant's other parameters (geometry, density,
@@ -16,8 +17,9 @@ An unusable input is one line on standard error and exit status 2.
 With ``--mcap``, the rows are the recording's steady windows: the feed (particle size, mass
 flow, belt speed) steady for ``--steady-for`` s with no incident open; each row is the mean
 measured force of one gauge after the first ``--settle`` s of its window, and its "line" is
-the window's number in the report. The plant's parameters default to the ones the
-recording holds for its lateral_force_model.
+the window's number in the report; ``--ripple-period`` (idler spacing / belt speed, s)
+averages each over a whole number of idler passes, so that their ripple cancels. The plant's
+parameters default to the ones the recording holds for its lateral_force_model.
 """
 
 from __future__ import annotations
@@ -87,6 +89,12 @@ def _parser() -> argparse.ArgumentParser:
         type=float,
         default=defaults.tolerance,
         help="relative change of the feed that ends a window",
+    )
+    parser.add_argument(
+        "--ripple-period",
+        type=float,
+        default=defaults.ripple_period,
+        help="s between idler passes (idler spacing / belt speed); 0: average every sample",
     )
     parser.add_argument("--params-file", type=Path, help="plant parameters to start from")
     parser.add_argument(
@@ -185,10 +193,16 @@ def _window_settings(arguments: argparse.Namespace) -> WindowSettings:
         )
     if not 0 <= arguments.feed_tolerance < 1:
         raise ToolInputError(f"--feed-tolerance must lie in [0, 1), got {arguments.feed_tolerance}")
+    if not 0 <= arguments.ripple_period < arguments.steady_for - arguments.settle:
+        raise ToolInputError(
+            f"--ripple-period must lie in [0, --steady-for - --settle), got "
+            f"{arguments.ripple_period}"
+        )
     return WindowSettings(
         steady_for=arguments.steady_for,
         settle=arguments.settle,
         tolerance=arguments.feed_tolerance,
+        ripple_period=arguments.ripple_period,
     )
 
 

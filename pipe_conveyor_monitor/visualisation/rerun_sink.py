@@ -163,18 +163,26 @@ class RerunSink:
         """The process id of the viewer started for spawn or serve (None: none)."""
         return None if self._viewer is None else self._viewer.pid
 
-    def scalar(self, entity: str, stamp_ns: int, value: float) -> None:
+    def _scalar(self, entity: str, stamp_ns: int, value: float) -> None:
         """One value of a time series at ``stamp_ns``."""
         self._log(entity, stamp_ns, rr.Scalars(value))
 
     def measured_force(self, gauge: str, stamp_ns: int, force: float) -> None:
         """Measured lateral force (N) of a gauge."""
-        self.scalar(f"/conveyor/force/measured/{gauge}", stamp_ns, force)
+        self._scalar(f"/conveyor/force/measured/{gauge}", stamp_ns, force)
+
+    def strain(self, gauge: str, stamp_ns: int, strain: float) -> None:
+        """Filtered strain (1) of a gauge."""
+        self._scalar(f"/conveyor/strain/{gauge}", stamp_ns, strain)
+
+    def feed(self, name: str, stamp_ns: int, value: float) -> None:
+        """A feed value: fill_ratio (1), particle_size (m) or mass_flow (kg/s)."""
+        self._scalar(f"/conveyor/feed/{name}", stamp_ns, value)
 
     def predicted_force(self, stamp_ns: int, force: float, absolute_limit: float) -> None:
         """Predicted lateral force (N), with the absolute limit (N) drawn alongside."""
-        self.scalar("/conveyor/force/predicted", stamp_ns, force)
-        self.scalar("/conveyor/force/absolute_limit", stamp_ns, absolute_limit)
+        self._scalar("/conveyor/force/predicted", stamp_ns, force)
+        self._scalar("/conveyor/force/absolute_limit", stamp_ns, absolute_limit)
 
     def warning(self, stamp_ns: int, text: str, level: str) -> None:
         """A text log entry (level: rerun's names, e.g. WARN, ERROR, INFO)."""

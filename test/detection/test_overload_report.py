@@ -38,8 +38,8 @@ def test_an_opened_incident_is_announced_at_its_rules_level_with_the_peak_values
         "rule": "exceeds_prediction",
         "subject": "gauge_0",
         "state": "opened",
-        "time_s": "12.500",
-        "start_s": "12.000",
+        "time_s": "12.500000",
+        "start_s": "12.000000",
         "end_s": "",
         "peak": "1.5",
         "limit": "1.2",
@@ -61,7 +61,7 @@ def test_a_cleared_incident_is_ok_and_says_how_long_it_lasted() -> None:
         "limit 150 N)"
     )
     assert announced.report.values["state"] == "cleared"
-    assert announced.report.values["end_s"] == "3.250"
+    assert announced.report.values["end_s"] == "3.250000"
     assert "ratio" not in announced.report.values  # no prediction to compare with
 
 

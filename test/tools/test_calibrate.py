@@ -289,3 +289,53 @@ def test_any_file_gives_a_fit_or_one_clear_line_never_a_traceback(
         assert status == 2
         (line,) = captured.err.splitlines()
         assert line.startswith("calibrate: error: ")
+
+
+RIG_FRACTAL_DIMENSION = 2.49406  # the simulated rig's model, as shipped
+RIG_RIPPLE_PERIOD_S = 0.5  # idlers 1 m apart, belt at 2 m/s
+T_99_3_DOF = 5.841  # two-sided 99 % quantile of Student's t with 5 windows - 2 parameters
+
+
+def test_a_recording_of_feed_steps_recovers_the_rigs_q_within_its_standard_error(
+    capsys: pytest.CaptureFixture[str], feed_steps_recording: list[Path], tmp_path: Path
+) -> None:
+    output = tmp_path / "fit.yaml"
+    files = map(str, feed_steps_recording)
+    report = run_json(
+        capsys,
+        "--mcap",
+        *files,
+        "--ripple-period",
+        str(RIG_RIPPLE_PERIOD_S),
+        "--output",
+        str(output),
+    )
+    q = report["fractal_dimension"]
+    # the standard error is estimated from 3 degrees of freedom: the rig's Q lies within
+    # one of them 61 % of the time, within the 99 % interval (5.84 of them) reliably
+    assert abs(q["value"] - RIG_FRACTAL_DIMENSION) <= T_99_3_DOF * q["standard_error"]
+    assert q["value"] == pytest.approx(RIG_FRACTAL_DIMENSION, rel=5e-4)
+    windows = report["windows"]
+    assert [round(w["particle_size_m"], 3) for w in windows] == [0.01, 0.02, 0.03, 0.04, 0.05]
+    assert all(w["mass_flow_kg_s"] == 40.0 and w["samples"] > 300 for w in windows)
+    assert report["summary"]["rows"] == 5
+    # the plant parameters came from the recording; the file is one the node accepts
+    written = read_node_parameters(output)
+    assert written["fractal_dimension"] == pytest.approx(q["value"])
+    assert written["inner_diameter"] == 0.25
+
+
+def test_csv_and_mcap_together_or_neither_is_refused(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    assert "give either a CSV file or --mcap FILE..." in refusal(capsys)
+    assert "give either a CSV file or --mcap FILE..." in refusal(
+        capsys, str(STUDY_CSV), "--mcap", str(tmp_path / "x.mcap")
+    )
+
+
+def test_a_recording_without_steady_feed_is_refused_by_name(
+    capsys: pytest.CaptureFixture[str], feed_steps_recording: list[Path]
+) -> None:
+    line = refusal(capsys, "--mcap", *map(str, feed_steps_recording), "--steady-for", "20")
+    assert "no steady window in the recording: no feed held for 20 s" in line

@@ -1,0 +1,87 @@
+"""What-if detection on a recording: with the recorded settings it raises exactly the
+recorded incidents; a looser setting raises fewer, a tighter one more; a setting it does
+not know is one clear line.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from pipe_conveyor_monitor.detection.overload import Incident
+from pipe_conveyor_monitor.review.recordings import Recordings
+from pipe_conveyor_monitor.review.redetect import detection_settings, redetect
+from pipe_conveyor_monitor.review.report import review
+from pipe_conveyor_monitor.review.streams import samples
+from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
+from pipe_conveyor_monitor.tools.review import main as review_main
+
+
+def redetected(files: list[Path], **overrides: str) -> tuple[list[Incident], Recordings]:
+    recordings = Recordings(files)
+    report = review(recordings)
+    supervisor = report.settings["parameters /supervisor"]
+    settings = detection_settings(supervisor, overrides)
+    found = redetect(samples(recordings, SuiteTopics("")), settings, ("gauge_0",))
+    return found, recordings
+
+
+def test_the_recorded_settings_raise_exactly_the_recorded_incidents(
+    feed_steps_recording: list[Path],
+) -> None:
+    found, recordings = redetected(feed_steps_recording)
+    recorded = review(recordings).incidents
+    assert [(i.rule.value, i.subject) for i in found] == [(r.rule, r.subject) for r in recorded]
+    for again, raised in zip(found, recorded, strict=True):
+        # the stamps of the same measurements, to the precision of the event (1 us, 6 digits)
+        assert again.start == pytest.approx(raised.start_s, abs=1e-6)
+        assert again.end == pytest.approx(raised.end_s, abs=1e-6)
+        assert f"{again.peak:.6g}" == f"{raised.peak:.6g}"
+        assert f"{again.measured:.6g}" == f"{raised.measured_force_n:.6g}"
+
+
+def test_a_looser_tolerance_raises_fewer_and_a_tighter_limit_more(
+    feed_steps_recording: list[Path],
+) -> None:
+    recorded, _ = redetected(feed_steps_recording)
+    looser, _ = redetected(feed_steps_recording, prediction_tolerance="4.5")  # lump: 4.2 x
+    tighter, _ = redetected(feed_steps_recording, absolute_limit="17.0")  # 50 mm: 18.6 N
+    assert len(looser) < len(recorded) == 1
+    assert len(tighter) > len(recorded)
+    assert {i.rule.value for i in tighter} == {"exceeds_prediction", "absolute_limit"}
+
+
+def test_the_command_lists_each_incident_beside_the_recorded_ones(
+    feed_steps_recording: list[Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    files = list(map(str, feed_steps_recording))
+    assert review_main([*files, "--redetect"]) == 0
+    out = capsys.readouterr().out
+    assert "redetected with the recorded settings: 1 incidents (1 recorded)" in out
+    assert "as recorded  exceeds_prediction on gauge_0" in out
+    assert review_main([*files, "--redetect", "--set", "prediction_tolerance=4.5"]) == 0
+    out = capsys.readouterr().out
+    assert "redetected with prediction_tolerance=4.5: 0 incidents (1 recorded)" in out
+    assert "GONE         exceeds_prediction on gauge_0" in out
+
+
+@pytest.mark.parametrize(
+    ("setting", "said"),
+    [
+        ("lump_force=3", "--set lump_force: not a detection setting; one of"),
+        ("debounce=soon", "--set debounce='soon': not a number"),
+        ("debounce", "--set 'debounce': expected NAME=VALUE"),
+    ],
+)
+def test_a_setting_it_cannot_use_is_one_line_and_exit_2(
+    feed_steps_recording: list[Path],
+    capsys: pytest.CaptureFixture[str],
+    setting: str,
+    said: str,
+) -> None:
+    files = list(map(str, feed_steps_recording))
+    assert review_main([*files, "--redetect", "--set", setting]) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith("review: error: ToolInputError: ")
+    assert said in line

@@ -1,0 +1,87 @@
+"""replay into a fresh supervisor on simulated time: the recording of a monitor run played
+back (twice as fast, without the recorded verdicts) raises the same incidents, and the new
+recording is stamped with the replayed time, not the wall clock.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+from rclpy.parameter import Parameter
+from ros_harness import RosHarness
+
+from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
+from pipe_conveyor_monitor.review.recordings import Recordings
+from pipe_conveyor_monitor.review.report import review
+
+REPO = Path(__file__).parents[2]
+ONE_SAMPLE_S = 0.01  # forces are published at 100 Hz
+NOT_REPLAYED = ("/supervisor/overload", "/rosout", "/parameter_events")
+
+
+def test_a_replayed_recording_raises_the_same_incidents_at_the_recorded_times(
+    ros: RosHarness, feed_steps_recording: list[Path], tmp_path: Path
+) -> None:
+    supervisor = ros.add(
+        SupervisorNode(
+            context=ros.context,
+            parameter_overrides=[
+                Parameter("use_sim_time", value=True),
+                Parameter("recording.directory", value=str(tmp_path)),
+            ],
+        )
+    )
+    player = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "pipe_conveyor_monitor.tools.replay",
+            *map(str, feed_steps_recording),
+            "--rate",
+            "2",
+            "--exclude",
+            "/supervisor/overload",
+        ],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        ros.spin_until(lambda: player.poll() is not None, awaiting="the replay", timeout_s=90.0)
+    finally:
+        player.kill()
+    out, err = player.communicate()
+    assert player.returncode == 0, err
+    settle = time.monotonic() + 1.0  # the last messages on their way
+    ros.spin_until(lambda: time.monotonic() > settle, awaiting="a second")
+    ros.executor.remove_node(supervisor)
+    supervisor.destroy_node()
+
+    original = review(Recordings(feed_steps_recording))
+    (replayed_file,) = sorted(tmp_path.glob("*.mcap"))
+    replayed = review(Recordings([replayed_file]))
+    played = sum(t.count for t in original.topics if t.name not in NOT_REPLAYED)
+    assert f"replay: {played} messages;" in out
+
+    assert [(i.rule, i.subject) for i in replayed.incidents] == [
+        (i.rule, i.subject) for i in original.incidents
+    ]
+    for again, raised in zip(replayed.incidents, original.incidents, strict=True):
+        assert abs(again.start_s - raised.start_s) <= ONE_SAMPLE_S
+        assert again.end_s is not None
+        assert raised.end_s is not None
+        assert abs(again.end_s - raised.end_s) <= ONE_SAMPLE_S
+        assert again.peak == raised.peak
+
+    # stamped with the recording's time: its name and its log times
+    (stamp,) = re.findall(r"_(\d{8}T\d{6}Z)_", replayed_file.name)
+    named = datetime.strptime(stamp, "%Y%m%dT%H%M%SZ").replace(tzinfo=UTC).timestamp()
+    assert abs(named - original.first_ns / 1e9) <= 2.0
+    assert original.first_ns - 1e9 <= replayed.first_ns <= replayed.last_ns
+    assert replayed.last_ns <= original.last_ns + 1e9
