@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 import rerun_cli
 from ros_harness import RosHarness
-from scenario_files import feed_steps_scenario
+from scenario_files import FEED_STEPS_SCENARIO
 
 from pipe_conveyor_monitor.tools.monitor import main as monitor
 
@@ -55,10 +55,10 @@ def no_viewer_outlives_the_tests() -> Iterator[None]:
 
 @pytest.fixture(scope="session")
 def feed_steps_recording(tmp_path_factory: pytest.TempPathFactory) -> list[Path]:
-    """The MCAP files the monitor records on the feed-steps scenario (34 s, made once)."""
+    """The MCAP files the monitor records on config/scenarios/feed_steps.yaml (34 s, once)."""
     directory = tmp_path_factory.mktemp("feed_steps")
-    scenario = feed_steps_scenario(directory / "steps.yaml")
-    assert monitor(["--scenario", str(scenario), "--output", str(directory / "out")]) == 0
-    files = sorted((directory / "out").glob("*.mcap"))
+    output = directory / "out"
+    assert monitor(["--scenario", str(FEED_STEPS_SCENARIO), "--output", str(output)]) == 0
+    files = sorted(output.glob("*.mcap"))
     assert files
     return files

@@ -91,13 +91,24 @@ def test_share_holds_package_xml_config_and_the_topic_contract(package_prefix: P
     assert (share / "config" / "calibration" / "study_rig_dem.csv").is_file()
     assert (share / "config" / "scenarios" / "oversize_lumps.yaml").is_file()
     assert (share / "msg_schemas" / "topics.yaml").is_file()
+    assert (share / "msg_schemas" / "review.schema.json").is_file()
+    assert (share / "config" / "scenarios" / "feed_steps.yaml").is_file()
     assert (
         package_prefix / "share" / "ament_index" / "resource_index" / "packages" / PACKAGE
     ).is_file()
 
 
 @pytest.mark.parametrize(
-    "name", ["lateral_force_model", "strain_sensor", "supervisor", "monitor", "calibrate"]
+    "name",
+    [
+        "lateral_force_model",
+        "strain_sensor",
+        "supervisor",
+        "monitor",
+        "calibrate",
+        "review",
+        "replay",
+    ],
 )
 def test_every_console_script_is_where_ros2_run_looks(package_prefix: Path, name: str) -> None:
     assert os.access(executable(package_prefix, name), os.X_OK)

@@ -11,18 +11,22 @@ from __future__ import annotations
 
 import dataclasses
 import heapq
-import struct
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from types import SimpleNamespace
 from typing import BinaryIO
 
-from mcap.exceptions import McapError
-from mcap.reader import NonSeekingReader, make_reader
-from mcap.records import Channel, Message, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Schema
 from mcap_ros2.decoder import DecoderFactory
 
+from pipe_conveyor_monitor.review.mcap_reading import (
+    DAMAGE,
+    FileIndex,
+    Found,
+    in_log_time_order,
+    linear_messages,
+    window_messages,
+)
 from pipe_conveyor_monitor.tools.errors import ToolInputError
 
 __all__ = ["FileSummary", "RecordedChannel", "RecordedMessage", "Recordings"]
@@ -80,12 +84,14 @@ class Recordings:
             _check_mcap(path)
         self.files: list[FileSummary] = [FileSummary(path) for path in self.paths]
         self._decoders = DecoderFactory()
+        self._indexes: dict[int, FileIndex | None] = {}
+        self._catalogues: dict[int, _Catalogue] = {}
 
     def channels(self) -> dict[str, RecordedChannel]:
         """Every topic of the files (as the first file that has it recorded it)."""
         found: dict[str, RecordedChannel] = {}
-        for path in self.paths:
-            for channel in _catalogue(path)[0]:
+        for number in range(len(self.paths)):
+            for channel in self._catalogue(number).channels:
                 found.setdefault(channel.topic, channel)
         return found
 
@@ -95,7 +101,7 @@ class Recordings:
         Raises:
             ToolInputError: no file holds a message.
         """
-        spans = [span for path in self.paths if (span := _catalogue(path)[1]) is not None]
+        spans = [span for n in range(len(self.paths)) if (span := self._catalogue(n).span_ns)]
         if not spans:
             raise ToolInputError(f"{', '.join(map(str, self.paths))}: no messages")
         return min(s[0] for s in spans), max(s[1] for s in spans)
@@ -106,108 +112,118 @@ class Recordings:
         """Every message of every file in log-time order (files may overlap), within
         [``start_ns``, ``end_ns``) if given.
         """
-        streams = [self._file_messages(i, start_ns, end_ns) for i in range(len(self.paths))]
-        yield from heapq.merge(*streams, key=lambda m: m.log_time_ns)
+        streams = [self._file_messages(n, start_ns, end_ns) for n in range(len(self.paths))]
+        if len(streams) == 1:
+            yield from streams[0]
+        else:
+            yield from heapq.merge(*streams, key=lambda m: m.log_time_ns)
+
+    def _index(self, number: int, stream: BinaryIO) -> FileIndex | None:
+        if number not in self._indexes:
+            self._indexes[number] = FileIndex.read(stream) if _has_summary(stream) else None
+            stream.seek(0)
+        return self._indexes[number]
+
+    def _catalogue(self, number: int) -> _Catalogue:
+        if number not in self._catalogues:
+            with self.paths[number].open("rb") as stream:
+                index = self._index(number, stream)
+                self._catalogues[number] = (
+                    _Catalogue.of_index(index)
+                    if index is not None
+                    else _Catalogue.of_stream(stream)
+                )
+        return self._catalogues[number]
 
     def _file_messages(
-        self, index: int, start_ns: int | None, end_ns: int | None
+        self, number: int, start_ns: int | None, end_ns: int | None
     ) -> Iterator[RecordedMessage]:
-        summary = self.files[index]
+        summary = self.files[number]
         summary.messages = 0
         with summary.path.open("rb") as stream:
-            finished = _has_summary(stream)
-            summary.finished = finished
-            if finished:
-                reader = make_reader(stream)
-                summary.metadata = {
-                    record.name: dict(record.metadata) for record in reader.iter_metadata()
-                }
-                records = reader.iter_messages(starting_at=start_ns, ending_before=end_ns)
-                yield from self._decoded(summary, records)
+            index = self._index(number, stream)
+            summary.finished = index is not None
+            if index is not None:
+                summary.metadata = index.metadata
+            found: Iterable[Found]
+            if index is not None and index.span_ns and (start_ns or end_ns):
+                found = window_messages(
+                    stream,
+                    index,
+                    start_ns if start_ns is not None else index.span_ns[0],
+                    end_ns if end_ns is not None else index.span_ns[1] + 1,
+                )
             else:
-                yield from self._recovered(summary, stream, start_ns, end_ns)
+                found = _within(linear_messages(stream), start_ns, end_ns)
+            yield from self._decoded(summary, in_log_time_order(_up_to_damage(summary, found)))
 
-    def _decoded(
-        self,
-        summary: FileSummary,
-        records: Iterable[tuple[Schema | None, Channel, Message]],
-    ) -> Iterator[RecordedMessage]:
+    def _decoded(self, summary: FileSummary, found: Iterable[Found]) -> Iterator[RecordedMessage]:
         cache: dict[int, Callable[[bytes], SimpleNamespace] | None] = {}
-        for schema, channel, message in records:
+        for channel, schema, log_time, data in found:
             if channel.id not in cache:
                 cache[channel.id] = self._decoders.decoder_for(channel.message_encoding, schema)
             summary.messages += 1
             yield RecordedMessage(
-                channel.topic,
-                schema.name if schema else "",
-                message.log_time,
-                message.data,
-                cache[channel.id],
+                channel.topic, schema.name if schema else "", log_time, data, cache[channel.id]
             )
 
-    def _recovered(
-        self, summary: FileSummary, stream: BinaryIO, start_ns: int | None, end_ns: int | None
-    ) -> Iterator[RecordedMessage]:
-        """A file without summary: linearly, in file order (the recorder wrote in arrival
-        order), up to the first damage.
-        """
-        reader = NonSeekingReader(stream)
-        records = reader.iter_messages(
-            starting_at=start_ns, ending_before=end_ns, log_time_order=False
-        )
-        try:
-            yield from self._decoded(summary, records)
-        except (McapError, EOFError, ValueError, struct.error) as error:
-            size = summary.path.stat().st_size
-            summary.stopped = (
-                f"{str(error) or type(error).__name__} before byte {size}"
-                if str(error)
-                else f"the last record is cut short at byte {size} (the recorder stopped "
-                "while writing it)"
-            )
-        if summary.stopped is None:
-            summary.stopped = "the end of the file, which has no summary"
+
+def _within(found: Iterable[Found], start_ns: int | None, end_ns: int | None) -> Iterable[Found]:
+    if start_ns is None and end_ns is None:
+        return found
+    low = start_ns if start_ns is not None else -1
+    high = end_ns if end_ns is not None else 2**63
+    return (item for item in found if low <= item[2] < high)
 
 
-def _catalogue(path: Path) -> tuple[list[RecordedChannel], tuple[int, int] | None]:
-    """A file's channels and span of log times (None: no messages): from its summary, or
-    read up to its damage.
-    """
-    with path.open("rb") as stream:
-        if _has_summary(stream):
-            summary = make_reader(stream).get_summary()
-            if summary is not None:
-                schemas = summary.schemas
-                channels = [
-                    _channel(c, schemas.get(c.schema_id)) for c in summary.channels.values()
-                ]
-                stats = summary.statistics
-                if stats is None or stats.message_count == 0:
-                    return channels, None
-                return channels, (stats.message_start_time, stats.message_end_time)
-        stream.seek(0)
-        return _catalogue_of_stream(stream)
-
-
-def _catalogue_of_stream(
-    stream: BinaryIO,
-) -> tuple[list[RecordedChannel], tuple[int, int] | None]:
-    schemas: dict[int, Schema] = {}
-    channels: list[RecordedChannel] = []
-    first: int | None = None
-    last: int | None = None
+def _up_to_damage(summary: FileSummary, found: Iterable[Found]) -> Iterator[Found]:
+    """``found`` until the file's damage, noted in ``summary.stopped``."""
+    summary.stopped = None
     try:
-        for record in StreamReader(stream).records:
-            if isinstance(record, Schema):
-                schemas[record.id] = record
-            elif isinstance(record, Channel):
-                channels.append(_channel(record, schemas.get(record.schema_id)))
-            elif isinstance(record, Message):
-                first = record.log_time if first is None else min(first, record.log_time)
-                last = record.log_time if last is None else max(last, record.log_time)
-    except (McapError, EOFError, ValueError, struct.error):
-        pass  # the damage: what came before it is the catalogue
-    return channels, (first, last) if first is not None and last is not None else None
+        yield from found
+    except DAMAGE as error:
+        size = summary.path.stat().st_size
+        summary.stopped = (
+            f"{error} before byte {size}"
+            if str(error)
+            else f"the last record is cut short at byte {size} (the recorder stopped "
+            "while writing it)"
+        )
+        return
+    if not summary.finished:
+        summary.stopped = "the end of the file, which has no summary"
+
+
+@dataclasses.dataclass(frozen=True)
+class _Catalogue:
+    """A file's channels and span of log times (None: no messages)."""
+
+    channels: list[RecordedChannel]
+    span_ns: tuple[int, int] | None
+
+    @classmethod
+    def of_index(cls, index: FileIndex) -> _Catalogue:
+        return cls(
+            [_channel(c, index.schemas.get(c.schema_id)) for c in index.channels.values()],
+            index.span_ns,
+        )
+
+    @classmethod
+    def of_stream(cls, stream: BinaryIO) -> _Catalogue:
+        """Read up to the damage of a file without summary."""
+        channels: dict[int, RecordedChannel] = {}
+        first: int | None = None
+        last: int | None = None
+        try:
+            for channel, schema, log_time, _ in linear_messages(stream):
+                if channel.id not in channels:
+                    channels[channel.id] = _channel(channel, schema)
+                first = log_time if first is None else min(first, log_time)
+                last = log_time if last is None else max(last, log_time)
+        except DAMAGE:
+            pass  # the damage: what came before it is the catalogue
+        span = (first, last) if first is not None and last is not None else None
+        return cls(list(channels.values()), span)
 
 
 def _channel(channel: Channel, schema: Schema | None) -> RecordedChannel:

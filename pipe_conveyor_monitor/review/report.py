@@ -313,14 +313,22 @@ def _incidents(events: Iterable[dict[str, str]]) -> list[RecordedIncident]:
     return sorted(found.values(), key=lambda i: i.start_s)
 
 
-def _last_value(recordings: Recordings, topic: str, at_s: float) -> float | None:
-    start = int((at_s - FEED_LOOKBACK_S) * NS_PER_S)
-    value = None
+def _last_values(
+    recordings: Recordings, topics: tuple[str, ...], at_s: float
+) -> list[float | None]:
+    """The latest value of each Float64 topic at ``at_s``: from the last second, else from
+    the last FEED_LOOKBACK_S.
+    """
     end = int((at_s + RECEIPT_SLACK_S) * NS_PER_S) + 1
-    for message in recordings.messages(start_ns=start, end_ns=end):
-        if message.topic == topic:
-            value = float(message.decoded().data)
-    return value
+    values: dict[str, float] = {}
+    for lookback in (1.0, FEED_LOOKBACK_S):
+        start = int((at_s - lookback) * NS_PER_S)
+        for message in recordings.messages(start_ns=start, end_ns=end):
+            if message.topic in topics:
+                values[message.topic] = float(message.decoded().data)
+        if len(values) == len(topics):
+            break
+    return [values.get(topic) for topic in topics]
 
 
 def _cross_check(recordings: Recordings, suite: SuiteTopics, incident: RecordedIncident) -> None:
@@ -349,5 +357,6 @@ def _cross_check(recordings: Recordings, suite: SuiteTopics, incident: RecordedI
                 incident.agrees, peak_time = True, stamp
         incident.stream_peak_n = largest
     incident.peak_time_s = peak_time
-    incident.fill_ratio_at_peak = _last_value(recordings, suite.fill_ratio, peak_time)
-    incident.particle_size_at_peak_m = _last_value(recordings, suite.particle_size, peak_time)
+    incident.fill_ratio_at_peak, incident.particle_size_at_peak_m = _last_values(
+        recordings, (suite.fill_ratio, suite.particle_size), peak_time
+    )

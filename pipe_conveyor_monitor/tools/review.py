@@ -154,20 +154,19 @@ def _matches(recorded: RecordedIncident, found: Incident) -> bool:
 def _comparison(report: Review, found: list[Incident], overrides: dict[str, str]) -> str:
     origin = report.first_ns / NS_PER_S
     title = ", ".join(f"{k}={v}" for k, v in overrides.items()) or "the recorded settings"
-    lines = [f"redetected with {title}: {len(found)} incidents ({len(report.incidents)} recorded)"]
+    rows: list[tuple[float, str]] = []
     for incident in found:
         same = any(_matches(r, incident) for r in report.incidents)
         end = "open" if incident.end is None else f"{incident.end - origin:8.2f} s"
         mark = "as recorded" if same else "NEW"
-        lines.append(
-            f"  {incident.start - origin:8.2f} s .. {end}  {mark:11}  {incident.describe()}"
-        )
+        start = incident.start - origin
+        rows.append((start, f"  {start:8.2f} s .. {end}  {mark:11}  {incident.describe()}"))
     for recorded in report.incidents:
         if not any(_matches(recorded, i) for i in found):
-            lines.append(
-                f"  {recorded.start_s - origin:8.2f} s  GONE         {recorded.description}"
-            )
-    return "\n".join(lines)
+            start = recorded.start_s - origin
+            rows.append((start, f"  {start:8.2f} s{'':16}{'GONE':11}  {recorded.description}"))
+    heading = f"redetected with {title}: {len(found)} incidents ({len(report.incidents)} recorded)"
+    return "\n".join([heading, *(line for _, line in sorted(rows))])
 
 
 if __name__ == "__main__":

@@ -157,7 +157,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("source", type=Path, help="a recording of the monitor")
     parser.add_argument("--size-gb", type=float, default=1.0)
-    parser.add_argument("--keep", type=Path, help="write the large file here and keep it")
+    parser.add_argument(
+        "--keep", type=Path, help="write the large file here and keep it (used as it is if there)"
+    )
     parser.add_argument("--replay-s", type=float, default=60.0)
     arguments = parser.parse_args()
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -165,13 +167,17 @@ def main() -> None:
 
     with tempfile.TemporaryDirectory() as scratch:
         large = arguments.keep or Path(scratch) / "large.mcap"
-        started = time.perf_counter()
-        copies, messages = write_large(arguments.source, large, int(arguments.size_gb * GIB))
+        if large.exists():
+            print(f"recording: {large} as it is")
+        else:
+            started = time.perf_counter()
+            copies, messages = write_large(arguments.source, large, int(arguments.size_gb * GIB))
+            print(
+                f"recording: {messages} messages ({copies} copies of {arguments.source.name}), "
+                f"written in {time.perf_counter() - started:.0f} s"
+            )
         size_mb = large.stat().st_size / 1e6
-        print(
-            f"recording: {size_mb:.0f} MB, {messages} messages ({copies} copies of "
-            f"{arguments.source.name}), written in {time.perf_counter() - started:.0f} s"
-        )
+        print(f"recording: {size_mb:.0f} MB")
         python = sys.executable
         runs = [
             ("review", [python, "-m", "pipe_conveyor_monitor.tools.review", str(large)]),
