@@ -186,7 +186,10 @@ class Review:
         origin = self.first_ns / NS_PER_S
         for i in self.incidents:
             end = "open" if i.end_s is None else f"{i.end_s - origin:8.2f} s"
-            lines.append(f"  {i.start_s - origin:8.2f} s .. {end}  {i.state:7}  {i.description}")
+            lasted = "" if i.end_s is None else f"{i.end_s - i.start_s:6.2f} s"
+            lines.append(
+                f"  {i.start_s - origin:8.2f} s .. {end} {lasted:>8}  {i.state:7}  {i.description}"
+            )
             extras = []
             if i.fill_ratio_at_peak is not None:
                 extras.append(f"fill ratio {i.fill_ratio_at_peak:.3f}")

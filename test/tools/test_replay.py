@@ -6,6 +6,7 @@ recording is stamped with the replayed time, not the wall clock.
 from __future__ import annotations
 
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -14,6 +15,7 @@ from pathlib import Path
 
 from rclpy.parameter import Parameter
 from ros_harness import RosHarness
+from rosgraph_msgs.msg import Clock
 
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 from pipe_conveyor_monitor.review.recordings import Recordings
@@ -85,3 +87,34 @@ def test_a_replayed_recording_raises_the_same_incidents_at_the_recorded_times(
     assert abs(named - original.first_ns / 1e9) <= 2.0
     assert original.first_ns - 1e9 <= replayed.first_ns <= replayed.last_ns
     assert replayed.last_ns <= original.last_ns + 1e9
+
+
+def test_sigint_stops_a_replay_cleanly_with_its_timing_line(
+    ros: RosHarness, feed_steps_recording: list[Path]
+) -> None:
+    ticks: list[Clock] = []
+    ros.node("listener").create_subscription(Clock, "/clock", ticks.append, 10)
+    player = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "pipe_conveyor_monitor.tools.replay",
+            *map(str, feed_steps_recording),
+        ],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        ros.spin_until(lambda: len(ticks) > 10, awaiting="the replay playing", timeout_s=30.0)
+        player.send_signal(signal.SIGINT)
+        out, err = player.communicate(timeout=20)
+    finally:
+        player.kill()
+    assert player.returncode == 0, err
+    assert "Traceback" not in err
+    (line,) = out.splitlines()
+    found = re.match(r"replay: (\d+) messages; late", line)
+    assert found is not None, line
+    assert 10 < int(found.group(1)) < sum(1 for _ in Recordings(feed_steps_recording).messages())
