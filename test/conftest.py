@@ -23,6 +23,14 @@ from scenario_files import FEED_STEPS_SCENARIO
 from pipe_conveyor_monitor.tools.monitor import main as monitor
 
 
+@pytest.fixture(autouse=True)
+def in_a_directory_of_its_own(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each test runs in its own directory: what nodes keep relative to it by default
+    (recordings, the tare's state) stays apart and never reaches the checkout.
+    """
+    monkeypatch.chdir(tmp_path)
+
+
 @pytest.fixture
 def ros() -> Iterator[RosHarness]:
     """A fresh rclpy context with its own executor; everything is shut down afterwards."""

@@ -75,10 +75,12 @@ class SuiteRun:
         return min(stamp_ns(m) for m in self.observer.received["/belt/lateral_force"]) / NS_PER_S
 
     def stop_publishers(self) -> None:
-        """Remove and destroy every node but the supervisor."""
+        """Stop spinning every node but the supervisor. They are destroyed with the harness,
+        once its executor has shut down: a callback of theirs may still be running on a
+        worker thread now, and would publish through a destroyed publisher.
+        """
         for node in self.others:
             self.ros.executor.remove_node(node)
-            node.destroy_node()
 
 
 def start_suite(

@@ -21,7 +21,7 @@ from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 from pipe_conveyor_monitor.review.recordings import Recordings
 from pipe_conveyor_monitor.review.report import review
 
-REPO = Path(__file__).parents[2]
+REPLAY = Path(sys.prefix) / "bin" / "replay"  # the command the set-up installs
 ONE_SAMPLE_S = 0.01  # forces are published at 100 Hz
 NOT_REPLAYED = ("/supervisor/overload", "/rosout", "/parameter_events")
 
@@ -40,16 +40,14 @@ def test_a_replayed_recording_raises_the_same_incidents_at_the_recorded_times(
     )
     player = subprocess.Popen(
         [
-            sys.executable,
-            "-m",
-            "pipe_conveyor_monitor.tools.replay",
+            str(REPLAY),
             *map(str, feed_steps_recording),
             "--rate",
             "2",
             "--exclude",
             "/supervisor/overload",
         ],
-        cwd=REPO,
+        cwd=tmp_path,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -90,18 +88,16 @@ def test_a_replayed_recording_raises_the_same_incidents_at_the_recorded_times(
 
 
 def test_sigint_stops_a_replay_cleanly_with_its_timing_line(
-    ros: RosHarness, feed_steps_recording: list[Path]
+    ros: RosHarness, feed_steps_recording: list[Path], tmp_path: Path
 ) -> None:
     ticks: list[Clock] = []
     ros.node("listener").create_subscription(Clock, "/clock", ticks.append, 10)
     player = subprocess.Popen(
         [
-            sys.executable,
-            "-m",
-            "pipe_conveyor_monitor.tools.replay",
+            str(REPLAY),
             *map(str, feed_steps_recording),
         ],
-        cwd=REPO,
+        cwd=tmp_path,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
