@@ -20,6 +20,7 @@
     read_period: 0.01                 # s
     tare_window: 2.0                  # s
     tare_max_deviation: 5.0e-6        # strain
+    state_directory: state            # the kept tare: state/tare_<namespace>_strain_sensor.yaml
     stale_timeout: 1.0                # s
     max_dropped_fraction: 0.01
     diagnostic_period: 1.0            # s

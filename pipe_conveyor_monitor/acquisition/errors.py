@@ -12,6 +12,7 @@ __all__ = [
     "SampleShapeError",
     "ScenarioError",
     "SourceConfigError",
+    "TareFileError",
     "TareRefusedError",
 ]
 
@@ -40,3 +41,7 @@ class ScenarioError(SourceConfigError):
 
 class TareRefusedError(AcquisitionError):
     """The strain window cannot serve as the unloaded zero (too short or not steady)."""
+
+
+class TareFileError(AcquisitionError):
+    """A kept tare file that cannot be used (unreadable, not a tare, malformed)."""

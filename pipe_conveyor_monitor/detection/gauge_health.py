@@ -2,7 +2,8 @@
 
 Per gauge, worst first: ERROR when the source is down (with its reason) or no sample has
 arrived yet; STALE when the last sample is older than the timeout; WARN when samples were
-saturated or more than a fraction were non-finite since the previous report; else OK.
+saturated or more than a fraction were non-finite since the previous report, or when its
+zero is in doubt (never tared, a tare that could not be kept); else OK.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pipe_conveyor_monitor.acquisition.signal_chain import ChainCounters
+from pipe_conveyor_monitor.acquisition.tare_store import Zero
 from pipe_conveyor_monitor.detection.levels import HealthReport, Level
 
 __all__ = ["CounterWindow", "GaugeLimits", "GaugeWindow", "SourceState", "assess_gauge"]
@@ -72,11 +74,12 @@ class CounterWindow:
 
 
 def assess_gauge(
-    source: SourceState, window: GaugeWindow, now: float, limits: GaugeLimits
+    source: SourceState, window: GaugeWindow, now: float, limits: GaugeLimits, zero: Zero
 ) -> HealthReport:
-    """The level and message of one gauge at ``now`` (s)."""
+    """The level and message of one gauge at ``now`` (s), whose zero is ``zero``."""
     values = {
         "source": source.message,
+        "zero": zero.source,
         "samples": str(window.samples),
         "non_finite_samples": str(window.non_finite),
         "saturated_samples": str(window.saturated),
@@ -101,6 +104,8 @@ def assess_gauge(
         )
     if window.samples and window.non_finite > limits.max_dropped_fraction * window.samples:
         warnings.append(f"{window.non_finite} of {window.samples} samples dropped as non-finite")
+    if zero.problem:
+        warnings.append(zero.problem)
     if warnings:
         return HealthReport(level=Level.WARN, message="; ".join(warnings), values=values)
     return HealthReport(level=Level.OK, message="measuring", values=values)

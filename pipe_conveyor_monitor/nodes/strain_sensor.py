@@ -5,13 +5,16 @@ TDMS replay) every ``read_period``, runs them through the signal chain and publi
 gauge and per decimated sample, ``belt/strain`` (geometry_msgs/Vector3Stamped, vector.x
 strain) and ``belt/lateral_force`` (geometry_msgs/WrenchStamped, force.x in N), stamped with
 the sample's acquisition time and framed by the gauge, with sensor-data QoS. Samples that
-were not finite are not published. Offers ``~/tare`` (std_srvs/Trigger) and reports each
-gauge on ``/diagnostics``. The simulated rig follows the feed on ``feed/particle_size``,
-``feed/mass_flow`` and ``belt/speed``. See msg_schemas/topics.yaml.
+were not finite are not published. Offers ``~/tare`` (std_srvs/Trigger), keeps the tare in
+``state_directory`` and loads it at start, and reports each gauge on ``/diagnostics`` (WARN
+while its zero is in doubt: never tared, or a tare that could not be kept). The simulated
+rig follows the feed on ``feed/particle_size``, ``feed/mass_flow`` and ``belt/speed``.
+See msg_schemas/topics.yaml.
 """
 
 from __future__ import annotations
 
+import datetime
 from typing import Any
 
 import numpy as np
@@ -23,11 +26,12 @@ from rclpy.time import Time
 from std_srvs.srv import Trigger
 
 from pipe_conveyor_monitor.acquisition.errors import AcquisitionError, TareRefusedError
-from pipe_conveyor_monitor.acquisition.force_calibration import ForceCalibration, tare_offsets
+from pipe_conveyor_monitor.acquisition.force_calibration import ForceCalibration
 from pipe_conveyor_monitor.acquisition.recent_rows import RecentRows
 from pipe_conveyor_monitor.acquisition.signal_chain import ChainOutput, ChainSettings, SignalChain
 from pipe_conveyor_monitor.acquisition.sources.simulated_rig import SimulatedRig
 from pipe_conveyor_monitor.acquisition.sources.source import BridgeSource, SourceStatus
+from pipe_conveyor_monitor.acquisition.tare_store import KeptTare, tare_path, tare_record
 from pipe_conveyor_monitor.detection.feed_health import FeedInput, FeedTracker
 from pipe_conveyor_monitor.detection.gauge_health import (
     CounterWindow,
@@ -92,8 +96,15 @@ class StrainSensorNode(Node):
         self._last_sample_time: float | None = None
         self._latest_force = np.full(len(self._gauges), np.nan)
 
+        self._kept_tare = KeptTare(
+            tare_path(str(values["state_directory"]), self.get_namespace(), self.get_name()),
+            tuple(self._gauges),
+        )
+        self._kept_tare.set_by_parameter(tuple(float(x) for x in values["strain_offsets"]))
+        self._taring = False
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
+        self._load_tare()
 
         self._strain_pub = self.create_publisher(Vector3Stamped, "belt/strain", SENSOR_QOS)
         self._force_pub = self.create_publisher(WrenchStamped, "belt/lateral_force", SENSOR_QOS)
@@ -145,7 +156,10 @@ class StrainSensorNode(Node):
         if settings != self._chain.settings:
             self._chain.reconfigure(settings)
             self.get_logger().info(f"signal chain reconfigured: {settings.low_pass}")
-        self._chain.calibration = calibration_from(values)
+        calibration = calibration_from(values)
+        if calibration.offsets != self._chain.calibration.offsets and not self._taring:
+            self._kept_tare.set_by_parameter(calibration.offsets)
+        self._chain.calibration = calibration
         self._limits = gauge_limits_from(values)
         tare_rows = self._tare_buffer(values)
         if tare_rows.capacity != self._tare_rows.capacity:
@@ -199,24 +213,53 @@ class StrainSensorNode(Node):
 
     # --- tare ---------------------------------------------------------------------------
 
-    def _tare(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        window = self._tare_rows.rows()
+    def _load_tare(self) -> None:
+        record, line = self._kept_tare.load()
+        if record is None:
+            log = (
+                self.get_logger().warning
+                if self._kept_tare.zero.problem
+                else self.get_logger().info
+            )
+            log(line)
+            return
+        if self._set_offsets(record.offsets):
+            self.get_logger().info(line)
+
+    def _set_offsets(self, offsets: tuple[float, ...]) -> bool:
+        self._taring = True
         try:
-            offsets = tare_offsets(
-                window,
+            result = self.set_parameters([Parameter("strain_offsets", value=list(offsets))])[0]
+        finally:
+            self._taring = False
+        if not result.successful:
+            self.get_logger().error(f"tare not applied: {result.reason}")
+        return bool(result.successful)
+
+    def _tare(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        try:
+            record = tare_record(
+                self._tare_rows.rows(),
+                tuple(self._gauges),
                 min_samples=self._tare_rows.capacity,
                 max_deviation=float(self.get_parameter("tare_max_deviation").value),
+                now=datetime.datetime.now(datetime.UTC),
             )
         except TareRefusedError as error:
             response.success = False
             response.message = str(error)
             self.get_logger().warning(f"tare refused: {error}")
             return response
-        as_list = [float(x) for x in offsets]
-        result = self.set_parameters([Parameter("strain_offsets", value=as_list)])[0]
-        response.success = result.successful
-        response.message = f"strain_offsets = {as_list}" if result.successful else result.reason
-        self.get_logger().info(f"tare: {response.message}")
+        if not self._set_offsets(record.offsets):
+            response.success, response.message = False, "tare not applied: see the log"
+            return response
+        not_kept = self._kept_tare.keep(record)
+        response.success = not not_kept
+        response.message = f"strain_offsets = {list(record.offsets)}" + (
+            f"; applied but not kept (lost at a restart): {not_kept}" if not_kept else ""
+        )
+        log = self.get_logger().error if not_kept else self.get_logger().info
+        log(f"tare: {response.message}")
         return response
 
     # --- diagnostics --------------------------------------------------------------------
@@ -236,7 +279,7 @@ class StrainSensorNode(Node):
         now = self._clock_ns() / NS_PER_S
         reports: dict[str, HealthReport] = {}
         for frame, window, force in zip(self._gauges, windows, self._latest_force, strict=True):
-            report = assess_gauge(source, window, now, self._limits)
+            report = assess_gauge(source, window, now, self._limits, self._kept_tare.zero)
             latest = f"{force:.6g}" if np.isfinite(force) else "none"
             reports[f"gauge {frame}"] = HealthReport(
                 level=report.level,

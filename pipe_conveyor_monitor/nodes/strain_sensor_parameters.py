@@ -101,6 +101,12 @@ STRAIN_SENSOR_PARAMETERS: dict[str, NodeParameter] = {
     "tare_max_deviation": node_parameter(
         5e-06, "largest standard deviation of strain ~/tare accepts as steady", "1", 0.0, 1.0
     ),
+    "state_directory": node_parameter(
+        "state",
+        "directory of the kept tare (tare_<namespace>_<node>.yaml), loaded at start; "
+        "empty: the tare is not kept",
+        read_only=True,
+    ),
     "stale_timeout": node_parameter(
         1.0, "sample silence after which a gauge is STALE", "s", 0.01, 3600.0
     ),

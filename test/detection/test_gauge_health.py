@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from pipe_conveyor_monitor.acquisition.signal_chain import ChainCounters
+from pipe_conveyor_monitor.acquisition.tare_store import Zero
 from pipe_conveyor_monitor.detection.gauge_health import (
     CounterWindow,
     GaugeLimits,
@@ -18,6 +19,7 @@ from pipe_conveyor_monitor.detection.levels import Level
 LIMITS = GaugeLimits(stale_timeout=1.0, max_dropped_fraction=0.01)
 UP = SourceState(up=True, message="simulated rig", last_sample_time=10.0)
 CLEAN = GaugeWindow(samples=1000, non_finite=0, saturated=0)
+TARED = Zero(source="tared 2026-12-14T05:00:00Z (200 samples, deviation <= 1e-07)")
 
 
 @pytest.mark.parametrize(
@@ -59,8 +61,20 @@ CLEAN = GaugeWindow(samples=1000, non_finite=0, saturated=0)
 def test_each_situation_has_its_level_and_message(
     source: SourceState, window: GaugeWindow, now: float, level: Level, message: str
 ) -> None:
-    report = assess_gauge(source, window, now, LIMITS)
+    report = assess_gauge(source, window, now, LIMITS, TARED)
     assert (report.level, report.message) == (level, message)
+    assert report.values["zero"] == TARED.source
+
+
+def test_a_zero_in_doubt_is_a_warning_beside_the_others() -> None:
+    untared = Zero(source="none", problem="not tared: strain_offsets are 0")
+    report = assess_gauge(UP, CLEAN, 10.5, LIMITS, untared)
+    assert (report.level, report.message) == (Level.WARN, "not tared: strain_offsets are 0")
+    saturated = GaugeWindow(samples=1000, non_finite=0, saturated=3)
+    report = assess_gauge(UP, saturated, 10.5, LIMITS, untared)
+    assert report.message.endswith("; not tared: strain_offsets are 0")
+    down = SourceState(up=False, message="refused", last_sample_time=10.0)
+    assert assess_gauge(down, CLEAN, 10.5, LIMITS, untared).level is Level.ERROR
 
 
 def test_windows_count_what_happened_since_the_previous_take() -> None:

@@ -14,6 +14,7 @@ from ros_harness import RosHarness
 from sensor_probe import SensorProbe, stamp_ns
 from tdms_files import GROUP, write_recording
 
+from pipe_conveyor_monitor.acquisition.tare_store import TareRecord, write_tare
 from pipe_conveyor_monitor.detection.levels import Level
 
 READ_INPUT = 4
@@ -34,6 +35,15 @@ def test_modbus_readings_become_forces_and_the_node_rides_out_a_server_outage(
     ros: RosHarness,
 ) -> None:
     port = free_port()
+    # a kept tare of zero: the bridge reads 0 with the belt empty (else: WARN not tared)
+    zero = TareRecord(
+        gauges=("gauge_0", "gauge_1"),
+        offsets=(0.0, 0.0),
+        deviations=(0.0, 0.0),
+        samples=200,
+        time_utc="2026-12-14T05:00:00Z",
+    )
+    write_tare(Path("state/tare_strain_sensor.yaml"), zero)
     probe = SensorProbe(ros)
     probe.start(
         Parameter("source", value="modbus"),
