@@ -17,12 +17,13 @@ from pipe_conveyor_monitor.acquisition.low_pass import LowPassDesign
 from pipe_conveyor_monitor.acquisition.quarter_bridge import QuarterBridge
 from pipe_conveyor_monitor.acquisition.reading_units import ReadingUnit
 from pipe_conveyor_monitor.acquisition.signal_chain import ChainSettings
-from pipe_conveyor_monitor.acquisition.sources.modbus_tcp import (
-    ModbusSettings,
+from pipe_conveyor_monitor.acquisition.sources.modbus_poller import (
+    ModbusConnection,
     RegisterDataType,
     RegisterMap,
     RegisterType,
 )
+from pipe_conveyor_monitor.acquisition.sources.modbus_tcp import ModbusSettings
 from pipe_conveyor_monitor.acquisition.sources.tdms_replay import TdmsReplaySettings
 from pipe_conveyor_monitor.detection.gauge_health import GaugeLimits
 from pipe_conveyor_monitor.nodes.diagnostics import DIAGNOSTICS_PARAMETERS
@@ -238,19 +239,21 @@ def gauge_limits_from(values: Mapping[str, Any]) -> GaugeLimits:
 def modbus_settings_from(values: Mapping[str, Any]) -> ModbusSettings:
     """The Modbus source's settings; raises SourceConfigError with the reason."""
     return ModbusSettings(
-        host=str(values["modbus.host"]),
-        port=int(values["modbus.port"]),
-        unit_id=int(values["modbus.unit_id"]),
+        connection=ModbusConnection(
+            host=str(values["modbus.host"]),
+            port=int(values["modbus.port"]),
+            unit_id=int(values["modbus.unit_id"]),
+            timeout_s=float(values["modbus.timeout"]),
+            max_backoff_s=float(values["modbus.max_backoff"]),
+        ),
         registers=RegisterMap(
             register_type=_choice(RegisterType, values, "modbus.register_type"),
             addresses=tuple(int(a) for a in values["modbus.addresses"]),
             data_type=_choice(RegisterDataType, values, "modbus.data_type"),
             scales=_floats(values, "modbus.scales"),
-            unit=_choice(ReadingUnit, values, "modbus.unit"),
         ),
+        unit=_choice(ReadingUnit, values, "modbus.unit"),
         poll_rate_hz=float(values["sample_rate"]),
-        timeout_s=float(values["modbus.timeout"]),
-        max_backoff_s=float(values["modbus.max_backoff"]),
         excitation=float(values["excitation"]),
     )
 

@@ -15,13 +15,13 @@ from waiting import wait_until
 from pipe_conveyor_monitor.acquisition.errors import SourceConfigError
 from pipe_conveyor_monitor.acquisition.reading_units import ReadingUnit
 from pipe_conveyor_monitor.acquisition.samples import SampleBlock
-from pipe_conveyor_monitor.acquisition.sources.modbus_tcp import (
-    ModbusSettings,
-    ModbusTcpSource,
+from pipe_conveyor_monitor.acquisition.sources.modbus_poller import (
+    ModbusConnection,
     RegisterDataType,
     RegisterMap,
     RegisterType,
 )
+from pipe_conveyor_monitor.acquisition.sources.modbus_tcp import ModbusSettings, ModbusTcpSource
 
 READ_HOLDING, READ_INPUT = 3, 4
 
@@ -32,7 +32,6 @@ def register_map(data_type: RegisterDataType, addresses: tuple[int, ...]) -> Reg
         addresses=addresses,
         data_type=data_type,
         scales=(1.0,) * len(addresses),
-        unit=ReadingUnit.MILLIVOLT_PER_VOLT,
     )
 
 
@@ -73,7 +72,6 @@ def test_a_map_needs_one_scale_per_address() -> None:
             addresses=(0, 1),
             data_type=RegisterDataType.INT16,
             scales=(1.0,),
-            unit=ReadingUnit.VOLT,
         )
 
 
@@ -89,10 +87,12 @@ def source(port: int) -> Iterator[ModbusTcpSource]:
         addresses=(0, 1),
         data_type=RegisterDataType.INT16,
         scales=(1.0e-3, 1.0e-3),  # transmitter counts of 1 uV/V
-        unit=ReadingUnit.MILLIVOLT_PER_VOLT,
     )
     settings = ModbusSettings(
-        host=HOST, port=port, registers=registers, poll_rate_hz=200.0, max_backoff_s=0.4
+        connection=ModbusConnection(host=HOST, port=port, max_backoff_s=0.4),
+        registers=registers,
+        unit=ReadingUnit.MILLIVOLT_PER_VOLT,
+        poll_rate_hz=200.0,
     )
     polling = ModbusTcpSource(settings, time.monotonic_ns)
     yield polling
