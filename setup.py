@@ -49,6 +49,7 @@ setup(
             f"lateral_force_model = {PACKAGE}.nodes.lateral_force_model:main",
             f"strain_sensor = {PACKAGE}.nodes.strain_sensor:main",
             f"supervisor = {PACKAGE}.nodes.supervisor:main",
+            f"plant_feed = {PACKAGE}.nodes.plant_feed:main",
             f"monitor = {PACKAGE}.tools.monitor:main",
             f"calibrate = {PACKAGE}.tools.calibrate:main",
             f"review = {PACKAGE}.tools.review:main",

@@ -11,7 +11,7 @@ qos_profiles:
 topics:
   - name: feed/particle_size
     type: std_msgs/msg/Float64
-    publishers: [external]        # the plant's feed measurement (or a scenario)
+    publishers: [plant_feed, external]   # the plant's feed (plant_feed: fixed or from the PLC), or a scenario
     subscribers: [lateral_force_model, strain_sensor, supervisor]   # strain_sensor: simulated source only
     qos: stream
     units: m
@@ -20,7 +20,7 @@ topics:
 
   - name: feed/mass_flow
     type: std_msgs/msg/Float64
-    publishers: [external]
+    publishers: [plant_feed, external]
     subscribers: [lateral_force_model, strain_sensor, supervisor]   # strain_sensor: simulated source only
     qos: stream
     units: kg/s
@@ -29,7 +29,7 @@ topics:
 
   - name: belt/speed
     type: std_msgs/msg/Float64
-    publishers: [external]        # optional; parameter belt_speed until it arrives
+    publishers: [plant_feed, external]   # optional; parameter belt_speed until it arrives
     subscribers: [lateral_force_model, strain_sensor, supervisor]   # strain_sensor: simulated source only
     qos: stream
     units: m/s
@@ -88,7 +88,7 @@ topics:
 
   - name: /diagnostics
     type: diagnostic_msgs/msg/DiagnosticArray
-    publishers: [lateral_force_model, strain_sensor, supervisor]
+    publishers: [lateral_force_model, plant_feed, strain_sensor, supervisor]
     subscribers: [supervisor]
     qos: stream
     units: ""

@@ -6,6 +6,7 @@ import enum
 import math
 
 from pipe_conveyor_monitor.nodes.lateral_force_model import model_node_parameters
+from pipe_conveyor_monitor.nodes.plant_feed import PLANT_FEED_PARAMETERS
 from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter
 from pipe_conveyor_monitor.nodes.strain_sensor_parameters import STRAIN_SENSOR_PARAMETERS
 from pipe_conveyor_monitor.nodes.supervisor_parameters import SUPERVISOR_PARAMETERS
@@ -53,6 +54,7 @@ TABLES = {
     "lateral_force_model": model_node_parameters(),
     "strain_sensor": STRAIN_SENSOR_PARAMETERS,
     "supervisor": SUPERVISOR_PARAMETERS,
+    "plant_feed": PLANT_FEED_PARAMETERS,
 }
 
 if __name__ == "__main__":

@@ -104,6 +104,7 @@ def test_share_holds_package_xml_config_and_the_topic_contract(package_prefix: P
         "lateral_force_model",
         "strain_sensor",
         "supervisor",
+        "plant_feed",
         "monitor",
         "calibrate",
         "review",

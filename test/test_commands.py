@@ -13,7 +13,7 @@ import pytest
 
 BIN = Path(sys.prefix) / "bin"
 TOOLS = ("calibrate", "monitor", "review", "replay")
-NODES = ("strain_sensor", "lateral_force_model", "supervisor")
+NODES = ("strain_sensor", "lateral_force_model", "supervisor", "plant_feed")
 
 
 @pytest.mark.parametrize("name", TOOLS)

@@ -221,9 +221,21 @@ class LateralForceModelNode(Node):
             STATUS_PART: HealthReport(
                 level=report.level,
                 message=report.message,
-                values=report.values | {"predicted_force_n": predicted},
+                values=report.values | {"predicted_force_n": predicted} | self._feed_origins(),
             )
         }
+
+    def _feed_origins(self) -> dict[str, str]:
+        """Per feed input, the nodes publishing it (``<input>_from``): where it comes from."""
+        origins = {}
+        for feed_input in FeedInput:
+            topic = self.resolve_topic_name(feed_input.value)
+            nodes = sorted(
+                f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+                for info in self.get_publishers_info_by_topic(topic)
+            )
+            origins[f"{feed_input.name.lower()}_from"] = ", ".join(nodes) or "none"
+        return origins
 
 
 def main(args: list[str] | None = None) -> None:

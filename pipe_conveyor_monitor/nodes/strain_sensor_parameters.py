@@ -18,7 +18,6 @@ from pipe_conveyor_monitor.acquisition.quarter_bridge import QuarterBridge
 from pipe_conveyor_monitor.acquisition.reading_units import ReadingUnit
 from pipe_conveyor_monitor.acquisition.signal_chain import ChainSettings
 from pipe_conveyor_monitor.acquisition.sources.modbus_poller import (
-    ModbusConnection,
     RegisterDataType,
     RegisterMap,
     RegisterType,
@@ -27,6 +26,10 @@ from pipe_conveyor_monitor.acquisition.sources.modbus_tcp import ModbusSettings
 from pipe_conveyor_monitor.acquisition.sources.tdms_replay import TdmsReplaySettings
 from pipe_conveyor_monitor.detection.gauge_health import GaugeLimits
 from pipe_conveyor_monitor.nodes.diagnostics import DIAGNOSTICS_PARAMETERS
+from pipe_conveyor_monitor.nodes.modbus_parameters import (
+    MODBUS_PARAMETERS,
+    modbus_connection_from,
+)
 from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter, node_parameter
 
 __all__ = [
@@ -137,33 +140,15 @@ STRAIN_SENSOR_PARAMETERS: dict[str, NodeParameter] = {
         0, "seed of the gauge noise", "1", 0, 2**31 - 1, read_only=True
     ),
     # source: modbus
-    "modbus.host": node_parameter("127.0.0.1", "address of the transmitter or PLC", read_only=True),
-    "modbus.port": node_parameter(502, "TCP port", "1", 1, 65535, read_only=True),
-    "modbus.unit_id": node_parameter(1, "Modbus unit (device) id", "1", 0, 255, read_only=True),
-    "modbus.register_type": node_parameter(
-        "input",
-        "register table read (input: code 4, holding: code 3)",
-        choices=tuple(t.value for t in RegisterType),
-        read_only=True,
-    ),
+    **MODBUS_PARAMETERS,
     "modbus.addresses": node_parameter(
         [0], "first register of each gauge channel (0-based)", "1", read_only=True
-    ),
-    "modbus.data_type": node_parameter(
-        "int16",
-        "encoding of a reading",
-        choices=tuple(t.value for t in RegisterDataType),
-        read_only=True,
     ),
     "modbus.scales": node_parameter(
         [0.001], "per channel, modbus.unit per raw count", "modbus.unit", read_only=True
     ),
     "modbus.unit": node_parameter(
         "mV/V", "unit of the scaled readings", choices=UNITS, read_only=True
-    ),
-    "modbus.timeout": node_parameter(0.5, "request timeout", "s", 0.01, 30.0, read_only=True),
-    "modbus.max_backoff": node_parameter(
-        5.0, "longest delay between reconnection attempts", "s", 0.1, 600.0, read_only=True
     ),
     # source: tdms
     "tdms.path": node_parameter("", "TDMS file to replay", read_only=True),
@@ -239,13 +224,7 @@ def gauge_limits_from(values: Mapping[str, Any]) -> GaugeLimits:
 def modbus_settings_from(values: Mapping[str, Any]) -> ModbusSettings:
     """The Modbus source's settings; raises SourceConfigError with the reason."""
     return ModbusSettings(
-        connection=ModbusConnection(
-            host=str(values["modbus.host"]),
-            port=int(values["modbus.port"]),
-            unit_id=int(values["modbus.unit_id"]),
-            timeout_s=float(values["modbus.timeout"]),
-            max_backoff_s=float(values["modbus.max_backoff"]),
-        ),
+        connection=modbus_connection_from(values),
         registers=RegisterMap(
             register_type=_choice(RegisterType, values, "modbus.register_type"),
             addresses=tuple(int(a) for a in values["modbus.addresses"]),

@@ -7,8 +7,8 @@ simulated rig, lateral_force_model, the scenario's feed and supervisor on one mu
 executor, records to DIR (default recordings/: MCAP files and monitor.rrd), stops when the
 scenario ends (or at Ctrl-C with --until-interrupted) and prints the incidents detected.
 With --params-file and no --scenario it starts the suite on the plant's inputs (the file
-selects e.g. the Modbus source and the calibration; feed/* come from the plant) and runs
-until Ctrl-C.
+selects e.g. the Modbus source and the calibration), with plant_feed when the file has a
+section for it (else feed/* must come from elsewhere), and runs until Ctrl-C.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
+import yaml
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -34,6 +35,7 @@ from pipe_conveyor_monitor.acquisition.sources.scenario import Scenario, load_sc
 from pipe_conveyor_monitor.detection.overload import Incident
 from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
+from pipe_conveyor_monitor.nodes.plant_feed import PlantFeedNode
 from pipe_conveyor_monitor.nodes.process import (
     STARTUP_FAILED,
     StartupError,
@@ -66,8 +68,12 @@ def build_nodes(
     scenario_path: Path | None,
     output: Path,
     supervisor_overrides: Sequence[Parameter[Any]] = (),
+    *,
+    plant_feed: bool = False,
 ) -> tuple[SupervisorNode, list[Node]]:
-    """The suite's nodes in ``context``: supervisor first, then the others."""
+    """The suite's nodes in ``context``: supervisor first, then the others (plant_feed too
+    if asked).
+    """
     # on a scenario the demo also saves what the viewer shows; on the plant's inputs the
     # parameters file says whether and where to stream (an .rrd there would grow unbounded)
     viewer = (
@@ -93,6 +99,7 @@ def build_nodes(
             Parameter("simulated.scenario", value=str(scenario_path)),
             # as if tared at commissioning: the simulated gauges' true zero
             Parameter("strain_offsets", value=[SIMULATED_ZERO_OFFSET]),
+            Parameter("state_directory", value=""),  # no kept tare of a plant for the demo
         ]
     )
     nodes: list[Node] = [
@@ -101,7 +108,17 @@ def build_nodes(
     ]
     if scenario is not None:
         nodes.append(ScenarioFeedNode(scenario, feed_period=0.1, context=context))
+    if plant_feed:
+        nodes.append(PlantFeedNode(context=context))
     return supervisor, nodes
+
+
+def has_section(parameters_file: Path, node: str) -> bool:
+    """Whether a ROS parameters file has a section for ``node`` (in any namespace)."""
+    document = yaml.safe_load(parameters_file.read_text(encoding="utf-8"))
+    return isinstance(document, dict) and any(
+        str(key).rsplit("/", 1)[-1] == node for key in document
+    )
 
 
 def describe(incident: Incident, origin: float) -> str:
@@ -151,7 +168,13 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
         print(f"monitor: error: {error}", file=sys.stderr)
         return STARTUP_FAILED
     try:
-        supervisor, others = build_nodes(context, scenario, scenario_path, arguments.output)
+        supervisor, others = build_nodes(
+            context,
+            scenario,
+            scenario_path,
+            arguments.output,
+            plant_feed=real_inputs and has_section(arguments.params_file, "plant_feed"),
+        )
     except ParameterError as error:
         print(f"monitor: error: {error.node}: {error}", file=sys.stderr)
         rclpy.try_shutdown(context=context)  # destroys whatever nodes were built

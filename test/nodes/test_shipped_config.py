@@ -16,6 +16,11 @@ from rclpy.node import Node
 from ros_harness import RosHarness
 
 from pipe_conveyor_monitor.nodes.lateral_force_model import NODE_PARAMETERS, LateralForceModelNode
+from pipe_conveyor_monitor.nodes.plant_feed import (
+    PLANT_FEED_PARAMETERS,
+    PlantFeedNode,
+    plant_feed_settings_from,
+)
 from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
 from pipe_conveyor_monitor.nodes.strain_sensor_parameters import (
     STRAIN_SENSOR_PARAMETERS,
@@ -42,19 +47,30 @@ DECLARED: dict[str, dict[str, Any]] = {
     }
     | {name: p.default for name, p in NODE_PARAMETERS.items()},
     "supervisor": {name: p.default for name, p in SUPERVISOR_PARAMETERS.items()},
+    "plant_feed": {name: p.default for name, p in PLANT_FEED_PARAMETERS.items()},
 }
 NODES: dict[str, Callable[..., Node]] = {
     "strain_sensor": StrainSensorNode,
     "lateral_force_model": LateralForceModelNode,
     "supervisor": SupervisorNode,
+    "plant_feed": PlantFeedNode,
 }
 SHIPPED = {
     "strain_sensor.yaml": "strain_sensor",
     "strain_sensor_six_gauges.yaml": "strain_sensor",
     "lateral_force_model.yaml": "lateral_force_model",
     "supervisor.yaml": "supervisor",
+    "plant_feed.yaml": "plant_feed",
+    "plant_feed_station_3.yaml": "plant_feed",
 }
-DEFAULTS_FILES = ("strain_sensor.yaml", "lateral_force_model.yaml", "supervisor.yaml")
+DEFAULTS_FILES = (
+    "strain_sensor.yaml",
+    "lateral_force_model.yaml",
+    "supervisor.yaml",
+    "plant_feed.yaml",
+)
+STARTS = sorted(set(SHIPPED) - {"plant_feed.yaml"})
+"""The files a node starts with (plant_feed's defaults publish nothing: refused at start)."""
 
 
 def flattened(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -91,7 +107,7 @@ def test_a_defaults_file_holds_every_parameter_at_its_default(file_name: str) ->
     assert written(file_name) == DECLARED[SHIPPED[file_name]]
 
 
-@pytest.mark.parametrize("file_name", sorted(SHIPPED))
+@pytest.mark.parametrize("file_name", STARTS)
 def test_the_node_starts_with_the_file_and_holds_its_values(
     ros: RosHarness, file_name: str, tmp_path: Path
 ) -> None:
@@ -120,3 +136,15 @@ def test_the_six_gauge_station_reads_one_float_per_gauge_in_one_request() -> Non
     assert len(values["gauges"]) == 6
     assert settings.registers.data_type.value == "float32"
     assert (settings.registers.start, settings.registers.count) == (0, 12)
+
+
+def test_the_station_feed_reads_the_belt_scale_and_drive_and_fixes_the_size() -> None:
+    settings = plant_feed_settings_from(
+        DECLARED["plant_feed"] | written("plant_feed_station_3.yaml")
+    )
+    described = [settings.describe(c) for c in settings.channels]
+    assert described == [
+        "parameter particle_size.value",
+        "modbus 127.0.0.1:502 unit 1 holding register 100 (uint16 x 0.1 t/h)",
+        "modbus 127.0.0.1:502 unit 1 holding register 101 (uint16 x 0.01 m/s)",
+    ]

@@ -15,6 +15,7 @@ from ros_harness import RosHarness
 
 from pipe_conveyor_monitor.detection.levels import Level
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
+from pipe_conveyor_monitor.nodes.plant_feed import PlantFeedNode
 from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 
@@ -72,6 +73,7 @@ def test_every_contract_entry_is_complete() -> None:
 
 NODES: dict[str, Callable[..., Node]] = {
     "lateral_force_model": LateralForceModelNode,
+    "plant_feed": PlantFeedNode,
     "strain_sensor": StrainSensorNode,
     "supervisor": SupervisorNode,
 }
@@ -99,8 +101,14 @@ def test_each_node_offers_exactly_what_the_contract_says(
     ros: RosHarness, node_name: str, tmp_path: Path
 ) -> None:
     namespace = "/conveyor_7"
-    recordings = Parameter("recording.directory", value=str(tmp_path))
-    overrides = [recordings] if node_name == "supervisor" else []
+    overrides = {
+        "supervisor": [Parameter("recording.directory", value=str(tmp_path))],
+        "plant_feed": [  # every quantity published
+            Parameter(f"{quantity}.{key}", value=value)
+            for quantity in ("particle_size", "mass_flow", "belt_speed")
+            for key, value in (("source", "parameter"), ("value", 1.0))
+        ],
+    }.get(node_name, [])
     ros.add(
         NODES[node_name](context=ros.context, namespace=namespace, parameter_overrides=overrides)
     )

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
@@ -11,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from mcap_files import read_with_rosbags
+from mcap_files import counts, read_with_rosbags
 from scenario_files import lump_scenario
 from tdms_files import write_recording
 from waiting import wait_until
@@ -63,6 +62,12 @@ def test_with_a_parameters_file_it_runs_the_suite_on_real_inputs_until_ctrl_c(
                     "ros__parameters": {"source": "tdms", "tdms": {"path": str(recording)}}
                 },
                 "/**/supervisor": {"ros__parameters": {"hardware_id": "conveyor_9"}},
+                "/**/plant_feed": {
+                    "ros__parameters": {
+                        "particle_size": {"source": "parameter", "value": 0.03},
+                        "mass_flow": {"source": "parameter", "value": 83.3},
+                    }
+                },
             }
         ),
         encoding="utf-8",
@@ -70,15 +75,12 @@ def test_with_a_parameters_file_it_runs_the_suite_on_real_inputs_until_ctrl_c(
     output = tmp_path / "out"
     process = subprocess.Popen(
         [
-            sys.executable,
-            "-m",
-            "pipe_conveyor_monitor.tools.monitor",
+            str(Path(sys.prefix) / "bin" / "monitor"),
             "--params-file",
             str(params),
             "--output",
             str(output),
         ],
-        env=os.environ | {"PYTHONPATH": str(Path(__file__).parents[2])},
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
@@ -104,3 +106,7 @@ def test_with_a_parameters_file_it_runs_the_suite_on_real_inputs_until_ctrl_c(
     ]
     assert forces
     assert forces[-1] == pytest.approx(1.0e5 * 4 * 0.3e-3 / (2.0 * (1 - 0.6e-3)), rel=1e-6)
+    # the file's plant_feed section started plant_feed: the model predicted from its feed
+    recorded = counts(read_with_rosbags([mcap]))
+    assert recorded["/feed/mass_flow"] > 0
+    assert recorded["/model/lateral_force"] > 0

@@ -1,0 +1,212 @@
+"""plant_feed node: the plant's feed on the suite's feed topics.
+
+Publishes (relative names, std_msgs/Float64, SI units) ``feed/particle_size`` (m),
+``feed/mass_flow`` (kg/s) and ``belt/speed`` (m/s), each from its own source: a fixed value
+(``<quantity>.source: parameter``, e.g. the crusher's closed-side setting) every ``period``,
+or a PLC register polled read-only over Modbus TCP every ``period`` (``modbus``: a belt
+scale in t/h, the drive's speed), or not at all (``none``). Every node that needs the feed
+(lateral_force_model, supervisor, the recording) takes it from those topics, so one node
+owns the plant's feed instruments. Reports where each value comes from and the PLC's state
+on ``/diagnostics``; a dead PLC is ERROR with the reason, and nothing is published for its
+quantities until it answers again. See msg_schemas/topics.yaml.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rclpy.node import Node
+from std_msgs.msg import Float64
+
+from pipe_conveyor_monitor.acquisition.errors import SourceConfigError
+from pipe_conveyor_monitor.acquisition.sources.modbus_poller import (
+    RegisterDataType,
+    RegisterType,
+)
+from pipe_conveyor_monitor.acquisition.sources.plant_feed import (
+    UNITS,
+    FeedChannel,
+    FeedOrigin,
+    FeedQuantity,
+    PlantFeed,
+    PlantFeedSettings,
+)
+from pipe_conveyor_monitor.detection.levels import HealthReport, Level
+from pipe_conveyor_monitor.nodes.diagnostics import (
+    DIAGNOSTICS_PARAMETERS,
+    DiagnosticsReporter,
+    Reports,
+)
+from pipe_conveyor_monitor.nodes.modbus_parameters import (
+    MODBUS_PARAMETERS,
+    modbus_connection_from,
+)
+from pipe_conveyor_monitor.nodes.process import run_node
+from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
+from pipe_conveyor_monitor.nodes.ros_parameters import (
+    NodeParameter,
+    ParameterError,
+    declare_node_parameters,
+    node_parameter,
+    reject_unknown_parameters,
+)
+
+__all__ = ["PLANT_FEED_PARAMETERS", "PlantFeedNode", "main"]
+
+TOPICS = {
+    FeedQuantity.PARTICLE_SIZE: "feed/particle_size",
+    FeedQuantity.MASS_FLOW: "feed/mass_flow",
+    FeedQuantity.BELT_SPEED: "belt/speed",
+}
+SI_UNITS = {
+    FeedQuantity.PARTICLE_SIZE: "m",
+    FeedQuantity.MASS_FLOW: "kg/s",
+    FeedQuantity.BELT_SPEED: "m/s",
+}
+STATUS_PART = "feed"
+DROP_HOLD_S = 10.0
+"""How long the status stays WARN after a non-finite reading was dropped."""
+
+
+def _quantity_parameters(quantity: FeedQuantity) -> dict[str, NodeParameter]:
+    name, si = quantity.value, SI_UNITS[quantity]
+    return {
+        f"{name}.source": node_parameter(
+            "none",
+            f"where {name} comes from",
+            choices=tuple(o.value for o in FeedOrigin),
+            read_only=True,
+        ),
+        f"{name}.value": node_parameter(
+            0.0, f"the fixed {name} (source parameter)", si, 0.0, 1.0e6, read_only=True
+        ),
+        f"{name}.address": node_parameter(
+            0, f"register of {name} (source modbus, 0-based)", "1", 0, 65535, read_only=True
+        ),
+        f"{name}.scale": node_parameter(
+            1.0, f"{name}.unit per raw count (source modbus)", f"{name}.unit", read_only=True
+        ),
+        f"{name}.unit": node_parameter(
+            si,
+            "unit of the scaled register (source modbus)",
+            choices=tuple(UNITS[quantity]),
+            read_only=True,
+        ),
+    }
+
+
+PLANT_FEED_PARAMETERS: dict[str, NodeParameter] = {
+    "period": node_parameter(
+        0.1, "period of the fixed values and of the PLC polls", "s", 0.01, 60.0, read_only=True
+    ),
+    **{k: v for q in FeedQuantity for k, v in _quantity_parameters(q).items()},
+    **MODBUS_PARAMETERS,
+    **DIAGNOSTICS_PARAMETERS,
+}
+
+
+def plant_feed_settings_from(values: dict[str, Any]) -> PlantFeedSettings:
+    """The settings; raises SourceConfigError with the reason."""
+    channels = tuple(
+        FeedChannel(
+            quantity=q,
+            origin=FeedOrigin(values[f"{q.value}.source"]),
+            value=float(values[f"{q.value}.value"]),
+            address=int(values[f"{q.value}.address"]),
+            scale=float(values[f"{q.value}.scale"]),
+            unit=str(values[f"{q.value}.unit"]),
+        )
+        for q in FeedQuantity
+    )
+    return PlantFeedSettings(
+        channels=channels,
+        connection=modbus_connection_from(values),
+        register_type=RegisterType(values["modbus.register_type"]),
+        data_type=RegisterDataType(values["modbus.data_type"]),
+        period_s=float(values["period"]),
+    )
+
+
+class PlantFeedNode(Node):
+    """Thin shell around a :class:`PlantFeed`."""
+
+    def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
+        super().__init__("plant_feed", **kwargs)
+        declare_node_parameters(self, PLANT_FEED_PARAMETERS)
+        reject_unknown_parameters(self)
+        values = {name: self.get_parameter(name).value for name in PLANT_FEED_PARAMETERS}
+        self._feed: PlantFeed | None = None
+        try:
+            self._settings = plant_feed_settings_from(values)
+        except SourceConfigError as error:
+            raise ParameterError(self.get_name(), str(error)) from None
+        self._feed = PlantFeed(self._settings, lambda: self.get_clock().now().nanoseconds)
+        self._latest: dict[FeedQuantity, float] = {}
+        self._dropped = dict.fromkeys(FeedQuantity, 0)
+        self._last_drop_s: dict[FeedQuantity, float] = {}
+        self._outputs = {
+            c.quantity: self.create_publisher(Float64, TOPICS[c.quantity], STREAM_QOS)
+            for c in self._settings.channels
+            if c.origin is not FeedOrigin.NONE
+        }
+        self._diagnostics = DiagnosticsReporter(
+            self,
+            hardware_id=str(values["hardware_id"]),
+            period_s=float(values["diagnostic_period"]),
+            log_changes=True,
+            collect=self._reports,
+        )
+        self.create_timer(self._settings.period_s, self._publish)
+
+    def _publish(self) -> None:
+        assert self._feed is not None
+        now_ns = self.get_clock().now().nanoseconds
+        for reading in self._feed.read(now_ns):
+            self._outputs[reading.quantity].publish(Float64(data=reading.value))
+            self._latest[reading.quantity] = reading.value
+        for quantity, count in self._feed.dropped.items():
+            if count > self._dropped[quantity]:
+                self._dropped[quantity] = count
+                self._last_drop_s[quantity] = now_ns / 1e9
+        self._diagnostics.publish_if_changed(self._reports())
+
+    def _reports(self) -> Reports:
+        assert self._feed is not None
+        status = self._feed.status()
+        values: dict[str, str] = {"source": status.message}
+        now_s = self.get_clock().now().nanoseconds / 1e9
+        dropped = []
+        for channel in self._settings.channels:
+            name = channel.quantity.value
+            values[name] = self._settings.describe(channel)
+            latest = self._latest.get(channel.quantity)
+            values[f"{name}.latest"] = "none" if latest is None else f"{latest:.6g}"
+            values[f"{name}.dropped"] = str(self._dropped[channel.quantity])
+            last = self._last_drop_s.get(channel.quantity)
+            if last is not None and now_s - last < DROP_HOLD_S:
+                dropped.append(f"non-finite {name} readings dropped (not published)")
+        if not status.up:
+            report = HealthReport(
+                level=Level.ERROR, message=f"source down: {status.message}", values=values
+            )
+        elif dropped:
+            report = HealthReport(level=Level.WARN, message="; ".join(dropped), values=values)
+        else:
+            report = HealthReport(level=Level.OK, message="publishing", values=values)
+        return {STATUS_PART: report}
+
+    def destroy_node(self) -> None:
+        """Stop polling the PLC with the node, also one whose construction failed."""
+        feed = getattr(self, "_feed", None)
+        if feed is not None:
+            feed.close()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console script: run the node until SIGINT or SIGTERM (exit 0; 2 if it cannot start)."""
+    raise SystemExit(run_node(PlantFeedNode, "plant_feed", args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,140 @@
+"""plant_feed: the model fed from a real Modbus server on loopback (a belt scale in t/h, the
+drive's speed, a fixed particle size) predicts as it does from the same values on the
+topics; the server only ever sees reads; a dead PLC is ERROR with the reason, the model
+goes STALE, both recover when it answers again.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from loopback import HOST, free_port
+from modbus_server import LoopbackModbusServer
+from model_probe import ModelProbe, values
+from rclpy.parameter import Parameter
+from ros_harness import RosHarness
+
+from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
+from pipe_conveyor_monitor.nodes.plant_feed import PlantFeedNode
+from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
+from pipe_conveyor_monitor.nodes.ros_parameters import ParameterError
+
+READ_INPUT = 4
+SIZE_M = 0.03
+SCALE_T_H, SPEED_M_S = 300.0, 2.0  # 3000 counts of 0.1 t/h; 200 counts of 0.01 m/s
+FLOW_KG_S = SCALE_T_H / 3.6
+MODEL = [Parameter("feed_timeout", value=0.5), Parameter("diagnostic_period", value=0.1)]
+
+
+def plant_feed_parameters(port: int) -> list[Parameter[Any]]:
+    return [
+        Parameter("period", value=0.05),
+        Parameter("particle_size.source", value="parameter"),
+        Parameter("particle_size.value", value=SIZE_M),
+        Parameter("mass_flow.source", value="modbus"),
+        Parameter("mass_flow.address", value=2),
+        Parameter("mass_flow.scale", value=0.1),
+        Parameter("mass_flow.unit", value="t/h"),
+        Parameter("belt_speed.source", value="modbus"),
+        Parameter("belt_speed.address", value=3),
+        Parameter("belt_speed.scale", value=0.01),
+        Parameter("modbus.host", value=HOST),
+        Parameter("modbus.port", value=port),
+        Parameter("modbus.max_backoff", value=0.2),
+        Parameter("diagnostic_period", value=0.1),
+    ]
+
+
+class FeedStatuses:
+    """The plant_feed's statuses on /diagnostics."""
+
+    def __init__(self, ros: RosHarness) -> None:
+        self.ros = ros
+        self.received: list[DiagnosticStatus] = []
+        ros.node("feed_listener").create_subscription(
+            DiagnosticArray,
+            "/diagnostics",
+            lambda m: self.received.extend(s for s in m.status if s.name == "/plant_feed: feed"),
+            STREAM_QOS,
+        )
+
+    def wait_for(self, level: Level, containing: str = "") -> DiagnosticStatus:
+        def newest() -> bool:
+            return bool(self.received) and (
+                self.received[-1].level[0] == level and containing in self.received[-1].message
+            )
+
+        self.ros.spin_until(newest, awaiting=f"plant_feed {level.name} {containing!r}")
+        return self.received[-1]
+
+
+def test_the_model_fed_from_the_plc_predicts_as_from_the_topics_and_rides_out_an_outage(
+    ros: RosHarness,
+) -> None:
+    port = free_port()
+    statuses = FeedStatuses(ros)
+    from_plc = ModelProbe(ros)  # listens to the model in / (it publishes no feed here)
+    by_topics = ModelProbe(ros, namespace="/by_topics")
+    ros.add(LateralForceModelNode(context=ros.context, parameter_overrides=MODEL))
+    ros.add(
+        LateralForceModelNode(
+            context=ros.context, namespace="/by_topics", parameter_overrides=MODEL
+        )
+    )
+    with LoopbackModbusServer(port) as server:
+        server.set_registers(2, [3000, 200])
+        ros.add(PlantFeedNode(context=ros.context, parameter_overrides=plant_feed_parameters(port)))
+        publishing = statuses.wait_for(Level.OK, "publishing")
+        assert values(publishing)["mass_flow"] == (
+            f"modbus {HOST}:{port} unit 1 input register 2 (int16 x 0.1 t/h)"
+        )
+        assert values(publishing)["particle_size"] == "parameter particle_size.value"
+        by_topics.wait_for_model()
+        by_topics.feed(size=SIZE_M, flow=FLOW_KG_S, speed=SPEED_M_S)
+        expected = by_topics.wait_for_forces(1).wrench.force.x
+        from_plc.wait_for_status(Level.OK, "predicting")
+        count = len(from_plc.forces)
+        assert from_plc.wait_for_forces(count + 3).wrench.force.x == pytest.approx(
+            expected, rel=1e-12
+        )
+        ros.spin_until(
+            lambda: values(from_plc.statuses[-1]).get("belt_speed_measured") == "true",
+            awaiting="the model to report the measured belt speed",
+        )
+        status = from_plc.statuses[-1]
+        assert float(values(status)["mass_flow_kg_s"]) == pytest.approx(FLOW_KG_S)
+        assert float(values(status)["belt_speed_m_s"]) == pytest.approx(SPEED_M_S)
+        # where the input comes from (the probe publishes on the feed topics too, silently)
+        assert values(status)["mass_flow_from"] == "/model_probe, /plant_feed"
+
+        server.stop()
+        down = statuses.wait_for(Level.ERROR, "source down")
+        assert f"{HOST}:{port} unit 1" in down.message
+        from_plc.wait_for_status(Level.STALE)
+        server.start()
+        server.set_registers(2, [3000, 200])
+        statuses.wait_for(Level.OK, "publishing")
+        from_plc.wait_for_status(Level.OK, "predicting")
+        assert set(server.request_codes) == {READ_INPUT}
+
+
+@pytest.mark.parametrize(
+    ("overrides", "said"),
+    [
+        ({}, "nothing to publish: set particle_size.source"),
+        ({"mass_flow.source": "parameter"}, "mass_flow.value must be set above 0, got 0.0"),
+        (
+            {"mass_flow.source": "modbus", "mass_flow.scale": 0.0},
+            "mass_flow.scale must be finite and not 0",
+        ),
+    ],
+)
+def test_a_feed_it_cannot_publish_is_refused_at_start(
+    ros: RosHarness, overrides: dict[str, Any], said: str
+) -> None:
+    parameters = [Parameter(name, value=value) for name, value in overrides.items()]
+    with pytest.raises(ParameterError, match=said):
+        PlantFeedNode(context=ros.context, parameter_overrides=parameters)
