@@ -20,9 +20,9 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-pymodbus</exec_depend>
-  <!-- npTDMS, mcap, zstandard and rerun-sdk come from pip (requirements.txt pins them;
-       the README's colcon route installs them), not rosdep -->
+  <!-- pymodbus (3.16: its server's SimDevice API; the distributions' python3-pymodbus is
+       older), npTDMS, mcap, zstandard and rerun-sdk come from pip (requirements.txt pins
+       them; the README's colcon route installs them), not rosdep -->
 
   <test_depend>rosgraph_msgs</test_depend>
   <test_depend>python3-pytest</test_depend>

@@ -28,6 +28,11 @@
       incident_retention: 31536000.0  # s (365 days) a file holding an incident is kept
       max_lost_fraction: 0.0          # share lost before the supervisor took it: WARN above
       flush_period: 0.5               # s: what a crash can lose
+    alarm_server:                     # the registers a PLC or SCADA reads (Modbus TCP, read-only)
+      enabled: false
+      address: 127.0.0.1              # 127.0.0.1: this machine only
+      port: 5020                      # 502, the Modbus port, needs privileges
+      unit_id: 1
     rerun:
       mode: none                      # none | spawn | connect | save | serve
       url: rerun+http://127.0.0.1:9876/proxy

@@ -281,6 +281,11 @@ class OverloadDetector:
         self.used_last_input = usable
         return usable
 
+    @property
+    def saturated_gauges(self) -> frozenset[str]:
+        """The gauges reported saturated now."""
+        return frozenset(self._saturated)
+
     def mark_saturated(self, gauge: str, saturated: bool) -> None:
         """Whether ``gauge``'s readings are at the converter's full scale now."""
         if saturated:

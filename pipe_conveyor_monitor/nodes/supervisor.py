@@ -8,7 +8,9 @@ also decoded: ``belt/lateral_force`` (measured, per gauge), ``model/lateral_forc
 ``belt/strain``. Publishes ``/diagnostics`` (overload, recording, rerun) every
 ``diagnostic_period`` and at once on each transition, and ``supervisor/overload``
 (DiagnosticStatus, reliable, transient local) on each transition, with a log line. See
-msg_schemas/topics.yaml.
+msg_schemas/topics.yaml. With ``alarm_server.enabled`` the same state is served to the PLC
+or SCADA as Modbus registers, read-only (msg_schemas/alarm_registers.yaml), refreshed with
+each transition and each diagnostic period (which also advances the heartbeat register).
 """
 
 from __future__ import annotations
@@ -34,6 +36,8 @@ from pipe_conveyor_monitor.detection.overload_report import (
     overload_report,
     transition_report,
 )
+from pipe_conveyor_monitor.fieldbus.alarm_registers import GaugeSlots, alarm_snapshot, encode
+from pipe_conveyor_monitor.fieldbus.alarm_server import AlarmServer, AlarmServerSettingsError
 from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsReporter, Reports
 from pipe_conveyor_monitor.nodes.messages import NS_PER_S, stamp_ns
 from pipe_conveyor_monitor.nodes.process import run_node
@@ -41,12 +45,14 @@ from pipe_conveyor_monitor.nodes.qos import EVENT_QOS
 from pipe_conveyor_monitor.nodes.recorded_context import RecordedContext
 from pipe_conveyor_monitor.nodes.recording_bridge import RecordingBridge
 from pipe_conveyor_monitor.nodes.ros_parameters import (
+    ParameterError,
     check_parameters,
     declare_node_parameters,
     reject_unknown_parameters,
 )
 from pipe_conveyor_monitor.nodes.supervisor_parameters import (
     SUPERVISOR_PARAMETERS,
+    alarm_server_settings_from,
     detection_limits_from,
     recording_settings_from,
     rerun_settings_from,
@@ -81,6 +87,15 @@ class SupervisorNode(Node):
         self._measured: dict[str, float] = {}
         self._predicted: float | None = None
         self._reported_viewer_failure: str | None = None
+        self._heartbeat = 0
+        self._alarm_slots = GaugeSlots(self._detector.screen.limits.gauges)
+        self._alarms: AlarmServer | None = None
+        if values["alarm_server.enabled"]:
+            try:
+                settings = alarm_server_settings_from(values)
+            except AlarmServerSettingsError as error:
+                raise ParameterError(self.get_name(), f"alarm_server.address = {error}") from None
+            self._alarms = AlarmServer(settings, self._alarm_table())
         # detection and the viewer see one message at a time (the recorder locks itself)
         self._lock = threading.RLock()
         self.add_on_set_parameters_callback(
@@ -170,18 +185,20 @@ class SupervisorNode(Node):
 
     def _on_measured(self, message: WrenchStamped, arrival_ns: int) -> None:
         gauge, force, stamp = message.header.frame_id, message.wrench.force.x, stamp_ns(message)
-        self._handle(self._detector.measure(gauge, force, stamp / NS_PER_S, arrival_ns / NS_PER_S))
-        if self._detector.used_last_input:  # the viewer shows what detection used
+        transitions = self._detector.measure(gauge, force, stamp / NS_PER_S, arrival_ns / NS_PER_S)
+        if self._detector.used_last_input:  # the viewer and the alarms show what detection used
             self._measured[gauge] = force
             self._rerun.measured_force(gauge, stamp, force)
+        self._handle(transitions)
 
     def _on_predicted(self, message: WrenchStamped, arrival_ns: int) -> None:
         force = message.wrench.force.x
-        self._handle(self._detector.predict(force, arrival_ns / NS_PER_S))
+        transitions = self._detector.predict(force, arrival_ns / NS_PER_S)
         if self._detector.used_last_input:
             self._predicted = force
             limit = self._detector.limits.absolute_limit
             self._rerun.predicted_force(stamp_ns(message), force, limit)
+        self._handle(transitions)
 
     def _on_fill_ratio(self, message: Float64, arrival_ns: int) -> None:
         self._handle(self._detector.fill_ratio(message.data, arrival_ns / NS_PER_S))
@@ -233,6 +250,8 @@ class SupervisorNode(Node):
             return
         with self._lock:
             self._handle(self._detector.tick(now))
+            self._heartbeat += 1
+            self._publish_alarms()
 
     def _incidents_metadata(self) -> dict[str, dict[str, str]]:
         """The ``incidents`` record of a finished file: each incident so far, as JSON."""
@@ -245,11 +264,31 @@ class SupervisorNode(Node):
         for notice in self._detector.notices:
             self.get_logger().warning(notice)
         self._detector.notices.clear()
+        if transitions:  # the PLC's registers first: it may act on them alone
+            self._publish_alarms()
         for transition in transitions:
             self._announce(transition)
         if transitions:
             self._bridge.note_incident(bool(self._detector.open_incidents()))
             self._diagnostics.publish()
+
+    def _alarm_table(self) -> list[int]:
+        """The alarm registers now (msg_schemas/alarm_registers.yaml)."""
+        return encode(
+            alarm_snapshot(
+                heartbeat=self._heartbeat,
+                open_incidents=self._detector.open_incidents(),
+                incident_count=len(self._detector.incidents),
+                predicted=self._predicted,
+                measured=self._measured,
+                slots=self._alarm_slots,
+                saturated=self._detector.saturated_gauges,
+            )
+        )
+
+    def _publish_alarms(self) -> None:
+        if self._alarms is not None:
+            self._alarms.publish(self._alarm_table())
 
     def _announce(self, transition: Transition) -> None:
         announced = transition_report(transition)
@@ -278,18 +317,24 @@ class SupervisorNode(Node):
                 measured=self._measured,
             )
             inputs = self._detector.screen.report(self._now_s(), self._input_fault_hold)
-        return {
+        reports = {
             "overload": overload,
             "inputs": inputs,
             "recording": self._bridge.report(),
             "rerun": self._rerun.report(),
         }
+        if self._alarms is not None:
+            reports["alarm_server"] = self._alarms.report(self._alarm_slots)
+        return reports
 
     def destroy_node(self) -> None:
-        """Finish the MCAP file (summary, index) and the rerun stream with the node; on a
-        node whose construction failed, whatever was built.
+        """Stop the alarm server, finish the MCAP file (summary, index) and the rerun stream
+        with the node; on a node whose construction failed, whatever was built.
         """
         bridge, viewer = getattr(self, "_bridge", None), getattr(self, "_rerun", None)
+        alarms = getattr(self, "_alarms", None)
+        if alarms is not None:  # first: a stopping supervisor monitors nothing
+            alarms.close()
         if bridge is not None:
             bridge.close()
         if viewer is not None:

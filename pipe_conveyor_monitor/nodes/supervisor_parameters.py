@@ -8,6 +8,7 @@ from typing import Any
 
 from pipe_conveyor_monitor.detection.input_screen import ScreenLimits
 from pipe_conveyor_monitor.detection.overload import DetectionLimits
+from pipe_conveyor_monitor.fieldbus.alarm_server import AlarmServerSettings
 from pipe_conveyor_monitor.nodes.diagnostics import DIAGNOSTICS_PARAMETERS
 from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter, node_parameter
 from pipe_conveyor_monitor.recording.files import RetentionSettings
@@ -16,6 +17,7 @@ from pipe_conveyor_monitor.visualisation.rerun_sink import RerunSettings, SinkMo
 
 __all__ = [
     "SUPERVISOR_PARAMETERS",
+    "alarm_server_settings_from",
     "detection_limits_from",
     "recording_settings_from",
     "rerun_settings_from",
@@ -25,6 +27,7 @@ __all__ = [
 _LIMITS = DetectionLimits()
 _SCREEN = ScreenLimits()
 _RERUN = RerunSettings()
+_ALARMS = AlarmServerSettings()
 
 
 SUPERVISOR_PARAMETERS: dict[str, NodeParameter] = {
@@ -163,6 +166,27 @@ SUPERVISOR_PARAMETERS: dict[str, NodeParameter] = {
         1.0,
         read_only=True,
     ),
+    # alarm server
+    "alarm_server.enabled": node_parameter(
+        False, "serve the alarm registers to a PLC or SCADA over Modbus TCP", read_only=True
+    ),
+    "alarm_server.address": node_parameter(
+        _ALARMS.address,
+        "IP address to listen on (127.0.0.1: this machine only; the plant network "
+        "interface's address lets the PLC in)",
+        read_only=True,
+    ),
+    "alarm_server.port": node_parameter(
+        _ALARMS.port,
+        "TCP port (502, the Modbus port, needs privileges)",
+        "1",
+        1,
+        65535,
+        read_only=True,
+    ),
+    "alarm_server.unit_id": node_parameter(
+        _ALARMS.unit_id, "Modbus unit (device) id that answers", "1", 0, 255, read_only=True
+    ),
     # rerun
     "rerun.mode": node_parameter(
         "none", "rerun sink", choices=tuple(m.value for m in SinkMode), read_only=True
@@ -227,4 +251,17 @@ def rerun_settings_from(values: Mapping[str, Any]) -> RerunSettings:
         path=Path(str(values["rerun.path"])),
         grpc_port=int(values["rerun.grpc_port"]),
         web_port=int(values["rerun.web_port"]),
+    )
+
+
+def alarm_server_settings_from(values: Mapping[str, Any]) -> AlarmServerSettings:
+    """Where the alarm server listens.
+
+    Raises:
+        AlarmServerSettingsError: an address that is not an IP address.
+    """
+    return AlarmServerSettings(
+        address=str(values["alarm_server.address"]),
+        port=int(values["alarm_server.port"]),
+        unit_id=int(values["alarm_server.unit_id"]),
     )

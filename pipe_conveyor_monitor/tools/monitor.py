@@ -96,7 +96,7 @@ def build_nodes(
         []
         if scenario_path is None
         else [
-            Parameter("simulated.scenario", value=str(scenario_path)),
+            Parameter("simulated.scenario", value=_shown(scenario_path)),  # as recorded
             # as if tared at commissioning: the simulated gauges' true zero
             Parameter("strain_offsets", value=[SIMULATED_ZERO_OFFSET]),
             Parameter("state_directory", value=""),  # no kept tare of a plant for the demo

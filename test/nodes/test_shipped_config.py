@@ -15,6 +15,7 @@ import yaml
 from rclpy.node import Node
 from ros_harness import RosHarness
 
+from pipe_conveyor_monitor.fieldbus.alarm_registers import FIRST_GAUGE_ADDRESS, GAUGE_STRIDE
 from pipe_conveyor_monitor.nodes.lateral_force_model import NODE_PARAMETERS, LateralForceModelNode
 from pipe_conveyor_monitor.nodes.plant_feed import (
     PLANT_FEED_PARAMETERS,
@@ -62,6 +63,7 @@ SHIPPED = {
     "supervisor.yaml": "supervisor",
     "plant_feed.yaml": "plant_feed",
     "plant_feed_station_3.yaml": "plant_feed",
+    "supervisor_station_3.yaml": "supervisor",
 }
 DEFAULTS_FILES = (
     "strain_sensor.yaml",
@@ -148,3 +150,28 @@ def test_the_station_feed_reads_the_belt_scale_and_drive_and_fixes_the_size() ->
         "modbus 127.0.0.1:502 unit 1 holding register 100 (uint16 x 0.1 t/h)",
         "modbus 127.0.0.1:502 unit 1 holding register 101 (uint16 x 0.01 m/s)",
     ]
+
+
+def test_the_station_supervisor_serves_the_six_gauges_in_the_registers_it_names() -> None:
+    supervisor = written("supervisor_station_3.yaml")
+    assert supervisor["gauges"] == written("strain_sensor_six_gauges.yaml")["gauges"]
+    assert supervisor["alarm_server.enabled"] is True
+    last_register = FIRST_GAUGE_ADDRESS + len(supervisor["gauges"]) * GAUGE_STRIDE - 1
+    assert "registers 0-79" in (CONFIG / "supervisor_station_3.yaml").read_text("utf-8")
+    assert last_register == 79
+
+
+def test_the_station_files_one_after_the_other_are_one_plant_file() -> None:
+    files = [
+        "strain_sensor_six_gauges.yaml",
+        "plant_feed_station_3.yaml",
+        "supervisor_station_3.yaml",
+    ]
+    joined = "".join((CONFIG / name).read_text("utf-8") for name in files)
+    sections = yaml.safe_load(joined)
+    assert sections == {
+        key: value
+        for name in files
+        for key, value in yaml.safe_load((CONFIG / name).read_text("utf-8")).items()
+    }
+    assert sorted(sections) == ["/**/plant_feed", "/**/strain_sensor", "/**/supervisor"]

@@ -48,6 +48,11 @@ def refusal(capsys: pytest.CaptureFixture[str], node: str, *ros_args: str) -> st
         ("supervisor", {"rerun": {"mode": "bogus"}}, "rerun.mode = 'bogus': must be one of none,"),
         ("supervisor", {"absolute_limit": "high"}, "absolute_limit = 'high': expects a number"),
         (
+            "supervisor",
+            {"alarm_server": {"enabled": True, "address": "plc.local"}},
+            "alarm_server.address = 'plc.local' is not an IP address (one of this machine's",
+        ),
+        (
             "strain_sensor",
             {"cutof_frequency": 20.0},
             "unknown parameter 'cutof_frequency' (did you mean 'cutoff_frequency'?)",

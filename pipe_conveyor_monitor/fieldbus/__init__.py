@@ -1,0 +1,1 @@
+"""Fieldbus: what the control system (PLC, SCADA) reads from the monitor (no ROS imports)."""

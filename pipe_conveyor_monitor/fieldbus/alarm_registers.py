@@ -1,0 +1,288 @@
+"""The alarm register map: what the control system reads from the supervisor, as 16-bit
+Modbus registers. Pure: a snapshot of detection in, register words out.
+
+One table, read alike as holding registers (function 3) and input registers (function 4),
+addresses from 0. A header (:data:`HEADER_FIELDS`) holds the heartbeat, the worst level, the
+incident counters, the prediction and the level of each rule over every subject; a block of
+:data:`GAUGE_STRIDE` registers per gauge slot (:data:`GAUGE_FIELDS`, from
+:data:`FIRST_GAUGE_ADDRESS`) holds that gauge's last measured force and its rules' levels.
+Levels are DiagnosticStatus's numbers (0 OK, 1 WARN, 2 ERROR, 3 STALE). 32-bit values take
+two registers, high word first, each register big-endian (the Modbus convention, pymodbus's
+default); a force not known yet is NaN, and its flag bit says so. The map is documented in
+``msg_schemas/alarm_registers.yaml`` (a test holds that file to these tables).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+import struct
+from collections.abc import Collection, Iterable, Mapping, Sequence
+from typing import Any
+
+from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.detection.overload import Incident, Rule
+
+__all__ = [
+    "FIRST_GAUGE_ADDRESS",
+    "GAUGE_FIELDS",
+    "GAUGE_SLOTS",
+    "GAUGE_STRIDE",
+    "HEADER_FIELDS",
+    "MAP_VERSION",
+    "REGISTER_COUNT",
+    "AlarmSnapshot",
+    "Field",
+    "GaugeSlots",
+    "WordType",
+    "alarm_snapshot",
+    "encode",
+    "register_map_document",
+]
+
+MAP_VERSION = 1
+"""Raised whenever an address or a meaning changes, so a PLC program can check it."""
+GAUGE_SLOTS = 32
+FIRST_GAUGE_ADDRESS = 32
+GAUGE_STRIDE = 8
+REGISTER_COUNT = FIRST_GAUGE_ADDRESS + GAUGE_SLOTS * GAUGE_STRIDE
+GAUGE_RULES = (Rule.ABSOLUTE_LIMIT, Rule.EXCEEDS_PREDICTION, Rule.STALE_MEASUREMENT)
+WRAP_16, WRAP_32 = 1 << 16, 1 << 32
+FLOAT32_MAX = struct.unpack(">f", b"\x7f\x7f\xff\xff")[0]
+
+
+class WordType(enum.Enum):
+    """How a value is laid out in registers."""
+
+    UINT16 = "uint16"
+    UINT32 = "uint32"
+    FLOAT32 = "float32"
+
+    @property
+    def registers(self) -> int:
+        """Registers one value takes."""
+        return 1 if self is WordType.UINT16 else 2
+
+
+@dataclasses.dataclass(frozen=True)
+class Field:
+    """One value of the map: its address (or offset in a gauge block), name, type, unit and
+    meaning.
+    """
+
+    address: int
+    name: str
+    type: WordType
+    unit: str
+    description: str
+
+
+def _rule_level_field(address: int, rule: Rule, over: str) -> Field:
+    return Field(
+        address,
+        f"level_{rule.value}",
+        WordType.UINT16,
+        "1",
+        f"level of the {rule.value} rule {over} (0 or {int(rule.level)})",
+    )
+
+
+HEADER_FIELDS: tuple[Field, ...] = (
+    Field(0, "map_version", WordType.UINT16, "1", f"this map's version ({MAP_VERSION})"),
+    Field(
+        1,
+        "heartbeat",
+        WordType.UINT16,
+        "1",
+        "counts the supervisor's diagnostic periods, wrapping from 65535 to 0: a count that "
+        "stops means a dead or hung monitor",
+    ),
+    Field(2, "level", WordType.UINT16, "1", "worst level of the open incidents (0 when none)"),
+    Field(3, "open_incidents", WordType.UINT16, "1", "incidents open now"),
+    Field(
+        4,
+        "incident_count",
+        WordType.UINT32,
+        "1",
+        "incidents opened since the supervisor started (a change means a new one)",
+    ),
+    Field(6, "gauge_count", WordType.UINT16, "1", "gauge slots in use"),
+    Field(7, "flags", WordType.UINT16, "1", "bit 0: a prediction has been received"),
+    Field(8, "predicted_force", WordType.FLOAT32, "N", "latest predicted force (NaN: none yet)"),
+    *(_rule_level_field(10 + k, rule, "over its subjects") for k, rule in enumerate(Rule)),
+)
+
+GAUGE_FIELDS: tuple[Field, ...] = (
+    Field(
+        0,
+        "measured_force",
+        WordType.FLOAT32,
+        "N",
+        "the gauge's latest measured force used by detection (NaN: none yet); whether it is "
+        "current is its level_stale_measurement",
+    ),
+    Field(2, "level", WordType.UINT16, "1", "worst level of the gauge's open incidents"),
+    *(_rule_level_field(3 + k, rule, "on this gauge") for k, rule in enumerate(GAUGE_RULES)),
+    Field(
+        6,
+        "flags",
+        WordType.UINT16,
+        "1",
+        "bit 0: a measurement has been received; bit 1: the strain_sensor reports the "
+        "gauge saturated (the force is the converter's full scale, not the load)",
+    ),
+)
+
+
+class GaugeSlots:
+    """Gauge -> slot, fixed for the process: the configured gauges first, in their order,
+    then gauges learnt from traffic as they first appear; beyond :data:`GAUGE_SLOTS` a gauge
+    has no slot (:attr:`unmapped`).
+    """
+
+    def __init__(self, configured: Sequence[str]) -> None:
+        self.names: list[str] = []
+        self.unmapped: list[str] = []
+        self.add(configured)
+
+    def add(self, gauges: Iterable[str]) -> None:
+        """Give each new gauge the next free slot, if any."""
+        for gauge in gauges:
+            if gauge in self.names or gauge in self.unmapped:
+                continue
+            (self.names if len(self.names) < GAUGE_SLOTS else self.unmapped).append(gauge)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class AlarmSnapshot:
+    """The values the registers hold: per-rule and per-gauge levels, forces in N."""
+
+    heartbeat: int
+    level: Level
+    open_incidents: int
+    incident_count: int
+    predicted: float | None
+    rule_levels: Mapping[Rule, Level]
+    gauges: Sequence[str]
+    measured: Mapping[str, float]
+    gauge_levels: Mapping[tuple[str, Rule], Level]
+    saturated: Collection[str]
+
+
+def alarm_snapshot(
+    *,
+    heartbeat: int,
+    open_incidents: Sequence[Incident],
+    incident_count: int,
+    predicted: float | None,
+    measured: Mapping[str, float],
+    slots: GaugeSlots,
+    saturated: Collection[str],
+) -> AlarmSnapshot:
+    """Detection's state now, laid out for the map; learnt gauges in ``measured`` get slots."""
+    slots.add(measured)
+    rule_levels: dict[Rule, Level] = {}
+    gauge_levels: dict[tuple[str, Rule], Level] = {}
+    for incident in open_incidents:
+        rule = incident.rule
+        rule_levels[rule] = max(rule_levels.get(rule, Level.OK), incident.level)
+        if rule in GAUGE_RULES:
+            gauge_levels[(incident.subject, rule)] = incident.level
+    return AlarmSnapshot(
+        heartbeat=heartbeat,
+        level=max((i.level for i in open_incidents), default=Level.OK),
+        open_incidents=len(open_incidents),
+        incident_count=incident_count,
+        predicted=predicted,
+        rule_levels=rule_levels,
+        gauges=tuple(slots.names),
+        measured=dict(measured),
+        gauge_levels=gauge_levels,
+        saturated=frozenset(saturated),
+    )
+
+
+def encode(snapshot: AlarmSnapshot) -> list[int]:
+    """The :data:`REGISTER_COUNT` register words of ``snapshot``."""
+    registers = [0] * REGISTER_COUNT
+    header: dict[str, float] = {
+        "map_version": MAP_VERSION,
+        "heartbeat": snapshot.heartbeat % WRAP_16,
+        "level": int(snapshot.level),
+        "open_incidents": min(snapshot.open_incidents, WRAP_16 - 1),
+        "incident_count": snapshot.incident_count % WRAP_32,
+        "gauge_count": len(snapshot.gauges),
+        "flags": int(snapshot.predicted is not None),
+        "predicted_force": math.nan if snapshot.predicted is None else snapshot.predicted,
+    }
+    for rule in Rule:
+        header[f"level_{rule.value}"] = int(snapshot.rule_levels.get(rule, Level.OK))
+    _place(registers, 0, HEADER_FIELDS, header)
+    for slot, gauge in enumerate(snapshot.gauges):
+        force = snapshot.measured.get(gauge)
+        levels = {rule: snapshot.gauge_levels.get((gauge, rule), Level.OK) for rule in GAUGE_RULES}
+        values: dict[str, float] = {
+            "measured_force": math.nan if force is None else force,
+            "level": int(max(levels.values())),
+            "flags": int(force is not None) | int(gauge in snapshot.saturated) << 1,
+        }
+        for rule, level in levels.items():
+            values[f"level_{rule.value}"] = int(level)
+        _place(registers, FIRST_GAUGE_ADDRESS + slot * GAUGE_STRIDE, GAUGE_FIELDS, values)
+    return registers
+
+
+def _place(
+    registers: list[int], base: int, fields: Sequence[Field], values: Mapping[str, float]
+) -> None:
+    for field in fields:
+        address, value = base + field.address, values[field.name]
+        match field.type:
+            case WordType.UINT16:
+                registers[address] = int(value)
+            case WordType.UINT32:
+                registers[address : address + 2] = divmod(int(value), WRAP_16)
+            case WordType.FLOAT32:
+                registers[address : address + 2] = _float32_words(value)
+
+
+def _float32_words(value: float) -> tuple[int, int]:
+    """IEEE 754 single precision, high word first; beyond its range, infinity of the same
+    sign (as a float32 conversion rounds it; :func:`struct.pack` would raise).
+    """
+    if math.isfinite(value) and abs(value) > FLOAT32_MAX:
+        value = math.copysign(math.inf, value)
+    high, low = struct.unpack(">HH", struct.pack(">f", value))
+    return high, low
+
+
+def register_map_document() -> dict[str, Any]:
+    """The map as ``msg_schemas/alarm_registers.yaml`` documents it."""
+
+    def rows(fields: Sequence[Field], key: str) -> list[dict[str, Any]]:
+        return [
+            {
+                key: f.address,
+                "name": f.name,
+                "type": f.type.value,
+                "registers": f.type.registers,
+                "unit": f.unit,
+                "description": f.description,
+            }
+            for f in fields
+        ]
+
+    return {
+        "map_version": MAP_VERSION,
+        "register_count": REGISTER_COUNT,
+        "functions": {"3": "read holding registers", "4": "read input registers (same table)"},
+        "levels": {int(level): level.name for level in Level},
+        "header": rows(HEADER_FIELDS, "address"),
+        "gauges": {
+            "first_address": FIRST_GAUGE_ADDRESS,
+            "stride": GAUGE_STRIDE,
+            "slots": GAUGE_SLOTS,
+            "fields": rows(GAUGE_FIELDS, "offset"),
+        },
+    }

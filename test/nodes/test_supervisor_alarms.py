@@ -1,0 +1,201 @@
+"""The supervisor's alarm registers, polled by a pymodbus client as the plant's PLC would
+while the whole suite runs a lump scenario; and an alarm address the supervisor cannot bind.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+import socket
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from loopback import HOST, free_port
+from model_probe import values
+from pymodbus.client import ModbusTcpClient
+from rclpy.parameter import Parameter
+from ros_harness import RosHarness
+from scenario_files import lump_scenario
+from suite_run import start_suite
+
+from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
+from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, STREAM_QOS
+from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
+
+UNIT = 1
+ILLEGAL_FUNCTION = 1
+OK, WARN, ERROR = 0, 1, 2
+FLOAT32 = ModbusTcpClient.DATATYPE.FLOAT32
+UINT32 = ModbusTcpClient.DATATYPE.UINT32
+
+
+@dataclasses.dataclass(frozen=True)
+class Read:
+    """One poll: when it was sent (monotonic s) and what the registers said."""
+
+    sent: float
+    map_version: int
+    heartbeat: int
+    level: int
+    incident_count: int
+    predicted: float
+    exceeds_prediction: int
+    gauge_level: int
+    gauge_exceeds_prediction: int
+    measured: float
+
+
+class Plc:
+    """Polls the header and gauge slot 0 in one read (function 4), on a thread of its own."""
+
+    def __init__(self, port: int) -> None:
+        self.reads: list[Read] = []
+        self._client = ModbusTcpClient(HOST, port=port, timeout=2.0, retries=0)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._poll, daemon=True)
+        self._thread.start()
+
+    def _poll(self) -> None:
+        while not self._stop.wait(0.005):
+            sent = time.monotonic()
+            response = self._client.read_input_registers(0, count=40, device_id=UNIT)
+            assert not response.isError(), response
+            r = list(response.registers)
+
+            def f32(a: int, r: list[int] = r) -> float:
+                value = ModbusTcpClient.convert_from_registers(r[a : a + 2], FLOAT32)
+                assert isinstance(value, float)
+                return value
+
+            count = ModbusTcpClient.convert_from_registers(r[4:6], UINT32)
+            assert isinstance(count, int)
+            self.reads.append(
+                Read(sent, r[0], r[1], r[2], count, f32(8), r[11], r[34], r[36], f32(32))
+            )
+
+    def after(self, moment: float) -> list[Read]:
+        return [read for read in list(self.reads) if read.sent > moment]
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join()
+        self._client.close()
+
+
+@pytest.fixture
+def ros() -> Iterator[RosHarness]:
+    with RosHarness(executor=MonitorExecutor) as harness:
+        yield harness
+
+
+def test_the_plc_reads_the_warning_as_it_opens_and_clears_and_cannot_write(
+    ros: RosHarness, tmp_path: Path
+) -> None:
+    port = free_port()
+    scenario = lump_scenario(
+        tmp_path / "lump.yaml", duration=7.0, lump_start=2.5, lump_duration=2.0
+    )
+    run = start_suite(
+        ros,
+        scenario,
+        tmp_path / "recordings",
+        [
+            Parameter("alarm_server.enabled", value=True),
+            Parameter("alarm_server.port", value=port),
+            Parameter("diagnostic_period", value=0.5),
+            Parameter("stale_timeout", value=60.0),  # no staleness while the suite stops
+        ],
+    )
+    arrivals: dict[str, float] = {}
+
+    def arrived(status: DiagnosticStatus) -> None:
+        if values(status)["rule"] == "exceeds_prediction":
+            arrivals.setdefault(values(status)["state"], time.monotonic())
+
+    ros.node("events").create_subscription(
+        DiagnosticStatus, "/supervisor/overload", arrived, EVENT_QOS
+    )
+    plc = Plc(port)
+    try:
+        ros.spin_until(lambda: "opened" in arrivals, awaiting="the overload", timeout_s=15.0)
+        ros.spin_until(lambda: len(plc.after(arrivals["opened"])) >= 3, awaiting="reads")
+        writer = ModbusTcpClient(HOST, port=port, timeout=2.0, retries=0)
+        assert writer.connect()
+        for address, value in ((0, 99), (2, OK)):  # map version; the warning itself
+            refused = writer.write_register(address, value, device_id=UNIT)
+            assert refused.isError()
+            assert refused.exception_code == ILLEGAL_FUNCTION
+        wrote = time.monotonic()
+        writer.close()
+        ros.spin_until(lambda: "cleared" in arrivals, awaiting="the clearing", timeout_s=15.0)
+        ros.spin_until(lambda: len(plc.after(arrivals["cleared"])) >= 3, awaiting="reads")
+    finally:
+        plc.close()
+
+    # the table changes before the event is published: the first read sent after the event
+    # arrived says WARN, with the values that opened it; it stays WARN until the clearing
+    during = [r for r in plc.after(arrivals["opened"]) if r.sent < arrivals["cleared"]]
+    assert during[0].level == during[0].exceeds_prediction == WARN
+    assert during[0].measured / during[0].predicted > 1.2
+    warned = list(itertools.takewhile(lambda r: r.level == WARN, during))
+    assert all(r.level == OK for r in during[len(warned) :])  # no WARN after the OK
+    assert all(r.gauge_level == r.gauge_exceeds_prediction == WARN for r in warned)
+    assert all(r.incident_count == 1 for r in during)
+    # the writes changed nothing
+    assert all(r.map_version == 1 for r in plc.reads)
+    assert plc.after(wrote)[0].level == WARN
+    after = plc.after(arrivals["cleared"])
+    assert all(r.level == r.gauge_level == OK and r.incident_count == 1 for r in after)
+    assert all(math.isfinite(r.measured) and r.predicted > 0.0 for r in after)
+    # the heartbeat counts the diagnostic periods, one at a time
+    beats = [r.heartbeat for r in plc.reads]
+    assert all(0 <= b - a <= 1 for a, b in itertools.pairwise(beats))
+    assert beats[-1] - beats[0] >= 4  # the scenario's 7 s hold 14 periods of 0.5 s
+    run.stop_publishers()
+
+
+def test_an_alarm_address_in_use_is_an_error_and_monitoring_goes_on(
+    ros: RosHarness,
+) -> None:
+    port = free_port()
+    with socket.create_server((HOST, port)):
+        statuses: list[DiagnosticStatus] = []
+        ros.node("listener").create_subscription(
+            DiagnosticArray, "/diagnostics", lambda m: statuses.extend(m.status), STREAM_QOS
+        )
+        ros.add(
+            SupervisorNode(
+                context=ros.context,
+                parameter_overrides=[
+                    Parameter("alarm_server.enabled", value=True),
+                    Parameter("alarm_server.port", value=port),
+                    Parameter("recording.enabled", value=False),
+                    Parameter("diagnostic_period", value=0.2),
+                ],
+            )
+        )
+
+        def latest(part: str) -> DiagnosticStatus | None:
+            named = [s for s in statuses if s.name == f"/supervisor: {part}"]
+            return named[-1] if named else None
+
+        def level(part: str) -> bytes | None:
+            status = latest(part)
+            return None if status is None else status.level
+
+        # detection goes on: without a measurement for stale_timeout it is STALE
+        ros.spin_until(
+            lambda: level("alarm_server") == bytes([ERROR]) and level("overload") == bytes([3]),
+            awaiting="the alarm server's error and the overload status STALE",
+        )
+        alarm_server = latest("alarm_server")
+        assert alarm_server is not None
+        assert alarm_server.message == (
+            f"cannot listen on {HOST}:{port}: Address already in use; trying again every 5 s"
+        )
+        assert values(alarm_server)["slot_0"] == "gauge_0"
