@@ -10,10 +10,8 @@ import math
 import socket
 import threading
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
-import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from loopback import HOST, free_port
 from model_probe import values
@@ -23,7 +21,6 @@ from ros_harness import RosHarness
 from scenario_files import lump_scenario
 from suite_run import start_suite
 
-from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 
@@ -87,21 +84,15 @@ class Plc:
         self._client.close()
 
 
-@pytest.fixture
-def ros() -> Iterator[RosHarness]:
-    with RosHarness(executor=MonitorExecutor) as harness:
-        yield harness
-
-
 def test_the_plc_reads_the_warning_as_it_opens_and_clears_and_cannot_write(
-    ros: RosHarness, tmp_path: Path
+    suite_ros: RosHarness, tmp_path: Path
 ) -> None:
     port = free_port()
     scenario = lump_scenario(
         tmp_path / "lump.yaml", duration=7.0, lump_start=2.5, lump_duration=2.0
     )
     run = start_suite(
-        ros,
+        suite_ros,
         scenario,
         tmp_path / "recordings",
         [
@@ -117,13 +108,13 @@ def test_the_plc_reads_the_warning_as_it_opens_and_clears_and_cannot_write(
         if values(status)["rule"] == "exceeds_prediction":
             arrivals.setdefault(values(status)["state"], time.monotonic())
 
-    ros.node("events").create_subscription(
+    suite_ros.node("events").create_subscription(
         DiagnosticStatus, "/supervisor/overload", arrived, EVENT_QOS
     )
     plc = Plc(port)
     try:
-        ros.spin_until(lambda: "opened" in arrivals, awaiting="the overload", timeout_s=15.0)
-        ros.spin_until(lambda: len(plc.after(arrivals["opened"])) >= 3, awaiting="reads")
+        suite_ros.spin_until(lambda: "opened" in arrivals, awaiting="the overload", timeout_s=15.0)
+        suite_ros.spin_until(lambda: len(plc.after(arrivals["opened"])) >= 3, awaiting="reads")
         writer = ModbusTcpClient(HOST, port=port, timeout=2.0, retries=0)
         assert writer.connect()
         for address, value in ((0, 99), (2, OK)):  # map version; the warning itself
@@ -132,8 +123,8 @@ def test_the_plc_reads_the_warning_as_it_opens_and_clears_and_cannot_write(
             assert refused.exception_code == ILLEGAL_FUNCTION
         wrote = time.monotonic()
         writer.close()
-        ros.spin_until(lambda: "cleared" in arrivals, awaiting="the clearing", timeout_s=15.0)
-        ros.spin_until(lambda: len(plc.after(arrivals["cleared"])) >= 3, awaiting="reads")
+        suite_ros.spin_until(lambda: "cleared" in arrivals, awaiting="the clearing", timeout_s=15.0)
+        suite_ros.spin_until(lambda: len(plc.after(arrivals["cleared"])) >= 3, awaiting="reads")
     finally:
         plc.close()
 

@@ -4,10 +4,8 @@ and the MCAP holds exactly what was published, read back with rosbags.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 
-import pytest
 from mcap_files import counts, read_with_rosbags
 from model_probe import values
 from rclpy.parameter import Parameter
@@ -16,7 +14,6 @@ from rrd_files import column_values, read_rrd
 from scenario_files import lump_scenario
 from suite_run import start_suite
 
-from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
 from pipe_conveyor_monitor.recording.loss_counter import TopicLosses
 
 NO_LOSSES = TopicLosses(0, 0, 0)
@@ -25,32 +22,28 @@ LUMP_START_S, DEBOUNCE_S = 2.5, 0.5
 FILTER_DELAY_S = 0.05  # group delay of the 4th-order 20 Hz Butterworth is about 0.03 s
 
 
-@pytest.fixture
-def ros() -> Iterator[RosHarness]:
-    with RosHarness(executor=MonitorExecutor) as harness:
-        yield harness
-
-
 def test_the_injected_overload_is_warned_within_debounce_and_every_message_is_recorded(
-    ros: RosHarness, tmp_path: Path
+    suite_ros: RosHarness, tmp_path: Path
 ) -> None:
     scenario_path = lump_scenario(
         tmp_path / "lump.yaml", duration=5.0, lump_start=LUMP_START_S, lump_duration=2.0
     )
     output = tmp_path / "recordings"
     run = start_suite(
-        ros,
+        suite_ros,
         scenario_path,
         output,
         # transitions only, and no staleness while the suite is being stopped
         [Parameter("diagnostic_period", value=60.0), Parameter("stale_timeout", value=60.0)],
     )
-    ros.spin_until(
+    suite_ros.spin_until(
         lambda: bool(run.events(state="opened", rule="exceeds_prediction")),
         awaiting="the overload event",
         timeout_s=15.0,
     )
-    ros.spin_until(lambda: run.feed.finished, awaiting="the end of the scenario", timeout_s=15.0)
+    suite_ros.spin_until(
+        lambda: run.feed.finished, awaiting="the end of the scenario", timeout_s=15.0
+    )
 
     # the latency from the stamps: the rig's clock starts at its first sample
     (event,) = run.events(state="opened", rule="exceeds_prediction")
@@ -77,11 +70,11 @@ def test_the_injected_overload_is_warned_within_debounce_and_every_message_is_re
         status = supervisor.recorder_status()
         return status.written - supervisor.losses().get("/rosout", NO_LOSSES).taken
 
-    ros.spin_until(
+    suite_ros.spin_until(
         lambda: recorded_besides_the_log() == sum(run.observer.counts().values()),
         awaiting="the recorder to have written what the observer received",
     )
-    ros.executor.remove_node(supervisor)
+    suite_ros.executor.remove_node(supervisor)
     supervisor.destroy_node()
 
     recorded = read_with_rosbags(sorted(output.glob("*.mcap")))
