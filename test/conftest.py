@@ -1,5 +1,6 @@
 """Test session set-up: DDS confined to loopback in a domain of this run, before any rclpy
-initialisation; and the ``ros`` and ``suite_ros`` fixtures (context, executor, nodes, clean shutdown).
+initialisation; and the ``ros`` and ``suite_ros`` fixtures (context, executor, nodes, clean
+shutdown).
 """
 
 from __future__ import annotations
