@@ -4,6 +4,7 @@
 #               printing the incidents; MCAP files and monitor.rrd in recordings/; DDS
 #               domain 42 (make run ROS_DOMAIN_ID=N for another)
 #   make test   ruff, mypy (strict) and pytest; what CI runs (.ci/run)
+#   make bench  the benchmarks, printing a table of figures against their floors and targets
 
 SHELL := /bin/bash
 VENV := .venv
@@ -19,11 +20,15 @@ run: export ROS_DOMAIN_ID := 42
 unexport ROS_LOCALHOST_ONLY
 export AMENT_PREFIX_PATH := $(CURDIR)/$(VENV)$(if $(AMENT_PREFIX_PATH),:$(AMENT_PREFIX_PATH))
 
-.PHONY: run test
+.PHONY: run test bench
 
 run: $(READY)
 	@echo "to watch from another terminal: export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$$ROS_DOMAIN_ID"
 	$(VENV)/bin/monitor
+
+# every benchmark (a few minutes), then the table; figures in bench/results.json
+bench: $(READY)
+	PYTHONPATH=test:bench $(PYTHON) bench/run.py
 
 test: $(READY)
 	$(VENV)/bin/ruff check .

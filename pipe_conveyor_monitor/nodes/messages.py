@@ -6,8 +6,17 @@ import importlib
 from typing import Any
 
 from builtin_interfaces.msg import Time as TimeMsg
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import Float64
 
-__all__ = ["NS_PER_S", "message_class", "stamp_from_ns", "stamp_ns"]
+from pipe_conveyor_monitor.recording.cdr_fields import (
+    CdrLayoutError,
+    first_float64,
+    stamped_first_float64,
+)
+
+__all__ = ["NS_PER_S", "float64_of", "message_class", "stamp_from_ns", "stamp_ns", "stamped_value"]
 
 NS_PER_S = 1_000_000_000
 
@@ -27,3 +36,26 @@ def message_class(type_name: str) -> type[Any]:
     """The Python class of ``package/msg/Name``."""
     package, _, name = type_name.split("/")
     return getattr(importlib.import_module(f"{package}.msg"), name)  # type: ignore[no-any-return]
+
+
+def stamped_value(
+    data: bytes, kind: type[WrenchStamped | Vector3Stamped]
+) -> tuple[int, str, float]:
+    """(stamp in ns, frame id, ``wrench.force.x`` or ``vector.x``) of a serialized
+    WrenchStamped or Vector3Stamped: read from the bytes, or, in an encoding that reading
+    does not know, deserialized.
+    """
+    try:
+        return stamped_first_float64(data)
+    except CdrLayoutError:
+        message = deserialize_message(data, kind)
+        value = message.wrench.force.x if kind is WrenchStamped else message.vector.x
+        return stamp_ns(message), str(message.header.frame_id), float(value)
+
+
+def float64_of(data: bytes) -> float:
+    """The value of a serialized std_msgs/Float64 (read from the bytes, or deserialized)."""
+    try:
+        return first_float64(data)
+    except CdrLayoutError:
+        return float(deserialize_message(data, Float64).data)

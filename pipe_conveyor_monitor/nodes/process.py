@@ -26,11 +26,11 @@ from typing import Any
 import rclpy
 import yaml
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import RCLError
 
+from pipe_conveyor_monitor.nodes.executors import node_executor
 from pipe_conveyor_monitor.nodes.ros_parameters import ParameterError
 
 __all__ = [
@@ -138,7 +138,7 @@ def _run(
     except StartupError as error:
         print(f"{program}: error: {error}", file=sys.stderr)
         return STARTUP_FAILED
-    executor = SingleThreadedExecutor(context=context)
+    executor = node_executor(context)
     node: Node | None = None
     status = 0
     try:

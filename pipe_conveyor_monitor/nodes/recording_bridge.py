@@ -28,6 +28,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import MessageInfo
 
 from pipe_conveyor_monitor.detection.levels import HealthReport
+from pipe_conveyor_monitor.nodes.executors import with_message_info
 from pipe_conveyor_monitor.nodes.messages import NS_PER_S, message_class
 from pipe_conveyor_monitor.nodes.qos import CONTRACT_QOS
 from pipe_conveyor_monitor.nodes.topic_contract import contract_topics
@@ -56,8 +57,9 @@ INFINITE_NS = 2147483647 * NS_PER_S
 ROSOUT = "/rosout"
 GRAPH_INFRASTRUCTURE = (ROSOUT, "/parameter_events")
 
-MessageHandler = Callable[[str, bytes], None]
-"""Called with the resolved topic and the serialized message, after it was recorded."""
+MessageHandler = Callable[[str, bytes, int], None]
+"""Called with the resolved topic, the serialized message and its receive time (ns; the
+node's ROS time on ``use_sim_time``), after it was recorded."""
 
 
 def _policy_name(policy: Any) -> str:  # noqa: ANN401 (an rclpy QoS policy enum)
@@ -210,7 +212,7 @@ class RecordingBridge:
             self._node.get_logger().warning(f"recording {topic} without its definition: {error}")
             self._definitions[topic] = ""
 
-        def callback(data: bytes, info: MessageInfo) -> None:
+        def received(data: bytes, info: MessageInfo) -> None:
             self._receive(topic, data, info)
 
         def lost(info: QoSMessageLostInfo) -> None:
@@ -220,7 +222,7 @@ class RecordingBridge:
         self._node.create_subscription(
             message_class(type_name),
             topic,
-            callback,
+            with_message_info(received),
             qos,
             raw=True,
             callback_group=self._group,
@@ -252,10 +254,11 @@ class RecordingBridge:
             )
             if self._recorder is not None and topic not in self._registered:
                 self._register(self._recorder, topic)
+        # DDS's receive stamp (an rmw without one gives 0), or ROS time on use_sim_time
+        received = (0 if self._sim_time else int(info["received_timestamp"])) or self._now_ns()
         if self._recorder is not None:
-            received = self._now_ns() if self._sim_time else int(info["received_timestamp"])
             self._recorder.write(topic, data, received, int(info["source_timestamp"]))
-        self._on_message(topic, data)
+        self._on_message(topic, data, received)
 
     def _register(self, recorder: McapRecorder, topic: str) -> None:
         offered = [

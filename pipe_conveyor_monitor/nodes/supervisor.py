@@ -27,7 +27,6 @@ from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
-from std_msgs.msg import Float64
 
 from pipe_conveyor_monitor.detection.levels import Level
 from pipe_conveyor_monitor.detection.overload import Incident, OverloadDetector, Transition
@@ -39,7 +38,7 @@ from pipe_conveyor_monitor.detection.overload_report import (
 from pipe_conveyor_monitor.fieldbus.alarm_registers import GaugeSlots, alarm_snapshot, encode
 from pipe_conveyor_monitor.fieldbus.alarm_server import AlarmServer, AlarmServerSettingsError
 from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsReporter, Reports
-from pipe_conveyor_monitor.nodes.messages import NS_PER_S, stamp_ns
+from pipe_conveyor_monitor.nodes.messages import NS_PER_S, float64_of, stamped_value
 from pipe_conveyor_monitor.nodes.process import run_node
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS
 from pipe_conveyor_monitor.nodes.recorded_context import RecordedContext
@@ -112,16 +111,16 @@ class SupervisorNode(Node):
             period_s=float(values["diagnostic_period"]),
             collect=self._reports,
         )
-        self._decoders: dict[str, tuple[type[Any], Callable[[Any, int], None]]] = {
-            self.resolve_topic_name(name): (kind, handler)
-            for name, kind, handler in (
-                ("belt/lateral_force", WrenchStamped, self._on_measured),
-                ("model/lateral_force", WrenchStamped, self._on_predicted),
-                ("model/fill_ratio", Float64, self._on_fill_ratio),
-                ("feed/particle_size", Float64, self._on_particle_size),
-                ("feed/mass_flow", Float64, self._on_mass_flow),
-                ("belt/strain", Vector3Stamped, self._on_strain),
-                ("/diagnostics", DiagnosticArray, self._on_diagnostics),
+        self._decoders: dict[str, Callable[[bytes, int], None]] = {
+            self.resolve_topic_name(name): handler
+            for name, handler in (
+                ("belt/lateral_force", self._on_measured),
+                ("model/lateral_force", self._on_predicted),
+                ("model/fill_ratio", self._on_fill_ratio),
+                ("feed/particle_size", self._on_particle_size),
+                ("feed/mass_flow", self._on_mass_flow),
+                ("belt/strain", self._on_strain),
+                ("/diagnostics", self._on_diagnostics),
             )
         }
         identity = self.get_fully_qualified_name()[1:].replace("/", "_")
@@ -174,48 +173,53 @@ class SupervisorNode(Node):
 
     # --- decoded inputs (times in s) ----------------------------------------------------
 
-    def _decode(self, topic: str, data: bytes) -> None:
-        decoder = self._decoders.get(topic)
-        if decoder is None:
+    def _decode(self, topic: str, data: bytes, arrival_ns: int) -> None:
+        """Hand a message detection or the viewer needs to its handler; only the fields they
+        read are decoded (:func:`stamped_value`, :func:`float64_of`).
+        """
+        handler = self._decoders.get(topic)
+        if handler is None:
             return
-        kind, handler = decoder
-        message = deserialize_message(data, kind)
         with self._lock:
-            handler(message, self.get_clock().now().nanoseconds)
+            handler(data, arrival_ns)
 
-    def _on_measured(self, message: WrenchStamped, arrival_ns: int) -> None:
-        gauge, force, stamp = message.header.frame_id, message.wrench.force.x, stamp_ns(message)
+    def _on_measured(self, data: bytes, arrival_ns: int) -> None:
+        stamp, gauge, force = stamped_value(data, WrenchStamped)
         transitions = self._detector.measure(gauge, force, stamp / NS_PER_S, arrival_ns / NS_PER_S)
         if self._detector.used_last_input:  # the viewer and the alarms show what detection used
             self._measured[gauge] = force
             self._rerun.measured_force(gauge, stamp, force)
         self._handle(transitions)
 
-    def _on_predicted(self, message: WrenchStamped, arrival_ns: int) -> None:
-        force = message.wrench.force.x
+    def _on_predicted(self, data: bytes, arrival_ns: int) -> None:
+        stamp, _, force = stamped_value(data, WrenchStamped)
         transitions = self._detector.predict(force, arrival_ns / NS_PER_S)
         if self._detector.used_last_input:
             self._predicted = force
             limit = self._detector.limits.absolute_limit
-            self._rerun.predicted_force(stamp_ns(message), force, limit)
+            self._rerun.predicted_force(stamp, force, limit)
         self._handle(transitions)
 
-    def _on_fill_ratio(self, message: Float64, arrival_ns: int) -> None:
-        self._handle(self._detector.fill_ratio(message.data, arrival_ns / NS_PER_S))
+    def _on_fill_ratio(self, data: bytes, arrival_ns: int) -> None:
+        value = float64_of(data)
+        self._handle(self._detector.fill_ratio(value, arrival_ns / NS_PER_S))
         if self._detector.used_last_input:
-            self._rerun.feed("fill_ratio", arrival_ns, message.data)
+            self._rerun.feed("fill_ratio", arrival_ns, value)
 
-    def _on_particle_size(self, message: Float64, arrival_ns: int) -> None:
-        self._handle(self._detector.particle_size(message.data, arrival_ns / NS_PER_S))
+    def _on_particle_size(self, data: bytes, arrival_ns: int) -> None:
+        value = float64_of(data)
+        self._handle(self._detector.particle_size(value, arrival_ns / NS_PER_S))
         if self._detector.used_last_input:
-            self._rerun.feed("particle_size", arrival_ns, message.data)
+            self._rerun.feed("particle_size", arrival_ns, value)
 
-    def _on_mass_flow(self, message: Float64, arrival_ns: int) -> None:
-        if math.isfinite(message.data):
-            self._rerun.feed("mass_flow", arrival_ns, message.data)
+    def _on_mass_flow(self, data: bytes, arrival_ns: int) -> None:
+        value = float64_of(data)
+        if math.isfinite(value):
+            self._rerun.feed("mass_flow", arrival_ns, value)
 
-    def _on_diagnostics(self, message: DiagnosticArray, arrival_ns: int) -> None:
+    def _on_diagnostics(self, data: bytes, arrival_ns: int) -> None:
         """The strain_sensor's gauge statuses say which readings are at full scale."""
+        message = deserialize_message(data, DiagnosticArray)
         prefix = f"{self.get_namespace().rstrip('/')}/strain_sensor: gauge "
         for status in message.status:
             if status.name.startswith(prefix):
@@ -223,10 +227,10 @@ class SupervisorNode(Node):
                 saturated = counts.get("saturated_samples", "0") not in ("", "0")
                 self._detector.mark_saturated(status.name[len(prefix) :], saturated)
 
-    def _on_strain(self, message: Vector3Stamped, arrival_ns: int) -> None:
-        gauge, strain = message.header.frame_id, message.vector.x
+    def _on_strain(self, data: bytes, arrival_ns: int) -> None:
+        stamp, gauge, strain = stamped_value(data, Vector3Stamped)
         if gauge in self._detector.screen.supervised() and math.isfinite(strain):
-            self._rerun.strain(gauge, stamp_ns(message), strain)
+            self._rerun.strain(gauge, stamp, strain)
 
     # --- transitions and diagnostics ----------------------------------------------------
 

@@ -164,8 +164,11 @@ class RerunSink:
         return None if self._viewer is None else self._viewer.pid
 
     def _scalar(self, entity: str, stamp_ns: int, value: float) -> None:
-        """One value of a time series at ``stamp_ns``."""
-        self._log(entity, stamp_ns, rr.Scalars(value))
+        """One value of a time series at ``stamp_ns`` (nothing is built without a sink: the
+        supervisor calls this for every message).
+        """
+        if self.active:
+            self._log(entity, stamp_ns, rr.Scalars(value))
 
     def measured_force(self, gauge: str, stamp_ns: int, force: float) -> None:
         """Measured lateral force (N) of a gauge."""

@@ -1,7 +1,7 @@
 """Time, peak memory and output size of ``calibrate --json`` on a large CSV: the study's five
 sizes at several feeds, with 2 % noise, repeated to ``--rows`` rows.
 
-    PYTHONPATH=.:test .venv/bin/python test/benchmarks/calibrate_rows.py [--rows 1000000]
+    PYTHONPATH=test:bench .venv/bin/python bench/calibrate_rows.py [--rows 1000000]
 
 calibrate runs as its own process; its peak resident memory comes from getrusage. A
 benchmark, not a test: nothing here asserts.
@@ -22,7 +22,7 @@ import numpy as np
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 
-REPO = Path(__file__).parents[2]
+REPO = Path(__file__).parents[1]
 
 
 def write_rows(path: Path, rows: int) -> None:

@@ -1,31 +1,30 @@
-"""Throughput (MB/s) and peak memory of ``review`` on a large recording, beside rosbags
-reading the same file, and the timing error of ``replay``.
+"""Throughput (MB/s) and peak memory of ``review`` summarising large recordings, beside
+rosbags' ``AnyReader`` reading the same file in the same run.
 
-    PYTHONPATH=.:test .venv/bin/python test/benchmarks/review_throughput.py \
-        SOURCE.mcap [--size-gb 1.0] [--keep FILE.mcap] [--replay-s 60]
+    PYTHONPATH=test:bench .venv/bin/python bench/review.py [--sizes-mb 100 1000]
+        [--source FILE.mcap] [--smoke] [--json FILE]
 
-The large recording is SOURCE (a recording of the monitor) repeated end to end until it
-reaches ``--size-gb``, written by the suite's own recorder (its chunk size and compression):
+The source is a recording of ``monitor`` on its default scenario (made first, unless
+``--source`` names one); each large recording is the source repeated end to end until it
+reaches the size, written by the suite's own recorder (its chunk size and compression),
 each copy's log times, header stamps and incident times shifted by whole seconds, so that it
 reads as one long run with an incident in every copy. Each reader runs as its own process;
-peak resident memory comes from getrusage. rosbags is timed twice: iterating the raw
-messages, and deserialising every one. The replay plays the first ``--replay-s`` s of SOURCE
-with no subscriber and prints how late its messages went out. A benchmark, not a test:
-nothing here asserts.
+peak resident memory comes from getrusage. rosbags is timed iterating the raw messages (the
+floor: reading, no decoding) and deserialising every one. Targets: review >= 100 MB/s, peak
+memory <= 300 MB, not slower than rosbags' raw read.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
-import os
 import struct
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
+from common import REPO, Result, arguments, report
 from diagnostic_msgs.msg import DiagnosticStatus
 from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message, serialize_message
@@ -36,7 +35,7 @@ from pipe_conveyor_monitor.recording.mcap_recorder import (
     RecordingSettings,
 )
 
-REPO = Path(__file__).parents[2]
+TARGET_MB_S, TARGET_PEAK_MIB = 100.0, 300.0
 NS_PER_S = 1_000_000_000
 GIB = 1024**3
 STAMPED = {
@@ -153,48 +152,72 @@ def measured(command: list[str]) -> tuple[float, float]:
     return float(wall), int(peak_kib) / 1024
 
 
+def source_recording(directory: Path, smoke: bool) -> Path:
+    """A recording of ``monitor`` on the default scenario (smoke: on a 4 s lump scenario)."""
+    command = [str(REPO / ".venv" / "bin" / "monitor"), "--output", str(directory)]
+    if smoke:
+        scenario = directory / "lump.yaml"
+        scenario.write_text(
+            "duration: 4.0\nfeed: [{time: 0.0, particle_size: 0.03, mass_flow: 83.3}]\n"
+            "events: [{kind: lump, start: 1.5, duration: 1.0, force: 40.0}]\n",
+            encoding="utf-8",
+        )
+        command += ["--scenario", str(scenario)]
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    (path,) = directory.glob("*.mcap")
+    return path
+
+
+def rows_for(large: Path, copies: int) -> list[Result]:
+    size_mb = large.stat().st_size / 1e6
+    python = sys.executable
+    review_s, review_mib = measured(
+        [python, "-m", "pipe_conveyor_monitor.tools.review", str(large)]
+    )
+    raw_s, raw_mib = measured([python, "-c", ROSBAGS_RAW, str(large)])
+    decoded_s, decoded_mib = measured([python, "-c", ROSBAGS_DECODED, str(large)])
+    speed, floor = size_mb / review_s, size_mb / raw_s
+    label = f"{size_mb:.0f} MB ({copies} copies)"
+    return [
+        Result(
+            benchmark="review",
+            figure=f"review, {label}",
+            value=speed,
+            unit="MB/s",
+            floor=floor,
+            target=f">= {TARGET_MB_S:g} MB/s and >= floor",
+            met=speed >= TARGET_MB_S and speed >= floor,
+            note=f"{review_s:.1f} s; floor: rosbags AnyReader raw ({raw_s:.1f} s, "
+            f"{raw_mib:.0f} MiB); rosbags deserialising each: "
+            f"{size_mb / decoded_s:.1f} MB/s, {decoded_mib:.0f} MiB",
+        ),
+        Result(
+            benchmark="review",
+            figure=f"review peak memory, {label}",
+            value=review_mib,
+            unit="MiB",
+            floor=raw_mib,
+            target=f"<= {TARGET_PEAK_MIB:g} MiB",
+            met=review_mib <= TARGET_PEAK_MIB,
+        ),
+    ]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("source", type=Path, help="a recording of the monitor")
-    parser.add_argument("--size-gb", type=float, default=1.0)
-    parser.add_argument(
-        "--keep", type=Path, help="write the large file here and keep it (used as it is if there)"
-    )
-    parser.add_argument("--replay-s", type=float, default=60.0)
-    arguments = parser.parse_args()
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
-
+    parser.add_argument("--sizes-mb", type=float, nargs="+", default=[100.0, 1000.0])
+    parser.add_argument("--source", type=Path, help="a recording of the monitor")
+    options = arguments(__doc__, parser)
+    sizes = [2.0] if options.smoke else options.sizes_mb
+    rows = []
     with tempfile.TemporaryDirectory() as scratch:
-        large = arguments.keep or Path(scratch) / "large.mcap"
-        if large.exists():
-            print(f"recording: {large} as it is")
-        else:
-            started = time.perf_counter()
-            copies, messages = write_large(arguments.source, large, int(arguments.size_gb * GIB))
-            print(
-                f"recording: {messages} messages ({copies} copies of {arguments.source.name}), "
-                f"written in {time.perf_counter() - started:.0f} s"
-            )
-        size_mb = large.stat().st_size / 1e6
-        print(f"recording: {size_mb:.0f} MB")
-        python = sys.executable
-        runs = [
-            ("review", [python, "-m", "pipe_conveyor_monitor.tools.review", str(large)]),
-            ("rosbags, raw messages", [python, "-c", ROSBAGS_RAW, str(large)]),
-            ("rosbags, every message deserialised", [python, "-c", ROSBAGS_DECODED, str(large)]),
-        ]
-        print(f"{'reader':38} {'wall s':>8} {'MB/s':>8} {'peak MiB':>9}")
-        for name, command in runs:
-            wall, peak = measured(command)
-            print(f"{name:38} {wall:8.1f} {size_mb / wall:8.1f} {peak:9.0f}")
-
-    end = str(arguments.replay_s)
-    command = [python, "-m", "pipe_conveyor_monitor.tools.replay", str(arguments.source)]
-    result = subprocess.run(
-        [*command, "--end", end], capture_output=True, text=True, check=True, cwd=REPO
-    )
-    print(f"replay of the first {end} s of {arguments.source.name}: {result.stdout.strip()}")
+        source = options.source or source_recording(Path(scratch), options.smoke)
+        for size_mb in sizes:
+            large = Path(scratch) / f"large_{size_mb:g}.mcap"
+            copies, _ = write_large(source, large, int(size_mb * 1e6))
+            rows += rows_for(large, copies)
+            large.unlink()
+    report(rows, options.json)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,90 @@
+"""``make bench``: every benchmark, each as a process of its own, then one table.
+
+    PYTHONPATH=test:bench .venv/bin/python bench/run.py [--smoke] [--only NAME ...]
+        [--json bench/results.json]
+
+Writes the rows of all benchmarks with the machine's description to the JSON file and
+prints a table: figure, floor (the bare library in the same run), ratio, target, met or
+missed. ``--smoke`` runs each benchmark briefly, only to show that it still runs (CI does
+this); its figures mean nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from common import BENCH, Result, machine
+
+BENCHMARKS = ("recorder", "signal_chain", "node_cpu", "latency", "review", "soak")
+
+
+def run(name: str, smoke: bool) -> tuple[list[Result], float]:
+    """The rows of one benchmark and its wall time, s."""
+    with tempfile.TemporaryDirectory() as directory:
+        out = Path(directory) / "rows.json"
+        command = [sys.executable, str(BENCH / f"{name}.py"), "--json", str(out)]
+        start = time.monotonic()
+        subprocess.run(command + (["--smoke"] if smoke else []), check=True)
+        wall = time.monotonic() - start
+        rows = [
+            Result(**{k: v for k, v in r.items() if k != "ratio"})
+            for r in json.loads(out.read_text("utf-8"))
+        ]
+    return rows, wall
+
+
+def table(rows: list[Result]) -> str:
+    """The rows as a Markdown table."""
+    lines = [
+        "| benchmark | figure | value | floor | ratio | target | met |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        floor = "" if row.floor is None else f"{row.floor:.4g}"
+        ratio = "" if row.ratio is None else f"{row.ratio:.2f}"
+        met = "" if row.met is None else ("met" if row.met else "**missed**")
+        lines.append(
+            f"| {row.benchmark} | {row.figure} | {row.value:.4g} {row.unit} | {floor} | {ratio} "
+            f"| {row.target} | {met} |"
+        )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--smoke", action="store_true")
+    parser.add_argument("--only", nargs="+", choices=BENCHMARKS, default=list(BENCHMARKS))
+    parser.add_argument("--json", type=Path, default=BENCH / "results.json")
+    options = parser.parse_args()
+    rows: list[Result] = []
+    walls: dict[str, float] = {}
+    for name in options.only:
+        print(f"--- {name}", flush=True)
+        found, walls[name] = run(name, options.smoke)
+        rows += found
+    host = machine()
+    options.json.write_text(
+        json.dumps(
+            {
+                "machine": host,
+                "smoke": options.smoke,
+                "wall_s": walls,
+                "rows": [r.__dict__ | {"ratio": r.ratio} for r in rows],
+            },
+            indent=1,
+        ),
+        encoding="utf-8",
+    )
+    print(f"\nmachine: {host['cores']} cores, {host['cpu']}, Python {host['python']}")
+    print(table(rows))
+    print(f"\nrows written to {options.json}")
+
+
+if __name__ == "__main__":
+    main()

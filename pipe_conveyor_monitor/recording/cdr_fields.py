@@ -1,0 +1,57 @@
+"""The few fields detection and review read, taken straight from a message's CDR bytes.
+
+Deserializing a whole geometry_msgs/WrenchStamped into Python objects costs more than
+everything else the supervisor does with it; detection needs only the stamp, the frame id
+and the first value (``wrench.force.x``; ``vector.x`` of a Vector3Stamped; ``data`` of a
+std_msgs/Float64). Layout (OMG CDR as ROS 2's rmw write it, little-endian, encapsulation
+header ``00 01 00 00``): ``header.stamp.sec`` (int32) and ``.nanosec`` (uint32) at bytes
+4 and 8, ``header.frame_id`` as a uint32 length (the terminating NUL included) and its
+bytes from 12, then the first float64 at the next multiple of 8 counted from byte 4. Bytes
+that do not fit this layout (another encapsulation, a length past the end, a frame id that is
+not UTF-8) raise :class:`CdrLayoutError`; the caller then deserializes them the full way.
+"""
+
+from __future__ import annotations
+
+import struct
+
+__all__ = ["CdrLayoutError", "first_float64", "stamped_first_float64"]
+
+CDR_LE = b"\x00\x01"
+HEADER = struct.Struct("<iII")  # stamp.sec, stamp.nanosec, frame_id length
+FLOAT64 = struct.Struct("<d")
+ORIGIN = 4  # CDR alignment counts from the end of the encapsulation header
+
+
+class CdrLayoutError(ValueError):
+    """Bytes that are not a little-endian CDR message of the expected layout."""
+
+
+def stamped_first_float64(data: bytes) -> tuple[int, str, float]:
+    """(stamp in ns, frame id, first float64 after the header) of a ``*Stamped`` message
+    whose body starts with a float64 (WrenchStamped, Vector3Stamped, PointStamped, ...).
+    """
+    if data[:2] != CDR_LE:
+        raise CdrLayoutError(f"encapsulation {data[:4].hex()}, not little-endian CDR")
+    try:
+        sec, nanosec, length = HEADER.unpack_from(data, ORIGIN)
+        end = 16 + length
+        if length == 0 or end > len(data) or data[end - 1] != 0:
+            raise CdrLayoutError("frame_id runs past the message or lacks its NUL")
+        frame_id = data[16 : end - 1].decode("utf-8")
+        at = ORIGIN + ((end - ORIGIN + 7) & ~7)
+        (value,) = FLOAT64.unpack_from(data, at)
+    except (struct.error, UnicodeDecodeError) as error:
+        raise CdrLayoutError(str(error)) from None
+    return sec * 1_000_000_000 + nanosec, frame_id, value
+
+
+def first_float64(data: bytes) -> float:
+    """The float64 a std_msgs/Float64 (or any message that starts with one) holds."""
+    if data[:2] != CDR_LE:
+        raise CdrLayoutError(f"encapsulation {data[:4].hex()}, not little-endian CDR")
+    try:
+        (value,) = FLOAT64.unpack_from(data, ORIGIN)
+    except struct.error as error:
+        raise CdrLayoutError(str(error)) from None
+    return float(value)
