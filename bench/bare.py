@@ -5,6 +5,7 @@
                                                       # prints the count at SIGINT
     python bench/bare.py tick RATE MESSAGES           # a timer at RATE Hz publishing MESSAGES
                                                       # stamped messages a tick, until SIGINT
+    python bench/bare.py clock SPEED                  # /clock, SPEED x the wall clock, from now
 
 The publisher waits for a subscriber, then publishes geometry_msgs/WrenchStamped (frame
 gauge_0, stamped now, force 30 N) best effort at RATE per second for SECONDS, paced by the
@@ -22,11 +23,13 @@ import time
 
 import common  # noqa: F401 (the environment, before rclpy starts)
 import rclpy
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.node import Node
 from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
 
 from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS
 
@@ -109,8 +112,28 @@ def tick(rate: float, messages: int) -> None:
     rclpy.shutdown()
 
 
+def clock(speed: float) -> None:
+    """/clock from now on, ``speed`` times faster than the wall clock, every 10 ms."""
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node("sim_clock")
+    publisher = node.create_publisher(Clock, "/clock", 10)
+    start_wall = time.monotonic()
+    start_ns = time.time_ns()
+
+    def tick() -> None:
+        now = start_ns + round(speed * (time.monotonic() - start_wall) * 1e9)
+        publisher.publish(Clock(clock=Time(sec=now // 1_000_000_000, nanosec=now % 1_000_000_000)))
+
+    node.create_timer(0.01, tick)
+    spin_until_sigint(node)
+    node.destroy_node()
+    rclpy.shutdown()
+
+
 if __name__ == "__main__":
-    if sys.argv[1] == "publish":
+    if sys.argv[1] == "clock":
+        clock(float(sys.argv[2]))
+    elif sys.argv[1] == "publish":
         publish(sys.argv[2], float(sys.argv[3]), float(sys.argv[4]))
     elif sys.argv[1] == "tick":
         tick(float(sys.argv[2]), int(sys.argv[3]))

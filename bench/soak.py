@@ -1,77 +1,113 @@
 """Soak: an hour of plant time through strain_sensor (simulated rig), plant_feed (a fixed
-feed), lateral_force_model and the recording supervisor, as fast as they go on sim time.
+feed), lateral_force_model and the recording supervisor, on sim time, ten times faster than
+real time.
 
     PYTHONPATH=test:bench .venv/bin/python bench/soak.py [--plant-s 3600] [--speed 10]
         [--smoke] [--json FILE]
 
-All four nodes run in this process on the monitor's executor with ``use_sim_time``; a clock
-node publishes /clock ``--speed`` times faster than the wall clock (every 1 ms), so the rig
-produces its samples, and every timer fires, that much faster. Figures: the speed reached
-(plant seconds per wall second), this process's resident memory at the start of the
-measured hour and at its end, and messages recorded against published (published: the
-publishers' sequence numbers, as the supervisor's loss counter reads them; recorded: what
-the MCAP file holds, read back). Targets: >= 10 x real time, RSS growth <= 5 %, 0 lost.
+Each node runs as its own process (the commands, ``use_sim_time``); a bare clock process
+publishes /clock ``--speed`` times faster than the wall clock, so the rig produces its
+samples, and every timer fires, that much faster. A subscriber in this process reads the
+force, strain and prediction messages' stamps and their publishers' sequence numbers. After
+the run the clock stops (so does publishing), and the supervisor's MCAP file is read back.
+Figures: the speed reached (plant seconds of force stamps per wall second), each node's
+resident memory at the start and the end of the measured run, and messages recorded against
+published over the measured run (the publishers' sequence numbers of the first and last
+message seen; the file's messages stamped between them). Targets: >= 10 x real time, RSS
+growth <= 5 %, 0 lost.
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
+import subprocess
+import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
-from common import Result, arguments, report
+from common import BENCH, REPO, Result, arguments, report
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from mcap.reader import make_reader
-from rclpy.node import Node
-from rclpy.parameter import Parameter
+from rclpy.subscription import MessageInfo
 from ros_harness import RosHarness
-from rosgraph_msgs.msg import Clock
 
-from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
-from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
-from pipe_conveyor_monitor.nodes.messages import stamp_from_ns
-from pipe_conveyor_monitor.nodes.plant_feed import PlantFeedNode
-from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
-from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
+from pipe_conveyor_monitor.nodes.executors import node_executor, with_message_info
+from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS, STREAM_QOS
+from pipe_conveyor_monitor.recording.cdr_fields import stamped_first_float64
 
-STEP_S = 0.001
-WARM_UP_PLANT_S = 10.0
-START_NS = 1_800_000_000 * 1_000_000_000  # plant time starts at a fixed, recent-looking epoch
+BIN = REPO / ".venv" / "bin"
+WARM_UP_S = 5.0
+TOPICS = {
+    "/belt/lateral_force": (WrenchStamped, SENSOR_QOS),
+    "/belt/strain": (Vector3Stamped, SENSOR_QOS),
+    "/model/lateral_force": (WrenchStamped, STREAM_QOS),
+}
 
 
-def rss_mib() -> float:
-    """This process's resident memory, MiB."""
-    for line in Path("/proc/self/status").read_text(encoding="ascii").splitlines():
+class Published:
+    """Per topic, the latest message seen: its publisher's sequence number and its stamp."""
+
+    def __init__(self) -> None:
+        self.latest: dict[str, tuple[int, int]] = {}
+
+    def handler(self, topic: str) -> Callable[..., None]:
+        def received(data: bytes, info: MessageInfo) -> None:
+            number = info["publication_sequence_number"]
+            assert number is not None
+            stamp = stamped_first_float64(data)[0]
+            self.latest[topic] = max(self.latest.get(topic, (0, 0)), (int(number), stamp))
+
+        return with_message_info(received)
+
+
+def rss_mib(pid: int) -> float:
+    """Resident memory of process ``pid``, MiB."""
+    for line in Path(f"/proc/{pid}/status").read_text(encoding="ascii").splitlines():
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) / 1024
-    raise RuntimeError("no VmRSS in /proc/self/status")
+    raise RuntimeError(f"no VmRSS for {pid}")
 
 
-class SimClock:
-    """Publishes /clock, ``speed`` times faster than the wall clock."""
-
-    def __init__(self, node: Node, speed: float) -> None:
-        self.now_ns = START_NS
-        self._step_ns = round(speed * STEP_S * 1e9)
-        self._publisher = node.create_publisher(Clock, "/clock", 10)
-        node.create_timer(STEP_S, self._tick)
-
-    def _tick(self) -> None:
-        self.now_ns += self._step_ns
-        self._publisher.publish(Clock(clock=stamp_from_ns(self.now_ns)))
-
-
-def recorded_counts(directory: Path) -> dict[str, int]:
-    counts: dict[str, int] = {}
+def recorded_between(directory: Path, window: dict[str, tuple[int, int]]) -> dict[str, int]:
+    """Per topic, the messages the MCAP files hold stamped in (start, end] ns."""
+    counts = dict.fromkeys(window, 0)
     for path in directory.glob("*.mcap"):
         with path.open("rb") as stream:
-            summary = make_reader(stream).get_summary()
-        assert summary is not None
-        assert summary.statistics is not None
-        topics = {c.id: c.topic for c in summary.channels.values()}
-        for channel, n in summary.statistics.channel_message_counts.items():
-            counts[topics[channel]] = counts.get(topics[channel], 0) + n
+            for _, channel, message in make_reader(stream).iter_messages(topics=list(window)):
+                start, end = window[channel.topic]
+                if start < stamped_first_float64(message.data)[0] <= end:
+                    counts[channel.topic] += 1
     return counts
+
+
+def node_commands(directory: Path) -> dict[str, list[str]]:
+    sim = ["--ros-args", "-p", "use_sim_time:=true"]
+    fixed = [
+        arg
+        for quantity, value in (("particle_size", 0.03), ("mass_flow", 83.3), ("belt_speed", 2.0))
+        for arg in ("-p", f"{quantity}.source:=parameter", "-p", f"{quantity}.value:={value}")
+    ]
+    return {
+        "supervisor": [
+            str(BIN / "supervisor"),
+            *sim,
+            "-p",
+            f"recording.directory:={directory}",
+        ],
+        "plant_feed": [str(BIN / "plant_feed"), *sim, *fixed],
+        "lateral_force_model": [str(BIN / "lateral_force_model"), *sim],
+        "strain_sensor": [
+            str(BIN / "strain_sensor"),
+            *sim,
+            "-p",
+            "state_directory:=''",
+            "-p",
+            "strain_offsets:=[3.0e-5]",
+        ],
+    }
 
 
 def main() -> None:
@@ -80,62 +116,51 @@ def main() -> None:
     parser.add_argument("--speed", type=float, default=10.0)
     options = arguments(__doc__, parser)
     plant_s = 30.0 if options.smoke else options.plant_s
-    sim = Parameter("use_sim_time", value=True)
-    with tempfile.TemporaryDirectory() as directory, RosHarness(MonitorExecutor) as ros:
-        clock = SimClock(ros.node("sim_clock"), options.speed)
-        context = ros.context
-        supervisor = ros.add(
-            SupervisorNode(
-                context=context,
-                parameter_overrides=[sim, Parameter("recording.directory", value=directory)],
-            )
+    published = Published()
+    with tempfile.TemporaryDirectory() as scratch, RosHarness(node_executor) as ros:
+        directory = Path(scratch)
+        listener = ros.node("soak_counter")
+        for topic, (kind, qos) in TOPICS.items():
+            listener.create_subscription(kind, topic, published.handler(topic), qos, raw=True)
+        nodes = {
+            name: subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            for name, command in node_commands(directory).items()
+        }
+        clock = subprocess.Popen(
+            [sys.executable, str(BENCH / "bare.py"), "clock", str(options.speed)]
         )
-        feed = [
-            Parameter(f"{quantity}.{key}", value=value)
-            for quantity, number in (
-                ("particle_size", 0.03),
-                ("mass_flow", 83.3),
-                ("belt_speed", 2.0),
-            )
-            for key, value in (("source", "parameter"), ("value", number))
-        ]
-        ros.add(PlantFeedNode(context=context, parameter_overrides=[sim, *feed]))
-        ros.add(LateralForceModelNode(context=context, parameter_overrides=[sim]))
-        ros.add(
-            StrainSensorNode(
-                context=context,
-                parameter_overrides=[
-                    sim,
-                    Parameter("state_directory", value=""),
-                    Parameter("strain_offsets", value=[3.0e-5]),
-                ],
-            )
-        )
+        try:
 
-        def plant_time_s() -> float:
-            return (clock.now_ns - START_NS) / 1e9
+            def wait(seconds: float) -> None:
+                until = time.monotonic() + seconds
+                ros.spin_until(
+                    lambda: time.monotonic() >= until, awaiting="time", timeout_s=seconds + 10
+                )
 
-        ros.spin_until(
-            lambda: plant_time_s() >= WARM_UP_PLANT_S, awaiting="the warm-up", timeout_s=60.0
-        )
-        rss_start, wall_start, plant_start = rss_mib(), time.monotonic(), plant_time_s()
-        ros.spin_until(
-            lambda: plant_time_s() >= plant_start + plant_s,
-            awaiting="an hour of plant time",
-            timeout_s=plant_s + 60.0,
-        )
-        speed = (plant_time_s() - plant_start) / (time.monotonic() - wall_start)
-        rss_end = rss_mib()
-        ros.executor.remove_node(supervisor)
-        losses = supervisor.losses()
-        supervisor.destroy_node()
-        recorded = recorded_counts(Path(directory))
-    topics = [
-        t for t in ("/belt/lateral_force", "/belt/strain", "/model/lateral_force") if t in losses
-    ]
-    published = sum(losses[t].taken + losses[t].missed for t in topics)
-    kept = sum(recorded.get(t, 0) for t in topics)
-    growth = 100.0 * (rss_end - rss_start) / rss_start
+            wait(WARM_UP_S)
+            rss_start = {name: rss_mib(p.pid) for name, p in nodes.items()}
+            wall_start, first = time.monotonic(), dict(published.latest)
+            wait(plant_s / options.speed)
+            last, wall = dict(published.latest), time.monotonic() - wall_start
+            rss_end = {name: rss_mib(p.pid) for name, p in nodes.items()}
+        finally:
+            clock.send_signal(signal.SIGINT)  # plant time stops: nothing more is published
+            clock.wait(timeout=30)
+            wait(2.0)
+            for process in nodes.values():
+                process.send_signal(signal.SIGINT)
+            for process in nodes.values():
+                process.wait(timeout=60)
+        # the measured run: the messages published after the first seen at its start, up to
+        # the last seen at its end (one publisher per topic, stamps rising)
+        window = {topic: (first[topic][1], last[topic][1]) for topic in TOPICS}
+        kept = recorded_between(directory, window)
+    sent = {topic: last[topic][0] - first[topic][0] for topic in TOPICS}
+    force = "/belt/lateral_force"
+    speed = (last[force][1] - first[force][1]) / 1e9 / wall
+    growth = {name: 100.0 * (rss_end[name] - rss_start[name]) / rss_start[name] for name in nodes}
+    worst = max(growth, key=lambda name: growth[name])
+    lost = sum(sent.values()) - sum(kept.values())
     rows = [
         Result(
             benchmark="soak",
@@ -144,25 +169,27 @@ def main() -> None:
             unit="x real time",
             target=">= 10 x",
             met=speed >= 10.0,
-            note=f"clock asked for {options.speed:g} x",
+            note=f"clock at {options.speed:g} x; each node its own process",
         ),
         Result(
             benchmark="soak",
-            figure="resident memory growth over the run",
-            value=growth,
+            figure="largest resident memory growth of a node",
+            value=growth[worst],
             unit="%",
             target="<= 5 %",
-            met=growth <= 5.0,
-            note=f"{rss_start:.0f} MiB at the start, {rss_end:.0f} MiB at the end",
+            met=growth[worst] <= 5.0,
+            note="; ".join(
+                f"{name} {rss_start[name]:.0f} -> {rss_end[name]:.0f} MiB" for name in nodes
+            ),
         ),
         Result(
             benchmark="soak",
             figure="messages lost (force, strain, prediction)",
-            value=float(published - kept),
+            value=float(lost),
             unit="messages",
             target="0",
-            met=published == kept,
-            note=f"recorded {kept} of {published} published",
+            met=lost == 0,
+            note="; ".join(f"{t}: {kept[t]} of {sent[t]}" for t in TOPICS),
         ),
     ]
     report(rows, options.json)

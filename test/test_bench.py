@@ -1,0 +1,36 @@
+"""``make bench`` still runs: every benchmark, briefly (``--smoke``), as CI's proof that the
+scripts work. Their figures are not checked here (no timing in the tests); that each
+benchmark gave its rows, with numbers, is.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).parents[1]
+BENCHMARKS = {"recorder", "signal_chain", "node_cpu", "latency", "review", "soak"}
+
+
+def test_every_benchmark_runs_and_the_table_lists_its_rows(tmp_path: Path) -> None:
+    results = tmp_path / "results.json"
+    done = subprocess.run(
+        [sys.executable, str(REPO / "bench" / "run.py"), "--smoke", "--json", str(results)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=os.environ | {"PYTHONPATH": f"{REPO / 'test'}:{REPO / 'bench'}"},
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    document = json.loads(results.read_text("utf-8"))
+    rows = document["rows"]
+    assert {row["benchmark"] for row in rows} == BENCHMARKS
+    assert all(math.isfinite(row["value"]) for row in rows)
+    assert document["machine"]["cores"].isdigit()
+    table = done.stdout[done.stdout.index("| benchmark |") :]
+    assert all(f"| {row['benchmark']} | {row['figure']} |" in table for row in rows)
