@@ -8,9 +8,6 @@ well below the 50 Hz Nyquist frequency.
 
 from __future__ import annotations
 
-import numpy as np
-import numpy.typing as npt
-
 from pipe_conveyor_monitor.acquisition.errors import ChainSettingsError
 
 __all__ = ["Decimator", "decimation_factor"]
@@ -49,8 +46,10 @@ class Decimator:
         """Start again: the next sample is kept."""
         self._offset = 0
 
-    def indices(self, length: int) -> npt.NDArray[np.intp]:
-        """Row indices to keep from the next block of ``length`` rows; advances the phase."""
-        kept = np.arange(self._offset, length, self.factor)
+    def rows(self, length: int) -> slice:
+        """The rows to keep from the next block of ``length`` rows, as a slice (a view of the
+        block, no copy); advances the phase.
+        """
+        kept = slice(self._offset, length, self.factor)
         self._offset = (self._offset - length) % self.factor
         return kept

@@ -7,6 +7,7 @@ read with the belt running empty. Both are per gauge and come from the plant.
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 import numpy.typing as npt
@@ -42,13 +43,19 @@ class ForceCalibration:
         """The same gain on every gauge, no offset."""
         return cls(gains=(gain,) * channels, offsets=(0.0,) * channels)
 
+    @functools.cached_property
+    def _gains(self) -> FloatArray:
+        return np.asarray(self.gains, dtype=np.float64)
+
+    @functools.cached_property
+    def _offsets(self) -> FloatArray:
+        return np.asarray(self.offsets, dtype=np.float64)
+
     def force(self, strain: npt.ArrayLike) -> FloatArray:
         """F = k (strain - strain_0), N, for strain shaped (samples, gauges)."""
-        return np.asarray(
-            (np.asarray(strain, dtype=np.float64) - np.asarray(self.offsets))
-            * np.asarray(self.gains),
-            dtype=np.float64,
-        )
+        force = np.asarray(strain, dtype=np.float64) - self._offsets
+        force *= self._gains
+        return force
 
     def strain(self, force: npt.ArrayLike) -> FloatArray:
         """The inverse: strain = F / k + strain_0, for force shaped (samples, gauges)."""

@@ -71,16 +71,23 @@ class StreamingLowPass:
         self._state = None
         self._last_finite = np.full(self.channels, np.nan)
 
-    def process(self, block: npt.ArrayLike) -> FloatArray:
-        """Filtered block, same shape (samples, channels)."""
-        samples = np.array(block, dtype=np.float64, ndmin=2)
+    def process(self, block: npt.ArrayLike, *, finite: bool = False) -> FloatArray:
+        """Filtered block, same shape (samples, channels); ``finite``: the caller knows
+        every sample is finite (nothing to bridge, nothing to check).
+        """
+        samples = np.asarray(block, dtype=np.float64)
+        if samples.ndim != 2:
+            samples = np.array(samples, ndmin=2)
         if samples.shape[1] != self.channels:
             raise SampleShapeError(
                 f"block has {samples.shape[1]} channels, expected {self.channels}"
             )
         if samples.shape[0] == 0:
             return samples
-        samples = self._bridge_non_finite(samples)
+        if finite:
+            self._last_finite = samples[-1].copy()
+        else:
+            samples = self._bridge_non_finite(samples)
         if self._state is None:
             self._state = self._unit_state[:, :, np.newaxis] * samples[0][np.newaxis, np.newaxis, :]
         filtered, self._state = signal.sosfilt(self._sos, samples, axis=0, zi=self._state)

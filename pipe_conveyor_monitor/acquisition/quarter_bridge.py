@@ -51,11 +51,13 @@ class QuarterBridge:
         """
         vr = np.asarray(ratio, dtype=np.float64)
         lead_correction = 1.0 + self.lead_resistance / self.gauge_resistance
+        denominator = 2.0 * vr  # GF (1 + 2 Vr), in place: blocks are large and frequent
+        denominator += 1.0
+        denominator *= self.gauge_factor
+        strain = vr * (-4.0 * lead_correction)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # Vr = -0.5: inf
-            return np.asarray(
-                -4.0 * vr / (self.gauge_factor * (1.0 + 2.0 * vr)) * lead_correction,
-                dtype=np.float64,
-            )
+            strain /= denominator
+        return strain
 
     def ratio(self, strain: npt.ArrayLike) -> FloatArray:
         """The inverse of :meth:`strain`: Vr = -GF e / (4 + 2 GF e),

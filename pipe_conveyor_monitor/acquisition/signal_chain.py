@@ -130,6 +130,8 @@ class SignalChain:
         if block.channels != self.channels:
             raise SampleShapeError(f"block has {block.channels} channels, expected {self.channels}")
         outputs = [self._process_segment(segment) for segment in self._segments(block)]
+        if len(outputs) == 1:  # the usual case: no jump in the stamps
+            return outputs[0]
         if not outputs:
             empty = np.empty((0, self.channels))
             return ChainOutput(np.empty(0, dtype=np.int64), empty, empty, empty.astype(bool))
@@ -145,10 +147,16 @@ class SignalChain:
         if len(block) == 0:
             return []
         gap_ns = self.settings.gap_timeout_s * 1e9
-        previous = block.times_ns[0] if self._last_time_ns is None else self._last_time_ns
-        steps = np.diff(block.times_ns, prepend=previous)
+        times = block.times_ns
+        previous = times[0] if self._last_time_ns is None else self._last_time_ns
+        self._last_time_ns = int(times[-1])
+        inner = times[1:] - times[:-1]
+        if 0 <= times[0] - previous <= gap_ns and (
+            inner.size == 0 or (inner.min() >= 0 and inner.max() <= gap_ns)
+        ):
+            return [block]  # the usual case, checked without building the steps
+        steps = np.diff(times, prepend=previous)
         breaks = np.flatnonzero((steps > gap_ns) | (steps < 0))
-        self._last_time_ns = int(block.times_ns[-1])
         bounds = np.unique([0, *breaks.tolist(), len(block)]).tolist()
         segments = []
         for start, stop in itertools.pairwise(bounds):
@@ -164,17 +172,19 @@ class SignalChain:
 
     def _process_segment(self, segment: SampleBlock) -> ChainOutput:
         ratio = segment.ratio
-        finite = np.isfinite(ratio)
-        # inf becomes NaN before the conversion, where inf / inf would raise a warning
-        raw_strain = self.settings.bridge.strain(np.where(finite, ratio, np.nan))
-        usable = np.isfinite(raw_strain)  # also false where a reading of -0.5 V/V divides by 0
+        # a non-finite reading gives a non-finite strain, and so does -0.5 V/V (division by 0)
+        raw_strain = self.settings.bridge.strain(ratio)
+        usable = np.isfinite(raw_strain)
+        all_usable = bool(usable.all())  # the usual case, with fewer temporaries
         self.counters.samples += len(segment)
-        self.counters.non_finite += (~usable).sum(axis=0)
-        self.counters.saturated += (finite & (np.abs(ratio) >= self.settings.full_scale_ratio)).sum(
-            axis=0
-        )
-        strain = self._filter.process(raw_strain)
-        kept = self._decimator.indices(len(segment))
+        full_scale = self.settings.full_scale_ratio
+        if not all_usable:
+            self.counters.non_finite += np.count_nonzero(~usable, axis=0)
+        if not (all_usable and -full_scale < ratio.min() and ratio.max() < full_scale):
+            at_full_scale = np.isfinite(ratio) & (np.abs(ratio) >= full_scale)
+            self.counters.saturated += np.count_nonzero(at_full_scale, axis=0)
+        strain = self._filter.process(raw_strain, finite=all_usable)
+        kept = self._decimator.rows(len(segment))
         kept_strain = strain[kept]
         with np.errstate(over="ignore", invalid="ignore"):
             force = self.calibration.force(kept_strain)

@@ -15,6 +15,8 @@ See msg_schemas/topics.yaml.
 from __future__ import annotations
 
 import datetime
+import math
+import time
 from typing import Any
 
 import numpy as np
@@ -60,6 +62,9 @@ from pipe_conveyor_monitor.nodes.strain_sensor_parameters import (
 
 __all__ = ["StrainSensorNode", "main"]
 
+LEVEL_CHECK_S = 0.1
+"""Longest a change of level that no count shows (silence, the source's state) waits, s."""
+
 
 class StrainSensorNode(Node):
     """Thin shell around a :class:`BridgeSource` and the :class:`SignalChain`."""
@@ -75,6 +80,8 @@ class StrainSensorNode(Node):
         self._rig: SimulatedRig | None = None
         self._source_failure = ""
         self._read_failure = ""
+        self._checked_key: tuple[object, ...] = ()
+        self._checked_at = -math.inf
         try:
             self._source = open_source(values, self._clock_ns)
             self._rig = self._source if isinstance(self._source, SimulatedRig) else None
@@ -293,7 +300,24 @@ class StrainSensorNode(Node):
         return reports
 
     def _report_if_changed(self) -> None:
-        self._diagnostics.publish_if_changed(self._reports(self._window.peek(self._chain.counters)))
+        """Publish at once when a gauge's level changes. The levels are worked out again
+        when a count that sets them changes, and otherwise every :data:`LEVEL_CHECK_S` (for
+        what time alone changes: silence, the source's state): a read is a hundredth of a
+        second, working out every level takes longer than the read.
+        """
+        counters = self._chain.counters
+        key = (
+            int(counters.non_finite.sum()),
+            int(counters.saturated.sum()),
+            counters.filter_restarts,
+            self._read_failure,
+            self._last_sample_time is None,
+        )
+        now = time.monotonic()
+        if key == self._checked_key and now - self._checked_at < LEVEL_CHECK_S:
+            return
+        self._checked_key, self._checked_at = key, now
+        self._diagnostics.publish_if_changed(self._reports(self._window.peek(counters)))
 
     def destroy_node(self) -> None:
         """Close the source (threads, connections, files) with the node, also one whose

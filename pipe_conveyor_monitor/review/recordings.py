@@ -19,6 +19,11 @@ from typing import BinaryIO
 from mcap.records import Channel, Schema
 from mcap_ros2.decoder import DecoderFactory
 
+from pipe_conveyor_monitor.recording.cdr_fields import (
+    CdrLayoutError,
+    first_float64,
+    stamped_first_float64,
+)
 from pipe_conveyor_monitor.review.mcap_reading import (
     DAMAGE,
     FileIndex,
@@ -32,6 +37,12 @@ from pipe_conveyor_monitor.tools.errors import ToolInputError
 __all__ = ["FileSummary", "RecordedChannel", "RecordedMessage", "Recordings"]
 
 MAGIC = b"\x89MCAP0\r\n"
+
+
+STAMPED_FIRST_FLOAT64 = frozenset(
+    {"geometry_msgs/msg/WrenchStamped", "geometry_msgs/msg/Vector3Stamped"}
+)
+NS_PER_S = 1_000_000_000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -49,6 +60,29 @@ class RecordedMessage:
         if self._decode is None:
             raise ToolInputError(f"{self.topic}: no definition of {self.type_name} in the file")
         return self._decode(self.data)
+
+    def stamped_value(self) -> tuple[int, str, float]:
+        """(stamp in ns, frame id, ``wrench.force.x`` or ``vector.x``) of a WrenchStamped or
+        Vector3Stamped: read from the bytes (the types' layout is fixed), or decoded.
+        """
+        if self.type_name in STAMPED_FIRST_FLOAT64:
+            try:
+                return stamped_first_float64(self.data)
+            except CdrLayoutError:
+                pass
+        message = self.decoded()
+        stamp = int(message.header.stamp.sec) * NS_PER_S + int(message.header.stamp.nanosec)
+        first = message.wrench.force if hasattr(message, "wrench") else message.vector
+        return stamp, str(message.header.frame_id), float(first.x)
+
+    def float_value(self) -> float:
+        """The value of a std_msgs/Float64 (read from the bytes, or decoded)."""
+        if self.type_name == "std_msgs/msg/Float64":
+            try:
+                return first_float64(self.data)
+            except CdrLayoutError:
+                pass
+        return float(self.decoded().data)
 
 
 @dataclasses.dataclass(frozen=True)

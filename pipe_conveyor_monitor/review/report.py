@@ -328,7 +328,7 @@ def _last_values(
         start = int((at_s - lookback) * NS_PER_S)
         for message in recordings.messages(start_ns=start, end_ns=end):
             if message.topic in topics:
-                values[message.topic] = float(message.decoded().data)
+                values[message.topic] = message.float_value()
         if len(values) == len(topics):
             break
     return [values.get(topic) for topic in topics]
@@ -350,11 +350,11 @@ def _cross_check(recordings: Recordings, suite: SuiteTopics, incident: RecordedI
         for message in window:
             if message.topic != suite.measured:
                 continue
-            force = message.decoded()
-            stamp = force.header.stamp.sec + force.header.stamp.nanosec / NS_PER_S
-            if force.header.frame_id != incident.subject or not incident.start_s <= stamp <= end:
+            stamp_ns, frame_id, value = message.stamped_value()
+            sec, nanosec = divmod(stamp_ns, NS_PER_S)
+            stamp = sec + nanosec / NS_PER_S
+            if frame_id != incident.subject or not incident.start_s <= stamp <= end:
                 continue
-            value = float(force.wrench.force.x)
             largest = value if largest is None else max(largest, value)
             if announced is not None and abs(value - announced) <= 1e-5 * max(1.0, abs(value)):
                 incident.agrees, peak_time = True, stamp

@@ -67,17 +67,15 @@ def samples(
     for message in recordings.messages(start_ns=start_ns, end_ns=end_ns):
         received = message.log_time_ns / NS_PER_S
         topic = message.topic
-        if topic in (suite.measured, suite.predicted):
-            decoded = message.decoded()
-            stamp = decoded.header.stamp.sec + decoded.header.stamp.nanosec / NS_PER_S
-            signal = Signal.MEASURED if topic == suite.measured else Signal.PREDICTED
-            yield Sample(signal, decoded.header.frame_id, stamp, received, decoded.wrench.force.x)
-        elif topic == suite.strain:
-            decoded = message.decoded()
-            stamp = decoded.header.stamp.sec + decoded.header.stamp.nanosec / NS_PER_S
-            yield Sample(Signal.STRAIN, decoded.header.frame_id, stamp, received, decoded.vector.x)
+        if topic in (suite.measured, suite.predicted, suite.strain):
+            stamp_ns, frame_id, value = message.stamped_value()
+            signal = {suite.measured: Signal.MEASURED, suite.predicted: Signal.PREDICTED}.get(
+                topic, Signal.STRAIN
+            )
+            sec, nanosec = divmod(stamp_ns, NS_PER_S)  # s as the header gives them
+            yield Sample(signal, frame_id, sec + nanosec / NS_PER_S, received, value)
         elif topic in floats:
-            yield Sample(floats[topic], "", received, received, float(message.decoded().data))
+            yield Sample(floats[topic], "", received, received, message.float_value())
         elif topic == suite.overload:
             status = message.decoded()
             values = {kv.key: kv.value for kv in status.values}

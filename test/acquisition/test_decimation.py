@@ -31,14 +31,14 @@ def test_decimating_in_blocks_keeps_the_samples_decimating_whole_keeps(
     start = 0
     kept: list[int] = []
     for length in blocks:
-        kept.extend(int(start + i) for i in decimator.indices(length))
+        kept.extend(start + i for i in range(length)[decimator.rows(length)])
         start += length
     assert kept == list(range(0, sum(blocks), factor))
 
 
 def test_reset_keeps_the_next_sample() -> None:
     decimator = Decimator(10)
-    assert decimator.indices(3).tolist() == [0]
+    assert list(range(3)[decimator.rows(3)]) == [0]
     decimator.reset()
-    assert decimator.indices(3).tolist() == [0]
-    assert decimator.indices(20).tolist() == [7, 17]
+    assert list(range(3)[decimator.rows(3)]) == [0]
+    assert list(range(20)[decimator.rows(20)]) == [7, 17]
