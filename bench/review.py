@@ -11,7 +11,8 @@ each copy's log times, header stamps and incident times shifted by whole seconds
 reads as one long run with an incident in every copy. Each reader runs as its own process;
 peak resident memory comes from getrusage. rosbags is timed iterating the raw messages (the
 floor: reading, no decoding) and deserialising every one. Targets: review >= 100 MB/s, peak
-memory <= 300 MB, not slower than rosbags' raw read.
+memory <= 300 MB, not slower than rosbags' raw read. Also: how late ``replay`` publishes the
+source's messages against their due time (no subscriber).
 """
 
 from __future__ import annotations
@@ -203,6 +204,33 @@ def rows_for(large: Path, copies: int) -> list[Result]:
     ]
 
 
+def replay_row(source: Path, seconds: float) -> Result:
+    """How late ``replay`` publishes the first ``seconds`` of ``source`` (no subscriber)."""
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pipe_conveyor_monitor.tools.replay",
+            str(source),
+            "--end",
+            str(seconds),
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=REPO,
+    )
+    line = result.stdout.strip().splitlines()[-1]
+    p99 = float(line.split("p99 ")[1].split(" ms")[0])
+    return Result(
+        benchmark="review",
+        figure=f"replay of {seconds:g} s of the source, p99 lateness against the due time",
+        value=p99,
+        unit="ms",
+        note=line,
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--sizes-mb", type=float, nargs="+", default=[100.0, 1000.0])
@@ -217,6 +245,7 @@ def main() -> None:
             copies, _ = write_large(source, large, int(size_mb * 1e6))
             rows += rows_for(large, copies)
             large.unlink()
+        rows.append(replay_row(source, 2.0 if options.smoke else 30.0))
     report(rows, options.json)
 
 

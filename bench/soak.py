@@ -2,19 +2,20 @@
 feed), lateral_force_model and the recording supervisor, on sim time, ten times faster than
 real time.
 
-    PYTHONPATH=test:bench .venv/bin/python bench/soak.py [--plant-s 3600] [--speed 10]
+    PYTHONPATH=test:bench .venv/bin/python bench/soak.py [--plant-s 3600] [--speed 12]
         [--smoke] [--json FILE]
 
 Each node runs as its own process (the commands, ``use_sim_time``); a bare clock process
 publishes /clock ``--speed`` times faster than the wall clock, so the rig produces its
-samples, and every timer fires, that much faster. A subscriber in this process reads the
-force, strain and prediction messages' stamps and their publishers' sequence numbers. After
-the run the clock stops (so does publishing), and the supervisor's MCAP file is read back.
+samples, and every timer fires, that much faster. On sim time nothing is published before
+the first /clock, so the clock starts only once every node has been discovered: everything
+published can be recorded. A subscriber in this process reads the force, strain and
+prediction messages' stamps and their publishers' sequence numbers. After the run the clock
+stops (so does publishing), and the supervisor's MCAP file is read back.
 Figures: the speed reached (plant seconds of force stamps per wall second), each node's
 resident memory at the start and the end of the measured run, and messages recorded against
-published over the measured run (the publishers' sequence numbers of the first and last
-message seen; the file's messages stamped between them). Targets: >= 10 x real time, RSS
-growth <= 5 %, 0 lost.
+published (the publishers' highest sequence numbers). Targets: >= 10 x real time, RSS growth
+<= 5 %, 0 lost.
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS, STREAM_QOS
 from pipe_conveyor_monitor.recording.cdr_fields import stamped_first_float64
 
 BIN = REPO / ".venv" / "bin"
+DISCOVERY_S = 5.0
 WARM_UP_S = 5.0
 TOPICS = {
     "/belt/lateral_force": (WrenchStamped, SENSOR_QOS),
@@ -48,19 +50,29 @@ TOPICS = {
 
 
 class Published:
-    """Per topic, the latest message seen: its publisher's sequence number and its stamp."""
+    """Per topic, the highest sequence number of each publisher (= what it has published, as
+    numbering starts at 1), and the latest stamp seen.
+    """
 
     def __init__(self) -> None:
-        self.latest: dict[str, tuple[int, int]] = {}
+        self.highest: dict[str, dict[bytes, int]] = {topic: {} for topic in TOPICS}
+        self.latest_stamp_ns: dict[str, int] = dict.fromkeys(TOPICS, 0)
 
     def handler(self, topic: str) -> Callable[..., None]:
         def received(data: bytes, info: MessageInfo) -> None:
-            number = info["publication_sequence_number"]
+            gid_info, number = info["publisher_gid"], info["publication_sequence_number"]
+            assert gid_info is not None
             assert number is not None
+            seen = self.highest[topic]
+            gid = bytes(gid_info["data"])
+            seen[gid] = max(seen.get(gid, 0), int(number))
             stamp = stamped_first_float64(data)[0]
-            self.latest[topic] = max(self.latest.get(topic, (0, 0)), (int(number), stamp))
+            self.latest_stamp_ns[topic] = max(self.latest_stamp_ns[topic], stamp)
 
         return with_message_info(received)
+
+    def count(self, topic: str) -> int:
+        return sum(self.highest[topic].values())
 
 
 def rss_mib(pid: int) -> float:
@@ -71,15 +83,17 @@ def rss_mib(pid: int) -> float:
     raise RuntimeError(f"no VmRSS for {pid}")
 
 
-def recorded_between(directory: Path, window: dict[str, tuple[int, int]]) -> dict[str, int]:
-    """Per topic, the messages the MCAP files hold stamped in (start, end] ns."""
-    counts = dict.fromkeys(window, 0)
+def recorded_counts(directory: Path) -> dict[str, int]:
+    """Messages per topic in the MCAP files (from their summaries)."""
+    counts: dict[str, int] = {}
     for path in directory.glob("*.mcap"):
         with path.open("rb") as stream:
-            for _, channel, message in make_reader(stream).iter_messages(topics=list(window)):
-                start, end = window[channel.topic]
-                if start < stamped_first_float64(message.data)[0] <= end:
-                    counts[channel.topic] += 1
+            summary = make_reader(stream).get_summary()
+        assert summary is not None
+        assert summary.statistics is not None
+        topics = {c.id: c.topic for c in summary.channels.values()}
+        for channel, n in summary.statistics.channel_message_counts.items():
+            counts[topics[channel]] = counts.get(topics[channel], 0) + n
     return counts
 
 
@@ -113,7 +127,7 @@ def node_commands(directory: Path) -> dict[str, list[str]]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--plant-s", type=float, default=3600.0)
-    parser.add_argument("--speed", type=float, default=10.0)
+    parser.add_argument("--speed", type=float, default=12.0, help="the clock's, x real time")
     options = arguments(__doc__, parser)
     plant_s = 30.0 if options.smoke else options.plant_s
     published = Published()
@@ -126,22 +140,27 @@ def main() -> None:
             name: subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             for name, command in node_commands(directory).items()
         }
+
+        def wait(seconds: float) -> None:
+            until = time.monotonic() + seconds
+            ros.spin_until(
+                lambda: time.monotonic() >= until, awaiting="time", timeout_s=seconds + 10
+            )
+
+        # on sim time nothing is published before the first /clock: the clock starts once
+        # every node has been discovered, so that all that is published can be recorded
+        wait(DISCOVERY_S)
         clock = subprocess.Popen(
             [sys.executable, str(BENCH / "bare.py"), "clock", str(options.speed)]
         )
+        force = "/belt/lateral_force"
         try:
-
-            def wait(seconds: float) -> None:
-                until = time.monotonic() + seconds
-                ros.spin_until(
-                    lambda: time.monotonic() >= until, awaiting="time", timeout_s=seconds + 10
-                )
-
             wait(WARM_UP_S)
             rss_start = {name: rss_mib(p.pid) for name, p in nodes.items()}
-            wall_start, first = time.monotonic(), dict(published.latest)
+            wall_start, plant_start = time.monotonic(), published.latest_stamp_ns[force]
             wait(plant_s / options.speed)
-            last, wall = dict(published.latest), time.monotonic() - wall_start
+            plant = (published.latest_stamp_ns[force] - plant_start) / 1e9
+            speed = plant / (time.monotonic() - wall_start)
             rss_end = {name: rss_mib(p.pid) for name, p in nodes.items()}
         finally:
             clock.send_signal(signal.SIGINT)  # plant time stops: nothing more is published
@@ -151,13 +170,9 @@ def main() -> None:
                 process.send_signal(signal.SIGINT)
             for process in nodes.values():
                 process.wait(timeout=60)
-        # the measured run: the messages published after the first seen at its start, up to
-        # the last seen at its end (one publisher per topic, stamps rising)
-        window = {topic: (first[topic][1], last[topic][1]) for topic in TOPICS}
-        kept = recorded_between(directory, window)
-    sent = {topic: last[topic][0] - first[topic][0] for topic in TOPICS}
-    force = "/belt/lateral_force"
-    speed = (last[force][1] - first[force][1]) / 1e9 / wall
+        recorded = recorded_counts(directory)
+    sent = {topic: published.count(topic) for topic in TOPICS}
+    kept = {topic: recorded.get(topic, 0) for topic in TOPICS}
     growth = {name: 100.0 * (rss_end[name] - rss_start[name]) / rss_start[name] for name in nodes}
     worst = max(growth, key=lambda name: growth[name])
     lost = sum(sent.values()) - sum(kept.values())
