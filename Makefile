@@ -26,7 +26,7 @@ run: $(READY)
 	@echo "to watch from another terminal: export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$$ROS_DOMAIN_ID"
 	$(VENV)/bin/monitor
 
-# every benchmark (a few minutes), then the table; figures in bench/results.json
+# every benchmark (about 20 minutes), then the table; figures in bench/results.json
 bench: $(READY)
 	PYTHONPATH=test:bench $(PYTHON) bench/run.py
 
