@@ -82,16 +82,26 @@ def test_messages_a_flood_makes_it_lose_are_counted_and_reported(
     flood = subprocess.Popen(
         [sys.executable, str(REPO / "test" / "flood_publisher.py"), "/load", str(FLOOD)],
         env=os.environ | {"PYTHONPATH": str(REPO)},
+        stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
         text=True,
     )
+    topic = "/load/belt/lateral_force"
+    (recording,) = [s for s in node.subscriptions if s.topic_name == topic]
     try:
+        assert flood.stdin is not None
+        assert flood.stdout is not None
+        assert flood.stdout.readline().strip() == "matched"
+        ros.spin_until(
+            lambda: recording.get_publisher_count() > 0, awaiting="the flood's publisher matched"
+        )
+        flood.stdin.write("go\n")
+        flood.stdin.flush()
         ros.spin_until(lambda: flood.poll() is not None, awaiting="the flood", timeout_s=120.0)
         published = int(flood.communicate(timeout=10)[0])
     finally:
         if flood.poll() is None:
             flood.kill()
-    topic = "/load/belt/lateral_force"
     ros.spin_until(
         lambda: node.losses()[topic].taken + node.losses()[topic].missed >= published - 10,
         awaiting="the last markers taken",
