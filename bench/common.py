@@ -16,6 +16,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from mcap.reader import make_reader
+
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
 os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
@@ -24,7 +26,7 @@ os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)  # the venv holds the ROS
 REPO = Path(__file__).parents[1]
 BENCH = Path(__file__).parent
 
-__all__ = ["BENCH", "REPO", "Result", "arguments", "machine", "report"]
+__all__ = ["BENCH", "REPO", "Result", "arguments", "machine", "recorded_counts", "report"]
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -82,3 +84,17 @@ def report(rows: Sequence[Result], json_path: Path | None) -> None:
     if json_path is not None:
         records = [dataclasses.asdict(row) | {"ratio": row.ratio} for row in rows]
         json_path.write_text(json.dumps(records, indent=1), encoding="utf-8")
+
+
+def recorded_counts(directory: Path) -> dict[str, int]:
+    """Messages per topic in the MCAP files (from their summaries)."""
+    counts: dict[str, int] = {}
+    for path in directory.glob("*.mcap"):
+        with path.open("rb") as stream:
+            summary = make_reader(stream).get_summary()
+        assert summary is not None
+        assert summary.statistics is not None
+        topics = {c.id: c.topic for c in summary.channels.values()}
+        for channel, n in summary.statistics.channel_message_counts.items():
+            counts[topics[channel]] = counts.get(topics[channel], 0) + n
+    return counts

@@ -20,8 +20,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from common import BENCH, REPO, Result, arguments, report
-from mcap.reader import make_reader
+from common import BENCH, REPO, Result, arguments, recorded_counts, report
 
 TOPIC = "/belt/lateral_force"
 ZERO_LOSS_RATE = 10_000
@@ -75,18 +74,7 @@ def supervisor_share(rate: float, seconds: float) -> tuple[int, int]:
         finally:
             supervisor.send_signal(signal.SIGINT)
             supervisor.wait(timeout=60)
-        recorded = 0
-        for path in Path(directory).glob("*.mcap"):
-            with path.open("rb") as stream:
-                summary = make_reader(stream).get_summary()
-            assert summary is not None
-            assert summary.statistics is not None
-            topics = {c.id: c.topic for c in summary.channels.values()}
-            recorded += sum(
-                n
-                for channel, n in summary.statistics.channel_message_counts.items()
-                if topics[channel] == TOPIC
-            )
+        recorded = recorded_counts(Path(directory)).get(TOPIC, 0)
     return sent, recorded
 
 

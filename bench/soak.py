@@ -29,9 +29,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from common import BENCH, REPO, Result, arguments, report
+from common import BENCH, REPO, Result, arguments, recorded_counts, report
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from mcap.reader import make_reader
 from rclpy.subscription import MessageInfo
 from ros_harness import RosHarness
 
@@ -81,20 +80,6 @@ def rss_mib(pid: int) -> float:
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) / 1024
     raise RuntimeError(f"no VmRSS for {pid}")
-
-
-def recorded_counts(directory: Path) -> dict[str, int]:
-    """Messages per topic in the MCAP files (from their summaries)."""
-    counts: dict[str, int] = {}
-    for path in directory.glob("*.mcap"):
-        with path.open("rb") as stream:
-            summary = make_reader(stream).get_summary()
-        assert summary is not None
-        assert summary.statistics is not None
-        topics = {c.id: c.topic for c in summary.channels.values()}
-        for channel, n in summary.statistics.channel_message_counts.items():
-            counts[topics[channel]] = counts.get(topics[channel], 0) + n
-    return counts
 
 
 def node_commands(directory: Path) -> dict[str, list[str]]:
