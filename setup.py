@@ -54,6 +54,7 @@ setup(
             f"calibrate = {PACKAGE}.tools.calibrate:main",
             f"review = {PACKAGE}.tools.review:main",
             f"replay = {PACKAGE}.tools.replay:main",
+            f"virtual_rig = {PACKAGE}.tools.virtual_rig:main",
         ],
     },
 )

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 BIN = Path(sys.prefix) / "bin"
-TOOLS = ("calibrate", "monitor", "review", "replay")
+TOOLS = ("calibrate", "monitor", "review", "replay", "virtual_rig")
 NODES = ("strain_sensor", "lateral_force_model", "supervisor", "plant_feed")
 
 

@@ -1,0 +1,233 @@
+"""virtual_rig: the study's DEM experiment on LAMMPS, a size-force curve before a rig exists.
+
+    virtual_rig CONFIG.yaml [--output DIR] [--jobs N] [--case NAME ...]
+
+For each case (one particle size, or a fractal size distribution) the tool sizes the sphere
+count from the column, settles the bed on a floor in the tube, runs the belt past it and
+reports the mean radial force on the patch over the steady window with its standard error
+(batch means), beside the bed's static force and Janssen's expectation for it. Cases run in
+parallel, ``--jobs`` at a time (the cores by default), each on cores / jobs MPI ranks.
+
+Into DIR (``virtual_rig/<config name>`` by default): ``forces.csv`` (the columns
+``calibrate`` reads, plus the standard error, the bed and the stiffness note),
+``force_vs_size.png``, and per case ``<case>.mcap`` and ``<case>.rrd`` (the force over time,
+for the suite's review tools and the rerun viewer) and the LAMMPS files in ``<case>/``. An
+unstable time step, a bad configuration, a missing engine or a directory another run is
+using is one line on standard error and exit status 2; a case that fails is named and the
+others go on (exit status 1). SIGTERM or Ctrl-C stops the runs; finished cases stay written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import functools
+import os
+import signal
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from types import FrameType
+
+from pipe_conveyor_monitor.tools.errors import ToolError
+from pipe_conveyor_monitor.virtual_rig.case_run import CaseResult, run_rig_case
+from pipe_conveyor_monitor.virtual_rig.config import RigConfig, SizeCase, load_rig_config
+from pipe_conveyor_monitor.virtual_rig.engine import Engine, RunningProcesses, find_engine
+from pipe_conveyor_monitor.virtual_rig.outputs import (
+    write_case_mcap,
+    write_case_rrd,
+    write_results_csv,
+    write_size_plot,
+)
+from pipe_conveyor_monitor.virtual_rig.progress import ProgressBoard
+from pipe_conveyor_monitor.virtual_rig.stability import check_time_step
+
+__all__ = ["main"]
+
+LOCK_NAME = ".virtual_rig.lock"
+ENGINE_NAME = "LAMMPS 22 Jul 2025 (lammps 2025.7.22.4.0), pair granular"
+
+
+def _arguments(argv: Sequence[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog="virtual_rig", description=__doc__, formatter_class=argparse.RawTextHelpFormatter
+    )
+    parser.add_argument("config", type=Path, help="the rig's YAML configuration")
+    parser.add_argument("--output", type=Path, help="results directory")
+    parser.add_argument("--jobs", type=int, help="cases run at once (default: the cores)")
+    parser.add_argument(
+        "--case", action="append", default=[], help="run only this case (repeatable)"
+    )
+    return parser.parse_args(argv)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the rig; 0 all cases done, 1 a case failed, 2 nothing could start."""
+    arguments = _arguments(argv)
+    try:
+        config = load_rig_config(arguments.config)
+        cases = _selected(config, arguments.case)
+        step = check_time_step(config)
+        engine = find_engine()
+        output = arguments.output or Path("virtual_rig") / config.name
+        output.mkdir(parents=True, exist_ok=True)
+        lock = _lock(output)
+    except (ToolError, OSError) as error:
+        print(f"virtual_rig: {error}", file=sys.stderr)
+        return 2
+    cores = os.cpu_count() or 1
+    jobs = max(1, min(arguments.jobs or cores, len(cases)))
+    print(
+        f"virtual_rig {config.name}: {len(cases)} case(s), {jobs} at a time, "
+        f"{max(1, cores // jobs)} MPI rank(s) each"
+    )
+    print(f"  {config.scaling_note}")
+    print(
+        f"  time step {step.step:.3g} s = {step.share:.3f} x the Rayleigh critical step "
+        f"{step.critical_step:.3g} s"
+    )
+    try:
+        return _run(
+            config, cases, engine=engine, output=output, jobs=jobs, ranks=max(1, cores // jobs)
+        )
+    finally:
+        lock.unlink(missing_ok=True)
+
+
+def _selected(config: RigConfig, names: list[str]) -> list[SizeCase]:
+    known = {case.name: case for case in config.cases}
+    unknown = [name for name in names if name not in known]
+    if unknown:
+        raise ToolError(f"no case {', '.join(unknown)}; the configuration has {', '.join(known)}")
+    return [known[name] for name in names] if names else list(config.cases)
+
+
+def _lock(output: Path) -> Path:
+    """``output``'s lock, holding this process's id; one left by a run that has ended is
+    taken over.
+
+    Raises:
+        ToolError: a running process holds it.
+    """
+    path = output / LOCK_NAME
+    for _attempt in range(2):
+        try:
+            descriptor = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        except FileExistsError:
+            holder = _holder(path)
+            if holder is not None:
+                raise ToolError(
+                    f"{output} is in use by another virtual_rig (process {holder})"
+                ) from None
+            path.unlink(missing_ok=True)
+            continue
+        with os.fdopen(descriptor, "w") as stream:
+            stream.write(f"{os.getpid()}\n")
+        return path
+    raise ToolError(f"{output}: cannot take the lock {path}")
+
+
+def _holder(path: Path) -> int | None:
+    """The live process that holds the lock at ``path``, or None."""
+    try:
+        pid = int(path.read_text(encoding="utf-8").strip())
+        os.kill(pid, 0)
+    except (OSError, ValueError):
+        return None
+    return pid
+
+
+def _run(
+    config: RigConfig,
+    cases: list[SizeCase],
+    *,
+    engine: Engine,
+    output: Path,
+    jobs: int,
+    ranks: int,
+) -> int:
+    running = RunningProcesses()
+
+    def stop(signum: int, _frame: FrameType | None) -> None:
+        print(f"virtual_rig: {signal.Signals(signum).name}: stopping the runs", file=sys.stderr)
+        running.terminate_all()
+
+    previous = {s: signal.signal(s, stop) for s in (signal.SIGTERM, signal.SIGINT)}
+    board = ProgressBoard([case.name for case in cases], sys.stdout)
+    started = time.monotonic()
+    results: list[CaseResult] = []
+    failed: list[str] = []
+    try:
+        with concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool:
+            futures = {
+                pool.submit(
+                    run_rig_case,
+                    config,
+                    case,
+                    directory=output / case.name,
+                    engine=engine,
+                    ranks=ranks,
+                    on_progress=functools.partial(board.update, case.name),
+                    running=running,
+                ): case
+                for case in cases
+            }
+            for future in concurrent.futures.as_completed(futures):
+                case = futures[future]
+                try:
+                    result = future.result()
+                except ToolError as error:
+                    board.update(case.name, 0, 0.0, "failed")
+                    failed.append(f"{case.name}: {error}")
+                    continue
+                _write_case(config, output, result)
+                results.append(result)
+                board.update(case.name, result.bed.spheres, 1.0, "done")
+                write_results_csv(output / "forces.csv", config, _by_size(results))
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    if len(results) > 1:
+        write_size_plot(output / "force_vs_size.png", config, results)
+    _report(config, _by_size(results), output, time.monotonic() - started)
+    for line in failed:
+        print(f"virtual_rig: failed: {line}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def _by_size(results: list[CaseResult]) -> list[CaseResult]:
+    return sorted(results, key=lambda r: r.case.particle_size)
+
+
+def _write_case(config: RigConfig, output: Path, result: CaseResult) -> None:
+    write_case_mcap(output / f"{result.case.name}.mcap", config, result, ENGINE_NAME)
+    failure = write_case_rrd(output / f"{result.case.name}.rrd", config, result)
+    if failure is not None:
+        print(f"virtual_rig: {result.case.name}.rrd not written: {failure}", file=sys.stderr)
+
+
+def _report(config: RigConfig, results: list[CaseResult], output: Path, elapsed: float) -> None:
+    print()
+    print(
+        f"{'case':>24} {'spheres':>8} {'packing':>7} {'bed m':>6} {'force N':>8} {'+-SE':>6} "
+        f"{'at rest N':>9} {'Janssen N':>9} {'wall s':>7} {'Mps/s':>6}"
+    )
+    for r in results:
+        print(
+            f"{r.case.name:>24} {r.bed.spheres:>8d} {r.bed.packing_fraction:>7.3f} "
+            f"{r.bed.height:>6.3f} {r.steady.mean:>8.2f} {r.steady.standard_error:>6.2f} "
+            f"{r.static_force:>9.2f} {r.expectation.force:>9.2f} {r.wall_time:>7.1f} "
+            f"{r.particle_steps / r.wall_time / 1e6:>6.2f}"
+        )
+    print(f"\n{len(results)} case(s) in {elapsed:.0f} s; results in {output}/forces.csv")
+    print(
+        f"  force: mean radial force on the patch ({config.patch.angle:.4g} rad, "
+        f"{config.patch.bottom:g}-{config.patch.top:g} m) with the belt running, from "
+        f"{config.timing.steady_from:g} s after it started; Janssen: eq. 7 for the bed at rest "
+        "(n of eq. 2, Walker ordering)"
+    )
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,120 @@
+"""One case from start to result: draw the spheres, write the LAMMPS input, run it, read
+the settled bed and the patch force back.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from pipe_conveyor_monitor.virtual_rig.config import RigConfig, SizeCase
+from pipe_conveyor_monitor.virtual_rig.engine import Engine, RunningProcesses, run_case
+from pipe_conveyor_monitor.virtual_rig.errors import SimulationFailedError
+from pipe_conveyor_monitor.virtual_rig.lammps_input import CaseFiles, StepPlan, write_case
+from pipe_conveyor_monitor.virtual_rig.packing import draw_diameters, loose_bed, solid_volume
+from pipe_conveyor_monitor.virtual_rig.settled_bed import (
+    JanssenExpectation,
+    SettledBed,
+    janssen_expectation,
+    read_settled_bed,
+)
+from pipe_conveyor_monitor.virtual_rig.wall_force import (
+    ForceSeries,
+    SteadyMean,
+    batch_means,
+    read_force_series,
+)
+
+__all__ = ["STATIC_SHARE", "CaseResult", "run_rig_case"]
+
+STATIC_SHARE = 0.1
+"""The static-bed force is the mean over this last share of the settling."""
+
+
+@dataclasses.dataclass(frozen=True)
+class CaseResult:
+    """A case's outcome: the settled bed, the force over time, the steady mean with the belt
+    running, the static-bed force (N) before it started, Janssen's expectation for that,
+    the particle-steps simulated and the wall time (s) it took.
+    """
+
+    case: SizeCase
+    bed: SettledBed
+    series: ForceSeries
+    steady: SteadyMean
+    static_force: float
+    expectation: JanssenExpectation
+    particle_steps: int
+    wall_time: float
+
+
+def run_rig_case(
+    config: RigConfig,
+    case: SizeCase,
+    *,
+    directory: Path,
+    engine: Engine,
+    ranks: int,
+    on_progress: Callable[[int, float], None],
+    running: RunningProcesses,
+) -> CaseResult:
+    """Run ``case`` in ``directory``; ``on_progress`` gets the sphere count and the share
+    done (0-1).
+
+    Raises:
+        SimulationFailedError: the run failed or gave no usable force.
+    """
+    seed = np.random.SeedSequence([config.seed, config.cases.index(case)])
+    rng = np.random.default_rng(seed)
+    bed = loose_bed(draw_diameters(case, solid_volume(config), rng), config.tube_radius, rng)
+    files = CaseFiles(directory)
+    plan = write_case(config, case, bed, files)
+    started = time.monotonic()
+    run_case(
+        engine,
+        directory,
+        files.script,
+        ranks=ranks,
+        on_progress=lambda step, spheres: on_progress(spheres, step / plan.total_steps),
+        expected_spheres=bed.count,
+        running=running,
+    )
+    wall_time = time.monotonic() - started
+    return _result(config, case, files, plan=plan, spheres=bed.count, wall_time=wall_time)
+
+
+def _result(
+    config: RigConfig,
+    case: SizeCase,
+    files: CaseFiles,
+    *,
+    plan: StepPlan,
+    spheres: int,
+    wall_time: float,
+) -> CaseResult:
+    step = config.timing.step
+    belt_start = plan.settle_steps * step
+    series = read_force_series(files.force, step, belt_start)
+    settled = read_settled_bed(files.bed, config)
+    static = series.between(belt_start * (1.0 - STATIC_SHARE), belt_start)
+    if len(static) == 0:
+        raise SimulationFailedError(
+            f"{files.force}: no force sample in the last {STATIC_SHARE:.0%} of settling: "
+            "settle longer or sample more often"
+        )
+    end = series.time[-1]
+    steady = batch_means(series.between(belt_start + config.timing.steady_from, end))
+    return CaseResult(
+        case=case,
+        bed=settled,
+        series=series,
+        steady=steady,
+        static_force=float(static.mean()),
+        expectation=janssen_expectation(config, settled),
+        particle_steps=spheres * plan.total_steps,
+        wall_time=wall_time,
+    )

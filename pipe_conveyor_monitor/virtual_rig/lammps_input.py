@@ -1,0 +1,222 @@
+"""The LAMMPS input of one case: a data file of the loose spheres and a script that settles
+them on a fixed floor inside the tube, then slides the tube wall (the belt) upward past
+them at belt speed, writing the radial force on the patch over time.
+
+Contact model: Hertz (``hertz/material``) normal, Mindlin tangential with Coulomb
+friction, restitution-coefficient damping, spring-dashpot-slider rolling resistance. The
+wall is the belt: LAMMPS mixes a wall's modulus as if both bodies were of the wall's
+material (E / (2 (1 - nu^2))), so the wall gets the modulus that gives the true material-
+belt mix 1 / ((1 - nu_m^2) / E_m + (1 - nu_b^2) / E_b). The floor stands for the material
+below the section and takes the material's own contact.
+
+Force on the patch: the wall fix's ``contacts`` array holds each sphere's wall force
+(on the sphere) and contact point; the wall's outward radial force is
+-(f_x x_c + f_y y_c) / R summed over contacts with the point on the patch.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+from pipe_conveyor_monitor.virtual_rig.config import Contact, RigConfig, SizeCase
+from pipe_conveyor_monitor.virtual_rig.packing import Bed
+
+__all__ = ["CaseFiles", "RollingSpring", "StepPlan", "rolling_spring", "step_plan", "write_case"]
+
+GRAVITY = 9.80665
+"""Standard gravity, m/s^2."""
+REFERENCE_OVERLAP = 0.01
+"""Overlap (share of the radius) at which the rolling spring matches the normal stiffness."""
+
+
+@dataclasses.dataclass(frozen=True)
+class StepPlan:
+    """Steps of settling and of the belt run, steps per force sample and per progress line."""
+
+    settle_steps: int
+    belt_steps: int
+    sample_every: int
+    progress_every: int
+
+    @property
+    def total_steps(self) -> int:
+        """All steps of the run."""
+        return self.settle_steps + self.belt_steps
+
+
+@dataclasses.dataclass(frozen=True)
+class CaseFiles:
+    """The files of one case's run, all in its directory."""
+
+    directory: Path
+
+    @property
+    def script(self) -> Path:
+        """The LAMMPS input script."""
+        return self.directory / "in.virtual_rig"
+
+    @property
+    def data(self) -> Path:
+        """The loose spheres, a LAMMPS data file."""
+        return self.directory / "spheres.data"
+
+    @property
+    def force(self) -> Path:
+        """The patch force samples written by LAMMPS (step, force N)."""
+        return self.directory / "patch_force.txt"
+
+    @property
+    def bed(self) -> Path:
+        """The settled bed: id x y z diameter mass of every sphere when the belt starts."""
+        return self.directory / "settled_bed.txt"
+
+    @property
+    def log(self) -> Path:
+        """LAMMPS's log."""
+        return self.directory / "log.lammps"
+
+
+@dataclasses.dataclass(frozen=True)
+class RollingSpring:
+    """Rolling resistance: spring (N/m), damper (N s/m)."""
+
+    stiffness: float
+    damping: float
+
+
+def step_plan(config: RigConfig) -> StepPlan:
+    """Whole steps for the timing's durations (each rounded to the nearest step)."""
+    step = config.timing.step
+    settle = max(1, round(config.timing.settle / step))
+    belt = max(1, round(config.timing.belt / step))
+    return StepPlan(
+        settle_steps=settle,
+        belt_steps=belt,
+        sample_every=max(1, round(config.timing.sample_period / step)),
+        progress_every=max(1, (settle + belt) // 200),
+    )
+
+
+def rolling_spring(material: Contact, density: float, diameter: float) -> RollingSpring:
+    """The rolling spring of two spheres of ``diameter`` (m): the Hertz normal stiffness
+    2 E* sqrt(R* delta) at ``REFERENCE_OVERLAP`` of the radius, E* = E / (2 (1 - nu^2)),
+    R* = d / 4; damper at half the critical 2 sqrt(k m) of a sphere's mass m (kg).
+    """
+    effective = material.youngs_modulus / (2.0 * (1.0 - material.poisson_ratio**2))
+    overlap = REFERENCE_OVERLAP * diameter / 2.0
+    stiffness = 2.0 * effective * math.sqrt(diameter / 4.0 * overlap)
+    mass = density * math.pi / 6.0 * diameter**3
+    return RollingSpring(stiffness=stiffness, damping=math.sqrt(stiffness * mass))
+
+
+def belt_wall_modulus(material: Contact, belt: Contact) -> float:
+    """E (Pa) to give LAMMPS for the wall so that its wall mixing, E / (2 (1 - nu_b^2)),
+    equals the material-belt mix 1 / ((1 - nu_m^2) / E_m + (1 - nu_b^2) / E_b).
+    """
+    mixed = 1.0 / (
+        (1.0 - material.poisson_ratio**2) / material.youngs_modulus
+        + (1.0 - belt.poisson_ratio**2) / belt.youngs_modulus
+    )
+    return 2.0 * (1.0 - belt.poisson_ratio**2) * mixed
+
+
+def write_case(config: RigConfig, case: SizeCase, bed: Bed, files: CaseFiles) -> StepPlan:
+    """Write the data file and the script of ``case`` into ``files.directory``."""
+    files.directory.mkdir(parents=True, exist_ok=True)
+    plan = step_plan(config)
+    files.data.write_text(_data_file(config, bed), encoding="utf-8")
+    files.script.write_text(_script(config, case, bed, files, plan), encoding="utf-8")
+    return plan
+
+
+def _box(config: RigConfig, bed: Bed) -> tuple[float, float, float]:
+    largest = float(bed.diameters.max())
+    half_width = config.tube_radius + largest
+    return half_width, -largest, bed.height * 1.25 + 4.0 * largest
+
+
+def _data_file(config: RigConfig, bed: Bed) -> str:
+    half_width, bottom, top = _box(config, bed)
+    mass_density = config.density
+    lines = [
+        f"virtual rig {config.name}: {bed.count} loose spheres",
+        "",
+        f"{bed.count} atoms",
+        "1 atom types",
+        "",
+        f"{-half_width!r} {half_width!r} xlo xhi",
+        f"{-half_width!r} {half_width!r} ylo yhi",
+        f"{bottom!r} {top!r} zlo zhi",
+        "",
+        "Atoms # sphere",
+        "",
+    ]
+    lines.extend(
+        f"{i + 1} 1 {d!r} {mass_density!r} {x!r} {y!r} {z!r}"
+        for i, (d, (x, y, z)) in enumerate(
+            zip(bed.diameters.tolist(), bed.positions.tolist(), strict=True)
+        )
+    )
+    return "\n".join(lines) + "\n"
+
+
+def _granular(contact: Contact, modulus: float, rolling: RollingSpring) -> str:
+    """The arguments of one granular model (pair_coeff and the wall fixes take the same)."""
+    return (
+        f"hertz/material {modulus!r} {contact.restitution!r} {contact.poisson_ratio!r} "
+        f"tangential mindlin NULL 1.0 {contact.friction!r} "
+        f"damping coeff_restitution "
+        f"rolling sds {rolling.stiffness!r} {rolling.damping!r} {contact.rolling_friction!r}"
+    )
+
+
+def _script(config: RigConfig, case: SizeCase, bed: Bed, files: CaseFiles, plan: StepPlan) -> str:
+    material = config.simulated_material
+    rolling = rolling_spring(material, config.density, case.smallest_diameter)
+    belt_contact = _granular(config.belt, belt_wall_modulus(material, config.belt), rolling)
+    material_contact = _granular(material, material.youngs_modulus, rolling)
+    radius = config.tube_radius
+    patch = config.patch
+    settle_time = plan.settle_steps * config.timing.step
+    skin = 0.2 * case.smallest_diameter
+    every = plan.sample_every
+    contact = "f_belt[1]"
+    in_patch = (
+        f"{contact}*(f_belt[7]>={patch.bottom!r})*(f_belt[7]<{patch.top!r})"
+        f"*(abs(atan2(f_belt[6],f_belt[5]))<={patch.angle / 2.0!r})"
+    )
+    return f"""\
+# virtual rig {config.name}, case {case.name}: {bed.count} spheres
+# {config.scaling_note}
+units si
+atom_style sphere
+boundary f f f
+newton off
+comm_modify vel yes
+processors * 1 1
+read_data {files.data.name}
+pair_style granular
+pair_coeff * * {material_contact}
+neighbor {skin!r} bin
+neigh_modify delay 0 every 1 check yes
+timestep {config.timing.step!r}
+fix integrate all nve/sphere
+fix gravity all gravity {GRAVITY!r} vector 0 0 -1
+# the belt: the tube wall, at rest while the bed settles, then moving up at belt speed
+variable belt_z equal (time>{settle_time!r})*{config.belt_speed!r}*(time-{settle_time!r})
+region tube cylinder z 0 0 {radius!r} INF INF side in move NULL NULL v_belt_z units box
+fix belt all wall/gran/region granular {belt_contact} region tube contacts
+fix floor all wall/gran granular {material_contact} zplane 0.0 NULL
+variable in_patch atom {in_patch}
+variable radial atom -v_in_patch*(f_belt[2]*f_belt[5]+f_belt[3]*f_belt[6])/{radius!r}
+compute patch all reduce sum v_radial
+fix patch_force all ave/time 1 {every} {every} c_patch file {files.force.name}
+thermo {plan.progress_every}
+thermo_style custom step time atoms c_patch
+thermo_modify lost ignore norm no flush yes
+run {plan.settle_steps}
+write_dump all custom {files.bed.name} id x y z diameter mass modify sort id
+run {plan.belt_steps}
+"""

@@ -1,0 +1,101 @@
+"""The bed as it settled before the belt started, and the wall force Janssen's analysis
+expects of it: eq. 7 of the study at the patch, for a column at rest (mu = 1) of the bed's
+own bulk density, with the simulated frictions.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from pipe_conveyor_monitor.physics import janssen
+from pipe_conveyor_monitor.virtual_rig.config import RigConfig
+from pipe_conveyor_monitor.virtual_rig.errors import SimulationFailedError
+
+__all__ = ["JanssenExpectation", "SettledBed", "janssen_expectation", "read_settled_bed"]
+
+SLAB = (0.15, 0.7)
+"""Share of the bed's top height between which the bulk density is measured (clear of the
+floor's and the surface's disturbed layers)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SettledBed:
+    """Spheres (count), solid mass (kg), bulk density (kg/m^3) of the bed's interior,
+    packing fraction (1) and the height (m) of a level column of that bulk density and mass.
+    """
+
+    spheres: int
+    mass: float
+    bulk_density: float
+    packing_fraction: float
+    height: float
+
+
+@dataclasses.dataclass(frozen=True)
+class JanssenExpectation:
+    """Eq. 7's patch force (N) for the bed at rest, with the stress ratio n (eq. 2, Walker
+    ordering) and the Janssen coefficient a' (1/m) it used; and the patch force (N) of a
+    fluid of the bed's bulk density (stress ratio 1), the upper bound of a granular bed.
+    """
+
+    force: float
+    stress_ratio: float
+    coefficient: float
+    hydrostatic_force: float
+
+
+def read_settled_bed(path: Path, config: RigConfig) -> SettledBed:
+    """The bed of a LAMMPS ``write_dump ... id x y z diameter mass`` file.
+
+    Raises:
+        SimulationFailedError: missing or unreadable, or no spheres in the bed's interior.
+    """
+    try:
+        table = np.loadtxt(path, skiprows=9, ndmin=2)
+    except (OSError, ValueError) as error:
+        raise SimulationFailedError(f"{path}: no settled bed to read: {error}") from None
+    z, diameter, mass = table[:, 3], table[:, 4], table[:, 5]
+    top = float((z + diameter / 2.0).max())
+    low, high = SLAB[0] * top, SLAB[1] * top
+    inside = (z > low) & (z < high)
+    if not inside.any():
+        raise SimulationFailedError(f"{path}: no spheres between {low:g} and {high:g} m")
+    bulk_density = float(mass[inside].sum()) / (config.tube_area * (high - low))
+    total = float(mass.sum())
+    return SettledBed(
+        spheres=len(z),
+        mass=total,
+        bulk_density=bulk_density,
+        packing_fraction=bulk_density / config.density,
+        height=total / (bulk_density * config.tube_area),
+    )
+
+
+def janssen_expectation(config: RigConfig, bed: SettledBed) -> JanssenExpectation:
+    """sigma_c(h) of eq. 7 at depths h = H - z over the patch (z from bottom to top),
+    integrated over its arc: F = angle R integral sigma_c dz. n from eq. 2 with the Walker
+    ordering (the material's friction f1 above the belt's f2), mu = 1 (a column at rest),
+    a' = 4 (f2 L2 - f1 L1) n / (pi D1^2).
+    """
+    f1, f2 = config.material.friction, config.belt.friction
+    n = float(janssen.stress_ratio(f1, f2, ordering=janssen.FrictionOrdering.WALKER))
+    balance = janssen.wall_friction_balance(f1, f2, config.inner_diameter, config.belt_thickness)
+    coefficient = float(janssen.janssen_coefficient(balance, n, config.inner_diameter))
+    patch = config.patch
+    top = min(patch.top, bed.height)
+    if top <= patch.bottom:
+        return JanssenExpectation(0.0, n, coefficient, 0.0)
+    heights = np.linspace(patch.bottom, top, 101)
+    depths = np.maximum(bed.height - heights, 1e-12)
+    stress = janssen.lateral_stress(depths, bed.bulk_density, n, 1.0, coefficient)
+    arc = patch.angle * config.tube_radius
+    hydrostatic = bed.bulk_density * janssen.STANDARD_GRAVITY * depths
+    return JanssenExpectation(
+        force=arc * float(np.trapezoid(stress, heights)),
+        stress_ratio=n,
+        coefficient=coefficient,
+        hydrostatic_force=arc * float(np.trapezoid(hydrostatic, heights)),
+    )
