@@ -21,7 +21,7 @@ from pathlib import Path
 
 from common import BENCH, Result, machine
 
-BENCHMARKS = ("recorder", "signal_chain", "node_cpu", "latency", "review", "soak")
+BENCHMARKS = ("recorder", "signal_chain", "node_cpu", "latency", "review", "soak", "virtual_rig")
 
 
 def run(name: str, smoke: bool) -> tuple[list[Result], float]:

@@ -8,16 +8,22 @@ from __future__ import annotations
 import collections
 import dataclasses
 import io
+import json
+import shutil
 import struct
+import subprocess
 from pathlib import Path
 from typing import Any
 
+import pytest
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Message
 from mcap.stream_reader import StreamReader
 from mcap.writer import Writer
 from rosbags.highlevel import AnyReader
+
+FOXGLOVE = Path(__file__).parent / "foxglove"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -34,6 +40,26 @@ def read_with_rosbags(paths: list[Path]) -> list[Recorded]:
             Recorded(connection.topic, time, reader.deserialize(raw, connection.msgtype))
             for connection, time, raw in reader.messages()
         ]
+
+
+def decode_with_foxglove(paths: list[Path]) -> dict[str, int]:
+    """Messages per topic decoded by Foxglove's own TypeScript readers (test/foxglove);
+    the test is skipped without Node.js, and fails on any message they cannot decode.
+    """
+    if shutil.which("node") is None:
+        pytest.skip("no Node.js on this machine")
+    assert (FOXGLOVE / "node_modules").is_dir(), "run the set-up: npm ci in test/foxglove"
+    result = subprocess.run(
+        ["node", str(FOXGLOVE / "decode.mjs"), *map(str, paths)],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=120,
+    )
+    report = json.loads(result.stdout)
+    failures = {t: e["error"] for t, e in report["topics"].items() if e["failed"]}
+    assert failures == {}
+    return {topic: entry["decoded"] for topic, entry in report["topics"].items()}
 
 
 def counts(recorded: list[Recorded]) -> dict[str, int]:

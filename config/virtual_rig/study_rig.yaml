@@ -14,7 +14,7 @@
 # 2. Particle count. The study used 12,000 spheres for its 1 m column at every size; 12,000
 #    spheres of 10 mm fill about 0.25 m of the tube, and from 20 mm up they hold more solid
 #    than the tube holds in 1 m. The rig sizes the count from the column height and the
-#    packing (about 56,000 spheres at 10 mm, 450 at 50 mm) and states the count it used.
+#    packing (about 62,000 spheres at 10 mm, 500 at 50 mm) and states the count it used.
 name: study_rig
 tube:
   inner_diameter: 0.25      # m, D1
@@ -35,7 +35,9 @@ belt:                       # rubber belt: the tube wall
 belt_speed: 2.0             # m/s
 column:
   height: 1.0               # m, filling height h
-  packing_fraction: 0.6     # solid share of a poured bed of spheres, to size the count
+  packing_fraction: 0.66    # solid share of the settled bed, to size the count (the rig
+                            # measured 0.65-0.67 for these softened spheres; 0.6 left the
+                            # column at 0.9 m)
 mass_flow: 166.6667         # kg/s: the rated 600 t/h the study's DEM stands for
 sizes:
   diameters: [0.010, 0.020, 0.030, 0.040, 0.050]   # m, one case each

@@ -245,8 +245,12 @@ def _report(
             for warning in result.warnings
         ]
         + [
-            {"name": "ignored_column", "message": f"column {name!r} ignored", "lines": []}
-            for name in table.ignored_columns
+            {
+                "name": "ignored_columns",
+                "message": f"column(s) {', '.join(map(repr, table.ignored_columns))} ignored",
+                "lines": [],
+            }
+            for _ in table.ignored_columns[:1]
         ],
         "evaluation_summary": None,
         "data": _source(arguments),

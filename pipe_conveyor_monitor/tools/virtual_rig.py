@@ -160,6 +160,7 @@ def _run(
     failed: list[str] = []
     try:
         with concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool:
+            # the longest runs first, so that the short ones fill the cores at the end
             futures = {
                 pool.submit(
                     run_rig_case,
@@ -171,7 +172,7 @@ def _run(
                     on_progress=functools.partial(board.update, case.name),
                     running=running,
                 ): case
-                for case in cases
+                for case in sorted(cases, key=lambda c: c.particle_size)
             }
             for future in concurrent.futures.as_completed(futures):
                 case = futures[future]

@@ -6,20 +6,15 @@ Python decoder (mcap-ros2-support) and rosbags.
 
 from __future__ import annotations
 
-import json
-import shutil
-import subprocess
 from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
-from mcap_files import counts, read_with_rosbags
+from mcap_files import counts, decode_with_foxglove, read_with_rosbags
 from mcap_ros2.decoder import DecoderFactory
 from scenario_files import lump_scenario
 
 from pipe_conveyor_monitor.tools.monitor import main as monitor
-
-FOXGLOVE = Path(__file__).parents[1] / "foxglove"
 
 
 @pytest.fixture(scope="module")
@@ -32,20 +27,7 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> list[Path]:
 
 
 def test_foxglove_decodes_every_message(recording: list[Path]) -> None:
-    if shutil.which("node") is None:
-        pytest.skip("no Node.js on this machine")
-    assert (FOXGLOVE / "node_modules").is_dir(), "run the set-up: npm ci in test/foxglove"
-    result = subprocess.run(
-        ["node", str(FOXGLOVE / "decode.mjs"), *map(str, recording)],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=120,
-    )
-    report = json.loads(result.stdout)
-    failures = {t: e["error"] for t, e in report["topics"].items() if e["failed"]}
-    assert failures == {}
-    decoded = {topic: entry["decoded"] for topic, entry in report["topics"].items()}
+    decoded = decode_with_foxglove(recording)
     assert decoded == counts(read_with_rosbags(recording))
     assert {"/belt/lateral_force", "/model/lateral_force", "/diagnostics", "/rosout"} <= set(
         decoded

@@ -180,14 +180,14 @@ def test_doubts_are_named_in_text_and_json_with_their_lines(
     data.write_text(HEADER.rstrip("\n") + ",notes\n" + rows.replace("\n", ",x\n"), encoding="utf-8")
     report = run_json(capsys, str(data))
     warnings = {w["name"]: w for w in report["warnings"]}
-    assert set(warnings) == {"outliers", "duplicate_rows", "ignored_column"}
+    assert set(warnings) == {"outliers", "duplicate_rows", "ignored_columns"}
     assert warnings["outliers"]["lines"] == [7]
     assert warnings["duplicate_rows"]["lines"] == [8]
     assert main([str(data)]) == 0
     text = capsys.readouterr().out
     assert "warning: outliers: 1 row(s) with a relative error whose modified z-score" in text
     assert "(lines 7)" in text
-    assert "warning: ignored_column: column 'notes' ignored" in text
+    assert "warning: ignored_columns: column(s) 'notes' ignored" in text
 
 
 @pytest.mark.parametrize(

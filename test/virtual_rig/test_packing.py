@@ -14,21 +14,21 @@ from pipe_conveyor_monitor.virtual_rig.config import rig_config_from
 from pipe_conveyor_monitor.virtual_rig.packing import draw_diameters, loose_bed, solid_volume
 
 
-def test_a_one_metre_column_of_10_mm_coal_needs_about_56000_spheres_not_12000() -> None:
+def test_a_one_metre_column_of_10_mm_coal_needs_about_62000_spheres_not_12000() -> None:
     config = rig_config_from(study_rig())
     volume = solid_volume(config)
-    assert volume == pytest.approx(0.6 * math.pi * 0.125**2 * 1.0)
+    assert volume == pytest.approx(0.66 * math.pi * 0.125**2 * 1.0)
     counts = {}
     for case in config.cases:
         diameters = draw_diameters(case, volume, np.random.default_rng(1))
         held = math.pi / 6.0 * float(np.sum(diameters**3))
         assert volume <= held < volume + math.pi / 6.0 * case.largest_diameter**3
         counts[case.name] = len(diameters)
-    assert counts["d10mm"] == pytest.approx(56_000, rel=0.02)
-    assert counts["d50mm"] == pytest.approx(450, rel=0.03)
+    assert counts["d10mm"] == pytest.approx(62_000, rel=0.02)
+    assert counts["d50mm"] == pytest.approx(495, rel=0.03)
     # and 12,000 spheres of 10 mm stand about 0.25 m tall at the same packing
-    height = 12_000 * math.pi / 6.0 * 0.01**3 / (0.6 * config.tube_area)
-    assert height == pytest.approx(0.21, abs=0.02)
+    height = 12_000 * math.pi / 6.0 * 0.01**3 / (0.66 * config.tube_area)
+    assert height == pytest.approx(0.19, abs=0.02)
 
 
 def test_fractal_sizes_follow_the_power_law_of_their_q() -> None:

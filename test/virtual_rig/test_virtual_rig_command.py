@@ -1,0 +1,127 @@
+"""What the ``virtual_rig`` command does with a tired operator and a hostile machine: an
+unstable step, a missing engine, a directory already in use, SIGTERM in the middle of a run.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from rig_configs import study_rig, tiny_rig, write_rig
+
+from pipe_conveyor_monitor.virtual_rig.engine import find_engine
+from pipe_conveyor_monitor.virtual_rig.errors import EngineMissingError
+
+BIN = Path(sys.prefix) / "bin"
+
+
+def virtual_rig(*arguments: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [str(BIN / "virtual_rig"), *arguments],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=300,
+    )
+
+
+def test_the_studys_unscaled_step_is_one_line_and_exit_2_before_anything_runs(
+    tmp_path: Path,
+) -> None:
+    document = study_rig()
+    del document["stiffness_scaling"]
+    result = virtual_rig(str(write_rig(tmp_path / "study.yaml", document)), cwd=tmp_path)
+    assert result.returncode == 2
+    (line,) = result.stderr.splitlines()
+    assert line.startswith("virtual_rig: ")
+    assert "time.step 0.0003 s is 23.8 x the Rayleigh critical step" in line
+    assert not (tmp_path / "virtual_rig").exists()
+
+
+def test_a_missing_engine_is_one_error_that_says_how_to_install_it(tmp_path: Path) -> None:
+    with pytest.raises(EngineMissingError) as missing:
+        find_engine(tmp_path)
+    message = str(missing.value)
+    assert f"MPI ({tmp_path}/bin/mpirun)" in message
+    assert f"libmpi.so.12 ({tmp_path}/lib)" in message
+    assert message.endswith("pip install lammps==2025.7.22.4.0 mpich==5.0.2")
+    assert find_engine().lmp.is_file()  # and this environment has it
+
+
+def test_a_directory_another_run_holds_is_refused(tmp_path: Path) -> None:
+    config = write_rig(tmp_path / "tiny.yaml", tiny_rig())
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / ".virtual_rig.lock").write_text(f"{os.getpid()}\n", encoding="utf-8")
+    result = virtual_rig(str(config), "--output", "out", cwd=tmp_path)
+    assert result.returncode == 2
+    assert (
+        result.stderr
+        == f"virtual_rig: out is in use by another virtual_rig (process {os.getpid()})\n"
+    )
+
+
+def test_an_unknown_case_is_refused_with_the_known_ones(tmp_path: Path) -> None:
+    result = virtual_rig(
+        str(write_rig(tmp_path / "t.yaml", tiny_rig())), "--case", "d9mm", cwd=tmp_path
+    )
+    assert result.returncode == 2
+    assert result.stderr == "virtual_rig: no case d9mm; the configuration has d8mm, d6mm\n"
+
+
+def test_sigterm_stops_lammps_and_leaves_no_half_file_and_no_lock(tmp_path: Path) -> None:
+    long_run = tiny_rig(
+        sizes={"diameters": [0.008], "spread": 0.05},
+        time={
+            "step": 2.0e-4,
+            "settle": 1.0,
+            "belt": 20.0,
+            "steady_from": 0.2,
+            "sample_period": 0.01,
+        },
+    )
+    config = write_rig(tmp_path / "tiny.yaml", long_run)
+    # a lock left by a run that was killed (its process has ended): taken over
+    ended = subprocess.Popen(["true"])
+    ended.wait()
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / ".virtual_rig.lock").write_text(f"{ended.pid}\n", encoding="utf-8")
+    process = subprocess.Popen(
+        [str(BIN / "virtual_rig"), str(config), "--output", "out"],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert process.stdout is not None
+    for line in process.stdout:
+        if "d8mm" in line and "10." in line:  # a tenth of the run done: LAMMPS is stepping
+            break
+    case_directory = (tmp_path / "out" / "d8mm").resolve()
+    assert _processes_in(case_directory), "LAMMPS should be running in the case's directory"
+    process.send_signal(signal.SIGTERM)
+    stdout, stderr = process.communicate(timeout=60)
+    assert process.returncode == 1
+    assert "virtual_rig: SIGTERM: stopping the runs" in stderr
+    assert "failed: d8mm: stopped by a signal" in stderr
+    assert _processes_in(case_directory) == []
+    leftovers = sorted(p.name for p in (tmp_path / "out").iterdir())
+    assert leftovers == ["d8mm"]  # no CSV of nothing, no partial file, no lock
+    assert "0 case(s)" in stdout
+
+
+def _processes_in(directory: Path) -> list[int]:
+    """Processes whose working directory is ``directory``."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if (entry / "cwd").readlink() == directory:
+                    found.append(int(entry.name))
+            except OSError:
+                continue
+    return found

@@ -1,0 +1,166 @@
+"""The virtual rig on LAMMPS, end to end: a tiny rig (two cases of a few hundred spheres,
+seconds each) through the ``virtual_rig`` command, its outputs read back by the tools that
+will open them: ``calibrate``, rosbags and Foxglove's readers, rerun's API.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import re
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_files import decode_with_foxglove, read_with_rosbags
+from rig_configs import tiny_rig, write_rig
+from rrd_files import column_values, read_rrd
+
+from pipe_conveyor_monitor.physics import janssen
+
+BIN = Path(sys.prefix) / "bin"
+CASES = ("d6mm", "d8mm")
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    """The tiny rig's results directory and what the command printed."""
+    directory = tmp_path_factory.mktemp("rig")
+    config = write_rig(directory / "tiny.yaml", tiny_rig())
+    result = subprocess.run(
+        [str(BIN / "virtual_rig"), str(config), "--output", str(directory / "out")],
+        cwd=directory,
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    return directory / "out", result.stdout
+
+
+def rows(output: Path) -> dict[str, dict[str, Any]]:
+    with (output / "forces.csv").open(encoding="utf-8") as stream:
+        return {row["case"]: row for row in csv.DictReader(stream)}
+
+
+def patch_force(output: Path, case: str) -> np.ndarray[Any, np.dtype[np.float64]]:
+    """The samples LAMMPS wrote: step, force (N)."""
+    return np.loadtxt(output / case / "patch_force.txt", comments="#")
+
+
+def test_the_bed_at_rest_presses_on_the_wall_between_janssens_eq_7_and_a_fluid(
+    run: tuple[Path, str],
+) -> None:
+    """Tolerance, stated: eq. 7 with the study's stress ratio n (eq. 2, Walker ordering,
+    0.298 for coal on rubber) is the lower bound, a fluid of the bed's bulk density (stress
+    ratio 1) the upper one. A poured bed at rest sits well inside: its own stress ratio is
+    about 0.75 (see the README's virtual rig section).
+    """
+    output, _ = run
+    tube_radius, bottom, top = 0.04, 0.01, 0.03
+    n = float(janssen.stress_ratio(0.6, 0.5, ordering=janssen.FrictionOrdering.WALKER))
+    assert n == pytest.approx(0.298, abs=1e-3)
+    for case, row in rows(output).items():
+        height = float(row["bed_height_m"])
+        bulk_density = float(row["packing_fraction"]) * 1200.0
+        fluid = (
+            2.0
+            * math.pi
+            * tube_radius
+            * bulk_density
+            * janssen.STANDARD_GRAVITY
+            * ((height - bottom) ** 2 - (height - top) ** 2)
+            / 2.0
+        )
+        static, expected = float(row["static_force_n"]), float(row["janssen_static_force_n"])
+        # eq. 7 at this shallow depth is the fluid's force times n, to 2 %
+        assert expected == pytest.approx(n * fluid, rel=0.02), case
+        assert expected < static < fluid, case
+        assert 0.5 < static / fluid < 0.95, case
+
+
+def test_the_force_is_steady_with_the_belt_running_and_its_error_is_small(
+    run: tuple[Path, str],
+) -> None:
+    output, _ = run
+    for case, row in rows(output).items():
+        mean, error = float(row["lateral_force_n"]), float(row["standard_error_n"])
+        samples = patch_force(output, case)
+        running = samples[samples[:, 0] * 2e-4 > 1.0 + 0.2, 1]  # settle 1 s, steady from 0.2 s
+        assert mean == pytest.approx(running.mean(), rel=1e-5), case
+        assert 0.0 < error < 0.2 * mean, case
+        assert float(row["belt_speed_m_s"]) == 2.0
+
+
+def test_the_report_states_the_sphere_counts_and_the_scaling(run: tuple[Path, str]) -> None:
+    output, printed = run
+    assert "stiffness scaled: material shear modulus 1.98e+09 Pa simulated as 2e+05 Pa" in printed
+    assert re.search(r"time step 0.0002 s = 0\.2\d\d x the Rayleigh critical step", printed)
+    table = rows(output)
+    # the same solid volume in smaller spheres: (8/6)^3 as many
+    ratio = int(table["d6mm"]["spheres"]) / int(table["d8mm"]["spheres"])
+    assert ratio == pytest.approx((8 / 6) ** 3, rel=0.05)
+    for case, row in table.items():
+        assert re.search(rf"{case} +{int(row['spheres']):,d} spheres .* done", printed), case
+        assert row["stiffness"].startswith("stiffness scaled")
+    assert (output / "force_vs_size.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not (output / ".virtual_rig.lock").exists()
+
+
+def test_the_csv_is_calibrated_as_it_is(run: tuple[Path, str]) -> None:
+    output, _ = run
+    result = subprocess.run(
+        [str(BIN / "calibrate"), str(output / "forces.csv"), "--json"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["summary"]["rows"] == 2
+    assert 2.0 < report["fractal_dimension"]["value"] < 3.0
+    (ignored,) = [w["message"] for w in report["warnings"] if w["name"] == "ignored_columns"]
+    assert ignored.startswith("column(s) 'standard_error_n', 'case', 'spheres'")
+
+
+def test_each_case_is_an_mcap_that_rosbags_and_foxglove_read(run: tuple[Path, str]) -> None:
+    output, _ = run
+    paths = [output / f"{case}.mcap" for case in CASES]
+    recorded = read_with_rosbags(paths)
+    for case, path in zip(CASES, paths, strict=True):
+        forces = [
+            r.message
+            for r in recorded
+            if r.topic == "/belt/lateral_force" and r.message.header.frame_id == case
+        ]
+        samples = patch_force(output, case)
+        assert [f.wrench.force.x for f in forces] == pytest.approx(samples[:, 1].tolist())
+        assert forces[0].header.stamp.nanosec == round(samples[0, 0] * 2e-4 * 1e9)
+        with path.open("rb") as stream:
+            (metadata,) = list(make_reader(stream).iter_metadata())
+        assert metadata.name == "virtual_rig"
+        assert metadata.metadata["stiffness"].startswith("stiffness scaled")
+        assert metadata.metadata["case"] == case
+    decoded = decode_with_foxglove(paths)
+    assert decoded["/belt/lateral_force"] == sum(len(patch_force(output, c)) for c in CASES)
+    assert set(decoded) == {
+        "/belt/lateral_force",
+        "/feed/particle_size",
+        "/feed/mass_flow",
+        "/belt/speed",
+    }
+
+
+def test_each_case_is_an_rrd_that_rerun_reads(run: tuple[Path, str]) -> None:
+    output, _ = run
+    table = read_rrd(output / "d8mm.rrd")
+    forces = column_values(table, "/conveyor/force/measured/d8mm")
+    assert forces == pytest.approx(patch_force(output, "d8mm")[:, 1].tolist())
+    warnings = [c for c in table.column_names if c.startswith("/conveyor/warnings")]
+    assert warnings, table.column_names
