@@ -212,21 +212,23 @@ def _report(config: RigConfig, results: list[CaseResult], output: Path, elapsed:
     print()
     print(
         f"{'case':>24} {'spheres':>8} {'packing':>7} {'bed m':>6} {'force N':>8} {'+-SE':>6} "
-        f"{'at rest N':>9} {'Janssen N':>9} {'wall s':>7} {'Mps/s':>6}"
+        f"{'carried N':>9} {'at rest N':>9} {'Janssen N':>9} {'wall s':>7} {'Mps/s':>6}"
     )
     for r in results:
         print(
             f"{r.case.name:>24} {r.bed.spheres:>8d} {r.bed.packing_fraction:>7.3f} "
             f"{r.bed.height:>6.3f} {r.steady.mean:>8.2f} {r.steady.standard_error:>6.2f} "
-            f"{r.static_force:>9.2f} {r.expectation.force:>9.2f} {r.wall_time:>7.1f} "
+            f"{r.expectation.carried_force:>9.2f} {r.static_force:>9.2f} "
+            f"{r.expectation.force:>9.2f} {r.wall_time:>7.1f} "
             f"{r.particle_steps / r.wall_time / 1e6:>6.2f}"
         )
     print(f"\n{len(results)} case(s) in {elapsed:.0f} s; results in {output}/forces.csv")
     print(
         f"  force: mean radial force on the patch ({config.patch.angle:.4g} rad, "
         f"{config.patch.bottom:g}-{config.patch.top:g} m) with the belt running, from "
-        f"{config.timing.steady_from:g} s after it started; Janssen: eq. 7 for the bed at rest "
-        "(n of eq. 2, Walker ordering)"
+        f"{config.timing.steady_from:g} s after it started; carried: the stress at which the "
+        "belt's friction carries the column, rho_b g D1 / (4 f2); at rest: the bed before the "
+        "belt started; Janssen: eq. 7 for the bed at rest (n of eq. 2, Walker ordering)"
     )
 
 

@@ -46,6 +46,7 @@ CSV_COLUMNS = (
     "bed_height_m",
     "static_force_n",
     "janssen_static_force_n",
+    "carried_force_n",
     "wall_time_s",
     "stiffness",
 )
@@ -90,6 +91,7 @@ def write_results_csv(path: Path, config: RigConfig, results: Sequence[CaseResul
                     f"{result.bed.height:.4f}",
                     f"{result.static_force:.6g}",
                     f"{result.expectation.force:.6g}",
+                    f"{result.expectation.carried_force:.6g}",
                     f"{result.wall_time:.1f}",
                     config.scaling_note,
                 ]
@@ -191,6 +193,13 @@ def write_size_plot(path: Path, config: RigConfig, results: Sequence[CaseResult]
         label=f"virtual rig, belt at {config.belt_speed:g} m/s (95 % interval)",
     )
     axes.plot(sizes, [r.static_force for r in ordered], "s--", label="virtual rig, bed at rest")
+    axes.plot(
+        sizes,
+        [r.expectation.carried_force for r in ordered],
+        ":",
+        color="grey",
+        label="column carried by the belt's friction, rho_b g D1 / (4 f2)",
+    )
     if config.reference is not None:
         axes.plot(
             [d * 1e3 for d in config.reference.diameters],

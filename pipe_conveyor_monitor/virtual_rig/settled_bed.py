@@ -1,11 +1,13 @@
-"""The bed as it settled before the belt started, and the wall force Janssen's analysis
+"""The bed as it settled before the belt started, and the wall forces Janssen's analysis
 expects of it: eq. 7 of the study at the patch, for a column at rest (mu = 1) of the bed's
-own bulk density, with the simulated frictions.
+own bulk density, with the simulated frictions; and, with the belt running, the stress at
+which the belt's friction alone carries the column's weight.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 import numpy as np
@@ -37,14 +39,18 @@ class SettledBed:
 @dataclasses.dataclass(frozen=True)
 class JanssenExpectation:
     """Eq. 7's patch force (N) for the bed at rest, with the stress ratio n (eq. 2, Walker
-    ordering) and the Janssen coefficient a' (1/m) it used; and the patch force (N) of a
-    fluid of the bed's bulk density (stress ratio 1), the upper bound of a granular bed.
+    ordering) and the Janssen coefficient a' (1/m) it used; the patch force (N) of a fluid
+    of the bed's bulk density (stress ratio 1); and the patch force (N) with the belt
+    carrying the whole column by friction, sigma_c = rho_b g D1 / (4 f2): the weight of a
+    slice, rho_b g pi D1^2 / 4 dz, over the friction f2 sigma_c pi D1 dz of its wall
+    (Janssen's deep-column limit, with the wall's friction fully mobilised).
     """
 
     force: float
     stress_ratio: float
     coefficient: float
     hydrostatic_force: float
+    carried_force: float
 
 
 def read_settled_bed(path: Path, config: RigConfig) -> SettledBed:
@@ -87,15 +93,17 @@ def janssen_expectation(config: RigConfig, bed: SettledBed) -> JanssenExpectatio
     patch = config.patch
     top = min(patch.top, bed.height)
     if top <= patch.bottom:
-        return JanssenExpectation(0.0, n, coefficient, 0.0)
+        return JanssenExpectation(0.0, n, coefficient, 0.0, 0.0)
     heights = np.linspace(patch.bottom, top, 101)
     depths = np.maximum(bed.height - heights, 1e-12)
     stress = janssen.lateral_stress(depths, bed.bulk_density, n, 1.0, coefficient)
     arc = patch.angle * config.tube_radius
-    hydrostatic = bed.bulk_density * janssen.STANDARD_GRAVITY * depths
+    weight = bed.bulk_density * janssen.STANDARD_GRAVITY
+    carried = weight * config.inner_diameter / (4.0 * f2) if f2 > 0.0 else math.inf
     return JanssenExpectation(
         force=arc * float(np.trapezoid(stress, heights)),
         stress_ratio=n,
         coefficient=coefficient,
-        hydrostatic_force=arc * float(np.trapezoid(hydrostatic, heights)),
+        hydrostatic_force=arc * float(np.trapezoid(weight * depths, heights)),
+        carried_force=arc * (top - patch.bottom) * carried,
     )

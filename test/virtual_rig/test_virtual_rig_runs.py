@@ -85,6 +85,21 @@ def test_the_bed_at_rest_presses_on_the_wall_between_janssens_eq_7_and_a_fluid(
         assert 0.5 < static / fluid < 0.95, case
 
 
+def test_with_the_belt_running_the_wall_carries_the_column_by_friction(
+    run: tuple[Path, str],
+) -> None:
+    """Tolerance, stated: within a factor 1.5 of rho_b g D1 / (4 f2) over the patch, the
+    stress at which the belt's friction alone carries the column (this shallow bed, about
+    one diameter deep, is carried in part by the floor: it sits below that, near 0.7).
+    """
+    output, _ = run
+    for case, row in rows(output).items():
+        bulk_density = float(row["packing_fraction"]) * 1200.0
+        carried = 2.0 * math.pi * 0.04 * 0.02 * bulk_density * janssen.STANDARD_GRAVITY * 0.08 / 2.0
+        assert float(row["carried_force_n"]) == pytest.approx(carried, rel=1e-4), case
+        assert 1 / 1.5 < float(row["lateral_force_n"]) / carried < 1.5, case
+
+
 def test_the_force_is_steady_with_the_belt_running_and_its_error_is_small(
     run: tuple[Path, str],
 ) -> None:
@@ -127,6 +142,7 @@ def test_the_csv_is_calibrated_as_it_is(run: tuple[Path, str]) -> None:
     assert 2.0 < report["fractal_dimension"]["value"] < 3.0
     (ignored,) = [w["message"] for w in report["warnings"] if w["name"] == "ignored_columns"]
     assert ignored.startswith("column(s) 'standard_error_n', 'case', 'spheres'")
+    assert "'stiffness'" in ignored
 
 
 def test_each_case_is_an_mcap_that_rosbags_and_foxglove_read(run: tuple[Path, str]) -> None:
