@@ -46,7 +46,6 @@ from pipe_conveyor_monitor.virtual_rig.stability import check_time_step
 __all__ = ["main"]
 
 LOCK_NAME = ".virtual_rig.lock"
-ENGINE_NAME = "LAMMPS 22 Jul 2025 (lammps 2025.7.22.4.0), pair granular"
 
 
 def _arguments(argv: Sequence[str] | None) -> argparse.Namespace:
@@ -202,7 +201,7 @@ def _by_size(results: list[CaseResult]) -> list[CaseResult]:
 
 
 def _write_case(config: RigConfig, output: Path, result: CaseResult) -> None:
-    write_case_mcap(output / f"{result.case.name}.mcap", config, result, ENGINE_NAME)
+    write_case_mcap(output / f"{result.case.name}.mcap", config, result)
     failure = write_case_rrd(output / f"{result.case.name}.rrd", config, result)
     if failure is not None:
         print(f"virtual_rig: {result.case.name}.rrd not written: {failure}", file=sys.stderr)

@@ -38,8 +38,8 @@ STATIC_SHARE = 0.1
 @dataclasses.dataclass(frozen=True)
 class CaseResult:
     """A case's outcome: the settled bed, the force over time, the steady mean with the belt
-    running, the static-bed force (N) before it started, Janssen's expectation for that,
-    the particle-steps simulated and the wall time (s) it took.
+    running, the static-bed force (N) before it started, Janssen's expectations, the
+    particle-steps simulated, the wall time (s) it took and the engine that ran it.
     """
 
     case: SizeCase
@@ -50,6 +50,7 @@ class CaseResult:
     expectation: JanssenExpectation
     particle_steps: int
     wall_time: float
+    engine: str
 
 
 def run_rig_case(
@@ -74,7 +75,7 @@ def run_rig_case(
     files = CaseFiles(directory)
     plan = write_case(config, case, bed, files)
     started = time.monotonic()
-    run_case(
+    outcome = run_case(
         engine,
         directory,
         files.script,
@@ -84,7 +85,15 @@ def run_rig_case(
         running=running,
     )
     wall_time = time.monotonic() - started
-    return _result(config, case, files, plan=plan, spheres=bed.count, wall_time=wall_time)
+    return _result(
+        config,
+        case,
+        files,
+        plan=plan,
+        spheres=bed.count,
+        wall_time=wall_time,
+        engine=f"{outcome.version}, pair_style granular",
+    )
 
 
 def _result(
@@ -95,6 +104,7 @@ def _result(
     plan: StepPlan,
     spheres: int,
     wall_time: float,
+    engine: str,
 ) -> CaseResult:
     step = config.timing.step
     belt_start = plan.settle_steps * step
@@ -117,4 +127,5 @@ def _result(
         expectation=janssen_expectation(config, settled),
         particle_steps=spheres * plan.total_steps,
         wall_time=wall_time,
+        engine=engine,
     )

@@ -39,10 +39,13 @@ class Engine:
 
 @dataclasses.dataclass(frozen=True)
 class RunOutcome:
-    """The last step reached and how many spheres were still in the box then."""
+    """The last step reached, how many spheres were still in the box then, and the
+    version LAMMPS announced (its first line, e.g. ``LAMMPS (22 Jul 2025 - Update 4)``).
+    """
 
     last_step: int
     spheres: int
+    version: str
 
 
 class RunningProcesses:
@@ -154,17 +157,19 @@ def run_case(
         start_new_session=True,
     )
     running.add(process)
-    last = RunOutcome(last_step=0, spheres=expected_spheres)
+    last_step, spheres, version = 0, expected_spheres, "LAMMPS (version not announced)"
     errors: list[str] = []
     try:
         assert process.stdout is not None
         for line in process.stdout:
             if line.startswith("ERROR"):
                 errors.append(line.strip())
+            elif line.startswith("LAMMPS ("):
+                version = line.strip()
             match = _THERMO.match(line)
             if match:
-                last = RunOutcome(last_step=int(match[1]), spheres=int(match[3]))
-                on_progress(last.last_step, last.spheres)
+                last_step, spheres = int(match[1]), int(match[3])
+                on_progress(last_step, spheres)
         code = process.wait()
     finally:
         _terminate(process)
@@ -175,9 +180,9 @@ def run_case(
     if code != 0 or errors:
         reason = errors[-1] if errors else f"exit status {code}"
         raise SimulationFailedError(f"LAMMPS failed in {directory}: {reason}")
-    if last.spheres < expected_spheres:
+    if spheres < expected_spheres:
         raise SimulationFailedError(
-            f"{expected_spheres - last.spheres} of {expected_spheres} spheres left the box in "
+            f"{expected_spheres - spheres} of {expected_spheres} spheres left the box in "
             f"{directory}: the run was unstable (a shorter step or a softer material)"
         )
-    return last
+    return RunOutcome(last_step=last_step, spheres=spheres, version=version)

@@ -125,7 +125,7 @@ def write_case_rrd(path: Path, config: RigConfig, result: CaseResult) -> str | N
         return write_rrd(partial, [*notes, *_samples(config, result)], absolute_limit=math.nan)
 
 
-def write_case_mcap(path: Path, config: RigConfig, result: CaseResult, engine: str) -> None:
+def write_case_mcap(path: Path, config: RigConfig, result: CaseResult) -> None:
     """The case as MCAP: ``/belt/lateral_force`` (geometry_msgs/WrenchStamped, force.x in N,
     frame_id the case), ``/feed/particle_size`` (m), ``/feed/mass_flow`` (kg/s) and
     ``/belt/speed`` (m/s) as std_msgs/Float64, stamped with the simulated time; metadata
@@ -148,7 +148,7 @@ def write_case_mcap(path: Path, config: RigConfig, result: CaseResult, engine: s
                 "stiffness": config.scaling_note,
                 "spheres": str(result.bed.spheres),
                 "time_step_s": repr(config.timing.step),
-                "engine": engine,
+                "engine": result.engine,
             },
         )
         topics = {

@@ -163,6 +163,7 @@ def test_each_case_is_an_mcap_that_rosbags_and_foxglove_read(run: tuple[Path, st
         assert metadata.name == "virtual_rig"
         assert metadata.metadata["stiffness"].startswith("stiffness scaled")
         assert metadata.metadata["case"] == case
+        assert metadata.metadata["engine"] == "LAMMPS (22 Jul 2025 - Update 4), pair_style granular"
     decoded = decode_with_foxglove(paths)
     assert decoded["/belt/lateral_force"] == sum(len(patch_force(output, c)) for c in CASES)
     assert set(decoded) == {
