@@ -174,6 +174,8 @@ def run_case(
     finally:
         _terminate(process)
         process.wait()
+        if process.stdout is not None:
+            process.stdout.close()
         running.remove(process)
     if running.stopping:
         raise SimulationFailedError(f"stopped by a signal in {directory}")

@@ -22,6 +22,9 @@ from rig_configs import tiny_rig, write_rig
 from rrd_files import column_values, read_rrd
 
 from pipe_conveyor_monitor.physics import janssen
+from pipe_conveyor_monitor.virtual_rig.case_run import run_rig_case
+from pipe_conveyor_monitor.virtual_rig.config import rig_config_from
+from pipe_conveyor_monitor.virtual_rig.engine import RunningProcesses, find_engine
 
 BIN = Path(sys.prefix) / "bin"
 CASES = ("d6mm", "d8mm")
@@ -181,3 +184,30 @@ def test_each_case_is_an_rrd_that_rerun_reads(run: tuple[Path, str]) -> None:
     assert forces == pytest.approx(patch_force(output, "d8mm")[:, 1].tolist())
     warnings = [c for c in table.column_names if c.startswith("/conveyor/warnings")]
     assert warnings, table.column_names
+
+
+def test_a_fractal_distribution_settles_with_the_sizes_it_was_drawn_with(tmp_path: Path) -> None:
+    document = tiny_rig(
+        sizes={"fractal": [{"q": 2.5, "d_min": 0.004, "d_max": 0.01}]},
+        column={"height": 0.03, "packing_fraction": 0.6},
+        patch={"angle": 6.283185307179586, "bottom": 0.005, "top": 0.015},
+    )
+    document["time"] |= {"step": 1.5e-4, "settle": 0.4, "belt": 0.3, "steady_from": 0.1}
+    config = rig_config_from(document)
+    result = run_rig_case(
+        config,
+        config.cases[0],
+        directory=tmp_path / "case",
+        engine=find_engine(),
+        ranks=1,
+        on_progress=lambda _spheres, _share: None,
+        running=RunningProcesses(),
+    )
+    settled = np.loadtxt(tmp_path / "case" / "settled_bed.txt", skiprows=9)
+    diameters = settled[:, 4]
+    assert len(diameters) == result.bed.spheres
+    assert diameters.min() >= 0.004
+    assert diameters.max() <= 0.01
+    assert np.median(diameters) < 0.006  # N(> d) ~ d^-2.5: most spheres are small
+    assert result.steady.samples >= 20
+    assert result.steady.mean > 0.0
