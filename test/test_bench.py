@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 REPO = Path(__file__).parents[1]
-BENCHMARKS = {"recorder", "signal_chain", "node_cpu", "latency", "review", "soak"}
+BENCHMARKS = {"recorder", "signal_chain", "node_cpu", "latency", "review", "soak", "virtual_rig"}
 
 
 def test_every_benchmark_runs_and_the_table_lists_its_rows(tmp_path: Path) -> None:

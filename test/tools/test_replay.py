@@ -79,10 +79,12 @@ def test_a_replayed_recording_raises_the_same_incidents_at_the_recorded_times(
         assert abs(again.end_s - raised.end_s) <= ONE_SAMPLE_S
         assert again.peak == raised.peak
 
-    # stamped with the recording's time: its name and its log times
+    # stamped with the recording's time: its name (when its first message came, to the
+    # second; how far into the recording that is depends on how soon discovery matched)
+    # and its log times
     (stamp,) = re.findall(r"_(\d{8}T\d{6}Z)_", replayed_file.name)
     named = datetime.strptime(stamp, "%Y%m%dT%H%M%SZ").replace(tzinfo=UTC).timestamp()
-    assert abs(named - original.first_ns / 1e9) <= 2.0
+    assert 0.0 <= replayed.first_ns / 1e9 - named < 1.0
     assert original.first_ns - 1e9 <= replayed.first_ns <= replayed.last_ns
     assert replayed.last_ns <= original.last_ns + 1e9
 
