@@ -14,7 +14,9 @@ Into DIR (``virtual_rig/<config name>`` by default): ``forces.csv`` (the columns
 for the suite's review tools and the rerun viewer) and the LAMMPS files in ``<case>/``. An
 unstable time step, a bad configuration, a missing engine or a directory another run is
 using is one line on standard error and exit status 2; a case that fails is named and the
-others go on (exit status 1). SIGTERM or Ctrl-C stops the runs; finished cases stay written.
+others go on (exit status 1). SIGTERM or Ctrl-C stops the runs; finished cases stay written,
+and a case whose directory holds a finished run of the same input is read back, not run
+again (so a stopped sweep goes on where it stopped).
 """
 
 from __future__ import annotations
@@ -183,7 +185,9 @@ def _run(
                     continue
                 _write_case(config, output, result)
                 results.append(result)
-                board.update(case.name, result.bed.spheres, 1.0, "done")
+                board.update(
+                    case.name, result.bed.spheres, 1.0, "reused" if result.reused else "done"
+                )
                 write_results_csv(output / "forces.csv", config, _by_size(results))
     finally:
         for signum, handler in previous.items():
@@ -218,9 +222,11 @@ def _report(config: RigConfig, results: list[CaseResult], output: Path, elapsed:
             f"{r.case.name:>24} {r.bed.spheres:>8d} {r.bed.packing_fraction:>7.3f} "
             f"{r.bed.height:>6.3f} {r.steady.mean:>8.2f} {r.steady.standard_error:>6.2f} "
             f"{r.expectation.carried_force:>9.2f} {r.static_force:>9.2f} "
-            f"{r.expectation.force:>9.2f} {r.wall_time:>7.1f} "
+            f"{r.expectation.force:>9.2f} {r.wall_time:>6.0f}{'*' if r.reused else ' '} "
             f"{r.particle_steps / r.wall_time / 1e6:>6.2f}"
         )
+    if any(r.reused for r in results):
+        print("  * LAMMPS's wall time of a run found finished for the same input, not run again")
     print(f"\n{len(results)} case(s) in {elapsed:.0f} s; results in {output}/forces.csv")
     print(
         f"  force: mean radial force on the patch ({config.patch.angle:.4g} rad, "

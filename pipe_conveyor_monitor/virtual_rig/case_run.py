@@ -1,20 +1,33 @@
 """One case from start to result: draw the spheres, write the LAMMPS input, run it, read
-the settled bed and the patch force back.
+the settled bed and the patch force back. A run that finished in the case's directory for
+the same input (script and spheres) is read back instead of run again: a sweep stopped
+half-way goes on where it stopped.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import time
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from pipe_conveyor_monitor.virtual_rig.config import RigConfig, SizeCase
-from pipe_conveyor_monitor.virtual_rig.engine import Engine, RunningProcesses, run_case
+from pipe_conveyor_monitor.virtual_rig.engine import (
+    Engine,
+    FinishedLog,
+    RunningProcesses,
+    finished_log,
+    run_case,
+)
 from pipe_conveyor_monitor.virtual_rig.errors import SimulationFailedError
-from pipe_conveyor_monitor.virtual_rig.lammps_input import CaseFiles, StepPlan, write_case
+from pipe_conveyor_monitor.virtual_rig.lammps_input import (
+    CaseFiles,
+    StepPlan,
+    case_input,
+    holds,
+    write_case,
+)
 from pipe_conveyor_monitor.virtual_rig.packing import draw_diameters, loose_bed, solid_volume
 from pipe_conveyor_monitor.virtual_rig.settled_bed import (
     JanssenExpectation,
@@ -39,7 +52,8 @@ STATIC_SHARE = 0.1
 class CaseResult:
     """A case's outcome: the settled bed, the force over time, the steady mean with the belt
     running, the static-bed force (N) before it started, Janssen's expectations, the
-    particle-steps simulated, the wall time (s) it took and the engine that ran it.
+    particle-steps simulated, LAMMPS's wall time (s), the engine that ran it, and whether
+    the run was one found finished in the case's directory for the same input.
     """
 
     case: SizeCase
@@ -51,6 +65,7 @@ class CaseResult:
     particle_steps: int
     wall_time: float
     engine: str
+    reused: bool
 
 
 def run_rig_case(
@@ -73,27 +88,25 @@ def run_rig_case(
     rng = np.random.default_rng(seed)
     bed = loose_bed(draw_diameters(case, solid_volume(config), rng), config.tube_radius, rng)
     files = CaseFiles(directory)
-    plan = write_case(config, case, bed, files)
-    started = time.monotonic()
-    outcome = run_case(
-        engine,
-        directory,
-        files.script,
-        ranks=ranks,
-        on_progress=lambda step, spheres: on_progress(spheres, step / plan.total_steps),
-        expected_spheres=bed.count,
-        running=running,
-    )
-    wall_time = time.monotonic() - started
-    return _result(
-        config,
-        case,
-        files,
-        plan=plan,
-        spheres=bed.count,
-        wall_time=wall_time,
-        engine=f"{outcome.version}, pair_style granular",
-    )
+    given = case_input(config, case, bed, files)
+    plan = given.plan
+    log = finished_log(files.log) if holds(files, given) else None
+    reused = log is not None
+    if log is None:
+        write_case(files, given)
+        run_case(
+            engine,
+            directory,
+            files.script,
+            ranks=ranks,
+            on_progress=lambda step, spheres: on_progress(spheres, step / plan.total_steps),
+            expected_spheres=bed.count,
+            running=running,
+        )
+        log = finished_log(files.log)
+        if log is None:
+            raise SimulationFailedError(f"{files.log}: LAMMPS ended without its closing line")
+    return _result(config, case, files, plan=plan, spheres=bed.count, log=log, reused=reused)
 
 
 def _result(
@@ -103,8 +116,8 @@ def _result(
     *,
     plan: StepPlan,
     spheres: int,
-    wall_time: float,
-    engine: str,
+    log: FinishedLog,
+    reused: bool,
 ) -> CaseResult:
     step = config.timing.step
     belt_start = plan.settle_steps * step
@@ -126,6 +139,7 @@ def _result(
         static_force=float(static.mean()),
         expectation=janssen_expectation(config, settled),
         particle_steps=spheres * plan.total_steps,
-        wall_time=wall_time,
-        engine=engine,
+        wall_time=log.wall_time,
+        engine=f"{log.version}, pair_style granular",
+        reused=reused,
     )

@@ -22,7 +22,15 @@ from pathlib import Path
 
 from pipe_conveyor_monitor.virtual_rig.errors import EngineMissingError, SimulationFailedError
 
-__all__ = ["Engine", "RunOutcome", "RunningProcesses", "find_engine", "run_case"]
+__all__ = [
+    "Engine",
+    "FinishedLog",
+    "RunOutcome",
+    "RunningProcesses",
+    "find_engine",
+    "finished_log",
+    "run_case",
+]
 
 _THERMO = re.compile(r"^\s*(\d+)\s+(\S+)\s+(\d+)\s+(\S+)\s*$")
 INSTALL_HINT = "install them with: pip install lammps==2025.7.22.4.0 mpich==5.0.2"
@@ -39,13 +47,39 @@ class Engine:
 
 @dataclasses.dataclass(frozen=True)
 class RunOutcome:
-    """The last step reached, how many spheres were still in the box then, and the
-    version LAMMPS announced (its first line, e.g. ``LAMMPS (22 Jul 2025 - Update 4)``).
-    """
+    """The last step reached and how many spheres were still in the box then."""
 
     last_step: int
     spheres: int
+
+
+@dataclasses.dataclass(frozen=True)
+class FinishedLog:
+    """What the log of a run that ended normally says: the version LAMMPS announced (its
+    first line, e.g. ``LAMMPS (22 Jul 2025 - Update 4)``) and its total wall time (s).
+    """
+
     version: str
+    wall_time: float
+
+
+_WALL_TIME = re.compile(r"^Total wall time: (\d+):(\d\d):(\d\d)\s*$", re.MULTILINE)
+
+
+def finished_log(path: Path) -> FinishedLog | None:
+    """The log at ``path`` if its run ended normally (LAMMPS writes its total wall time
+    last), else None.
+    """
+    try:
+        text = path.read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return None
+    ended = _WALL_TIME.findall(text)
+    if not ended:
+        return None
+    hours, minutes, seconds = map(int, ended[-1])
+    version = next((line for line in text.splitlines() if line.startswith("LAMMPS (")), "LAMMPS")
+    return FinishedLog(version=version.strip(), wall_time=3600.0 * hours + 60.0 * minutes + seconds)
 
 
 class RunningProcesses:
@@ -157,15 +191,13 @@ def run_case(
         start_new_session=True,
     )
     running.add(process)
-    last_step, spheres, version = 0, expected_spheres, "LAMMPS (version not announced)"
+    last_step, spheres = 0, expected_spheres
     errors: list[str] = []
     try:
         assert process.stdout is not None
         for line in process.stdout:
             if line.startswith("ERROR"):
                 errors.append(line.strip())
-            elif line.startswith("LAMMPS ("):
-                version = line.strip()
             match = _THERMO.match(line)
             if match:
                 last_step, spheres = int(match[1]), int(match[3])
@@ -187,4 +219,4 @@ def run_case(
             f"{expected_spheres - spheres} of {expected_spheres} spheres left the box in "
             f"{directory}: the run was unstable (a shorter step or a softer material)"
         )
-    return RunOutcome(last_step=last_step, spheres=spheres, version=version)
+    return RunOutcome(last_step=last_step, spheres=spheres)

@@ -23,7 +23,17 @@ from pathlib import Path
 from pipe_conveyor_monitor.virtual_rig.config import Contact, RigConfig, SizeCase
 from pipe_conveyor_monitor.virtual_rig.packing import Bed
 
-__all__ = ["CaseFiles", "RollingSpring", "StepPlan", "rolling_spring", "step_plan", "write_case"]
+__all__ = [
+    "CaseFiles",
+    "CaseInput",
+    "RollingSpring",
+    "StepPlan",
+    "case_input",
+    "holds",
+    "rolling_spring",
+    "step_plan",
+    "write_case",
+]
 
 GRAVITY = 9.80665
 """Standard gravity, m/s^2."""
@@ -122,13 +132,41 @@ def belt_wall_modulus(material: Contact, belt: Contact) -> float:
     return 2.0 * (1.0 - belt.poisson_ratio**2) * mixed
 
 
-def write_case(config: RigConfig, case: SizeCase, bed: Bed, files: CaseFiles) -> StepPlan:
-    """Write the data file and the script of ``case`` into ``files.directory``."""
-    files.directory.mkdir(parents=True, exist_ok=True)
+@dataclasses.dataclass(frozen=True)
+class CaseInput:
+    """A case's steps, LAMMPS script and data file (text)."""
+
+    plan: StepPlan
+    script: str
+    data: str
+
+
+def case_input(config: RigConfig, case: SizeCase, bed: Bed, files: CaseFiles) -> CaseInput:
+    """The input of ``case`` with the spheres of ``bed``."""
     plan = step_plan(config)
-    files.data.write_text(_data_file(config, bed), encoding="utf-8")
-    files.script.write_text(_script(config, case, bed, files, plan), encoding="utf-8")
-    return plan
+    return CaseInput(plan, _script(config, case, bed, files, plan), _data_file(config, bed))
+
+
+def write_case(files: CaseFiles, given: CaseInput) -> None:
+    """Write the script and the data file into ``files.directory``, removing what an
+    earlier run there left, so that nothing of it can pass for this run's output.
+    """
+    files.directory.mkdir(parents=True, exist_ok=True)
+    for output in (files.force, files.bed, files.log):
+        output.unlink(missing_ok=True)
+    files.data.write_text(given.data, encoding="utf-8")
+    files.script.write_text(given.script, encoding="utf-8")
+
+
+def holds(files: CaseFiles, given: CaseInput) -> bool:
+    """Whether ``files.directory`` holds exactly this input (script and data file)."""
+    try:
+        return (
+            files.script.read_text(encoding="utf-8") == given.script
+            and files.data.read_text(encoding="utf-8") == given.data
+        )
+    except (OSError, UnicodeDecodeError):
+        return False
 
 
 def _box(config: RigConfig, bed: Bed) -> tuple[float, float, float]:

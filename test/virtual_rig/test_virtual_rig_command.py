@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from rig_configs import study_rig, tiny_rig, write_rig
 
-from pipe_conveyor_monitor.virtual_rig.engine import find_engine
+from pipe_conveyor_monitor.virtual_rig.engine import FinishedLog, find_engine, finished_log
 from pipe_conveyor_monitor.virtual_rig.errors import EngineMissingError
 
 BIN = Path(sys.prefix) / "bin"
@@ -125,3 +125,31 @@ def _processes_in(directory: Path) -> list[int]:
             except OSError:
                 continue
     return found
+
+
+def test_a_finished_case_is_read_back_and_a_changed_one_runs_again(tmp_path: Path) -> None:
+    short = tiny_rig(sizes={"diameters": [0.008], "spread": 0.05})
+    config = write_rig(tmp_path / "tiny.yaml", short)
+    first = virtual_rig(str(config), "--output", "out", cwd=tmp_path)
+    assert first.returncode == 0, first.stderr
+    forces = (tmp_path / "out" / "forces.csv").read_text(encoding="utf-8")
+    again = virtual_rig(str(config), "--output", "out", cwd=tmp_path)
+    assert again.returncode == 0, again.stderr
+    assert "spheres [##############################] reused" in again.stdout
+    assert "not run again" in again.stdout
+    assert (tmp_path / "out" / "forces.csv").read_text(encoding="utf-8") == forces
+    write_rig(config, short | {"belt_speed": 1.5})
+    changed = virtual_rig(str(config), "--output", "out", cwd=tmp_path)
+    assert changed.returncode == 0, changed.stderr
+    assert "] done" in changed.stdout
+    assert "reused" not in changed.stdout
+    assert (tmp_path / "out" / "forces.csv").read_text(encoding="utf-8") != forces
+
+
+def test_only_a_log_with_lammps_closing_line_counts_as_finished(tmp_path: Path) -> None:
+    log = tmp_path / "log.lammps"
+    log.write_text("LAMMPS (22 Jul 2025 - Update 4)\nrun 5000\n", encoding="utf-8")
+    assert finished_log(log) is None
+    log.write_text(log.read_text(encoding="utf-8") + "Total wall time: 1:02:03\n", encoding="utf-8")
+    assert finished_log(log) == FinishedLog("LAMMPS (22 Jul 2025 - Update 4)", 3723.0)
+    assert finished_log(tmp_path / "absent") is None
