@@ -149,7 +149,8 @@ class Reference:
 class RigConfig:
     """The whole rig: tube (inner diameter, belt thickness, m), bulk material (density
     kg/m^3 and its contact with itself), belt (the tube wall's contact with the material),
-    belt speed (m/s), column, mass flow the cases stand for (kg/s, written for calibration),
+    belt speed (m/s), column, mass flow the cases stand for (kg/s, written for calibration;
+    with a fill ratio it follows from it),
     cases, patch, timing, an optional softened shear modulus of the material (Pa), the random
     seed and an optional reference curve.
     """
@@ -259,7 +260,7 @@ def rig_config_from(document: object) -> RigConfig:
         belt=_contact(belt),
         belt_speed=top.number("belt_speed", low=0.0, high=20.0),
         column=_column(column),
-        mass_flow=top.number("mass_flow", low=0.0),
+        mass_flow=_mass_flow(top, column),
         cases=_cases(sizes),
         patch=Patch(
             angle=patch.number("angle", low=0.0, high=2.0 * math.pi, high_inclusive=True),
@@ -307,6 +308,25 @@ def _column(section: _Section) -> Column:
         section_length=section.number("section_length", low=0.0) if fill else None,
         packing_fraction=section.number("packing_fraction", low=0.0, high=0.74048),
     )
+
+
+def _mass_flow(top: _Section, column: _Section) -> float:
+    """The feed the cases stand for, kg/s: given with a column height; with a fill ratio it
+    follows from it, m_dot = fill ratio x pi D1^2 / 4 x rho x v, and may not be given.
+    """
+    if "fill_ratio" not in column.mapping:
+        return top.number("mass_flow", low=0.0)
+    if "mass_flow" in top.mapping:
+        raise RigConfigError(
+            "mass_flow: follows from column.fill_ratio (fill ratio x tube area x density x "
+            "belt speed); give one of them"
+        )
+    fill = column.number("fill_ratio", low=0.0)
+    tube = top.section("tube")
+    diameter = tube.number("inner_diameter", low=0.0)
+    density = top.section("material").number("density", low=0.0)
+    speed = top.number("belt_speed", low=0.0, high=20.0)
+    return fill * math.pi * diameter**2 / 4.0 * density * speed
 
 
 def _cases(section: _Section) -> tuple[SizeCase, ...]:

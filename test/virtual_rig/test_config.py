@@ -54,11 +54,15 @@ def test_the_column_is_a_height_or_a_fill_ratio_never_both() -> None:
     both = {"height": 1.0, "fill_ratio": 0.7, "section_length": 1.0, "packing_fraction": 0.6}
     with pytest.raises(RigConfigError, match="exactly one of height"):
         rig_config_from(tiny_rig(column=both))
-    fill = rig_config_from(
-        tiny_rig(column={"fill_ratio": 0.7, "section_length": 1.0, "packing_fraction": 0.6})
-    )
+    by_fill = tiny_rig(column={"fill_ratio": 0.7, "section_length": 1.0, "packing_fraction": 0.6})
+    with pytest.raises(RigConfigError, match=r"mass_flow: follows from column\.fill_ratio"):
+        rig_config_from(by_fill)
+    del by_fill["mass_flow"]
+    fill = rig_config_from(by_fill)
     assert fill.column.fill_ratio == 0.7
     assert fill.column.height is None
+    # m_dot = fill x pi D1^2 / 4 x rho x v: 0.7 x 5.027e-3 m^2 x 1200 kg/m^3 x 2 m/s
+    assert fill.mass_flow == pytest.approx(8.4446, rel=1e-4)
 
 
 def test_a_sphere_too_large_for_the_tube_and_a_window_after_the_run_are_refused() -> None:
