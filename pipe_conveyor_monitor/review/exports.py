@@ -27,6 +27,8 @@ from pipe_conveyor_monitor.visualisation.rerun_sink import (
 __all__ = ["write_csv", "write_plot", "write_rrd"]
 
 NS_PER_S = 1_000_000_000
+RRD_BLOCK = 10_000
+"""Samples logged between two writes of the encoded .rrd stream."""
 PLOT_BINS = 1500
 """Time bins of the plot; each keeps its smallest and largest force (bounded memory)."""
 LEVEL_COLOURS = {1: "#f2c14e", 2: "#d1495b", 3: "#7d7d7d"}
@@ -60,27 +62,40 @@ def write_csv(path: Path, samples: Iterable[Sample]) -> int:
 
 
 def write_rrd(path: Path, samples: Iterable[Sample], absolute_limit: float) -> str | None:
-    """The signals as the live supervisor streams them to rerun, saved to ``path``;
-    None, or the sink's failure.
+    """The signals as the live supervisor streams them to rerun, written to ``path``;
+    None, or the sink's failure. The encoded stream is written here, a block every
+    ``RRD_BLOCK`` samples, so that a full disk is an OSError like any other write's.
+
+    Raises:
+        OSError: ``path`` cannot be written.
     """
-    sink = RerunSink(RerunSettings(mode=SinkMode.SAVE, path=path))
-    for sample in samples:
-        stamp = round(sample.time_s * NS_PER_S)
-        match sample.signal:
-            case Signal.MEASURED:
-                sink.measured_force(sample.gauge, stamp, sample.value)
-            case Signal.PREDICTED:
-                sink.predicted_force(stamp, sample.value, absolute_limit)
-            case Signal.STRAIN:
-                sink.strain(sample.gauge, stamp, sample.value)
-            case Signal.FILL_RATIO | Signal.PARTICLE_SIZE | Signal.MASS_FLOW:
-                sink.feed(sample.signal.value, stamp, sample.value)
-            case Signal.EVENT:
-                sink.warning(stamp, sample.text, "WARN")
-            case _:
-                pass
-    sink.close()
+    sink = RerunSink(RerunSettings(mode=SinkMode.BYTES))
+    with path.open("wb") as stream:
+        for index, sample in enumerate(samples):
+            _log_sample(sink, sample, absolute_limit)
+            if index % RRD_BLOCK == RRD_BLOCK - 1:
+                stream.write(sink.take())
+        sink.close()
+        stream.write(sink.take())
     return sink.failure
+
+
+def _log_sample(sink: RerunSink, sample: Sample, absolute_limit: float) -> None:
+    """One sample as the supervisor logs it."""
+    stamp = round(sample.time_s * NS_PER_S)
+    match sample.signal:
+        case Signal.MEASURED:
+            sink.measured_force(sample.gauge, stamp, sample.value)
+        case Signal.PREDICTED:
+            sink.predicted_force(stamp, sample.value, absolute_limit)
+        case Signal.STRAIN:
+            sink.strain(sample.gauge, stamp, sample.value)
+        case Signal.FILL_RATIO | Signal.PARTICLE_SIZE | Signal.MASS_FLOW:
+            sink.feed(sample.signal.value, stamp, sample.value)
+        case Signal.EVENT:
+            sink.warning(stamp, sample.text, "WARN")
+        case _:
+            pass
 
 
 class _Envelope:

@@ -28,7 +28,7 @@ import os
 import signal
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import FrameType
 
@@ -179,21 +179,21 @@ def _run(
                 case = futures[future]
                 try:
                     result = future.result()
-                except ToolError as error:
+                    _write_case(config, output, result)
+                except (ToolError, OSError) as error:  # OSError: a full or failing disk
                     board.update(case.name, 0, 0.0, "failed")
                     failed.append(f"{case.name}: {error}")
                     continue
-                _write_case(config, output, result)
                 results.append(result)
                 board.update(
                     case.name, result.bed.spheres, 1.0, "reused" if result.reused else "done"
                 )
-                write_results_csv(output / "forces.csv", config, _by_size(results))
+                failed.extend(_written(write_results_csv, output / "forces.csv", config, results))
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
     if len(results) > 1:
-        write_size_plot(output / "force_vs_size.png", config, results)
+        failed.extend(_written(write_size_plot, output / "force_vs_size.png", config, results))
     _report(config, _by_size(results), output, time.monotonic() - started)
     for line in failed:
         print(f"virtual_rig: failed: {line}", file=sys.stderr)
@@ -204,11 +204,23 @@ def _by_size(results: list[CaseResult]) -> list[CaseResult]:
     return sorted(results, key=lambda r: r.case.particle_size)
 
 
+def _written(
+    writer: Callable[[Path, RigConfig, Sequence[CaseResult]], None],
+    path: Path,
+    config: RigConfig,
+    results: list[CaseResult],
+) -> list[str]:
+    """Write ``path`` with ``writer``; the failure, if any, as a line of the report."""
+    try:
+        writer(path, config, _by_size(results))
+    except OSError as error:
+        return [f"{path.name}: cannot write it: {error}"]
+    return []
+
+
 def _write_case(config: RigConfig, output: Path, result: CaseResult) -> None:
     write_case_mcap(output / f"{result.case.name}.mcap", config, result)
-    failure = write_case_rrd(output / f"{result.case.name}.rrd", config, result)
-    if failure is not None:
-        print(f"virtual_rig: {result.case.name}.rrd not written: {failure}", file=sys.stderr)
+    write_case_rrd(output / f"{result.case.name}.rrd", config, result)
 
 
 def _report(config: RigConfig, results: list[CaseResult], output: Path, elapsed: float) -> None:

@@ -111,9 +111,12 @@ def _samples(config: RigConfig, result: CaseResult) -> Iterator[Sample]:
         yield Sample(Signal.BELT_SPEED, name, time, time, speed)
 
 
-def write_case_rrd(path: Path, config: RigConfig, result: CaseResult) -> str | None:
+def write_case_rrd(path: Path, config: RigConfig, result: CaseResult) -> None:
     """The case as a rerun recording with the review tool's entities and blueprint; the
-    stiffness scaling, if any, as a warning at the start. None, or the sink's failure.
+    stiffness scaling, if any, as a warning at the start.
+
+    Raises:
+        OSError: rerun could not write it (the disk full, say); nothing is left at ``path``.
     """
     notes = (
         [Sample(Signal.EVENT, result.case.name, 0.0, 0.0, 0.0, text=config.scaling_note)]
@@ -122,7 +125,9 @@ def write_case_rrd(path: Path, config: RigConfig, result: CaseResult) -> str | N
     )
     with _replacing(path) as partial:
         # no prediction is written, so no limit is drawn
-        return write_rrd(partial, [*notes, *_samples(config, result)], absolute_limit=math.nan)
+        failure = write_rrd(partial, [*notes, *_samples(config, result)], absolute_limit=math.nan)
+        if failure is not None:
+            raise OSError(f"cannot write {path}: {failure}")
 
 
 def write_case_mcap(path: Path, config: RigConfig, result: CaseResult) -> None:

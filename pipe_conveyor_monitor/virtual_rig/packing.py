@@ -11,6 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pipe_conveyor_monitor.virtual_rig.config import RigConfig, SizeCase
+from pipe_conveyor_monitor.virtual_rig.errors import RigConfigError
 
 __all__ = ["Bed", "draw_diameters", "loose_bed", "solid_volume"]
 
@@ -55,7 +56,7 @@ def draw_diameters(case: SizeCase, volume: float, rng: np.random.Generator) -> F
     drawn by inverting the truncated distribution.
 
     Raises:
-        ValueError: the column would need more than ``MAX_PARTICLES`` spheres.
+        RigConfigError: the column would need more than ``MAX_PARTICLES`` spheres.
     """
     mean_volume = math.pi / 6.0 * case.particle_size**3
     batch = max(64, int(volume / mean_volume * 1.2))
@@ -70,7 +71,9 @@ def draw_diameters(case: SizeCase, volume: float, rng: np.random.Generator) -> F
         total += float(volumes[:needed].sum())
         count += min(needed, batch)
         if count > MAX_PARTICLES:
-            raise ValueError(f"the column needs more than {MAX_PARTICLES} spheres of {case.name}")
+            raise RigConfigError(
+                f"column: {case.name} would need more than {MAX_PARTICLES:,d} spheres"
+            )
     return np.concatenate(drawn)
 
 
@@ -114,6 +117,5 @@ def _grid_in_circle(cell: float, radius: float) -> FloatArray:
     x, y = np.meshgrid(axis, axis)
     inside = x**2 + y**2 <= radius**2
     points = np.column_stack([x[inside], y[inside]])
-    if len(points) == 0:
-        raise ValueError(f"a sphere cell of {cell:g} m does not fit a tube of radius {radius:g} m")
+    assert len(points) > 0  # the axis itself: the configuration keeps spheres below R
     return points

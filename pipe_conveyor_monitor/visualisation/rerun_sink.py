@@ -43,6 +43,9 @@ class SinkMode(enum.Enum):
     CONNECT = "connect"
     SAVE = "save"
     SERVE = "serve"
+    BYTES = "bytes"
+    """The encoded stream kept for the caller to write (:meth:`RerunSink.take`): rerun's own
+    file sink blocks for good when the disk is full as it starts (rerun-sdk 0.41)."""
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -110,6 +113,7 @@ class RerunSink:
         self.failure: str | None = None
         self._viewer: subprocess.Popen[bytes] | None = None
         self._stream: rr.RecordingStream | None = None
+        self._bytes: rr.BinaryStream | None = None
         if settings.mode is SinkMode.NONE:
             return
         try:
@@ -139,6 +143,8 @@ class RerunSink:
         if settings.mode is SinkMode.SAVE:
             settings.path.parent.mkdir(parents=True, exist_ok=True)
             stream.save(settings.path, default_blueprint=blueprint())
+        elif settings.mode is SinkMode.BYTES:
+            self._bytes = rr.binary_stream(recording=stream)
         elif settings.mode is SinkMode.CONNECT:
             stream.connect_grpc(settings.url, default_blueprint=blueprint())
         else:  # SPAWN and SERVE: the viewer binary, bound to loopback (rerun's own server
@@ -208,6 +214,18 @@ class RerunSink:
                 self._viewer.kill()
                 self._viewer.wait(timeout=10)
             self._viewer = None
+
+    def take(self) -> bytes:
+        """The encoded stream since the last call (BYTES mode; empty otherwise). After
+        :meth:`close`, the rest of it, end-of-stream marker included.
+        """
+        if self._bytes is None:
+            return b""
+        try:
+            return self._bytes.read(flush=True) or b""
+        except Exception as error:  # as above
+            self._fail(error)
+            return b""
 
     def _log(self, entity: str, stamp_ns: int, archetype: rr.AsComponents) -> None:
         if not self.active or self._stream is None:

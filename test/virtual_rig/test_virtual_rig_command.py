@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 from rig_configs import study_rig, tiny_rig, write_rig
+from small_filesystem import small_filesystem
 
 from pipe_conveyor_monitor.virtual_rig.engine import FinishedLog, find_engine, finished_log
 from pipe_conveyor_monitor.virtual_rig.errors import EngineMissingError
@@ -153,3 +154,32 @@ def test_only_a_log_with_lammps_closing_line_counts_as_finished(tmp_path: Path) 
     log.write_text(log.read_text(encoding="utf-8") + "Total wall time: 1:02:03\n", encoding="utf-8")
     assert finished_log(log) == FinishedLog("LAMMPS (22 Jul 2025 - Update 4)", 3723.0)
     assert finished_log(tmp_path / "absent") is None
+
+
+@pytest.mark.parametrize(
+    ("size", "stage"), [(100 * 1024, "LAMMPS's input"), (200 * 1024, "the outputs")]
+)
+def test_a_full_disk_fails_the_case_by_name_and_leaves_no_half_file(
+    size: int, stage: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The tiny case's LAMMPS files take about 160 kB, its MCAP and rrd about 135 kB more:
+    the disk fills while writing {stage}.
+    """
+    with small_filesystem(tmp_path, size, monkeypatch) as disk:
+        if disk.kind != "tmpfs":
+            pytest.skip("needs a real tmpfs (root): LAMMPS writes outside this process")
+        config = write_rig(
+            tmp_path / "tiny.yaml", tiny_rig(sizes={"diameters": [0.008], "spread": 0.05})
+        )
+        result = virtual_rig(str(config), "--output", str(disk.directory / "out"), cwd=tmp_path)
+        assert result.returncode == 1, result.stdout
+        (failure,) = [line for line in result.stderr.splitlines() if "failed" in line]
+        assert failure.startswith("virtual_rig: failed: d8mm: "), stage
+        # the OS's words, LAMMPS's own error, or rerun's (its file writer stops)
+        reasons = ("No space left on device", "LAMMPS failed", "cannot write")
+        assert any(reason in failure for reason in reasons), failure
+        assert "Traceback" not in result.stderr
+        out = disk.directory / "out"
+        assert [p.name for p in out.rglob(".*.partial")] == []
+        assert not (out / "d8mm.rrd").exists()
+        assert not (out / ".virtual_rig.lock").exists()
