@@ -56,11 +56,20 @@ def _arguments(argv: Sequence[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("config", type=Path, help="the rig's YAML configuration")
     parser.add_argument("--output", type=Path, help="results directory")
-    parser.add_argument("--jobs", type=int, help="cases run at once (default: the cores)")
+    parser.add_argument(
+        "--jobs", type=_positive, help="cases run at once (default: the cores this may use)"
+    )
     parser.add_argument(
         "--case", action="append", default=[], help="run only this case (repeatable)"
     )
     return parser.parse_args(argv)
+
+
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text}: at least 1")
+    return value
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -77,7 +86,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ToolError, OSError) as error:
         print(f"virtual_rig: {error}", file=sys.stderr)
         return 2
-    cores = os.cpu_count() or 1
+    cores = len(os.sched_getaffinity(0))
     jobs = max(1, min(arguments.jobs or cores, len(cases)))
     print(
         f"virtual_rig {config.name}: {len(cases)} case(s), {jobs} at a time, "
