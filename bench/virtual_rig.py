@@ -45,7 +45,7 @@ def bed_of(spheres: int, seconds: float) -> RigConfig:
 
 
 def particle_steps_per_second(config: RigConfig, ranks: int) -> tuple[float, int]:
-    """LAMMPS's particle-steps per second over the whole run, and the sphere count."""
+    """LAMMPS's particle-steps per second of stepping, and the sphere count."""
     with tempfile.TemporaryDirectory() as directory:
         result = run_rig_case(
             config,
@@ -56,7 +56,7 @@ def particle_steps_per_second(config: RigConfig, ranks: int) -> tuple[float, int
             on_progress=lambda _spheres, _share: None,
             running=RunningProcesses(),
         )
-    return result.particle_steps / result.wall_time, result.bed.spheres
+    return result.particle_steps / result.loop_time, result.bed.spheres
 
 
 def sweep_particle_steps(config: RigConfig) -> list[int]:

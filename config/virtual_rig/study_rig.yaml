@@ -6,11 +6,11 @@
 # Two corrections to the study's setup, without which it cannot run:
 # 1. Time step. The study used 3e-4 s. At its own coal stiffness (shear modulus 1.98 GPa)
 #    the Rayleigh critical step of a 10 mm sphere is about 1.3e-5 s: 3e-4 s is about 23 x
-#    that, and LAMMPS throws nearly every sphere out within 50 steps. The rig keeps the
-#    step and softens the coal instead (stiffness_scaling below, 2e5 Pa: the step is then
-#    0.24 x critical); every output records it. Softening changes contact times and
-#    overlaps, not the frictions or the weight that set a static wall force; the belt run's
-#    dynamics it does change.
+#    that. Run so, LAMMPS lost 7,791 of 11,964 spheres from the box in 600 steps. The rig
+#    keeps the step and softens the coal instead (stiffness_scaling below, 2e5 Pa: the step
+#    is then 0.24 x critical); every output records it. Softening leaves the frictions and
+#    the weight as they were (they set the force with the belt running) and changes
+#    overlaps and contact times (and with them the bed at rest).
 # 2. Particle count. The study used 12,000 spheres for its 1 m column at every size; 12,000
 #    spheres of 10 mm fill about 0.25 m of the tube, and from 20 mm up they hold more solid
 #    than the tube holds in 1 m. The rig sizes the count from the column height and the

@@ -188,8 +188,11 @@ SUPERVISOR_PARAMETERS: dict[str, NodeParameter] = {
         _ALARMS.unit_id, "Modbus unit (device) id that answers", "1", 0, 255, read_only=True
     ),
     # rerun
-    "rerun.mode": node_parameter(
-        "none", "rerun sink", choices=tuple(m.value for m in SinkMode), read_only=True
+    "rerun.mode": node_parameter(  # bytes: the exports' own writing, not a node's sink
+        "none",
+        "rerun sink",
+        choices=tuple(m.value for m in SinkMode if m is not SinkMode.BYTES),
+        read_only=True,
     ),
     "rerun.url": node_parameter(_RERUN.url, "viewer gRPC URL (mode connect)", read_only=True),
     "rerun.path": node_parameter(str(_RERUN.path), ".rrd file (mode save)", read_only=True),

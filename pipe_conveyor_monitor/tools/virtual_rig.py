@@ -244,7 +244,7 @@ def _report(config: RigConfig, results: list[CaseResult], output: Path, elapsed:
             f"{r.bed.height:>6.3f} {r.steady.mean:>8.2f} {r.steady.standard_error:>6.2f} "
             f"{r.expectation.carried_force:>9.2f} {r.static_force:>9.2f} "
             f"{r.expectation.force:>9.2f} {r.wall_time:>6.0f}{'*' if r.reused else ' '} "
-            f"{r.particle_steps / r.wall_time / 1e6:>6.2f}"
+            f"{r.particle_steps / r.loop_time / 1e6:>6.2f}"
         )
     if any(r.reused for r in results):
         print("  * LAMMPS's wall time of a run found finished for the same input, not run again")

@@ -52,8 +52,9 @@ STATIC_SHARE = 0.1
 class CaseResult:
     """A case's outcome: the settled bed, the force over time, the steady mean with the belt
     running, the static-bed force (N) before it started, Janssen's expectations, the
-    particle-steps simulated, LAMMPS's wall time (s), the engine that ran it, and whether
-    the run was one found finished in the case's directory for the same input.
+    particle-steps simulated, LAMMPS's wall time and stepping time (s), the engine that ran
+    it, and whether the run was one found finished in the case's directory for the same
+    input.
     """
 
     case: SizeCase
@@ -64,6 +65,7 @@ class CaseResult:
     expectation: JanssenExpectation
     particle_steps: int
     wall_time: float
+    loop_time: float
     engine: str
     reused: bool
 
@@ -140,6 +142,7 @@ def _result(
         expectation=janssen_expectation(config, settled),
         particle_steps=spheres * plan.total_steps,
         wall_time=log.wall_time,
+        loop_time=log.loop_time,
         engine=f"{log.version}, pair_style granular",
         reused=reused,
     )

@@ -56,14 +56,18 @@ class RunOutcome:
 @dataclasses.dataclass(frozen=True)
 class FinishedLog:
     """What the log of a run that ended normally says: the version LAMMPS announced (its
-    first line, e.g. ``LAMMPS (22 Jul 2025 - Update 4)``) and its total wall time (s).
+    first line, e.g. ``LAMMPS (22 Jul 2025 - Update 4)``), its total wall time (s, to the
+    second, as LAMMPS prints it) and the time its run commands took (s, the sum of its
+    "Loop time" lines: the stepping alone).
     """
 
     version: str
     wall_time: float
+    loop_time: float
 
 
 _WALL_TIME = re.compile(r"^Total wall time: (\d+):(\d\d):(\d\d)\s*$", re.MULTILINE)
+_LOOP_TIME = re.compile(r"^Loop time of (\S+) on", re.MULTILINE)
 
 
 def finished_log(path: Path) -> FinishedLog | None:
@@ -79,7 +83,11 @@ def finished_log(path: Path) -> FinishedLog | None:
         return None
     hours, minutes, seconds = map(int, ended[-1])
     version = next((line for line in text.splitlines() if line.startswith("LAMMPS (")), "LAMMPS")
-    return FinishedLog(version=version.strip(), wall_time=3600.0 * hours + 60.0 * minutes + seconds)
+    return FinishedLog(
+        version=version.strip(),
+        wall_time=3600.0 * hours + 60.0 * minutes + seconds,
+        loop_time=sum(float(seconds) for seconds in _LOOP_TIME.findall(text)),
+    )
 
 
 class RunningProcesses:

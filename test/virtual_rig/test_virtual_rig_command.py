@@ -149,10 +149,14 @@ def test_a_finished_case_is_read_back_and_a_changed_one_runs_again(tmp_path: Pat
 
 def test_only_a_log_with_lammps_closing_line_counts_as_finished(tmp_path: Path) -> None:
     log = tmp_path / "log.lammps"
-    log.write_text("LAMMPS (22 Jul 2025 - Update 4)\nrun 5000\n", encoding="utf-8")
+    log.write_text(
+        "LAMMPS (22 Jul 2025 - Update 4)\nrun 5000\nLoop time of 1.5 on 2 procs for 5000 steps"
+        " with 900 atoms\nrun 2500\nLoop time of 0.75 on 2 procs for 2500 steps with 900 atoms\n",
+        encoding="utf-8",
+    )
     assert finished_log(log) is None
     log.write_text(log.read_text(encoding="utf-8") + "Total wall time: 1:02:03\n", encoding="utf-8")
-    assert finished_log(log) == FinishedLog("LAMMPS (22 Jul 2025 - Update 4)", 3723.0)
+    assert finished_log(log) == FinishedLog("LAMMPS (22 Jul 2025 - Update 4)", 3723.0, 2.25)
     assert finished_log(tmp_path / "absent") is None
 
 
