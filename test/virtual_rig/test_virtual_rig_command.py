@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from rig_configs import study_rig, tiny_rig, write_rig
+from rig_configs import REPO, study_rig, tiny_rig, write_rig
 from small_filesystem import small_filesystem
 
 from pipe_conveyor_monitor.virtual_rig.engine import FinishedLog, find_engine, finished_log
@@ -187,3 +187,31 @@ def test_a_full_disk_fails_the_case_by_name_and_leaves_no_half_file(
         assert [p.name for p in out.rglob(".*.partial")] == []
         assert not (out / "d8mm.rrd").exists()
         assert not (out / ".virtual_rig.lock").exists()
+
+
+def test_the_command_without_mpi_is_one_line_and_exit_2(tmp_path: Path) -> None:
+    """A Python environment of its own (no mpich in it) that sees this one's packages."""
+    bare = tmp_path / "bare"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(bare)], check=True)
+    site = next(Path(sys.prefix, "lib").glob("python3*/site-packages"))
+    config = write_rig(tmp_path / "tiny.yaml", tiny_rig())
+    result = subprocess.run(
+        [
+            str(bare / "bin" / "python"),
+            "-m",
+            "pipe_conveyor_monitor.tools.virtual_rig",
+            str(config),
+        ],
+        cwd=tmp_path,
+        env=os.environ | {"PYTHONPATH": f"{REPO}:{site}"},  # the checkout is on a .pth
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=120,
+    )
+    assert result.returncode == 2
+    assert result.stderr == (
+        f"virtual_rig: the DEM engine is missing: MPI ({bare}/bin/mpirun), libmpi.so.12 "
+        f"({bare}/lib); install them with: pip install lammps==2025.7.22.4.0 mpich==5.0.2\n"
+    )
+    assert not (tmp_path / "virtual_rig").exists()
