@@ -251,16 +251,21 @@ def rig_config_from(document: object) -> RigConfig:
     timing = top.section("time")
     scaling = top.optional_section("stiffness_scaling")
     reference = top.optional_section("reference")
+    inner_diameter = tube.number("inner_diameter", low=0.0)
+    density = material.number("density", low=0.0)
+    belt_speed = top.number("belt_speed", low=0.0, high=20.0)
+    amount = _column(column)
+    full_tube = math.pi * inner_diameter**2 / 4.0 * density * belt_speed  # kg/s
     config = RigConfig(
         name=top.text("name"),
-        inner_diameter=tube.number("inner_diameter", low=0.0),
+        inner_diameter=inner_diameter,
         belt_thickness=tube.number("belt_thickness", low=0.0),
-        density=material.number("density", low=0.0),
+        density=density,
         material=_contact(material),
         belt=_contact(belt),
-        belt_speed=top.number("belt_speed", low=0.0, high=20.0),
-        column=_column(column),
-        mass_flow=_mass_flow(top, column),
+        belt_speed=belt_speed,
+        column=amount,
+        mass_flow=_mass_flow(top, amount, full_tube),
         cases=_cases(sizes),
         patch=Patch(
             angle=patch.number("angle", low=0.0, high=2.0 * math.pi, high_inclusive=True),
@@ -310,23 +315,19 @@ def _column(section: _Section) -> Column:
     )
 
 
-def _mass_flow(top: _Section, column: _Section) -> float:
+def _mass_flow(top: _Section, column: Column, full_tube: float) -> float:
     """The feed the cases stand for, kg/s: given with a column height; with a fill ratio it
-    follows from it, m_dot = fill ratio x pi D1^2 / 4 x rho x v, and may not be given.
+    follows from it, m_dot = fill ratio x ``full_tube`` (pi D1^2 / 4 x rho x v, kg/s), and
+    may not be given.
     """
-    if "fill_ratio" not in column.mapping:
+    if column.fill_ratio is None:
         return top.number("mass_flow", low=0.0)
     if "mass_flow" in top.mapping:
         raise RigConfigError(
             "mass_flow: follows from column.fill_ratio (fill ratio x tube area x density x "
             "belt speed); give one of them"
         )
-    fill = column.number("fill_ratio", low=0.0)
-    tube = top.section("tube")
-    diameter = tube.number("inner_diameter", low=0.0)
-    density = top.section("material").number("density", low=0.0)
-    speed = top.number("belt_speed", low=0.0, high=20.0)
-    return fill * math.pi * diameter**2 / 4.0 * density * speed
+    return column.fill_ratio * full_tube
 
 
 def _cases(section: _Section) -> tuple[SizeCase, ...]:

@@ -25,7 +25,6 @@ from pipe_conveyor_monitor.virtual_rig.errors import EngineMissingError, Simulat
 __all__ = [
     "Engine",
     "FinishedLog",
-    "RunOutcome",
     "RunningProcesses",
     "find_engine",
     "finished_log",
@@ -43,14 +42,6 @@ class Engine:
     lmp: Path
     mpirun: Path
     library_directory: Path
-
-
-@dataclasses.dataclass(frozen=True)
-class RunOutcome:
-    """The last step reached and how many spheres were still in the box then."""
-
-    last_step: int
-    spheres: int
 
 
 @dataclasses.dataclass(frozen=True)
@@ -158,7 +149,7 @@ def run_case(
     on_progress: Callable[[int, int], None],
     expected_spheres: int,
     running: RunningProcesses,
-) -> RunOutcome:
+) -> None:
     """Run ``script`` in ``directory`` on ``ranks`` MPI ranks; ``on_progress(step, spheres)``
     for each thermo line. The run is its own process group, ended with this one's
     SIGTERM through ``running`` or an exception.
@@ -199,7 +190,7 @@ def run_case(
         start_new_session=True,
     )
     running.add(process)
-    last_step, spheres = 0, expected_spheres
+    spheres = expected_spheres
     errors: list[str] = []
     try:
         assert process.stdout is not None
@@ -208,8 +199,8 @@ def run_case(
                 errors.append(line.strip())
             match = _THERMO.match(line)
             if match:
-                last_step, spheres = int(match[1]), int(match[3])
-                on_progress(last_step, spheres)
+                spheres = int(match[3])
+                on_progress(int(match[1]), spheres)
         code = process.wait()
     finally:
         _terminate(process)
@@ -227,4 +218,3 @@ def run_case(
             f"{expected_spheres - spheres} of {expected_spheres} spheres left the box in "
             f"{directory}: the run was unstable (a shorter step or a softer material)"
         )
-    return RunOutcome(last_step=last_step, spheres=spheres)

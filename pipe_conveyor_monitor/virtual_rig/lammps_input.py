@@ -220,9 +220,8 @@ def _script(config: RigConfig, case: SizeCase, bed: Bed, files: CaseFiles, plan:
     settle_time = plan.settle_steps * config.timing.step
     skin = 0.2 * case.smallest_diameter
     every = plan.sample_every
-    contact = "f_belt[1]"
     in_patch = (
-        f"{contact}*(f_belt[7]>={patch.bottom!r})*(f_belt[7]<{patch.top!r})"
+        f"f_belt[1]*(f_belt[7]>={patch.bottom!r})*(f_belt[7]<{patch.top!r})"
         f"*(abs(atan2(f_belt[6],f_belt[5]))<={patch.angle / 2.0!r})"
     )
     return f"""\

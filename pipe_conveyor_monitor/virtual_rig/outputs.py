@@ -52,9 +52,9 @@ CSV_COLUMNS = (
 )
 FORCE_TOPIC = "/belt/lateral_force"
 FEED_TOPICS = {
-    "/feed/particle_size": "particle size",
-    "/feed/mass_flow": "mass flow",
-    "/belt/speed": "belt speed",
+    Signal.PARTICLE_SIZE: "/feed/particle_size",
+    Signal.MASS_FLOW: "/feed/mass_flow",
+    Signal.BELT_SPEED: "/belt/speed",
 }
 
 
@@ -156,11 +156,6 @@ def write_case_mcap(path: Path, config: RigConfig, result: CaseResult) -> None:
                 "engine": result.engine,
             },
         )
-        topics = {
-            Signal.PARTICLE_SIZE: "/feed/particle_size",
-            Signal.MASS_FLOW: "/feed/mass_flow",
-            Signal.BELT_SPEED: "/belt/speed",
-        }
         for sequence, sample in enumerate(_samples(config, result)):
             stamp = round(sample.time_s * NS_PER_S)
             if sample.signal is Signal.MEASURED:
@@ -177,7 +172,12 @@ def write_case_mcap(path: Path, config: RigConfig, result: CaseResult) -> None:
                 writer.write_message(FORCE_TOPIC, wrench, message, stamp, stamp, sequence)
             else:
                 writer.write_message(
-                    topics[sample.signal], number, {"data": sample.value}, stamp, stamp, sequence
+                    FEED_TOPICS[sample.signal],
+                    number,
+                    {"data": sample.value},
+                    stamp,
+                    stamp,
+                    sequence,
                 )
         writer.finish()  # type: ignore[no-untyped-call]
 

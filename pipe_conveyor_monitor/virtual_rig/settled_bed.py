@@ -25,12 +25,11 @@ floor's and the surface's disturbed layers)."""
 
 @dataclasses.dataclass(frozen=True)
 class SettledBed:
-    """Spheres (count), solid mass (kg), bulk density (kg/m^3) of the bed's interior,
-    packing fraction (1) and the height (m) of a level column of that bulk density and mass.
+    """Spheres (count), bulk density (kg/m^3) of the bed's interior, packing fraction (1)
+    and the height (m) of a level column of that bulk density and the bed's mass.
     """
 
     spheres: int
-    mass: float
     bulk_density: float
     packing_fraction: float
     height: float
@@ -38,18 +37,14 @@ class SettledBed:
 
 @dataclasses.dataclass(frozen=True)
 class JanssenExpectation:
-    """Eq. 7's patch force (N) for the bed at rest, with the stress ratio n (eq. 2, Walker
-    ordering) and the Janssen coefficient a' (1/m) it used; the patch force (N) of a fluid
-    of the bed's bulk density (stress ratio 1); and the patch force (N) with the belt
-    carrying the whole column by friction, sigma_c = rho_b g D1 / (4 f2): the weight of a
-    slice, rho_b g pi D1^2 / 4 dz, over the friction f2 sigma_c pi D1 dz of its wall
-    (Janssen's deep-column limit, with the wall's friction fully mobilised).
+    """Eq. 7's patch force (N) for the bed at rest (stress ratio n of eq. 2, Walker
+    ordering); and the patch force (N) with the belt carrying the whole column by friction,
+    sigma_c = rho_b g D1 / (4 f2): the weight of a slice, rho_b g pi D1^2 / 4 dz, over the
+    friction f2 sigma_c pi D1 dz of its wall (Janssen's deep-column limit, with the wall's
+    friction fully mobilised).
     """
 
     force: float
-    stress_ratio: float
-    coefficient: float
-    hydrostatic_force: float
     carried_force: float
 
 
@@ -73,7 +68,6 @@ def read_settled_bed(path: Path, config: RigConfig) -> SettledBed:
     total = float(mass.sum())
     return SettledBed(
         spheres=len(z),
-        mass=total,
         bulk_density=bulk_density,
         packing_fraction=bulk_density / config.density,
         height=total / (bulk_density * config.tube_area),
@@ -93,7 +87,7 @@ def janssen_expectation(config: RigConfig, bed: SettledBed) -> JanssenExpectatio
     patch = config.patch
     top = min(patch.top, bed.height)
     if top <= patch.bottom:
-        return JanssenExpectation(0.0, n, coefficient, 0.0, 0.0)
+        return JanssenExpectation(force=0.0, carried_force=0.0)
     heights = np.linspace(patch.bottom, top, 101)
     depths = np.maximum(bed.height - heights, 1e-12)
     stress = janssen.lateral_stress(depths, bed.bulk_density, n, 1.0, coefficient)
@@ -102,8 +96,5 @@ def janssen_expectation(config: RigConfig, bed: SettledBed) -> JanssenExpectatio
     carried = weight * config.inner_diameter / (4.0 * f2) if f2 > 0.0 else math.inf
     return JanssenExpectation(
         force=arc * float(np.trapezoid(stress, heights)),
-        stress_ratio=n,
-        coefficient=coefficient,
-        hydrostatic_force=arc * float(np.trapezoid(weight * depths, heights)),
         carried_force=arc * (top - patch.bottom) * carried,
     )
