@@ -85,7 +85,11 @@ def test_a_second_signal_while_stopping_ends_the_process_at_once(tmp_path: Path)
     process = start("supervisor", arguments("supervisor", 99, tmp_path), tmp_path)
     try:
         wait_for_handler(process, signal.SIGTERM)
-        time.sleep(1.0)
+        wait_until(  # running and recording: there is something to stop
+            lambda: any((tmp_path / "recordings").glob("*.mcap")) or process.poll() is not None,
+            awaiting="the supervisor's first recording",
+            timeout_s=60.0,
+        )
         process.send_signal(signal.SIGTERM)
         process.send_signal(signal.SIGTERM)
         output, _ = process.communicate(timeout=30)
