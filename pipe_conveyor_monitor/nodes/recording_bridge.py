@@ -7,10 +7,10 @@ rosbag2 does), writes the bytes with their receive and source times, and hands t
 It also records ``/rosout`` (the log lines are the operator's account of an incident).
 Times: the receive time as DDS stamped it, or, when the node runs on ``use_sim_time`` (a
 replay), its ROS time, so that a recording of a replay carries the replayed times (file
-names too). It counts, per topic, what was lost before the supervisor took it (gaps in the
-publishers' sequence numbers, and DDS's message_lost events), and keeps the recorder's
-health: flushes it, logs a failure once when it starts and once when it ends, and reports
-both on
+names too); never earlier than the topic's message delivered before it (``LogTimes``).
+It counts, per topic, what was lost before the supervisor took it (gaps in the publishers'
+sequence numbers, and DDS's message_lost events), and keeps the recorder's health: flushes
+it, logs a failure once when it starts and once when it ends, and reports both on
 ``/diagnostics``.
 """
 
@@ -32,6 +32,7 @@ from pipe_conveyor_monitor.nodes.executors import with_message_info
 from pipe_conveyor_monitor.nodes.messages import NS_PER_S, message_class
 from pipe_conveyor_monitor.nodes.qos import CONTRACT_QOS
 from pipe_conveyor_monitor.nodes.topic_contract import contract_topics
+from pipe_conveyor_monitor.recording.log_times import LogTimes
 from pipe_conveyor_monitor.recording.loss_counter import LossCounter, TopicLosses
 from pipe_conveyor_monitor.recording.mcap_recorder import (
     ChannelSpec,
@@ -104,6 +105,7 @@ class RecordingBridge:
         self._lock = threading.Lock()
         self._group = ReentrantCallbackGroup()
         self._losses = LossCounter()
+        self._log_times = LogTimes()
         self._reported_losses: dict[str, TopicLosses] = {}
         self._recording_ok = True
 
@@ -254,8 +256,9 @@ class RecordingBridge:
             )
             if self._recorder is not None and topic not in self._registered:
                 self._register(self._recorder, topic)
-        # DDS's receive stamp (an rmw without one gives 0), or ROS time on use_sim_time
-        received = (0 if self._sim_time else int(info["received_timestamp"])) or self._now_ns()
+            # DDS's receive stamp (an rmw without one gives 0), or ROS time on use_sim_time
+            stamp = (0 if self._sim_time else int(info["received_timestamp"])) or self._now_ns()
+            received = self._log_times.stamp(topic, stamp)
         if self._recorder is not None:
             self._recorder.write(topic, data, received, int(info["source_timestamp"]))
         self._on_message(topic, data, received)

@@ -1,0 +1,28 @@
+"""Log times that follow the order messages were delivered in (no ROS in here).
+
+DDS stamps each sample when it reaches the reader, but a reliable reader delivers a topic's
+samples in sequence order: a sample re-sent to fill a gap (the first of a latched history is
+often one) is stamped after the samples it is then delivered before. Readers sort a
+recording by log time, so that stamp would replay the topic out of order. The recorder was
+handed each message no earlier than the one delivered before it on the same topic; that
+bound is its log time.
+"""
+
+from __future__ import annotations
+
+__all__ = ["LogTimes"]
+
+
+class LogTimes:
+    """Per topic, the log time (ns) of each delivered message: max(received, previous)."""
+
+    def __init__(self) -> None:
+        self._last: dict[str, int] = {}
+
+    def stamp(self, topic: str, received_ns: int) -> int:
+        """The log time of a message of ``topic`` received (by DDS's stamp) at ``received_ns``
+        and delivered after every message stamped so far on that topic.
+        """
+        log_time = max(received_ns, self._last.get(topic, received_ns))
+        self._last[topic] = log_time
+        return log_time
