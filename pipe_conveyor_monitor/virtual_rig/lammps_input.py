@@ -20,6 +20,7 @@ import dataclasses
 import math
 from pathlib import Path
 
+from pipe_conveyor_monitor.physics.janssen import STANDARD_GRAVITY
 from pipe_conveyor_monitor.virtual_rig.config import Contact, RigConfig, SizeCase
 from pipe_conveyor_monitor.virtual_rig.packing import Bed
 
@@ -35,8 +36,6 @@ __all__ = [
     "write_case",
 ]
 
-GRAVITY = 9.80665
-"""Standard gravity, m/s^2."""
 REFERENCE_OVERLAP = 0.01
 """Overlap (share of the radius) at which the rolling spring matches the normal stiffness."""
 
@@ -240,7 +239,7 @@ neighbor {skin!r} bin
 neigh_modify delay 0 every 1 check yes
 timestep {config.timing.step!r}
 fix integrate all nve/sphere
-fix gravity all gravity {GRAVITY!r} vector 0 0 -1
+fix gravity all gravity {STANDARD_GRAVITY!r} vector 0 0 -1
 # the belt: the tube wall, at rest while the bed settles, then moving up at belt speed
 variable belt_z equal (time>{settle_time!r})*{config.belt_speed!r}*(time-{settle_time!r})
 region tube cylinder z 0 0 {radius!r} INF INF side in move NULL NULL v_belt_z units box
