@@ -1,10 +1,13 @@
-"""A publisher in a process of its own that floods ``<namespace>/belt/lateral_force`` (best
-effort) faster than a recorder can take it: 5 messages 20 ms apart, ``count`` as fast as it
-can, a 1 s pause for the recorder to drain, then 5 more 20 ms apart, so that the first and
-the last are surely taken (the pauses are the flood's shape). Once it has matched a
-subscriber it prints ``matched`` and starts at the line ``go`` on its standard input: the
-caller sends it when its subscription has matched this publisher too. Prints the number
-published.
+"""A publisher in a process of its own that floods a recorder faster than it can take.
+
+It publishes on ``<namespace>/belt/lateral_force`` (best effort), driven line by line by
+the test: once it has matched a subscriber it prints ``matched``; then each line on its
+standard input is a command, answered with the number published so far:
+
+    one     publish one message (the test brackets the flood with messages it saw taken)
+    flood   publish COUNT messages as fast as it can
+
+It ends at the end of its input.
 
     python test/flood_publisher.py NAMESPACE COUNT
 """
@@ -20,8 +23,6 @@ from rclpy.node import Node
 
 from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS
 
-MARKERS = 5
-
 
 def main() -> None:
     namespace, count = sys.argv[1], int(sys.argv[2])
@@ -32,8 +33,6 @@ def main() -> None:
     while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)
     print("matched", flush=True)
-    if sys.stdin.readline().strip() != "go":
-        raise SystemExit("flood_publisher: expected 'go' on standard input")
     message = WrenchStamped()
     message.header.frame_id = "gauge_0"
     published = 0
@@ -45,16 +44,16 @@ def main() -> None:
         publisher.publish(message)
         published += 1
 
-    for _ in range(MARKERS):
-        send()
-        time.sleep(0.02)
-    for _ in range(count):
-        send()
-    time.sleep(1.0)  # the recorder drains its queue, so that the last markers are taken
-    for _ in range(MARKERS):
-        send()
-        time.sleep(0.02)
-    print(published, flush=True)
+    for line in sys.stdin:
+        command = line.strip()
+        if command == "one":
+            send()
+        elif command == "flood":
+            for _ in range(count):
+                send()
+        else:
+            raise SystemExit(f"flood_publisher: unknown command {command!r}")
+        print(published, flush=True)
     node.destroy_node()
     rclpy.shutdown()
 

@@ -16,10 +16,13 @@ from rclpy.parameter import Parameter
 from ros_harness import RosHarness
 
 from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS, STREAM_QOS
+from pipe_conveyor_monitor.nodes.spinning import SpinTimeoutError
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 
 REPO = Path(__file__).parents[2]
 FLOOD = 30_000
+MARK_ATTEMPTS = 10
+WARN = DiagnosticStatus.WARN
 
 
 def supervisor(ros: RosHarness, namespace: str, directory: Path) -> SupervisorNode:
@@ -71,6 +74,79 @@ def test_two_conveyors_supervisors_in_one_directory_keep_apart_files(
         assert topics[f"{ns}/belt/lateral_force"] >= 45  # best effort, on loopback
 
 
+class Flood:
+    """test/flood_publisher.py in a process of its own, driven a command at a time, flooding
+    the force topic in the namespace of ``supervisor``.
+    """
+
+    def __init__(self, ros: RosHarness, supervisor: SupervisorNode) -> None:
+        namespace = supervisor.get_namespace()
+        self._ros, self._supervisor = ros, supervisor
+        self._topic = f"{namespace}/belt/lateral_force"
+        self.process = subprocess.Popen(
+            [sys.executable, str(REPO / "test" / "flood_publisher.py"), namespace, str(FLOOD)],
+            env=os.environ | {"PYTHONPATH": str(REPO)},
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        self._first_taken = 0
+
+    def matched(self) -> None:
+        """Return once its publisher and the supervisor's subscription matched both ways."""
+        assert self._read() == "matched"
+        (recording,) = [s for s in self._supervisor.subscriptions if s.topic_name == self._topic]
+        self._ros.spin_until(
+            lambda: recording.get_publisher_count() > 0, awaiting="the flood's publisher matched"
+        )
+
+    def command(self, line: str) -> int:
+        """The count of messages published once it carried out ``line``."""
+        assert self.process.stdin is not None
+        self.process.stdin.write(f"{line}\n")
+        self.process.stdin.flush()
+        return int(self._read())
+
+    def mark(self) -> int:
+        """One message, sent again until the supervisor took one: the number taken."""
+        for _ in range(MARK_ATTEMPTS):
+            if (number := self._one_taken()) is not None:
+                return number
+        raise AssertionError(f"none of {MARK_ATTEMPTS} marks was taken")
+
+    def close(self) -> None:
+        """End the process (at the end of its input; killed if it does not end)."""
+        try:
+            assert self.process.stdin is not None
+            self.process.stdin.close()
+            self.process.wait(timeout=10)
+        finally:
+            if self.process.poll() is None:
+                self.process.kill()
+            assert self.process.stdout is not None
+            self.process.stdout.close()
+
+    def _read(self) -> str:
+        assert self.process.stdout is not None
+        return self.process.stdout.readline().strip()
+
+    def _one_taken(self) -> int | None:
+        """One message sent: its number once the supervisor took it, None if it was dropped."""
+        number = self.command("one")
+        if self._topic not in self._supervisor.losses():
+            self._first_taken = number  # none taken yet: the losses count from this one
+        try:
+            self._ros.spin_until(lambda: self._highest_taken() >= number, awaiting="a mark taken")
+        except SpinTimeoutError:
+            return None  # best effort
+        return number
+
+    def _highest_taken(self) -> int:
+        """The highest message number (from 1) the supervisor took of the flood's."""
+        losses = self._supervisor.losses().get(self._topic)
+        return 0 if losses is None else self._first_taken + losses.taken + losses.missed - 1
+
+
 def test_messages_a_flood_makes_it_lose_are_counted_and_reported(
     ros: RosHarness, tmp_path: Path
 ) -> None:
@@ -79,34 +155,20 @@ def test_messages_a_flood_makes_it_lose_are_counted_and_reported(
     ros.node("probe").create_subscription(
         DiagnosticArray, "/diagnostics", lambda m: statuses.extend(m.status), STREAM_QOS
     )
-    flood = subprocess.Popen(
-        [sys.executable, str(REPO / "test" / "flood_publisher.py"), "/load", str(FLOOD)],
-        env=os.environ | {"PYTHONPATH": str(REPO)},
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        text=True,
-    )
     topic = "/load/belt/lateral_force"
-    (recording,) = [s for s in node.subscriptions if s.topic_name == topic]
+    flood = Flood(ros, node)
     try:
-        assert flood.stdin is not None
-        assert flood.stdout is not None
-        assert flood.stdout.readline().strip() == "matched"
-        ros.spin_until(
-            lambda: recording.get_publisher_count() > 0, awaiting="the flood's publisher matched"
-        )
-        flood.stdin.write("go\n")
-        flood.stdin.flush()
-        ros.spin_until(lambda: flood.poll() is not None, awaiting="the flood", timeout_s=120.0)
-        published = int(flood.communicate(timeout=10)[0])
+        flood.matched()
+        flood.mark()  # the losses are counted from the first message taken ...
+        flood.command("flood")
+        published = flood.mark()  # ... to the last
     finally:
-        if flood.poll() is None:
-            flood.kill()
-    ros.spin_until(
-        lambda: node.losses()[topic].taken + node.losses()[topic].missed >= published - 10,
-        awaiting="the last markers taken",
-        timeout_s=20.0,
-    )
+        flood.close()
+
+    def warned() -> list[DiagnosticStatus]:
+        return [s for s in statuses if s.name == "/load/supervisor: recording" and s.level == WARN]
+
+    ros.spin_until(lambda: bool(warned()), awaiting="the recording's warning of the losses")
     ros.executor.remove_node(node)
     node.destroy_node()
     recorded = counts(read_with_rosbags(list(node.recorder_status().files)))[topic]
@@ -114,6 +176,4 @@ def test_messages_a_flood_makes_it_lose_are_counted_and_reported(
     print(f"\n  flood of {published}: recorded {recorded}, reported lost {missed}")
     assert missed > 0  # the supervisor could not keep up: that is the point of the flood
     assert abs((published - recorded) - missed) <= 0.01 * published
-    warned = [s for s in statuses if s.name == "/load/supervisor: recording" and s.level == b"\x01"]
-    assert warned
-    assert f"on {topic} since the previous report" in warned[0].message
+    assert f"on {topic} since the previous report" in warned()[0].message
