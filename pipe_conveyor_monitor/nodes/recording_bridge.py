@@ -7,7 +7,8 @@ rosbag2 does), writes the bytes with their receive and source times, and hands t
 It also records ``/rosout`` (the log lines are the operator's account of an incident).
 Times: the receive time as DDS stamped it, or, when the node runs on ``use_sim_time`` (a
 replay), its ROS time, so that a recording of a replay carries the replayed times (file
-names too); never earlier than the topic's message delivered before it (``LogTimes``).
+names too); DDS's stamp is never earlier than the topic's message delivered before it
+(``LogTimes``).
 It counts, per topic, what was lost before the supervisor took it (gaps in the publishers'
 sequence numbers, and DDS's message_lost events), and keeps the recorder's health: flushes
 it, logs a failure once when it starts and once when it ends, and reports both on
@@ -256,9 +257,11 @@ class RecordingBridge:
             )
             if self._recorder is not None and topic not in self._registered:
                 self._register(self._recorder, topic)
-            # DDS's receive stamp (an rmw without one gives 0), or ROS time on use_sim_time
-            stamp = (0 if self._sim_time else int(info["received_timestamp"])) or self._now_ns()
-            received = self._log_times.stamp(topic, stamp)
+            if self._sim_time:  # the replayed time, taken as delivered; it goes back on a rerun
+                received = self._now_ns()
+            else:  # DDS's receive stamp (an rmw without one gives 0)
+                stamp = int(info["received_timestamp"]) or self._now_ns()
+                received = self._log_times.stamp(topic, stamp)
         if self._recorder is not None:
             self._recorder.write(topic, data, received, int(info["source_timestamp"]))
         self._on_message(topic, data, received)

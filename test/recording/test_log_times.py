@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pipe_conveyor_monitor.recording.log_times import LogTimes
+from pipe_conveyor_monitor.recording.log_times import CLOCK_SET_BACK_NS, LogTimes
 
 
 def test_in_order_receive_stamps_are_the_log_times() -> None:
@@ -22,3 +22,12 @@ def test_topics_are_independent() -> None:
     log_times = LogTimes()
     assert log_times.stamp("/a", 500) == 500
     assert log_times.stamp("/b", 100) == 100
+
+
+def test_a_clock_set_back_is_followed_not_pinned() -> None:
+    log_times = LogTimes()
+    hour = 3_600_000_000_000
+    assert log_times.stamp("/t", 2 * hour) == 2 * hour
+    assert log_times.stamp("/t", hour) == hour  # set back an hour: the stamps go on from there
+    assert log_times.stamp("/t", hour + 1) == hour + 1
+    assert log_times.stamp("/t", hour + 1 - CLOCK_SET_BACK_NS // 2) == hour + 1  # held back
