@@ -1,21 +1,32 @@
 """A real pymodbus TCP server on 127.0.0.1 for the acquisition tests, on a thread of its own.
 
 Serves 16 registers (the same table for holding and input reads) and records the function
-code of every request it receives, so a test can check that the client only reads.
+code of every request it receives, so a test can check that the client only reads. It can
+be told to answer the next reads badly, as a faulty PLC or transmitter does
+(:meth:`LoopbackModbusServer.answer_badly`): pymodbus itself sends the mangled replies.
 """
 
 from __future__ import annotations
 
 import asyncio
 import threading
+from collections import deque
 from types import TracebackType
+from typing import Literal
 
 from loopback import HOST
 from pymodbus.pdu import ModbusPDU
+from pymodbus.pdu.register_message import (
+    ReadHoldingRegistersResponse,
+    ReadInputRegistersResponse,
+)
 from pymodbus.server import ModbusTcpServer
 from pymodbus.simulator import DataType, SimData, SimDevice
 
 WRITE_REGISTERS = 16
+Fault = Literal["short", "wrong_function"]
+"""``short``: one register fewer than asked; ``wrong_function``: the reply of the other
+register read (4 for 3, 3 for 4)."""
 
 
 class LoopbackModbusServer:
@@ -25,6 +36,8 @@ class LoopbackModbusServer:
         self.port = port
         self.unit_id = unit_id
         self.request_codes: list[int] = []
+        self.faulty_replies_sent = 0
+        self._faults: deque[Fault] = deque()
         self._loop = asyncio.new_event_loop()
         self._thread = threading.Thread(target=self._loop.run_forever, daemon=True)
         self._server: ModbusTcpServer | None = None
@@ -65,6 +78,10 @@ class LoopbackModbusServer:
             self._loop,
         ).result(timeout=5.0)
 
+    def answer_badly(self, *faults: Fault) -> None:
+        """Answer the next reads with these faults, one read each, then properly again."""
+        self._faults.extend(faults)
+
     async def _start(self) -> None:
         device = SimDevice(
             id=self.unit_id,
@@ -76,4 +93,15 @@ class LoopbackModbusServer:
     def _trace(self, sending: bool, pdu: ModbusPDU) -> ModbusPDU:
         if not sending:
             self.request_codes.append(pdu.function_code)
-        return pdu
+            return pdu
+        if not self._faults or not isinstance(pdu, ReadHoldingRegistersResponse):
+            return pdu
+        fault = self._faults.popleft()
+        self.faulty_replies_sent += 1
+        if fault == "short":
+            pdu.registers = pdu.registers[:-1]
+            return pdu
+        other = (
+            ReadHoldingRegistersResponse if pdu.function_code == 4 else ReadInputRegistersResponse
+        )
+        return other(registers=pdu.registers, dev_id=pdu.dev_id, transaction_id=pdu.transaction_id)

@@ -15,6 +15,7 @@ from modbus_server import LoopbackModbusServer
 from model_probe import ModelProbe, values
 from rclpy.parameter import Parameter
 from ros_harness import RosHarness
+from std_msgs.msg import Float64
 
 from pipe_conveyor_monitor.detection.levels import Level
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
@@ -138,3 +139,34 @@ def test_a_feed_it_cannot_publish_is_refused_at_start(
     parameters = [Parameter(name, value=value) for name, value in overrides.items()]
     with pytest.raises(ParameterError, match=said):
         PlantFeedNode(context=ros.context, parameter_overrides=parameters)
+
+
+def test_a_bad_reply_from_the_plc_is_an_error_with_its_reason_and_never_a_value(
+    ros: RosHarness,
+) -> None:
+    port = free_port()
+    statuses = FeedStatuses(ros)
+    flows: list[float] = []
+    ros.node("flow_listener").create_subscription(
+        Float64, "feed/mass_flow", lambda m: flows.append(m.data), STREAM_QOS
+    )
+    with LoopbackModbusServer(port) as server:
+        server.set_registers(2, [3000, 200])
+        ros.add(PlantFeedNode(context=ros.context, parameter_overrides=plant_feed_parameters(port)))
+        statuses.wait_for(Level.OK, "publishing")
+        ros.spin_until(lambda: len(flows) > 3, awaiting="mass flows from the PLC")
+        server.answer_badly("short", "wrong_function")
+        short = statuses.wait_for(Level.ERROR, "reply of 1 registers to a read of 2")
+        assert short.message.startswith(f"source down: {HOST}:{port} unit 1: ")
+        ros.spin_until(
+            lambda: any(
+                "reply with function code 3 to a read with 4" in s.message
+                for s in statuses.received
+            ),
+            awaiting="the wrong function code reported",
+        )
+        statuses.wait_for(Level.OK, "publishing")
+        after = len(flows)
+        ros.spin_until(lambda: len(flows) > after + 3, awaiting="mass flows again")
+    assert server.faulty_replies_sent == 2
+    assert flows == pytest.approx([FLOW_KG_S] * len(flows))  # nothing of the bad replies

@@ -31,10 +31,8 @@ FORCE_N = {
 2 Vr)), F = 1e5 N x strain; e.g. -0.6 mV/V: 2.4e-3 / 1.9976 = 1.2014417e-3, 120.144173 N."""
 
 
-def test_modbus_readings_become_forces_and_the_node_rides_out_a_server_outage(
-    ros: RosHarness,
-) -> None:
-    port = free_port()
+def start_on_modbus(probe: SensorProbe, port: int) -> None:
+    """The sensor on two gauges of a transmitter at ``port``, tared at zero, 200 Hz."""
     # a kept tare of zero: the bridge reads 0 with the belt empty (else: WARN not tared)
     zero = TareRecord(
         gauges=("gauge_0", "gauge_1"),
@@ -44,7 +42,6 @@ def test_modbus_readings_become_forces_and_the_node_rides_out_a_server_outage(
         time_utc="2026-12-14T05:00:00Z",
     )
     write_tare(Path("state/tare_strain_sensor.yaml"), zero)
-    probe = SensorProbe(ros)
     probe.start(
         Parameter("source", value="modbus"),
         Parameter("gauges", value=["gauge_0", "gauge_1"]),
@@ -58,6 +55,14 @@ def test_modbus_readings_become_forces_and_the_node_rides_out_a_server_outage(
         Parameter("sample_rate", value=200.0),
         Parameter("diagnostic_period", value=0.1),
     )
+
+
+def test_modbus_readings_become_forces_and_the_node_rides_out_a_server_outage(
+    ros: RosHarness,
+) -> None:
+    port = free_port()
+    probe = SensorProbe(ros)
+    start_on_modbus(probe, port)
     status = probe.wait_for_status("gauge_0", Level.ERROR, "source down")
     assert f"{HOST}:{port}" in status.message
     with LoopbackModbusServer(port) as server:
@@ -83,6 +88,32 @@ def test_modbus_readings_become_forces_and_the_node_rides_out_a_server_outage(
         latest = [m for m in probe.forces[new:] if m.header.frame_id == "gauge_0"][-1]
         assert latest.wrench.force.x == pytest.approx(FORCE_N[-0.9], rel=1e-8)
         assert set(server.request_codes) == {READ_INPUT}
+
+
+def test_a_bad_reply_from_the_transmitter_is_an_error_with_its_reason_and_never_a_force(
+    ros: RosHarness,
+) -> None:
+    port = free_port()
+    probe = SensorProbe(ros)
+    with LoopbackModbusServer(port) as server:
+        server.set_registers(0, [65536 - 600, 65536 - 300])  # -0.6 and -0.3 mV/V
+        start_on_modbus(probe, port)
+        probe.wait_for_status("gauge_0", Level.OK, "measuring")
+        server.answer_badly("short", "wrong_function")
+        for reason in ("reply of 1 registers to a read of 2", "reply with function code 3"):
+            status = probe.wait_for_status("gauge_0", Level.ERROR, reason)
+            assert status.message.startswith(f"source down: {HOST}:{port} unit 1: ")
+        recovered_at = len(probe.statuses)
+        probe.ros.spin_until(
+            lambda: any(s.message == "measuring" for s in probe.statuses[recovered_at:]),
+            awaiting="measuring again",
+        )
+        count = len(probe.forces)
+        probe.ros.spin_until(lambda: len(probe.forces) > count + 20, awaiting="forces again")
+    assert server.faulty_replies_sent == 2
+    for frame, reading in (("gauge_0", -0.6), ("gauge_1", -0.3)):
+        _, force = probe.force_series(frame)
+        np.testing.assert_allclose(force, FORCE_N[reading], rtol=1e-8)  # never a bad reply's
 
 
 def test_a_tdms_recording_replays_as_fast_as_possible_with_its_recorded_stamps(

@@ -4,9 +4,13 @@ Read function codes only (3, read holding registers; 4, read input registers): t
 never writes to plant equipment. One poll reads every register of the map in one request and
 is one row of scaled readings, stamped with the time the answer arrived. Polling runs on a
 thread of its own so that a slow or dead server never blocks a node; :meth:`ModbusPoller.take`
-only takes the rows that have arrived. While the server is unreachable the poller is down
-with the reason and retries with a delay that doubles up to ``max_backoff_s``; it comes back
-up by itself. The strain_sensor's Modbus source and the plant_feed node both poll with it.
+only takes the rows that have arrived. While the server is unreachable, or answers with
+anything but the registers asked for (an exception, fewer or more registers, another
+function code: a failed read, never data), the poller is down with the reason and retries
+with a delay that doubles up to ``max_backoff_s``; it comes back up by itself. Whatever a
+poll raises is that poll's failure; should the thread end all the same, the next
+:meth:`ModbusPoller.take` or :meth:`ModbusPoller.status` starts it again and says so. The
+strain_sensor's Modbus source and the plant_feed node both poll with it.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from pipe_conveyor_monitor.acquisition.errors import SourceConfigError
 from pipe_conveyor_monitor.acquisition.sources.source import SourceStatus
 
 __all__ = [
+    "BadReplyError",
     "ModbusConnection",
     "ModbusPoller",
     "RegisterDataType",
@@ -36,6 +41,10 @@ __all__ = [
 
 MAX_REGISTERS_PER_READ = 125  # the Modbus limit of one read request
 INITIAL_BACKOFF_S = 0.1
+
+
+class BadReplyError(ModbusException):
+    """A reply that is not the registers a read asked for."""
 
 
 class RegisterType(enum.Enum):
@@ -123,6 +132,7 @@ class ModbusConnection:
 
     @property
     def address(self) -> str:
+        """``host:port unit N``, for messages."""
         return f"{self.host}:{self.port} unit {self.unit_id}"
 
 
@@ -151,11 +161,19 @@ class ModbusPoller:
         self._client = ModbusTcpClient(
             connection.host, port=connection.port, timeout=connection.timeout_s, retries=0
         )
-        self._thread = threading.Thread(target=self._poll, name="modbus-poll", daemon=True)
-        self._thread.start()
+        self.restarts = 0
+        """How often the polling thread ended unexpectedly and was started again."""
+        self._ended: str | None = None
+        self._thread = self._start_thread()
+
+    def _start_thread(self) -> threading.Thread:
+        thread = threading.Thread(target=self._run, name="modbus-poll", daemon=True)
+        thread.start()
+        return thread
 
     def take(self) -> tuple[list[int], list[npt.NDArray[np.float64]]]:
         """The stamps (ns) and rows of scaled readings polled since the previous take."""
+        self._keep_polling()
         with self._lock:
             times, rows = self._times, self._rows
             self._times, self._rows = [], []
@@ -163,6 +181,7 @@ class ModbusPoller:
 
     def status(self) -> SourceStatus:
         """Up while polls succeed; down with the reason while they fail."""
+        self._keep_polling()
         with self._lock:
             return self._status
 
@@ -171,6 +190,27 @@ class ModbusPoller:
         self._stop.set()
         self._thread.join()
         self._client.close()
+
+    def _keep_polling(self) -> None:
+        """Start the polling thread again if it ended while it should poll."""
+        if self._thread.is_alive() or self._stop.is_set():
+            return
+        with self._lock:
+            self.restarts += 1
+            reason = self._ended or "it ended"
+            self._status = SourceStatus(
+                up=False,
+                message=f"{self.connection.address}: polling stopped ({reason}); restarted "
+                f"({self.restarts} so far)",
+            )
+        self._thread = self._start_thread()
+
+    def _run(self) -> None:
+        try:
+            self._poll()
+        except Exception as error:  # reported as the poller's state, then restarted
+            with self._lock:
+                self._ended = f"{type(error).__name__}: {error}"
 
     def _set_status(self, up: bool, message: str) -> None:
         with self._lock:
@@ -184,9 +224,11 @@ class ModbusPoller:
         while not self._stop.is_set():
             try:
                 row = self._read_row()
-            except (ModbusException, OSError) as error:
+            except Exception as error:  # any failure is this poll's: reported, retried
                 self._client.close()
-                self._set_status(False, f"{address}: {error}; retrying in {backoff:.2g} s")
+                known = isinstance(error, ModbusException | OSError)
+                reason = str(error) if known else f"{type(error).__name__}: {error}"
+                self._set_status(False, f"{address}: {reason}; retrying in {backoff:.2g} s")
                 self._stop.wait(backoff)
                 backoff = min(2.0 * backoff, self.connection.max_backoff_s)
                 next_poll = time.monotonic()
@@ -212,4 +254,12 @@ class ModbusPoller:
         response = read(registers.start, count=registers.count, device_id=self.connection.unit_id)
         if response.isError():
             raise ModbusException(f"exception response {response}")
-        return registers.values(list(response.registers))
+        asked = 3 if registers.register_type is RegisterType.HOLDING else 4
+        if response.function_code != asked:
+            raise BadReplyError(
+                f"reply with function code {response.function_code} to a read with {asked}"
+            )
+        got = list(response.registers)
+        if len(got) != registers.count:
+            raise BadReplyError(f"reply of {len(got)} registers to a read of {registers.count}")
+        return registers.values(got)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
@@ -141,3 +141,75 @@ def test_it_reports_the_server_down_and_recovers_when_it_returns(
         wait_until(lambda: source.status().up, awaiting="recovery after the server returned")
         block = rows(source, at_least=5)
         np.testing.assert_allclose(block.ratio[-1], [0.3e-3, 0.4e-3])
+
+
+def statuses_until(source: ModbusTcpSource, done: Callable[[], bool]) -> list[str]:
+    """Every distinct status message the source reports until ``done()``."""
+    seen: list[str] = []
+
+    def watch() -> bool:
+        message = source.status().message
+        if not seen or seen[-1] != message:
+            seen.append(message)
+        return done()
+
+    wait_until(watch, awaiting="the statuses to settle")
+    return seen
+
+
+def test_a_reply_of_the_wrong_length_or_function_is_a_failed_read_never_data(
+    port: int, source: ModbusTcpSource
+) -> None:
+    with LoopbackModbusServer(port) as server:
+        server.set_registers(0, [1500, 2500])
+        wait_until(lambda: source.status().up, awaiting="the source up")
+        source.read(0)
+        server.answer_badly("short", "wrong_function")
+        seen = statuses_until(
+            source, lambda: server.faulty_replies_sent == 2 and source.status().up
+        )
+        block = rows(source, at_least=10)
+    address = f"{HOST}:{port} unit 1"
+    assert (
+        f"{address}: Modbus Error: reply of 1 registers to a read of 2; retrying in 0.1 s" in seen
+    )
+    assert (
+        f"{address}: Modbus Error: reply with function code 3 to a read with 4; retrying in 0.2 s"
+        in seen
+    )
+    assert seen[-1] == f"polling {address}"
+    np.testing.assert_allclose(block.ratio, np.tile([1.5e-3, 2.5e-3], (len(block), 1)))
+
+
+def test_a_polling_thread_that_ends_is_started_again_and_says_so(port: int) -> None:
+    failures = [RuntimeError("clock unavailable")]
+
+    def clock_ns() -> int:
+        if failures:
+            raise failures.pop()
+        return time.monotonic_ns()
+
+    registers = RegisterMap(
+        register_type=RegisterType.INPUT,
+        addresses=(0,),
+        data_type=RegisterDataType.INT16,
+        scales=(1.0e-3,),
+    )
+    settings = ModbusSettings(
+        connection=ModbusConnection(host=HOST, port=port, max_backoff_s=0.4),
+        registers=registers,
+        unit=ReadingUnit.MILLIVOLT_PER_VOLT,
+    )
+    with LoopbackModbusServer(port) as server:
+        server.set_registers(0, [700])
+        source = ModbusTcpSource(settings, clock_ns)
+        try:
+            seen = statuses_until(source, lambda: source.status().up)
+            block = rows(source, at_least=5)
+        finally:
+            source.close()
+    assert (
+        f"{HOST}:{port} unit 1: polling stopped (RuntimeError: clock unavailable); "
+        "restarted (1 so far)"
+    ) in seen
+    np.testing.assert_allclose(block.ratio[:, 0], 0.7e-3)
