@@ -14,6 +14,8 @@
     stamp_tolerance: 2.0              # s, stamp vs clock; beyond it a measurement is refused
     forget_gauge_after: 60.0          # s, a learnt gauge silent this long is let go
     input_fault_hold: 10.0            # s, the inputs status stays WARN this long after a refusal
+    suite_nodes: [strain_sensor, lateral_force_model]  # must report on /diagnostics
+    node_timeout: 5.0                 # s of silence on /diagnostics: the node is missing
     hardware_id: pipe_conveyor
     diagnostic_period: 1.0            # s
     recording:
@@ -32,7 +34,10 @@
       enabled: false
       address: 127.0.0.1              # 127.0.0.1: this machine only
       port: 5020                      # 502, the Modbus port, needs privileges
-      unit_id: 1
+      unit_id: 1                      # others get exception 0B; broadcasts (0) no answer
+      hold: 5.0                       # s the held levels hold; at least twice the PLC's poll
+      max_connections: 16             # one more closes the connection idle the longest
+      idle_timeout: 30.0              # s without a request: the client is disconnected
     rerun:
       mode: none                      # none | spawn | connect | save | serve
       url: rerun+http://127.0.0.1:9876/proxy

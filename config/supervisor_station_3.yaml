@@ -10,5 +10,5 @@
     alarm_server:
       enabled: true
       address: 127.0.0.1              # this PC's address on the control network
-      port: 5020                      # the PLC polls registers 0-79 (header, six gauges)
+      port: 5020                      # the PLC polls registers 0-127 (header, six gauges)
       unit_id: 1

@@ -2,12 +2,24 @@
 # supervisor runs with alarm_server.enabled (alarm_server.address, .port, .unit_id).
 #
 # - Read with function 3 (read holding registers) or 4 (read input registers): one table,
-#   addresses from 0 (protocol addresses; a PLC that counts 4x/3x registers from 1 adds 1).
-# - Read-only: every other function, writes first of all, is answered with exception 01
-#   (illegal function) and changes nothing. Nothing in the suite writes to a PLC either.
+#   addresses from 0 (protocol addresses; a PLC that counts 4x/3x registers from 1 adds 1),
+#   1 to 125 registers per read.
+# - Read-only: every other function code, writes first of all, gets exception 01 (illegal
+#   function) and changes nothing; a count outside 1-125 exception 03, a range beyond the
+#   table exception 02, another unit id exception 0B (gateway target device failed to
+#   respond), a broadcast (unit 0) no answer. Each refusal is counted (the supervisor's
+#   "/supervisor: alarm_server" status). Nothing in the suite writes to a PLC either.
 # - Each register is big-endian; a 32-bit value takes two registers, high word first.
 #   float32 is IEEE 754; NaN means "none yet" (the flags say the same as bits).
-# - Levels are diagnostic_msgs/DiagnosticStatus numbers: 0 OK, 1 WARN, 2 ERROR, 3 STALE.
+# - Levels are diagnostic_msgs/DiagnosticStatus numbers: 0 OK, 1 WARN, 2 ERROR, 3 STALE,
+#   rolled up as ros/diagnostics' aggregator does: a stale part never hides an ERROR, the
+#   level is STALE only when every part is stale, and at least WARN when some are.
+# - Every level register has a held twin (held_...): the most severe level it showed over
+#   the last alarm_server.hold seconds (hold_ms), ERROR over STALE over WARN over OK, so a
+#   PLC polling slower than an overload lasts still sees it. Alarm on the held level;
+#   the live one says whether it is still going on.
+# - health: bits for what keeps the belt from being watched (feed source down, prediction
+#   or measurement stale, recording failing, inputs refused, a suite node missing).
 # - Refreshed at every incident transition and every diagnostic_period; heartbeat counts
 #   the periods, so a PLC that sees it stop for a few periods knows the monitor is dead or
 #   hung. The table also goes when the supervisor stops (connections close).
@@ -18,8 +30,8 @@
 #
 # Generated from pipe_conveyor_monitor/fieldbus/alarm_registers.py; a test holds the two
 # together.
-map_version: 1
-register_count: 288
+map_version: 2
+register_count: 544
 functions:
   '3': read holding registers
   '4': read input registers (same table)
@@ -34,7 +46,7 @@ header:
   type: uint16
   registers: 1
   unit: '1'
-  description: this map's version (1)
+  description: this map's version (2)
 - address: 1
   name: heartbeat
   type: uint16
@@ -47,7 +59,8 @@ header:
   type: uint16
   registers: 1
   unit: '1'
-  description: worst level of the open incidents (0 when none)
+  description: 'detection''s parts (each gauge, the prediction, the feed) rolled up: the worst of OK,
+    WARN, ERROR over the live parts, STALE only when every part is stale, at least WARN when some are'
 - address: 3
   name: open_incidents
   type: uint16
@@ -114,9 +127,64 @@ header:
   registers: 1
   unit: '1'
   description: level of the stale_prediction rule over its subjects (0 or 3)
+- address: 16
+  name: held_level
+  type: uint16
+  registers: 1
+  unit: '1'
+  description: most severe level of the last hold_ms (ERROR over STALE over WARN over OK)
+- address: 17
+  name: held_level_absolute_limit
+  type: uint16
+  registers: 1
+  unit: '1'
+  description: most severe level_absolute_limit of the last hold_ms
+- address: 18
+  name: held_level_exceeds_prediction
+  type: uint16
+  registers: 1
+  unit: '1'
+  description: most severe level_exceeds_prediction of the last hold_ms
+- address: 19
+  name: held_level_overfeed
+  type: uint16
+  registers: 1
+  unit: '1'
+  description: most severe level_overfeed of the last hold_ms
+- address: 20
+  name: held_level_oversize
+  type: uint16
+  registers: 1
+  unit: '1'
+  description: most severe level_oversize of the last hold_ms
+- address: 21
+  name: held_level_stale_measurement
+  type: uint16
+  registers: 1
+  unit: '1'
+  description: most severe level_stale_measurement of the last hold_ms
+- address: 22
+  name: held_level_stale_prediction
+  type: uint16
+  registers: 1
+  unit: '1'
+  description: most severe level_stale_prediction of the last hold_ms
+- address: 23
+  name: health
+  type: uint16
+  registers: 1
+  unit: '1'
+  description: 'bit 0: feed_source_down; bit 1: prediction_stale; bit 2: measurement_stale; bit 3: recording_failing;
+    bit 4: inputs_refused; bit 5: suite_node_missing'
+- address: 24
+  name: hold_ms
+  type: uint16
+  registers: 1
+  unit: ms
+  description: 'how long the held levels hold (alarm_server.hold; 0: they are the live ones)'
 gauges:
   first_address: 32
-  stride: 8
+  stride: 16
   slots: 32
   fields:
   - offset: 0
@@ -131,7 +199,7 @@ gauges:
     type: uint16
     registers: 1
     unit: '1'
-    description: worst level of the gauge's open incidents
+    description: the gauge's rules rolled up, as level
   - offset: 3
     name: level_absolute_limit
     type: uint16
@@ -156,4 +224,28 @@ gauges:
     registers: 1
     unit: '1'
     description: 'bit 0: a measurement has been received; bit 1: the strain_sensor reports the gauge saturated
-      (the force is the converter''s full scale, not the load)'
+      (the force is the converter''s full scale, not the load); bit 2: the measured force is stale'
+  - offset: 7
+    name: held_level
+    type: uint16
+    registers: 1
+    unit: '1'
+    description: most severe level of the last hold_ms (ERROR over STALE over WARN over OK)
+  - offset: 8
+    name: held_level_absolute_limit
+    type: uint16
+    registers: 1
+    unit: '1'
+    description: most severe level_absolute_limit of the last hold_ms
+  - offset: 9
+    name: held_level_exceeds_prediction
+    type: uint16
+    registers: 1
+    unit: '1'
+    description: most severe level_exceeds_prediction of the last hold_ms
+  - offset: 10
+    name: held_level_stale_measurement
+    type: uint16
+    registers: 1
+    unit: '1'
+    description: most severe level_stale_measurement of the last hold_ms

@@ -125,12 +125,16 @@ class FeedTracker:
         try:
             self.bounds.check(source, value)
         except ModelDomainError as error:
-            self.dropped_count += 1
-            self.last_rejection = f"{type(error).__name__}: {error}"
-            self.last_rejection_time = now
+            self.reject(f"{type(error).__name__}: {error}", now)
             return False
         self._readings[source] = _Reading(value=float(value), time=now)
         return True
+
+    def reject(self, reason: str, now: float) -> None:
+        """Count an input that is not used (implausible, or a message that is no value)."""
+        self.dropped_count += 1
+        self.last_rejection = reason
+        self.last_rejection_time = now
 
     def value(self, source: FeedInput) -> float | None:
         """The newest accepted value of ``source`` (None before the first)."""
@@ -153,12 +157,19 @@ class FeedTracker:
         """Receipt time of the least recently refreshed input, s."""
         return min((r.time for r in self._readings.values()), default=None)
 
+    def stale(self, now: float, timeout: float) -> list[FeedInput]:
+        """The inputs in use (the belt speed once measured) not refreshed for longer than
+        ``timeout`` (s) at ``now``: nothing may be predicted from them.
+        """
+        return [s for s, r in self._readings.items() if now - r.time > timeout]
+
 
 class FeedHealth:
     """Classifies the model's state into a :class:`HealthReport`.
 
     ERROR: the model cannot predict (its ModelDomainError by name) or no feed yet.
-    STALE: an input has not been refreshed for longer than ``feed_timeout`` (s).
+    STALE: an input in use has not been refreshed for longer than ``feed_timeout`` (s);
+    nothing is predicted from it then.
     WARN: an input was dropped within the last ``feed_timeout``. OK otherwise.
     """
 
@@ -182,12 +193,14 @@ class FeedHealth:
         if missing:
             names = ", ".join(s.value for s in missing)
             return HealthReport(level=Level.ERROR, message=f"no feed yet ({names})", values=values)
-        oldest = feed.oldest_time()
-        assert oldest is not None
-        if now - oldest > self.feed_timeout:
+        stale = feed.stale(now, self.feed_timeout)
+        if stale:
+            oldest = feed.oldest_time()
+            assert oldest is not None
+            names = ", ".join(s.value for s in stale)
             return HealthReport(
                 level=Level.STALE,
-                message=f"feed inputs stopped {now - oldest:.1f} s ago "
+                message=f"no prediction: {names} stopped; the oldest {now - oldest:.1f} s ago "
                 f"(timeout {self.feed_timeout:g} s)",
                 values=values,
             )

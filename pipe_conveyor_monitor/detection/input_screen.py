@@ -3,9 +3,16 @@ sensor or a foreign publisher sends.
 
 A measured force is used only if it comes from a supervised gauge, is finite, carries a
 stamp (not 0) within ``stamp_tolerance`` of the supervisor's clock at arrival (either way),
-and is stamped later than that gauge's previous one. A prediction, fill ratio or particle
-size is used only if it is finite and not negative (a size also above 0). Every refusal is
-counted per subject and reason, with the latest detail, and never touches detection.
+and is stamped later than that gauge's previous one. A stamp back from the previous (but
+within the tolerance) is held until the gauge's next ones say what it was: once
+:data:`STEP_READINGS` readings in a row go on from it, the source's clock stepped back (an
+NTP correction on the DAQ) and they are all used, from the new time base, the step reported
+(30 ms at 100 Hz); a reading that goes on from the old base instead shows the held ones out
+of order, and they are refused. A prediction, fill ratio or particle
+size is used only if it is finite and not negative (a size also above 0). A message that
+cannot be decoded at all is refused under its topic (:meth:`InputScreen.malformed`). Every
+refusal is counted per subject and reason, with the latest detail, and never touches
+detection.
 
 Gauges: with a list, exactly those are supervised; with none, any gauge heard is (learnt),
 and one silent for longer than ``forget_after`` is let go.
@@ -22,13 +29,16 @@ import math
 from pipe_conveyor_monitor.detection.levels import HealthReport, Level
 from pipe_conveyor_monitor.detection.numbers import fixed
 
-__all__ = ["InputScreen", "Refusal", "RefusalCount", "ScreenLimits"]
+__all__ = ["InputScreen", "Refusal", "RefusalCount", "ScreenLimits", "Screened"]
 
 MAX_SUBJECTS = 32
 """Distinct subjects refusals are counted for, OTHER_SUBJECTS included, which takes the rest
 (a publisher inventing frame ids must not grow the counts without bound)."""
 OTHER_SUBJECTS = "(other frames)"
 MAX_SUBJECT_LENGTH = 64
+STEP_READINGS = 3
+"""Readings in a row on a new, earlier time base that make a step of the source's clock
+(fewer are messages out of order)."""
 
 
 class Refusal(enum.Enum):
@@ -41,6 +51,7 @@ class Refusal(enum.Enum):
     NO_STAMP = "stamped 0"
     STAMP_OFF_CLOCK = "stamp off the clock"
     STAMP_NOT_LATER = "stamp not later than the previous"
+    MALFORMED = "malformed message"
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -65,6 +76,22 @@ class RefusalCount:
     detail: str
 
 
+@dataclasses.dataclass(frozen=True)
+class Screened:
+    """What the screen lets through of one measurement: the readings to use, in order, as
+    (stamp s, force N), and the step back of the gauge's clock (s) they confirm, if any.
+    """
+
+    readings: tuple[tuple[float, float], ...] = ()
+    step_back: float | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class _Held:
+    stamp: float
+    force: float
+
+
 class InputScreen:
     """Checks inputs before detection uses them; keeps the per-gauge stamps it needs."""
 
@@ -74,7 +101,10 @@ class InputScreen:
         """Every refusal so far by (subject, reason), in the order first seen."""
         self.notices: list[str] = []
         """One line per first refusal of a kind, for the log; the caller empties it."""
+        self.clock_steps: dict[str, RefusalCount] = {}
+        """Per gauge, the steps back of its clock taken as a new time base."""
         self._last_stamp: dict[str, float] = {}
+        self._held: dict[str, list[_Held]] = {}  # stamps back, until the next say what they are
         self._learnt: dict[str, float] = {}  # learnt gauge: last arrival (s)
 
     @property
@@ -86,18 +116,58 @@ class InputScreen:
         """The gauges supervised now: the list, or those learnt."""
         return self.limits.gauges if not self.learning else tuple(self._learnt)
 
-    def measurement(self, gauge: str, force: float, stamp: float, arrival: float) -> bool:
-        """Whether a measured force (N) of ``gauge`` stamped ``stamp`` (s) and received at
+    def measurement(self, gauge: str, force: float, stamp: float, arrival: float) -> Screened:
+        """What of a measured force (N) of ``gauge`` stamped ``stamp`` (s) and received at
         ``arrival`` (s) may be used; a refusal is recorded.
         """
         refusal, detail = self._measurement_refusal(gauge, force, stamp, arrival)
         if refusal is not None:
             self._refuse(gauge, refusal, arrival, detail)
-            return False
-        self._last_stamp[gauge] = stamp
+            return Screened()
         if self.learning:
             self._learnt[gauge] = arrival
-        return True
+        previous = self._last_stamp.get(gauge)
+        held = self._held.pop(gauge, [])
+        if previous is not None and stamp < previous:
+            if held and held[-1].stamp < stamp:  # on from the held ones: the new base
+                held.append(_Held(stamp, force))
+                if len(held) < STEP_READINGS:
+                    self._held[gauge] = held
+                    return Screened()
+                self._last_stamp[gauge] = stamp
+                step = previous - held[0].stamp
+                self._count_step(gauge, step, arrival)
+                return Screened(tuple((h.stamp, h.force) for h in held), step_back=step)
+            for stray in held:
+                self._refuse_out_of_order(gauge, previous, stray.stamp, arrival)
+            self._held[gauge] = [_Held(stamp, force)]
+            return Screened()
+        for stray in held:  # the stamps went on from the old base
+            self._refuse_out_of_order(gauge, stamp, stray.stamp, arrival)
+        self._last_stamp[gauge] = stamp
+        return Screened(((stamp, force),))
+
+    @property
+    def pending(self) -> int:
+        """Readings held back, awaiting their gauge's next ones (neither used nor refused)."""
+        return sum(len(held) for held in self._held.values())
+
+    def _refuse_out_of_order(self, gauge: str, later: float, stamp: float, arrival: float) -> None:
+        self._refuse(
+            gauge,
+            Refusal.STAMP_NOT_LATER,
+            arrival,
+            f"stamp {fixed(later - stamp, 6)} s before the previous one, out of order",
+        )
+
+    def _count_step(self, gauge: str, step: float, arrival: float) -> None:
+        detail = f"its clock stepped back {fixed(step, 3)} s: stamps taken from the new base"
+        entry = self.clock_steps.get(gauge)
+        if entry is None:
+            self.clock_steps[gauge] = RefusalCount(1, arrival, detail)
+        else:
+            entry.count, entry.last_time, entry.detail = entry.count + 1, arrival, detail
+        self.notices.append(f"{gauge}: {detail}")
 
     def value(self, subject: str, value: float, arrival: float, *, positive: bool) -> bool:
         """Whether a prediction, fill ratio or particle size may be used (finite, not
@@ -114,36 +184,52 @@ class InputScreen:
         self._refuse(subject, refusal, arrival, f"{subject} {fixed(value, 6)}")
         return False
 
+    def malformed(self, topic: str, arrival: float, detail: str) -> None:
+        """A message on ``topic`` received at ``arrival`` (s) that is no message of its type:
+        refused, counted under the topic.
+        """
+        self._refuse(topic, Refusal.MALFORMED, arrival, detail)
+
     def forget_silent(self, now: float) -> list[str]:
         """Learnt gauges silent for longer than ``forget_after`` at ``now``: let go."""
         gone = [g for g, t in self._learnt.items() if now - t > self.limits.forget_after]
         for gauge in gone:
             del self._learnt[gauge]
             self._last_stamp.pop(gauge, None)
+            self._held.pop(gauge, None)
         return gone
 
     def restart(self, now: float) -> None:
         """The clock went back to ``now``: forget the stamps seen (refusal counts stay)."""
         self._last_stamp.clear()
+        self._held.clear()
         self._learnt = dict.fromkeys(self._learnt, now)
 
     def report(self, now: float, hold: float) -> HealthReport:
-        """WARN while any refusal is younger than ``hold`` (s), naming each; OK otherwise.
-        Values: the count of each (subject, reason) so far.
+        """WARN while any refusal or clock step is younger than ``hold`` (s), naming each; OK
+        otherwise. Values: the count of each (subject, reason) and each gauge's steps so far.
         """
         values = {
             f"refused.{subject}.{refusal.name.lower()}": str(entry.count)
             for (subject, refusal), entry in self.refusals.items()
-        }
-        recent = [
+        } | {f"clock_steps.{gauge}": str(entry.count) for gauge, entry in self.clock_steps.items()}
+        refused = [
             f"{subject}: {entry.detail} ({entry.count} so far)"
             for (subject, _), entry in self.refusals.items()
             if now - entry.last_time <= hold
         ]
-        if recent:
-            return HealthReport(
-                level=Level.WARN, message="refused inputs: " + "; ".join(recent), values=values
-            )
+        stepped = [
+            f"{gauge}: {entry.detail} ({entry.count} so far)"
+            for gauge, entry in self.clock_steps.items()
+            if now - entry.last_time <= hold
+        ]
+        said = [
+            f"{heading}: " + "; ".join(lines)
+            for heading, lines in (("refused inputs", refused), ("clock steps", stepped))
+            if lines
+        ]
+        if said:
+            return HealthReport(level=Level.WARN, message="; ".join(said), values=values)
         return HealthReport(level=Level.OK, message="inputs usable", values=values)
 
     def _measurement_refusal(
@@ -163,11 +249,8 @@ class InputScreen:
                 f"stamp {fixed(abs(offset), 3)} s {side} the clock "
                 f"(tolerance {self.limits.stamp_tolerance:g} s)"
             )
-        previous = self._last_stamp.get(gauge)
-        if previous is not None and stamp <= previous:
-            return Refusal.STAMP_NOT_LATER, (
-                f"stamp {fixed(previous - stamp, 6)} s before or at the previous one"
-            )
+        if stamp == self._last_stamp.get(gauge):
+            return Refusal.STAMP_NOT_LATER, "stamp equal to the previous one"
         return None, ""
 
     def _refuse(self, subject: str, refusal: Refusal, arrival: float, detail: str) -> None:

@@ -39,7 +39,7 @@ import enum
 import math
 
 from pipe_conveyor_monitor.detection.input_screen import InputScreen, ScreenLimits
-from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.detection.levels import Level, rolled_up
 from pipe_conveyor_monitor.detection.numbers import fixed
 
 __all__ = ["DetectionLimits", "Incident", "OverloadDetector", "Rule", "Transition"]
@@ -185,6 +185,8 @@ class OverloadDetector:
         self._start(start_time)
 
     def _start(self, now: float) -> None:
+        self.started_at = now
+        """When detection (re)started: the clock began, or jumped, to this time (s)."""
         self._watches: dict[tuple[Rule, str], _Watch] = {}
         self._predicted: float | None = None
         self._last_prediction = now
@@ -196,10 +198,19 @@ class OverloadDetector:
     def measure(self, gauge: str, force: float, stamp: float, arrival: float) -> list[Transition]:
         """A measured force (N) of ``gauge`` acquired at ``stamp`` and received at ``arrival``."""
         transitions = self._advance(arrival)
-        if not self._screened(self.screen.measurement(gauge, force, stamp, self._now)):
+        screened = self.screen.measurement(gauge, force, stamp, self._now)
+        if not self._screened(bool(screened.readings)):
             return transitions
+        if screened.step_back is not None:
+            transitions += self._clock_stepped(gauge, screened.step_back)
+        for reading_stamp, reading in screened.readings:
+            transitions += self._use_measurement(gauge, reading, reading_stamp)
+        return transitions
+
+    def _use_measurement(self, gauge: str, force: float, stamp: float) -> list[Transition]:
         self._last_measurement[gauge] = self._now
         limits = self.limits
+        transitions: list[Transition] = []
         transitions += self._step(
             Rule.ABSOLUTE_LIMIT,
             gauge,
@@ -250,6 +261,13 @@ class OverloadDetector:
         threshold = self.limits.max_lump_size
         return transitions + self._step(Rule.OVERSIZE, "feed", self._now, value, threshold)
 
+    def malformed(self, topic: str, arrival: float, detail: str) -> None:
+        """A message on ``topic`` that could not be decoded: counted by the screen, and no
+        input of detection.
+        """
+        self.screen.malformed(topic, arrival, detail)
+        self._screened(False)
+
     def tick(self, now: float) -> list[Transition]:
         """Staleness at ``now`` (s): of each supervised gauge (or of any measurement, while
         none is known) and of the prediction; learnt gauges silent too long are let go.
@@ -271,9 +289,22 @@ class OverloadDetector:
         """The incidents not closed yet."""
         return [w.incident for w in self._watches.values() if w.incident is not None]
 
+    def part_levels(self) -> dict[str, Level]:
+        """The level of each part detection watches: every supervised gauge (or
+        ``measurement`` while none is known) and the prediction, OK unless an incident is open
+        on it; the feed while one is open on it. A part's own incidents roll up as parts do.
+        """
+        subjects = [*(self._last_measurement or [BEFORE_FIRST_MEASUREMENT]), "prediction"]
+        levels: dict[str, list[Level]] = {subject: [] for subject in subjects}
+        for incident in self.open_incidents():
+            levels.setdefault(incident.subject, []).append(incident.level)
+        return {subject: rolled_up(part) for subject, part in levels.items()}
+
     def level(self) -> Level:
-        """The worst level of the open incidents (OK when none)."""
-        return max((i.level for i in self.open_incidents()), default=Level.OK)
+        """The parts' levels rolled up (:func:`~.levels.rolled_up`): ERROR if any part is in
+        error, STALE only when every part is stale, at least WARN when some are.
+        """
+        return rolled_up(self.part_levels().values())
 
     def _screened(self, usable: bool) -> bool:
         self.notices += self.screen.notices
@@ -318,6 +349,20 @@ class OverloadDetector:
         self._now = now
         self.screen.restart(now)
         self._start(now)
+        return transitions
+
+    def _clock_stepped(self, gauge: str, step: float) -> list[Transition]:
+        """``gauge``'s clock went back ``step`` s: its force rules start afresh on the new
+        time base (an open incident ends, to open again at once if the force is still over).
+        """
+        cause = f"{gauge}'s clock went back {fixed(step, 3)} s"
+        transitions = []
+        for (rule, subject), watch in self._watches.items():
+            if subject != gauge or rule not in FORCE_RULES:
+                continue
+            if watch.incident is not None:
+                transitions.append(self._end(watch, cause))
+            watch.pending_since = watch.last_time = None
         return transitions
 
     def _let_go(self, gauge: str, now: float) -> list[Transition]:

@@ -94,23 +94,26 @@ def incident_record(incident: Incident) -> dict[str, object]:
 def overload_report(
     open_incidents: list[Incident],
     *,
+    level: Level,
     incident_count: int,
     limits: DetectionLimits,
     predicted: float | None,
     measured: Mapping[str, float],
 ) -> HealthReport:
-    """The overload status: the worst open incident's level, every open incident in words,
-    the counts, the newest forces (N) and the force thresholds.
+    """The overload status: ``level`` (detection's parts rolled up), every open incident in
+    words, the counts, which parts are stale, the newest forces (N) and the force thresholds.
     """
+    stale = sorted({i.subject for i in open_incidents if i.level is Level.STALE})
     values = {
         "open_incidents": str(len(open_incidents)),
         "incidents": str(incident_count),
+        "stale": ", ".join(stale) or "none",
         "predicted_force_n": "none" if predicted is None else _number(predicted),
         "absolute_limit_n": f"{limits.absolute_limit:g}",
         "prediction_tolerance": f"{limits.prediction_tolerance:g}",
     } | {f"measured_force_n.{gauge}": _number(force) for gauge, force in measured.items()}
     return HealthReport(
-        level=max((i.level for i in open_incidents), default=Level.OK),
+        level=level,
         message="; ".join(i.describe() for i in open_incidents) or "no overload",
         values=values,
     )

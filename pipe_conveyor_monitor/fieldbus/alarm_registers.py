@@ -2,18 +2,24 @@
 Modbus registers. Pure: a snapshot of detection in, register words out.
 
 One table, read alike as holding registers (function 3) and input registers (function 4),
-addresses from 0. A header (:data:`HEADER_FIELDS`) holds the heartbeat, the worst level, the
-incident counters, the prediction and the level of each rule over every subject; a block of
+addresses from 0. A header (:data:`HEADER_FIELDS`) holds the heartbeat, the level of
+detection's parts rolled up, the incident counters, the prediction, the level of each rule
+over every subject and the suite's health bits (:class:`HealthBit`); a block of
 :data:`GAUGE_STRIDE` registers per gauge slot (:data:`GAUGE_FIELDS`, from
 :data:`FIRST_GAUGE_ADDRESS`) holds that gauge's last measured force and its rules' levels.
-Levels are DiagnosticStatus's numbers (0 OK, 1 WARN, 2 ERROR, 3 STALE). 32-bit values take
-two registers, high word first, each register big-endian (the Modbus convention, pymodbus's
-default); a force not known yet is NaN, and its flag bit says so. The map is documented in
+Levels are DiagnosticStatus's numbers (0 OK, 1 WARN, 2 ERROR, 3 STALE), rolled up as
+ros/diagnostics' aggregator rolls them (:func:`~..detection.levels.rolled_up`: a stale part
+never hides an ERROR). Every level register has a held twin (``held_...``): the most severe
+level it showed over the last ``hold`` seconds (:class:`LevelHold`), so that a PLC polling
+slower than an overload lasts still sees it. 32-bit values take two registers, high word
+first, each register big-endian (the Modbus convention, pymodbus's default); a force not
+known yet is NaN, and its flag bit says so. The map is documented in
 ``msg_schemas/alarm_registers.yaml`` (a test holds that file to these tables).
 """
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import enum
 import math
@@ -21,7 +27,10 @@ import struct
 from collections.abc import Collection, Iterable, Mapping, Sequence
 from typing import Any
 
-from pipe_conveyor_monitor.detection.levels import Level
+import numpy as np
+import numpy.typing as npt
+
+from pipe_conveyor_monitor.detection.levels import HOLD_SEVERITY, Level, rolled_up
 from pipe_conveyor_monitor.detection.overload import Incident, Rule
 
 __all__ = [
@@ -35,17 +44,19 @@ __all__ = [
     "AlarmSnapshot",
     "Field",
     "GaugeSlots",
+    "HealthBit",
+    "LevelHold",
     "WordType",
     "alarm_snapshot",
     "encode",
     "register_map_document",
 ]
 
-MAP_VERSION = 1
+MAP_VERSION = 2
 """Raised whenever an address or a meaning changes, so a PLC program can check it."""
 GAUGE_SLOTS = 32
 FIRST_GAUGE_ADDRESS = 32
-GAUGE_STRIDE = 8
+GAUGE_STRIDE = 16
 REGISTER_COUNT = FIRST_GAUGE_ADDRESS + GAUGE_SLOTS * GAUGE_STRIDE
 GAUGE_RULES = (Rule.ABSOLUTE_LIMIT, Rule.EXCEEDS_PREDICTION, Rule.STALE_MEASUREMENT)
 WRAP_16, WRAP_32 = 1 << 16, 1 << 32
@@ -78,13 +89,51 @@ class Field:
     description: str
 
 
-def _rule_level_field(address: int, rule: Rule, over: str) -> Field:
+class HealthBit(enum.IntEnum):
+    """Bits of the header's ``health`` register: what keeps the belt from being watched."""
+
+    FEED_SOURCE_DOWN = 0
+    """plant_feed reports its PLC (or another feed source) down."""
+    PREDICTION_STALE = 1
+    """No prediction for longer than stale_timeout (stale_prediction open)."""
+    MEASUREMENT_STALE = 2
+    """Some gauge's measured force is older than stale_timeout (stale_measurement open)."""
+    RECORDING_FAILING = 3
+    """The recorder cannot write (disk full, permissions): nothing new is kept."""
+    INPUTS_REFUSED = 4
+    """Inputs were refused within input_fault_hold (malformed, off the clock, foreign)."""
+    SUITE_NODE_MISSING = 5
+    """A node of the suite stopped reporting on /diagnostics."""
+
+
+HEALTH_BITS_TEXT = "; ".join(f"bit {bit.value}: {bit.name.lower()}" for bit in HealthBit)
+
+
+def _rule_level_field(address: int, rule: Rule, over: str, *, held: bool = False) -> Field:
+    if held:
+        return Field(
+            address,
+            f"held_level_{rule.value}",
+            WordType.UINT16,
+            "1",
+            f"most severe level_{rule.value} of the last hold_ms",
+        )
     return Field(
         address,
         f"level_{rule.value}",
         WordType.UINT16,
         "1",
         f"level of the {rule.value} rule {over} (0 or {int(rule.level)})",
+    )
+
+
+def _held_field(address: int) -> Field:
+    return Field(
+        address,
+        "held_level",
+        WordType.UINT16,
+        "1",
+        "most severe level of the last hold_ms (ERROR over STALE over WARN over OK)",
     )
 
 
@@ -98,7 +147,15 @@ HEADER_FIELDS: tuple[Field, ...] = (
         "counts the supervisor's diagnostic periods, wrapping from 65535 to 0: a count that "
         "stops means a dead or hung monitor",
     ),
-    Field(2, "level", WordType.UINT16, "1", "worst level of the open incidents (0 when none)"),
+    Field(
+        2,
+        "level",
+        WordType.UINT16,
+        "1",
+        "detection's parts (each gauge, the prediction, the feed) rolled up: the worst of "
+        "OK, WARN, ERROR over the live parts, STALE only when every part is stale, at least "
+        "WARN when some are",
+    ),
     Field(3, "open_incidents", WordType.UINT16, "1", "incidents open now"),
     Field(
         4,
@@ -111,6 +168,16 @@ HEADER_FIELDS: tuple[Field, ...] = (
     Field(7, "flags", WordType.UINT16, "1", "bit 0: a prediction has been received"),
     Field(8, "predicted_force", WordType.FLOAT32, "N", "latest predicted force (NaN: none yet)"),
     *(_rule_level_field(10 + k, rule, "over its subjects") for k, rule in enumerate(Rule)),
+    _held_field(16),
+    *(_rule_level_field(17 + k, rule, "", held=True) for k, rule in enumerate(Rule)),
+    Field(23, "health", WordType.UINT16, "1", HEALTH_BITS_TEXT),
+    Field(
+        24,
+        "hold_ms",
+        WordType.UINT16,
+        "ms",
+        "how long the held levels hold (alarm_server.hold; 0: they are the live ones)",
+    ),
 )
 
 GAUGE_FIELDS: tuple[Field, ...] = (
@@ -122,7 +189,7 @@ GAUGE_FIELDS: tuple[Field, ...] = (
         "the gauge's latest measured force used by detection (NaN: none yet); whether it is "
         "current is its level_stale_measurement",
     ),
-    Field(2, "level", WordType.UINT16, "1", "worst level of the gauge's open incidents"),
+    Field(2, "level", WordType.UINT16, "1", "the gauge's rules rolled up, as level"),
     *(_rule_level_field(3 + k, rule, "on this gauge") for k, rule in enumerate(GAUGE_RULES)),
     Field(
         6,
@@ -130,8 +197,11 @@ GAUGE_FIELDS: tuple[Field, ...] = (
         WordType.UINT16,
         "1",
         "bit 0: a measurement has been received; bit 1: the strain_sensor reports the "
-        "gauge saturated (the force is the converter's full scale, not the load)",
+        "gauge saturated (the force is the converter's full scale, not the load); bit 2: "
+        "the measured force is stale",
     ),
+    _held_field(7),
+    *(_rule_level_field(8 + k, rule, "", held=True) for k, rule in enumerate(GAUGE_RULES)),
 )
 
 
@@ -168,19 +238,26 @@ class AlarmSnapshot:
     measured: Mapping[str, float]
     gauge_levels: Mapping[tuple[str, Rule], Level]
     saturated: Collection[str]
+    health: Collection[HealthBit] = ()
+    hold_s: float = 0.0
 
 
 def alarm_snapshot(
     *,
     heartbeat: int,
+    level: Level,
     open_incidents: Sequence[Incident],
     incident_count: int,
     predicted: float | None,
     measured: Mapping[str, float],
     slots: GaugeSlots,
     saturated: Collection[str],
+    health: Collection[HealthBit] = (),
+    hold_s: float = 0.0,
 ) -> AlarmSnapshot:
-    """Detection's state now, laid out for the map; learnt gauges in ``measured`` get slots."""
+    """Detection's state now, laid out for the map: ``level``, detection's parts rolled up;
+    learnt gauges in ``measured`` get slots.
+    """
     slots.add(measured)
     rule_levels: dict[Rule, Level] = {}
     gauge_levels: dict[tuple[str, Rule], Level] = {}
@@ -191,7 +268,7 @@ def alarm_snapshot(
             gauge_levels[(incident.subject, rule)] = incident.level
     return AlarmSnapshot(
         heartbeat=heartbeat,
-        level=max((i.level for i in open_incidents), default=Level.OK),
+        level=level,
         open_incidents=len(open_incidents),
         incident_count=incident_count,
         predicted=predicted,
@@ -200,11 +277,15 @@ def alarm_snapshot(
         measured=dict(measured),
         gauge_levels=gauge_levels,
         saturated=frozenset(saturated),
+        health=frozenset(health),
+        hold_s=hold_s,
     )
 
 
 def encode(snapshot: AlarmSnapshot) -> list[int]:
-    """The :data:`REGISTER_COUNT` register words of ``snapshot``."""
+    """The :data:`REGISTER_COUNT` register words of ``snapshot``; each held level equal to
+    its live one (:class:`LevelHold` holds them).
+    """
     registers = [0] * REGISTER_COUNT
     header: dict[str, float] = {
         "map_version": MAP_VERSION,
@@ -215,22 +296,84 @@ def encode(snapshot: AlarmSnapshot) -> list[int]:
         "gauge_count": len(snapshot.gauges),
         "flags": int(snapshot.predicted is not None),
         "predicted_force": math.nan if snapshot.predicted is None else snapshot.predicted,
+        "held_level": int(snapshot.level),
+        "health": sum(1 << bit for bit in snapshot.health),
+        "hold_ms": min(round(snapshot.hold_s * 1000.0), WRAP_16 - 1),
     }
     for rule in Rule:
         header[f"level_{rule.value}"] = int(snapshot.rule_levels.get(rule, Level.OK))
+        header[f"held_level_{rule.value}"] = header[f"level_{rule.value}"]
     _place(registers, 0, HEADER_FIELDS, header)
     for slot, gauge in enumerate(snapshot.gauges):
         force = snapshot.measured.get(gauge)
         levels = {rule: snapshot.gauge_levels.get((gauge, rule), Level.OK) for rule in GAUGE_RULES}
+        stale = levels[Rule.STALE_MEASUREMENT] is not Level.OK
+        level = int(rolled_up(lv for lv in levels.values() if lv is not Level.OK))
         values: dict[str, float] = {
             "measured_force": math.nan if force is None else force,
-            "level": int(max(levels.values())),
-            "flags": int(force is not None) | int(gauge in snapshot.saturated) << 1,
+            "level": level,
+            "held_level": level,
+            "flags": int(force is not None)
+            | int(gauge in snapshot.saturated) << 1
+            | int(stale) << 2,
         }
-        for rule, level in levels.items():
-            values[f"level_{rule.value}"] = int(level)
+        for rule, rule_level in levels.items():
+            values[f"level_{rule.value}"] = values[f"held_level_{rule.value}"] = int(rule_level)
         _place(registers, FIRST_GAUGE_ADDRESS + slot * GAUGE_STRIDE, GAUGE_FIELDS, values)
     return registers
+
+
+def _held_pairs() -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
+    """(live, held) addresses of every level register and its held twin."""
+    pairs = [
+        (live.address + base, held.address + base)
+        for base, fields in (
+            (0, HEADER_FIELDS),
+            *((FIRST_GAUGE_ADDRESS + k * GAUGE_STRIDE, GAUGE_FIELDS) for k in range(GAUGE_SLOTS)),
+        )
+        for live in fields
+        if live.name == "level" or live.name.startswith("level_")
+        for held in fields
+        if held.name == f"held_{live.name}"
+    ]
+    live, held = zip(*pairs, strict=True)
+    return np.asarray(live, dtype=np.intp), np.asarray(held, dtype=np.intp)
+
+
+LIVE_LEVELS, HELD_LEVELS = _held_pairs()
+_SEVERITY = np.zeros(WRAP_16, dtype=np.uint8)
+for _level, _rank in HOLD_SEVERITY.items():
+    _SEVERITY[int(_level)] = _rank
+_LEVEL_OF_SEVERITY = np.asarray(sorted(HOLD_SEVERITY, key=HOLD_SEVERITY.__getitem__))
+
+
+class LevelHold:
+    """Fills each held level register with the most severe level its live twin showed over
+    the last ``hold_s`` seconds (ERROR over STALE over WARN over OK): a 0.3 s overload stays
+    in the held registers for ``hold_s`` whatever the PLC's poll. Times are the caller's
+    clock (s); a clock that goes back starts the hold afresh.
+    """
+
+    def __init__(self, hold_s: float) -> None:
+        self.hold_s = hold_s
+        self._times: list[float] = []
+        self._severities: list[npt.NDArray[np.uint8]] = []
+
+    def apply(self, registers: list[int], now: float) -> list[int]:
+        """``registers`` (a table from :func:`encode`, shown from ``now`` on) with its held
+        levels filled in.
+        """
+        if self._times and now < self._times[-1]:
+            self._times, self._severities = [], []
+        table = np.asarray(registers, dtype=np.int64)
+        self._times.append(now)
+        self._severities.append(_SEVERITY[table[LIVE_LEVELS]])
+        # the oldest table kept is the one in force when the window began
+        first = max(bisect.bisect_right(self._times, now - self.hold_s) - 1, 0)
+        del self._times[:first], self._severities[:first]
+        worst = np.max(np.stack(self._severities), axis=0)
+        table[HELD_LEVELS] = _LEVEL_OF_SEVERITY[worst]
+        return [int(word) for word in table]
 
 
 def _place(

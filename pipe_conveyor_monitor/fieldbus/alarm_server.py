@@ -1,12 +1,22 @@
 """The alarm registers served over Modbus TCP (pymodbus) to the PLC or SCADA, read-only.
 
 The server runs an asyncio loop on a thread of its own, so a slow client never blocks the
-supervisor. It answers read holding registers (function 3) and read input registers
-(function 4) from one table (:mod:`alarm_registers`); every other request that reaches the
-table, writes first of all, is answered with exception 01 (illegal function) and changes
-nothing. :meth:`AlarmServer.publish` hands in a new table: a read sees one table whole, never
-half of two. While the address cannot be bound (in use, not this machine's) the server is
-down with the OS's reason and tries again every ``retry_s``.
+supervisor. Each request is screened from its frame before pymodbus decodes it
+(:func:`screen_request`): read holding registers (function 3) and read input registers
+(function 4) of the served unit id, 1 to 125 registers inside the table, are answered from
+the latest table (:mod:`alarm_registers`); any other function code gets exception 01
+(illegal function), a count outside 1-125 exception 03 (illegal data value), a range beyond
+the table exception 02 (illegal data address), another unit id exception 0B (gateway target
+device failed to respond: nothing behind this server answers for it), and a broadcast (unit
+0) no answer at all, as the Modbus application protocol has it. Nothing is ever written;
+every refusal is counted. :meth:`AlarmServer.publish` hands in a new table: a read sees one
+table whole, never half of two.
+
+It holds under abuse: at most ``max_connections`` clients at once (a new one closes the
+connection idle the longest, so idle or hostile clients never lock the PLC out), a client
+silent for ``idle_timeout`` is closed, and a failure to accept (no file descriptors left) is
+one notice per episode, never a flood. While the address cannot be bound (in use, not this
+machine's) the server is down with the OS's reason and tries again every ``retry_s``.
 """
 
 from __future__ import annotations
@@ -14,15 +24,19 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import dataclasses
+import enum
 import ipaddress
 import logging
 import os
 import socket
+import struct
 import threading
 from collections.abc import Sequence
+from typing import Any
 
 from pymodbus.constants import ExcCodes
 from pymodbus.server import ModbusTcpServer
+from pymodbus.server.requesthandler import ServerRequestHandler
 from pymodbus.simulator import DataType, SimData, SimDevice
 
 from pipe_conveyor_monitor.detection.levels import HealthReport, Level
@@ -34,10 +48,66 @@ __all__ = [
     "AlarmServerSettings",
     "AlarmServerSettingsError",
     "AlarmServerStatus",
+    "Verdict",
+    "screen_request",
 ]
 
 READ_CODES = frozenset({3, 4})
+MAX_READ = 125
+BROADCAST_UNIT = 0
 STOP_TIMEOUT_S = 5.0
+MBAP = struct.Struct(">HHHB")  # transaction, protocol (0), length (unit id on), unit id
+MAX_FRAME_LENGTH = 254  # the MBAP length of the longest Modbus PDU plus the unit id
+IDLE_CHECK_S = 1.0
+
+
+class Verdict(enum.Enum):
+    """What the server does with one request: serve it, refuse it with an exception code,
+    or not answer.
+    """
+
+    SERVE = "serve"
+    ILLEGAL_FUNCTION = "exception 01"
+    ILLEGAL_ADDRESS = "exception 02"
+    ILLEGAL_VALUE = "exception 03"
+    NO_SUCH_UNIT = "exception 0B"
+    NO_ANSWER = "no answer"
+
+    @property
+    def exception_code(self) -> int:
+        """The Modbus exception code of a refusal."""
+        return {
+            Verdict.ILLEGAL_FUNCTION: ExcCodes.ILLEGAL_FUNCTION,
+            Verdict.ILLEGAL_ADDRESS: ExcCodes.ILLEGAL_ADDRESS,
+            Verdict.ILLEGAL_VALUE: ExcCodes.ILLEGAL_VALUE,
+            Verdict.NO_SUCH_UNIT: ExcCodes.GATEWAY_NO_RESPONSE,
+        }[self]
+
+
+def screen_request(unit_id: int, pdu: bytes, *, served_unit: int) -> Verdict:
+    """The verdict on a request to ``unit_id`` whose PDU (function code first) is ``pdu``:
+    only a well-formed read of 1 to 125 registers of the table, to ``served_unit``, is
+    served.
+    """
+    if unit_id == BROADCAST_UNIT:
+        return Verdict.NO_ANSWER
+    if unit_id != served_unit:
+        return Verdict.NO_SUCH_UNIT
+    if not pdu or pdu[0] not in READ_CODES:
+        return Verdict.ILLEGAL_FUNCTION
+    return _read_verdict(pdu)
+
+
+def _read_verdict(pdu: bytes) -> Verdict:
+    """A register read's verdict: 1 to 125 registers inside the table."""
+    if len(pdu) != 5:
+        return Verdict.ILLEGAL_VALUE
+    address, count = struct.unpack_from(">HH", pdu, 1)
+    if not 1 <= count <= MAX_READ:
+        return Verdict.ILLEGAL_VALUE
+    if address + count > REGISTER_COUNT:
+        return Verdict.ILLEGAL_ADDRESS
+    return Verdict.SERVE
 
 
 class AlarmServerSettingsError(ValueError):
@@ -53,6 +123,10 @@ class AlarmServerSettings:
     address: str = "127.0.0.1"
     port: int = 5020
     unit_id: int = 1
+    max_connections: int = 16
+    """Clients at once; one more closes the connection idle the longest."""
+    idle_timeout_s: float = 30.0
+    """A client that sends nothing for this long is closed."""
     retry_s: float = 5.0
     """Delay between attempts to listen while the address cannot be bound."""
 
@@ -72,12 +146,88 @@ class AlarmServerSettings:
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class AlarmServerStatus:
-    """Listening or not (with why not), and the requests answered since the start."""
+    """Listening or not (with why not), the requests answered since the start, the clients
+    connected now, those closed by the cap or for idling, and failures to accept.
+    """
 
     listening: bool
     failure: str | None
     reads: int
     refused: int
+    connections: int = 0
+    closed_by_cap: int = 0
+    closed_idle: int = 0
+    accept_failures: int = 0
+
+
+class _ScreeningHandler(ServerRequestHandler):
+    """One client's connection: each complete frame is screened before pymodbus sees it."""
+
+    def __init__(self, owner: _AlarmModbusServer) -> None:
+        super().__init__(owner, owner.trace_packet, owner.trace_pdu, owner.trace_connect)
+        self.alarms = owner.alarms
+        self.last_activity = owner.loop.time()
+
+    def callback_connected(self) -> None:
+        super().callback_connected()
+        self.last_activity = self.server.loop.time()
+        self.server.connected(self)
+
+    def callback_data(self, data: bytes, addr: tuple[Any, ...] | None = None) -> int:
+        self.last_activity = self.server.loop.time()
+        if len(data) < MBAP.size:
+            return 0
+        transaction, protocol, length, unit = (int(v) for v in MBAP.unpack_from(data))
+        if protocol != 0 or not 2 <= length <= MAX_FRAME_LENGTH:
+            self.alarms.count_refused()  # not Modbus TCP: nothing to answer, nothing to keep
+            self.close()
+            return len(data)
+        end = MBAP.size - 1 + length
+        if len(data) < end:
+            return 0  # the rest of the frame is on its way
+        pdu = data[MBAP.size : end]
+        verdict = screen_request(unit, pdu, served_unit=self.alarms.settings.unit_id)
+        if verdict is Verdict.SERVE:
+            return int(super().callback_data(data[:end], addr))
+        self.alarms.count_refused()
+        if verdict is not Verdict.NO_ANSWER:
+            refusal = bytes([(pdu[0] if pdu else 0) | 0x80, verdict.exception_code])
+            self.send(MBAP.pack(transaction, 0, 1 + len(refusal), unit) + refusal)
+        return end
+
+
+class _AlarmModbusServer(ModbusTcpServer):
+    """pymodbus's TCP server with every connection screened, capped and timed out."""
+
+    def __init__(self, alarms: AlarmServer, device: SimDevice, address: tuple[str, int]) -> None:
+        self.alarms = alarms
+        super().__init__(device, address=address)
+
+    def callback_new_connection(self) -> _ScreeningHandler:
+        return _ScreeningHandler(self)
+
+    def connected(self, newcomer: _ScreeningHandler) -> None:
+        """A client's connection is up: beyond the cap, close the one idle the longest (a
+        handler is only counted once its socket is there to close).
+        """
+        self.alarms.accepted()
+        handlers = [h for h in self.handlers() if h.transport is not None]
+        if len(handlers) > self.alarms.settings.max_connections:
+            idlest = min((h for h in handlers if h is not newcomer), key=lambda h: h.last_activity)
+            idlest.close()
+            self.alarms.closed(by_cap=True)
+
+    def handlers(self) -> list[_ScreeningHandler]:
+        """The clients connected now."""
+        return [h for h in self.active_connections.values() if isinstance(h, _ScreeningHandler)]
+
+    def close_idle(self, idle_timeout_s: float) -> None:
+        """Close every client silent for longer than ``idle_timeout_s``."""
+        now = self.loop.time()
+        for handler in self.handlers():
+            if now - handler.last_activity > idle_timeout_s:
+                handler.close()
+                self.alarms.closed(by_cap=False)
 
 
 class AlarmServer:
@@ -91,10 +241,16 @@ class AlarmServer:
         self._registers = self._checked(registers)
         self._lock = threading.Lock()
         self._reads = self._refused = 0
+        self._closed_by_cap = self._closed_idle = self._accept_failures = 0
+        self._accepting = True
         self._listening = False
         self._failure: str | None = None
+        self._server: _AlarmModbusServer | None = None
         self._task: asyncio.Task[None] | None = None
+        self.notices: list[str] = []
+        """Lines for the log (accepting failed, accepting again): :meth:`take_notices`."""
         self._loop = asyncio.new_event_loop()
+        self._loop.set_exception_handler(self._loop_error)
         self._thread = threading.Thread(
             target=self._loop.run_forever, name="alarm-server", daemon=True
         )
@@ -106,18 +262,23 @@ class AlarmServer:
         self._registers = self._checked(registers)
 
     def status(self) -> AlarmServerStatus:
-        """Listening or the reason not, and the counts of reads and refused requests."""
+        """Listening or the reason not, and the counts of requests and connections."""
+        server = self._server
         with self._lock:
             return AlarmServerStatus(
                 listening=self._listening,
                 failure=self._failure,
                 reads=self._reads,
                 refused=self._refused,
+                connections=len(server.handlers()) if server is not None else 0,
+                closed_by_cap=self._closed_by_cap,
+                closed_idle=self._closed_idle,
+                accept_failures=self._accept_failures,
             )
 
     def report(self, slots: GaugeSlots) -> HealthReport:
-        """ERROR while not listening; WARN with gauges that have no slot; else OK. Values:
-        the endpoint, the request counts and each slot's gauge.
+        """ERROR while not listening; WARN while accepting clients fails or with gauges that
+        have no slot; else OK. Values: the endpoint, the counts and each slot's gauge.
         """
         status = self.status()
         settings = self.settings
@@ -127,6 +288,11 @@ class AlarmServer:
             "unit_id": str(settings.unit_id),
             "reads": str(status.reads),
             "refused": str(status.refused),
+            "connections": str(status.connections),
+            "max_connections": str(settings.max_connections),
+            "closed_by_cap": str(status.closed_by_cap),
+            "closed_idle": str(status.closed_idle),
+            "accept_failures": str(status.accept_failures),
         } | {f"slot_{k}": gauge for k, gauge in enumerate(slots.names)}
         if not status.listening:
             message = f"{status.failure or 'starting'}; trying again every {settings.retry_s:g} s"
@@ -135,13 +301,25 @@ class AlarmServer:
             f"serving {settings.endpoint}: {status.reads} reads, "
             f"{status.refused} refused (not reads)"
         )
+        problems = []
+        if not self._accepting:
+            problems.append(f"accepting clients fails ({status.accept_failures} times)")
         if slots.unmapped:
-            message = (
-                f"{serving}; beyond the {GAUGE_SLOTS} gauge slots, not on the map: "
+            problems.append(
+                f"beyond the {GAUGE_SLOTS} gauge slots, not on the map: "
                 + ", ".join(slots.unmapped)
             )
-            return HealthReport(level=Level.WARN, message=message, values=values)
+        if problems:
+            return HealthReport(
+                level=Level.WARN, message="; ".join([serving, *problems]), values=values
+            )
         return HealthReport(level=Level.OK, message=serving, values=values)
+
+    def take_notices(self) -> list[str]:
+        """The lines for the log since the previous call."""
+        with self._lock:
+            notices, self.notices = self.notices, []
+        return notices
 
     def close(self) -> None:
         """Stop listening, close every connection, end the thread."""
@@ -152,6 +330,45 @@ class AlarmServer:
         self._thread.join(STOP_TIMEOUT_S)
         if not self._thread.is_alive():
             self._loop.close()
+
+    # --- called on the server's loop ------------------------------------------------------
+
+    def count_refused(self) -> None:
+        with self._lock:
+            self._refused += 1
+
+    def accepted(self) -> None:
+        """A client was accepted: accepting works (again)."""
+        if not self._accepting:
+            with self._lock:
+                self._accepting = True
+                self.notices.append("alarm server: accepting clients again")
+
+    def closed(self, *, by_cap: bool) -> None:
+        with self._lock:
+            if by_cap:
+                self._closed_by_cap += 1
+            else:
+                self._closed_idle += 1
+
+    def _loop_error(self, loop: asyncio.AbstractEventLoop, context: dict[str, Any]) -> None:
+        """An error asyncio reports on the loop (an accept out of file descriptors,
+        above all): counted, and one notice per episode instead of a traceback each time.
+        """
+        error = context.get("exception")
+        reason = (
+            os.strerror(error.errno)
+            if isinstance(error, OSError) and error.errno
+            else (str(error or context.get("message", "unknown")))
+        )
+        with self._lock:
+            self._accept_failures += 1
+            if self._accepting:
+                self._accepting = False
+                self.notices.append(
+                    f"alarm server: {context.get('message', 'error')}: {reason} "
+                    "(counted from now on, not logged each time)"
+                )
 
     @staticmethod
     def _checked(registers: Sequence[int]) -> list[int]:
@@ -176,17 +393,21 @@ class AlarmServer:
         )
         address = (self.settings.address, self.settings.port)
         while True:
-            server = ModbusTcpServer(device, address=address)
+            server = _AlarmModbusServer(self, device, address)
             try:
                 await server.serve_forever(background=True)
             except RuntimeError:
                 self._set_listening(False, f"cannot listen on {self._why_not()}")
                 await asyncio.sleep(self.settings.retry_s)
                 continue
+            self._server = server
             self._set_listening(True, None)
             try:
-                await server.serving
+                while not server.serving.done():
+                    await asyncio.wait([server.serving], timeout=IDLE_CHECK_S)
+                    server.close_idle(self.settings.idle_timeout_s)
             finally:
+                self._server = None
                 await server.shutdown()
                 self._set_listening(False, "stopped")
 
@@ -213,12 +434,11 @@ class AlarmServer:
         current_registers: list[int],
         set_values: list[int] | list[bool] | None,
     ) -> ExcCodes | None:
-        """The hook pymodbus calls on every request that reaches the table: reads get the latest
-        table, anything else the exception, before pymodbus would store a value.
+        """The hook pymodbus calls on each screened read that reaches the table: it answers
+        from the latest table (only reads pass the screen; a write is refused here too).
         """
         if function_code not in READ_CODES or set_values is not None:
-            with self._lock:
-                self._refused += 1
+            self.count_refused()
             return ExcCodes.ILLEGAL_FUNCTION
         current_registers[:] = self._registers
         with self._lock:

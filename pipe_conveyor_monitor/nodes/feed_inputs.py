@@ -1,5 +1,8 @@
 """The feed a node listens to: ``feed/particle_size`` (m), ``feed/mass_flow`` (kg/s) and
 ``belt/speed`` (m/s), each value checked by a :class:`FeedTracker` before it is used.
+
+The subscriptions take the serialized bytes and decode them here: rmw drops a message it
+cannot deserialize without a word, and a malformed input must be counted and reported.
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ from rclpy.time import Time
 from std_msgs.msg import Float64
 
 from pipe_conveyor_monitor.detection.feed_health import FeedInput, FeedTracker
+from pipe_conveyor_monitor.nodes.messages import MalformedMessageError, float64_of
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 
 __all__ = ["subscribe_feed"]
@@ -26,18 +30,25 @@ def subscribe_feed(
     on_dropped: Callable[[FeedInput], None] = lambda _: None,
 ) -> None:
     """Subscribe ``node`` to every :class:`FeedInput`. A value ``tracker`` accepts is passed
-    on with its receipt time (ROS time); one it drops is logged (at most every 5 s) and
-    reported to ``on_dropped``.
+    on with its receipt time (ROS time); one it drops, and a message that is no Float64, is
+    logged (at most every 5 s) and reported to ``on_dropped``.
     """
 
-    def callback_for(feed_input: FeedInput) -> Callable[[Float64], None]:
-        def callback(message: Float64) -> None:
+    def callback_for(feed_input: FeedInput) -> Callable[[bytes], None]:
+        def callback(data: bytes) -> None:
             now = node.get_clock().now()
-            if tracker.accept(feed_input, message.data, now.nanoseconds * 1e-9):
-                on_accepted(feed_input, now)
-                return
+            try:
+                value = float64_of(data)
+            except MalformedMessageError as error:
+                tracker.reject(f"malformed {feed_input.value}: {error}", now.nanoseconds * 1e-9)
+                shown = "a malformed message"
+            else:
+                if tracker.accept(feed_input, value, now.nanoseconds * 1e-9):
+                    on_accepted(feed_input, now)
+                    return
+                shown = repr(value)
             node.get_logger().warning(
-                f"dropped {feed_input.value} = {message.data!r}: {tracker.last_rejection}",
+                f"dropped {feed_input.value} = {shown}: {tracker.last_rejection}",
                 throttle_duration_sec=DROP_LOG_THROTTLE_S,
             )
             on_dropped(feed_input)
@@ -45,4 +56,6 @@ def subscribe_feed(
         return callback
 
     for feed_input in FeedInput:
-        node.create_subscription(Float64, feed_input.value, callback_for(feed_input), STREAM_QOS)
+        node.create_subscription(
+            Float64, feed_input.value, callback_for(feed_input), STREAM_QOS, raw=True
+        )

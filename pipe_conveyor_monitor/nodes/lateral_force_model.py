@@ -4,7 +4,10 @@ Subscribes (relative names): ``feed/particle_size`` and ``feed/mass_flow`` (std_
 m and kg/s), optionally ``belt/speed`` (std_msgs/Float64, m/s; parameter ``belt_speed`` until
 one arrives). Publishes ``model/lateral_force`` (geometry_msgs/WrenchStamped, force.x in N,
 stamped with the receipt time of the newest feed input), ``model/fill_ratio``
-(std_msgs/Float64) and its health on ``/diagnostics``. See msg_schemas/topics.yaml.
+(std_msgs/Float64) and its health on ``/diagnostics``, on each feed input, and only while
+every input it uses is younger than ``feed_timeout``: a PLC that stops answering leaves no
+prediction made from its last value (the supervisor's stale_prediction then opens). See
+msg_schemas/topics.yaml.
 """
 
 from __future__ import annotations
@@ -41,6 +44,7 @@ from pipe_conveyor_monitor.nodes.ros_parameters import (
     node_parameter,
     reject_unknown_parameters,
 )
+from pipe_conveyor_monitor.nodes.ros_time_guard import guard_ros_time
 from pipe_conveyor_monitor.physics.errors import ModelDomainError
 from pipe_conveyor_monitor.physics.fill import fill_ratio
 from pipe_conveyor_monitor.physics.parameters import (
@@ -97,6 +101,7 @@ class LateralForceModelNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
         super().__init__("lateral_force_model", **kwargs)
+        guard_ros_time(self)
         declare_node_parameters(self, PARAMETERS)
         reject_unknown_parameters(self)
         values = self._current_values()
@@ -176,7 +181,14 @@ class LateralForceModelNode(Node):
         size = self._feed.value(FeedInput.PARTICLE_SIZE)
         flow = self._feed.value(FeedInput.MASS_FLOW)
         parameters = self._model_parameters
-        if parameters is None or size is None or flow is None or self._newest_stamp is None:
+        now_s = self.get_clock().now().nanoseconds * 1e-9
+        if (
+            parameters is None
+            or size is None
+            or flow is None
+            or self._newest_stamp is None
+            or self._feed.stale(now_s, self._health.feed_timeout)  # a held input: nothing
+        ):
             self._diagnostics.publish_if_changed(self._reports())
             return
         self._fill_ratio = self._force = None

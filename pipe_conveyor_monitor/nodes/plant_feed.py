@@ -50,6 +50,7 @@ from pipe_conveyor_monitor.nodes.ros_parameters import (
     node_parameter,
     reject_unknown_parameters,
 )
+from pipe_conveyor_monitor.nodes.ros_time_guard import guard_ros_time
 
 __all__ = ["PLANT_FEED_PARAMETERS", "PlantFeedNode", "main"]
 
@@ -132,6 +133,7 @@ class PlantFeedNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
         super().__init__("plant_feed", **kwargs)
+        guard_ros_time(self)
         declare_node_parameters(self, PLANT_FEED_PARAMETERS)
         reject_unknown_parameters(self)
         values = {name: self.get_parameter(name).value for name in PLANT_FEED_PARAMETERS}

@@ -53,6 +53,7 @@ from pipe_conveyor_monitor.nodes.ros_parameters import (
     declare_node_parameters,
     reject_unknown_parameters,
 )
+from pipe_conveyor_monitor.nodes.ros_time_guard import guard_ros_time
 from pipe_conveyor_monitor.nodes.strain_sensor_parameters import (
     STRAIN_SENSOR_PARAMETERS,
     calibration_from,
@@ -71,6 +72,7 @@ class StrainSensorNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
         super().__init__("strain_sensor", **kwargs)
+        guard_ros_time(self)
         declare_node_parameters(self, STRAIN_SENSOR_PARAMETERS)
         reject_unknown_parameters(self)
         values = self._values()

@@ -26,19 +26,31 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.serialization import deserialize_message
 
 from pipe_conveyor_monitor.detection.levels import Level
-from pipe_conveyor_monitor.detection.overload import Incident, OverloadDetector, Transition
+from pipe_conveyor_monitor.detection.overload import Incident, OverloadDetector, Rule, Transition
 from pipe_conveyor_monitor.detection.overload_report import (
     incident_record,
     overload_report,
     transition_report,
 )
-from pipe_conveyor_monitor.fieldbus.alarm_registers import GaugeSlots, alarm_snapshot, encode
+from pipe_conveyor_monitor.detection.suite_liveness import SuiteLiveness
+from pipe_conveyor_monitor.fieldbus.alarm_registers import (
+    GaugeSlots,
+    HealthBit,
+    LevelHold,
+    alarm_snapshot,
+    encode,
+)
 from pipe_conveyor_monitor.fieldbus.alarm_server import AlarmServer, AlarmServerSettingsError
 from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsReporter, Reports
-from pipe_conveyor_monitor.nodes.messages import NS_PER_S, float64_of, stamped_value
+from pipe_conveyor_monitor.nodes.messages import (
+    NS_PER_S,
+    MalformedMessageError,
+    decoded,
+    float64_of,
+    stamped_value,
+)
 from pipe_conveyor_monitor.nodes.process import run_node
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS
 from pipe_conveyor_monitor.nodes.recorded_context import RecordedContext
@@ -49,6 +61,7 @@ from pipe_conveyor_monitor.nodes.ros_parameters import (
     declare_node_parameters,
     reject_unknown_parameters,
 )
+from pipe_conveyor_monitor.nodes.ros_time_guard import guard_ros_time
 from pipe_conveyor_monitor.nodes.supervisor_parameters import (
     SUPERVISOR_PARAMETERS,
     alarm_server_settings_from,
@@ -88,15 +101,17 @@ class SupervisorNode(Node):
         self._reported_viewer_failure: str | None = None
         self._heartbeat = 0
         self._alarm_slots = GaugeSlots(self._detector.screen.limits.gauges)
+        self._alarm_hold = LevelHold(float(values["alarm_server.hold"]))
         self._alarms: AlarmServer | None = None
-        if values["alarm_server.enabled"]:
-            try:
-                settings = alarm_server_settings_from(values)
-            except AlarmServerSettingsError as error:
-                raise ParameterError(self.get_name(), f"alarm_server.address = {error}") from None
-            self._alarms = AlarmServer(settings, self._alarm_table())
+        self._liveness = SuiteLiveness(
+            [str(n) for n in values["suite_nodes"] or ()],
+            float(values["node_timeout"]),
+            self._detector.started_at,
+        )
+        self._feed_source_down = False
         # detection and the viewer see one message at a time (the recorder locks itself)
         self._lock = threading.RLock()
+        guard_ros_time(self, self._refuse_clock)
         self.add_on_set_parameters_callback(
             lambda changed: check_parameters(SUPERVISOR_PARAMETERS, changed)
         )
@@ -137,6 +152,12 @@ class SupervisorNode(Node):
             self.create_timer(DISCOVERY_PERIOD_S, self._bridge.discover)
         self.create_timer(float(values["recording.flush_period"]), self._housekeeping)
         self.create_timer(float(values["diagnostic_period"]), self._tick)
+        if values["alarm_server.enabled"]:
+            try:
+                settings = alarm_server_settings_from(values)
+            except AlarmServerSettingsError as error:
+                raise ParameterError(self.get_name(), f"alarm_server.address = {error}") from None
+            self._alarms = AlarmServer(settings, self._alarm_table())
 
     @property
     def incidents(self) -> list[Incident]:
@@ -181,7 +202,17 @@ class SupervisorNode(Node):
         if handler is None:
             return
         with self._lock:
-            handler(data, arrival_ns)
+            try:
+                handler(data, arrival_ns)
+            except MalformedMessageError as error:  # recorded as it came, refused here
+                self._detector.malformed(topic, arrival_ns / NS_PER_S, str(error))
+                self._handle([])
+
+    def _refuse_clock(self, reason: str) -> None:
+        """A /clock message that is no time: counted on the inputs status."""
+        with self._lock:
+            self._detector.malformed("/clock", self._now_s(), reason)
+            self._handle([])
 
     def _on_measured(self, data: bytes, arrival_ns: int) -> None:
         stamp, gauge, force = stamped_value(data, WrenchStamped)
@@ -218,14 +249,26 @@ class SupervisorNode(Node):
             self._rerun.feed("mass_flow", arrival_ns, value)
 
     def _on_diagnostics(self, data: bytes, arrival_ns: int) -> None:
-        """The strain_sensor's gauge statuses say which readings are at full scale."""
-        message = deserialize_message(data, DiagnosticArray)
-        prefix = f"{self.get_namespace().rstrip('/')}/strain_sensor: gauge "
+        """The suite's nodes in this namespace report here: each one heard is alive; the
+        strain_sensor's gauge statuses say which readings are at full scale; plant_feed's
+        says whether its PLC answers.
+        """
+        message = decoded(data, DiagnosticArray)
+        namespace = f"{self.get_namespace().rstrip('/')}/"
+        now = self._now_s()
         for status in message.status:
-            if status.name.startswith(prefix):
+            fqn, _, part = status.name.partition(": ")
+            node = fqn[len(namespace) :] if fqn.startswith(namespace) else ""
+            if not node or "/" in node or node == self.get_name():
+                continue
+            self._liveness.heard(node, now)
+            level = status.level[0] if status.level else 0
+            if node == "plant_feed" and part == "feed":
+                self._feed_source_down = level == Level.ERROR
+            elif node == "strain_sensor" and part.startswith("gauge "):
                 counts = {kv.key: kv.value for kv in status.values}
                 saturated = counts.get("saturated_samples", "0") not in ("", "0")
-                self._detector.mark_saturated(status.name[len(prefix) :], saturated)
+                self._detector.mark_saturated(part[len("gauge ") :], saturated)
 
     def _on_strain(self, data: bytes, arrival_ns: int) -> None:
         stamp, gauge, strain = stamped_value(data, Vector3Stamped)
@@ -239,6 +282,9 @@ class SupervisorNode(Node):
         viewer's, once.
         """
         changed = self._bridge.housekeeping()
+        if self._alarms is not None:
+            for notice in self._alarms.take_notices():
+                self.get_logger().warning(notice)
         failure = self._rerun.failure
         if failure is not None and failure != self._reported_viewer_failure:
             self.get_logger().warning(f"viewer stopped, monitoring goes on: {failure}")
@@ -253,7 +299,10 @@ class SupervisorNode(Node):
         if now <= 0.0:  # use_sim_time before the first /clock: no time yet
             return
         with self._lock:
+            started = self._detector.started_at
             self._handle(self._detector.tick(now))
+            if self._detector.started_at != started:  # the clock began or jumped
+                self._liveness.restart(self._detector.started_at)
             self._heartbeat += 1
             self._publish_alarms()
 
@@ -277,18 +326,37 @@ class SupervisorNode(Node):
             self._diagnostics.publish()
 
     def _alarm_table(self) -> list[int]:
-        """The alarm registers now (msg_schemas/alarm_registers.yaml)."""
-        return encode(
-            alarm_snapshot(
-                heartbeat=self._heartbeat,
-                open_incidents=self._detector.open_incidents(),
-                incident_count=len(self._detector.incidents),
-                predicted=self._predicted,
-                measured=self._measured,
-                slots=self._alarm_slots,
-                saturated=self._detector.saturated_gauges,
-            )
+        """The alarm registers now, their held levels included
+        (msg_schemas/alarm_registers.yaml).
+        """
+        snapshot = alarm_snapshot(
+            heartbeat=self._heartbeat,
+            level=self._detector.level(),
+            open_incidents=self._detector.open_incidents(),
+            incident_count=len(self._detector.incidents),
+            predicted=self._predicted,
+            measured=self._measured,
+            slots=self._alarm_slots,
+            saturated=self._detector.saturated_gauges,
+            health=self._health(),
+            hold_s=self._alarm_hold.hold_s,
         )
+        return self._alarm_hold.apply(encode(snapshot), self._now_s())
+
+    def _health(self) -> list[HealthBit]:
+        """What keeps the belt from being watched now."""
+        now = self._now_s()
+        rules = {incident.rule for incident in self._detector.open_incidents()}
+        inputs = self._detector.screen.report(now, self._input_fault_hold)
+        bits = {
+            HealthBit.FEED_SOURCE_DOWN: self._feed_source_down,
+            HealthBit.PREDICTION_STALE: Rule.STALE_PREDICTION in rules,
+            HealthBit.MEASUREMENT_STALE: Rule.STALE_MEASUREMENT in rules,
+            HealthBit.RECORDING_FAILING: not self._bridge.status().ok,
+            HealthBit.INPUTS_REFUSED: inputs.level is not Level.OK,
+            HealthBit.SUITE_NODE_MISSING: bool(self._liveness.missing(now)),
+        }
+        return [bit for bit, set_ in bits.items() if set_]
 
     def _publish_alarms(self) -> None:
         if self._alarms is not None:
@@ -315,18 +383,20 @@ class SupervisorNode(Node):
         with self._lock:
             overload = overload_report(
                 self._detector.open_incidents(),
+                level=self._detector.level(),
                 incident_count=len(self._detector.incidents),
                 limits=self._detector.limits,
                 predicted=self._predicted,
                 measured=self._measured,
             )
             inputs = self._detector.screen.report(self._now_s(), self._input_fault_hold)
+            nodes = self._liveness.reports(self._now_s())
         reports = {
             "overload": overload,
             "inputs": inputs,
             "recording": self._bridge.report(),
             "rerun": self._rerun.report(),
-        }
+        } | {f"node {node}": report for node, report in nodes.items()}
         if self._alarms is not None:
             reports["alarm_server"] = self._alarms.report(self._alarm_slots)
         return reports

@@ -103,6 +103,20 @@ SUPERVISOR_PARAMETERS: dict[str, NodeParameter] = {
         0.0,
         3600.0,
     ),
+    "suite_nodes": node_parameter(
+        ["strain_sensor", "lateral_force_model"],
+        "nodes of the suite in this namespace that must report on /diagnostics (any other "
+        "heard there is watched too)",
+        read_only=True,
+    ),
+    "node_timeout": node_parameter(
+        5.0,
+        "silence on /diagnostics after which a node of the suite is reported missing (STALE)",
+        "s",
+        0.1,
+        3600.0,
+        read_only=True,
+    ),
     **DIAGNOSTICS_PARAMETERS,
     # recording
     "recording.enabled": node_parameter(True, "record every topic to MCAP", read_only=True),
@@ -185,7 +199,37 @@ SUPERVISOR_PARAMETERS: dict[str, NodeParameter] = {
         read_only=True,
     ),
     "alarm_server.unit_id": node_parameter(
-        _ALARMS.unit_id, "Modbus unit (device) id that answers", "1", 0, 255, read_only=True
+        _ALARMS.unit_id,
+        "Modbus unit (device) id that answers (others get exception 0B, broadcasts to 0 no answer)",
+        "1",
+        1,
+        255,
+        read_only=True,
+    ),
+    "alarm_server.hold": node_parameter(
+        5.0,
+        "how long each held level register keeps the most severe level it saw (at least "
+        "twice the PLC's poll; 0: held = live)",
+        "s",
+        0.0,
+        60.0,
+        read_only=True,
+    ),
+    "alarm_server.max_connections": node_parameter(
+        _ALARMS.max_connections,
+        "clients at once; one more closes the connection idle the longest",
+        "1",
+        1,
+        256,
+        read_only=True,
+    ),
+    "alarm_server.idle_timeout": node_parameter(
+        _ALARMS.idle_timeout_s,
+        "a client that sends nothing for this long is disconnected",
+        "s",
+        1.0,
+        86400.0,
+        read_only=True,
     ),
     # rerun
     "rerun.mode": node_parameter(  # bytes: the exports' own writing, not a node's sink
@@ -267,4 +311,6 @@ def alarm_server_settings_from(values: Mapping[str, Any]) -> AlarmServerSettings
         address=str(values["alarm_server.address"]),
         port=int(values["alarm_server.port"]),
         unit_id=int(values["alarm_server.unit_id"]),
+        max_connections=int(values["alarm_server.max_connections"]),
+        idle_timeout_s=float(values["alarm_server.idle_timeout"]),
     )

@@ -6,30 +6,37 @@ and the first value (``wrench.force.x``; ``vector.x`` of a Vector3Stamped; ``dat
 std_msgs/Float64). Layout (OMG CDR as ROS 2's rmw write it, little-endian, encapsulation
 header ``00 01 00 00``): ``header.stamp.sec`` (int32) and ``.nanosec`` (uint32) at bytes
 4 and 8, ``header.frame_id`` as a uint32 length (the terminating NUL included) and its
-bytes from 12, then the first float64 at the next multiple of 8 counted from byte 4. Bytes
-that do not fit this layout (another encapsulation, a length past the end, a frame id that is
-not UTF-8) raise :class:`CdrLayoutError`; the caller then deserializes them the full way.
+bytes from 12, then the body (for WrenchStamped six float64, for Vector3Stamped three) at
+the next multiple of 8 counted from byte 4, the first float64 its first value. Bytes that do
+not fit this layout (another encapsulation, a length past the end, a body cut short, a frame
+id that is not UTF-8) raise :class:`CdrLayoutError`; the caller then deserializes them the
+full way.
 """
 
 from __future__ import annotations
 
 import struct
 
-__all__ = ["CdrLayoutError", "first_float64", "stamped_first_float64"]
+__all__ = ["STAMPED_BODY_BYTES", "CdrLayoutError", "first_float64", "stamped_first_float64"]
 
 CDR_LE = b"\x00\x01"
 HEADER = struct.Struct("<iII")  # stamp.sec, stamp.nanosec, frame_id length
 FLOAT64 = struct.Struct("<d")
 ORIGIN = 4  # CDR alignment counts from the end of the encapsulation header
+STAMPED_BODY_BYTES = {
+    "geometry_msgs/msg/WrenchStamped": 48,  # force and torque, 3 float64 each
+    "geometry_msgs/msg/Vector3Stamped": 24,
+}
+"""The bytes after the header of each stamped type read here."""
 
 
 class CdrLayoutError(ValueError):
     """Bytes that are not a little-endian CDR message of the expected layout."""
 
 
-def stamped_first_float64(data: bytes) -> tuple[int, str, float]:
+def stamped_first_float64(data: bytes, body_bytes: int = 8) -> tuple[int, str, float]:
     """(stamp in ns, frame id, first float64 after the header) of a ``*Stamped`` message
-    whose body starts with a float64 (WrenchStamped, Vector3Stamped, PointStamped, ...).
+    whose body of ``body_bytes`` (:data:`STAMPED_BODY_BYTES`) starts with a float64.
     """
     if data[:2] != CDR_LE:
         raise CdrLayoutError(f"encapsulation {data[:4].hex()}, not little-endian CDR")
@@ -40,6 +47,8 @@ def stamped_first_float64(data: bytes) -> tuple[int, str, float]:
             raise CdrLayoutError("frame_id runs past the message or lacks its NUL")
         frame_id = data[16 : end - 1].decode("utf-8")
         at = ORIGIN + ((end - ORIGIN + 7) & ~7)
+        if at + body_bytes > len(data):
+            raise CdrLayoutError(f"the body ends {at + body_bytes - len(data)} bytes short")
         (value,) = FLOAT64.unpack_from(data, at)
     except (struct.error, UnicodeDecodeError) as error:
         raise CdrLayoutError(str(error)) from None

@@ -20,6 +20,7 @@ from mcap.records import Channel, Schema
 from mcap_ros2.decoder import DecoderFactory
 
 from pipe_conveyor_monitor.recording.cdr_fields import (
+    STAMPED_BODY_BYTES,
     CdrLayoutError,
     first_float64,
     stamped_first_float64,
@@ -39,9 +40,6 @@ __all__ = ["FileSummary", "RecordedChannel", "RecordedMessage", "Recordings"]
 MAGIC = b"\x89MCAP0\r\n"
 
 
-STAMPED_FIRST_FLOAT64 = frozenset(
-    {"geometry_msgs/msg/WrenchStamped", "geometry_msgs/msg/Vector3Stamped"}
-)
 NS_PER_S = 1_000_000_000
 
 
@@ -65,9 +63,10 @@ class RecordedMessage:
         """(stamp in ns, frame id, ``wrench.force.x`` or ``vector.x``) of a WrenchStamped or
         Vector3Stamped: read from the bytes (the types' layout is fixed), or decoded.
         """
-        if self.type_name in STAMPED_FIRST_FLOAT64:
+        body_bytes = STAMPED_BODY_BYTES.get(self.type_name)
+        if body_bytes is not None:
             try:
-                return stamped_first_float64(self.data)
+                return stamped_first_float64(self.data, body_bytes)
             except CdrLayoutError:
                 pass
         message = self.decoded()

@@ -56,7 +56,10 @@ def test_a_feed_silent_for_longer_than_the_timeout_is_stale() -> None:
     assert HEALTH.assess(feed, 105.0, fill_ratio=0.4, defect=None).level is Level.OK
     report = HEALTH.assess(feed, 105.5, fill_ratio=0.4, defect=None)
     assert report.level is Level.STALE
-    assert report.message == "feed inputs stopped 5.5 s ago (timeout 5 s)"
+    assert report.message == (
+        "no prediction: feed/particle_size, feed/mass_flow stopped; the oldest 5.5 s ago "
+        "(timeout 5 s)"
+    )
 
 
 def test_a_measured_belt_speed_replaces_the_default_and_must_stay_fresh() -> None:

@@ -83,13 +83,63 @@ def test_a_zero_stamped_reading_neither_skips_the_debounce_nor_clears_an_error()
     assert watch.level() is Level.ERROR
 
 
-def test_a_stamp_not_later_than_the_gauges_previous_is_refused() -> None:
+def test_a_repeated_stamp_or_one_out_of_order_is_refused() -> None:
     watch = detector()
     watch.measure("gauge_0", 10.0, stamp=T0 + 1.0, arrival=T0 + 1.0)
     assert watch.measure("gauge_0", 200.0, stamp=T0 + 1.0, arrival=T0 + 1.01) == []
+    # one stamped back, then the stamps go on where they were: it was out of order
     assert watch.measure("gauge_0", 200.0, stamp=T0 + 0.9, arrival=T0 + 1.02) == []
+    assert watch.measure("gauge_0", 10.0, stamp=T0 + 1.03, arrival=T0 + 1.03) == []
     assert watch.screen.refusals[("gauge_0", Refusal.STAMP_NOT_LATER)].count == 2
+    assert watch.screen.clock_steps == {}
     assert watch.incidents == []
+
+
+def test_a_step_back_of_the_sources_clock_is_a_new_time_base_and_an_overload_still_opens() -> None:
+    """An NTP correction on the DAQ steps its stamps back 1.5 s (inside the tolerance); a
+    300 N overload follows at once: ERROR at its first reading, nothing refused.
+    """
+    watch = detector()
+    for k in range(50):
+        t = T0 + 1.0 + 0.01 * k
+        watch.measure("gauge_0", 20.0, stamp=t, arrival=t)
+    stepped: list[Transition] = []
+    for k in range(130):  # 1.3 s of overload on the new base
+        arrival = T0 + 1.5 + 0.01 * k
+        stepped += watch.measure("gauge_0", 300.0, stamp=arrival - 1.5, arrival=arrival)
+    opened = {t.incident.rule: t for t in stepped if t.opened}
+    assert opened[Rule.ABSOLUTE_LIMIT].time == pytest.approx(T0)  # the first on the new base
+    assert opened[Rule.EXCEEDS_PREDICTION].time == pytest.approx(T0 + LIMITS.debounce)
+    assert watch.screen.refusals == {}
+    assert watch.screen.clock_steps["gauge_0"].count == 1
+    report = watch.screen.report(T0 + 3.0, hold=10.0)
+    assert report.level is Level.WARN
+    assert report.message == (
+        "clock steps: gauge_0: its clock stepped back 1.490 s: stamps taken from the new "
+        "base (1 so far)"
+    )
+    assert report.values["clock_steps.gauge_0"] == "1"
+
+
+def test_an_open_overload_across_a_step_ends_and_opens_again_on_the_new_base() -> None:
+    watch = detector()
+    for k in range(30):  # 200 N: relative and absolute rules open
+        t = T0 + 1.0 + 0.05 * k
+        watch.measure("gauge_0", 200.0, stamp=t, arrival=t)
+    assert {i.rule for i in watch.open_incidents()} == {
+        Rule.ABSOLUTE_LIMIT,
+        Rule.EXCEEDS_PREDICTION,
+    }
+    transitions: list[Transition] = []
+    for k in range(30):  # still 200 N, stamped 1.5 s back
+        arrival = T0 + 2.5 + 0.05 * k
+        transitions += watch.measure("gauge_0", 200.0, stamp=arrival - 1.5, arrival=arrival)
+    ended = [t for t in transitions if not t.opened]
+    assert {t.cause for t in ended} == {"gauge_0's clock went back 1.450 s"}
+    reopened = {t.incident.rule: t for t in transitions if t.opened}
+    assert reopened[Rule.ABSOLUTE_LIMIT].time == pytest.approx(T0 + 1.0)  # at once
+    # the relative rule after its debounce on the new base, not the old one's
+    assert reopened[Rule.EXCEEDS_PREDICTION].time == pytest.approx(T0 + 1.5)
 
 
 def test_a_refused_measurement_does_not_refresh_staleness() -> None:

@@ -54,6 +54,31 @@ def test_the_absolute_limit_is_an_error_at_once() -> None:
     assert watch.level() is Level.ERROR
 
 
+def test_a_stale_prediction_never_hides_an_overload_and_is_at_least_a_warning() -> None:
+    """Detection's parts roll up as ros/diagnostics' aggregator rolls them."""
+    watch = OverloadDetector(LIMITS, start_time=T0, screen=GAUGES)
+    t = T0 + 2.5
+    for gauge in GAUGES.gauges:
+        watch.measure(gauge, 10.0, stamp=t, arrival=t)
+    watch.tick(t)  # no prediction for 2.5 s
+    assert watch.part_levels() == {
+        "gauge_0": Level.OK,
+        "gauge_1": Level.OK,
+        "prediction": Level.STALE,
+    }
+    assert watch.level() is Level.WARN  # stale among live parts
+    watch.measure("gauge_0", 400.0, stamp=t + 0.1, arrival=t + 0.1)
+    assert watch.part_levels()["gauge_0"] is Level.ERROR
+    assert watch.level() is Level.ERROR  # never STALE over an ERROR
+    watch.tick(t + 2.5)  # everything silent now; gauge_0's overload still open
+    assert watch.part_levels() == {
+        "gauge_0": Level.ERROR,
+        "gauge_1": Level.STALE,
+        "prediction": Level.STALE,
+    }
+    assert watch.level() is Level.ERROR
+
+
 def test_exceeding_the_prediction_warns_only_after_the_debounce() -> None:
     watch = detector()
     # 61 N is 1.22 x the predicted 50 N: over the 1.2 limit from t = 0.2 s

@@ -155,4 +155,5 @@ def test_bad_inputs_mixed_into_a_valid_stream_change_nothing_detection_decides(
     assert clean.screen.refusals == {}
     assert decided(dirty, dirty_transitions) == decided(clean, clean_transitions)
     refused = sum(entry.count for entry in dirty.screen.refusals.values())
-    assert refused == len(with_bad) - len(valid)
+    # a stamp back is held until its gauge's next reading shows it out of order
+    assert refused + dirty.screen.pending == len(with_bad) - len(valid)

@@ -65,22 +65,24 @@ def test_a_cleared_incident_is_ok_and_says_how_long_it_lasted() -> None:
     assert "ratio" not in announced.report.values  # no prediction to compare with
 
 
-def test_the_overload_status_is_the_worst_open_incident_with_every_one_in_words() -> None:
+def test_the_overload_status_has_the_level_given_and_every_open_incident_in_words() -> None:
     stale = Incident(rule=Rule.STALE_PREDICTION, subject="prediction", start=1.0, limit=2, peak=3)
     report = overload_report(
         [LUMP, stale],
+        level=Level.WARN,
         incident_count=5,
         limits=DetectionLimits(),
         predicted=50.0,
         measured={"gauge_0": 75.0, "gauge_1": 40.25},
     )
-    assert report.level is Level.STALE
+    assert report.level is Level.WARN
     assert report.message == f"{LUMP.describe()}; {stale.describe()}"
+    assert report.values["stale"] == "prediction"
     assert report.values["open_incidents"] == "2"
     assert report.values["incidents"] == "5"
     assert report.values["measured_force_n.gauge_1"] == "40.25"
     quiet = overload_report(
-        [], incident_count=0, limits=DetectionLimits(), predicted=None, measured={}
+        [], level=Level.OK, incident_count=0, limits=DetectionLimits(), predicted=None, measured={}
     )
     assert (quiet.level, quiet.message, quiet.values["predicted_force_n"]) == (
         Level.OK,

@@ -10,6 +10,7 @@ import pytest
 import yaml
 from pymodbus.client import ModbusTcpClient
 
+from pipe_conveyor_monitor.detection.levels import Level
 from pipe_conveyor_monitor.detection.overload import Incident, Rule
 from pipe_conveyor_monitor.fieldbus.alarm_registers import (
     FIRST_GAUGE_ADDRESS,
@@ -17,6 +18,8 @@ from pipe_conveyor_monitor.fieldbus.alarm_registers import (
     GAUGE_STRIDE,
     REGISTER_COUNT,
     GaugeSlots,
+    HealthBit,
+    LevelHold,
     alarm_snapshot,
     encode,
     register_map_document,
@@ -52,16 +55,21 @@ def table(
     heartbeat: int = 7,
     incident_count: int | None = None,
     saturated: Sequence[str] = (),
+    level: Level = Level.OK,
+    health: Sequence[HealthBit] = (),
 ) -> list[int]:
     return encode(
         alarm_snapshot(
             heartbeat=heartbeat,
+            level=level,
             open_incidents=incidents,
             incident_count=len(incidents) if incident_count is None else incident_count,
             predicted=predicted,
             measured={"gauge_0": 30.0, "gauge_1": 40.25} if measured is None else measured,
             slots=slots or GaugeSlots(["gauge_0", "gauge_1"]),
             saturated=saturated,
+            health=health,
+            hold_s=5.0,
         )
     )
 
@@ -73,14 +81,15 @@ def incident(rule: Rule, subject: str) -> Incident:
 def test_a_quiet_belt_reads_ok_with_its_forces_and_the_prediction() -> None:
     registers = table()
     assert len(registers) == REGISTER_COUNT
-    assert registers[0:4] == [1, 7, 0, 0]  # version, heartbeat, level OK, none open
+    assert registers[0:4] == [2, 7, 0, 0]  # version, heartbeat, level OK, none open
     assert uint32(registers, 4) == 0
     assert registers[6:8] == [2, 1]  # two gauges, a prediction received
     assert float32(registers, 8) == 27.5
     assert registers[10:16] == [0] * 6
+    assert registers[16:25] == [0] * 8 + [5000]  # held levels, health, the hold in ms
     assert float32(registers, FIRST_GAUGE_ADDRESS) == 30.0
     assert float32(registers, FIRST_GAUGE_ADDRESS + GAUGE_STRIDE) == 40.25
-    assert gauge(registers, 0)[2:7] == [0, 0, 0, 0, 1]
+    assert gauge(registers, 0)[2:11] == [0, 0, 0, 0, 1, 0, 0, 0, 0]
     assert gauge(registers, 2) == [0] * GAUGE_STRIDE  # an unused slot
 
 
@@ -93,13 +102,70 @@ def test_each_open_incident_sets_its_rule_and_its_gauge_at_the_rules_level() -> 
             incident(Rule.STALE_PREDICTION, "prediction"),
         ],
         incident_count=9,
+        level=Level.ERROR,  # detection's roll-up, as the detector makes it
     )
-    assert registers[2:4] == [3, 4]  # the worst level (STALE) and four open
+    assert registers[2:4] == [2, 4]  # the level given and four open
     assert uint32(registers, 4) == 9
     # absolute_limit, exceeds_prediction, overfeed, oversize, stale_measurement, stale_prediction
     assert registers[10:16] == [2, 1, 1, 0, 0, 3]
+    assert registers[16:23] == registers[2:3] + registers[10:16]  # held as live, unheld
     assert gauge(registers, 0)[2:6] == [0, 0, 0, 0]
-    assert gauge(registers, 1)[2:6] == [2, 2, 1, 0]  # worst, absolute, relative, stale
+    assert gauge(registers, 1)[2:6] == [2, 2, 1, 0]  # rolled up, absolute, relative, stale
+
+
+def test_a_stale_gauge_in_overload_reads_error_and_is_flagged_stale() -> None:
+    registers = table(
+        [incident(Rule.ABSOLUTE_LIMIT, "gauge_0"), incident(Rule.STALE_MEASUREMENT, "gauge_0")],
+        level=Level.ERROR,
+    )
+    assert gauge(registers, 0)[2:7] == [2, 2, 0, 3, 0b101]  # ERROR over STALE; flag bit 2
+    stale_only = table([incident(Rule.STALE_MEASUREMENT, "gauge_1")], level=Level.WARN)
+    assert gauge(stale_only, 1)[2:7] == [3, 0, 0, 3, 0b101]
+
+
+def test_the_health_bits_say_what_keeps_the_belt_from_being_watched() -> None:
+    registers = table(health=[HealthBit.FEED_SOURCE_DOWN, HealthBit.SUITE_NODE_MISSING])
+    assert registers[23] == 0b100001
+    assert [bit.name for bit in HealthBit] == [
+        "FEED_SOURCE_DOWN",
+        "PREDICTION_STALE",
+        "MEASUREMENT_STALE",
+        "RECORDING_FAILING",
+        "INPUTS_REFUSED",
+        "SUITE_NODE_MISSING",
+    ]
+
+
+def test_a_short_overload_is_held_for_the_hold_while_the_live_level_follows_it() -> None:
+    hold = LevelHold(5.0)
+    spike = [incident(Rule.ABSOLUTE_LIMIT, "gauge_0")]
+    held_levels = []
+    for now, incidents, level in (
+        (10.0, [], Level.OK),
+        (10.2, spike, Level.ERROR),  # a 0.3 s spike
+        (10.5, [], Level.OK),
+        (15.4, [], Level.OK),
+        (15.6, [], Level.OK),  # the spike, over at 10.5 s, left the window at 15.5 s
+    ):
+        registers = hold.apply(table(incidents, level=level), now)
+        live = (registers[2], registers[10], gauge(registers, 0)[2], gauge(registers, 0)[3])
+        held = (registers[16], registers[17], gauge(registers, 0)[7], gauge(registers, 0)[8])
+        assert live == (int(level),) * 4
+        held_levels.append(held)
+    assert held_levels == [(0,) * 4, (2,) * 4, (2,) * 4, (2,) * 4, (0,) * 4]
+
+
+def test_the_hold_ranks_an_error_above_stale_above_warn_and_restarts_if_time_goes_back() -> None:
+    hold = LevelHold(5.0)
+    stale = [incident(Rule.STALE_PREDICTION, "prediction")]
+    warn = [incident(Rule.OVERFEED, "feed")]
+    error = [incident(Rule.ABSOLUTE_LIMIT, "gauge_0")]
+    assert hold.apply(table(stale, level=Level.STALE), 1.0)[16] == 3
+    assert hold.apply(table(warn, level=Level.WARN), 2.0)[16] == 3  # stale outranks warn
+    assert hold.apply(table(error, level=Level.ERROR), 3.0)[16] == 2
+    assert hold.apply(table(stale, level=Level.STALE), 4.0)[16] == 2  # error outranks stale
+    assert hold.apply(table(level=Level.OK), 1.0)[16] == 0  # the clock went back
+    assert LevelHold(0.0).apply(table(error, level=Level.ERROR), 1.0)[16] == 2
 
 
 def test_a_value_not_known_yet_is_nan_with_its_flag_clear() -> None:
@@ -112,7 +178,7 @@ def test_a_value_not_known_yet_is_nan_with_its_flag_clear() -> None:
 
 
 def test_a_saturated_gauge_is_flagged() -> None:
-    assert gauge(table(saturated=["gauge_1"]), 1)[6] == 0b11
+    assert gauge(table(saturated=["gauge_1"]), 1)[6] == 0b011
 
 
 def test_counters_wrap_and_a_force_beyond_float32_reads_as_infinity() -> None:

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import socket
+import struct
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -20,7 +22,7 @@ from pipe_conveyor_monitor.fieldbus.alarm_server import (
     AlarmServerSettingsError,
 )
 
-ILLEGAL_FUNCTION = 1
+ILLEGAL_FUNCTION, ILLEGAL_ADDRESS, ILLEGAL_VALUE, GATEWAY_TARGET_FAILED = 1, 2, 3, 0x0B
 TABLE = [k % 65536 for k in range(1000, 1000 + REGISTER_COUNT)]
 
 
@@ -56,7 +58,7 @@ def test_holding_and_input_reads_answer_the_latest_table(
     server: AlarmServer, client: ModbusTcpClient
 ) -> None:
     assert read(client, 3) == TABLE[:125]
-    assert read(client, 4, 200, 88) == TABLE[200:]
+    assert read(client, 4, 200, 88) == TABLE[200:288]
     server.publish([5] * REGISTER_COUNT)
     assert read(client, 4, 100, 3) == [5, 5, 5]
     assert server.status().reads == 3
@@ -129,3 +131,94 @@ def test_gauges_without_a_slot_are_a_warning_naming_them(server: AlarmServer) ->
 def test_an_address_that_is_not_an_ip_address_is_refused_by_name() -> None:
     with pytest.raises(AlarmServerSettingsError, match=r"'plc\.local' is not an IP address"):
         AlarmServerSettings(address="plc.local")
+
+
+def request(unit: int, pdu: bytes, transaction: int = 7) -> bytes:
+    """A Modbus TCP frame: MBAP header (transaction, protocol 0, length, unit) and the PDU."""
+    return struct.pack(">HHHB", transaction, 0, len(pdu) + 1, unit) + pdu
+
+
+def answer(connection: socket.socket) -> bytes:
+    """One whole reply frame from the server."""
+    head = connection.recv(7, socket.MSG_WAITALL)
+    (length,) = struct.unpack_from(">H", head, 4)
+    return head + connection.recv(length - 1, socket.MSG_WAITALL)
+
+
+@pytest.fixture
+def raw(settings: AlarmServerSettings, server: AlarmServer) -> Iterator[socket.socket]:
+    """A client speaking the protocol byte by byte, as an odd or hostile one would."""
+    with socket.create_connection((HOST, settings.port), timeout=2.0) as connection:
+        yield connection
+
+
+def test_every_function_code_but_the_register_reads_gets_illegal_function_and_is_counted(
+    server: AlarmServer, raw: socket.socket
+) -> None:
+    """Diagnostics (8: restart communications, clear counters, listen-only), event counters
+    (11, 12), report server id (17), file records (20), FIFO (24), device identification
+    (43) and every other code: exception 01, nothing else.
+    """
+    codes = [code for code in range(1, 128) if code not in (3, 4)]
+    for code in codes:
+        raw.sendall(request(3, bytes([code, 0, 0, 0, 1])))
+        assert answer(raw) == request(3, bytes([code | 0x80, ILLEGAL_FUNCTION]))
+    assert server.status().refused == len(codes)
+    assert server.status().reads == 0
+    raw.sendall(request(3, bytes([3, 0, 0, 0, 2])))  # and the connection still reads
+    assert answer(raw) == request(3, bytes([3, 4, *struct.pack(">HH", *TABLE[:2])]))
+
+
+@pytest.mark.parametrize(
+    ("pdu", "exception"),
+    [
+        (bytes([3, 0, 0, 0, 0]), ILLEGAL_VALUE),  # a count of 0
+        (bytes([4, 0, 0, 0, 126]), ILLEGAL_VALUE),  # above the 125 of one read
+        (bytes([4, 0, 0, 0xFF, 0xFF]), ILLEGAL_VALUE),
+        (bytes([3, 0, 0]), ILLEGAL_VALUE),  # a read without its count
+        (struct.pack(">BHH", 3, REGISTER_COUNT - 1, 2), ILLEGAL_ADDRESS),  # past the end
+        (struct.pack(">BHH", 4, 65535, 1), ILLEGAL_ADDRESS),
+    ],
+)
+def test_a_read_outside_the_protocol_or_the_table_gets_its_exception(
+    server: AlarmServer, raw: socket.socket, pdu: bytes, exception: int
+) -> None:
+    raw.sendall(request(3, pdu))
+    assert answer(raw) == request(3, bytes([pdu[0] | 0x80, exception]))
+    assert server.status().refused == 1
+
+
+def test_another_unit_gets_gateway_target_failed_and_a_broadcast_no_answer(
+    server: AlarmServer, raw: socket.socket
+) -> None:
+    raw.sendall(request(4, bytes([3, 0, 0, 0, 1])))
+    assert answer(raw) == request(4, bytes([0x83, GATEWAY_TARGET_FAILED]))
+    raw.sendall(request(0, bytes([6, 0, 2, 0, 0])))  # a broadcast write of the level
+    raw.sendall(request(3, bytes([3, 0, 2, 0, 1]), transaction=8))
+    # the first answer is the read's: the broadcast got none, and changed nothing
+    assert answer(raw) == request(3, bytes([3, 2, *struct.pack(">H", TABLE[2])]), transaction=8)
+    assert server.status().refused == 2
+
+
+def test_idle_clients_never_lock_the_plc_out(settings: AlarmServerSettings) -> None:
+    capped = dataclasses.replace(settings, max_connections=4, idle_timeout_s=1.0)
+    alarms = AlarmServer(capped, TABLE)
+    idle: list[socket.socket] = []
+    try:
+        wait_until(lambda: alarms.status().listening, awaiting="the alarm server listening")
+        idle = [socket.create_connection((HOST, capped.port), timeout=5.0) for _ in range(10)]
+        wait_until(lambda: alarms.status().closed_by_cap == 6, awaiting="the cap enforced")
+        plc = ModbusTcpClient(HOST, port=capped.port, timeout=2.0, retries=0)
+        assert plc.connect()
+        assert list(plc.read_input_registers(0, count=3, device_id=3).registers) == TABLE[:3]
+        status = alarms.status()
+        assert (status.connections, status.closed_by_cap) == (4, 7)  # the idlest went
+        assert idle[0].recv(1) == b""  # the server closed the one idle the longest
+        # a client silent for the idle timeout is disconnected
+        wait_until(lambda: alarms.status().connections == 0, awaiting="idle clients closed")
+        assert alarms.status().closed_idle == 4
+        plc.close()
+    finally:
+        for connection in idle:
+            connection.close()
+        alarms.close()

@@ -204,7 +204,9 @@ def test_a_silent_feed_goes_stale_on_ros_time(ros: RosHarness) -> None:
             break
     status = probe.statuses[-1]
     assert status.level[0] == Level.STALE
-    assert status.message.startswith("feed inputs stopped 1.")
+    assert status.message.startswith(
+        "no prediction: feed/particle_size, feed/mass_flow stopped; the oldest 1."
+    )
     probe.feed(size=0.03, flow=40.0)
     probe.wait_for_status(Level.OK)
 

@@ -10,20 +10,26 @@ from typing import Any
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import WrenchStamped
 from loopback import HOST, free_port
 from modbus_server import LoopbackModbusServer
 from model_probe import ModelProbe, values
+from pymodbus.client import ModbusTcpClient
 from rclpy.parameter import Parameter
+from rclpy.time import Time
 from ros_harness import RosHarness
 from std_msgs.msg import Float64
 
 from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.fieldbus.alarm_registers import HealthBit
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
 from pipe_conveyor_monitor.nodes.plant_feed import PlantFeedNode
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.nodes.ros_parameters import ParameterError
+from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 
 READ_INPUT = 4
+PREDICTION_STALE = HealthBit.PREDICTION_STALE.value
 SIZE_M = 0.03
 SCALE_T_H, SPEED_M_S = 300.0, 2.0  # 3000 counts of 0.1 t/h; 200 counts of 0.01 m/s
 FLOW_KG_S = SCALE_T_H / 3.6
@@ -170,3 +176,75 @@ def test_a_bad_reply_from_the_plc_is_an_error_with_its_reason_and_never_a_value(
         ros.spin_until(lambda: len(flows) > after + 3, awaiting="mass flows again")
     assert server.faulty_replies_sent == 2
     assert flows == pytest.approx([FLOW_KG_S] * len(flows))  # nothing of the bad replies
+
+
+def test_a_plc_outage_leaves_no_prediction_from_held_inputs_and_the_plc_sees_it(
+    ros: RosHarness,
+) -> None:
+    """The belt scale's PLC stops answering while the particle size, a fixed parameter,
+    keeps coming: the model publishes nothing from the held mass flow, so the supervisor's
+    stale_prediction opens and the PLC reading the alarm registers sees it.
+    """
+    plc_port, alarm_port = free_port(), free_port()
+    feed_timeout = 0.5
+    flows: list[Time] = []
+    forces: list[WrenchStamped] = []
+    listener = ros.node("listener")
+    listener.create_subscription(
+        Float64, "feed/mass_flow", lambda _: flows.append(listener.get_clock().now()), STREAM_QOS
+    )
+    listener.create_subscription(WrenchStamped, "model/lateral_force", forces.append, STREAM_QOS)
+    ros.add(
+        LateralForceModelNode(
+            context=ros.context,
+            parameter_overrides=[*MODEL, Parameter("feed_timeout", value=feed_timeout)],
+        )
+    )
+    ros.add(
+        SupervisorNode(
+            context=ros.context,
+            parameter_overrides=[
+                Parameter("alarm_server.enabled", value=True),
+                Parameter("alarm_server.port", value=alarm_port),
+                Parameter("recording.enabled", value=False),
+                Parameter("stale_timeout", value=0.5),
+                Parameter("diagnostic_period", value=0.1),
+            ],
+        )
+    )
+    alarms = ModbusTcpClient(HOST, port=alarm_port, timeout=2.0, retries=0)
+
+    def header() -> list[int]:
+        response = alarms.read_input_registers(0, count=32, device_id=1)
+        return [] if response.isError() else list(response.registers)
+
+    def prediction_stale(registers: list[int]) -> bool:
+        return registers[15] == Level.STALE and bool(registers[23] & 1 << PREDICTION_STALE)
+
+    with LoopbackModbusServer(plc_port) as plc:
+        plc.set_registers(2, [3000, 200])
+        ros.add(
+            PlantFeedNode(context=ros.context, parameter_overrides=plant_feed_parameters(plc_port))
+        )
+        assert alarms.connect()
+        ros.spin_until(
+            lambda: len(forces) > 5 and not prediction_stale(header()),
+            awaiting="predictions from the PLC's feed",
+        )
+        plc.stop()
+        ros.spin_until(lambda: prediction_stale(header()), awaiting="stale_prediction on the PLC")
+        last_flow = flows[-1]
+        newest = max(Time.from_msg(f.header.stamp) for f in forces)
+        # the model may predict until its feed_timeout after the last mass flow, one
+        # particle size later at most (0.05 s apart), and never after
+        assert (newest - last_flow).nanoseconds / 1e9 <= feed_timeout + 0.1
+        assert len(flows) == len([f for f in flows if f <= last_flow])
+        plc.start()
+        plc.set_registers(2, [3000, 200])
+        ros.spin_until(
+            lambda: not prediction_stale(header()), awaiting="the prediction back on the PLC"
+        )
+        ros.spin_until(
+            lambda: newest < Time.from_msg(forces[-1].header.stamp), awaiting="predictions again"
+        )
+    alarms.close()

@@ -157,8 +157,8 @@ def test_the_station_supervisor_serves_the_six_gauges_in_the_registers_it_names(
     assert supervisor["gauges"] == written("strain_sensor_six_gauges.yaml")["gauges"]
     assert supervisor["alarm_server.enabled"] is True
     last_register = FIRST_GAUGE_ADDRESS + len(supervisor["gauges"]) * GAUGE_STRIDE - 1
-    assert "registers 0-79" in (CONFIG / "supervisor_station_3.yaml").read_text("utf-8")
-    assert last_register == 79
+    assert "registers 0-127" in (CONFIG / "supervisor_station_3.yaml").read_text("utf-8")
+    assert last_register == 127
 
 
 def test_the_station_files_one_after_the_other_are_one_plant_file() -> None:

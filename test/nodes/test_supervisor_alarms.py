@@ -138,7 +138,7 @@ def test_the_plc_reads_the_warning_as_it_opens_and_clears_and_cannot_write(
     assert all(r.gauge_level == r.gauge_exceeds_prediction == WARN for r in warned)
     assert all(r.incident_count == 1 for r in during)
     # the writes changed nothing
-    assert all(r.map_version == 1 for r in plc.reads)
+    assert all(r.map_version == 2 for r in plc.reads)
     assert plc.after(wrote)[0].level == WARN
     after = plc.after(arrivals["cleared"])
     assert all(r.level == r.gauge_level == OK and r.incident_count == 1 for r in after)

@@ -6,15 +6,18 @@ within the debounce (plus 50 ms) of the measurement stamps.
 from __future__ import annotations
 
 import math
+import struct
 from pathlib import Path
+from typing import Any
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from model_probe import values
 from rcl_interfaces.msg import Log
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_rosout_default
+from rclpy.serialization import serialize_message
 from ros_harness import RosHarness
 from std_msgs.msg import Float64
 
@@ -215,3 +218,63 @@ def test_nan_and_negative_feed_values_open_nothing(ros: RosHarness, plant: Plant
     assert plant.events == []
     message = plant.inputs_status().message
     assert message.startswith("refused inputs: particle_size: particle_size nan")
+
+
+def malformed_cases(kind: type[Any]) -> dict[str, bytes]:
+    """Bytes that are no message of ``kind``: empty, the encapsulation alone, cut short, an
+    unknown encapsulation; for types with a string (DDS sends no more than a fixed-size
+    type's size) 40 bytes and a string length past the end.
+    """
+    sample = kind()
+    if hasattr(sample, "header"):
+        sample.header.frame_id = "gauge_0"
+    elif hasattr(sample, "status"):
+        sample.status = [DiagnosticStatus(name="/strain_sensor: gauge gauge_0", message="x")]
+    good = serialize_message(sample)
+    cases = {
+        "0 bytes": b"",
+        "4 bytes": good[:4],
+        "8 bytes": good[:8],
+        "an unknown encapsulation": b"\xff\xff\x00\x00" + good[4:],
+        "a valid header with the body cut": good[: max(8, len(good) - 6)],
+    }
+    if kind is not Float64:
+        cases["40 bytes"] = good[:4] + b"\xff" * 36
+        cases["a string length past the end"] = good[:12] + struct.pack("<I", 10**6) + good[16:]
+    return cases
+
+
+MALFORMED_TOPICS: dict[str, type[Any]] = {
+    "belt/lateral_force": WrenchStamped,
+    "model/lateral_force": WrenchStamped,
+    "model/fill_ratio": Float64,
+    "feed/particle_size": Float64,
+    "feed/mass_flow": Float64,
+    "belt/strain": Vector3Stamped,
+    "/diagnostics": DiagnosticArray,
+}
+
+
+def test_malformed_bytes_on_every_topic_it_decodes_are_refused_and_counted(
+    ros: RosHarness, plant: Plant
+) -> None:
+    """The supervisor decodes what detection needs from the bytes it records: whatever they
+    are, it survives them, counts each under its topic, and still warns of an overload.
+    """
+    for topic, kind in MALFORMED_TOPICS.items():
+        publisher = plant.node.create_publisher(kind, topic, STREAM_QOS)
+        ros.spin_until(lambda p=publisher: p.get_subscription_count() > 0, awaiting=topic)  # type: ignore[misc]
+        key = f"refused.{plant.node.resolve_topic_name(topic)}.malformed"
+        for count, (case, data) in enumerate(malformed_cases(kind).items(), start=1):
+            publisher.publish(data)
+            ros.spin_until(
+                lambda k=key, n=count: values(plant.inputs_status()).get(k) == str(n),  # type: ignore[misc]
+                awaiting=f"{case} on {topic} refused",
+            )
+    inputs = plant.inputs_status()
+    assert inputs.level == b"\x01"
+    for topic, kind in MALFORMED_TOPICS.items():
+        assert f"{plant.node.resolve_topic_name(topic)}: " in inputs.message
+        assert f"bytes are no {kind.__name__}" in inputs.message
+    latency = plant.overload_latency()
+    assert DEBOUNCE_S - 0.001 <= latency <= DEBOUNCE_S + 0.05

@@ -13,6 +13,7 @@ from std_msgs.msg import Float64
 
 from pipe_conveyor_monitor.nodes.messages import float64_of, stamped_value
 from pipe_conveyor_monitor.recording.cdr_fields import (
+    STAMPED_BODY_BYTES,
     CdrLayoutError,
     first_float64,
     stamped_first_float64,
@@ -79,3 +80,11 @@ def test_bytes_it_cannot_read_are_deserialized_instead() -> None:
     float_data = bytearray(serialize_message(Float64(data=2.5)))
     float_data[1] = 0x03
     assert float64_of(bytes(float_data)) == 2.5
+
+
+def test_a_body_cut_short_is_refused_even_where_its_first_value_is_whole() -> None:
+    data = serialize_message(WrenchStamped())
+    body = STAMPED_BODY_BYTES["geometry_msgs/msg/WrenchStamped"]
+    assert stamped_first_float64(data, body)[2] == 0.0
+    with pytest.raises(CdrLayoutError, match="the body ends 8 bytes short"):
+        stamped_first_float64(data[:-8], body)
