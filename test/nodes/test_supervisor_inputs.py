@@ -73,6 +73,8 @@ class Plant:
         )
         self.live_force: float | None = None
         self.live_stamps: list[int] = []
+        self.stamp_offset_ns = 0
+        """Added to the live readings' stamps: a DAQ whose clock is off (or corrected)."""
         node.create_timer(STEP_S, self._live)
 
     def now_ns(self) -> int:
@@ -93,7 +95,7 @@ class Plant:
 
     def _live(self) -> None:
         if self.live_force is not None:
-            stamp = self.now_ns()
+            stamp = self.now_ns() + self.stamp_offset_ns
             self.force(self.live_force, stamp_ns=stamp)
             self.live_stamps.append(stamp)
 
@@ -278,3 +280,30 @@ def test_malformed_bytes_on_every_topic_it_decodes_are_refused_and_counted(
         assert f"bytes are no {kind.__name__}" in inputs.message
     latency = plant.overload_latency()
     assert DEBOUNCE_S - 0.001 <= latency <= DEBOUNCE_S + 0.05
+
+
+def test_a_daq_clock_stepping_back_is_followed_and_an_overload_after_it_is_an_error_at_once(
+    ros: RosHarness, plant: Plant
+) -> None:
+    """Stamps step back 1.5 s (an NTP correction, inside the 2 s tolerance) and 300 N
+    follows for 1.3 s: ERROR within 50 ms of the new stamps; nothing refused.
+    """
+    plant.live_force = PREDICTED_N
+    ros.spin_until(lambda: len(plant.live_stamps) > 20, awaiting="readings")
+    plant.live_stamps.clear()
+    plant.stamp_offset_ns = -1_500_000_000
+    plant.live_force = 300.0
+    ros.spin_until(lambda: bool(plant.opened("absolute_limit")), awaiting="the ERROR")
+    opened_at = float(values(plant.opened("absolute_limit")[0])["time_s"])
+    assert -1e-6 <= opened_at - plant.live_stamps[0] / NS_PER_S <= 0.05  # time_s: to the µs
+    plant.live_force = None
+    ros.spin_until(
+        lambda: "clock_steps.gauge_0" in values(plant.inputs_status()), awaiting="the step"
+    )
+    inputs = plant.inputs_status()
+    assert not [key for key in values(inputs) if key.startswith("refused.")]
+    assert values(inputs)["clock_steps.gauge_0"] == "1"
+    ros.spin_until(
+        lambda: any("gauge_0: its clock stepped back 1.4" in line for line in plant.logged),
+        awaiting="the step logged (1.5 s less the 10 ms between two readings)",
+    )
