@@ -10,9 +10,14 @@ replay), its ROS time, so that a recording of a replay carries the replayed time
 names too); DDS's stamp is never earlier than the topic's message delivered before it
 (``LogTimes``).
 It counts, per topic, what was lost before the supervisor took it (gaps in the publishers'
-sequence numbers, and DDS's message_lost events), and keeps the recorder's health: flushes
-it, logs a failure once when it starts and once when it ends, and reports both on
-``/diagnostics``.
+sequence numbers, and DDS's message_lost events), and keeps the recorder's health: logs a
+failure once when it starts and once when it ends, and reports both on ``/diagnostics``.
+
+Each topic's messages are taken one at a time, in the order DDS delivered them (a callback
+group of its own per topic: on a multi-threaded executor, topics run side by side, one
+topic's messages never overtake each other), and are handed on at once: the recorder
+writes on a thread of its own (:class:`~..recording.recording_queue.RecordingQueue`), so
+detection never waits for the disk.
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -47,6 +52,7 @@ from pipe_conveyor_monitor.recording.message_definitions import (
     ros2msg_definition,
 )
 from pipe_conveyor_monitor.recording.qos_metadata import OfferedQos, offered_qos_profiles
+from pipe_conveyor_monitor.recording.recording_queue import RecordingQueue
 from pipe_conveyor_monitor.recording.recording_report import recording_report
 
 __all__ = ["RECORDING_DEPTH", "RecordingBridge"]
@@ -77,9 +83,8 @@ def _duration_ns(duration: Any) -> int | None:  # noqa: ANN401 (rclpy Duration)
 
 
 class RecordingBridge:
-    """Raw subscriptions of ``node``; each message goes to ``recorder`` (None: not recording),
-    then to ``on_message``. Callbacks run in one reentrant group: on a multi-threaded
-    executor every message gets a worker at once (the recorder locks itself).
+    """Raw subscriptions of ``node``; each message is queued for the recorder (None: not
+    recording), then goes to ``on_message``.
     """
 
     def __init__(
@@ -96,7 +101,9 @@ class RecordingBridge:
         self._recorder = (
             None
             if settings is None
-            else McapRecorder(settings, self._now_ns, closing_metadata=closing_metadata)
+            else RecordingQueue(
+                McapRecorder(settings, self._now_ns, closing_metadata=closing_metadata)
+            )
         )
         self._on_message = on_message
         self.max_lost_fraction = max_lost_fraction
@@ -104,7 +111,6 @@ class RecordingBridge:
         self._definitions: dict[str, str] = {}
         self._registered: set[str] = set()
         self._lock = threading.Lock()
-        self._group = ReentrantCallbackGroup()
         self._losses = LossCounter()
         self._log_times = LogTimes()
         self._reported_losses: dict[str, TopicLosses] = {}
@@ -156,16 +162,15 @@ class RecordingBridge:
             self._recorder.note_incident(open_now)
 
     def housekeeping(self) -> bool:
-        """Write out the recorder's chunk, log what it did, and a change of its health
-        once; True when the health changed.
+        """Log what the recorder did, and a change of its health once; True when the health
+        changed. Never waits for the disk.
         """
         if self._recorder is None:
             return False
-        self._recorder.flush()
         log = self._node.get_logger()
-        for notice in self._recorder.notices:
-            log.info(notice)
-        self._recorder.notices.clear()
+        notices = self._recorder.recorder.notices
+        while notices:
+            log.info(notices.popleft())
         status = self._recorder.status
         if status.ok == self._recording_ok:
             return False
@@ -228,7 +233,7 @@ class RecordingBridge:
             with_message_info(received),
             qos,
             raw=True,
-            callback_group=self._group,
+            callback_group=MutuallyExclusiveCallbackGroup(),
             event_callbacks=SubscriptionEventCallbacks(message_lost=lost),
         )
 
@@ -266,7 +271,7 @@ class RecordingBridge:
             self._recorder.write(topic, data, received, int(info["source_timestamp"]))
         self._on_message(topic, data, received)
 
-    def _register(self, recorder: McapRecorder, topic: str) -> None:
+    def _register(self, recorder: RecordingQueue, topic: str) -> None:
         offered = [
             OfferedQos(
                 history=_policy_name(q.history),

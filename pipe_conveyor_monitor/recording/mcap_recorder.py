@@ -18,11 +18,14 @@ messages of the chunk in progress count as not written, the file is cut back to 
 complete chunk (readable, as after a crash), the failure is the recorder's state until a
 write works again, and new attempts back off from ``retry_period_s`` doubling to
 ``max_retry_period_s`` (a file that cannot even be started is removed again). All methods
-are thread-safe.
+are thread-safe; the lock is held for the bookkeeping and the writes into the open file,
+never across finishing a file (its summary, the rename) or retention (a directory scan and
+deletions), which run after it is released, in the thread that caused them.
 """
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import dataclasses
 import datetime
@@ -107,6 +110,7 @@ class _OpenFile:
     started_ns: int
     channel_ids: dict[str, int]
     written: int = 0  # durable messages in this file
+    pending: int = 0  # messages in its chunk in progress
     incident: bool = False
 
 
@@ -130,7 +134,8 @@ class McapRecorder:
         self._index = 0
         self._written = 0
         self._not_written = 0
-        self._pending = 0  # messages in the chunk in progress
+        self._finishing: list[_OpenFile] = []  # split off or closed, to finish unlocked
+        self._retention_due = False
         self._failure: str | None = None
         self._retry_at_ns: int | None = None
         self._backoff_s = settings.retry_period_s
@@ -140,13 +145,25 @@ class McapRecorder:
         self._lock_fd: int | None = None
         self._incident_open = False
         self._failing_since = ""
-        self.notices: list[str] = []
-        """Lines for the log (the name taken, files deleted); the caller empties it."""
+        self.notices: collections.deque[str] = collections.deque()
+        """Lines for the log (the name taken, files deleted); the caller pops them."""
+        self._last_status = RecorderStatus(
+            ok=True,
+            message="waiting for the first message",
+            path=None,
+            files=(),
+            written=0,
+            not_written=0,
+        )
 
     @property
     def status(self) -> RecorderStatus:
-        """The recorder's state now."""
-        with self._lock:
+        """The recorder's state now; while another thread is inside a write (a slow or
+        hung disk), the state after the last operation that completed: asking never waits.
+        """
+        if not self._lock.acquire(blocking=False):
+            return self._last_status
+        try:
             current = self._file.path if self._file else None
             if self._failure is not None:
                 message = self._failure
@@ -154,7 +171,7 @@ class McapRecorder:
                 message = f"recording to {current}"
             else:
                 message = "closed" if self._closed else "waiting for the first message"
-            return RecorderStatus(
+            self._last_status = RecorderStatus(
                 ok=self._failure is None,
                 message=message,
                 path=current,
@@ -162,6 +179,9 @@ class McapRecorder:
                 written=self._written,
                 not_written=self._not_written,
             )
+            return self._last_status
+        finally:
+            self._lock.release()
 
     def add_channel(self, spec: ChannelSpec) -> None:
         """Declare a topic; it is registered in every file from the current one on."""
@@ -187,51 +207,117 @@ class McapRecorder:
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int) -> bool:
         """Record one serialized message of a declared topic; False if it was not written."""
         with self._lock:
-            now = self._clock_ns()
-            file = None if self._closed else self._file_for(now)
-            if file is None:
-                self._not_written += 1
-                return False
-            before = file.stream.position
-            written = self._guarded(
-                lambda f: f.writer.add_message(
-                    channel_id=f.channel_ids[topic],
-                    log_time=log_time_ns,
-                    publish_time=publish_time_ns,
-                    data=data,
-                ),
-                in_flight=1,
-            )
-            if not written:
-                return False
-            self._pending += 1
-            if file.stream.position != before:  # a full chunk went out, this message in it
-                self._settle(file)
-            if now - self._last_flush_ns >= self.settings.flush_period_s * NS_PER_S:
-                self._flush(now)
-            return True
+            written = self._write(topic, data, log_time_ns, publish_time_ns)
+        self._finish_unlocked()
+        return written
+
+    def count_not_written(self, count: int) -> None:
+        """Messages that never reached the recorder (dropped on the way) count as not
+        written.
+        """
+        with self._lock:
+            self._not_written += count
 
     def flush(self) -> None:
         """Write out the chunk in progress (call at least every ``flush_period_s``)."""
         with self._lock:
             self._flush(self._clock_ns())
+        self._finish_unlocked()
 
     def close(self) -> None:
         """Finish the current file with its summary and index; later writes are refused."""
         with self._lock:
             self._closed = True
-            self._finish()
+            self._detach()
+        self._finish_unlocked()
+        with self._lock:
             if self._lock_fd is not None:
                 os.close(self._lock_fd)
                 self._lock_fd = None
 
+    # --- without the lock: finishing files and retention --------------------------------
+
+    def _finish_unlocked(self) -> None:
+        """Finish the files split off or closed, then apply retention if due."""
+        while True:
+            with self._lock:
+                if not self._finishing:
+                    due, self._retention_due = self._retention_due, False
+                    current = self._file.path if self._file else None
+                    break
+                file = self._finishing.pop(0)
+            self._finish(file)
+        if due and self._stem is not None:
+            self._enforce_retention(current)
+
+    def _finish(self, file: _OpenFile) -> None:
+        good = file.stream.position
+        try:
+            for name, data in self._closing_metadata().items():
+                file.writer.add_metadata(name, data)
+            file.writer.finish()
+        except OSError as error:
+            with self._lock:
+                self._abandon(file, good, f"finishing {file.path} failed: {error}")
+            return
+        file.stream.close()
+        kept = file.path
+        if file.incident:
+            renamed = file.path.with_name(f"{file.path.stem}{INCIDENT_SUFFIX}{file.path.suffix}")
+            with contextlib.suppress(OSError):
+                file.path.rename(renamed)
+                kept = renamed
+        with self._lock:
+            self._settle(file)
+            self._files[self._files.index(file.path)] = kept
+            self._retention_due = True
+
+    def _enforce_retention(self, current: Path | None) -> None:
+        assert self._stem is not None
+        files = stored_files(self.settings.directory, self._stem, except_path=current)
+        for doomed, reason in expired(files, self._clock_ns() / NS_PER_S, self.settings.retention):
+            with contextlib.suppress(FileNotFoundError):
+                doomed.path.unlink()
+                self.notices.append(f"deleted {doomed.path} ({doomed.size} bytes): {reason}")
+
     # --- with the lock held -------------------------------------------------------------
+
+    def _write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int) -> bool:
+        now = self._clock_ns()
+        file = None if self._closed else self._file_for(now)
+        if file is None:
+            self._not_written += 1
+            return False
+        before = file.stream.position
+        written = self._guarded(
+            lambda f: f.writer.add_message(
+                channel_id=f.channel_ids[topic],
+                log_time=log_time_ns,
+                publish_time=publish_time_ns,
+                data=data,
+            ),
+            in_flight=1,
+        )
+        if not written:
+            return False
+        file.pending += 1
+        if file.stream.position != before:  # a full chunk went out, this message in it
+            self._settle(file)
+        if now - self._last_flush_ns >= self.settings.flush_period_s * NS_PER_S:
+            self._flush(now)
+        return True
 
     def _settle(self, file: _OpenFile) -> None:
         """The pending messages are in the file now."""
-        file.written += self._pending
-        self._written += self._pending
-        self._pending = 0
+        file.written += file.pending
+        self._written += file.pending
+        file.pending = 0
+
+    def _detach(self) -> None:
+        """The current file, if any, is to be finished (outside the lock)."""
+        if self._file is not None:
+            self._finishing.append(self._file)
+            self._file = None
 
     def _file_for(self, now: int) -> _OpenFile | None:
         file = self._file
@@ -239,7 +325,7 @@ class McapRecorder:
             now - file.started_ns >= self.settings.split_seconds * NS_PER_S
             or file.stream.position >= self.settings.split_bytes
         ):
-            self._finish()
+            self._detach()
             file = None
         if file is None:
             if self._retry_at_ns is not None and now < self._retry_at_ns:
@@ -284,7 +370,7 @@ class McapRecorder:
         self._retry_at_ns = None
         self._backoff_s = self.settings.retry_period_s
         if len(self._files) == 1:
-            self._enforce_retention()  # files of this recorder's earlier runs
+            self._retention_due = True  # files of this recorder's earlier runs
         return file
 
     def _held_stem(self) -> str:
@@ -344,47 +430,16 @@ class McapRecorder:
 
     def _abandon(self, file: _OpenFile, good_offset: int, reason: str) -> None:
         """Count the chunk in progress as lost, cut the file back to ``good_offset`` (its
-        last complete record: readable as after a crash), close it and fail.
+        last complete record: readable, as after a crash), close it and fail.
         """
-        self._not_written += self._pending
-        self._pending = 0
+        self._not_written += file.pending
+        file.pending = 0
         with contextlib.suppress(OSError):
             file.stream.cut_to(good_offset)
         file.stream.close()
-        self._file = None
+        if self._file is file:
+            self._file = None
         self._fail(reason, self._clock_ns())
-
-    def _finish(self) -> None:
-        file = self._file
-        if file is None:
-            return
-        good = file.stream.position
-        try:
-            for name, data in self._closing_metadata().items():
-                file.writer.add_metadata(name, data)
-            file.writer.finish()
-        except OSError as error:
-            self._abandon(file, good, f"finishing {file.path} failed: {error}")
-            return
-        self._settle(file)
-        file.stream.close()
-        self._file = None
-        if file.incident:
-            kept = file.path.with_name(f"{file.path.stem}{INCIDENT_SUFFIX}{file.path.suffix}")
-            with contextlib.suppress(OSError):
-                file.path.rename(kept)
-                self._files[self._files.index(file.path)] = kept
-        self._enforce_retention()
-
-    def _enforce_retention(self) -> None:
-        if self._stem is None:
-            return
-        current = self._file.path if self._file else None
-        files = stored_files(self.settings.directory, self._stem, except_path=current)
-        for doomed, reason in expired(files, self._clock_ns() / NS_PER_S, self.settings.retention):
-            with contextlib.suppress(FileNotFoundError):
-                doomed.path.unlink()
-                self.notices.append(f"deleted {doomed.path} ({doomed.size} bytes): {reason}")
 
     def _fail(self, reason: str, now: int) -> None:
         first = self._failure is None

@@ -7,17 +7,21 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
+import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from mcap_files import counts, read_with_rosbags
+from model_probe import values
 from rclpy.parameter import Parameter
 from ros_harness import RosHarness
 
-from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS, STREAM_QOS
+from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, SENSOR_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.spinning import SpinTimeoutError
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
+from pipe_conveyor_monitor.recording import files
 
 REPO = Path(__file__).parents[2]
 FLOOD = 30_000
@@ -177,3 +181,48 @@ def test_messages_a_flood_makes_it_lose_are_counted_and_reported(
     assert missed > 0  # the supervisor could not keep up: that is the point of the flood
     assert abs((published - recorded) - missed) <= 0.01 * published
     assert f"on {topic} since the previous report" in warned()[0].message
+
+
+def test_a_hung_disk_never_stops_detection_and_loses_nothing_once_it_answers(
+    ros: RosHarness, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Every write to the recording blocks (an NFS server gone, a dying disk): the overload
+    is still an ERROR on time, the statuses keep coming; once the disk answers, every
+    message is in the file.
+    """
+    answering = threading.Event()
+    real_write = files.write_to_fd
+
+    def hung_write(fd: int, data: memoryview) -> int:
+        answering.wait()
+        return real_write(fd, data)
+
+    monkeypatch.setattr(files, "write_to_fd", hung_write)
+    statuses: list[DiagnosticStatus] = []
+    events: list[DiagnosticStatus] = []
+    probe = ros.node("probe")
+    probe.create_subscription(
+        DiagnosticArray, "/diagnostics", lambda m: statuses.extend(m.status), STREAM_QOS
+    )
+    probe.create_subscription(DiagnosticStatus, "supervisor/overload", events.append, EVENT_QOS)
+    forces = probe.create_publisher(WrenchStamped, "belt/lateral_force", SENSOR_QOS)
+    node = supervisor(ros, "/", tmp_path)
+    ros.spin_until(lambda: forces.get_subscription_count() > 0, awaiting="the supervisor")
+    for k in range(200):
+        message = WrenchStamped()
+        message.header.stamp = probe.get_clock().now().to_msg()
+        message.header.frame_id = "gauge_0"
+        message.wrench.force.x = 20.0 if k < 100 else 300.0
+        forces.publish(message)
+        ros.executor.spin_once(timeout_sec=0.0)
+    ros.spin_until(
+        lambda: any(values(e)["rule"] == "absolute_limit" for e in events),
+        awaiting="the ERROR while the disk hangs",
+    )
+    reported = len(statuses)
+    ros.spin_until(lambda: len(statuses) > reported + 8, awaiting="statuses while it hangs")
+    answering.set()
+    ros.executor.remove_node(node)
+    node.destroy_node()  # finishes the file, now that the disk answers
+    recorded = counts(read_with_rosbags(sorted(tmp_path.glob("*.mcap"))))
+    assert recorded["/belt/lateral_force"] == 200

@@ -44,7 +44,7 @@ def test_a_second_recorder_of_the_same_name_takes_its_own_and_says_so(tmp_path: 
     first, second = recorder(tmp_path, clock), recorder(tmp_path, clock)
     for recording in (first, second):
         recording.write(TOPIC, force(1.0), log_time_ns=clock.now, publish_time_ns=0)
-    assert second.notices == [
+    assert list(second.notices) == [
         f"another recorder records as pipe_conveyor_a_supervisor in {tmp_path}: "
         "this one records as pipe_conveyor_a_supervisor-2"
     ]
