@@ -9,6 +9,11 @@ scenario ends (or at Ctrl-C with --until-interrupted) and prints the incidents d
 With --params-file and no --scenario it starts the suite on the plant's inputs (the file
 selects e.g. the Modbus source and the calibration), with plant_feed when the file has a
 section for it (else feed/* must come from elsewhere), and runs until Ctrl-C.
+
+It never reports a silent all-clear from a dead suite: if the spinning thread ends with an
+exception, or the executor has not turned for ``STALL_S`` (a callback that never returns),
+it says so on standard error, still prints what was detected until then, and exits with
+status 1 (a service manager restarts it).
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ import contextlib
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -44,22 +49,41 @@ from pipe_conveyor_monitor.nodes.process import (
 )
 from pipe_conveyor_monitor.nodes.ros_parameters import ParameterError
 from pipe_conveyor_monitor.nodes.scenario_feed import ScenarioFeedNode
+from pipe_conveyor_monitor.nodes.spinning import TurnWatch
 from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
 from pipe_conveyor_monitor.nodes.strain_sensor_parameters import STRAIN_SENSOR_PARAMETERS
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 from pipe_conveyor_monitor.nodes.topic_contract import contract_path
+from pipe_conveyor_monitor.recording.loss_counter import TopicLosses
 
 __all__ = ["main"]
 
 DEFAULT_SCENARIO = contract_path().parents[1] / "config" / "scenarios" / "oversize_lumps.yaml"
 WAIT_STEP_S = 0.1
+STALL_S = 10.0
+"""Longest the executor may go without turning before the monitor gives up on it."""
+EXECUTOR_STOPPED = 1
 SIMULATED_ZERO_OFFSET = float(STRAIN_SENSOR_PARAMETERS["simulated.zero_offset"].default)  # type: ignore[arg-type]
 
 
-def spin(executor: MonitorExecutor, stop: Future[bool]) -> None:
-    """Spin until ``stop`` is done or the context shuts down (Ctrl-C, SIGTERM)."""
-    with contextlib.suppress(ExternalShutdownException):
-        executor.spin_until_future_complete(stop)
+class Spinner:
+    """Spins ``executor`` on a thread of its own until ``stop`` is done or the context shuts
+    down; :attr:`failure` is what ended it otherwise.
+    """
+
+    def __init__(self, executor: MonitorExecutor, stop: Future[bool]) -> None:
+        self.failure: str | None = None
+        self._executor = executor
+        self._stop = stop
+        self.thread = threading.Thread(target=self._spin, name="spin", daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        try:
+            with contextlib.suppress(ExternalShutdownException):
+                self._executor.spin_until_future_complete(self._stop)
+        except Exception as error:  # reported by the main thread, which ends the monitor
+            self.failure = f"{type(error).__name__}: {error}"
 
 
 def build_nodes(
@@ -137,12 +161,14 @@ def _shown(path: Path) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the suite; 0 after the scenario or a signal, 2 when it cannot start."""
+    """Run the suite; 0 after the scenario or a signal, 2 when it cannot start, 1 when the
+    executor stopped or stalled.
+    """
     with StopSignal() as stop:  # from here on, SIGINT and SIGTERM stop the suite cleanly
         return _run(argv, stop)
 
 
-def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
+def _arguments(argv: Sequence[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="monitor", description=__doc__.split("\n\n")[0])
     parser.add_argument(
         "--scenario", type=Path, help=f"scenario file (default {DEFAULT_SCENARIO.name})"
@@ -152,7 +178,11 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
     )
     parser.add_argument("--until-interrupted", action="store_true", help="run until Ctrl-C")
     parser.add_argument("--params-file", type=Path, help="ROS parameters file for every node")
-    arguments = parser.parse_args(argv)
+    return parser.parse_args(argv)
+
+
+def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
+    arguments = _arguments(argv)
 
     real_inputs = arguments.params_file is not None and arguments.scenario is None
     scenario_path = None if real_inputs else (arguments.scenario or DEFAULT_SCENARIO)
@@ -186,22 +216,26 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
     inputs = "the plant's inputs" if scenario_path is None else _shown(scenario_path)
     print(f"monitor: {inputs}, recording to {arguments.output}/", flush=True)
     done: Future[bool] = Future(executor=executor)
-    spinning = threading.Thread(target=spin, args=(executor, done), daemon=True)
-    spinning.start()
+    turns = TurnWatch(supervisor)
+    spinner = Spinner(executor, done)
     deadline = (
         None
         if scenario is None or arguments.until_interrupted
         else time.monotonic() + scenario.duration
     )
+    failure: str | None = None
     try:
         while context.ok() and (deadline is None or time.monotonic() < deadline):
             if stop.requested.wait(WAIT_STEP_S):
+                break
+            failure = _executor_failure(spinner, turns)
+            if failure is not None:
                 break
     finally:
         # the spinning thread leaves first: shutting the executor down under it would destroy
         # the guard conditions its wait set is using
         done.set_result(True)
-        spinning.join(timeout=10.0)
+        spinner.thread.join(timeout=10.0)
         executor.shutdown(timeout_sec=10.0)
         for node in others:
             node.destroy_node()
@@ -212,10 +246,22 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
         files = supervisor.recorder_status().files
         rclpy.try_shutdown(context=context)
 
+    _print_outcome(incidents, origin, [*files, *([viewer] if viewer is not None else [])], losses)
+    if failure is not None:
+        print(f"monitor: error: {failure}; detection stopped there", file=sys.stderr)
+        return EXECUTOR_STOPPED
+    return 0
+
+
+def _print_outcome(
+    incidents: list[Incident],
+    origin: float,
+    recorded: Sequence[Path],
+    losses: Mapping[str, TopicLosses],
+) -> None:
     print(f"incidents ({len(incidents)}), times from the start:")
     for incident in incidents:
         print(describe(incident, origin))
-    recorded = [*files, *([viewer] if viewer is not None else [])]
     print("recorded: " + (", ".join(str(f) for f in recorded) or "nothing"))
     lost = [
         f"{topic} {entry.missed} of {entry.missed + entry.taken}"
@@ -223,7 +269,16 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
         if entry.missed
     ]
     print("lost before the supervisor took them: " + ("; ".join(lost) or "none"))
-    return 0
+
+
+def _executor_failure(spinner: Spinner, turns: TurnWatch) -> str | None:
+    """Why the suite no longer runs, if it does not."""
+    if not spinner.thread.is_alive():
+        return f"the executor stopped: {spinner.failure or 'its thread ended'}"
+    stalled = turns.stalled_for()
+    if stalled > STALL_S:
+        return f"the executor has not turned for {stalled:.1f} s (a callback that never returns)"
+    return None
 
 
 if __name__ == "__main__":

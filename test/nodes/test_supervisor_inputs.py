@@ -6,18 +6,16 @@ within the debounce (plus 50 ms) of the measurement stamps.
 from __future__ import annotations
 
 import math
-import struct
 from pathlib import Path
-from typing import Any
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from geometry_msgs.msg import WrenchStamped
+from malformed_messages import MALFORMED_TOPICS, malformed_cases
 from model_probe import values
 from rcl_interfaces.msg import Log
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_rosout_default
-from rclpy.serialization import serialize_message
 from ros_harness import RosHarness
 from std_msgs.msg import Float64
 
@@ -220,41 +218,6 @@ def test_nan_and_negative_feed_values_open_nothing(ros: RosHarness, plant: Plant
     assert plant.events == []
     message = plant.inputs_status().message
     assert message.startswith("refused inputs: particle_size: particle_size nan")
-
-
-def malformed_cases(kind: type[Any]) -> dict[str, bytes]:
-    """Bytes that are no message of ``kind``: empty, the encapsulation alone, cut short, an
-    unknown encapsulation; for types with a string (DDS sends no more than a fixed-size
-    type's size) 40 bytes and a string length past the end.
-    """
-    sample = kind()
-    if hasattr(sample, "header"):
-        sample.header.frame_id = "gauge_0"
-    elif hasattr(sample, "status"):
-        sample.status = [DiagnosticStatus(name="/strain_sensor: gauge gauge_0", message="x")]
-    good = serialize_message(sample)
-    cases = {
-        "0 bytes": b"",
-        "4 bytes": good[:4],
-        "8 bytes": good[:8],
-        "an unknown encapsulation": b"\xff\xff\x00\x00" + good[4:],
-        "a valid header with the body cut": good[: max(8, len(good) - 6)],
-    }
-    if kind is not Float64:
-        cases["40 bytes"] = good[:4] + b"\xff" * 36
-        cases["a string length past the end"] = good[:12] + struct.pack("<I", 10**6) + good[16:]
-    return cases
-
-
-MALFORMED_TOPICS: dict[str, type[Any]] = {
-    "belt/lateral_force": WrenchStamped,
-    "model/lateral_force": WrenchStamped,
-    "model/fill_ratio": Float64,
-    "feed/particle_size": Float64,
-    "feed/mass_flow": Float64,
-    "belt/strain": Vector3Stamped,
-    "/diagnostics": DiagnosticArray,
-}
 
 
 def test_malformed_bytes_on_every_topic_it_decodes_are_refused_and_counted(

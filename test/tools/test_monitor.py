@@ -2,20 +2,27 @@
 
 from __future__ import annotations
 
+import itertools
 import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from malformed_messages import MALFORMED_TOPICS, malformed_cases
 from mcap_files import counts, read_with_rosbags
+from ros_harness import RosHarness
 from scenario_files import lump_scenario
 from tdms_files import write_recording
 from waiting import wait_until
 
-from pipe_conveyor_monitor.tools.monitor import DEFAULT_SCENARIO, main
+from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
+from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
+from pipe_conveyor_monitor.tools import monitor
+from pipe_conveyor_monitor.tools.monitor import DEFAULT_SCENARIO, EXECUTOR_STOPPED, main
 
 
 def test_it_runs_the_scenario_and_prints_the_incident_with_its_recordings(
@@ -110,3 +117,109 @@ def test_with_a_parameters_file_it_runs_the_suite_on_real_inputs_until_ctrl_c(
     recorded = counts(read_with_rosbags([mcap]))
     assert recorded["/feed/mass_flow"] > 0
     assert recorded["/model/lateral_force"] > 0
+
+
+def short_scenario(tmp_path: Path) -> list[str]:
+    scenario = lump_scenario(tmp_path / "s.yaml", duration=6.0, lump_start=1.0, lump_duration=1.0)
+    return ["--scenario", str(scenario), "--output", str(tmp_path / "out")]
+
+
+def test_a_callback_that_raises_ends_the_monitor_with_status_1_never_an_all_clear(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A fault injected into the supervisor's periodic tick: the spinning thread ends, and
+    the monitor says so and exits 1 instead of printing a clean run at the scenario's end.
+    """
+    ticks = itertools.count()
+    real_tick = SupervisorNode._tick
+
+    def faulty_tick(node: SupervisorNode) -> None:
+        if next(ticks) == 2:
+            raise RuntimeError("injected fault")
+        real_tick(node)
+
+    monkeypatch.setattr(SupervisorNode, "_tick", faulty_tick)
+    assert main(short_scenario(tmp_path)) == EXECUTOR_STOPPED
+    printed = capsys.readouterr()
+    assert printed.err.strip().endswith(
+        "monitor: error: the executor stopped: RuntimeError: injected fault; detection "
+        "stopped there"
+    )
+    assert "incidents (" in printed.out  # what was detected until then
+
+
+def test_a_callback_that_never_returns_ends_the_monitor_with_status_1(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The supervisor's tick hangs (here for 3 s, longer than the stall bound of 1 s): its
+    callback group turns no more, and the monitor gives up on it.
+    """
+    ticks = itertools.count()
+    real_tick = SupervisorNode._tick
+
+    def hanging_tick(node: SupervisorNode) -> None:
+        if next(ticks) == 2:
+            threading.Event().wait(3.0)
+        real_tick(node)
+
+    monkeypatch.setattr(SupervisorNode, "_tick", hanging_tick)
+    monkeypatch.setattr(monitor, "STALL_S", 1.0)
+    assert main(short_scenario(tmp_path)) == EXECUTOR_STOPPED
+    assert "monitor: error: the executor has not turned for 1." in capsys.readouterr().err
+
+
+def test_malformed_bytes_during_a_run_leave_the_monitor_running_and_its_report_true(
+    tmp_path: Path, ros: RosHarness
+) -> None:
+    """Another process sends bytes that are no message on every topic the suite decodes,
+    before and during a lump: the monitor goes on, warns of the lump, exits 0; the recording
+    holds the bytes as they came, and review reads it.
+    """
+    scenario = lump_scenario(tmp_path / "s.yaml", duration=8.0, lump_start=4.0, lump_duration=2.0)
+    output = tmp_path / "out"
+    process = subprocess.Popen(
+        [
+            str(Path(sys.prefix) / "bin" / "monitor"),
+            "--scenario",
+            str(scenario),
+            "--output",
+            str(output),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    attacker = ros.node("attacker")
+    publishers = [
+        (attacker.create_publisher(kind, topic, STREAM_QOS), kind)
+        for topic, kind in MALFORMED_TOPICS.items()
+    ]
+    try:
+        ros.spin_until(
+            lambda: all(p.get_subscription_count() > 0 for p, _ in publishers),
+            awaiting="the suite subscribed",
+            timeout_s=30.0,
+        )
+        for publisher, kind in publishers:
+            for data in malformed_cases(kind).values():
+                publisher.publish(data)
+        printed, _ = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.communicate(timeout=10)
+    assert process.returncode == 0, printed
+    assert "Traceback" not in printed
+    assert "incidents (1), times from the start:" in printed
+    assert "WARN   exceeds_prediction on gauge_0" in printed
+    assert "refused /belt/lateral_force: " in printed  # the supervisor's account of the bytes
+    files = sorted(output.glob("*.mcap"))
+    reviewed = subprocess.run(
+        [str(Path(sys.prefix) / "bin" / "review"), *map(str, files)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert reviewed.returncode == 0, reviewed.stderr
+    assert "exceeds_prediction" in reviewed.stdout
