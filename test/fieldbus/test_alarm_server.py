@@ -10,6 +10,7 @@ from typing import Any
 
 import pytest
 from loopback import HOST, free_port
+from modbus_frames import answer, request
 from pymodbus.client import ModbusTcpClient
 from pymodbus.exceptions import ConnectionException
 from waiting import wait_until
@@ -131,18 +132,6 @@ def test_gauges_without_a_slot_are_a_warning_naming_them(server: AlarmServer) ->
 def test_an_address_that_is_not_an_ip_address_is_refused_by_name() -> None:
     with pytest.raises(AlarmServerSettingsError, match=r"'plc\.local' is not an IP address"):
         AlarmServerSettings(address="plc.local")
-
-
-def request(unit: int, pdu: bytes, transaction: int = 7) -> bytes:
-    """A Modbus TCP frame: MBAP header (transaction, protocol 0, length, unit) and the PDU."""
-    return struct.pack(">HHHB", transaction, 0, len(pdu) + 1, unit) + pdu
-
-
-def answer(connection: socket.socket) -> bytes:
-    """One whole reply frame from the server."""
-    head = connection.recv(7, socket.MSG_WAITALL)
-    (length,) = struct.unpack_from(">H", head, 4)
-    return head + connection.recv(length - 1, socket.MSG_WAITALL)
 
 
 @pytest.fixture

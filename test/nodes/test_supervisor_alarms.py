@@ -7,19 +7,24 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+import resource
 import socket
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from loopback import HOST, free_port
+from modbus_frames import answer, request
 from model_probe import values
 from pymodbus.client import ModbusTcpClient
 from rclpy.parameter import Parameter
 from ros_harness import RosHarness
 from scenario_files import lump_scenario
 from suite_run import start_suite
+from waiting import wait_until
 
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
@@ -190,3 +195,113 @@ def test_an_alarm_address_in_use_is_an_error_and_monitoring_goes_on(
             f"cannot listen on {HOST}:{port}: Address already in use; trying again every 5 s"
         )
         assert values(alarm_server)["slot_0"] == "gauge_0"
+
+
+def start_supervisor_at_file_limit(
+    tmp_path: Path, port: int, files: int, *arguments: str
+) -> tuple[subprocess.Popen[bytes], Path]:
+    """The supervisor command with its alarm server on ``port``, allowed ``files`` open
+    files (RLIMIT_NOFILE); its standard error goes to the returned file.
+    """
+    errors = tmp_path / "stderr.txt"
+
+    def at_the_limit() -> None:
+        resource.setrlimit(resource.RLIMIT_NOFILE, (files, files))
+
+    with errors.open("w") as stderr:
+        supervisor = subprocess.Popen(
+            [
+                str(Path(sys.prefix) / "bin" / "supervisor"),
+                "--ros-args",
+                "-p",
+                "alarm_server.enabled:=true",
+                "-p",
+                f"alarm_server.port:={port}",
+                "-p",
+                f"recording.directory:={tmp_path / 'recordings'}",
+                *arguments,
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=stderr,
+            preexec_fn=at_the_limit,  # noqa: PLW1509 (only setrlimit, before exec)
+        )
+    wait_until(lambda: listening(port), awaiting="the alarm server", timeout_s=30.0)
+    return supervisor, errors
+
+
+def test_a_thousand_idle_connections_never_lock_the_plc_out(tmp_path: Path) -> None:
+    """The supervisor command at the common limit of 1024 open files, 1100 idle connections
+    to its alarm server (a scanner, a misconfigured HMI): a PLC connecting afterwards is
+    answered, and the supervisor's standard error does not flood.
+    """
+    port = free_port()
+    supervisor, errors = start_supervisor_at_file_limit(tmp_path, port, 1024)
+    idle: list[socket.socket] = []
+    try:
+        before = errors.stat().st_size
+        idle = [socket.create_connection((HOST, port), timeout=5.0) for _ in range(1100)]
+        # the PLC's socket is the 1101st of this process: read by hand, not with select()
+        with socket.create_connection((HOST, port), timeout=1.0) as plc:
+            plc.sendall(request(UNIT, bytes([4, 0, 0, 0, 1])))
+            assert answer(plc) == request(UNIT, bytes([4, 2, 0, 2]))  # map version 2
+        grown = errors.stat().st_size - before
+    finally:
+        for connection in idle:
+            connection.close()
+        supervisor.terminate()
+        supervisor.wait(timeout=30)
+    assert supervisor.returncode == 0, errors.read_text()
+    assert grown < 4096, errors.read_text()[-4096:]
+
+
+def test_running_out_of_files_to_accept_with_is_said_once_not_flooded(tmp_path: Path) -> None:
+    """A connection cap set above what the file limit allows (256 clients, 128 files): the
+    accepts that fail are counted and said once, the process lives, and accepting resumes
+    when the clients go.
+    """
+    port = free_port()
+    supervisor, errors = start_supervisor_at_file_limit(
+        tmp_path, port, 128, "-p", "alarm_server.max_connections:=256"
+    )
+    idle: list[socket.socket] = []
+    try:
+        before = errors.stat().st_size
+        idle = [connecting(port) for _ in range(300)]  # the backlog fills: do not wait
+        wait_until(
+            lambda: "Too many open files (counted from now on" in errors.read_text(),
+            awaiting="the failure said",
+        )
+        for connection in idle:
+            connection.close()
+        idle = []
+        wait_until(lambda: listening(port), awaiting="accepting again")
+        wait_until(
+            lambda: "alarm server: accepting clients again" in errors.read_text(),
+            awaiting="the recovery said",
+        )
+        grown = errors.stat().st_size - before
+        assert supervisor.poll() is None
+    finally:
+        for connection in idle:
+            connection.close()
+        supervisor.terminate()
+        supervisor.wait(timeout=30)
+    assert supervisor.returncode == 0, errors.read_text()
+    assert errors.read_text().count("alarm server: socket.accept() out of system resource") == 1
+    assert grown < 4096, errors.read_text()[-4096:]
+
+
+def connecting(port: int) -> socket.socket:
+    """A connection to ``port`` on its way (non-blocking: the server may not accept it)."""
+    connection = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    connection.setblocking(False)
+    connection.connect_ex((HOST, port))
+    return connection
+
+
+def listening(port: int) -> bool:
+    try:
+        with socket.create_connection((HOST, port), timeout=0.5):
+            return True
+    except OSError:
+        return False
