@@ -223,3 +223,19 @@ def test_malformed_bytes_during_a_run_leave_the_monitor_running_and_its_report_t
     )
     assert reviewed.returncode == 0, reviewed.stderr
     assert "exceeds_prediction" in reviewed.stdout
+
+
+def test_twenty_runs_in_one_process_refuse_no_stamp_of_the_rig(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """The rig's stamps are in order, and so is what detection takes of them: each topic's
+    messages reach it in their delivery order on the monitor's many threads. (A stamp that
+    really goes back is still refused: test/detection/test_input_screen.py.)
+    """
+    scenario = lump_scenario(tmp_path / "s.yaml", duration=2.0, lump_start=0.5, lump_duration=1.0)
+    for run in range(20):
+        assert main(["--scenario", str(scenario), "--output", str(tmp_path / f"out_{run}")]) == 0
+    printed = capfd.readouterr()
+    log = printed.out + printed.err
+    assert log.count("incidents (1), times from the start:") == 20
+    assert "refused gauge_0" not in log
