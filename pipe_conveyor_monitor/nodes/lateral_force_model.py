@@ -22,6 +22,7 @@ from rclpy.parameter import Parameter
 from rclpy.time import Time
 from std_msgs.msg import Float64
 
+from pipe_conveyor_monitor.detection.activity import Activity
 from pipe_conveyor_monitor.detection.feed_health import (
     FeedBounds,
     FeedHealth,
@@ -116,6 +117,7 @@ class LateralForceModelNode(Node):
         self._force: float | None = None
         self._feed_failure: ModelDomainError | None = None
         self._newest_stamp: Time | None = None
+        self._activity = Activity()
 
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -175,6 +177,7 @@ class LateralForceModelNode(Node):
 
     def _on_feed(self, feed_input: FeedInput, received: Time) -> None:
         self._newest_stamp = received
+        self._activity.took(received.nanoseconds * 1e-9)
         self._predict()
 
     def _predict(self) -> None:
@@ -219,6 +222,7 @@ class LateralForceModelNode(Node):
             force.header.frame_id = str(self.get_parameter("frame_id").value)
             force.wrench.force.x = self._force
             self._force_pub.publish(force)
+            self._activity.gave(now_s)
         self._diagnostics.publish_if_changed(self._reports())
 
     # --- diagnostics --------------------------------------------------------------------
@@ -233,7 +237,10 @@ class LateralForceModelNode(Node):
             STATUS_PART: HealthReport(
                 level=report.level,
                 message=report.message,
-                values=report.values | {"predicted_force_n": predicted} | self._feed_origins(),
+                values=report.values
+                | {"predicted_force_n": predicted}
+                | self._feed_origins()
+                | self._activity.values(now),
             )
         }
 

@@ -31,6 +31,7 @@ from pipe_conveyor_monitor.acquisition.sources.plant_feed import (
     PlantFeed,
     PlantFeedSettings,
 )
+from pipe_conveyor_monitor.detection.activity import Activity
 from pipe_conveyor_monitor.detection.levels import HealthReport, Level
 from pipe_conveyor_monitor.nodes.diagnostics import (
     DIAGNOSTICS_PARAMETERS,
@@ -145,6 +146,7 @@ class PlantFeedNode(Node):
         self._feed = PlantFeed(self._settings, lambda: self.get_clock().now().nanoseconds)
         self._latest: dict[FeedQuantity, float] = {}
         self._dropped = dict.fromkeys(FeedQuantity, 0)
+        self._activity = Activity()
         self._last_drop_s: dict[FeedQuantity, float] = {}
         self._outputs = {
             c.quantity: self.create_publisher(Float64, TOPICS[c.quantity], STREAM_QOS)
@@ -163,9 +165,13 @@ class PlantFeedNode(Node):
     def _publish(self) -> None:
         assert self._feed is not None
         now_ns = self.get_clock().now().nanoseconds
-        for reading in self._feed.read(now_ns):
+        readings = self._feed.read(now_ns)
+        for reading in readings:
             self._outputs[reading.quantity].publish(Float64(data=reading.value))
             self._latest[reading.quantity] = reading.value
+        if readings:
+            self._activity.took(max(r.stamp_ns for r in readings) / 1e9)
+            self._activity.gave(now_ns / 1e9)
         for quantity, count in self._feed.dropped.items():
             if count > self._dropped[quantity]:
                 self._dropped[quantity] = count
@@ -175,8 +181,8 @@ class PlantFeedNode(Node):
     def _reports(self) -> Reports:
         assert self._feed is not None
         status = self._feed.status()
-        values: dict[str, str] = {"source": status.message}
         now_s = self.get_clock().now().nanoseconds / 1e9
+        values: dict[str, str] = {"source": status.message} | self._activity.values(now_s)
         dropped = []
         for channel in self._settings.channels:
             name = channel.quantity.value

@@ -34,6 +34,7 @@ from pipe_conveyor_monitor.acquisition.signal_chain import ChainOutput, ChainSet
 from pipe_conveyor_monitor.acquisition.sources.simulated_rig import SimulatedRig
 from pipe_conveyor_monitor.acquisition.sources.source import BridgeSource, SourceStatus
 from pipe_conveyor_monitor.acquisition.tare_store import KeptTare, tare_path, tare_record
+from pipe_conveyor_monitor.detection.activity import Activity
 from pipe_conveyor_monitor.detection.feed_health import FeedInput, FeedTracker
 from pipe_conveyor_monitor.detection.gauge_health import (
     CounterWindow,
@@ -103,6 +104,7 @@ class StrainSensorNode(Node):
         self._tare_rows = self._tare_buffer(values)
         self._window = CounterWindow(len(self._gauges))
         self._last_sample_time: float | None = None
+        self._activity = Activity()
         self._latest_force = np.full(len(self._gauges), np.nan)
 
         self._kept_tare = KeptTare(
@@ -197,8 +199,11 @@ class StrainSensorNode(Node):
         self._read_failure = ""
         if len(block):
             self._last_sample_time = now_ns / NS_PER_S
+            self._activity.took(self._last_sample_time)
             output = self._chain.process(block)
             self._publish(output)
+            if output.valid.any():
+                self._activity.gave(now_ns / NS_PER_S)
             output.newest_valid_force(into=self._latest_force)
             self._tare_rows.append(np.where(output.valid, output.strain, np.nan))
         self._report_if_changed()
@@ -297,7 +302,8 @@ class StrainSensorNode(Node):
                 | {
                     "latest_force_n": latest,
                     "filter_restarts": str(self._chain.counters.filter_restarts),
-                },
+                }
+                | self._activity.values(now),
             )
         return reports
 

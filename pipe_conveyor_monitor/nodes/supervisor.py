@@ -15,6 +15,7 @@ each transition and each diagnostic period (which also advances the heartbeat re
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import threading
@@ -27,6 +28,7 @@ from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from pipe_conveyor_monitor.detection.activity import Activity
 from pipe_conveyor_monitor.detection.levels import Level
 from pipe_conveyor_monitor.detection.overload import Incident, OverloadDetector, Rule, Transition
 from pipe_conveyor_monitor.detection.overload_report import (
@@ -109,6 +111,7 @@ class SupervisorNode(Node):
             self._detector.started_at,
         )
         self._feed_source_down = False
+        self._activity = Activity()
         # detection and the viewer see one message at a time (the recorder locks itself)
         self._lock = threading.RLock()
         guard_ros_time(self, self._refuse_clock)
@@ -202,6 +205,7 @@ class SupervisorNode(Node):
         if handler is None:
             return
         with self._lock:
+            self._activity.took(arrival_ns / NS_PER_S)
             try:
                 handler(data, arrival_ns)
             except MalformedMessageError as error:  # recorded as it came, refused here
@@ -389,7 +393,12 @@ class SupervisorNode(Node):
                 predicted=self._predicted,
                 measured=self._measured,
             )
-            inputs = self._detector.screen.report(self._now_s(), self._input_fault_hold)
+            now = self._now_s()
+            screened = self._detector.screen.report(now, self._input_fault_hold)
+            last_input = self._activity.values(now)["last_input_s_ago"]
+            inputs = dataclasses.replace(
+                screened, values=screened.values | {"last_input_s_ago": last_input}
+            )
             nodes = self._liveness.reports(self._now_s())
         reports = {
             "overload": overload,

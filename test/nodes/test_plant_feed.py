@@ -117,6 +117,7 @@ def test_the_model_fed_from_the_plc_predicts_as_from_the_topics_and_rides_out_an
         # where the input comes from (the probe publishes on the feed topics too, silently)
         assert values(status)["mass_flow_from"] == "/model_probe, /plant_feed"
 
+        assert float(values(publishing)["last_output_s_ago"]) < 1.0  # it publishes
         server.stop()
         down = statuses.wait_for(Level.ERROR, "source down")
         assert f"{HOST}:{port} unit 1" in down.message
