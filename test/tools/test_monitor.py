@@ -229,8 +229,8 @@ def test_twenty_runs_in_one_process_refuse_no_stamp_of_the_rig(
     tmp_path: Path, capfd: pytest.CaptureFixture[str]
 ) -> None:
     """The rig's stamps are in order, and so is what detection takes of them: each topic's
-    messages reach it in their delivery order on the monitor's many threads. (A stamp that
-    really goes back is still refused: test/detection/test_input_screen.py.)
+    messages reach it in their delivery order on the monitor's many threads (a stamp that
+    really goes back is still refused: test/detection/test_input_screen.py).
     """
     scenario = lump_scenario(tmp_path / "s.yaml", duration=2.0, lump_start=0.5, lump_duration=1.0)
     for run in range(20):
