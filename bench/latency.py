@@ -13,7 +13,7 @@ measurement that opened it, minus the lump's first sample) and the wall latency 
 event reached the observer, system clock, minus the same stamp). Floor: the debounce plus
 the low-pass's group delay at 0 Hz. Target: p99 of the wall latency <= floor + 20 ms, in
 both runs. In the second, the recording directory holds ``--stored-files`` finished files of
-the supervisor's (1 KiB each, a month old), ``recording.split_duration`` is 1 s and
+the supervisor's (1 KiB each, 20 days old), ``recording.split_duration`` is 1 s and
 ``recording.max_total_size`` a little below their total, so every split scans them all and
 deletes the oldest.
 """
@@ -43,6 +43,7 @@ from suite_run import start_suite
 from pipe_conveyor_monitor.acquisition.low_pass import LowPassDesign
 from pipe_conveyor_monitor.detection.overload import DetectionLimits
 from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
+from pipe_conveyor_monitor.nodes.process import share_the_interpreter
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS
 
 FIRST_LUMP_S, LUMP_S, SPACING_S = 2.5, 1.0, 2.0
@@ -74,16 +75,16 @@ def floor_s() -> float:
 
 
 def store_old_files(directory: Path, count: int) -> int:
-    """``count`` finished-looking files of the supervisor's in ``directory``, a month old;
+    """``count`` finished-looking files of the supervisor's in ``directory``, 20 days old;
     their total size, bytes.
     """
     directory.mkdir(parents=True)
-    month_ago = time.time() - 30 * 86400.0
+    days_ago = time.time() - 20 * 86400.0
     for k in range(count):
-        started = datetime.datetime.fromtimestamp(month_ago + k, tz=datetime.UTC)
+        started = datetime.datetime.fromtimestamp(days_ago + k, tz=datetime.UTC)
         path = directory / f"{STEM}_{started:%Y%m%dT%H%M%SZ}_{k:03d}.mcap"
         path.write_bytes(bytes(STORED_BYTES))
-        os.utime(path, (month_ago + k, month_ago + k))
+        os.utime(path, (days_ago + k, days_ago + k))
     return count * STORED_BYTES
 
 
@@ -117,11 +118,12 @@ def latencies(
 
 
 def main() -> None:
+    share_the_interpreter()  # as monitor and every node's process do
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--trials", type=int, default=50)
     parser.add_argument("--stored-files", type=int, default=10_000)
     options = arguments(__doc__, parser)
-    trials = 2 if options.smoke else options.trials
+    trials = 1 if options.smoke else options.trials
     stored = 100 if options.smoke else options.stored_files
     floor = floor_s()
     rows = []

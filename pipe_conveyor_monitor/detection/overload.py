@@ -195,10 +195,16 @@ class OverloadDetector:
 
     # --- inputs ------------------------------------------------------------------------
 
-    def measure(self, gauge: str, force: float, stamp: float, arrival: float) -> list[Transition]:
-        """A measured force (N) of ``gauge`` acquired at ``stamp`` and received at ``arrival``."""
-        transitions = self._advance(arrival)
-        screened = self.screen.measurement(gauge, force, stamp, self._now)
+    def measure(
+        self, gauge: str, force: float, stamp: float, arrival: float, now: float | None = None
+    ) -> list[Transition]:
+        """A measured force (N) of ``gauge`` acquired at ``stamp``, received at ``arrival``
+        and handled at ``now`` (s; by default ``arrival``). The stamp is screened against the
+        arrival; detection's clock moves to ``now``, so a message handled late (a backlog)
+        is no clock going back.
+        """
+        transitions = self._advance(arrival if now is None else now)
+        screened = self.screen.measurement(gauge, force, stamp, arrival)
         if not self._screened(bool(screened.readings)):
             return transitions
         if screened.step_back is not None:

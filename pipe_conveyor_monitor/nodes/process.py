@@ -9,6 +9,7 @@
 - A start-up the node cannot make (a parameters file that is missing or not YAML, ROS
   arguments rcl refuses, a parameter value the node cannot use) is one line on standard
   error naming the program and the reason, exit status 2.
+- Threads take turns at the interpreter every millisecond (:func:`share_the_interpreter`).
 """
 
 from __future__ import annotations
@@ -40,11 +41,26 @@ __all__ = [
     "check_parameters_files",
     "init_context",
     "run_node",
+    "share_the_interpreter",
 ]
 
 STARTUP_FAILED = 2
 SPIN_STEP_S = 0.1
 """Longest a requested stop waits for the spin to notice it."""
+THREAD_SWITCH_INTERVAL_S = 0.001
+"""How long a thread may keep the interpreter while another waits for it (CPython's default
+is 5 ms)."""
+
+
+def share_the_interpreter() -> None:
+    """Let a thread that waits for the interpreter have it within 1 ms: the recorder's
+    thread (and the alarm server's, the Modbus pollers') share it with the executor, and
+    a message must not wait 5 ms behind them at each of its turns. Measured with the suite
+    in one process, splitting its file every second over 10,000 stored files: warning
+    latency p99 586 ms at CPython's 5 ms, 536 ms at 1 ms, against 520 ms of debounce and
+    filter delay.
+    """
+    sys.setswitchinterval(THREAD_SWITCH_INTERVAL_S)
 
 
 class StartupError(ValueError):
@@ -126,6 +142,7 @@ def run_node(
 
     Returns the exit status: 0 after a requested stop, 2 when the start-up failed.
     """
+    share_the_interpreter()
     with StopSignal() as stop:
         return _run(make_node, program, list(sys.argv if args is None else args), stop)
 

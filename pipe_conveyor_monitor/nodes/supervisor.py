@@ -129,7 +129,7 @@ class SupervisorNode(Node):
             period_s=float(values["diagnostic_period"]),
             collect=self._reports,
         )
-        self._decoders: dict[str, Callable[[bytes, int], None]] = {
+        self._decoders: dict[str, Callable[[bytes, int, float], None]] = {
             self.resolve_topic_name(name): handler
             for name, handler in (
                 ("belt/lateral_force", self._on_measured),
@@ -198,18 +198,21 @@ class SupervisorNode(Node):
     # --- decoded inputs (times in s) ----------------------------------------------------
 
     def _decode(self, topic: str, data: bytes, arrival_ns: int) -> None:
-        """Hand a message detection or the viewer needs to its handler; only the fields they
-        read are decoded (:func:`stamped_value`, :func:`float64_of`).
+        """Hand a message detection or the viewer needs to its handler, with its receipt
+        time (ns) and the time it is handled (s: detection's clock, which a backlog of late
+        messages must not move back); only the fields they read are decoded
+        (:func:`stamped_value`, :func:`float64_of`).
         """
         handler = self._decoders.get(topic)
         if handler is None:
             return
         with self._lock:
-            self._activity.took(arrival_ns / NS_PER_S)
+            now = self._now_s()
+            self._activity.took(now)
             try:
-                handler(data, arrival_ns)
+                handler(data, arrival_ns, now)
             except MalformedMessageError as error:  # recorded as it came, refused here
-                self._detector.malformed(topic, arrival_ns / NS_PER_S, str(error))
+                self._detector.malformed(topic, now, str(error))
                 self._handle([])
 
     def _refuse_clock(self, reason: str) -> None:
@@ -218,48 +221,49 @@ class SupervisorNode(Node):
             self._detector.malformed("/clock", self._now_s(), reason)
             self._handle([])
 
-    def _on_measured(self, data: bytes, arrival_ns: int) -> None:
+    def _on_measured(self, data: bytes, arrival_ns: int, now: float) -> None:
         stamp, gauge, force = stamped_value(data, WrenchStamped)
-        transitions = self._detector.measure(gauge, force, stamp / NS_PER_S, arrival_ns / NS_PER_S)
+        transitions = self._detector.measure(
+            gauge, force, stamp / NS_PER_S, arrival_ns / NS_PER_S, now
+        )
         if self._detector.used_last_input:  # the viewer and the alarms show what detection used
             self._measured[gauge] = force
             self._rerun.measured_force(gauge, stamp, force)
         self._handle(transitions)
 
-    def _on_predicted(self, data: bytes, arrival_ns: int) -> None:
+    def _on_predicted(self, data: bytes, arrival_ns: int, now: float) -> None:
         stamp, _, force = stamped_value(data, WrenchStamped)
-        transitions = self._detector.predict(force, arrival_ns / NS_PER_S)
+        transitions = self._detector.predict(force, now)
         if self._detector.used_last_input:
             self._predicted = force
             limit = self._detector.limits.absolute_limit
             self._rerun.predicted_force(stamp, force, limit)
         self._handle(transitions)
 
-    def _on_fill_ratio(self, data: bytes, arrival_ns: int) -> None:
+    def _on_fill_ratio(self, data: bytes, arrival_ns: int, now: float) -> None:
         value = float64_of(data)
-        self._handle(self._detector.fill_ratio(value, arrival_ns / NS_PER_S))
+        self._handle(self._detector.fill_ratio(value, now))
         if self._detector.used_last_input:
             self._rerun.feed("fill_ratio", arrival_ns, value)
 
-    def _on_particle_size(self, data: bytes, arrival_ns: int) -> None:
+    def _on_particle_size(self, data: bytes, arrival_ns: int, now: float) -> None:
         value = float64_of(data)
-        self._handle(self._detector.particle_size(value, arrival_ns / NS_PER_S))
+        self._handle(self._detector.particle_size(value, now))
         if self._detector.used_last_input:
             self._rerun.feed("particle_size", arrival_ns, value)
 
-    def _on_mass_flow(self, data: bytes, arrival_ns: int) -> None:
+    def _on_mass_flow(self, data: bytes, arrival_ns: int, now: float) -> None:
         value = float64_of(data)
         if math.isfinite(value):
             self._rerun.feed("mass_flow", arrival_ns, value)
 
-    def _on_diagnostics(self, data: bytes, arrival_ns: int) -> None:
+    def _on_diagnostics(self, data: bytes, arrival_ns: int, now: float) -> None:
         """The suite's nodes in this namespace report here: each one heard is alive; the
         strain_sensor's gauge statuses say which readings are at full scale; plant_feed's
         says whether its PLC answers.
         """
         message = decoded(data, DiagnosticArray)
         namespace = f"{self.get_namespace().rstrip('/')}/"
-        now = self._now_s()
         for status in message.status:
             fqn, _, part = status.name.partition(": ")
             node = fqn[len(namespace) :] if fqn.startswith(namespace) else ""
@@ -274,7 +278,7 @@ class SupervisorNode(Node):
                 saturated = counts.get("saturated_samples", "0") not in ("", "0")
                 self._detector.mark_saturated(part[len("gauge ") :], saturated)
 
-    def _on_strain(self, data: bytes, arrival_ns: int) -> None:
+    def _on_strain(self, data: bytes, arrival_ns: int, now: float) -> None:
         stamp, gauge, strain = stamped_value(data, Vector3Stamped)
         if gauge in self._detector.screen.supervised() and math.isfinite(strain):
             self._rerun.strain(gauge, stamp, strain)

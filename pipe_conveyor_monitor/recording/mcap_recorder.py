@@ -40,6 +40,7 @@ from pipe_conveyor_monitor.recording.files import (
     INCIDENT_SUFFIX,
     CheckedStream,
     RetentionSettings,
+    StoredFile,
     create_exclusive,
     expired,
     hold_stem,
@@ -49,6 +50,9 @@ from pipe_conveyor_monitor.recording.files import (
 __all__ = ["ChannelSpec", "McapRecorder", "RecorderStatus", "RecordingSettings"]
 
 MIB = 1024 * 1024
+MAX_DELETIONS_LOGGED_ONE_BY_ONE = 3
+"""Retention deleting more files at once says so in one line (a first pass over a year of
+files would otherwise log thousands)."""
 NS_PER_S = 1_000_000_000
 Metadata = dict[str, dict[str, str]]
 """MCAP metadata records by name."""
@@ -136,6 +140,7 @@ class McapRecorder:
         self._not_written = 0
         self._finishing: list[_OpenFile] = []  # split off or closed, to finish unlocked
         self._retention_due = False
+        self._stored: list[StoredFile] | None = None  # this recorder's finished files
         self._failure: str | None = None
         self._retry_at_ns: int | None = None
         self._backoff_s = settings.retry_period_s
@@ -267,18 +272,48 @@ class McapRecorder:
             with contextlib.suppress(OSError):
                 file.path.rename(renamed)
                 kept = renamed
+        try:
+            stat = kept.stat()
+        except OSError:  # removed meanwhile: nothing to keep track of
+            stat = None
         with self._lock:
             self._settle(file)
             self._files[self._files.index(file.path)] = kept
+            if self._stored is not None and stat is not None:
+                self._stored.append(StoredFile(kept, stat.st_size, stat.st_mtime))
             self._retention_due = True
 
     def _enforce_retention(self, current: Path | None) -> None:
+        """Delete what retention says of this recorder's files: the directory is scanned
+        the first time (the files of its earlier runs), then the recorder keeps the list
+        itself (a scan of a year of files each split would take the interpreter from
+        everything else).
+        """
         assert self._stem is not None
-        files = stored_files(self.settings.directory, self._stem, except_path=current)
-        for doomed, reason in expired(files, self._clock_ns() / NS_PER_S, self.settings.retention):
+        if self._stored is None:
+            found = stored_files(self.settings.directory, self._stem, except_path=current)
+            with self._lock:
+                self._stored = found
+        with self._lock:
+            doomed = expired(self._stored, self._clock_ns() / NS_PER_S, self.settings.retention)
+            gone = {id(f) for f, _ in doomed}
+            self._stored = [f for f in self._stored if id(f) not in gone]
+        deleted: list[tuple[StoredFile, str]] = []
+        for stored, reason in doomed:
             with contextlib.suppress(FileNotFoundError):
-                doomed.path.unlink()
-                self.notices.append(f"deleted {doomed.path} ({doomed.size} bytes): {reason}")
+                stored.path.unlink()
+                deleted.append((stored, reason))
+        if len(deleted) <= MAX_DELETIONS_LOGGED_ONE_BY_ONE:
+            for stored, reason in deleted:
+                self.notices.append(f"deleted {stored.path} ({stored.size} bytes): {reason}")
+            return
+        reasons = collections.Counter(reason for _, reason in deleted)
+        self.notices.append(
+            f"deleted {len(deleted)} files ({sum(f.size for f, _ in deleted)} bytes) in "
+            f"{self.settings.directory}, {deleted[0][0].path.name} to "
+            f"{deleted[-1][0].path.name}: "
+            + ", ".join(f"{count} {reason}" for reason, count in reasons.items())
+        )
 
     # --- with the lock held -------------------------------------------------------------
 

@@ -46,6 +46,7 @@ from pipe_conveyor_monitor.nodes.process import (
     StartupError,
     StopSignal,
     init_context,
+    share_the_interpreter,
 )
 from pipe_conveyor_monitor.nodes.ros_parameters import ParameterError
 from pipe_conveyor_monitor.nodes.scenario_feed import ScenarioFeedNode
@@ -164,6 +165,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the suite; 0 after the scenario or a signal, 2 when it cannot start, 1 when the
     executor stopped or stalled.
     """
+    share_the_interpreter()
     with StopSignal() as stop:  # from here on, SIGINT and SIGTERM stop the suite cleanly
         return _run(argv, stop)
 

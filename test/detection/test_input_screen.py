@@ -298,3 +298,22 @@ def test_an_incident_from_a_saturated_gauge_says_so() -> None:
     )
     watch.mark_saturated("gauge_0", False)
     assert not [x for x in watch.measure("gauge_0", 10.0, T0 + 2, T0 + 2) if x.opened]
+
+
+def test_measurements_handled_late_are_screened_on_their_arrival_and_restart_nothing() -> None:
+    """A backlog (the supervisor busy for 4 s): each measurement's stamp is checked
+    against when it arrived, detection's clock is when it is handled; nothing restarts,
+    nothing is refused, and the overload in the backlog opens on its stamps.
+    """
+    watch = detector()
+    ticks(watch, T0 + 1.0, T0 + 14.0)  # the timer ran on while the messages queued
+    handled = T0 + 14.5
+    opened: list[Transition] = []
+    for k in range(100):  # received 10.0 .. 11.0 s, handled at 14.5 s
+        arrival = T0 + 10.0 + 0.01 * k
+        force = 300.0 if k >= 50 else 20.0
+        opened += watch.measure("gauge_0", force, arrival - 0.005, arrival, now=handled)
+    assert watch.screen.refusals == {}
+    assert not any("afresh" in n for n in watch.notices)
+    (error,) = [t for t in opened if t.opened and t.incident.rule is Rule.ABSOLUTE_LIMIT]
+    assert error.time == pytest.approx(T0 + 10.5 - 0.005)

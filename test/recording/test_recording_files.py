@@ -135,3 +135,20 @@ def test_the_recorder_applies_retention_to_its_own_finished_files_only(tmp_path:
     assert any(n.startswith(f"deleted {old}") for n in recording.notices)
     (kept,) = recording.status.files
     assert kept.name.endswith("_000_incident.mcap")
+
+
+def test_retention_deleting_many_files_says_so_in_one_line(tmp_path: Path) -> None:
+    clock = FakeWallClock()
+    for k in range(50):
+        old = tmp_path / f"pipe_conveyor_a_supervisor_20240101T0000{k:02d}Z_000.mcap"
+        old.write_bytes(b"old")
+        os.utime(old, (clock.now / 1e9 - 400 * DAY + k,) * 2)
+    recording = recorder(tmp_path, clock, retention=RetentionSettings(max_age_s=30 * DAY))
+    recording.write(TOPIC, force(1.0), log_time_ns=clock.now, publish_time_ns=0)
+    recording.close()
+    (line,) = [n for n in recording.notices if n.startswith("deleted")]
+    assert line == (
+        f"deleted 50 files (150 bytes) in {tmp_path}, "
+        "pipe_conveyor_a_supervisor_20240101T000000Z_000.mcap to "
+        "pipe_conveyor_a_supervisor_20240101T000049Z_000.mcap: 50 older than 2.592e+06 s"
+    )

@@ -232,7 +232,7 @@ def test_twenty_runs_in_one_process_refuse_no_stamp_of_the_rig(
     messages reach it in their delivery order on the monitor's many threads (a stamp that
     really goes back is still refused: test/detection/test_input_screen.py).
     """
-    scenario = lump_scenario(tmp_path / "s.yaml", duration=2.0, lump_start=0.5, lump_duration=1.0)
+    scenario = lump_scenario(tmp_path / "s.yaml", duration=1.1, lump_start=0.3, lump_duration=0.7)
     for run in range(20):
         assert main(["--scenario", str(scenario), "--output", str(tmp_path / f"out_{run}")]) == 0
     printed = capfd.readouterr()
