@@ -303,9 +303,16 @@ class StrainSensorNode(Node):
                     "latest_force_n": latest,
                     "filter_restarts": str(self._chain.counters.filter_restarts),
                 }
-                | self._activity.values(now),
+                | self._activity.values(now)
+                | self._feed_counts(),
             )
         return reports
+
+    def _feed_counts(self) -> dict[str, str]:
+        """The simulated rig's feed inputs dropped (malformed or implausible), if it runs."""
+        if self._rig is None:
+            return {}
+        return {"dropped_feed_inputs": str(self._feed.dropped_count)}
 
     def _report_if_changed(self) -> None:
         """Publish at once when a gauge's level changes. The levels are worked out again

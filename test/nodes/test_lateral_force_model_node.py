@@ -7,14 +7,17 @@ import math
 from typing import Any
 
 import pytest
+from malformed_messages import malformed_cases
 from model_probe import RATED_FLOW, ModelProbe, values
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from ros_harness import RosHarness
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
 
 from pipe_conveyor_monitor.detection.levels import Level
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
+from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 
@@ -222,3 +225,35 @@ def test_model_parameters_are_declared_with_units_and_ranges(ros: RosHarness) ->
     assert node.describe_parameter("hardware_id").read_only
     ordering = node.describe_parameter("friction_ordering")
     assert ordering.additional_constraints == "one of: as_published, walker"
+
+
+def test_bytes_that_are_no_feed_value_are_dropped_counted_and_the_model_goes_on(
+    ros: RosHarness,
+) -> None:
+    probe = start(ros)
+    probe.feed(flow=40.0, size=0.03)
+    probe.wait_for_forces(1)
+    attacker = ros.node("attacker")
+    publishers = [
+        attacker.create_publisher(Float64, topic, STREAM_QOS)
+        for topic in ("feed/particle_size", "feed/mass_flow", "belt/speed")
+    ]
+    ros.spin_until(
+        lambda: all(p.get_subscription_count() > 0 for p in publishers), awaiting="the model"
+    )
+    cases = malformed_cases(Float64)
+    for publisher in publishers:
+        for data in cases.values():
+            publisher.publish(data)
+    expected = 3 * len(cases)
+    ros.spin_until(
+        lambda: (
+            bool(probe.statuses) and values(probe.statuses[-1])["dropped_inputs"] == str(expected)
+        ),
+        awaiting=f"{expected} malformed inputs counted",
+    )
+    assert values(probe.statuses[-1])["last_rejected_input"].startswith("malformed belt/speed: ")
+    probe.feed(size=0.04)  # and it still predicts from good ones
+    assert probe.wait_for_forces(2).wrench.force.x == pytest.approx(
+        float(EXPECTED.predict(0.04, 40.0, 2.0)), rel=1e-12
+    )

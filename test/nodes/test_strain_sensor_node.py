@@ -12,6 +12,7 @@ import pytest
 import yaml
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
+from malformed_messages import malformed_cases
 from model_probe import values
 from rcl_interfaces.msg import Log
 from rclpy.parameter import Parameter
@@ -19,9 +20,11 @@ from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import qos_profile_rosout_default
 from ros_harness import RosHarness
 from sensor_probe import NS_PER_S, SensorProbe, stamp_ns
+from std_msgs.msg import Float64
 from tdms_files import write_recording
 
 from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 
@@ -203,3 +206,27 @@ def test_a_source_that_cannot_start_is_an_error_and_the_node_stays_up(
     assert [m for m in logged if "gauge gauge_0: ERROR: source down" in m] == [
         f"gauge gauge_0: ERROR: {status.message}"
     ]
+
+
+def test_bytes_that_are_no_feed_value_are_counted_and_the_rig_goes_on(ros: RosHarness) -> None:
+    probe = SensorProbe(ros)
+    probe.start(*TWO_GAUGES, feed=(SIZE, FLOW))
+    probe.wait_for_force_stamps(0.2)
+    attacker = ros.node("attacker")
+    publishers = [
+        attacker.create_publisher(Float64, topic, STREAM_QOS)
+        for topic in ("feed/particle_size", "feed/mass_flow")
+    ]
+    ros.spin_until(
+        lambda: all(p.get_subscription_count() > 0 for p in publishers), awaiting="the sensor"
+    )
+    cases = malformed_cases(Float64)
+    for publisher in publishers:
+        for data in cases.values():
+            publisher.publish(data)
+    ros.spin_until(
+        lambda: values(probe.statuses[-1]).get("dropped_feed_inputs") == str(2 * len(cases)),
+        awaiting="the malformed feed counted",
+    )
+    before = len(probe.forces)
+    ros.spin_until(lambda: len(probe.forces) > before + 50, awaiting="forces still measured")
