@@ -5,12 +5,16 @@ broken or hostile publisher can put on the wire.
 from __future__ import annotations
 
 import struct
+from collections.abc import Mapping
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rclpy.serialization import serialize_message
+from ros_harness import RosHarness
 from std_msgs.msg import Float64
+
+from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 
 
 def malformed_cases(kind: type[Any]) -> dict[str, bytes]:
@@ -46,3 +50,24 @@ MALFORMED_TOPICS: dict[str, type[Any]] = {
     "belt/strain": Vector3Stamped,
     "/diagnostics": DiagnosticArray,
 }
+
+
+def send_malformed(
+    ros: RosHarness, topics: Mapping[str, type[Any]], *, timeout_s: float = 10.0
+) -> int:
+    """From a node of its own, once something subscribes to each topic, every malformed
+    case of its type on it; how many were sent.
+    """
+    node = ros.node("attacker")
+    publishers = [(node.create_publisher(k, t, STREAM_QOS), k) for t, k in topics.items()]
+    ros.spin_until(
+        lambda: all(p.get_subscription_count() > 0 for p, _ in publishers),
+        awaiting="subscribers to the attacked topics",
+        timeout_s=timeout_s,
+    )
+    sent = 0
+    for publisher, kind in publishers:
+        for data in malformed_cases(kind).values():
+            publisher.publish(data)
+            sent += 1
+    return sent

@@ -4,6 +4,7 @@ while the whole suite runs a lump scenario; and an alarm address the supervisor 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import itertools
 import math
@@ -13,6 +14,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -197,11 +199,13 @@ def test_an_alarm_address_in_use_is_an_error_and_monitoring_goes_on(
         assert values(alarm_server)["slot_0"] == "gauge_0"
 
 
-def start_supervisor_at_file_limit(
+@contextlib.contextmanager
+def supervisor_at_file_limit(
     tmp_path: Path, port: int, files: int, *arguments: str
-) -> tuple[subprocess.Popen[bytes], Path]:
+) -> Iterator[Path]:
     """The supervisor command with its alarm server on ``port``, allowed ``files`` open
-    files (RLIMIT_NOFILE); its standard error goes to the returned file.
+    files (RLIMIT_NOFILE), until the block ends (then SIGTERM: it must exit 0); yields the
+    file its standard error goes to.
     """
     errors = tmp_path / "stderr.txt"
 
@@ -225,8 +229,14 @@ def start_supervisor_at_file_limit(
             stderr=stderr,
             preexec_fn=at_the_limit,  # noqa: PLW1509 (only setrlimit, before exec)
         )
-    wait_until(lambda: listening(port), awaiting="the alarm server", timeout_s=30.0)
-    return supervisor, errors
+    try:
+        wait_until(lambda: listening(port), awaiting="the alarm server", timeout_s=30.0)
+        yield errors
+        assert supervisor.poll() is None, errors.read_text()
+    finally:
+        supervisor.terminate()
+        supervisor.wait(timeout=30)
+    assert supervisor.returncode == 0, errors.read_text()
 
 
 def test_a_thousand_idle_connections_never_lock_the_plc_out(tmp_path: Path) -> None:
@@ -235,22 +245,18 @@ def test_a_thousand_idle_connections_never_lock_the_plc_out(tmp_path: Path) -> N
     answered, and the supervisor's standard error does not flood.
     """
     port = free_port()
-    supervisor, errors = start_supervisor_at_file_limit(tmp_path, port, 1024)
-    idle: list[socket.socket] = []
-    try:
+    with (
+        supervisor_at_file_limit(tmp_path, port, 1024) as errors,
+        contextlib.ExitStack() as idle,
+    ):
         before = errors.stat().st_size
-        idle = [socket.create_connection((HOST, port), timeout=5.0) for _ in range(1100)]
+        for _ in range(1100):
+            idle.enter_context(socket.create_connection((HOST, port), timeout=5.0))
         # the PLC's socket is the 1101st of this process: read by hand, not with select()
         with socket.create_connection((HOST, port), timeout=1.0) as plc:
             plc.sendall(request(UNIT, bytes([4, 0, 0, 0, 1])))
             assert answer(plc) == request(UNIT, bytes([4, 2, 0, 2]))  # map version 2
         grown = errors.stat().st_size - before
-    finally:
-        for connection in idle:
-            connection.close()
-        supervisor.terminate()
-        supervisor.wait(timeout=30)
-    assert supervisor.returncode == 0, errors.read_text()
     assert grown < 4096, errors.read_text()[-4096:]
 
 
@@ -260,33 +266,22 @@ def test_running_out_of_files_to_accept_with_is_said_once_not_flooded(tmp_path: 
     when the clients go.
     """
     port = free_port()
-    supervisor, errors = start_supervisor_at_file_limit(
-        tmp_path, port, 128, "-p", "alarm_server.max_connections:=256"
-    )
-    idle: list[socket.socket] = []
-    try:
+    limits = ("-p", "alarm_server.max_connections:=256")
+    with supervisor_at_file_limit(tmp_path, port, 128, *limits) as errors:
         before = errors.stat().st_size
-        idle = [connecting(port) for _ in range(300)]  # the backlog fills: do not wait
-        wait_until(
-            lambda: "Too many open files (counted from now on" in errors.read_text(),
-            awaiting="the failure said",
-        )
-        for connection in idle:
-            connection.close()
-        idle = []
+        with contextlib.ExitStack() as idle:
+            for _ in range(300):  # the backlog fills: do not wait for them
+                idle.enter_context(connecting(port))
+            wait_until(
+                lambda: "Too many open files (counted from now on" in errors.read_text(),
+                awaiting="the failure said",
+            )
         wait_until(lambda: listening(port), awaiting="accepting again")
         wait_until(
             lambda: "alarm server: accepting clients again" in errors.read_text(),
             awaiting="the recovery said",
         )
         grown = errors.stat().st_size - before
-        assert supervisor.poll() is None
-    finally:
-        for connection in idle:
-            connection.close()
-        supervisor.terminate()
-        supervisor.wait(timeout=30)
-    assert supervisor.returncode == 0, errors.read_text()
     assert errors.read_text().count("alarm server: socket.accept() out of system resource") == 1
     assert grown < 4096, errors.read_text()[-4096:]
 

@@ -12,14 +12,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from malformed_messages import MALFORMED_TOPICS, malformed_cases
+from malformed_messages import MALFORMED_TOPICS, send_malformed
 from mcap_files import counts, read_with_rosbags
 from ros_harness import RosHarness
 from scenario_files import lump_scenario
 from tdms_files import write_recording
 from waiting import wait_until
 
-from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 from pipe_conveyor_monitor.tools import monitor
 from pipe_conveyor_monitor.tools.monitor import DEFAULT_SCENARIO, EXECUTOR_STOPPED, main
@@ -189,20 +188,8 @@ def test_malformed_bytes_during_a_run_leave_the_monitor_running_and_its_report_t
         stderr=subprocess.STDOUT,
         text=True,
     )
-    attacker = ros.node("attacker")
-    publishers = [
-        (attacker.create_publisher(kind, topic, STREAM_QOS), kind)
-        for topic, kind in MALFORMED_TOPICS.items()
-    ]
     try:
-        ros.spin_until(
-            lambda: all(p.get_subscription_count() > 0 for p, _ in publishers),
-            awaiting="the suite subscribed",
-            timeout_s=30.0,
-        )
-        for publisher, kind in publishers:
-            for data in malformed_cases(kind).values():
-                publisher.publish(data)
+        send_malformed(ros, MALFORMED_TOPICS, timeout_s=30.0)
         printed, _ = process.communicate(timeout=60)
     finally:
         if process.poll() is None:
