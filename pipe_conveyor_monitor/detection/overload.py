@@ -18,14 +18,18 @@ measurement's stamps (acquisition time), the feed rules on arrival times, stalen
 of an :class:`Incident` with its start, end and peak values.
 
 Inputs pass an :class:`~.input_screen.InputScreen` first: what it refuses (a foreign gauge,
-a non-finite value, a stamp off the clock or not later than the gauge's previous one) is
-counted there and never opens, extends or clears an incident, nor refreshes staleness.
-Detection's clock only moves forward: an arrival a little before the latest is taken at
-the latest. The clock jumping (ROS time under a replay: its start, a loop, another replay)
-is no incident: a step back of more than ``stamp_tolerance``, or ahead of more than
+a non-finite value, a stamp off its arrival or out of order, a message that is no message)
+is counted there and never opens, extends or clears an incident, nor refreshes staleness. A
+gauge's own clock stepping back (three readings on an earlier base) restarts that gauge's
+force rules on the new base. Detection's clock is when an input is handled (the node's
+clock; a measurement's stamp is checked against its arrival instead, so a backlog handled
+late is no clock going back) and only moves forward: a time a little before the latest is
+taken at the latest. The clock jumping (ROS time under a replay: its start, a loop, another
+replay) is no incident: a step back of more than ``stamp_tolerance``, or ahead of more than
 ``stamp_tolerance + stale_timeout`` plus the tick period (no live clock skips that much
 between ticks), ends every open incident and starts detection afresh at the new time. A
-clock at 0 (``use_sim_time`` before the first /clock) has not started yet.
+clock at 0 (``use_sim_time`` before the first /clock) has not started yet. The parts'
+levels roll up as ros/diagnostics' aggregator rolls them (:meth:`OverloadDetector.level`).
 
 A measurement from a gauge reported saturated (:meth:`OverloadDetector.mark_saturated`:
 the strain_sensor says so on /diagnostics) marks the incident it opens or peaks as
