@@ -55,10 +55,8 @@ is 5 ms)."""
 def share_the_interpreter() -> None:
     """Let a thread that waits for the interpreter have it within 1 ms: the recorder's
     thread (and the alarm server's, the Modbus pollers') share it with the executor, and
-    a message must not wait 5 ms behind them at each of its turns. Measured with the suite
-    in one process, splitting its file every second over 10,000 stored files: warning
-    latency p99 586 ms at CPython's 5 ms, 536 ms at 1 ms, against 520 ms of debounce and
-    filter delay.
+    a message must not wait 5 ms behind them at each of its turns (the README's
+    Performance section has the warning latency both ways).
     """
     sys.setswitchinterval(THREAD_SWITCH_INTERVAL_S)
 
