@@ -5,7 +5,6 @@ the suite that stops reporting is named.
 
 from __future__ import annotations
 
-import itertools
 import threading
 import time
 from collections.abc import Iterator
@@ -34,7 +33,8 @@ class Poller:
     """A PLC reading the header every ``period_s`` on a thread of its own."""
 
     def __init__(self, port: int, period_s: float) -> None:
-        self.reads: list[list[int]] = []
+        self.timed: list[tuple[float, list[int]]] = []
+        """Each read's registers with when it was answered (monotonic s)."""
         self._client = ModbusTcpClient(HOST, port=port, timeout=2.0, retries=0)
         self._period_s = period_s
         self._stop = threading.Event()
@@ -45,7 +45,11 @@ class Poller:
         while not self._stop.wait(self._period_s):
             response = self._client.read_holding_registers(0, count=32, device_id=1)
             if not response.isError():
-                self.reads.append(list(response.registers))
+                self.timed.append((time.monotonic(), list(response.registers)))
+
+    @property
+    def reads(self) -> list[list[int]]:
+        return [registers for _, registers in self.timed]
 
     def latest(self) -> list[int]:
         return self.reads[-1] if self.reads else []
@@ -135,7 +139,8 @@ def test_short_spikes_under_a_slow_poll_are_each_seen_on_the_held_register(
     ros: RosHarness, tmp_path: Path, poller_for: list[Poller]
 ) -> None:
     """Five 0.15 s overloads, 1.5 s apart, read by a PLC polling every 0.5 s with a hold
-    of 1 s (twice its poll): each is on the held level; the live one is OK after each.
+    of 1 s (twice its poll): after each spike, while it is held, every read says ERROR on
+    the held level and OK on the live one.
     """
     belt = Belt(
         ros,
@@ -146,20 +151,19 @@ def test_short_spikes_under_a_slow_poll_are_each_seen_on_the_held_register(
     plc = Poller(belt.port, 0.5)
     poller_for.append(plc)
     ros.spin_until(lambda: len(plc.reads) >= 2, awaiting="the PLC polling")
+    ends: list[float] = []
     for _ in range(5):
         start = time.monotonic()
         belt.newtons = 400.0
         ros.spin_until(lambda s=start: time.monotonic() - s >= 0.15, awaiting="the spike")  # type: ignore[misc]
         belt.newtons = 20.0
+        ends.append(time.monotonic())
         ros.spin_until(lambda s=start: time.monotonic() - s >= 1.5, awaiting="the pause")  # type: ignore[misc]
-    episodes = [
-        list(reads)
-        for held, reads in itertools.groupby(plc.reads, key=lambda r: r[HELD_LEVEL])
-        if held == Level.ERROR
-    ]
-    assert len(episodes) == 5, [r[HELD_LEVEL] for r in plc.reads]
-    # each spike is over while it is still held: the live level reads OK during each hold
-    assert all(any(r[LEVEL] == Level.OK for r in episode) for episode in episodes)
+    for end in ends:
+        # from 0.1 s after the spike (its last readings handled) to 0.9 s (inside the hold)
+        held = [r for t, r in plc.timed if end + 0.1 <= t <= end + 0.9]
+        assert held, "a read in each 0.8 s window of a 0.5 s poll"
+        assert all((r[HELD_LEVEL], r[LEVEL]) == (Level.ERROR, Level.OK) for r in held), held
 
 
 def test_a_node_of_the_suite_that_stops_reporting_is_named_and_flagged(
