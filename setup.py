@@ -46,15 +46,18 @@ setup(
     python_requires=">=3.11",
     entry_points={
         "console_scripts": [
-            f"lateral_force_model = {PACKAGE}.nodes.lateral_force_model:main",
-            f"strain_sensor = {PACKAGE}.nodes.strain_sensor:main",
-            f"supervisor = {PACKAGE}.nodes.supervisor:main",
-            f"plant_feed = {PACKAGE}.nodes.plant_feed:main",
-            f"monitor = {PACKAGE}.tools.monitor:main",
-            f"calibrate = {PACKAGE}.tools.calibrate:main",
-            f"review = {PACKAGE}.tools.review:main",
-            f"replay = {PACKAGE}.tools.replay:main",
-            f"virtual_rig = {PACKAGE}.tools.virtual_rig:main",
+            f"{name} = {PACKAGE}.commands:{name}"
+            for name in (
+                "strain_sensor",
+                "lateral_force_model",
+                "plant_feed",
+                "supervisor",
+                "monitor",
+                "calibrate",
+                "review",
+                "replay",
+                "virtual_rig",
+            )
         ],
     },
 )

@@ -18,7 +18,6 @@ import dataclasses
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal
 
 from pipe_conveyor_monitor.acquisition.errors import ChainSettingsError, SampleShapeError
 
@@ -47,6 +46,8 @@ class LowPassDesign:
 
     def sections(self) -> FloatArray:
         """Second-order sections of the design (scipy's ``sos`` layout)."""
+        from scipy import signal  # noqa: PLC0415 (a second to load: not before a filter is made)
+
         return np.asarray(
             signal.butter(self.order, self.cutoff_hz, fs=self.sample_rate_hz, output="sos"),
             dtype=np.float64,
@@ -61,6 +62,9 @@ class StreamingLowPass:
             raise ChainSettingsError(f"channels must be >= 1, got {channels}")
         self.design = design
         self.channels = channels
+        from scipy import signal  # noqa: PLC0415 (as in LowPassDesign.sections)
+
+        self._sosfilt = signal.sosfilt
         self._sos = design.sections()
         self._unit_state = signal.sosfilt_zi(self._sos)  # (sections, 2) for a unit step
         self._state: FloatArray | None = None
@@ -90,7 +94,7 @@ class StreamingLowPass:
             samples = self._bridge_non_finite(samples)
         if self._state is None:
             self._state = self._unit_state[:, :, np.newaxis] * samples[0][np.newaxis, np.newaxis, :]
-        filtered, self._state = signal.sosfilt(self._sos, samples, axis=0, zi=self._state)
+        filtered, self._state = self._sosfilt(self._sos, samples, axis=0, zi=self._state)
         return np.asarray(filtered, dtype=np.float64)
 
     def _bridge_non_finite(self, samples: FloatArray) -> FloatArray:

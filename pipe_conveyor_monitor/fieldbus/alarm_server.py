@@ -25,7 +25,6 @@ import asyncio
 import contextlib
 import dataclasses
 import enum
-import ipaddress
 import logging
 import os
 import socket
@@ -41,6 +40,10 @@ from pymodbus.simulator import DataType, SimData, SimDevice
 
 from pipe_conveyor_monitor.detection.levels import HealthReport, Level
 from pipe_conveyor_monitor.fieldbus.alarm_registers import GAUGE_SLOTS, REGISTER_COUNT, GaugeSlots
+from pipe_conveyor_monitor.fieldbus.alarm_settings import (
+    AlarmServerSettings,
+    AlarmServerSettingsError,
+)
 
 __all__ = [
     "READ_CODES",
@@ -108,40 +111,6 @@ def _read_verdict(pdu: bytes) -> Verdict:
     if address + count > REGISTER_COUNT:
         return Verdict.ILLEGAL_ADDRESS
     return Verdict.SERVE
-
-
-class AlarmServerSettingsError(ValueError):
-    """Settings the alarm server cannot listen with (an address that is not an IP address)."""
-
-
-@dataclasses.dataclass(frozen=True, kw_only=True)
-class AlarmServerSettings:
-    """Where to listen: an IP address of this machine (127.0.0.1: this machine only), a TCP
-    port, and the Modbus unit id that answers.
-    """
-
-    address: str = "127.0.0.1"
-    port: int = 5020
-    unit_id: int = 1
-    max_connections: int = 16
-    """Clients at once; one more closes the connection idle the longest."""
-    idle_timeout_s: float = 30.0
-    """A client that sends nothing for this long is closed."""
-    retry_s: float = 5.0
-    """Delay between attempts to listen while the address cannot be bound."""
-
-    def __post_init__(self) -> None:
-        try:
-            ipaddress.ip_address(self.address)
-        except ValueError:
-            raise AlarmServerSettingsError(
-                f"{self.address!r} is not an IP address (one of this machine's, e.g. 127.0.0.1)"
-            ) from None
-
-    @property
-    def endpoint(self) -> str:
-        """``address:port unit N``, for messages."""
-        return f"{self.address}:{self.port} unit {self.unit_id}"
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

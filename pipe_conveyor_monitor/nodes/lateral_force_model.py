@@ -36,7 +36,7 @@ from pipe_conveyor_monitor.nodes.diagnostics import (
     Reports,
 )
 from pipe_conveyor_monitor.nodes.feed_inputs import subscribe_feed
-from pipe_conveyor_monitor.nodes.process import run_node
+from pipe_conveyor_monitor.nodes.process import NodeCommand, run_command
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.nodes.ros_parameters import (
     NodeParameter,
@@ -55,7 +55,7 @@ from pipe_conveyor_monitor.physics.parameters import (
 )
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 
-__all__ = ["LateralForceModelNode", "main"]
+__all__ = ["COMMAND", "LateralForceModelNode", "main"]
 
 NODE_PARAMETERS: dict[str, NodeParameter] = {
     "belt_speed": node_parameter(
@@ -257,9 +257,14 @@ class LateralForceModelNode(Node):
         return origins
 
 
+COMMAND = NodeCommand(
+    "lateral_force_model", LateralForceModelNode, PARAMETERS, __doc__.split("\n\n")[0]
+)
+
+
 def main(args: list[str] | None = None) -> None:
     """Console script: run the node until SIGINT or SIGTERM (exit 0; 2 if it cannot start)."""
-    raise SystemExit(run_node(LateralForceModelNode, "lateral_force_model", args))
+    raise SystemExit(run_command(COMMAND, args))
 
 
 if __name__ == "__main__":

@@ -42,7 +42,7 @@ from pipe_conveyor_monitor.nodes.modbus_parameters import (
     MODBUS_PARAMETERS,
     modbus_connection_from,
 )
-from pipe_conveyor_monitor.nodes.process import run_node
+from pipe_conveyor_monitor.nodes.process import NodeCommand, run_command
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.nodes.ros_parameters import (
     NodeParameter,
@@ -53,7 +53,7 @@ from pipe_conveyor_monitor.nodes.ros_parameters import (
 )
 from pipe_conveyor_monitor.nodes.ros_time_guard import guard_ros_time
 
-__all__ = ["PLANT_FEED_PARAMETERS", "PlantFeedNode", "main"]
+__all__ = ["COMMAND", "PLANT_FEED_PARAMETERS", "PlantFeedNode", "main"]
 
 TOPICS = {
     FeedQuantity.PARTICLE_SIZE: "feed/particle_size",
@@ -211,9 +211,12 @@ class PlantFeedNode(Node):
         super().destroy_node()
 
 
+COMMAND = NodeCommand("plant_feed", PlantFeedNode, PLANT_FEED_PARAMETERS, __doc__.split("\n\n")[0])
+
+
 def main(args: list[str] | None = None) -> None:
     """Console script: run the node until SIGINT or SIGTERM (exit 0; 2 if it cannot start)."""
-    raise SystemExit(run_node(PlantFeedNode, "plant_feed", args))
+    raise SystemExit(run_command(COMMAND, args))
 
 
 if __name__ == "__main__":

@@ -7,22 +7,23 @@
   node, whose timers then fail to publish. A second signal during the stop ends the process
   at once (status 128 + the signal's number), still without a traceback.
 - A start-up the node cannot make (a parameters file that is missing or not YAML, ROS
-  arguments rcl refuses, a parameter value the node cannot use) is one line on standard
-  error naming the program and the reason, exit status 2.
+  arguments rcl refuses, a parameter value the node cannot use, an argument that is
+  neither ROS's nor the command's) is one line on standard error naming the program and
+  the reason, exit status 2.
+- ``--help`` prints the usage and the declared parameters and exits 0; no ROS starts.
+- Under systemd (``Type=notify``, ``WatchdogSec=``) it says when it is ready, keeps the
+  watchdog fed from the spinning loop (a hung callback starves it: systemd restarts the
+  service) and when it stops (:mod:`systemd_notify`).
 - Threads take turns at the interpreter every millisecond (:func:`share_the_interpreter`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
-import os
-import signal
 import sys
-import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from types import FrameType
-from typing import Any
 
 import rclpy
 import yaml
@@ -32,14 +33,22 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import RCLError
 
 from pipe_conveyor_monitor.nodes.executors import node_executor
-from pipe_conveyor_monitor.nodes.ros_parameters import ParameterError
+from pipe_conveyor_monitor.nodes.ros_parameters import (
+    NodeParameter,
+    ParameterError,
+    parameter_table,
+)
+from pipe_conveyor_monitor.nodes.systemd_notify import SystemdNotifier
+from pipe_conveyor_monitor.stop_signal import StopSignal
 
 __all__ = [
     "STARTUP_FAILED",
+    "NodeCommand",
     "StartupError",
     "StopSignal",
     "check_parameters_files",
     "init_context",
+    "run_command",
     "run_node",
     "share_the_interpreter",
 ]
@@ -63,30 +72,6 @@ def share_the_interpreter() -> None:
 
 class StartupError(ValueError):
     """The process cannot start from its arguments; the message says why."""
-
-
-class StopSignal:
-    """While entered, SIGINT and SIGTERM are a request to stop; a second one ends the
-    process at once. The previous handlers come back on exit.
-    """
-
-    def __init__(self) -> None:
-        self.requested = threading.Event()
-        self._previous: dict[int, Any] = {}
-
-    def __enter__(self) -> StopSignal:
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            self._previous[signum] = signal.signal(signum, self._handle)
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        for signum, handler in self._previous.items():
-            signal.signal(signum, handler)
-
-    def _handle(self, signum: int, frame: FrameType | None) -> None:
-        if self.requested.is_set():
-            os._exit(128 + signum)
-        self.requested.set()
 
 
 def check_parameters_files(arguments: Sequence[str]) -> None:
@@ -133,21 +118,71 @@ def init_context(arguments: Sequence[str]) -> Context:
     return context
 
 
+@dataclasses.dataclass(frozen=True)
+class NodeCommand:
+    """A node's command: its name, how to build the node, its declared parameters, and what
+    it does (the first paragraph of the node module's docstring).
+    """
+
+    program: str
+    make_node: Callable[..., Node]
+    parameters: dict[str, NodeParameter]
+    summary: str
+
+    def usage(self) -> str:
+        """What ``--help`` prints."""
+        return (
+            f"usage: {self.program} [--help] [--ros-args [-p NAME:=VALUE] "
+            "[--params-file FILE] [-r __ns:=NAMESPACE] ...]\n\n"
+            f"{self.summary.strip()}\n\n"
+            "parameters (SI units; -p NAME:=VALUE, or a parameters file keyed by the node):\n"
+            f"{parameter_table(self.parameters)}\n"
+        )
+
+
+def run_command(
+    command: NodeCommand, args: Sequence[str] | None = None, stop: StopSignal | None = None
+) -> int:
+    """A node command's life: ``--help``, or build the node, spin it until SIGINT or SIGTERM,
+    clean up. ``stop``: one installed already (by the entry point, before the imports).
+
+    Returns the exit status: 0 after ``--help`` or a requested stop, 2 when the start-up
+    failed.
+    """
+    arguments = list(sys.argv if args is None else args)
+    own = (
+        arguments[1 : arguments.index("--ros-args")]
+        if "--ros-args" in arguments
+        else (arguments[1:])
+    )
+    if own in (["-h"], ["--help"]):
+        print(command.usage(), end="")
+        return 0
+    if own:
+        print(
+            f"{command.program}: error: unknown argument {own[0]!r} (ROS arguments follow "
+            "--ros-args; --help lists the parameters)",
+            file=sys.stderr,
+        )
+        return STARTUP_FAILED
+    share_the_interpreter()
+    if stop is not None:
+        return _run(command, arguments, stop)
+    with StopSignal() as installed:
+        return _run(command, arguments, installed)
+
+
 def run_node(
     make_node: Callable[..., Node], program: str, args: Sequence[str] | None = None
 ) -> int:
-    """A console script's life: build the node, spin it until SIGINT or SIGTERM, clean up.
-
-    Returns the exit status: 0 after a requested stop, 2 when the start-up failed.
-    """
-    share_the_interpreter()
-    with StopSignal() as stop:
-        return _run(make_node, program, list(sys.argv if args is None else args), stop)
+    """:func:`run_command` of a node without a command of its own (tests' nodes)."""
+    return run_command(NodeCommand(program, make_node, {}, ""), args)
 
 
-def _run(
-    make_node: Callable[..., Node], program: str, arguments: list[str], stop: StopSignal
-) -> int:
+def _run(command: NodeCommand, arguments: list[str], stop: StopSignal) -> int:
+    program = command.program
+    if stop.requested.is_set():  # asked to stop while its modules were imported
+        return 0
     try:
         context = init_context(arguments)
     except StartupError as error:
@@ -156,15 +191,20 @@ def _run(
     executor = node_executor(context)
     node: Node | None = None
     status = 0
+    systemd = SystemdNotifier()
     try:
-        node = make_node(context=context)
+        node = command.make_node(context=context)
         executor.add_node(node)
+        executor.spin_once(timeout_sec=0.0)
+        systemd.ready()
         while not stop.requested.is_set():
             executor.spin_once(timeout_sec=SPIN_STEP_S)
+            systemd.keep_alive()
     except ParameterError as error:
         print(f"{program}: error: {error}", file=sys.stderr)
         status = STARTUP_FAILED
     finally:
+        systemd.stopping()
         executor.shutdown()
         if node is not None:
             node.destroy_node()

@@ -40,6 +40,7 @@ __all__ = [
     "declare_node_parameters",
     "descriptor",
     "node_parameter",
+    "parameter_table",
     "reject_unknown_parameters",
 ]
 
@@ -230,3 +231,56 @@ def node_parameter(
     """A :class:`NodeParameter` from its default, meaning, unit and closed range [low, high]."""
     spec = ParameterSpec(description=description, unit=unit, low=low, high=high, choices=choices)
     return NodeParameter(default, spec, read_only=read_only, min_items=min_items, distinct=distinct)
+
+
+def _type_name(value: ParameterValue) -> str:
+    if isinstance(value, list):
+        return f"{_type_name(value[0]) if value else 'string'}[]"
+    if isinstance(value, bool):
+        return "bool"
+    if isinstance(value, int):
+        return "integer"
+    if isinstance(value, float):
+        return "double"
+    return "string"
+
+
+def _default_text(value: ParameterValue) -> str:
+    if isinstance(value, enum.Enum):
+        return str(value.value)
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, float):
+        return _number(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(_default_text(v) for v in value) + "]"
+    return str(value) if value != "" else '""'
+
+
+def parameter_table(parameters: dict[str, NodeParameter]) -> str:
+    """The declared parameters as aligned text: name, type, default, unit, range or
+    choices, meaning (read-only marked), one line each.
+    """
+    rows = [("name", "type", "default", "unit", "range", "meaning")]
+    for name, parameter in parameters.items():
+        spec = parameter.spec
+        value = (
+            parameter.default.value
+            if isinstance(parameter.default, enum.Enum)
+            else (parameter.default)
+        )
+        if spec.choices:
+            allowed = "|".join(spec.choices)
+        elif math.isfinite(spec.low) and math.isfinite(spec.high):
+            allowed = f"[{_number(spec.low)}, {_number(spec.high)}]"
+        else:
+            allowed = ""
+        meaning = spec.description + (" (read-only)" if parameter.read_only else "")
+        rows.append((name, _type_name(value), _default_text(value), spec.unit, allowed, meaning))
+    widths = [max(len(row[k]) for row in rows) for k in range(5)]
+    return "\n".join(
+        "  ".join(cell.ljust(width) for cell, width in zip(row[:5], widths, strict=True))
+        + "  "
+        + row[5]
+        for row in rows
+    )

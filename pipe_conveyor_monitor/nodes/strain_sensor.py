@@ -47,7 +47,7 @@ from pipe_conveyor_monitor.nodes.bridge_sources import open_source, simulated_fe
 from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsReporter, Reports
 from pipe_conveyor_monitor.nodes.feed_inputs import subscribe_feed
 from pipe_conveyor_monitor.nodes.messages import NS_PER_S, stamp_from_ns
-from pipe_conveyor_monitor.nodes.process import run_node
+from pipe_conveyor_monitor.nodes.process import NodeCommand, run_command
 from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS
 from pipe_conveyor_monitor.nodes.ros_parameters import (
     check_parameters,
@@ -62,7 +62,7 @@ from pipe_conveyor_monitor.nodes.strain_sensor_parameters import (
     gauge_limits_from,
 )
 
-__all__ = ["StrainSensorNode", "main"]
+__all__ = ["COMMAND", "StrainSensorNode", "main"]
 
 LEVEL_CHECK_S = 0.1
 """Longest a change of level that no count shows (silence, the source's state) waits, s."""
@@ -345,9 +345,14 @@ class StrainSensorNode(Node):
         super().destroy_node()
 
 
+COMMAND = NodeCommand(
+    "strain_sensor", StrainSensorNode, STRAIN_SENSOR_PARAMETERS, __doc__.split("\n\n")[0]
+)
+
+
 def main(args: list[str] | None = None) -> None:
     """Console script: run the node until SIGINT or SIGTERM (exit 0; 2 if it cannot start)."""
-    raise SystemExit(run_node(StrainSensorNode, "strain_sensor", args))
+    raise SystemExit(run_command(COMMAND, args))
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ import math
 import threading
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
@@ -37,6 +37,9 @@ from pipe_conveyor_monitor.detection.overload_report import (
     transition_report,
 )
 from pipe_conveyor_monitor.detection.suite_liveness import SuiteLiveness
+
+if TYPE_CHECKING:
+    from pipe_conveyor_monitor.fieldbus.alarm_server import AlarmServer
 from pipe_conveyor_monitor.fieldbus.alarm_registers import (
     GaugeSlots,
     HealthBit,
@@ -44,7 +47,7 @@ from pipe_conveyor_monitor.fieldbus.alarm_registers import (
     alarm_snapshot,
     encode,
 )
-from pipe_conveyor_monitor.fieldbus.alarm_server import AlarmServer, AlarmServerSettingsError
+from pipe_conveyor_monitor.fieldbus.alarm_settings import AlarmServerSettingsError
 from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsReporter, Reports
 from pipe_conveyor_monitor.nodes.messages import (
     NS_PER_S,
@@ -53,7 +56,7 @@ from pipe_conveyor_monitor.nodes.messages import (
     float64_of,
     stamped_value,
 )
-from pipe_conveyor_monitor.nodes.process import run_node
+from pipe_conveyor_monitor.nodes.process import NodeCommand, run_command
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS
 from pipe_conveyor_monitor.nodes.recorded_context import RecordedContext
 from pipe_conveyor_monitor.nodes.recording_bridge import RecordingBridge
@@ -76,7 +79,7 @@ from pipe_conveyor_monitor.recording.loss_counter import TopicLosses
 from pipe_conveyor_monitor.recording.mcap_recorder import RecorderStatus
 from pipe_conveyor_monitor.visualisation.rerun_sink import RerunSink, SinkMode
 
-__all__ = ["SupervisorNode", "main"]
+__all__ = ["COMMAND", "SupervisorNode", "main"]
 
 RERUN_LEVELS = {Level.OK: "INFO", Level.WARN: "WARN", Level.ERROR: "ERROR", Level.STALE: "WARN"}
 DISCOVERY_PERIOD_S = 1.0
@@ -104,7 +107,7 @@ class SupervisorNode(Node):
         self._heartbeat = 0
         self._alarm_slots = GaugeSlots(self._detector.screen.limits.gauges)
         self._alarm_hold = LevelHold(float(values["alarm_server.hold"]))
-        self._alarms: AlarmServer | None = None
+        self._alarms: AlarmServer | None = None  # imported when enabled
         self._liveness = SuiteLiveness(
             [str(n) for n in values["suite_nodes"] or ()],
             float(values["node_timeout"]),
@@ -160,6 +163,10 @@ class SupervisorNode(Node):
                 settings = alarm_server_settings_from(values)
             except AlarmServerSettingsError as error:
                 raise ParameterError(self.get_name(), f"alarm_server.address = {error}") from None
+            from pipe_conveyor_monitor.fieldbus.alarm_server import (  # noqa: PLC0415 (pymodbus
+                AlarmServer,  # only where the alarm server runs)
+            )
+
             self._alarms = AlarmServer(settings, self._alarm_table())
 
     @property
@@ -429,9 +436,12 @@ class SupervisorNode(Node):
         super().destroy_node()
 
 
+COMMAND = NodeCommand("supervisor", SupervisorNode, SUPERVISOR_PARAMETERS, __doc__.split("\n\n")[0])
+
+
 def main(args: list[str] | None = None) -> None:
     """Console script: run the node until SIGINT or SIGTERM (exit 0; 2 if it cannot start)."""
-    raise SystemExit(run_node(SupervisorNode, "supervisor", args))
+    raise SystemExit(run_command(COMMAND, args))
 
 
 if __name__ == "__main__":

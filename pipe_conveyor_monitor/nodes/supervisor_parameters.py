@@ -8,7 +8,7 @@ from typing import Any
 
 from pipe_conveyor_monitor.detection.input_screen import ScreenLimits
 from pipe_conveyor_monitor.detection.overload import DetectionLimits
-from pipe_conveyor_monitor.fieldbus.alarm_server import AlarmServerSettings
+from pipe_conveyor_monitor.fieldbus.alarm_settings import AlarmServerSettings
 from pipe_conveyor_monitor.nodes.diagnostics import DIAGNOSTICS_PARAMETERS
 from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter, node_parameter
 from pipe_conveyor_monitor.recording.files import RetentionSettings

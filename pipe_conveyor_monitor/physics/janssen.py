@@ -26,7 +26,6 @@ import enum
 
 import numpy as np
 import numpy.typing as npt
-from scipy import constants
 
 from pipe_conveyor_monitor.physics.errors import NegativeRadicandError
 from pipe_conveyor_monitor.physics.validation import (
@@ -49,8 +48,9 @@ __all__ = [
 ]
 
 FloatArray = npt.NDArray[np.float64]
-STANDARD_GRAVITY: float = constants.g
-"""g, m/s^2."""
+STANDARD_GRAVITY: float = 9.80665
+"""g, m/s^2: the standard acceleration of gravity, exact by definition (CGPM 1901, as
+scipy.constants.g has it)."""
 
 
 class FrictionOrdering(enum.Enum):

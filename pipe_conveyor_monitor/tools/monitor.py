@@ -96,8 +96,8 @@ def build_nodes(
     *,
     plant_feed: bool = False,
 ) -> tuple[SupervisorNode, list[Node]]:
-    """The suite's nodes in ``context``: supervisor first, then the others (plant_feed too
-    if asked).
+    """The suite's nodes in ``context``: the supervisor, and the others (plant_feed too if
+    asked).
     """
     # on a scenario the demo also saves what the viewer shows; on the plant's inputs the
     # parameters file says whether and where to stream (an .rrd there would grow unbounded)
@@ -108,14 +108,6 @@ def build_nodes(
             Parameter("rerun.mode", value="save"),
             Parameter("rerun.path", value=str(output / "monitor.rrd")),
         ]
-    )
-    supervisor = SupervisorNode(
-        context=context,
-        parameter_overrides=[
-            Parameter("recording.directory", value=str(output)),
-            *viewer,
-            *supervisor_overrides,
-        ],
     )
     sensor_overrides = (
         []
@@ -135,6 +127,16 @@ def build_nodes(
         nodes.append(ScenarioFeedNode(scenario, feed_period=0.1, context=context))
     if plant_feed:
         nodes.append(PlantFeedNode(context=context))
+    # last: its detection's clock starts when it is built, and building the others loads
+    # what they need (scipy's filters take a second); none publishes before the executor spins
+    supervisor = SupervisorNode(
+        context=context,
+        parameter_overrides=[
+            Parameter("recording.directory", value=str(output)),
+            *viewer,
+            *supervisor_overrides,
+        ],
+    )
     return supervisor, nodes
 
 

@@ -22,11 +22,13 @@ import os
 import shutil
 import subprocess
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import rerun as rr
-import rerun.blueprint as rrb
-import rerun_cli
+
+if TYPE_CHECKING:  # rerun is imported where it is used: a node without a sink never loads it
+    import rerun as rr
+    import rerun.blueprint as rrb
 
 from pipe_conveyor_monitor.detection.levels import HealthReport, Level
 
@@ -61,6 +63,8 @@ class RerunSettings:
 
 
 def blueprint() -> rrb.Blueprint:
+    import rerun.blueprint as rrb  # noqa: PLC0415 (only where a sink is used)
+
     """Measured vs predicted force with the limit in one view; strain; feed; warnings."""
     return rrb.Blueprint(
         rrb.Vertical(
@@ -86,6 +90,8 @@ def _viewer_binary() -> str:
     """The rerun viewer itself: rerun-sdk's ``rerun`` command is a Python script that runs
     it as a child (which a signal to the script would not reach), so take the binary.
     """
+    import rerun_cli  # noqa: PLC0415 (only where a viewer is started)
+
     return str(Path(rerun_cli.__file__).parent / "rerun")
 
 
@@ -139,6 +145,8 @@ class RerunSink:
         return self._stream is not None and self.failure is None
 
     def _open(self, settings: RerunSettings) -> rr.RecordingStream:
+        import rerun as rr  # noqa: PLC0415 (only where a sink is used)
+
         stream = rr.RecordingStream(settings.application_id)
         if settings.mode is SinkMode.SAVE:
             settings.path.parent.mkdir(parents=True, exist_ok=True)
@@ -174,6 +182,8 @@ class RerunSink:
         supervisor calls this for every message).
         """
         if self.active:
+            import rerun as rr  # noqa: PLC0415 (loaded by _open already)
+
             self._log(entity, stamp_ns, rr.Scalars(value))
 
     def measured_force(self, gauge: str, stamp_ns: int, force: float) -> None:
@@ -195,7 +205,10 @@ class RerunSink:
 
     def warning(self, stamp_ns: int, text: str, level: str) -> None:
         """A text log entry (level: rerun's names, e.g. WARN, ERROR, INFO)."""
-        self._log("/conveyor/warnings", stamp_ns, rr.TextLog(text, level=level))
+        if self.active:
+            import rerun as rr  # noqa: PLC0415 (loaded by _open already)
+
+            self._log("/conveyor/warnings", stamp_ns, rr.TextLog(text, level=level))
 
     def close(self) -> None:
         """Flush and end the stream (and a served viewer)."""

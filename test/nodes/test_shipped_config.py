@@ -64,6 +64,7 @@ SHIPPED = {
     "plant_feed.yaml": "plant_feed",
     "plant_feed_station_3.yaml": "plant_feed",
     "supervisor_station_3.yaml": "supervisor",
+    "lateral_force_model_station_3.yaml": "lateral_force_model",
 }
 DEFAULTS_FILES = (
     "strain_sensor.yaml",

@@ -33,7 +33,7 @@ def test_it_runs_the_scenario_and_prints_the_incident_with_its_recordings(
     output = tmp_path / "out"
     assert main(["--scenario", str(scenario), "--output", str(output)]) == 0
     printed = capsys.readouterr().out
-    assert "incidents (1), times from the start:" in printed
+    assert "incidents (1), times from the start:" in printed, printed
     assert "WARN   exceeds_prediction on gauge_0: measured" in printed
     (recording,) = output.glob("*.mcap")
     assert f"recorded: {recording}, {output / 'monitor.rrd'}" in printed
@@ -197,7 +197,7 @@ def test_malformed_bytes_during_a_run_leave_the_monitor_running_and_its_report_t
             process.communicate(timeout=10)
     assert process.returncode == 0, printed
     assert "Traceback" not in printed
-    assert "incidents (1), times from the start:" in printed
+    assert "incidents (1), times from the start:" in printed, printed
     assert "WARN   exceeds_prediction on gauge_0" in printed
     assert "refused /belt/lateral_force: " in printed  # the supervisor's account of the bytes
     files = sorted(output.glob("*.mcap"))

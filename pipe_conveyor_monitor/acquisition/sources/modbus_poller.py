@@ -24,8 +24,6 @@ from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
-from pymodbus.client import ModbusTcpClient
-from pymodbus.exceptions import ModbusException
 
 from pipe_conveyor_monitor.acquisition.errors import SourceConfigError
 from pipe_conveyor_monitor.acquisition.sources.source import SourceStatus
@@ -43,7 +41,7 @@ MAX_REGISTERS_PER_READ = 125  # the Modbus limit of one read request
 INITIAL_BACKOFF_S = 0.1
 
 
-class BadReplyError(ModbusException):
+class BadReplyError(ValueError):
     """A reply that is not the registers a read asked for."""
 
 
@@ -158,6 +156,8 @@ class ModbusPoller:
         self._rows: list[npt.NDArray[np.float64]] = []
         self._status = SourceStatus(up=False, message=f"connecting to {connection.address}")
         self._stop = threading.Event()
+        from pymodbus.client import ModbusTcpClient  # noqa: PLC0415 (only where a device is polled)
+
         self._client = ModbusTcpClient(
             connection.host, port=connection.port, timeout=connection.timeout_s, retries=0
         )
@@ -217,6 +217,8 @@ class ModbusPoller:
             self._status = SourceStatus(up=up, message=message)
 
     def _poll(self) -> None:
+        from pymodbus.exceptions import ModbusException  # noqa: PLC0415 (as in __init__)
+
         period = 1.0 / self.poll_rate_hz
         backoff = INITIAL_BACKOFF_S
         next_poll = time.monotonic()
@@ -226,7 +228,7 @@ class ModbusPoller:
                 row = self._read_row()
             except Exception as error:  # any failure is this poll's: reported, retried
                 self._client.close()
-                known = isinstance(error, ModbusException | OSError)
+                known = isinstance(error, ModbusException | BadReplyError | OSError)
                 reason = str(error) if known else f"{type(error).__name__}: {error}"
                 self._set_status(False, f"{address}: {reason}; retrying in {backoff:.2g} s")
                 self._stop.wait(backoff)
@@ -243,6 +245,8 @@ class ModbusPoller:
             self._stop.wait(next_poll - time.monotonic())
 
     def _read_row(self) -> npt.NDArray[np.float64]:
+        from pymodbus.exceptions import ModbusException  # noqa: PLC0415 (as in __init__)
+
         registers = self.registers
         if not self._client.connected and not self._client.connect():
             raise ConnectionError("connection refused or timed out")

@@ -170,13 +170,8 @@ def test_a_reply_of_the_wrong_length_or_function_is_a_failed_read_never_data(
         )
         block = rows(source, at_least=10)
     address = f"{HOST}:{port} unit 1"
-    assert (
-        f"{address}: Modbus Error: reply of 1 registers to a read of 2; retrying in 0.1 s" in seen
-    )
-    assert (
-        f"{address}: Modbus Error: reply with function code 3 to a read with 4; retrying in 0.2 s"
-        in seen
-    )
+    assert f"{address}: reply of 1 registers to a read of 2; retrying in 0.1 s" in seen
+    assert f"{address}: reply with function code 3 to a read with 4; retrying in 0.2 s" in seen
     assert seen[-1] == f"polling {address}"
     np.testing.assert_allclose(block.ratio, np.tile([1.5e-3, 2.5e-3], (len(block), 1)))
 
