@@ -237,6 +237,9 @@ class McapRecorder:
         self._finish_unlocked()
         with self._lock:
             if self._lock_fd is not None:
+                # its files are finished: the name is free again, and nothing is left behind
+                with contextlib.suppress(OSError):
+                    (self.settings.directory / f"{self._stem}.lock").unlink()
                 os.close(self._lock_fd)
                 self._lock_fd = None
 

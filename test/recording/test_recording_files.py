@@ -152,3 +152,12 @@ def test_retention_deleting_many_files_says_so_in_one_line(tmp_path: Path) -> No
         "pipe_conveyor_a_supervisor_20240101T000000Z_000.mcap to "
         "pipe_conveyor_a_supervisor_20240101T000049Z_000.mcap: 50 older than 2.592e+06 s"
     )
+
+
+def test_a_clean_close_leaves_no_lock_file_behind(tmp_path: Path) -> None:
+    clock = FakeWallClock()
+    recording = recorder(tmp_path, clock)
+    recording.write(TOPIC, force(1.0), log_time_ns=clock.now, publish_time_ns=0)
+    assert [p.suffix for p in tmp_path.iterdir()].count(".lock") == 1
+    recording.close()
+    assert [p.suffix for p in tmp_path.iterdir()] == [".mcap"]
