@@ -121,10 +121,14 @@ def test_tare_zeroes_an_empty_belt_and_refuses_a_loaded_one(ros: RosHarness) -> 
     assert response.success, response.message
     assert "strain_offsets = [" in response.message
     np.testing.assert_allclose(sensor.get_parameter("strain_offsets").value, [3.0e-5], rtol=0.01)
-    tared_at = len(probe.forces)
-    probe.ros.spin_until(lambda: len(probe.forces) > tared_at + 20, awaiting="tared forces")
-    tared = np.array([m.wrench.force.x for m in probe.forces[tared_at + 1 :]])
-    assert np.abs(tared).max() < 0.3
+    # forces acquired after the answer (those before it may still be on their way)
+    answered_ns = probe.node.get_clock().now().nanoseconds
+
+    def after_the_tare() -> list[float]:
+        return [m.wrench.force.x for m in probe.forces if stamp_ns(m) > answered_ns]
+
+    probe.ros.spin_until(lambda: len(after_the_tare()) > 20, awaiting="tared forces")
+    assert np.abs(np.array(after_the_tare())).max() < 0.3
     probe.feed(SIZE, FLOW)
     probe.ros.spin_until(lambda: probe.forces[-1].wrench.force.x > 20.0, awaiting="the belt loaded")
     loaded_at = len(probe.forces)
