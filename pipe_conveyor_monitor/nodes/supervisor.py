@@ -37,9 +37,6 @@ from pipe_conveyor_monitor.detection.overload_report import (
     transition_report,
 )
 from pipe_conveyor_monitor.detection.suite_liveness import SuiteLiveness
-
-if TYPE_CHECKING:
-    from pipe_conveyor_monitor.fieldbus.alarm_server import AlarmServer
 from pipe_conveyor_monitor.fieldbus.alarm_registers import (
     GaugeSlots,
     HealthBit,
@@ -79,6 +76,9 @@ from pipe_conveyor_monitor.recording.loss_counter import TopicLosses
 from pipe_conveyor_monitor.recording.mcap_recorder import RecorderStatus
 from pipe_conveyor_monitor.visualisation.rerun_sink import RerunSink, SinkMode
 
+if TYPE_CHECKING:  # imported where the alarm server runs: it loads pymodbus
+    from pipe_conveyor_monitor.fieldbus.alarm_server import AlarmServer
+
 __all__ = ["COMMAND", "SupervisorNode", "main"]
 
 RERUN_LEVELS = {Level.OK: "INFO", Level.WARN: "WARN", Level.ERROR: "ERROR", Level.STALE: "WARN"}
@@ -108,10 +108,11 @@ class SupervisorNode(Node):
         self._alarm_slots = GaugeSlots(self._detector.screen.limits.gauges)
         self._alarm_hold = LevelHold(float(values["alarm_server.hold"]))
         self._alarms: AlarmServer | None = None  # imported when enabled
+        self._liveness_since = self._detector.started_at
         self._liveness = SuiteLiveness(
             [str(n) for n in values["suite_nodes"] or ()],
             float(values["node_timeout"]),
-            self._detector.started_at,
+            self._liveness_since,
         )
         self._feed_source_down = False
         self._activity = Activity()
@@ -163,8 +164,8 @@ class SupervisorNode(Node):
                 settings = alarm_server_settings_from(values)
             except AlarmServerSettingsError as error:
                 raise ParameterError(self.get_name(), f"alarm_server.address = {error}") from None
-            from pipe_conveyor_monitor.fieldbus.alarm_server import (  # noqa: PLC0415 (pymodbus
-                AlarmServer,  # only where the alarm server runs)
+            from pipe_conveyor_monitor.fieldbus.alarm_server import (  # noqa: PLC0415
+                AlarmServer,
             )
 
             self._alarms = AlarmServer(settings, self._alarm_table())
@@ -314,10 +315,10 @@ class SupervisorNode(Node):
         if now <= 0.0:  # use_sim_time before the first /clock: no time yet
             return
         with self._lock:
-            started = self._detector.started_at
             self._handle(self._detector.tick(now))
-            if self._detector.started_at != started:  # the clock began or jumped
-                self._liveness.restart(self._detector.started_at)
+            if self._detector.started_at != self._liveness_since:  # the clock began or jumped
+                self._liveness_since = self._detector.started_at
+                self._liveness.restart(self._liveness_since)
             self._heartbeat += 1
             self._publish_alarms()
 

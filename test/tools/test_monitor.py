@@ -41,6 +41,16 @@ def test_it_runs_the_scenario_and_prints_the_incident_with_its_recordings(
     assert "lost before the supervisor took them: none" in printed
 
 
+def start_monitor(*arguments: str | Path) -> subprocess.Popen[str]:
+    """The monitor command with ``arguments``, its output piped as text."""
+    return subprocess.Popen(
+        [str(Path(sys.prefix) / "bin" / "monitor"), *map(str, arguments)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+
+
 def test_the_default_scenario_ships_with_the_package() -> None:
     assert DEFAULT_SCENARIO.is_file()
 
@@ -79,18 +89,7 @@ def test_with_a_parameters_file_it_runs_the_suite_on_real_inputs_until_ctrl_c(
         encoding="utf-8",
     )
     output = tmp_path / "out"
-    process = subprocess.Popen(
-        [
-            str(Path(sys.prefix) / "bin" / "monitor"),
-            "--params-file",
-            str(params),
-            "--output",
-            str(output),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
+    process = start_monitor("--params-file", params, "--output", output)
     try:
         wait_until(lambda: any(output.glob("*.mcap")), awaiting="the recording", timeout_s=30.0)
         (growing,) = output.glob("*.mcap")
@@ -176,18 +175,7 @@ def test_malformed_bytes_during_a_run_leave_the_monitor_running_and_its_report_t
     """
     scenario = lump_scenario(tmp_path / "s.yaml", duration=8.0, lump_start=4.0, lump_duration=2.0)
     output = tmp_path / "out"
-    process = subprocess.Popen(
-        [
-            str(Path(sys.prefix) / "bin" / "monitor"),
-            "--scenario",
-            str(scenario),
-            "--output",
-            str(output),
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
+    process = start_monitor("--scenario", scenario, "--output", output)
     try:
         send_malformed(ros, MALFORMED_TOPICS, timeout_s=30.0)
         printed, _ = process.communicate(timeout=60)
