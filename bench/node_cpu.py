@@ -36,6 +36,7 @@ from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS
 
 BIN = REPO / ".venv" / "bin"
 WARM_UP_S = 3.0
+SMOKE_WARM_UP_S = 0.5
 IDLE_TARGET, LOADED_TARGET = 5.0, 15.0
 
 
@@ -60,7 +61,12 @@ class Counter:
         return sum(last - first + 1 for first, last in self.sequences.values())
 
 
-def cpu_share(command: Sequence[str], seconds: float, ros: RosHarness | None = None) -> float:
+def cpu_share(
+    command: Sequence[str],
+    seconds: float,
+    ros: RosHarness | None = None,
+    warm_up_s: float = WARM_UP_S,
+) -> float:
     """% of one core the process used over ``seconds`` after the warm-up."""
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
@@ -74,7 +80,7 @@ def cpu_share(command: Sequence[str], seconds: float, ros: RosHarness | None = N
                     lambda: time.monotonic() >= until, awaiting="time", timeout_s=duration + 5
                 )
 
-        pause(WARM_UP_S)
+        pause(warm_up_s)
         start, cpu = time.monotonic(), cpu_seconds(process.pid)
         pause(seconds)
         return 100.0 * (cpu_seconds(process.pid) - cpu) / (time.monotonic() - start)
@@ -89,7 +95,7 @@ def node_file(directory: Path, node: str, parameters: dict[str, object]) -> str:
     return str(path)
 
 
-def idle_rows(directory: Path, seconds: float) -> list[Result]:
+def idle_rows(directory: Path, seconds: float, warm_up_s: float) -> list[Result]:
     nodes = {
         "strain_sensor": ["--ros-args", "-p", f"state_directory:={directory}"],
         "lateral_force_model": [],
@@ -104,10 +110,11 @@ def idle_rows(directory: Path, seconds: float) -> list[Result]:
             ),
         ],
     }
-    floor = cpu_share([sys.executable, str(BENCH / "bare.py"), "tick", "100", "2"], seconds)
+    bare = [sys.executable, str(BENCH / "bare.py"), "tick", "100", "2"]
+    floor = cpu_share(bare, seconds, warm_up_s=warm_up_s)
     rows = []
     for node, extra in nodes.items():
-        share = cpu_share([str(BIN / node), *extra], seconds)
+        share = cpu_share([str(BIN / node), *extra], seconds, warm_up_s=warm_up_s)
         rows.append(
             Result(
                 benchmark="node_cpu",
@@ -125,7 +132,7 @@ def idle_rows(directory: Path, seconds: float) -> list[Result]:
     return rows
 
 
-def loaded_row(directory: Path, seconds: float) -> Result:
+def loaded_row(directory: Path, seconds: float, warm_up_s: float) -> Result:
     gauges = 16
     parameters = node_file(
         directory,
@@ -147,7 +154,10 @@ def loaded_row(directory: Path, seconds: float) -> Result:
                 kind, topic, with_message_info(counter), SENSOR_QOS, raw=True
             )
         share = cpu_share(
-            [str(BIN / "strain_sensor"), "--ros-args", "--params-file", parameters], seconds, ros
+            [str(BIN / "strain_sensor"), "--ros-args", "--params-file", parameters],
+            seconds,
+            ros,
+            warm_up_s,
         )
         end = time.monotonic() + 1.0
         ros.spin_until(lambda: time.monotonic() >= end, awaiting="the last messages")
@@ -166,13 +176,15 @@ def loaded_row(directory: Path, seconds: float) -> Result:
 def monitor_row(directory: Path, smoke: bool) -> Result:
     scenario = REPO / "config" / "scenarios" / "oversize_lumps.yaml"
     command = [str(BIN / "monitor"), "--scenario", str(scenario), "--output", str(directory)]
-    share = cpu_share(command, 5.0 if smoke else 30.0)
+    share = cpu_share(
+        command, 2.0 if smoke else 30.0, warm_up_s=SMOKE_WARM_UP_S if smoke else WARM_UP_S
+    )
     return Result(
         benchmark="node_cpu",
         figure="monitor (all nodes, one process), default scenario",
         value=share,
         unit="% of a core",
-        note="the scenario's seconds 3 to 33" if not smoke else "smoke: seconds 3 to 8",
+        note="the scenario's seconds 3 to 33" if not smoke else "smoke: seconds 0.5 to 2.5",
     )
 
 
@@ -180,10 +192,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seconds", type=float, default=10.0)
     options = arguments(__doc__, parser)
-    seconds = 2.0 if options.smoke else options.seconds
+    seconds = 0.5 if options.smoke else options.seconds
+    warm_up_s = SMOKE_WARM_UP_S if options.smoke else WARM_UP_S
     with tempfile.TemporaryDirectory() as directory:
-        rows = idle_rows(Path(directory), seconds)
-        rows.append(loaded_row(Path(directory), seconds))
+        rows = idle_rows(Path(directory), seconds, warm_up_s)
+        rows.append(loaded_row(Path(directory), seconds, warm_up_s))
         rows.append(monitor_row(Path(directory), options.smoke))
     report(rows, options.json)
 

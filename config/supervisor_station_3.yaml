@@ -12,3 +12,5 @@
       address: 127.0.0.1              # this PC's address on the control network
       port: 5020                      # the PLC polls registers 0-127 (header, six gauges)
       unit_id: 1
+    # the station's nodes, each a process of its own: one silent on /diagnostics is STALE
+    suite_nodes: [strain_sensor, plant_feed, lateral_force_model]

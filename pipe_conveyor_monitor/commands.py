@@ -1,8 +1,12 @@
-"""The commands' entry points (setup.py's console scripts): SIGINT and SIGTERM are handled
-from the first line, before a command's modules are imported (rclpy, numpy and scipy take
-most of a second to load, more on a busy machine), so that a signal at any moment from
-exec ends the command quietly: exit 0 for a node or ``monitor``/``replay`` (a stop
-request), 130 for a tool interrupted by Ctrl-C, or death by SIGTERM; never a traceback.
+"""The commands' entry point. Each installed command is a small script (setup.py writes
+it) that execs ``python -m pipe_conveyor_monitor.commands PROGRAM ...`` with SIGINT and
+SIGTERM blocked: a signal that comes while the interpreter starts stays pending, never a
+traceback from CPython's own start-up. Here the handling is put in place first and the
+signals unblocked (:class:`StopSignal`), before a command's modules are imported (rclpy,
+numpy and scipy take most of a second to load, more on a busy machine), so a signal at any
+moment from exec ends the command quietly: exit 0 for a node or ``monitor``/``replay`` (a
+stop request), death by SIGINT for a tool interrupted by Ctrl-C (status 130 in a shell);
+never a traceback.
 
 Standard library only, up to the import of the command's own module.
 """
@@ -10,24 +14,16 @@ Standard library only, up to the import of the command's own module.
 from __future__ import annotations
 
 import importlib
+import os
+import signal
 import sys
 from typing import NoReturn
 
 from pipe_conveyor_monitor.stop_signal import StopSignal
 
-__all__ = [
-    "calibrate",
-    "lateral_force_model",
-    "monitor",
-    "plant_feed",
-    "replay",
-    "review",
-    "strain_sensor",
-    "supervisor",
-    "virtual_rig",
-]
+__all__ = ["NODES", "TOOLS", "main", "run"]
 
-INTERRUPTED = 130  # 128 + SIGINT, as a shell reports Ctrl-C
+INTERRUPTED = 128 + signal.SIGINT
 NODES = {
     "strain_sensor": "pipe_conveyor_monitor.nodes.strain_sensor",
     "lateral_force_model": "pipe_conveyor_monitor.nodes.lateral_force_model",
@@ -57,50 +53,29 @@ def _tool(program: str) -> NoReturn:
         raise SystemExit(0)
     try:  # the tool installs its own handling where it has something to finish
         raise SystemExit(module.main())
-    except KeyboardInterrupt:
-        raise SystemExit(INTERRUPTED) from None
+    except KeyboardInterrupt:  # ends as interrupted, as a shell expects (status 130 there)
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        os.kill(os.getpid(), signal.SIGINT)
+        raise SystemExit(INTERRUPTED) from None  # not reached
 
 
-def strain_sensor() -> NoReturn:
-    """The strain_sensor node."""
-    _node("strain_sensor")
+def run(program: str) -> NoReturn:
+    """The command ``program`` with the arguments after ``sys.argv[0]``."""
+    (_node if program in NODES else _tool)(program)
 
 
-def lateral_force_model() -> NoReturn:
-    """The lateral_force_model node."""
-    _node("lateral_force_model")
+def main() -> NoReturn:
+    """``python -m pipe_conveyor_monitor.commands PROGRAM [ARGUMENT ...]``: what each
+    installed command runs (setup.py writes the scripts), ``PROGRAM`` as its name.
+    """
+    if len(sys.argv) < 2 or sys.argv[1] not in NODES | TOOLS:
+        print(
+            f"usage: python -m {__spec__.name} {{{','.join(NODES | TOOLS)}}} ...", file=sys.stderr
+        )
+        raise SystemExit(2)
+    sys.argv = sys.argv[1:]
+    run(sys.argv[0])
 
 
-def plant_feed() -> NoReturn:
-    """The plant_feed node."""
-    _node("plant_feed")
-
-
-def supervisor() -> NoReturn:
-    """The supervisor node."""
-    _node("supervisor")
-
-
-def monitor() -> NoReturn:
-    """The whole suite in one process (the demo)."""
-    _tool("monitor")
-
-
-def replay() -> NoReturn:
-    """Play recordings back with /clock."""
-    _tool("replay")
-
-
-def review() -> NoReturn:
-    """The incident report of recordings."""
-    _tool("review")
-
-
-def calibrate() -> NoReturn:
-    """The model's calibration from a CSV or recordings."""
-    _tool("calibrate")
-
-
-def virtual_rig() -> NoReturn:
-    """The study's DEM experiment on LAMMPS."""
-    _tool("virtual_rig")
+if __name__ == "__main__":
+    main()

@@ -14,7 +14,9 @@ import threading
 from types import FrameType
 from typing import Any
 
-__all__ = ["StopSignal"]
+__all__ = ["STOP_SIGNALS", "StopSignal"]
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 class StopSignal:
@@ -27,8 +29,11 @@ class StopSignal:
         self._previous: dict[int, Any] = {}
 
     def __enter__(self) -> StopSignal:
-        for signum in (signal.SIGINT, signal.SIGTERM):
+        for signum in STOP_SIGNALS:
             self._previous[signum] = signal.signal(signum, self._handle)
+        # the command's script blocks them until now (setup.py): one that came while the
+        # interpreter started is delivered here, to this handler
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -1,6 +1,6 @@
 """A real pymodbus TCP server on 127.0.0.1 for the acquisition tests, on a thread of its own.
 
-Serves 16 registers (the same table for holding and input reads) and records the function
+Serves 16 registers by default (the same table for holding and input reads) and records the function
 code of every request it receives, so a test can check that the client only reads. It can
 be told to answer the next reads badly, as a faulty PLC or transmitter does
 (:meth:`LoopbackModbusServer.answer_badly`): pymodbus itself sends the mangled replies.
@@ -32,9 +32,10 @@ register read (4 for 3, 3 for 4)."""
 class LoopbackModbusServer:
     """Context manager: a Modbus TCP server on ``HOST:port`` until exit (or :meth:`stop`)."""
 
-    def __init__(self, port: int, unit_id: int = 1) -> None:
+    def __init__(self, port: int, unit_id: int = 1, registers: int = 16) -> None:
         self.port = port
         self.unit_id = unit_id
+        self.registers = registers
         self.request_codes: list[int] = []
         self.faulty_replies_sent = 0
         self._faults: deque[Fault] = deque()
@@ -85,7 +86,9 @@ class LoopbackModbusServer:
     async def _start(self) -> None:
         device = SimDevice(
             id=self.unit_id,
-            simdata=[SimData(address=0, count=16, values=0, datatype=DataType.REGISTERS)],
+            simdata=[
+                SimData(address=0, count=self.registers, values=0, datatype=DataType.REGISTERS)
+            ],
         )
         self._server = ModbusTcpServer(device, address=(HOST, self.port), trace_pdu=self._trace)
         await self._server.serve_forever(background=True)

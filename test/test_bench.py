@@ -1,5 +1,5 @@
-"""``make bench`` still runs: every benchmark, briefly (``--smoke``), as CI's proof that the
-scripts work. Their figures are not checked here (no timing in the tests); that each
+"""``make bench`` still runs: every benchmark, briefly (``--smoke``, four at a time), as CI's
+proof that the scripts work. Their figures are not checked here (no timing in the tests); that each
 benchmark gave its rows, with numbers, is.
 """
 
@@ -13,13 +13,30 @@ import sys
 from pathlib import Path
 
 REPO = Path(__file__).parents[1]
-BENCHMARKS = {"recorder", "signal_chain", "node_cpu", "latency", "review", "soak", "virtual_rig"}
+BENCHMARKS = {
+    "recorder",
+    "signal_chain",
+    "node_cpu",
+    "station",
+    "latency",
+    "review",
+    "soak",
+    "virtual_rig",
+}
 
 
 def test_every_benchmark_runs_and_the_table_lists_its_rows(tmp_path: Path) -> None:
     results = tmp_path / "results.json"
     done = subprocess.run(
-        [sys.executable, str(REPO / "bench" / "run.py"), "--smoke", "--json", str(results)],
+        [
+            sys.executable,
+            str(REPO / "bench" / "run.py"),
+            "--smoke",
+            "--jobs",
+            "4",
+            "--json",
+            str(results),
+        ],
         capture_output=True,
         text=True,
         timeout=600,

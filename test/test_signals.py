@@ -1,9 +1,11 @@
-"""Every executable stops cleanly on SIGINT and SIGTERM whenever it comes: while the node is
-built, while it spins, while it stops; exit 0, no traceback, every MCAP file finished.
+"""Every command stops cleanly on SIGINT and SIGTERM whenever it comes, from the moment of
+exec on: while the interpreter starts, while the node is built, while it spins, while it
+stops. Exit 0 with every MCAP file finished, or death by that signal before the command
+opened any file; never a traceback.
 
-A process can only handle a signal once its Python program has installed the handler, so
-each trial waits for that (SigCgt in /proc) and then signals after a random delay. The
-delays are drawn from a seeded generator: the seed is printed, and a failure can be rerun.
+The commands run as installed (the scripts in the venv's bin), all trials at once so that
+start-up is slow and the signals meet every phase of it. The delays are drawn uniformly
+from a seeded generator: the seed is printed, and a failure can be rerun.
 """
 
 from __future__ import annotations
@@ -12,77 +14,123 @@ import os
 import random
 import signal
 import subprocess
+import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
-import pytest
 from loopback import free_port
 from mcap.reader import make_reader
 from processes import start, wait_for_handler
+from rig_configs import tiny_rig, write_rig
 from scenario_files import lump_scenario
 from waiting import wait_until
 
-TRIALS = 4
-"""Per executable: signals alternate SIGINT and SIGTERM; delays up to MAX_DELAY_S."""
-MAX_DELAY_S = 2.0
+BIN = Path(sys.prefix) / "bin"
+REPO = Path(__file__).parents[1]
+MAX_DELAY_S = 3.0
+"""Signals come uniformly from 0 to this long after exec."""
 SEED = int(os.environ.get("SIGNAL_TRIALS_SEED", str(int(time.time()))))
+NODES = ("strain_sensor", "plant_feed", "lateral_force_model", "supervisor")
 
 
-def arguments(executable: str, trial: int, directory: Path) -> list[str]:
-    namespace = f"/signal_trial_{trial}"
-    if executable == "monitor":
+def arguments(command: str, trial: str, directory: Path, recording: Path) -> list[str]:
+    """What each command is given: a node in a namespace of its own, a tool real work."""
+    if command == "monitor":
         scenario = lump_scenario(
             directory / "s.yaml", duration=30.0, lump_start=1.0, lump_duration=1.0
         )
         return ["--scenario", str(scenario), "--output", str(directory / "recordings")]
-    ros = ["--ros-args", "-r", f"__ns:={namespace}"]
-    if executable == "supervisor":
-        ros += [
+    if command == "virtual_rig":
+        rig = write_rig(
+            directory.parent / f"rig_{trial}.yaml",
+            tiny_rig(sizes={"diameters": [0.008], "spread": 0.05}),
+        )
+        return [str(rig), "--output", str(directory / "out")]
+    ros = ["--ros-args", "-r", f"__ns:=/signal_{trial}"]
+    return {
+        "supervisor": supervisor_arguments(trial),
+        "plant_feed": [
+            *ros,
             "-p",
-            f"recording.directory:={directory / 'recordings'}",
+            "particle_size.source:=parameter",
             "-p",
-            "diagnostic_period:=0.1",
-        ]
-    return ros
+            "particle_size.value:=0.03",
+        ],
+        "replay": [str(recording), *ros],
+        "review": [str(recording), "--json", str(directory / "report.json")],
+        "calibrate": ["--mcap", str(recording), "--output", str(directory / "calibration.yaml")],
+    }.get(command, ros)
+
+
+def supervisor_arguments(trial: str) -> list[str]:
+    """A supervisor in a namespace of its own, recording into ./recordings."""
+    return ["--ros-args", "-r", f"__ns:=/signal_{trial}", "-p", "diagnostic_period:=0.1"]
+
+
+def files_in(directory: Path) -> list[Path]:
+    return sorted(path for path in directory.rglob("*") if path.is_file())
 
 
 def finished_recordings(directory: Path) -> Iterator[tuple[Path, bool]]:
-    for path in sorted((directory / "recordings").glob("*.mcap")):
+    for path in sorted(directory.rglob("*.mcap")):
         with path.open("rb") as stream:
             yield path, make_reader(stream).get_summary() is not None
 
 
-@pytest.mark.parametrize(
-    "executable", ["supervisor", "strain_sensor", "lateral_force_model", "monitor"]
-)
-def test_a_signal_at_any_moment_is_a_clean_stop(executable: str, tmp_path: Path) -> None:
-    rng = random.Random(f"{SEED}-{executable}")
-    print(f"signal trials of {executable}: seed {SEED}")
-    for trial in range(TRIALS):
-        directory = tmp_path / f"trial_{trial}"
-        directory.mkdir()
-        signum = (signal.SIGINT, signal.SIGTERM)[trial % 2]
-        process = start(executable, arguments(executable, trial, directory), directory)
-        try:
-            wait_for_handler(process, signal.SIGTERM)
-            delay = rng.uniform(0.0, MAX_DELAY_S)
-            time.sleep(delay)  # the moment of the signal is the point of the test
-            process.send_signal(signum)
-            output, _ = process.communicate(timeout=30)
-        finally:
+COMMANDS = (*NODES, "monitor", "replay", "review", "calibrate", "virtual_rig")
+
+
+def test_a_signal_at_any_moment_from_exec_is_a_clean_stop_for_every_command(
+    feed_steps_recording: list[Path], tmp_path: Path
+) -> None:
+    rng = random.Random(SEED)
+    print(f"signal trials: seed {SEED}")
+    trials = []
+    for command in COMMANDS:
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            trial = f"{command}_{signum.name}"
+            directory = tmp_path / trial
+            directory.mkdir()
+            command_line = [str(BIN / command)]
+            command_line += arguments(command, trial, directory, feed_steps_recording[0])
+            trials.append((trial, signum, rng.uniform(0.0, MAX_DELAY_S), directory, command_line))
+    processes = {}
+    try:
+        started = time.monotonic()
+        for trial, _, _, directory, command_line in trials:
+            processes[trial] = subprocess.Popen(
+                command_line,
+                cwd=directory,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                text=True,
+            )
+        for trial, signum, delay, _, _ in sorted(trials, key=lambda t: t[2]):
+            time.sleep(max(0.0, started + delay - time.monotonic()))  # the moment is the test
+            processes[trial].send_signal(signum)
+        outputs = {
+            trial: process.communicate(timeout=60)[0] for trial, process in processes.items()
+        }
+    finally:
+        for process in processes.values():
             if process.poll() is None:
                 process.kill()
                 process.communicate(timeout=10)
-        where = f"{executable}, trial {trial}, {signal.Signals(signum).name} after {delay:.3f} s"
-        assert process.returncode == 0, f"{where}: exit {process.returncode}\n{output}"
-        assert "Traceback" not in output, f"{where}\n{output}"
+    for trial, signum, delay, directory, _ in trials:
+        status, output = processes[trial].returncode, outputs[trial]
+        where = f"{trial} after {delay:.3f} s (seed {SEED}): exit {status}\n{output}"
+        assert "Traceback" not in output, where
+        assert "Fatal Python error" not in output, where
+        assert status in (0, -signum), where
+        if status == -signum:
+            assert files_in(directory) == [], where  # killed before it opened any file
         for path, finished in finished_recordings(directory):
             assert finished, f"{where}: {path.name} has no summary"
 
 
 def test_a_second_signal_while_stopping_ends_the_process_at_once(tmp_path: Path) -> None:
-    process = start("supervisor", arguments("supervisor", 99, tmp_path), tmp_path)
+    process = start("supervisor", supervisor_arguments("second_signal"), tmp_path)
     try:
         wait_for_handler(process, signal.SIGTERM)
         wait_until(  # running and recording: there is something to stop
@@ -118,7 +166,7 @@ def test_the_viewer_a_supervisor_serves_dies_with_it_even_on_sigkill(tmp_path: P
     process = start(
         "supervisor",
         [
-            *arguments("supervisor", 98, tmp_path),
+            *supervisor_arguments("viewer"),
             "-p",
             "rerun.mode:=serve",
             "-p",

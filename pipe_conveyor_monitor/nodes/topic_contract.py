@@ -7,6 +7,7 @@ package.
 from __future__ import annotations
 
 import dataclasses
+import sys
 from pathlib import Path
 
 import yaml
@@ -27,11 +28,15 @@ class ContractTopic:
 
 
 def contract_path() -> Path:
-    """msg_schemas/topics.yaml of the installed package, else of this checkout."""
+    """msg_schemas/topics.yaml of the installed package (through the ament index, else in
+    this interpreter's prefix: a venv run by systemd has no AMENT_PREFIX_PATH), else of this
+    checkout.
+    """
     try:
         share = Path(get_package_share_directory(PACKAGE))
     except (PackageNotFoundError, OSError):  # OSError: no AMENT_PREFIX_PATH at all
-        share = Path(__file__).resolve().parents[2]
+        installed = Path(sys.prefix) / "share" / PACKAGE
+        share = installed if installed.is_dir() else Path(__file__).resolve().parents[2]
     return share / "msg_schemas" / "topics.yaml"
 
 

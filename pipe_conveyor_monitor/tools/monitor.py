@@ -4,8 +4,10 @@
 
 On a scenario (default: config/scenarios/oversize_lumps.yaml) it runs strain_sensor on the
 simulated rig, lateral_force_model, the scenario's feed and supervisor on one multi-threaded
-executor, records to DIR (default recordings/: MCAP files and monitor.rrd), stops when the
-scenario ends (or at Ctrl-C with --until-interrupted) and prints the incidents detected.
+executor, records to DIR (default recordings/: MCAP files and monitor_<UTC start>.rrd), stops
+when the scenario ends (or at Ctrl-C with --until-interrupted) and prints the incidents
+detected. A demo publishes a made-up feed: it refuses to start (status 2) when it sees
+another supervisor in its ROS domain, a plant's or another demo's.
 With --params-file and no --scenario it starts the suite on the plant's inputs (the file
 selects e.g. the Modbus source and the calibration), with plant_feed when the file has a
 section for it (else feed/* must come from elsewhere), and runs until Ctrl-C.
@@ -64,6 +66,9 @@ WAIT_STEP_S = 0.1
 STALL_S = 10.0
 """Longest the executor may go without turning before the monitor gives up on it."""
 EXECUTOR_STOPPED = 1
+DISCOVERY_S = 1.0
+"""How long after joining the domain the demo looks for other supervisors before it starts
+(the construction of its nodes counts): DDS discovery on one host takes a fraction of it."""
 SIMULATED_ZERO_OFFSET = float(STRAIN_SENSOR_PARAMETERS["simulated.zero_offset"].default)  # type: ignore[arg-type]
 
 
@@ -106,7 +111,7 @@ def build_nodes(
         if scenario_path is None
         else [
             Parameter("rerun.mode", value="save"),
-            Parameter("rerun.path", value=str(output / "monitor.rrd")),
+            Parameter("rerun.path", value=str(fresh_path(output, "monitor", ".rrd"))),
         ]
     )
     sensor_overrides = (
@@ -138,6 +143,48 @@ def build_nodes(
         ],
     )
     return supervisor, nodes
+
+
+def fresh_path(directory: Path, stem: str, suffix: str) -> Path:
+    """``directory/<stem>_<UTC now><suffix>`` (``_2``, ``_3``... after it if taken): each run
+    its own file, never one overwritten.
+    """
+    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    path = directory / f"{stem}_{stamp}{suffix}"
+    number = 1
+    while path.exists():
+        number += 1
+        path = directory / f"{stem}_{stamp}_{number}{suffix}"
+    return path
+
+
+def other_supervisors(own: SupervisorNode, joined_at: float) -> list[str]:
+    """The supervisors in the domain other than ``own`` (fully qualified names), looked for
+    until ``DISCOVERY_S`` after ``joined_at`` (monotonic s).
+    """
+    time.sleep(max(0.0, joined_at + DISCOVERY_S - time.monotonic()))
+    found = [
+        f"{namespace.rstrip('/')}/{name}"
+        for name, namespace in own.get_node_names_and_namespaces()
+        if name == own.get_name()
+    ]
+    if own.get_fully_qualified_name() in found:  # its own entry, once
+        found.remove(own.get_fully_qualified_name())
+    return found
+
+
+def _beside_other_supervisors(own: SupervisorNode, joined_at: float) -> bool:
+    """Whether other supervisors run in the domain (said on standard error)."""
+    found = other_supervisors(own, joined_at)
+    if found:
+        print(
+            f"monitor: error: another supervisor runs in ROS domain {own.context.get_domain_id()} "
+            f"({', '.join(found)}): the demo would publish its scenario's feed into it. Run the "
+            "demo in a domain of its own: make run ROS_DOMAIN_ID=N, or ROS_DOMAIN_ID=N monitor "
+            "(0 < N <= 101, not the plant's)",
+            file=sys.stderr,
+        )
+    return bool(found)
 
 
 def has_section(parameters_file: Path, node: str) -> bool:
@@ -198,6 +245,7 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
     try:
         scenario = None if scenario_path is None else load_scenario(scenario_path)
         context = init_context(["monitor", *ros_args])
+        joined_at = time.monotonic()
     except (ScenarioError, StartupError) as error:
         print(f"monitor: error: {error}", file=sys.stderr)
         return STARTUP_FAILED
@@ -212,6 +260,10 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
     except ParameterError as error:
         print(f"monitor: error: {error.node}: {error}", file=sys.stderr)
         rclpy.try_shutdown(context=context)  # destroys whatever nodes were built
+        return STARTUP_FAILED
+    if scenario is not None and _beside_other_supervisors(supervisor, joined_at):
+        supervisor.destroy_node()
+        rclpy.try_shutdown(context=context)
         return STARTUP_FAILED
     executor = MonitorExecutor(context=context)
     for node in (supervisor, *others):

@@ -49,7 +49,8 @@ def test_the_rrd_has_the_live_entity_paths_and_the_recorded_forces(
     path = tmp_path / "review.rrd"
     assert review([*map(str, feed_steps_recording), "--rrd", str(path)]) == 0
     offline = read_rrd(path)
-    live = read_rrd(feed_steps_recording[0].parent / "monitor.rrd")
+    (viewer,) = feed_steps_recording[0].parent.glob("monitor_*.rrd")
+    live = read_rrd(viewer)
     scalars = {n.split(":")[0] for n in live.column_names if ":Scalars" in n}
     assert scalars <= {n.split(":")[0] for n in offline.column_names}
     entity = "/conveyor/force/measured/gauge_0"

@@ -16,12 +16,24 @@ from malformed_messages import MALFORMED_TOPICS, send_malformed
 from mcap_files import counts, read_with_rosbags
 from ros_harness import RosHarness
 from scenario_files import lump_scenario
+from std_msgs.msg import Float64
 from tdms_files import write_recording
 from waiting import wait_until
 
+from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 from pipe_conveyor_monitor.tools import monitor
 from pipe_conveyor_monitor.tools.monitor import DEFAULT_SCENARIO, EXECUTOR_STOPPED, main
+
+
+def start_monitor(*arguments: str | Path) -> subprocess.Popen[str]:
+    """The monitor command with ``arguments``, its output piped as text."""
+    return subprocess.Popen(
+        [str(Path(sys.prefix) / "bin" / "monitor"), *map(str, arguments)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
 
 
 def test_it_runs_the_scenario_and_prints_the_incident_with_its_recordings(
@@ -36,19 +48,38 @@ def test_it_runs_the_scenario_and_prints_the_incident_with_its_recordings(
     assert "incidents (1), times from the start:" in printed, printed
     assert "WARN   exceeds_prediction on gauge_0: measured" in printed
     (recording,) = output.glob("*.mcap")
-    assert f"recorded: {recording}, {output / 'monitor.rrd'}" in printed
-    assert (output / "monitor.rrd").is_file()
+    (viewer,) = output.glob("monitor_*.rrd")
+    assert f"recorded: {recording}, {viewer}" in printed
     assert "lost before the supervisor took them: none" in printed
 
 
-def start_monitor(*arguments: str | Path) -> subprocess.Popen[str]:
-    """The monitor command with ``arguments``, its output piped as text."""
-    return subprocess.Popen(
-        [str(Path(sys.prefix) / "bin" / "monitor"), *map(str, arguments)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
+def test_a_second_run_into_the_same_directory_keeps_the_first_runs_rrd(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scenario = lump_scenario(tmp_path / "s.yaml", duration=1.0, lump_start=0.2, lump_duration=0.3)
+    output = tmp_path / "out"
+    for _ in range(2):
+        assert main(["--scenario", str(scenario), "--output", str(output)]) == 0
+    capsys.readouterr()
+    assert len(list(output.glob("monitor_*.rrd"))) == 2
+    assert len(list(output.glob("*.mcap"))) == 2
+
+
+def test_beside_another_supervisor_in_its_domain_the_demo_refuses_and_publishes_nothing(
+    ros: RosHarness, tmp_path: Path
+) -> None:
+    ros.node("supervisor", namespace="/plant")  # a plant's supervisor in this domain
+    feed: list[object] = []
+    listener = ros.node("listener")
+    listener.create_subscription(Float64, "feed/mass_flow", feed.append, STREAM_QOS)
+    demo = start_monitor("--output", tmp_path / "out")
+    ros.spin_until(lambda: demo.poll() is not None, awaiting="the demo's decision")
+    printed, _ = demo.communicate(timeout=10)
+    assert demo.returncode == 2, printed
+    assert "monitor: error: another supervisor runs in ROS domain" in printed
+    assert "(/plant/supervisor)" in printed
+    assert feed == []
+    assert not list((tmp_path / "out").glob("*.mcap"))
 
 
 def test_the_default_scenario_ships_with_the_package() -> None:

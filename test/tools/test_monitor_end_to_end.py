@@ -88,5 +88,6 @@ def test_the_injected_overload_is_warned_within_debounce_and_every_message_is_re
     ]
     assert supervisor.recorder_status().not_written == 0
     # the viewer got the same force series
-    rrd = read_rrd(output / "monitor.rrd")
+    (viewer,) = output.glob("monitor_*.rrd")
+    rrd = read_rrd(viewer)
     assert column_values(rrd, "/conveyor/force/measured/gauge_0") == recorded_forces
