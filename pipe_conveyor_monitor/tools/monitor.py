@@ -92,6 +92,42 @@ class Spinner:
             self.failure = f"{type(error).__name__}: {error}"
 
 
+class SharedDomainError(Exception):
+    """Other supervisors run in the demo's ROS domain."""
+
+    def __init__(self, domain: int, supervisors: list[str]) -> None:
+        super().__init__(
+            f"another supervisor runs in ROS domain {domain} ({', '.join(supervisors)}): the "
+            "demo would publish its scenario's feed into it. Run the demo in a domain of its "
+            "own: make run ROS_DOMAIN_ID=N, or ROS_DOMAIN_ID=N monitor (0 < N <= 101, not the "
+            "plant's)"
+        )
+
+
+def supervisors_seen(observer: Node, own: str | None = None) -> list[str]:
+    """The supervisors in ``observer``'s graph (fully qualified names), but ``own``."""
+    found = [
+        f"{namespace.rstrip('/')}/{name}"
+        for name, namespace in observer.get_node_names_and_namespaces()
+        if name == "supervisor"
+    ]
+    if own in found:  # its own entry, once
+        found.remove(own)
+    return found
+
+
+def look_for_supervisors(observer: Node, joined_at: float) -> None:
+    """Look through ``observer``'s graph for supervisors until ``DISCOVERY_S`` after
+    ``joined_at`` (monotonic s).
+
+    Raises:
+        SharedDomainError: one was seen.
+    """
+    time.sleep(max(0.0, joined_at + DISCOVERY_S - time.monotonic()))
+    if found := supervisors_seen(observer):
+        raise SharedDomainError(observer.context.get_domain_id(), found)
+
+
 def build_nodes(
     context: Context,
     scenario: Scenario | None,
@@ -100,9 +136,15 @@ def build_nodes(
     supervisor_overrides: Sequence[Parameter[Any]] = (),
     *,
     plant_feed: bool = False,
+    demo_joined_at: float | None = None,
 ) -> tuple[SupervisorNode, list[Node]]:
     """The suite's nodes in ``context``: the supervisor, and the others (plant_feed too if
-    asked).
+    asked). For a demo, ``demo_joined_at`` (monotonic s) is when it joined the domain: before
+    its supervisor is built (the recording's start), other supervisors are looked for.
+
+    Raises:
+        ParameterError: a node's parameters cannot be used.
+        SharedDomainError: a demo beside other supervisors.
     """
     # on a scenario the demo also saves what the viewer shows; on the plant's inputs the
     # parameters file says whether and where to stream (an .rrd there would grow unbounded)
@@ -132,6 +174,8 @@ def build_nodes(
         nodes.append(ScenarioFeedNode(scenario, feed_period=0.1, context=context))
     if plant_feed:
         nodes.append(PlantFeedNode(context=context))
+    if demo_joined_at is not None:
+        look_for_supervisors(nodes[0], demo_joined_at)
     # last: its detection's clock starts when it is built, and building the others loads
     # what they need (scipy's filters take a second); none publishes before the executor spins
     supervisor = SupervisorNode(
@@ -156,35 +200,6 @@ def fresh_path(directory: Path, stem: str, suffix: str) -> Path:
         number += 1
         path = directory / f"{stem}_{stamp}_{number}{suffix}"
     return path
-
-
-def other_supervisors(own: SupervisorNode, joined_at: float) -> list[str]:
-    """The supervisors in the domain other than ``own`` (fully qualified names), looked for
-    until ``DISCOVERY_S`` after ``joined_at`` (monotonic s).
-    """
-    time.sleep(max(0.0, joined_at + DISCOVERY_S - time.monotonic()))
-    found = [
-        f"{namespace.rstrip('/')}/{name}"
-        for name, namespace in own.get_node_names_and_namespaces()
-        if name == own.get_name()
-    ]
-    if own.get_fully_qualified_name() in found:  # its own entry, once
-        found.remove(own.get_fully_qualified_name())
-    return found
-
-
-def _beside_other_supervisors(own: SupervisorNode, joined_at: float) -> bool:
-    """Whether other supervisors run in the domain (said on standard error)."""
-    found = other_supervisors(own, joined_at)
-    if found:
-        print(
-            f"monitor: error: another supervisor runs in ROS domain {own.context.get_domain_id()} "
-            f"({', '.join(found)}): the demo would publish its scenario's feed into it. Run the "
-            "demo in a domain of its own: make run ROS_DOMAIN_ID=N, or ROS_DOMAIN_ID=N monitor "
-            "(0 < N <= 101, not the plant's)",
-            file=sys.stderr,
-        )
-    return bool(found)
 
 
 def has_section(parameters_file: Path, node: str) -> bool:
@@ -256,14 +271,12 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
             scenario_path,
             arguments.output,
             plant_feed=real_inputs and has_section(arguments.params_file, "plant_feed"),
+            demo_joined_at=None if scenario is None else joined_at,
         )
-    except ParameterError as error:
-        print(f"monitor: error: {error.node}: {error}", file=sys.stderr)
+    except (ParameterError, SharedDomainError) as error:
+        where = f"{error.node}: " if isinstance(error, ParameterError) else ""
+        print(f"monitor: error: {where}{error}", file=sys.stderr)
         rclpy.try_shutdown(context=context)  # destroys whatever nodes were built
-        return STARTUP_FAILED
-    if scenario is not None and _beside_other_supervisors(supervisor, joined_at):
-        supervisor.destroy_node()
-        rclpy.try_shutdown(context=context)
         return STARTUP_FAILED
     executor = MonitorExecutor(context=context)
     for node in (supervisor, *others):
@@ -279,14 +292,8 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
         if scenario is None or arguments.until_interrupted
         else time.monotonic() + scenario.duration
     )
-    failure: str | None = None
     try:
-        while context.ok() and (deadline is None or time.monotonic() < deadline):
-            if stop.requested.wait(WAIT_STEP_S):
-                break
-            failure = _executor_failure(spinner, turns)
-            if failure is not None:
-                break
+        failure, sharing = _watch(stop, spinner, turns, deadline, supervisor, demo=bool(scenario))
     finally:
         # the spinning thread leaves first: shutting the executor down under it would destroy
         # the guard conditions its wait set is using
@@ -306,7 +313,33 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
     if failure is not None:
         print(f"monitor: error: {failure}; detection stopped there", file=sys.stderr)
         return EXECUTOR_STOPPED
+    if sharing is not None:
+        print(f"monitor: error: {sharing}", file=sys.stderr)
+        return STARTUP_FAILED
     return 0
+
+
+def _watch(
+    stop: StopSignal,
+    spinner: Spinner,
+    turns: TurnWatch,
+    deadline: float | None,
+    supervisor: SupervisorNode,
+    *,
+    demo: bool,
+) -> tuple[str | None, SharedDomainError | None]:
+    """Until the ``deadline`` (monotonic s), a stop request, the executor's failure or, for a
+    ``demo``, another supervisor seen (discovery may take seconds: a demo keeps looking).
+    """
+    own = supervisor.get_fully_qualified_name()
+    while supervisor.context.ok() and (deadline is None or time.monotonic() < deadline):
+        if stop.requested.wait(WAIT_STEP_S):
+            break
+        if (failure := _executor_failure(spinner, turns)) is not None:
+            return failure, None
+        if demo and (seen := supervisors_seen(supervisor, own)):
+            return None, SharedDomainError(supervisor.context.get_domain_id(), seen)
+    return None, None
 
 
 def _print_outcome(

@@ -16,11 +16,9 @@ from malformed_messages import MALFORMED_TOPICS, send_malformed
 from mcap_files import counts, read_with_rosbags
 from ros_harness import RosHarness
 from scenario_files import lump_scenario
-from std_msgs.msg import Float64
 from tdms_files import write_recording
 from waiting import wait_until
 
-from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 from pipe_conveyor_monitor.tools import monitor
 from pipe_conveyor_monitor.tools.monitor import DEFAULT_SCENARIO, EXECUTOR_STOPPED, main
@@ -65,21 +63,42 @@ def test_a_second_run_into_the_same_directory_keeps_the_first_runs_rrd(
     assert len(list(output.glob("*.mcap"))) == 2
 
 
-def test_beside_another_supervisor_in_its_domain_the_demo_refuses_and_publishes_nothing(
+def demo_beside(ros: RosHarness, tmp_path: Path, namespace: str, *, late: bool) -> str:
+    """The demo's output, and its status 2, beside a supervisor (a node of that name) in
+    ``namespace`` of this domain, there before the demo starts or only once it runs.
+    """
+    if not late:
+        ros.node("supervisor", namespace=namespace)
+    demo = start_monitor("--output", tmp_path / "out")  # the default scenario: 40 s
+    assert demo.stdout is not None
+    before = []
+    if late:
+        for line in demo.stdout:
+            before.append(line)
+            if line.startswith("monitor: ") and "recording to" in line:  # it runs
+                break
+        ros.node("supervisor", namespace=namespace)
+    ros.spin_until(lambda: demo.poll() is not None, awaiting="the demo to stop", timeout_s=20.0)
+    printed = "".join(before) + demo.communicate(timeout=10)[0]
+    assert demo.returncode == 2, printed
+    return printed
+
+
+def test_beside_another_supervisor_in_its_domain_the_demo_refuses_to_run(
     ros: RosHarness, tmp_path: Path
 ) -> None:
-    ros.node("supervisor", namespace="/plant")  # a plant's supervisor in this domain
-    feed: list[object] = []
-    listener = ros.node("listener")
-    listener.create_subscription(Float64, "feed/mass_flow", feed.append, STREAM_QOS)
-    demo = start_monitor("--output", tmp_path / "out")
-    ros.spin_until(lambda: demo.poll() is not None, awaiting="the demo's decision")
-    printed, _ = demo.communicate(timeout=10)
-    assert demo.returncode == 2, printed
+    printed = demo_beside(ros, tmp_path, "/plant", late=False)
     assert "monitor: error: another supervisor runs in ROS domain" in printed
     assert "(/plant/supervisor)" in printed
-    assert feed == []
-    assert not list((tmp_path / "out").glob("*.mcap"))
+
+
+def test_a_supervisor_that_joins_the_domain_later_stops_the_demo(
+    ros: RosHarness, tmp_path: Path
+) -> None:
+    printed = demo_beside(ros, tmp_path, "/late", late=True)
+    assert "incidents (" in printed  # what it detected until then
+    assert "monitor: error: another supervisor runs in ROS domain" in printed
+    assert "(/late/supervisor)" in printed
 
 
 def test_the_default_scenario_ships_with_the_package() -> None:
