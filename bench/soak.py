@@ -15,7 +15,7 @@ stops (so does publishing), and the supervisor's MCAP file is read back.
 Figures: the speed reached (plant seconds of force stamps per wall second), each node's
 resident memory at the start and the end of the measured run, and messages recorded against
 published (the publishers' highest sequence numbers). Targets: >= 10 x real time, RSS growth
-<= 5 %, 0 lost.
+<= 5 %, 0 lost, every node stopped by SIGINT.
 """
 
 from __future__ import annotations
@@ -41,6 +41,7 @@ from pipe_conveyor_monitor.recording.cdr_fields import stamped_first_float64
 BIN = REPO / ".venv" / "bin"
 DISCOVERY_S = 5.0
 WARM_UP_S = 5.0
+STOP_S = 30.0
 TOPICS = {
     "/belt/lateral_force": (WrenchStamped, SENSOR_QOS),
     "/belt/strain": (Vector3Stamped, SENSOR_QOS),
@@ -109,6 +110,17 @@ def node_commands(directory: Path) -> dict[str, list[str]]:
     }
 
 
+def stopped(process: subprocess.Popen[bytes], timeout_s: float) -> bool:
+    """Whether ``process`` ends within ``timeout_s``; killed if not."""
+    try:
+        process.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait(timeout=10)
+        return False
+    return True
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--plant-s", type=float, default=3600.0)
@@ -153,8 +165,7 @@ def main() -> None:
             wait(2.0)
             for process in nodes.values():
                 process.send_signal(signal.SIGINT)
-            for process in nodes.values():
-                process.wait(timeout=60)
+            stuck = [name for name, process in nodes.items() if not stopped(process, STOP_S)]
         recorded = recorded_counts(directory)
     sent = {topic: published.count(topic) for topic in TOPICS}
     kept = {topic: recorded.get(topic, 0) for topic in TOPICS}
@@ -181,6 +192,15 @@ def main() -> None:
             note="; ".join(
                 f"{name} {rss_start[name]:.0f} -> {rss_end[name]:.0f} MiB" for name in nodes
             ),
+        ),
+        Result(
+            benchmark="soak",
+            figure=f"nodes not stopped {STOP_S:g} s after SIGINT (then killed)",
+            value=float(len(stuck)),
+            unit="nodes",
+            target="0",
+            met=not stuck,
+            note=", ".join(stuck) or "every node stopped",
         ),
         Result(
             benchmark="soak",

@@ -66,9 +66,11 @@ WAIT_STEP_S = 0.1
 STALL_S = 10.0
 """Longest the executor may go without turning before the monitor gives up on it."""
 EXECUTOR_STOPPED = 1
-DISCOVERY_S = 1.0
+DISCOVERY_S = 0.5
 """How long after joining the domain the demo looks for other supervisors before it starts
-(the construction of its nodes counts): DDS discovery on one host takes a fraction of it."""
+(the construction of its nodes counts). Discovery on one host takes 0.2-0.35 s or, when
+Fast DDS answers only at its next announcement, up to 3 s: the demo keeps looking as it
+runs."""
 SIMULATED_ZERO_OFFSET = float(STRAIN_SENSOR_PARAMETERS["simulated.zero_offset"].default)  # type: ignore[arg-type]
 
 
