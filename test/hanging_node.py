@@ -1,6 +1,7 @@
 """A node process whose executor can be made to hang, run as the suite's nodes run
 (``run_node``): once a file named ``hang`` appears in its working directory, its timer's
-callback never returns.
+callback never returns; with a file ``hang_at_exit`` there, its ``destroy_node`` never
+returns.
 
     python test/hanging_node.py
 """
@@ -24,6 +25,11 @@ class HangingNode(Node):
     def _check(self) -> None:
         if Path("hang").exists():
             threading.Event().wait()  # the executor never turns again
+
+    def destroy_node(self) -> None:
+        if Path("hang_at_exit").exists():
+            threading.Event().wait()  # as rclpy's destroy_when_not_in_use can
+        super().destroy_node()
 
 
 if __name__ == "__main__":

@@ -26,6 +26,8 @@ from rig_configs import tiny_rig, write_rig
 from scenario_files import lump_scenario
 from waiting import wait_until
 
+from pipe_conveyor_monitor.nodes.process import CLEANUP_S
+
 BIN = Path(sys.prefix) / "bin"
 REPO = Path(__file__).parents[1]
 MAX_DELAY_S = 3.0
@@ -187,3 +189,27 @@ def test_the_viewer_a_supervisor_serves_dies_with_it_even_on_sigkill(tmp_path: P
         if process.poll() is None:
             process.kill()
             process.communicate(timeout=10)
+
+
+def test_a_clean_up_that_never_returns_still_ends_the_process_with_its_status(
+    tmp_path: Path,
+) -> None:
+    (tmp_path / "hang_at_exit").touch()  # its destroy_node will never return
+    node = subprocess.Popen(
+        [sys.executable, str(REPO / "test" / "hanging_node.py")],
+        cwd=tmp_path,
+        env=os.environ | {"PYTHONPATH": str(REPO)},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        wait_for_handler(node, signal.SIGTERM)
+        node.send_signal(signal.SIGTERM)
+        output, _ = node.communicate(timeout=60)
+    finally:
+        if node.poll() is None:
+            node.kill()
+            node.communicate(timeout=10)
+    assert node.returncode == 0, output
+    assert f"hanging: its clean-up did not finish within {CLEANUP_S:g} s; exiting" in output

@@ -21,7 +21,9 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import os
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -55,6 +57,10 @@ __all__ = [
 
 STARTUP_FAILED = 2
 SPIN_STEP_S = 0.1
+CLEANUP_S = 10.0
+"""Longest a node's clean-up may take once it stops spinning. rclpy can spin for good in
+``Node.destroy_node`` (``destroy_when_not_in_use``; seen with the EventsExecutor on
+use_sim_time once its /clock had stopped): the process then ends anyway, with its status."""
 """Longest a requested stop waits for the spin to notice it."""
 THREAD_SWITCH_INTERVAL_S = 0.001
 """How long a thread may keep the interpreter while another waits for it (CPython's default
@@ -205,8 +211,27 @@ def _run(command: NodeCommand, arguments: list[str], stop: StopSignal) -> int:
         status = STARTUP_FAILED
     finally:
         systemd.stopping()
+        deadline = _exit_after(CLEANUP_S, program, status)
         executor.shutdown()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+        deadline.cancel()
     return status
+
+
+def _exit_after(seconds: float, program: str, status: int) -> threading.Timer:
+    """A timer that ends the process with ``status`` after ``seconds``, saying why."""
+
+    def exit_now() -> None:
+        print(
+            f"{program}: its clean-up did not finish within {seconds:g} s; exiting",
+            file=sys.stderr,
+            flush=True,
+        )
+        os._exit(status)
+
+    timer = threading.Timer(seconds, exit_now)
+    timer.daemon = True
+    timer.start()
+    return timer
