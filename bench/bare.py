@@ -13,6 +13,7 @@ clock in steps of 1 ms; the message is serialized once and only its stamp rewrit
 publisher itself costs little.
 """
 
+# ruff: noqa: E402 (the SIGINT handler goes in before the imports: rclpy takes a while)
 from __future__ import annotations
 
 import signal
@@ -20,6 +21,9 @@ import struct
 import sys
 import threading
 import time
+
+stop = threading.Event()  # SIGINT, from the first line on: one may come while rclpy loads
+signal.signal(signal.SIGINT, lambda *_: stop.set())
 
 import common  # noqa: F401 (the environment, before rclpy starts)
 import rclpy
@@ -66,8 +70,6 @@ def publish(topic: str, rate: float, seconds: float) -> None:
 
 
 def spin_until_sigint(node: Node) -> None:
-    stop = threading.Event()
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
     executor = EventsExecutor()
     executor.add_node(node)
     print("ready", flush=True)

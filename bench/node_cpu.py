@@ -36,7 +36,7 @@ from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS
 
 BIN = REPO / ".venv" / "bin"
 WARM_UP_S = 3.0
-SMOKE_WARM_UP_S = 0.5
+SMOKE_WARM_UP_S = 1.0
 IDLE_TARGET, LOADED_TARGET = 5.0, 15.0
 
 
@@ -184,7 +184,7 @@ def monitor_row(directory: Path, smoke: bool) -> Result:
         figure="monitor (all nodes, one process), default scenario",
         value=share,
         unit="% of a core",
-        note="the scenario's seconds 3 to 33" if not smoke else "smoke: seconds 0.5 to 2.5",
+        note="the scenario's seconds 3 to 33" if not smoke else "smoke: seconds 1 to 3",
     )
 
 
