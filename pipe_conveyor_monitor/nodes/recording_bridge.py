@@ -152,9 +152,12 @@ class RecordingBridge:
             self._recorder.set_metadata(name, data)
 
     def close(self) -> None:
-        """Finish the current file (summary, index)."""
+        """Finish the current file (summary, index), and log what finishing did (the
+        rename, retention's deletions).
+        """
         if self._recorder is not None:
             self._recorder.close()
+            self._log_notices()
 
     def note_incident(self, open_now: bool) -> None:
         """Whether an incident is open (the files written meanwhile are kept longer)."""
@@ -167,10 +170,8 @@ class RecordingBridge:
         """
         if self._recorder is None:
             return False
+        self._log_notices()
         log = self._node.get_logger()
-        notices = self._recorder.recorder.notices
-        while notices:
-            log.info(notices.popleft())
         status = self._recorder.status
         if status.ok == self._recording_ok:
             return False
@@ -180,6 +181,12 @@ class RecordingBridge:
         else:
             log.error(f"recording failed, monitoring goes on: {status.message}")
         return True
+
+    def _log_notices(self) -> None:
+        assert self._recorder is not None
+        notices = self._recorder.recorder.notices
+        while notices:
+            self._node.get_logger().info(notices.popleft())
 
     def subscribe_contract(self) -> None:
         """Every contract topic, with the contract's reliability and durability, and the log."""

@@ -2,16 +2,21 @@
 exact, one owner per name, and retention.
 
 - Names: ``<stem>_<UTC start>_<index>.mcap``, the stem ``<prefix>_<node identity>``; a file
-  is created exclusively (never opened over an existing one): a taken name moves to the
-  next index.
-- One owner: a recorder holds ``<stem>.lock`` (flock) while it records; a second recorder
-  of the same stem in the same directory takes ``<stem>-2`` (and so on).
+  is created exclusively (never opened over an existing one, never through a symlink): a
+  taken name, or one whose ``_incident`` twin exists, moves to the next index. A finished
+  file is renamed to its ``_incident`` name without ever replacing a file
+  (:func:`rename_no_replace`).
+- One owner: a recorder holds ``<stem>.lock`` (flock, opened without following a symlink)
+  while it records; a second recorder of the same stem in the same directory takes
+  ``<stem>-2`` (and so on).
 - Writes go straight to the file descriptor, all of the bytes or an OSError (a short write
   on a full disk is not lost silently), so that the offset after a successful write is the
   end of what is really in the file.
 - Retention (:func:`expired`): the oldest finished files of one stem beyond a total size or
   an age; a file that holds an incident (``_incident`` in its name) is kept for its own,
-  longer, age.
+  longer, age, and the newest file is always kept. Ages are wall-clock ages (the files'
+  modification times against the wall clock, never a node's ROS time: a replay's clock can
+  be years ahead).
 """
 
 from __future__ import annotations
@@ -33,6 +38,8 @@ __all__ = [
     "create_exclusive",
     "expired",
     "hold_stem",
+    "incident_name",
+    "rename_no_replace",
     "stored_files",
 ]
 
@@ -87,7 +94,7 @@ def hold_stem(directory: Path, stem: str) -> tuple[str, int]:
     """
     for owner in range(1, MAX_OWNERS + 1):
         candidate = stem if owner == 1 else f"{stem}-{owner}"
-        fd = os.open(directory / f"{candidate}.lock", os.O_RDWR | os.O_CREAT, 0o644)
+        fd = os.open(directory / f"{candidate}.lock", os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -101,17 +108,33 @@ def create_exclusive(
     directory: Path, stem: str, started_ns: int, index: int
 ) -> tuple[Path, int, int]:
     """A new file ``<stem>_<UTC start>_<index>.mcap`` that did not exist, created for
-    writing; the path, its descriptor and the index used (a taken name moves it on).
+    writing; the path, its descriptor and the index used (a taken name, or one whose
+    incident twin exists, moves it on). ``O_EXCL`` also refuses a symlink at the name.
     """
     started = datetime.datetime.fromtimestamp(started_ns / 1e9, tz=datetime.UTC)
     for candidate in range(index, index + MAX_INDEX):
         path = directory / f"{stem}_{started:%Y%m%dT%H%M%SZ}_{candidate:03d}.mcap"
+        if os.path.lexists(incident_name(path)):
+            continue
         try:
-            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o644)
         except FileExistsError:
             continue
         return path, fd, candidate
     raise OSError(errno.EEXIST, f"no free file name for {stem} in {directory}")
+
+
+def incident_name(path: Path) -> Path:
+    """``<name>_incident.mcap`` for ``<name>.mcap``."""
+    return path.with_name(f"{path.stem}{INCIDENT_SUFFIX}{path.suffix}")
+
+
+def rename_no_replace(source: Path, target: Path) -> None:
+    """Rename ``source`` to ``target`` unless ``target`` exists (``FileExistsError``):
+    a hard link then the old name's removal, never ``rename(2)``, which replaces silently.
+    """
+    os.link(source, target, follow_symlinks=False)
+    source.unlink()
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -155,7 +178,10 @@ def stored_files(directory: Path, stem: str, *, except_path: Path | None) -> lis
 def expired(
     files: list[StoredFile], now_s: float, settings: RetentionSettings
 ) -> list[tuple[StoredFile, str]]:
-    """The files retention deletes, oldest first, each with the reason."""
+    """The files retention deletes, oldest first, each with the reason; ``files`` oldest
+    first, ``now_s`` the wall clock (s) their modification times are compared with. The
+    newest file is never deleted for the budget (a budget smaller than one file keeps it).
+    """
 
     def protected(file: StoredFile) -> bool:
         return file.holds_incident and (
@@ -170,7 +196,7 @@ def expired(
         if limit > 0 and age > limit:
             doomed.append((file, f"older than {limit:g} s"))
     total = sum(f.size for f in files) - sum(f.size for f, _ in doomed)
-    for file in files:
+    for file in files[:-1]:
         if settings.max_total_bytes <= 0 or total <= settings.max_total_bytes:
             break
         if protected(file) or any(file is f for f, _ in doomed):

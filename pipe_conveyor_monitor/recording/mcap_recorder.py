@@ -7,10 +7,12 @@ flushed at least every ``flush_period_s`` so that a crash loses at most that muc
 (:mod:`files`) are named ``<prefix>_<identity>_<UTC start>_<index>.mcap`` (the identity is
 the recording node's namespace and name), created exclusively, split by size and duration,
 finished (summary and index) by :meth:`McapRecorder.close`; a file that was written while an
-incident was open is renamed ``..._incident.mcap`` when it is finished, and retention keeps
-it longer. Metadata records say what the recording depends on: each file gets every record
-set with :meth:`McapRecorder.set_metadata` (at its start, or when set), and, when it is
-finished, the records of ``closing_metadata`` (the incidents so far).
+incident was open is renamed ``..._incident.mcap`` when it is finished (never over another
+file), and retention keeps it longer; retention ages files by the wall clock
+(``file_clock_s``), whatever clock names them. Metadata records say what the recording
+depends on: each file gets every record set with :meth:`McapRecorder.set_metadata` (at
+its start, or when set), and, when it is finished, the records of ``closing_metadata``
+(the incidents so far).
 
 Counts are true: a message counts as written once the chunk holding it is in the file. A
 write that fails (disk full, permission, the file or directory removed) never raises: the
@@ -31,19 +33,21 @@ import dataclasses
 import datetime
 import os
 import threading
+import time
 from collections.abc import Callable
 from pathlib import Path
 
 from mcap.writer import CompressionType, Writer
 
 from pipe_conveyor_monitor.recording.files import (
-    INCIDENT_SUFFIX,
     CheckedStream,
     RetentionSettings,
     StoredFile,
     create_exclusive,
     expired,
     hold_stem,
+    incident_name,
+    rename_no_replace,
     stored_files,
 )
 
@@ -119,16 +123,21 @@ class _OpenFile:
 
 
 class McapRecorder:
-    """Writes channels and messages; ``clock_ns`` (wall time, ns) names, splits and paces."""
+    """Writes channels and messages; ``clock_ns`` (ns: wall time, or a replay's ROS time)
+    names, splits and paces; ``file_clock_s`` (s), the clock of the files' modification
+    times, ages them for retention.
+    """
 
     def __init__(
         self,
         settings: RecordingSettings,
         clock_ns: Callable[[], int],
         closing_metadata: Callable[[], Metadata] = dict,
+        file_clock_s: Callable[[], float] = time.time,
     ) -> None:
         self.settings = settings
         self._clock_ns = clock_ns
+        self._file_clock_s = file_clock_s
         self._closing_metadata = closing_metadata
         self._metadata: Metadata = {}
         self._lock = threading.Lock()
@@ -271,10 +280,15 @@ class McapRecorder:
         file.stream.close()
         kept = file.path
         if file.incident:
-            renamed = file.path.with_name(f"{file.path.stem}{INCIDENT_SUFFIX}{file.path.suffix}")
-            with contextlib.suppress(OSError):
-                file.path.rename(renamed)
+            renamed = incident_name(file.path)
+            try:
+                rename_no_replace(file.path, renamed)
                 kept = renamed
+            except OSError as error:
+                self.notices.append(
+                    f"{file.path} holds an incident but keeps its name: "
+                    f"renaming it to {renamed.name} failed: {error}"
+                )
         try:
             stat = kept.stat()
         except OSError:  # removed meanwhile: nothing to keep track of
@@ -298,7 +312,7 @@ class McapRecorder:
             with self._lock:
                 self._stored = found
         with self._lock:
-            doomed = expired(self._stored, self._clock_ns() / NS_PER_S, self.settings.retention)
+            doomed = expired(self._stored, self._file_clock_s(), self.settings.retention)
             gone = {id(f) for f, _ in doomed}
             self._stored = [f for f in self._stored if id(f) not in gone]
         deleted: list[tuple[StoredFile, str]] = []

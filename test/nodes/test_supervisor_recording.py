@@ -9,6 +9,7 @@ import subprocess
 import sys
 import threading
 from pathlib import Path
+from typing import Any
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -29,7 +30,9 @@ MARK_ATTEMPTS = 10
 WARN = DiagnosticStatus.WARN
 
 
-def supervisor(ros: RosHarness, namespace: str, directory: Path) -> SupervisorNode:
+def supervisor(
+    ros: RosHarness, namespace: str, directory: Path, *more: Parameter[Any]
+) -> SupervisorNode:
     return ros.add(
         SupervisorNode(
             context=ros.context,
@@ -37,6 +40,7 @@ def supervisor(ros: RosHarness, namespace: str, directory: Path) -> SupervisorNo
             parameter_overrides=[
                 Parameter("recording.directory", value=str(directory)),
                 Parameter("diagnostic_period", value=0.2),
+                *more,
             ],
         )
     )
@@ -76,6 +80,40 @@ def test_two_conveyors_supervisors_in_one_directory_keep_apart_files(
         topics = counts(read_with_rosbags([path]))
         assert all(t.startswith(f"{ns}/") or t == "/diagnostics" for t in topics), topics
         assert topics[f"{ns}/belt/lateral_force"] >= 45  # best effort, on loopback
+
+
+def test_every_file_retention_deletes_is_logged_also_at_shutdown(
+    ros: RosHarness, tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """A budget below one file (each file is split after its first chunk): the newest file
+    is kept, every other file's deletion is in the node's log, the last one at shutdown.
+    """
+    node = supervisor(
+        ros,
+        "/budget",
+        tmp_path,
+        Parameter("recording.max_total_size", value=1000),
+        Parameter("recording.split_size", value=1024),
+        Parameter("recording.flush_period", value=0.05),
+    )
+    probe = ros.node("probe")
+    publisher = probe.create_publisher(WrenchStamped, "/budget/belt/lateral_force", SENSOR_QOS)
+    ros.spin_until(lambda: publisher.get_subscription_count() > 0, awaiting="a subscription")
+    for k in range(4):
+        message = WrenchStamped()
+        message.header.stamp = probe.get_clock().now().to_msg()
+        message.header.frame_id = "gauge_0"
+        message.wrench.force.x = float(k)
+        publisher.publish(message)
+        ros.spin_until(lambda: True, awaiting="a spin", timeout_s=0.3)
+    ros.spin_until(lambda: len(node.recorder_status().files) >= 3, awaiting="three files")
+    ros.executor.remove_node(node)
+    node.destroy_node()
+    created = node.recorder_status().files
+    assert list(tmp_path.iterdir()) == [created[-1]]
+    log = capfd.readouterr().err
+    for path in created[:-1]:
+        assert f"deleted {path} (" in log, (path, log)
 
 
 class Flood:

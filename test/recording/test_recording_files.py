@@ -5,6 +5,7 @@ backed-off retries on a filesystem that fills, and retention.
 from __future__ import annotations
 
 import os
+import time
 from pathlib import Path
 
 import pytest
@@ -18,10 +19,20 @@ from pipe_conveyor_monitor.recording.mcap_recorder import McapRecorder, Recordin
 DAY = 86400.0
 
 
-def recorder(directory: Path, clock: FakeWallClock, **settings: object) -> McapRecorder:
+def recorder(
+    directory: Path,
+    clock: FakeWallClock,
+    file_clock_s: FakeWallClock | None = None,
+    **settings: object,
+) -> McapRecorder:
+    """A recorder of one topic named and paced by ``clock``; its files aged by
+    ``file_clock_s`` (the same clock unless given).
+    """
+    files_clock = file_clock_s or clock
     recording = McapRecorder(
         RecordingSettings(directory=directory, identity="a_supervisor", **settings),  # type: ignore[arg-type]
         clock,
+        file_clock_s=lambda: files_clock() / 1e9,
     )
     recording.add_channel(SPEC)
     return recording
@@ -161,3 +172,147 @@ def test_a_clean_close_leaves_no_lock_file_behind(tmp_path: Path) -> None:
     assert [p.suffix for p in tmp_path.iterdir()].count(".lock") == 1
     recording.close()
     assert [p.suffix for p in tmp_path.iterdir()] == [".mcap"]
+
+
+YEAR = 365 * DAY
+
+
+def test_retention_ages_files_by_the_wall_clock_whatever_clock_names_them(
+    tmp_path: Path,
+) -> None:
+    """A replay's /clock two years ahead: nothing a wall-clock age would keep goes, neither
+    the directory's earlier files nor this run's own.
+    """
+    wall = FakeWallClock()
+    replayed = FakeWallClock()
+    replayed.now = wall.now + int(2 * YEAR * 1e9)
+    earlier = {
+        "pipe_conveyor_a_supervisor_20251201T000000Z_000_incident.mcap": 10 * DAY,
+        "pipe_conveyor_a_supervisor_20251205T000000Z_000.mcap": DAY,
+    }
+    for name, age in earlier.items():
+        (tmp_path / name).write_bytes(b"earlier")
+        os.utime(tmp_path / name, (wall.now / 1e9 - age,) * 2)
+    recording = recorder(
+        tmp_path,
+        replayed,
+        wall,
+        retention=RetentionSettings(max_age_s=30 * DAY, incident_retention_s=YEAR),
+    )
+    recording.note_incident(True)
+    recording.write(TOPIC, force(1.0), log_time_ns=replayed.now, publish_time_ns=0)
+    recording.close()
+    (own,) = recording.status.files
+    assert own.name == "pipe_conveyor_a_supervisor_20271206T054640Z_000_incident.mcap"
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([*earlier, own.name])
+    assert not [n for n in recording.notices if n.startswith("deleted")]
+
+
+def test_the_recorder_ages_files_by_the_real_wall_clock_by_default(tmp_path: Path) -> None:
+    replayed = FakeWallClock()
+    replayed.now = time.time_ns() + int(2 * YEAR * 1e9)
+    recording = McapRecorder(
+        RecordingSettings(
+            directory=tmp_path,
+            identity="a_supervisor",
+            retention=RetentionSettings(max_age_s=DAY, incident_retention_s=DAY),
+        ),
+        replayed,
+    )
+    recording.add_channel(SPEC)
+    recording.write(TOPIC, force(1.0), log_time_ns=replayed.now, publish_time_ns=0)
+    recording.close()
+    (own,) = recording.status.files
+    assert own.exists()
+
+
+def test_two_replays_of_one_recording_into_one_directory_keep_both_files(
+    tmp_path: Path,
+) -> None:
+    """Same replayed clock, same start, an incident in each: the second file takes the next
+    index instead of being renamed over the first's incident file.
+    """
+    kept: list[Path] = []
+    for value in (1.0, 2.0):
+        clock = FakeWallClock()
+        recording = recorder(tmp_path, clock)
+        recording.note_incident(True)
+        recording.write(TOPIC, force(value), log_time_ns=clock.now, publish_time_ns=0)
+        recording.close()
+        kept.extend(recording.status.files)
+    assert [p.name for p in kept] == [
+        "pipe_conveyor_a_supervisor_20251206T054640Z_000_incident.mcap",
+        "pipe_conveyor_a_supervisor_20251206T054640Z_001_incident.mcap",
+    ]
+    assert [[r.message.wrench.force.x for r in read_with_rosbags([p])] for p in kept] == [
+        [1.0],
+        [2.0],
+    ]
+
+
+def test_an_incident_name_taken_meanwhile_is_never_replaced(tmp_path: Path) -> None:
+    clock = FakeWallClock()
+    recording = recorder(tmp_path, clock)
+    recording.note_incident(True)
+    recording.write(TOPIC, force(1.0), log_time_ns=clock.now, publish_time_ns=0)
+    (path,) = recording.status.files
+    squatter = path.with_name(path.stem + "_incident.mcap")
+    squatter.write_bytes(b"another file")
+    recording.close()
+    assert squatter.read_bytes() == b"another file"
+    assert recording.status.files == (path,)
+    assert [r.message.wrench.force.x for r in read_with_rosbags([path])] == [1.0]
+    assert any(
+        n.startswith(f"{path} holds an incident but keeps its name") for n in recording.notices
+    )
+
+
+def test_a_budget_smaller_than_one_file_keeps_the_newest_and_says_what_it_deleted(
+    tmp_path: Path,
+) -> None:
+    clock = FakeWallClock()
+    recording = recorder(
+        tmp_path, clock, split_seconds=1.0, retention=RetentionSettings(max_total_bytes=1000)
+    )
+    for k in range(4):
+        recording.write(TOPIC, force(float(k)), log_time_ns=clock.now, publish_time_ns=0)
+        clock.now += 2 * SECOND
+    recording.close()
+    created = recording.status.files
+    assert len(created) == 4
+    left = list(tmp_path.iterdir())
+    assert left == [created[-1]]
+    deleted = [n for n in recording.notices if n.startswith("deleted")]
+    assert [n.split(" ")[1] for n in deleted] == [str(p) for p in created[:-1]]
+
+
+def test_a_symlink_planted_at_the_lock_creates_nothing_outside_the_directory(
+    tmp_path: Path,
+) -> None:
+    directory, outside = tmp_path / "recordings", tmp_path / "outside"
+    directory.mkdir()
+    outside.mkdir()
+    (directory / "pipe_conveyor_a_supervisor.lock").symlink_to(outside / "planted")
+    clock = FakeWallClock()
+    recording = recorder(directory, clock)
+    assert not recording.write(TOPIC, force(1.0), log_time_ns=clock.now, publish_time_ns=0)
+    recording.close()
+    assert list(outside.iterdir()) == []
+    status = recording.status
+    assert not status.ok
+    assert status.message.startswith(f"cannot open a recording in {directory}: ")
+    assert "pipe_conveyor_a_supervisor.lock" in status.message
+
+
+def test_a_symlink_planted_at_the_next_file_name_is_passed_over(tmp_path: Path) -> None:
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    clock = FakeWallClock()
+    name = "pipe_conveyor_a_supervisor_20251206T054640Z_000.mcap"
+    (tmp_path / name).symlink_to(outside / "planted.mcap")
+    recording = recorder(tmp_path, clock)
+    recording.write(TOPIC, force(1.0), log_time_ns=clock.now, publish_time_ns=0)
+    recording.close()
+    assert list(outside.iterdir()) == []
+    (path,) = recording.status.files
+    assert path.name == "pipe_conveyor_a_supervisor_20251206T054640Z_001.mcap"
