@@ -2,15 +2,22 @@
 log-time order, decoded from the definitions inside the files (mcap-ros2-support), one file
 in memory at a time.
 
-A file that was never finished (the recorder was killed) has no index: it is read linearly
-up to its first damaged record, and the reader says how much it recovered and where it
-stopped. A file that is not MCAP, or holds nothing, is a :class:`ToolInputError`.
+A file that was never finished (the recorder was killed), or whose summary is damaged, is
+read linearly up to its first damaged record, and the reader says how much it recovered and
+where it stopped; its metadata records are found on the way. A damaged chunk (its CRC, its
+compression, its declared size) is skipped and named, with the messages and the span it
+held, and the chunks after it are read (:mod:`mcap_reading`). A message whose bytes are
+not of its type is :class:`UnreadableMessageError`. A file that is not a regular file, not
+MCAP, or holds nothing, is a :class:`ToolInputError`.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import heapq
+import os
+import stat
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from types import SimpleNamespace
@@ -26,21 +33,36 @@ from pipe_conveyor_monitor.recording.cdr_fields import (
     stamped_first_float64,
 )
 from pipe_conveyor_monitor.review.mcap_reading import (
-    DAMAGE,
+    DamagedRecordError,
+    DamageLog,
     FileIndex,
     Found,
+    LostChunk,
     in_log_time_order,
+    indexed_messages,
     linear_messages,
-    window_messages,
+    read_index,
 )
 from pipe_conveyor_monitor.tools.errors import ToolInputError
 
-__all__ = ["FileSummary", "RecordedChannel", "RecordedMessage", "Recordings"]
+__all__ = [
+    "FileSummary",
+    "RecordedChannel",
+    "RecordedMessage",
+    "Recordings",
+    "UnreadableMessageError",
+]
 
 MAGIC = b"\x89MCAP0\r\n"
 
 
 NS_PER_S = 1_000_000_000
+
+
+class UnreadableMessageError(ToolInputError):
+    """A recorded message whose bytes are not a message of its type (recorded as they came:
+    the supervisor records what it refused, too), or of a type the file cannot decode.
+    """
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,34 +76,59 @@ class RecordedMessage:
     _decode: Callable[[bytes], SimpleNamespace] | None
 
     def decoded(self) -> SimpleNamespace:
-        """The message, decoded with the definition recorded in its file."""
+        """The message, decoded with the definition recorded in its file.
+
+        Raises:
+            UnreadableMessageError: no definition, or bytes that are not of it.
+        """
         if self._decode is None:
-            raise ToolInputError(f"{self.topic}: no definition of {self.type_name} in the file")
-        return self._decode(self.data)
+            raise UnreadableMessageError(self._unreadable("no definition of it in the file"))
+        try:
+            return self._decode(self.data)
+        except Exception as error:  # a decoder's complaint about the bytes
+            raise UnreadableMessageError(self._unreadable(repr(error))) from None
 
     def stamped_value(self) -> tuple[int, str, float]:
         """(stamp in ns, frame id, ``wrench.force.x`` or ``vector.x``) of a WrenchStamped or
-        Vector3Stamped: read from the bytes (the types' layout is fixed), or decoded.
+        Vector3Stamped: read from the bytes (the types' layout is fixed), or decoded (another
+        encapsulation).
+
+        Raises:
+            UnreadableMessageError: bytes that are not such a message.
         """
         body_bytes = STAMPED_BODY_BYTES.get(self.type_name)
         if body_bytes is not None:
-            try:
+            with contextlib.suppress(CdrLayoutError):
                 return stamped_first_float64(self.data, body_bytes)
-            except CdrLayoutError:
-                pass
         message = self.decoded()
-        stamp = int(message.header.stamp.sec) * NS_PER_S + int(message.header.stamp.nanosec)
-        first = message.wrench.force if hasattr(message, "wrench") else message.vector
-        return stamp, str(message.header.frame_id), float(first.x)
+        try:
+            stamp = int(message.header.stamp.sec) * NS_PER_S + int(message.header.stamp.nanosec)
+            first = message.wrench.force if hasattr(message, "wrench") else message.vector
+            return stamp, str(message.header.frame_id), float(first.x)
+        except (AttributeError, TypeError, ValueError):
+            raise UnreadableMessageError(
+                self._unreadable("not a stamped force or strain")
+            ) from None
 
     def float_value(self) -> float:
-        """The value of a std_msgs/Float64 (read from the bytes, or decoded)."""
+        """The value of a std_msgs/Float64 (read from the bytes, or decoded).
+
+        Raises:
+            UnreadableMessageError: bytes that are not a Float64.
+        """
         if self.type_name == "std_msgs/msg/Float64":
-            try:
+            with contextlib.suppress(CdrLayoutError):
                 return first_float64(self.data)
-            except CdrLayoutError:
-                pass
-        return float(self.decoded().data)
+        try:
+            return float(self.decoded().data)
+        except (AttributeError, TypeError, ValueError):
+            raise UnreadableMessageError(self._unreadable("not a std_msgs/msg/Float64")) from None
+
+    def _unreadable(self, reason: str) -> str:
+        return (
+            f"{self.topic} at log time {self.log_time_ns / NS_PER_S:.6f} s, recorded as "
+            f"{self.type_name or 'no type'}: {reason}"
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -96,13 +143,16 @@ class RecordedChannel:
 @dataclasses.dataclass
 class FileSummary:
     """What was read of one file: messages, whether it was finished, where reading stopped
-    (a truncated file), its metadata records.
+    (a truncated file), the chunks skipped as damaged, why its summary was not used (a
+    damaged one), its metadata records.
     """
 
     path: Path
     messages: int = 0
     finished: bool = True
     stopped: str | None = None
+    lost: list[LostChunk] = dataclasses.field(default_factory=list)
+    summary_damage: str | None = None
     metadata: dict[str, dict[str, str]] = dataclasses.field(default_factory=dict)
 
 
@@ -113,12 +163,45 @@ class Recordings:
         self.paths = [Path(p) for p in paths]
         if not self.paths:
             raise ToolInputError("no recording given")
-        for path in self.paths:
-            _check_mcap(path)
+        self._sizes = [_checked_size(path) for path in self.paths]
         self.files: list[FileSummary] = [FileSummary(path) for path in self.paths]
+        self._damage = [DamageLog() for _ in self.paths]
+        self.unreadable: dict[str, tuple[int, str]] = {}
+        """Per topic, messages skipped as unreadable: how many, and the first one's reason."""
+        self._unreadable_seen: set[tuple[str, int]] = set()
+        self._mistyped: set[str] = set()
         self._decoders = DecoderFactory()
         self._indexes: dict[int, FileIndex | None] = {}
         self._catalogues: dict[int, _Catalogue] = {}
+
+    def mistyped(self, topic: str, count: int, reason: str) -> None:
+        """Count all ``count`` messages of ``topic`` as unreadable: it is of another type."""
+        self._mistyped.add(topic)
+        self.unreadable[topic] = (count, f"{topic}: {reason}")
+
+    def skip_unreadable(self, message: RecordedMessage, error: UnreadableMessageError) -> None:
+        """Count ``message`` as unreadable (once, however many passes meet it)."""
+        key = (message.topic, message.log_time_ns)
+        if key in self._unreadable_seen or message.topic in self._mistyped:
+            return
+        self._unreadable_seen.add(key)
+        count, first = self.unreadable.get(message.topic, (0, str(error)))
+        self.unreadable[message.topic] = (count + 1, first)
+
+    def damage_note(self) -> str:
+        """What reading skipped or stopped at so far, for an error message ("" if nothing)."""
+        said = [
+            f"{f.path.name}: {c.reason} (chunk at byte {c.offset})"
+            for f, damage in zip(self.files, self._damage, strict=True)
+            for c in damage.lost
+        ]
+        said += [f"{f.path.name}: {f.summary_damage}" for f in self.files if f.summary_damage]
+        said += [
+            f"{f.path.name}: {f.stopped}"
+            for f in self.files
+            if f.stopped and f.stopped.startswith("damage")
+        ]
+        return "; skipped: " + "; ".join(said[:3]) if said else ""
 
     def channels(self) -> dict[str, RecordedChannel]:
         """Every topic of the files (as the first file that has it recorded it)."""
@@ -136,7 +219,9 @@ class Recordings:
         """
         spans = [span for n in range(len(self.paths)) if (span := self._catalogue(n).span_ns)]
         if not spans:
-            raise ToolInputError(f"{', '.join(map(str, self.paths))}: no messages")
+            raise ToolInputError(
+                f"{', '.join(map(str, self.paths))}: no messages{self.damage_note()}"
+            )
         return min(s[0] for s in spans), max(s[1] for s in spans)
 
     def messages(
@@ -153,8 +238,18 @@ class Recordings:
 
     def _index(self, number: int, stream: BinaryIO) -> FileIndex | None:
         if number not in self._indexes:
-            self._indexes[number] = FileIndex.read(stream) if _has_summary(stream) else None
-            stream.seek(0)
+            summary = self.files[number]
+            try:
+                self._indexes[number] = read_index(stream, self._sizes[number])
+            except DamagedRecordError as error:
+                summary.summary_damage = str(error)
+                self._indexes[number] = None
+            index = self._indexes[number]
+            summary.finished = index is not None
+            # a linear read fills the damage log's metadata as it meets the records
+            summary.metadata = (
+                index.metadata if index is not None else self._damage[number].metadata
+            )
         return self._indexes[number]
 
     def _catalogue(self, number: int) -> _Catalogue:
@@ -164,7 +259,7 @@ class Recordings:
                 self._catalogues[number] = (
                     _Catalogue.of_index(index)
                     if index is not None
-                    else _Catalogue.of_stream(stream)
+                    else _Catalogue.of_stream(stream, self._sizes[number], self._damage[number])
                 )
         return self._catalogues[number]
 
@@ -173,28 +268,28 @@ class Recordings:
     ) -> Iterator[RecordedMessage]:
         summary = self.files[number]
         summary.messages = 0
+        size, damage = self._sizes[number], self._damage[number]
         with summary.path.open("rb") as stream:
             index = self._index(number, stream)
-            summary.finished = index is not None
-            if index is not None:
-                summary.metadata = index.metadata
             found: Iterable[Found]
-            if index is not None and index.span_ns and (start_ns or end_ns):
-                found = window_messages(
-                    stream,
-                    index,
-                    start_ns if start_ns is not None else index.span_ns[0],
-                    end_ns if end_ns is not None else index.span_ns[1] + 1,
+            if index is not None and (index.chunks or not index.message_count):
+                found = indexed_messages(
+                    stream, size, index, damage, start_ns=start_ns, end_ns=end_ns
                 )
             else:
-                found = _within(linear_messages(stream), start_ns, end_ns)
-            yield from self._decoded(summary, in_log_time_order(_up_to_damage(summary, found)))
+                found = _within(linear_messages(stream, size, damage), start_ns, end_ns)
+            yield from self._decoded(
+                summary, in_log_time_order(_up_to_damage(summary, found, damage, size))
+            )
 
     def _decoded(self, summary: FileSummary, found: Iterable[Found]) -> Iterator[RecordedMessage]:
         cache: dict[int, Callable[[bytes], SimpleNamespace] | None] = {}
         for channel, schema, log_time, data in found:
             if channel.id not in cache:
-                cache[channel.id] = self._decoders.decoder_for(channel.message_encoding, schema)
+                try:
+                    cache[channel.id] = self._decoders.decoder_for(channel.message_encoding, schema)
+                except Exception:  # a definition its parser cannot take
+                    cache[channel.id] = None
             summary.messages += 1
             yield RecordedMessage(
                 channel.topic, schema.name if schema else "", log_time, data, cache[channel.id]
@@ -209,22 +304,26 @@ def _within(found: Iterable[Found], start_ns: int | None, end_ns: int | None) ->
     return (item for item in found if low <= item[2] < high)
 
 
-def _up_to_damage(summary: FileSummary, found: Iterable[Found]) -> Iterator[Found]:
-    """``found`` until the file's damage, noted in ``summary.stopped``."""
+def _up_to_damage(
+    summary: FileSummary, found: Iterable[Found], damage: DamageLog, size: int
+) -> Iterator[Found]:
+    """``found`` until the file's damage, noted in ``summary.stopped``; the chunks skipped
+    on the way in ``summary.lost``.
+    """
     summary.stopped = None
     try:
         yield from found
-    except DAMAGE as error:
-        size = summary.path.stat().st_size
+    except DamagedRecordError as error:
         summary.stopped = (
-            f"{error} before byte {size}"
-            if str(error)
-            else f"the last record is cut short at byte {size} (the recorder stopped "
-            "while writing it)"
+            f"the last record is cut short at byte {size} (the recorder stopped while writing it)"
+            if error.truncated
+            else f"damage at byte {error.offset}: {error.reason}"
         )
-        return
-    if not summary.finished:
-        summary.stopped = "the end of the file, which has no summary"
+    else:
+        if not summary.finished:
+            summary.stopped = "the end of the file, which has no summary"
+    finally:
+        summary.lost = sorted(damage.lost, key=lambda c: c.offset)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -242,18 +341,18 @@ class _Catalogue:
         )
 
     @classmethod
-    def of_stream(cls, stream: BinaryIO) -> _Catalogue:
-        """Read up to the damage of a file without summary."""
+    def of_stream(cls, stream: BinaryIO, size: int, damage: DamageLog) -> _Catalogue:
+        """Read up to the damage of a file without (usable) summary."""
         channels: dict[int, RecordedChannel] = {}
         first: int | None = None
         last: int | None = None
         try:
-            for channel, schema, log_time, _ in linear_messages(stream):
+            for channel, schema, log_time, _ in linear_messages(stream, size, damage):
                 if channel.id not in channels:
                     channels[channel.id] = _channel(channel, schema)
                 first = log_time if first is None else min(first, log_time)
                 last = log_time if last is None else max(last, log_time)
-        except DAMAGE:
+        except DamagedRecordError:
             pass  # the damage: what came before it is the catalogue
         span = (first, last) if first is not None and last is not None else None
         return cls(list(channels.values()), span)
@@ -267,24 +366,19 @@ def _channel(channel: Channel, schema: Schema | None) -> RecordedChannel:
     )
 
 
-def _check_mcap(path: Path) -> None:
+def _checked_size(path: Path) -> int:
+    """The size (bytes) of the MCAP file at ``path``, opened only when it is a regular file
+    (a FIFO or a device would block or never end).
+    """
     try:
-        with path.open("rb") as stream:
+        status = path.stat()
+        if not stat.S_ISREG(status.st_mode):
+            raise ToolInputError(f"{path}: not a regular file")
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+        with os.fdopen(fd, "rb") as stream:
             head = stream.read(len(MAGIC))
     except OSError as error:
         raise ToolInputError(f"{path}: cannot read: {error.strerror}") from error
     if head != MAGIC:
         raise ToolInputError(f"{path}: not an MCAP file")
-
-
-def _has_summary(stream: BinaryIO) -> bool:
-    """Whether the file ends with a footer and the closing magic (it was finished)."""
-    stream.seek(0, 2)
-    size = stream.tell()
-    if size < 2 * len(MAGIC) + 29:
-        stream.seek(0)
-        return False
-    stream.seek(size - len(MAGIC))
-    finished = stream.read(len(MAGIC)) == MAGIC
-    stream.seek(0)
-    return finished
+    return status.st_size

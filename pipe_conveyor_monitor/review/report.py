@@ -17,11 +17,17 @@ import textwrap
 from collections.abc import Callable, Iterable
 from typing import Any
 
-from pipe_conveyor_monitor.review.recordings import FileSummary, Recordings
+from pipe_conveyor_monitor.review.mcap_reading import LostChunk
+from pipe_conveyor_monitor.review.recordings import (
+    FileSummary,
+    RecordedMessage,
+    Recordings,
+    UnreadableMessageError,
+)
 from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
 from pipe_conveyor_monitor.tools.errors import ToolInputError
 
-__all__ = ["RecordedIncident", "Review", "TopicStats", "review"]
+__all__ = ["RecordedIncident", "Review", "TopicStats", "file_lines", "review"]
 
 NS_PER_S = 1_000_000_000
 FORCE_RULES = ("absolute_limit", "exceeds_prediction")
@@ -119,6 +125,8 @@ class Review:
     topics: list[TopicStats]
     settings: dict[str, dict[str, str]]
     incidents: list[RecordedIncident]
+    unreadable: dict[str, tuple[int, str]] = dataclasses.field(default_factory=dict)
+    """Per topic, messages skipped as not of their type: how many, the first's reason."""
 
     def as_json(self) -> dict[str, Any]:
         """The report as plain JSON values (msg_schemas/review.schema.json)."""
@@ -129,6 +137,17 @@ class Review:
                     "messages": f.messages,
                     "finished": f.finished,
                     "stopped": f.stopped,
+                    "lost_chunks": [
+                        {
+                            "offset": c.offset,
+                            "start": _iso(c.start_ns) if c.start_ns else None,
+                            "end": _iso(c.end_ns) if c.end_ns else None,
+                            "messages": c.messages,
+                            "reason": c.reason,
+                        }
+                        for c in f.lost
+                    ],
+                    "summary_damage": f.summary_damage,
                 }
                 for f in self.files
             ],
@@ -148,6 +167,10 @@ class Review:
             ],
             "settings": self.settings,
             "incidents": [dataclasses.asdict(i) for i in self.incidents],
+            "unreadable": {
+                topic: {"count": count, "first": first}
+                for topic, (count, first) in sorted(self.unreadable.items())
+            },
         }
 
     def as_text(self) -> str:
@@ -159,8 +182,9 @@ class Review:
             f"{_iso(self.last_ns)} ({duration:.1f} s; local start {local:%Y-%m-%d %H:%M:%S %Z})",
         ]
         for f in self.files:
-            state = "finished" if f.finished else f"unfinished: read until {f.stopped}"
-            lines.append(f"  {f.path.name}: {f.messages} messages, {state}")
+            lines.extend(file_lines(f, self.first_ns))
+        for topic, (count, first) in sorted(self.unreadable.items()):
+            lines.append(f"  UNREADABLE: {count} messages on {topic} skipped; the first: {first}")
         lines.append("topics:")
         for t in self.topics:
             lines.append(f"  {t.name:40} {t.type_name:38} {t.count:9d}  {t.rate_hz():8.2f} Hz")
@@ -203,6 +227,44 @@ class Review:
         return "\n".join(lines)
 
 
+def file_lines(f: FileSummary, origin_ns: int) -> list[str]:
+    """What was read of a file, and what of it was damaged."""
+    if f.stopped is not None and f.stopped.startswith("damage"):
+        state = f"read until {f.stopped}"
+    elif f.finished:
+        state = "finished"
+    else:
+        state = f"unfinished: read until {f.stopped}"
+    lines = [f"  {f.path.name}: {f.messages} messages, {state}"]
+    if f.summary_damage:
+        lines.append(f"    DAMAGED summary, read linearly: {f.summary_damage}")
+    return lines + _lost_lines(f.lost, origin_ns)
+
+
+def _lost_lines(lost: list[LostChunk], origin_ns: int) -> list[str]:
+    """A line per skipped chunk, and what they held in all."""
+    lines = []
+    for chunk in lost:
+        span = (
+            f"{(chunk.start_ns - origin_ns) / NS_PER_S:.2f} s to "
+            f"{(chunk.end_ns - origin_ns) / NS_PER_S:.2f} s"
+            if chunk.start_ns
+            else "its span unknown"
+        )
+        held = "messages unknown" if chunk.messages is None else f"{chunk.messages} messages"
+        lines.append(
+            f"    DAMAGED chunk at byte {chunk.offset} skipped ({span}, {held}): {chunk.reason}"
+        )
+    if lost:
+        known = sum(c.messages or 0 for c in lost)
+        unknown = any(c.messages is None for c in lost)
+        lines.append(
+            f"    lost: {'at least ' if unknown else ''}{known} messages in "
+            f"{len(lost)} damaged chunks; the chunks after them were read"
+        )
+    return lines
+
+
 def _iso(ns: int) -> str:
     when = datetime.datetime.fromtimestamp(ns / NS_PER_S, tz=datetime.UTC)
     return when.isoformat(timespec="milliseconds").replace("+00:00", "Z")
@@ -230,35 +292,42 @@ def review(
     topics: dict[str, TopicStats] = {}
     events: list[dict[str, str]] = []
     rng = random.Random(0)
-    overload: str | None = None
+
+    def take_event(message: RecordedMessage) -> None:
+        events.append(_event(message))
+
+    readers: dict[str, Callable[[RecordedMessage], object] | None] = {}
     for k, message in enumerate(recordings.messages(start_ns=start_ns, end_ns=end_ns)):
         stats = topics.get(message.topic)
         if stats is None:
             stats = topics[message.topic] = TopicStats(message.topic, message.type_name)
-            if message.topic.endswith("/supervisor/overload"):
-                overload = message.topic
-        stats.take(message.log_time_ns, rng)
-        if message.topic == overload:
-            status = message.decoded()
-            events.append(
-                {kv.key: kv.value for kv in status.values}
-                | {
-                    "message": status.message,
-                    "level": str(
-                        status.level[0] if isinstance(status.level, bytes) else status.level
-                    ),
-                }
+            readers[message.topic] = (
+                take_event if message.topic.endswith("/supervisor/overload") else None
             )
+        stats.take(message.log_time_ns, rng)
+        reader = readers[message.topic]
+        if reader is not None:
+            try:
+                reader(message)
+            except UnreadableMessageError as error:
+                recordings.skip_unreadable(message, error)
         if k % 100_000 == 0:
             progress(k)
     counted = [f.messages for f in recordings.files]  # the window passes below count again
     if not topics:
         raise ToolInputError(
-            "no messages in the recording" + (" window" if start_ns or end_ns else "")
+            f"{', '.join(map(str, recordings.paths))}: no messages in the recording"
+            + (" window" if start_ns or end_ns else "")
+            + recordings.damage_note()
         )
     suite = SuiteTopics.of(topics)
     for stats in topics.values():
         stats.settle()
+        expected = _expected_type(stats.name)
+        if expected is not None and stats.type_name != expected:
+            recordings.mistyped(
+                stats.name, stats.count, f"recorded as {stats.type_name}, not {expected}"
+            )
     settings: dict[str, dict[str, str]] = {}
     for summary in recordings.files:
         settings |= summary.metadata
@@ -275,7 +344,41 @@ def review(
         topics=sorted(topics.values(), key=lambda t: t.name),
         settings=settings,
         incidents=incidents,
+        unreadable=recordings.unreadable,
     )
+
+
+EXPECTED_TYPES = {
+    "/belt/lateral_force": "geometry_msgs/msg/WrenchStamped",
+    "/model/lateral_force": "geometry_msgs/msg/WrenchStamped",
+    "/belt/strain": "geometry_msgs/msg/Vector3Stamped",
+    "/model/fill_ratio": "std_msgs/msg/Float64",
+    "/feed/particle_size": "std_msgs/msg/Float64",
+    "/feed/mass_flow": "std_msgs/msg/Float64",
+    "/belt/speed": "std_msgs/msg/Float64",
+    "/supervisor/overload": "diagnostic_msgs/msg/DiagnosticStatus",
+}
+"""The types the review reads the suite's topics as (by the end of their names)."""
+
+
+def _expected_type(topic: str) -> str | None:
+    return next((t for end, t in EXPECTED_TYPES.items() if topic.endswith(end)), None)
+
+
+def _event(message: RecordedMessage) -> dict[str, str]:
+    """An overload event's values, message and level.
+
+    Raises:
+        UnreadableMessageError: the message is no diagnostic status.
+    """
+    status = message.decoded()
+    try:
+        return {str(kv.key): str(kv.value) for kv in status.values} | {
+            "message": str(status.message),
+            "level": str(status.level[0] if isinstance(status.level, bytes) else status.level),
+        }
+    except (AttributeError, TypeError, IndexError):
+        raise UnreadableMessageError(f"{message.topic}: not a diagnostic status") from None
 
 
 def _incidents(events: Iterable[dict[str, str]]) -> list[RecordedIncident]:
@@ -328,7 +431,10 @@ def _last_values(
         start = int((at_s - lookback) * NS_PER_S)
         for message in recordings.messages(start_ns=start, end_ns=end):
             if message.topic in topics:
-                values[message.topic] = message.float_value()
+                try:
+                    values[message.topic] = message.float_value()
+                except UnreadableMessageError as error:
+                    recordings.skip_unreadable(message, error)
         if len(values) == len(topics):
             break
     return [values.get(topic) for topic in topics]
@@ -350,7 +456,11 @@ def _cross_check(recordings: Recordings, suite: SuiteTopics, incident: RecordedI
         for message in window:
             if message.topic != suite.measured:
                 continue
-            stamp_ns, frame_id, value = message.stamped_value()
+            try:
+                stamp_ns, frame_id, value = message.stamped_value()
+            except UnreadableMessageError as error:
+                recordings.skip_unreadable(message, error)
+                continue
             sec, nanosec = divmod(stamp_ns, NS_PER_S)
             stamp = sec + nanosec / NS_PER_S
             if frame_id != incident.subject or not incident.start_s <= stamp <= end:

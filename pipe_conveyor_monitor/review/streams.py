@@ -10,7 +10,11 @@ import dataclasses
 import enum
 from collections.abc import Iterator
 
-from pipe_conveyor_monitor.review.recordings import Recordings
+from pipe_conveyor_monitor.review.recordings import (
+    RecordedMessage,
+    Recordings,
+    UnreadableMessageError,
+)
 from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
 
 __all__ = ["Sample", "Signal", "samples"]
@@ -65,34 +69,61 @@ def samples(
     }
     gauge_status = f"{suite.namespace}/strain_sensor: gauge "
     for message in recordings.messages(start_ns=start_ns, end_ns=end_ns):
-        received = message.log_time_ns / NS_PER_S
-        topic = message.topic
-        if topic in (suite.measured, suite.predicted, suite.strain):
-            stamp_ns, frame_id, value = message.stamped_value()
-            signal = {suite.measured: Signal.MEASURED, suite.predicted: Signal.PREDICTED}.get(
-                topic, Signal.STRAIN
-            )
-            sec, nanosec = divmod(stamp_ns, NS_PER_S)  # s as the header gives them
-            yield Sample(signal, frame_id, sec + nanosec / NS_PER_S, received, value)
-        elif topic in floats:
-            yield Sample(floats[topic], "", received, received, message.float_value())
-        elif topic == suite.overload:
-            status = message.decoded()
+        try:
+            yield from _samples_of(message, suite, floats, gauge_status)
+        except UnreadableMessageError as error:
+            recordings.skip_unreadable(message, error)
+
+
+def _samples_of(
+    message: RecordedMessage, suite: SuiteTopics, floats: dict[str, Signal], gauge_status: str
+) -> list[Sample]:
+    """The samples one message holds (none for a topic of no signal).
+
+    Raises:
+        UnreadableMessageError: its bytes are not of its type.
+    """
+    received = message.log_time_ns / NS_PER_S
+    topic = message.topic
+    if topic in (suite.measured, suite.predicted, suite.strain):
+        stamp_ns, frame_id, value = message.stamped_value()
+        signal = {suite.measured: Signal.MEASURED, suite.predicted: Signal.PREDICTED}.get(
+            topic, Signal.STRAIN
+        )
+        sec, nanosec = divmod(stamp_ns, NS_PER_S)  # s as the header gives them
+        return [Sample(signal, frame_id, sec + nanosec / NS_PER_S, received, value)]
+    if topic in floats:
+        return [Sample(floats[topic], "", received, received, message.float_value())]
+    if topic == suite.overload:
+        status = message.decoded()
+        try:
             values = {kv.key: kv.value for kv in status.values}
-            yield Sample(
-                Signal.EVENT,
-                values.get("subject", ""),
-                received,
-                received,
-                0.0,
-                status.message,
-                values.get("rule", ""),
-                values.get("state", ""),
-            )
-        elif topic == "/diagnostics":
+            return [
+                Sample(
+                    Signal.EVENT,
+                    values.get("subject", ""),
+                    received,
+                    received,
+                    0.0,
+                    status.message,
+                    values.get("rule", ""),
+                    values.get("state", ""),
+                )
+            ]
+        except AttributeError:
+            raise UnreadableMessageError(f"{topic}: not a diagnostic status") from None
+    if topic == "/diagnostics":
+        found = []
+        try:
             for status in message.decoded().status:
                 if status.name.startswith(gauge_status):
                     values = {kv.key: kv.value for kv in status.values}
                     saturated = values.get("saturated_samples", "0") not in ("", "0")
                     gauge = status.name[len(gauge_status) :]
-                    yield Sample(Signal.SATURATION, gauge, received, received, float(saturated))
+                    found.append(
+                        Sample(Signal.SATURATION, gauge, received, received, float(saturated))
+                    )
+        except AttributeError:
+            raise UnreadableMessageError(f"{topic}: not a diagnostic array") from None
+        return found
+    return []

@@ -28,11 +28,24 @@ __all__ = ["recorded_model_parameters", "recorded_windows", "window_table"]
 MODEL_NODE = "lateral_force_model"
 
 
+def _suite(recordings: Recordings) -> SuiteTopics:
+    """Where the suite's topics are in ``recordings``.
+
+    Raises:
+        ToolInputError: no messages (and what was damaged), or none of this suite.
+    """
+    recordings.span_ns()
+    try:
+        return SuiteTopics.of(recordings.channels())
+    except ToolInputError as error:
+        raise ToolInputError(f"{', '.join(map(str, recordings.paths))}: {error}") from None
+
+
 def recorded_model_parameters(recordings: Recordings) -> dict[str, Any]:
     """The parameters of the recording's lateral_force_model (empty if it holds none),
     as the values they were (numbers, names), from the metadata record's text.
     """
-    suite = SuiteTopics.of(recordings.channels())
+    suite = _suite(recordings)
     record = f"parameters {suite.namespace}/{MODEL_NODE}"
     for summary in recordings.files:
         if record in summary.metadata:
@@ -53,7 +66,7 @@ def recorded_windows(recordings: Recordings, settings: WindowSettings) -> list[S
     Raises:
         ToolInputError: not a recording of this suite, or no steady window in it.
     """
-    suite = SuiteTopics.of(recordings.channels())
+    suite = _suite(recordings)
     windows = [
         w
         for w in steady_windows(samples(recordings, suite), settings)

@@ -9,7 +9,10 @@ with the QoS its publishers offered, at the recorded pace (``--rate`` times fast
 log-time order across files (the split parts of a run play as one; a truncated file plays up
 to its damage). ``/rosout``, ``/parameter_events`` and ``/clock`` are left out unless named
 with ``--topics``. ``--start``/``--end``: s from the start of the recording or an ISO time.
-SIGINT or SIGTERM stops it cleanly. At the end it prints how late messages went out.
+SIGINT or SIGTERM stops it cleanly. At the end it prints how late messages went out, and
+what of the files was damaged (the chunks it skipped, where a file's reading stopped); it
+exits with status 1 when it skipped damage (a damaged chunk, a damaged record), 0 when it
+played everything there was (an unfinished file's end is not damage).
 """
 
 from __future__ import annotations
@@ -36,8 +39,11 @@ from pipe_conveyor_monitor.nodes.process import (
 )
 from pipe_conveyor_monitor.review.playback import Pace, TopicChoice, recorded_qos
 from pipe_conveyor_monitor.review.recordings import Recordings
+from pipe_conveyor_monitor.review.report import file_lines
 from pipe_conveyor_monitor.tools.errors import ToolError
 from pipe_conveyor_monitor.tools.time_arguments import time_argument
+
+SKIPPED_DAMAGE = 1
 
 __all__ = ["main"]
 
@@ -145,7 +151,9 @@ class _Progress:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Play; 0 at the end or on a signal, 2 when the files or arguments cannot be used."""
+    """Play; 0 at the end or on a signal, 1 when damage was skipped, 2 when the files or
+    arguments cannot be used.
+    """
     with StopSignal() as stop:
         arguments = _parser().parse_args(argv)
         try:
@@ -174,7 +182,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         if sys.stderr.isatty():
             print(file=sys.stderr)
         print(_lateness(player.late_ns))
-    return 0
+    return _damage_said(recordings)
+
+
+def _damage_said(recordings: Recordings) -> int:
+    """Print what was damaged in the files played; 1 if damage was skipped, else 0."""
+    skipped = False
+    for summary in recordings.files:
+        damaged = bool(summary.lost) or (summary.stopped or "").startswith("damage")
+        if damaged or summary.summary_damage or not summary.finished:
+            for line in file_lines(summary, recordings.span_ns()[0]):
+                print(f"replay: {line.strip()}", file=sys.stderr)
+        skipped = skipped or damaged
+    return SKIPPED_DAMAGE if skipped else 0
 
 
 def _lateness(late_ns: list[int]) -> str:

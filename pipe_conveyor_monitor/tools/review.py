@@ -75,6 +75,9 @@ def _progress() -> Callable[[int], None]:
 
 
 def _run(arguments: argparse.Namespace) -> None:
+    overrides = dict(_setting(text) for text in arguments.set)
+    gauges = overrides.pop("gauges", None)
+    detection_settings({}, overrides)  # a bad --set is refused before any work
     recordings = Recordings(arguments.files)
     origin, _ = recordings.span_ns()
     start = time_argument(arguments.start, origin)
@@ -83,6 +86,26 @@ def _run(arguments: argparse.Namespace) -> None:
     if sys.stderr.isatty():
         print(file=sys.stderr)
     print(report.as_text())
+    said = dict(recordings.unreadable)
+    try:
+        _outputs(arguments, recordings, report, (start, end), (overrides, gauges))
+    finally:
+        for topic, (count, first) in sorted(recordings.unreadable.items()):
+            if said.get(topic, (0, ""))[0] != count:
+                print(f"UNREADABLE: {count} messages on {topic} skipped; the first: {first}")
+
+
+def _outputs(
+    arguments: argparse.Namespace,
+    recordings: Recordings,
+    report: Review,
+    window: tuple[int | None, int | None],
+    asked: tuple[dict[str, str], str | None],
+) -> None:
+    """The files and the redetection asked for beside the report (``asked``: the ``--set``
+    detection settings and gauges).
+    """
+    start, end = window
     suite = SuiteTopics(report.namespace)
     supervisor = report.settings.get(f"parameters {report.namespace}/supervisor", {})
 
@@ -112,11 +135,26 @@ def _run(arguments: argparse.Namespace) -> None:
         )
         print(f"wrote {arguments.plot}")
     if arguments.redetect:
-        overrides = dict(_setting(text) for text in arguments.set)
+        overrides, gauges_set = asked
+        if not supervisor and gauges_set is None:
+            raise ToolInputError(
+                f"{', '.join(str(f) for f in arguments.files)}: no settings of "
+                f"{report.namespace}/supervisor recorded; --redetect runs on the defaults only "
+                "when told the gauges: --set gauges=gauge_0,gauge_1 (and any other setting)"
+            )
         settings = detection_settings(supervisor, overrides)
-        gauges = _gauges(supervisor.get("gauges"))
+        gauges = (
+            tuple(g.strip() for g in gauges_set.split(",") if g.strip())
+            if gauges_set is not None
+            else _gauges(supervisor.get("gauges"))
+        )
         found = redetect(samples(recordings, suite, start_ns=start, end_ns=end), settings, gauges)
-        print(_comparison(report, found, overrides))
+        base = "the recorded settings" if supervisor else "the default settings"
+        print(
+            _comparison(
+                report, found, base, overrides | ({"gauges": gauges_set} if gauges_set else {})
+            )
+        )
 
 
 def _float(text: str | None, default: float | None) -> float | None:
@@ -151,9 +189,10 @@ def _matches(recorded: RecordedIncident, found: Incident) -> bool:
     )
 
 
-def _comparison(report: Review, found: list[Incident], overrides: dict[str, str]) -> str:
+def _comparison(report: Review, found: list[Incident], base: str, overrides: dict[str, str]) -> str:
     origin = report.first_ns / NS_PER_S
-    title = ", ".join(f"{k}={v}" for k, v in overrides.items()) or "the recorded settings"
+    changed = ", ".join(f"{k}={v}" for k, v in overrides.items())
+    title = f"{base} and {changed}" if changed else base
     rows: list[tuple[float, str]] = []
     for incident in found:
         same = any(_matches(r, incident) for r in report.incidents)

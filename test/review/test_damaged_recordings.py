@@ -7,6 +7,7 @@ missing) one clear line and exit status 2, never a traceback.
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -107,3 +108,16 @@ def test_a_missing_file_is_one_line_and_exit_2(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     assert "cannot read" in refusal(capsys, str(tmp_path / "gone.mcap"))
+
+
+@pytest.mark.parametrize("kind", ["fifo", "device"])
+def test_a_fifo_or_a_device_is_refused_by_name_without_being_opened(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], kind: str
+) -> None:
+    """A FIFO would block the open for good; /dev/zero would never end."""
+    path = tmp_path / "recording.mcap"
+    if kind == "fifo":
+        os.mkfifo(path)
+    else:
+        path.symlink_to("/dev/zero")
+    assert "recording.mcap: not a regular file" in refusal(capsys, str(path))

@@ -62,7 +62,10 @@ def test_the_command_lists_each_incident_beside_the_recorded_ones(
     assert "as recorded  exceeds_prediction on gauge_0" in out
     assert review_main([*files, "--redetect", "--set", "prediction_tolerance=4.5"]) == 0
     out = capsys.readouterr().out
-    assert "redetected with prediction_tolerance=4.5: 0 incidents (1 recorded)" in out
+    assert (
+        "redetected with the recorded settings and prediction_tolerance=4.5: "
+        "0 incidents (1 recorded)"
+    ) in out
     assert "GONE         exceeds_prediction on gauge_0" in out
 
 
