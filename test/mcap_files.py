@@ -16,12 +16,16 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from geometry_msgs.msg import WrenchStamped
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Message
 from mcap.stream_reader import StreamReader
-from mcap.writer import Writer
+from mcap.writer import CompressionType, Writer
+from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
+
+from pipe_conveyor_monitor.recording.message_definitions import ros2msg_definition
 
 FOXGLOVE = Path(__file__).parent / "foxglove"
 
@@ -133,3 +137,41 @@ def split_at(path: Path, at_ns: int, directory: Path) -> list[Path]:
         for writer in writers:
             writer.finish()  # type: ignore[no-untyped-call]
     return parts
+
+
+FORCE_TOPIC = "/belt/lateral_force"
+WRENCH = "geometry_msgs/msg/WrenchStamped"
+
+
+def force(value: float, sec: int) -> bytes:
+    """A serialized WrenchStamped of gauge_0, ``value`` N, stamped ``sec`` s."""
+    message = WrenchStamped()
+    message.header.stamp.sec = sec
+    message.header.frame_id = "gauge_0"
+    message.wrench.force.x = value
+    return bytes(serialize_message(message))
+
+
+def small_recording(
+    path: Path,
+    *,
+    type_name: str = WRENCH,
+    definition: bytes | None = None,
+    payloads: list[bytes] | None = None,
+) -> Path:
+    """A finished ros2 MCAP file of ``payloads`` (default: three forces) on the force topic,
+    in one chunk.
+    """
+    with path.open("wb") as stream:
+        writer = Writer(stream, compression=CompressionType.ZSTD)
+        writer.start(profile="ros2", library="test")
+        schema = writer.register_schema(
+            type_name,
+            "ros2msg",
+            ros2msg_definition(type_name).encode() if definition is None else definition,
+        )
+        channel = writer.register_channel(FORCE_TOPIC, "cdr", schema)
+        for k, data in enumerate(payloads or [force(10.0 * k, 1000 + k) for k in range(3)]):
+            writer.add_message(channel, (1000 + k) * 10**9, data, (1000 + k) * 10**9)
+        writer.finish()  # type: ignore[no-untyped-call]
+    return path

@@ -20,16 +20,13 @@ from pathlib import Path
 import lz4.frame  # type: ignore[import-untyped]
 import pytest
 import zstandard
-from geometry_msgs.msg import WrenchStamped
 from mcap.opcode import Opcode
 from mcap.reader import make_reader
 from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
-from mcap.writer import CompressionType, Writer
+from mcap_files import force, small_recording
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
-
-from pipe_conveyor_monitor.recording.message_definitions import ros2msg_definition
 
 BIN = Path(sys.prefix) / "bin"
 PEAK_MEMORY = Path(__file__).parents[1] / "peak_memory.py"
@@ -38,8 +35,6 @@ PEAK_RSS_BOUND_KB = 200_000
 """What a reading process may take whatever a file claims (it takes 68-80 MB on each file
 here; a 1 GiB bomb decompressed would take over 1 GB)."""
 COMMAND_TIMEOUT_S = 60.0
-FORCE_TOPIC = "/belt/lateral_force"
-WRENCH = "geometry_msgs/msg/WrenchStamped"
 FOOTER_BYTES = 29
 
 
@@ -56,39 +51,6 @@ def run(command: str, *arguments: str, tmp_path: Path) -> tuple[int, str, str, i
         timeout=COMMAND_TIMEOUT_S,
     )
     return result.returncode, result.stdout, result.stderr, int(peak.read_text(encoding="utf-8"))
-
-
-def force(value: float, sec: int) -> bytes:
-    message = WrenchStamped()
-    message.header.stamp.sec = sec
-    message.header.frame_id = "gauge_0"
-    message.wrench.force.x = value
-    return bytes(serialize_message(message))
-
-
-def small_recording(
-    path: Path,
-    *,
-    type_name: str = WRENCH,
-    definition: bytes | None = None,
-    payloads: list[bytes] | None = None,
-) -> Path:
-    """A finished ros2 MCAP file of ``payloads`` (default: three forces) on the force topic,
-    in one chunk.
-    """
-    with path.open("wb") as stream:
-        writer = Writer(stream, compression=CompressionType.ZSTD)
-        writer.start(profile="ros2", library="test")
-        schema = writer.register_schema(
-            type_name,
-            "ros2msg",
-            ros2msg_definition(type_name).encode() if definition is None else definition,
-        )
-        channel = writer.register_channel(FORCE_TOPIC, "cdr", schema)
-        for k, data in enumerate(payloads or [force(10.0 * k, 1000 + k) for k in range(3)]):
-            writer.add_message(channel, (1000 + k) * 10**9, data, (1000 + k) * 10**9)
-        writer.finish()  # type: ignore[no-untyped-call]
-    return path
 
 
 def chunk_offsets(path: Path) -> list[int]:

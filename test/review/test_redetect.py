@@ -8,6 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from mcap_files import small_recording
 
 from pipe_conveyor_monitor.detection.overload import Incident
 from pipe_conveyor_monitor.review.recordings import Recordings
@@ -88,3 +89,43 @@ def test_a_setting_it_cannot_use_is_one_line_and_exit_2(
     (line,) = capsys.readouterr().err.splitlines()
     assert line.startswith("review: error: ToolInputError: ")
     assert said in line
+
+
+def test_a_bad_setting_is_refused_before_any_report_is_printed(
+    feed_steps_recording: list[Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    files = list(map(str, feed_steps_recording))
+    assert review_main([*files, "--redetect", "--set", "absolute_limit=lots"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.strip() == (
+        "review: error: ToolInputError: --set absolute_limit='lots': not a number"
+    )
+
+
+def test_an_unfinished_file_shows_the_settings_written_at_its_start_and_redetects_with_them(
+    feed_steps_recording: list[Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A power cut: no summary, so no metadata index; a linear read finds the records."""
+    (recording,) = feed_steps_recording
+    data = recording.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) * 9 // 10])
+    assert review_main([str(cut), "--redetect"]) == 0
+    out = capsys.readouterr().out
+    assert "cut.mcap: " in out
+    assert "unfinished" in out
+    assert "  parameters /supervisor: absolute_limit=150.0, " in out
+    assert "redetected with the recorded settings: 1 incidents (1 recorded)" in out
+    assert "GONE" not in out
+
+
+def test_without_recorded_settings_redetection_refuses_unless_told_the_gauges(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = small_recording(tmp_path / "bare.mcap")
+    assert review_main([str(path), "--redetect"]) == 2
+    err = capsys.readouterr().err
+    assert "no settings of /supervisor recorded; --redetect runs on the defaults only when" in err
+    assert review_main([str(path), "--redetect", "--set", "gauges=gauge_0"]) == 0
+    assert "redetected with the default settings and gauges=gauge_0: " in capsys.readouterr().out
