@@ -22,6 +22,7 @@ import yaml
 
 from pipe_conveyor_monitor.acquisition.errors import TareFileError
 from pipe_conveyor_monitor.acquisition.force_calibration import tare_offsets
+from pipe_conveyor_monitor.config_files import ConfigFileError, load_yaml
 
 __all__ = ["KeptTare", "TareRecord", "Zero", "read_tare", "tare_path", "tare_record", "write_tare"]
 
@@ -102,16 +103,12 @@ def read_tare(path: Path) -> TareRecord | None:
         TareFileError: the file cannot be read or is not a tare (not YAML, a missing or
             malformed entry, lengths that differ, values that are not finite).
     """
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
+    if not path.exists() and not path.is_symlink():
         return None
-    except (OSError, UnicodeDecodeError) as error:
-        raise TareFileError(f"{path}: cannot read: {error}") from None
     try:
-        document = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        raise TareFileError(f"{path}: not YAML: {error}") from None
+        document = load_yaml(path)
+    except ConfigFileError as error:
+        raise TareFileError(str(error)) from None
     if not isinstance(document, dict):
         raise TareFileError(f"{path}: not a tare (expected a mapping)")
     return _record(path, document)

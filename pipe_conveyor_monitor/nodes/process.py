@@ -25,15 +25,14 @@ import os
 import sys
 import threading
 from collections.abc import Callable, Sequence
-from pathlib import Path
 
 import rclpy
-import yaml
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import RCLError
 
+from pipe_conveyor_monitor.config_files import ConfigFileError, load_yaml
 from pipe_conveyor_monitor.nodes.executors import node_executor
 from pipe_conveyor_monitor.nodes.ros_parameters import (
     NodeParameter,
@@ -81,7 +80,9 @@ class StartupError(ValueError):
 
 
 def check_parameters_files(arguments: Sequence[str]) -> None:
-    """Every ``--params-file`` among the ROS arguments is a readable YAML mapping.
+    """Every ``--params-file`` among the ROS arguments is a readable YAML mapping, read by
+    the rules of :mod:`~pipe_conveyor_monitor.config_files` (a regular file of at most
+    1 MiB, no deep nesting, aliases, repeated keys or NULs).
 
     Raises:
         StartupError: naming the file and, for YAML, the line and column.
@@ -90,16 +91,9 @@ def check_parameters_files(arguments: Sequence[str]) -> None:
         if flag != "--params-file":
             continue
         try:
-            document = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
-        except OSError as error:
-            raise StartupError(f"parameters file {path}: {error.strerror}") from None
-        except UnicodeDecodeError as error:
-            raise StartupError(f"parameters file {path}: not UTF-8 (byte {error.start})") from None
-        except yaml.YAMLError as error:
-            where = getattr(error, "problem_mark", None)
-            place = f"line {where.line + 1}, column {where.column + 1}: " if where else ""
-            problem = getattr(error, "problem", None) or str(error)
-            raise StartupError(f"parameters file {path}: {place}{problem}") from None
+            document = load_yaml(path)
+        except ConfigFileError as error:
+            raise StartupError(f"parameters file {error}") from None
         if not isinstance(document, dict):
             raise StartupError(
                 f"parameters file {path}: expected a mapping of node names to ros__parameters"

@@ -8,7 +8,11 @@ value and reason (the node's process prints it as one line):
 - a whole number where a double is declared is taken as that double (``absolute_limit:
   100``, ``ros2 param set ... publish_rate 7``), in lists too;
 - a value of the wrong type, outside its range or not among its choices is refused;
-- a list that must name something (``gauges``) may not be empty or repeat an entry;
+- an empty list (``gauges: []`` in a file, ``-p 'gauges:=[]'``, which rcl passes without a
+  type) is taken as an empty list of the declared type, and refused where the list needs
+  entries (every list but those that say what empty means); a list of names (``gauges``)
+  may not repeat an entry, and each name must be printable text, not empty;
+- a parameter given no value (``absolute_limit:`` with nothing after it) is refused by name;
 - a parameter the node does not have is an error naming it, with the closest known name.
 """
 
@@ -132,6 +136,11 @@ def _problem(name: str, value: Any, parameter: NodeParameter) -> str | None:  # 
         items = [] if value is None else list(value)
         if len(items) < parameter.min_items:
             return f"must name at least {parameter.min_items} entry"
+        unusable = [
+            v for v in items if isinstance(v, str) and (not v.strip() or not v.isprintable())
+        ]
+        if parameter.distinct and unusable:
+            return f"holds {_shown(unusable[0])}: each entry must be printable text, not empty"
         repeated = sorted({str(v) for v in items if items.count(v) > 1})
         if parameter.distinct and repeated:
             return f"repeats {', '.join(repeated)}: each entry must be distinct"
@@ -145,6 +154,19 @@ def declare_node_parameters(node: Node, parameters: dict[str, NodeParameter]) ->
         ParameterError: a value from a parameters file or ``-p`` the node cannot use.
     """
     overrides: dict[str, Parameter[Any]] = getattr(node, "_parameter_overrides", {})
+    emptied = set()
+    for name in set(parameters) & set(overrides):
+        if overrides[name].type_ is Parameter.Type.NOT_SET:
+            if not isinstance(parameters[name].default, list):
+                raise ParameterError(node.get_name(), f"{name}: given no value")
+            if parameters[name].min_items > 0:
+                raise ParameterError(
+                    node.get_name(),
+                    f"{name} = []: must name at least {parameters[name].min_items} entry",
+                )
+            # rclpy types an empty list as bytes: only a dynamically typed declaration takes it
+            overrides[name] = Parameter(name, value=[])
+            emptied.add(name)
     doubles = {name for name, p in parameters.items() if p.is_double}
     for name in doubles & set(overrides):
         overrides[name] = _as_double(overrides[name])
@@ -153,6 +175,7 @@ def declare_node_parameters(node: Node, parameters: dict[str, NodeParameter]) ->
         value = default.value if isinstance(default, enum.Enum) else default
         integer = isinstance(value, int) and not isinstance(value, bool)
         describe = descriptor(parameter.spec, read_only=parameter.read_only, integer=integer)
+        describe.dynamic_typing = name in emptied
         try:
             declared = node.declare_parameter(name, value, describe)
         except (InvalidParameterTypeException, InvalidParameterValueException) as error:
@@ -225,11 +248,15 @@ def node_parameter(
     *,
     choices: tuple[str, ...] = (),
     read_only: bool = False,
-    min_items: int = 0,
+    min_items: int | None = None,
     distinct: bool = False,
 ) -> NodeParameter:
-    """A :class:`NodeParameter` from its default, meaning, unit and closed range [low, high]."""
+    """A :class:`NodeParameter` from its default, meaning, unit and closed range [low, high];
+    a list needs ``min_items`` entries (default: one, if its default has any).
+    """
     spec = ParameterSpec(description=description, unit=unit, low=low, high=high, choices=choices)
+    if min_items is None:
+        min_items = 1 if isinstance(default, list) and default else 0
     return NodeParameter(default, spec, read_only=read_only, min_items=min_items, distinct=distinct)
 
 

@@ -80,6 +80,7 @@ SUPERVISOR_PARAMETERS: dict[str, NodeParameter] = {
         list(_SCREEN.gauges),
         "frame ids of the gauges supervised (empty: learn them from belt/lateral_force)",
         read_only=True,
+        min_items=0,
         distinct=True,
     ),
     "stamp_tolerance": node_parameter(

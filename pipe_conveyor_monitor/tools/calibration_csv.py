@@ -20,10 +20,13 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from pipe_conveyor_monitor.config_files import ConfigFileError, check_regular
 from pipe_conveyor_monitor.detection.feed_health import FeedBounds
 from pipe_conveyor_monitor.physics.calibration import CalibrationData
 from pipe_conveyor_monitor.tools.errors import ToolInputError
 
+MAX_CSV_BYTES = 1024**3
+"""The largest calibration table read (streamed: about 20 million rows)."""
 __all__ = ["COLUMNS", "SPEED_COLUMN", "CalibrationTable", "check_bounds", "read_calibration_csv"]
 
 COLUMNS = ("particle_size_m", "mass_flow_kg_s", "lateral_force_n")
@@ -53,6 +56,7 @@ def read_calibration_csv(
     lines = array.array("q")
     line = 0
     try:
+        check_regular(path, max_bytes=MAX_CSV_BYTES)
         with path.open(newline="", encoding="utf-8-sig") as stream:
             reader = csv.reader(stream)
             header = [name.strip() for name in next(reader, [])]
@@ -87,6 +91,8 @@ def read_calibration_csv(
         raise ToolInputError(f"{path}:{line + 1}: not CSV: {error}") from None
     except OSError as error:
         raise ToolInputError(f"{path}: cannot read: {error.strerror}") from error
+    except ConfigFileError as error:
+        raise ToolInputError(str(error)) from None
     if not lines:
         raise ToolInputError(f"{path}: no data rows")
     line_numbers = np.frombuffer(lines, dtype=np.int64)

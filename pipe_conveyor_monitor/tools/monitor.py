@@ -30,7 +30,6 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
-import yaml
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -39,6 +38,7 @@ from rclpy.task import Future
 
 from pipe_conveyor_monitor.acquisition.errors import ScenarioError
 from pipe_conveyor_monitor.acquisition.sources.scenario import Scenario, load_scenario
+from pipe_conveyor_monitor.config_files import load_yaml
 from pipe_conveyor_monitor.detection.overload import Incident
 from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
@@ -206,7 +206,7 @@ def fresh_path(directory: Path, stem: str, suffix: str) -> Path:
 
 def has_section(parameters_file: Path, node: str) -> bool:
     """Whether a ROS parameters file has a section for ``node`` (in any namespace)."""
-    document = yaml.safe_load(parameters_file.read_text(encoding="utf-8"))
+    document = load_yaml(parameters_file)
     return isinstance(document, dict) and any(
         str(key).rsplit("/", 1)[-1] == node for key in document
     )

@@ -10,6 +10,7 @@ from typing import Any
 
 import yaml
 
+from pipe_conveyor_monitor.config_files import ConfigFileError, load_yaml
 from pipe_conveyor_monitor.tools.errors import ToolInputError
 
 __all__ = ["NODE_KEY", "read_node_parameters", "write_node_parameters"]
@@ -27,13 +28,9 @@ def read_node_parameters(path: Path) -> dict[str, Any]:
         ToolInputError: unreadable or invalid YAML, or no section for the node.
     """
     try:
-        document = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as error:
-        raise ToolInputError(f"{path}: cannot read: {error.strerror}") from error
-    except UnicodeDecodeError as error:
-        raise ToolInputError(f"{path}: not UTF-8 text (byte {error.start})") from None
-    except yaml.YAMLError as error:
-        raise ToolInputError(f"{path}: not valid YAML: {error}") from error
+        document = load_yaml(path)
+    except ConfigFileError as error:
+        raise ToolInputError(str(error)) from None
     if isinstance(document, dict):
         for key, section in document.items():
             if str(key).rsplit("/", 1)[-1] in (_NODE_NAME, "**") and isinstance(section, dict):

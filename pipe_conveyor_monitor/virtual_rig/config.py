@@ -12,8 +12,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from pipe_conveyor_monitor.config_files import ConfigFileError, StrictLoader, load_yaml
 from pipe_conveyor_monitor.virtual_rig.errors import RigConfigError
 
 __all__ = [
@@ -200,7 +199,7 @@ class RigConfig:
         )
 
 
-class _Loader(yaml.SafeLoader):
+class _Loader(StrictLoader):
     """YAML that reads 1.98e9 as a number, as YAML 1.2 does (PyYAML's 1.1 wants 1.98e+9)."""
 
 
@@ -221,9 +220,9 @@ def read_rig_document(path: Path) -> object:
         RigConfigError: unreadable or not YAML.
     """
     try:
-        return yaml.load(path.read_text(encoding="utf-8"), Loader=_Loader)
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as error:
-        raise RigConfigError(f"{path}: cannot read the rig configuration: {error}") from None
+        return load_yaml(path, loader=_Loader)
+    except ConfigFileError as error:
+        raise RigConfigError(f"cannot read the rig configuration: {error}") from None
 
 
 def load_rig_config(path: Path) -> RigConfig:

@@ -91,7 +91,7 @@ def test_a_bad_file_or_argument_is_one_line_and_exit_2(
     line = refusal(capsys, "supervisor", "--params-file", str(broken))
     assert "broken.yaml: line 4, column 7: mapping values are not allowed here" in line
     line = refusal(capsys, "supervisor", "--params-file", str(tmp_path / "absent.yaml"))
-    assert "absent.yaml: No such file or directory" in line
+    assert "absent.yaml: cannot read: No such file or directory" in line
     line = refusal(capsys, "supervisor", "-p", "absolute_limit:=-1.0")
     assert "absolute_limit = -1.0: must lie in [0, 1000000] N" in line
 

@@ -60,7 +60,7 @@ def test_a_tare_is_kept_and_loaded_by_the_next_node(ros: RosHarness, tmp_path: P
 @pytest.mark.parametrize(
     ("content", "said"),
     [
-        ("offsets: [", "not YAML"),
+        ("offsets: [", "line 1, column 11: expected the node content"),
         ("gauges: [gauge_0]\noffsets: [3.0e-5]\n", "no 'deviations' entry"),
         (
             yaml.safe_dump(

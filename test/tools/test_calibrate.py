@@ -251,7 +251,7 @@ def test_missing_or_unreadable_inputs_are_refused(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     assert "absent.csv: cannot read" in refusal(capsys, str(tmp_path / "absent.csv"))
-    assert "cannot read" in refusal(capsys, str(tmp_path))  # a directory
+    assert "not a regular file" in refusal(capsys, str(tmp_path))  # a directory
     assert "belt speed must lie in [0.01, 20] m/s" in refusal(
         capsys, str(STUDY_CSV), "--belt-speed", "1e308"
     )

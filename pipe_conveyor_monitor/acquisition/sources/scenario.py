@@ -29,9 +29,9 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-import yaml
 
 from pipe_conveyor_monitor.acquisition.errors import ScenarioError
+from pipe_conveyor_monitor.config_files import ConfigFileError, load_yaml
 
 __all__ = ["EventKind", "FeedStep", "RigEvent", "Scenario", "load_scenario"]
 
@@ -116,9 +116,9 @@ def load_scenario(path: str | Path) -> Scenario:
         ScenarioError: the file is missing, not YAML, or an entry is wrong (named in the message).
     """
     try:
-        document = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError) as error:
-        raise ScenarioError(f"{path}: {error}") from error
+        document = load_yaml(path)
+    except ConfigFileError as error:
+        raise ScenarioError(str(error)) from None
     try:
         return scenario_from_mapping(document)
     except ScenarioError as error:
