@@ -192,7 +192,8 @@ class PlantFeedNode(Node):
             values[f"{name}.dropped"] = str(self._dropped[channel.quantity])
             last = self._last_drop_s.get(channel.quantity)
             if last is not None and now_s - last < DROP_HOLD_S:
-                dropped.append(f"non-finite {name} readings dropped (not published)")
+                reason = self._feed.last_dropped.get(channel.quantity, f"{name} readings")
+                dropped.append(f"{reason} dropped (not published)")
         if not status.up:
             report = HealthReport(
                 level=Level.ERROR, message=f"source down: {status.message}", values=values

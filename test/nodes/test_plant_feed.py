@@ -249,3 +249,30 @@ def test_a_plc_outage_leaves_no_prediction_from_held_inputs_and_the_plc_sees_it(
             lambda: newest < Time.from_msg(forces[-1].header.stamp), awaiting="predictions again"
         )
     alarms.close()
+
+
+def test_a_signed_register_that_no_feed_can_hold_is_flagged_in_its_status_and_not_published(
+    ros: RosHarness,
+) -> None:
+    """0x8000 and 0xFFFF read as int16 are -3276.8 t/h and -0.01 m/s: the feed says WARN,
+    naming each, and publishes neither.
+    """
+    port = free_port()
+    statuses = FeedStatuses(ros)
+    flows: list[float] = []
+    speeds: list[float] = []
+    probe = ros.node("feed_listener_2")
+    probe.create_subscription(Float64, "feed/mass_flow", lambda m: flows.append(m.data), STREAM_QOS)
+    probe.create_subscription(Float64, "belt/speed", lambda m: speeds.append(m.data), STREAM_QOS)
+    with LoopbackModbusServer(port) as server:
+        server.set_registers(2, [3000, 200])
+        ros.add(PlantFeedNode(context=ros.context, parameter_overrides=plant_feed_parameters(port)))
+        statuses.wait_for(Level.OK, "publishing")
+        server.set_registers(2, [0x8000, 0xFFFF])
+        flagged = statuses.wait_for(Level.WARN, "implausible belt_speed -0.01 m/s")
+        assert "implausible mass_flow -910.222 kg/s (check modbus.data_type and the scale)" in (
+            flagged.message
+        )
+        assert "dropped (not published)" in flagged.message
+    assert min(flows, default=0.0) > 0
+    assert min(speeds, default=0.0) > 0

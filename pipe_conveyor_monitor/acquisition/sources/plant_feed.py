@@ -2,8 +2,10 @@
 setting (e.g. the crusher's closed-side setting) or polled from the PLC over Modbus TCP
 (belt scale, drive), read-only, converted to SI units (m, kg/s, m/s).
 
-A polled value that is not finite is dropped and counted; nothing is published for a
-quantity whose source is down. Nothing here is ever written to the PLC.
+A polled value that is not finite, or that no feed can have (a negative flow, speed or
+size; a size of 0: what a signed register of 0x8000 or 0xFFFF read as a value gives), is
+dropped and counted with its reason; nothing is published for a quantity whose source is
+down. Nothing here is ever written to the PLC.
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ UNITS: dict[FeedQuantity, dict[str, float]] = {
     FeedQuantity.BELT_SPEED: {"m/s": 1.0, "m/min": 1.0 / 60.0},
 }
 """The units a register may be in, and the factor to the SI unit."""
+SI_UNITS = {q: next(iter(units)) for q, units in UNITS.items()}
 
 
 class FeedOrigin(enum.Enum):
@@ -87,6 +90,17 @@ class FeedChannel:
                 )
             if not (math.isfinite(self.scale) and self.scale != 0):
                 raise SourceConfigError(f"{name}.scale must be finite and not 0, got {self.scale}")
+
+    def implausible(self, value: float) -> str | None:
+        """Why ``value`` (SI) cannot be this quantity's (None: it can)."""
+        if not math.isfinite(value):
+            return f"non-finite {self.quantity.value} readings"
+        if value < 0 or (value == 0 and self.quantity is FeedQuantity.PARTICLE_SIZE):
+            return (
+                f"implausible {self.quantity.value} {value:.6g} {SI_UNITS[self.quantity]} "
+                "(check modbus.data_type and the scale)"
+            )
+        return None
 
     @property
     def to_si(self) -> float:
@@ -143,7 +157,9 @@ class PlantFeed:
     def __init__(self, settings: PlantFeedSettings, clock_ns: Callable[[], int]) -> None:
         self.settings = settings
         self.dropped = dict.fromkeys(FeedQuantity, 0)
-        """Non-finite polled values dropped so far, per quantity."""
+        """Polled values dropped so far (not finite, implausible), per quantity."""
+        self.last_dropped: dict[FeedQuantity, str] = {}
+        """Why the latest value of each quantity was dropped."""
         polled = settings.polled()
         self._poller = (
             ModbusPoller(
@@ -173,10 +189,12 @@ class PlantFeed:
         times, rows = self._poller.take()
         for stamp, row in zip(times, rows, strict=True):
             for channel, value in zip(self.settings.polled(), row.tolist(), strict=True):
-                if math.isfinite(value):
+                reason = channel.implausible(value)
+                if reason is None:
                     readings.append(FeedReading(channel.quantity, value, stamp))
                 else:
                     self.dropped[channel.quantity] += 1
+                    self.last_dropped[channel.quantity] = reason
         return readings
 
     def status(self) -> SourceStatus:
