@@ -1,6 +1,6 @@
 """virtual_rig: the study's DEM experiment on LAMMPS, a size-force curve before a rig exists.
 
-    virtual_rig CONFIG.yaml [--output DIR] [--jobs N] [--case NAME ...]
+    virtual_rig CONFIG.yaml [--output DIR] [--jobs N] [--case NAME ...] [--yes]
 
 For each case (one particle size, or a fractal size distribution) the tool sizes the sphere
 count from the column, settles the bed on a floor in the tube, runs the belt past it and
@@ -13,7 +13,10 @@ Into DIR (``virtual_rig/<config name>`` by default): ``forces.csv`` (the columns
 ``force_vs_size.png``, and per case ``<case>.mcap`` and ``<case>.rrd`` (the force over time,
 for the suite's review tools and the rerun viewer) and the LAMMPS files in ``<case>/``. An
 unstable time step, a bad configuration, a missing engine or a directory another run is
-using is one line on standard error and exit status 2; a case that fails is named and the
+using is one line on standard error and exit status 2. Before LAMMPS starts, each case's
+spheres x steps (particle-steps) and the time they take at this machine's measured rate are
+printed; a sweep estimated beyond 12 hours starts only with ``--yes``. A case that fails is
+named and the
 others go on (exit status 1). SIGTERM or Ctrl-C stops the runs; finished cases stay written,
 and a case whose directory holds a finished run of the same input is read back, not run
 again (so a stopped sweep goes on where it stopped).
@@ -33,7 +36,13 @@ from pathlib import Path
 from types import FrameType
 
 from pipe_conveyor_monitor.tools.errors import ToolError
-from pipe_conveyor_monitor.virtual_rig.case_run import CaseResult, run_rig_case
+from pipe_conveyor_monitor.virtual_rig.case_run import (
+    MEASURED_PARTICLE_STEPS_PER_S,
+    CaseCost,
+    CaseResult,
+    case_cost,
+    run_rig_case,
+)
 from pipe_conveyor_monitor.virtual_rig.config import RigConfig, SizeCase, load_rig_config
 from pipe_conveyor_monitor.virtual_rig.engine import Engine, RunningProcesses, find_engine
 from pipe_conveyor_monitor.virtual_rig.outputs import (
@@ -46,6 +55,9 @@ from pipe_conveyor_monitor.virtual_rig.progress import ProgressBoard
 from pipe_conveyor_monitor.virtual_rig.stability import check_time_step
 
 __all__ = ["main"]
+
+MAX_UNCONFIRMED_S = 12 * 3600.0
+"""A sweep estimated beyond this starts only with --yes."""
 
 LOCK_NAME = ".virtual_rig.lock"
 
@@ -61,6 +73,9 @@ def _arguments(argv: Sequence[str] | None) -> argparse.Namespace:
     )
     parser.add_argument(
         "--case", action="append", default=[], help="run only this case (repeatable)"
+    )
+    parser.add_argument(
+        "--yes", action="store_true", help="start a sweep estimated beyond 12 hours"
     )
     return parser.parse_args(argv)
 
@@ -79,6 +94,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         config = load_rig_config(arguments.config)
         cases = _selected(config, arguments.case)
         step = check_time_step(config)
+        cores = len(os.sched_getaffinity(0))
+        jobs = max(1, min(arguments.jobs or cores, len(cases)))
+        costs = [case_cost(config, case) for case in cases]
+        estimate_s = _estimate_s(costs, jobs, ranks=max(1, cores // jobs))
+        if estimate_s > MAX_UNCONFIRMED_S and not arguments.yes:
+            raise ToolError(
+                f"{arguments.config}: the sweep would take about {_duration(estimate_s)} here "
+                f"({_costs(costs)}); run again with --yes to start it"
+            )
         engine = find_engine()
         output = arguments.output or Path("virtual_rig") / config.name
         output.mkdir(parents=True, exist_ok=True)
@@ -86,12 +110,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ToolError, OSError) as error:
         print(f"virtual_rig: {error}", file=sys.stderr)
         return 2
-    cores = len(os.sched_getaffinity(0))
-    jobs = max(1, min(arguments.jobs or cores, len(cases)))
     print(
         f"virtual_rig {config.name}: {len(cases)} case(s), {jobs} at a time, "
-        f"{max(1, cores // jobs)} MPI rank(s) each"
+        f"{max(1, cores // jobs)} MPI rank(s) each; about {_duration(estimate_s)} at "
+        f"{MEASURED_PARTICLE_STEPS_PER_S:.3g} particle-steps/s per rank"
     )
+    for cost in costs:
+        print(
+            f"  {cost.case.name}: {cost.spheres:,d} spheres x {cost.steps:,d} steps = "
+            f"{cost.particle_steps:.3g} particle-steps"
+        )
     print(f"  {config.scaling_note}")
     print(
         f"  time step {step.step:.3g} s = {step.share:.3f} x the Rayleigh critical step "
@@ -103,6 +131,30 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
     finally:
         lock.unlink(missing_ok=True)
+
+
+def _estimate_s(costs: list[CaseCost], jobs: int, ranks: int) -> float:
+    """The sweep's time (s): ``jobs`` at a time, the longest case first."""
+    lanes = [0.0] * jobs
+    for cost in sorted(costs, key=lambda c: -c.particle_steps):
+        lanes[lanes.index(min(lanes))] += cost.seconds(ranks)
+    return max(lanes)
+
+
+def _duration(seconds: float) -> str:
+    if seconds >= 2 * 86400:
+        return f"{seconds / 86400:.0f} days"
+    if seconds >= 2 * 3600:
+        return f"{seconds / 3600:.0f} hours"
+    return f"{seconds / 60:.0f} min"
+
+
+def _costs(costs: list[CaseCost]) -> str:
+    largest = max(costs, key=lambda c: c.particle_steps)
+    return (
+        f"{largest.case.name}: {largest.spheres:,d} spheres x {largest.steps:,d} steps = "
+        f"{largest.particle_steps:.3g} particle-steps"
+    )
 
 
 def _selected(config: RigConfig, names: list[str]) -> list[SizeCase]:

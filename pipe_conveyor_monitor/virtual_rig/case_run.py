@@ -26,6 +26,7 @@ from pipe_conveyor_monitor.virtual_rig.lammps_input import (
     StepPlan,
     case_input,
     holds,
+    step_plan,
     write_case,
 )
 from pipe_conveyor_monitor.virtual_rig.packing import draw_diameters, loose_bed, solid_volume
@@ -42,10 +43,51 @@ from pipe_conveyor_monitor.virtual_rig.wall_force import (
     read_force_series,
 )
 
-__all__ = ["STATIC_SHARE", "CaseResult", "run_rig_case"]
+__all__ = [
+    "MEASURED_PARTICLE_STEPS_PER_S",
+    "STATIC_SHARE",
+    "CaseCost",
+    "CaseResult",
+    "case_cost",
+    "run_rig_case",
+]
 
 STATIC_SHARE = 0.1
 """The static-bed force is the mean over this last share of the settling."""
+MEASURED_PARTICLE_STEPS_PER_S = 4.66e5
+"""LAMMPS's rate on one MPI rank of this machine: the study rig's 10 mm case, 61,719 spheres
+x 21,667 steps in 2868 s, two cases at a time on its 2 cores (2026-12-17)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class CaseCost:
+    """What a case will take: its spheres and steps, before anything runs."""
+
+    case: SizeCase
+    spheres: int
+    steps: int
+
+    @property
+    def particle_steps(self) -> int:
+        return self.spheres * self.steps
+
+    def seconds(self, ranks: int) -> float:
+        """The run's time (s) on ``ranks`` MPI ranks at the measured rate."""
+        return self.particle_steps / (MEASURED_PARTICLE_STEPS_PER_S * ranks)
+
+
+def case_cost(config: RigConfig, case: SizeCase) -> CaseCost:
+    """The spheres ``case`` will hold (drawn as its run draws them) and its steps.
+
+    Raises:
+        RigConfigError: the column would need more spheres than the rig takes.
+    """
+    diameters = draw_diameters(case, solid_volume(config), _case_rng(config, case))
+    return CaseCost(case, len(diameters), step_plan(config).total_steps)
+
+
+def _case_rng(config: RigConfig, case: SizeCase) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence([config.seed, config.cases.index(case)]))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,8 +128,7 @@ def run_rig_case(
     Raises:
         SimulationFailedError: the run failed or gave no usable force.
     """
-    seed = np.random.SeedSequence([config.seed, config.cases.index(case)])
-    rng = np.random.default_rng(seed)
+    rng = _case_rng(config, case)
     bed = loose_bed(draw_diameters(case, solid_volume(config), rng), config.tube_radius, rng)
     files = CaseFiles(directory)
     given = case_input(config, case, bed, files)

@@ -14,6 +14,10 @@ from typing import Any
 
 from pipe_conveyor_monitor.config_files import ConfigFileError, StrictLoader, load_yaml
 from pipe_conveyor_monitor.virtual_rig.errors import RigConfigError
+from pipe_conveyor_monitor.virtual_rig.wall_force import BATCHES
+
+NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
+"""A rig's name: a plain file name (it names the output directory), never a path."""
 
 __all__ = [
     "Column",
@@ -256,7 +260,7 @@ def rig_config_from(document: object) -> RigConfig:
     amount = _column(column)
     full_tube = math.pi * inner_diameter**2 / 4.0 * density * belt_speed  # kg/s
     config = RigConfig(
-        name=top.text("name"),
+        name=_name(top.text("name")),
         inner_diameter=inner_diameter,
         belt_thickness=tube.number("belt_thickness", low=0.0),
         density=density,
@@ -372,6 +376,13 @@ def _check_consistency(config: RigConfig) -> None:
         raise RigConfigError("time: steady_from must end before the belt run does")
     if config.timing.sample_period < config.timing.step:
         raise RigConfigError("time: sample_period must be at least one step")
+    window = config.timing.belt - config.timing.steady_from
+    if window < 2 * BATCHES * config.timing.sample_period:
+        raise RigConfigError(
+            f"time: the steady window (belt - steady_from = {window:g} s) holds "
+            f"{round(window / config.timing.sample_period)} samples of "
+            f"{config.timing.sample_period:g} s; its mean and error need at least {2 * BATCHES}"
+        )
     for case in config.cases:
         if case.largest_diameter >= config.inner_diameter / 2.0:
             raise RigConfigError(
@@ -420,7 +431,9 @@ class _Section:
     def integer(self, key: str, *, low: int) -> int:
         value = self._value(key)
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise RigConfigError(f"{self.prefix}{key} = {value!r}: expected an integer >= {low}")
+            raise RigConfigError(
+                f"{self.prefix}{key} = {_shown(value)}: expected an integer >= {low}"
+            )
         return value
 
     def number(
@@ -456,5 +469,25 @@ class _Section:
 
 def _finite(name: str, value: object) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise RigConfigError(f"{name} = {value!r}: expected a finite number")
+        raise RigConfigError(f"{name} = {_shown(value)}: expected a finite number")
     return float(value)
+
+
+def _name(text: str) -> str:
+    if not NAME.match(text) or ".." in text:
+        raise RigConfigError(
+            f"name = {_shown(text)}: a plain name of letters, digits, '.', '_' and '-' "
+            "(it names the output directory; not a path)"
+        )
+    return text
+
+
+def _shown(value: object) -> str:
+    """``value`` for a message, bounded whatever it is (a scalar's repr, else its type)."""
+    if isinstance(value, bool | int | float | str):
+        try:
+            text = repr(value)
+        except ValueError:  # an integer of more digits than Python prints
+            return "a very large integer"
+        return text if len(text) <= 40 else text[:37] + "..."
+    return f"a {type(value).__name__}"

@@ -215,3 +215,61 @@ def test_the_command_without_mpi_is_one_line_and_exit_2(tmp_path: Path) -> None:
         f"({bare}/lib); install them with: pip install lammps==2025.7.22.4.0 mpich==5.0.2\n"
     )
     assert not (tmp_path / "virtual_rig").exists()
+
+
+def test_a_case_of_weeks_is_refused_before_lammps_unless_confirmed(tmp_path: Path) -> None:
+    """A 24 m column of 10 mm spheres over 1000 s of belt: about 964,000 spheres x 3.3 M
+    steps. Its cost is printed and refused before anything runs; ``--yes`` would start it.
+    """
+    document = study_rig()
+    document["column"]["height"] = 24.0
+    document["time"]["belt"] = 1000.0
+    document["patch"] = {"angle": 1.5707963267948966, "bottom": 11.95, "top": 12.05}
+    document["sizes"]["diameters"] = [0.010]
+    result = virtual_rig(str(write_rig(tmp_path / "deep.yaml", document)), cwd=tmp_path)
+    assert result.returncode == 2, result.stderr
+    (line,) = result.stderr.splitlines()
+    assert line.startswith(f"virtual_rig: {tmp_path / 'deep.yaml'}: the sweep would take about ")
+    assert " days here (d10mm: " in line
+    assert line.endswith("particle-steps); run again with --yes to start it")
+    assert not (tmp_path / "virtual_rig").exists()
+
+
+@pytest.mark.parametrize(
+    ("name", "said"),
+    [("/etc/x", "not a path"), ("../../x", "not a path"), ("", "expected a non-empty text")],
+)
+def test_a_name_is_a_name_never_a_path(tmp_path: Path, name: str, said: str) -> None:
+    result = virtual_rig(str(write_rig(tmp_path / "r.yaml", tiny_rig(name=name))), cwd=tmp_path)
+    assert result.returncode == 2
+    assert said in result.stderr
+    assert list(tmp_path.iterdir()) == [tmp_path / "r.yaml"]
+
+
+def test_a_steady_window_too_short_for_its_samples_is_refused_before_lammps(
+    tmp_path: Path,
+) -> None:
+    document = tiny_rig()
+    document["time"] = {**document["time"], "belt": 0.3, "steady_from": 0.2}
+    result = virtual_rig(str(write_rig(tmp_path / "r.yaml", document)), cwd=tmp_path)
+    assert result.returncode == 2
+    assert "time: the steady window (belt - steady_from = 0.1 s) holds 10 samples" in result.stderr
+    assert not (tmp_path / "virtual_rig").exists()
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "name: tiny\nseed: &a [1, 1]\nx: [*a, *a]\n",
+        "name: tiny\nseed: " + "[" * 3000 + "]" * 3000 + "\n",
+        "# " + "x" * 10_000_000 + "\n",
+    ],
+    ids=["alias-bomb", "deep", "10-MB"],
+)
+def test_a_config_built_to_hang_the_reader_is_refused_at_once(tmp_path: Path, text: str) -> None:
+    path = tmp_path / "r.yaml"
+    path.write_text(text, encoding="utf-8")
+    result = virtual_rig(str(path), cwd=tmp_path)
+    assert result.returncode == 2
+    (line,) = result.stderr.splitlines()
+    assert line.startswith(f"virtual_rig: cannot read the rig configuration: {path}: ")
