@@ -1,7 +1,8 @@
 """What a recording depends on, written into it as MCAP metadata records.
 
 - ``software``: the package and its version, rclpy's, the middleware;
-- ``conveyor``: the hardware id, the supervisor's namespace and name;
+- ``conveyor``: the hardware id, the supervisor's namespace and name, and the id of its run
+  (every overload event it publishes carries it as ``run``);
 - ``parameters <node>``: every parameter of the supervisor at start, and of the suite's
   other nodes in its namespace (strain_sensor, lateral_force_model) as soon as they appear
   in the graph, read through their parameter services (gains, tare offsets, Q and C, the
@@ -47,7 +48,9 @@ def _rclpy_version() -> str:
 class RecordedContext:
     """Writes the context records through ``set_metadata`` and keeps them up to date."""
 
-    def __init__(self, node: Node, hardware_id: str, set_metadata: SetMetadata) -> None:
+    def __init__(
+        self, node: Node, hardware_id: str, set_metadata: SetMetadata, *, run_id: str
+    ) -> None:
         self._node = node
         self._set = set_metadata
         self._asked: set[str] = set()
@@ -67,6 +70,7 @@ class RecordedContext:
                 "hardware_id": hardware_id,
                 "namespace": node.get_namespace(),
                 "supervisor": node.get_fully_qualified_name(),
+                "run": run_id,
             },
         )
         own = node.get_parameters_by_prefix("")

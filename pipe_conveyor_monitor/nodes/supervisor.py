@@ -19,11 +19,12 @@ import dataclasses
 import json
 import math
 import threading
+import uuid
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -153,7 +154,12 @@ class SupervisorNode(Node):
             max_lost_fraction=float(values["recording.max_lost_fraction"]),
             closing_metadata=self._incidents_metadata,
         )
-        RecordedContext(self, str(values["hardware_id"]), self._bridge.set_metadata)
+        self._run_id = uuid.uuid4().hex[:16]
+        """This run's id: in every overload event and the recording's ``conveyor`` record,
+        so that a review tells its own events from another supervisor's."""
+        RecordedContext(
+            self, str(values["hardware_id"]), self._bridge.set_metadata, run_id=self._run_id
+        )
         self._bridge.subscribe_contract()
         if values["recording.all_topics"]:
             self.create_timer(DISCOVERY_PERIOD_S, self._bridge.discover)
@@ -381,7 +387,9 @@ class SupervisorNode(Node):
     def _announce(self, transition: Transition) -> None:
         announced = transition_report(transition)
         report = announced.report
-        self._overload_pub.publish(self._diagnostics.status(announced.part, report))
+        status = self._diagnostics.status(announced.part, report)
+        status.values.append(KeyValue(key="run", value=self._run_id))
+        self._overload_pub.publish(status)
         log = self.get_logger()
         if transition.cause:
             log.warning(report.message)

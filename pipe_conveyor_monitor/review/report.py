@@ -114,6 +114,18 @@ class RecordedIncident:
     particle_size_at_peak_m: float | None = None
 
 
+@dataclasses.dataclass(frozen=True)
+class ForeignEvent:
+    """An overload event another supervisor published (another run id): its log time (ns),
+    run, hardware id and text; never one of this conveyor's incidents.
+    """
+
+    time_ns: int
+    run: str
+    hardware_id: str
+    message: str
+
+
 @dataclasses.dataclass
 class Review:
     """Everything the report says."""
@@ -127,6 +139,7 @@ class Review:
     incidents: list[RecordedIncident]
     unreadable: dict[str, tuple[int, str]] = dataclasses.field(default_factory=dict)
     """Per topic, messages skipped as not of their type: how many, the first's reason."""
+    foreign_events: list[ForeignEvent] = dataclasses.field(default_factory=list)
 
     def as_json(self) -> dict[str, Any]:
         """The report as plain JSON values (msg_schemas/review.schema.json)."""
@@ -167,6 +180,9 @@ class Review:
             ],
             "settings": self.settings,
             "incidents": [dataclasses.asdict(i) for i in self.incidents],
+            "foreign_events": [
+                dataclasses.asdict(e) | {"time": _iso(e.time_ns)} for e in self.foreign_events
+            ],
             "unreadable": {
                 topic: {"count": count, "first": first}
                 for topic, (count, first) in sorted(self.unreadable.items())
@@ -224,7 +240,21 @@ class Review:
                 extras.append(f"largest measured {i.stream_peak_n:.1f} N ({check} with the event)")
             if extras:
                 lines.append("             " + "; ".join(extras))
-        return "\n".join(lines)
+        return "\n".join(lines + self._foreign_lines())
+
+    def _foreign_lines(self) -> list[str]:
+        if not self.foreign_events:
+            return []
+        lines = [
+            f"events of another supervisor ({len(self.foreign_events)}), not this conveyor's "
+            "incidents:"
+        ]
+        for e in self.foreign_events:
+            lines.append(
+                f"  {(e.time_ns - self.first_ns) / NS_PER_S:8.2f} s  run {e.run or '?'} of "
+                f"{e.hardware_id or '?'}: {e.message}"
+            )
+        return lines
 
 
 def file_lines(f: FileSummary, origin_ns: int) -> list[str]:
@@ -331,7 +361,9 @@ def review(
     settings: dict[str, dict[str, str]] = {}
     for summary in recordings.files:
         settings |= summary.metadata
-    incidents = _incidents(events)
+    own_run = settings.get("conveyor", {}).get("run")
+    foreign = [e for e in events if own_run is not None and e.get("run", own_run) != own_run]
+    incidents = _incidents(e for e in events if e not in foreign)
     for incident in incidents:
         _cross_check(recordings, suite, incident)
     for summary, count in zip(recordings.files, counted, strict=True):
@@ -345,6 +377,15 @@ def review(
         settings=settings,
         incidents=incidents,
         unreadable=recordings.unreadable,
+        foreign_events=[
+            ForeignEvent(
+                time_ns=int(e["log_time_ns"]),
+                run=e.get("run", ""),
+                hardware_id=e.get("hardware_id", ""),
+                message=e["message"],
+            )
+            for e in foreign
+        ],
     )
 
 
@@ -375,6 +416,8 @@ def _event(message: RecordedMessage) -> dict[str, str]:
     try:
         return {str(kv.key): str(kv.value) for kv in status.values} | {
             "message": str(status.message),
+            "hardware_id": str(status.hardware_id),
+            "log_time_ns": str(message.log_time_ns),
             "level": str(status.level[0] if isinstance(status.level, bytes) else status.level),
         }
     except (AttributeError, TypeError, IndexError):

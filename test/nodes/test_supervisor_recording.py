@@ -4,6 +4,7 @@ one directory keep apart files; what a flood makes it lose is counted and report
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -23,6 +24,7 @@ from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, SENSOR_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.spinning import SpinTimeoutError
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 from pipe_conveyor_monitor.recording import files
+from pipe_conveyor_monitor.tools.review import main as review_main
 
 REPO = Path(__file__).parents[2]
 FLOOD = 30_000
@@ -264,3 +266,43 @@ def test_a_hung_disk_never_stops_detection_and_loses_nothing_once_it_answers(
     node.destroy_node()  # finishes the file, now that the disk answers
     recorded = counts(read_with_rosbags(sorted(tmp_path.glob("*.mcap"))))
     assert recorded["/belt/lateral_force"] == 200
+
+
+def test_another_supervisors_latched_events_are_recorded_with_their_origin_not_as_incidents(
+    ros: RosHarness, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A supervisor in the same domain and namespace has raised an overload; a second one
+    starting later receives it (transient local) and records it: its review lists it apart,
+    with the other's run, and counts no incident of its own.
+    """
+    first = supervisor(ros, "/", tmp_path / "first")
+    probe = ros.node("probe")
+    events: list[DiagnosticStatus] = []
+    probe.create_subscription(DiagnosticStatus, "/supervisor/overload", events.append, EVENT_QOS)
+    measured = probe.create_publisher(WrenchStamped, "/belt/lateral_force", SENSOR_QOS)
+    ros.spin_until(lambda: measured.get_subscription_count() > 0, awaiting="the subscription")
+    force = WrenchStamped()
+    force.header.stamp = probe.get_clock().now().to_msg()
+    force.header.frame_id = "gauge_0"
+    force.wrench.force.x = 400.0
+    measured.publish(force)
+    ros.spin_until(lambda: bool(events), awaiting="the first supervisor's overload")
+    second = supervisor(ros, "/", tmp_path / "second")
+    ros.spin_until(
+        lambda: "/supervisor/overload" in second.losses(),
+        awaiting="the second supervisor taking the first one's event",
+    )
+    for node in (first, second):
+        ros.executor.remove_node(node)
+        node.destroy_node()
+    report_path = tmp_path / "r.json"
+    assert review_main([*map(str, second.recorder_status().files), "--json", str(report_path)]) == 0
+    text = capsys.readouterr().out
+    assert "incidents (0):" in text
+    assert "events of another supervisor (1), not this conveyor's incidents:" in text
+    report = json.loads(report_path.read_text(encoding="utf-8"))
+    (foreign,) = report["foreign_events"]
+    assert foreign["run"] == values(events[0])["run"]
+    assert foreign["message"].startswith("opened: absolute_limit on gauge_0")
+    assert review_main(list(map(str, first.recorder_status().files))) == 0
+    assert "incidents (1):" in capsys.readouterr().out
