@@ -4,7 +4,9 @@ Subscribes to every contract topic in the node's namespace (and, on request, to 
 topic that appears in the graph, with a QoS matched to its publishers), registers each topic
 with the recorder at its first message (definition and the publishers' offered QoS, as
 rosbag2 does), writes the bytes with their receive and source times, and hands them on.
-It also records ``/rosout`` (the log lines are the operator's account of an incident).
+It also records ``/rosout`` (the log lines are the operator's account of an incident) and
+``/parameter_events`` (every parameter change of every node, a tare's offsets among them:
+the settings in force at each moment).
 Times: the receive time as DDS stamped it, or, when the node runs on ``use_sim_time`` (a
 replay), its ROS time, so that a recording of a replay carries the replayed times (file
 names too); DDS's stamp is never earlier than the topic's message delivered before it
@@ -63,7 +65,8 @@ reliable reader with a full history drops the oldest messages)."""
 INFINITE_NS = 2147483647 * NS_PER_S
 """rmw's infinite duration; anything at or beyond it is infinite too."""
 ROSOUT = "/rosout"
-GRAPH_INFRASTRUCTURE = (ROSOUT, "/parameter_events")
+PARAMETER_EVENTS = "/parameter_events"
+GRAPH_INFRASTRUCTURE = (ROSOUT, PARAMETER_EVENTS)
 
 MessageHandler = Callable[[str, bytes, int], None]
 """Called with the resolved topic, the serialized message and its receive time (ns; the
@@ -189,7 +192,9 @@ class RecordingBridge:
             self._node.get_logger().info(notices.popleft())
 
     def subscribe_contract(self) -> None:
-        """Every contract topic, with the contract's reliability and durability, and the log."""
+        """Every contract topic, with the contract's reliability and durability, the log and
+        the parameter events.
+        """
         self.subscribe(
             ROSOUT,
             "rcl_interfaces/msg/Log",
@@ -198,6 +203,11 @@ class RecordingBridge:
                 reliability=ReliabilityPolicy.RELIABLE,
                 durability=DurabilityPolicy.TRANSIENT_LOCAL,
             ),
+        )
+        self.subscribe(
+            PARAMETER_EVENTS,
+            "rcl_interfaces/msg/ParameterEvent",
+            QoSProfile(depth=RECORDING_DEPTH, reliability=ReliabilityPolicy.RELIABLE),
         )
         for topic in contract_topics():
             profile = CONTRACT_QOS[topic.qos]

@@ -56,18 +56,33 @@ def detection_settings(
 
 
 def redetect(
-    samples: Iterable[Sample], settings: Mapping[str, float], gauges: tuple[str, ...]
+    samples: Iterable[Sample],
+    settings: Mapping[str, float],
+    gauges: tuple[str, ...],
+    *,
+    supervisor: str = "/supervisor",
+    fixed: frozenset[str] = frozenset(),
 ) -> list[Incident]:
     """The incidents detection raises on ``samples`` with ``settings`` (every incident,
-    closed or still open at the end).
+    closed or still open at the end), each change of a detection setting of ``supervisor``
+    in the samples taking effect at its time, as it did live, unless it is ``fixed`` (a
+    ``--set``).
     """
-    limits = DetectionLimits(
-        **{f.name: settings[f.name] for f in dataclasses.fields(DetectionLimits)}
-    )
+    settings = dict(settings)
+    limits = _limits(settings)
     detector: OverloadDetector | None = None
     period = settings["diagnostic_period"]
     next_tick = 0.0
     for sample in samples:
+        if sample.signal is Signal.SETTING:
+            if _takes(sample, supervisor, fixed, settings):
+                limits = _limits(settings)
+                if detector is not None:
+                    detector.limits = limits
+                    detector.screen.limits = ScreenLimits(
+                        gauges=gauges, stamp_tolerance=settings["stamp_tolerance"]
+                    )
+            continue
         if sample.signal is Signal.EVENT:
             continue
         if detector is None:
@@ -81,17 +96,44 @@ def redetect(
         while sample.received_s >= next_tick:
             detector.tick(next_tick)
             next_tick += period
-        match sample.signal:
-            case Signal.MEASURED:
-                detector.measure(sample.gauge, sample.value, sample.time_s, sample.received_s)
-            case Signal.PREDICTED:
-                detector.predict(sample.value, sample.received_s)
-            case Signal.FILL_RATIO:
-                detector.fill_ratio(sample.value, sample.received_s)
-            case Signal.PARTICLE_SIZE:
-                detector.particle_size(sample.value, sample.received_s)
-            case Signal.SATURATION:
-                detector.mark_saturated(sample.gauge, bool(sample.value))
-            case _:
-                pass
+        _feed(detector, sample)
     return [] if detector is None else list(detector.incidents)
+
+
+def _limits(settings: Mapping[str, float]) -> DetectionLimits:
+    return DetectionLimits(
+        **{f.name: settings[f.name] for f in dataclasses.fields(DetectionLimits)}
+    )
+
+
+def _takes(
+    sample: Sample, supervisor: str, fixed: frozenset[str], settings: dict[str, float]
+) -> bool:
+    """Whether the setting ``sample`` changes a detection setting of ``supervisor`` (then
+    in ``settings``).
+    """
+    name = sample.rule
+    if sample.gauge != supervisor or name not in DETECTION_SETTINGS or name in fixed:
+        return False
+    try:
+        settings[name] = float(sample.text)
+    except ValueError:
+        return False
+    return True
+
+
+def _feed(detector: OverloadDetector, sample: Sample) -> None:
+    """Hand one sample to ``detector`` as the supervisor hands the message it came in."""
+    match sample.signal:
+        case Signal.MEASURED:
+            detector.measure(sample.gauge, sample.value, sample.time_s, sample.received_s)
+        case Signal.PREDICTED:
+            detector.predict(sample.value, sample.received_s)
+        case Signal.FILL_RATIO:
+            detector.fill_ratio(sample.value, sample.received_s)
+        case Signal.PARTICLE_SIZE:
+            detector.particle_size(sample.value, sample.received_s)
+        case Signal.SATURATION:
+            detector.mark_saturated(sample.gauge, bool(sample.value))
+        case _:
+            pass

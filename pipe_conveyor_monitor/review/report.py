@@ -24,6 +24,11 @@ from pipe_conveyor_monitor.review.recordings import (
     Recordings,
     UnreadableMessageError,
 )
+from pipe_conveyor_monitor.review.setting_changes import (
+    PARAMETER_EVENTS,
+    SettingChange,
+    changes_of,
+)
 from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
 from pipe_conveyor_monitor.tools.errors import ToolInputError
 
@@ -140,6 +145,8 @@ class Review:
     unreadable: dict[str, tuple[int, str]] = dataclasses.field(default_factory=dict)
     """Per topic, messages skipped as not of their type: how many, the first's reason."""
     foreign_events: list[ForeignEvent] = dataclasses.field(default_factory=list)
+    setting_changes: list[SettingChange] = dataclasses.field(default_factory=list)
+    """The parameter changes of the suite's nodes after the start, in time order."""
 
     def as_json(self) -> dict[str, Any]:
         """The report as plain JSON values (msg_schemas/review.schema.json)."""
@@ -180,6 +187,9 @@ class Review:
             ],
             "settings": self.settings,
             "incidents": [dataclasses.asdict(i) for i in self.incidents],
+            "setting_changes": [
+                dataclasses.asdict(c) | {"time": _iso(c.time_ns)} for c in self.setting_changes
+            ],
             "foreign_events": [
                 dataclasses.asdict(e) | {"time": _iso(e.time_ns)} for e in self.foreign_events
             ],
@@ -222,6 +232,7 @@ class Review:
                     break_on_hyphens=False,
                 )
             )
+        lines.extend(self._change_lines())
         lines.append(f"incidents ({len(self.incidents)}):")
         origin = self.first_ns / NS_PER_S
         for i in self.incidents:
@@ -241,6 +252,16 @@ class Review:
             if extras:
                 lines.append("             " + "; ".join(extras))
         return "\n".join(lines + self._foreign_lines())
+
+    def _change_lines(self) -> list[str]:
+        if not self.setting_changes:
+            return []
+        lines = [f"setting changes ({len(self.setting_changes)}), times from the start:"]
+        for c in self.setting_changes:
+            lines.append(
+                f"  {(c.time_ns - self.first_ns) / NS_PER_S:8.2f} s  {c.node} {c.name} = {c.value}"
+            )
+        return lines
 
     def _foreign_lines(self) -> list[str]:
         if not self.foreign_events:
@@ -323,8 +344,13 @@ def review(
     events: list[dict[str, str]] = []
     rng = random.Random(0)
 
+    changes: list[SettingChange] = []
+
     def take_event(message: RecordedMessage) -> None:
         events.append(_event(message))
+
+    def take_changes(message: RecordedMessage) -> None:
+        changes.extend(changes_of(message))
 
     readers: dict[str, Callable[[RecordedMessage], object] | None] = {}
     for k, message in enumerate(recordings.messages(start_ns=start_ns, end_ns=end_ns)):
@@ -332,7 +358,11 @@ def review(
         if stats is None:
             stats = topics[message.topic] = TopicStats(message.topic, message.type_name)
             readers[message.topic] = (
-                take_event if message.topic.endswith("/supervisor/overload") else None
+                take_event
+                if message.topic.endswith("/supervisor/overload")
+                else take_changes
+                if message.topic == PARAMETER_EVENTS
+                else None
             )
         stats.take(message.log_time_ns, rng)
         reader = readers[message.topic]
@@ -377,6 +407,7 @@ def review(
         settings=settings,
         incidents=incidents,
         unreadable=recordings.unreadable,
+        setting_changes=[c for c in changes if c.node in _suite_nodes(suite)],
         foreign_events=[
             ForeignEvent(
                 time_ns=int(e["log_time_ns"]),
@@ -398,8 +429,16 @@ EXPECTED_TYPES = {
     "/feed/mass_flow": "std_msgs/msg/Float64",
     "/belt/speed": "std_msgs/msg/Float64",
     "/supervisor/overload": "diagnostic_msgs/msg/DiagnosticStatus",
+    "/parameter_events": "rcl_interfaces/msg/ParameterEvent",
 }
 """The types the review reads the suite's topics as (by the end of their names)."""
+
+
+SUITE_NODES = ("supervisor", "strain_sensor", "lateral_force_model", "plant_feed")
+
+
+def _suite_nodes(suite: SuiteTopics) -> tuple[str, ...]:
+    return tuple(suite.topic(node) for node in SUITE_NODES)
 
 
 def _expected_type(topic: str) -> str | None:

@@ -15,6 +15,7 @@ from pipe_conveyor_monitor.review.recordings import (
     Recordings,
     UnreadableMessageError,
 )
+from pipe_conveyor_monitor.review.setting_changes import PARAMETER_EVENTS, changes_of
 from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
 
 __all__ = ["Sample", "Signal", "samples"]
@@ -34,13 +35,15 @@ class Signal(enum.Enum):
     BELT_SPEED = "belt_speed"
     SATURATION = "saturation"
     EVENT = "event"
+    SETTING = "setting"
 
 
 @dataclasses.dataclass(frozen=True)
 class Sample:
     """One value: its signal, the gauge (measured, strain, saturation), its time and its
     receipt (s), the value (N, 1, m, kg/s, m/s; 1.0 / 0.0 for saturation); an event's text, rule and
-    state (opened, cleared, ended), with its subject as the gauge.
+    state (opened, cleared, ended), with its subject as the gauge; a setting's node as the
+    gauge, its parameter as the rule, its new value as the text.
     """
 
     signal: Signal
@@ -112,6 +115,11 @@ def _samples_of(
             ]
         except AttributeError:
             raise UnreadableMessageError(f"{topic}: not a diagnostic status") from None
+    if topic == PARAMETER_EVENTS:
+        return [
+            Sample(Signal.SETTING, c.node, received, received, 0.0, c.value, c.name)
+            for c in changes_of(message)
+        ]
     if topic == "/diagnostics":
         found = []
         try:

@@ -123,11 +123,12 @@ def _run(arguments: argparse.Namespace) -> dict[str, Any]:
     if (arguments.data is None) == (arguments.mcap is None):
         raise ToolInputError("give either a CSV file or --mcap FILE...")
     recordings = Recordings(arguments.mcap) if arguments.mcap else None
+    recorded = recorded_windows(recordings, _window_settings(arguments)) if recordings else None
     node_parameters: dict[str, Any] = (
         read_node_parameters(arguments.params_file)
         if arguments.params_file
-        else recorded_model_parameters(recordings)
-        if recordings
+        else recorded_model_parameters(recordings, *recorded)
+        if recordings and recorded
         else {}
     )
     base = model_parameters_from(node_parameters)
@@ -148,9 +149,8 @@ def _run(arguments: argparse.Namespace) -> dict[str, Any]:
             f"m/s, got {belt_speed!r}"
         )
     belt_speed = float(belt_speed)
-    if recordings is not None:
-        settings = _window_settings(arguments)
-        windows = recorded_windows(recordings, settings)
+    if recorded is not None:
+        windows = recorded[0]
         table = window_table(windows, default_belt_speed=belt_speed, bounds=bounds)
     else:
         windows = None

@@ -4,6 +4,7 @@ holds for its lateral_force_model, and a row per gauge and steady window.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -13,12 +14,13 @@ import yaml
 from pipe_conveyor_monitor.detection.feed_health import FeedBounds
 from pipe_conveyor_monitor.physics.calibration import CalibrationData
 from pipe_conveyor_monitor.review.recordings import Recordings
+from pipe_conveyor_monitor.review.setting_changes import SettingChange, settings_at
 from pipe_conveyor_monitor.review.steady_windows import (
     SteadyWindow,
     WindowSettings,
     steady_windows,
 )
-from pipe_conveyor_monitor.review.streams import samples
+from pipe_conveyor_monitor.review.streams import Sample, Signal, samples
 from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
 from pipe_conveyor_monitor.tools.calibration_csv import CalibrationTable, check_bounds
 from pipe_conveyor_monitor.tools.errors import ToolInputError
@@ -26,6 +28,7 @@ from pipe_conveyor_monitor.tools.errors import ToolInputError
 __all__ = ["recorded_model_parameters", "recorded_windows", "window_table"]
 
 MODEL_NODE = "lateral_force_model"
+NS_PER_S = 1_000_000_000
 
 
 def _suite(recordings: Recordings) -> SuiteTopics:
@@ -41,16 +44,41 @@ def _suite(recordings: Recordings) -> SuiteTopics:
         raise ToolInputError(f"{', '.join(map(str, recordings.paths))}: {error}") from None
 
 
-def recorded_model_parameters(recordings: Recordings) -> dict[str, Any]:
-    """The parameters of the recording's lateral_force_model (empty if it holds none),
-    as the values they were (numbers, names), from the metadata record's text.
+FITTED = frozenset({"fractal_dimension", "scale"})
+"""The model's parameters a calibration fits: their values in the recording do not matter."""
+
+
+def recorded_model_parameters(
+    recordings: Recordings, windows: list[SteadyWindow], changes: list[SettingChange]
+) -> dict[str, Any]:
+    """The parameters of the recording's lateral_force_model in force over ``windows``
+    (empty if it holds none), as the values they were (numbers, names): the metadata
+    record's, then each of ``changes`` before a window's start.
+
+    Raises:
+        ToolInputError: a parameter the fit depends on changed between the windows.
     """
     suite = _suite(recordings)
-    record = f"parameters {suite.namespace}/{MODEL_NODE}"
+    node = f"{suite.namespace}/{MODEL_NODE}"
+    start: dict[str, str] = {}
     for summary in recordings.files:
-        if record in summary.metadata:
-            return {k: _value(v) for k, v in summary.metadata[record].items()}
-    return {}
+        start = summary.metadata.get(f"parameters {node}", start)
+    if not start:
+        return {}
+    in_force = [
+        settings_at(start, changes, node, int(window.start_s * NS_PER_S)) for window in windows
+    ] or [start]
+    for earlier, later, window in zip(in_force, in_force[1:], windows[1:], strict=False):
+        names = (set(earlier) | set(later)) - FITTED
+        differ = sorted(n for n in names if earlier.get(n) != later.get(n))
+        if differ:
+            name = differ[0]
+            raise ToolInputError(
+                f"{', '.join(map(str, recordings.paths))}: {node}'s {name} changed from "
+                f"{earlier.get(name)} to {later.get(name)} before the window at "
+                f"{window.start_s:.2f} s: windows of different models cannot be fitted as one"
+            )
+    return {k: _value(v) for k, v in in_force[0].items()}
 
 
 def _value(text: str) -> object:
@@ -60,16 +88,31 @@ def _value(text: str) -> object:
         return text
 
 
-def recorded_windows(recordings: Recordings, settings: WindowSettings) -> list[SteadyWindow]:
-    """The steady windows of the recordings with feed on the belt (mass flow above 0).
+def recorded_windows(
+    recordings: Recordings, settings: WindowSettings
+) -> tuple[list[SteadyWindow], list[SettingChange]]:
+    """The steady windows of the recordings with feed on the belt (mass flow above 0), and
+    every parameter change on the way.
 
     Raises:
         ToolInputError: not a recording of this suite, or no steady window in it.
     """
     suite = _suite(recordings)
+    changes: list[SettingChange] = []
+
+    def noting_changes(found: Iterable[Sample]) -> Iterator[Sample]:
+        for sample in found:
+            if sample.signal is Signal.SETTING:
+                changes.append(
+                    SettingChange(
+                        int(sample.received_s * NS_PER_S), sample.gauge, sample.rule, sample.text
+                    )
+                )
+            yield sample
+
     windows = [
         w
-        for w in steady_windows(samples(recordings, suite), settings)
+        for w in steady_windows(noting_changes(samples(recordings, suite)), settings)
         if w.point.mass_flow > 0 and w.point.lateral_force > 0
     ]
     if not windows:
@@ -77,7 +120,7 @@ def recorded_windows(recordings: Recordings, settings: WindowSettings) -> list[S
             f"no steady window in the recording: no feed held for {settings.steady_for:g} s "
             "with the belt loaded, a force measured and no incident open"
         )
-    return windows
+    return windows, changes
 
 
 def window_table(

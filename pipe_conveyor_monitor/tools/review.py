@@ -148,7 +148,13 @@ def _outputs(
             if gauges_set is not None
             else _gauges(supervisor.get("gauges"))
         )
-        found = redetect(samples(recordings, suite, start_ns=start, end_ns=end), settings, gauges)
+        found = redetect(
+            samples(recordings, suite, start_ns=start, end_ns=end),
+            settings,
+            gauges,
+            supervisor=suite.topic("supervisor"),
+            fixed=frozenset(overrides),
+        )
         base = "the recorded settings" if supervisor else "the default settings"
         print(
             _comparison(

@@ -80,7 +80,9 @@ def test_two_conveyors_supervisors_in_one_directory_keep_apart_files(
         (path,) = node.recorder_status().files
         assert path.name.startswith(f"pipe_conveyor_{ns[1:]}_supervisor_")
         topics = counts(read_with_rosbags([path]))
-        assert all(t.startswith(f"{ns}/") or t == "/diagnostics" for t in topics), topics
+        assert all(
+            t.startswith(f"{ns}/") or t in ("/diagnostics", "/parameter_events") for t in topics
+        ), topics
         assert topics[f"{ns}/belt/lateral_force"] >= 45  # best effort, on loopback
 
 

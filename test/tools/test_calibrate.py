@@ -17,7 +17,15 @@ from ros_harness import RosHarness
 
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
+from pipe_conveyor_monitor.review.recordings import Recordings
+from pipe_conveyor_monitor.review.setting_changes import SettingChange
+from pipe_conveyor_monitor.review.steady_windows import WindowSettings
 from pipe_conveyor_monitor.tools.calibrate import main
+from pipe_conveyor_monitor.tools.calibration_recordings import (
+    recorded_model_parameters,
+    recorded_windows,
+)
+from pipe_conveyor_monitor.tools.errors import ToolInputError
 from pipe_conveyor_monitor.tools.parameters_file import read_node_parameters
 
 REPO = Path(__file__).parents[2]
@@ -339,3 +347,31 @@ def test_a_recording_without_steady_feed_is_refused_by_name(
 ) -> None:
     line = refusal(capsys, "--mcap", *map(str, feed_steps_recording), "--steady-for", "20")
     assert "no steady window in the recording: no feed held for 20 s" in line
+
+
+def test_the_model_parameters_in_force_over_the_windows_are_used_and_a_change_between_them_refused(
+    feed_steps_recording: list[Path],
+) -> None:
+    recordings = Recordings(feed_steps_recording)
+    windows, recorded_changes = recorded_windows(recordings, WindowSettings())
+    assert recorded_changes == []  # nothing was changed in that run
+    first, second = windows[0].start_s, windows[1].start_s
+
+    def change(at_s: float, name: str, value: str) -> SettingChange:
+        return SettingChange(int(at_s * 1e9), "/lateral_force_model", name, value)
+
+    before = recorded_model_parameters(
+        recordings, windows, [change(first - 1, "bulk_density", "900.0")]
+    )
+    assert before["bulk_density"] == 900.0
+    fitted_only = recorded_model_parameters(
+        recordings, windows, [change((first + second) / 2, "fractal_dimension", "2.2")]
+    )
+    assert fitted_only["bulk_density"] == 1200.0
+    with pytest.raises(ToolInputError) as refused:
+        recorded_model_parameters(
+            recordings, windows, [change((first + second) / 2, "bulk_density", "900.0")]
+        )
+    assert "/lateral_force_model's bulk_density changed from 1200.0 to 900.0 before the window" in (
+        str(refused.value)
+    )
