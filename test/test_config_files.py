@@ -27,7 +27,7 @@ from pipe_conveyor_monitor.nodes.plant_feed import PlantFeedNode
 from pipe_conveyor_monitor.nodes.process import run_node
 from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
-from pipe_conveyor_monitor.tools import calibrate, monitor
+from pipe_conveyor_monitor.tools import calibrate, monitor, virtual_rig
 
 NODES: dict[str, Callable[..., Node]] = {
     "strain_sensor": StrainSensorNode,
@@ -207,3 +207,15 @@ def test_the_supervisor_learns_its_gauges_when_given_an_empty_list(
         node.destroy_node()
     finally:
         rclpy.shutdown(context=context)
+
+
+@pytest.mark.parametrize("make", [fifo, dev_zero], ids=["fifo", "dev-zero"])
+def test_a_rig_configuration_and_a_calibration_table_are_read_by_the_same_rules(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], make: Callable[[Path], Path]
+) -> None:
+    rig = make(tmp_path / "rig.yaml")
+    assert virtual_rig.main([str(rig)]) == 2
+    assert capsys.readouterr().err.strip().endswith(f"{rig}: not a regular file")
+    table = make(tmp_path / "table.csv")
+    line = one_line(capsys, calibrate.main([str(table)]), "calibrate")
+    assert line.endswith(f"{table}: not a regular file")
