@@ -377,7 +377,7 @@ def _check_consistency(config: RigConfig) -> None:
     if config.timing.sample_period < config.timing.step:
         raise RigConfigError("time: sample_period must be at least one step")
     window = config.timing.belt - config.timing.steady_from
-    if window < 2 * BATCHES * config.timing.sample_period:
+    if round(window / config.timing.sample_period, 6) < 2 * BATCHES:  # 0.5 - 0.3 < 0.2
         raise RigConfigError(
             f"time: the steady window (belt - steady_from = {window:g} s) holds "
             f"{round(window / config.timing.sample_period)} samples of "

@@ -9,6 +9,7 @@ process stays within a bound of memory whatever the file claims.
 
 from __future__ import annotations
 
+import functools
 import json
 import random
 import struct
@@ -68,18 +69,23 @@ def patched(path: Path, at: int, data: bytes) -> Path:
     return path
 
 
-def bomb_chunk(compression: str, declared: int) -> bytes:
-    """A chunk record whose data decompress to 1 GiB of zeros (compressed a MiB at a time),
-    declaring ``declared`` bytes.
-    """
+@functools.cache
+def gibibyte_of_zeros(compression: str) -> bytes:
+    """1 GiB of zeros compressed (a MiB at a time: never held whole)."""
     piece, pieces = bytes(1 << 20), 1024
     if compression == "zstd":
         zstd = zstandard.ZstdCompressor(level=1).compressobj(size=len(piece) * pieces)
-        data = b"".join(zstd.compress(piece) for _ in range(pieces)) + zstd.flush()
-    else:
-        lz4_frame = lz4.frame.LZ4FrameCompressor()
-        data = lz4_frame.begin() + b"".join(lz4_frame.compress(piece) for _ in range(pieces))
-        data += lz4_frame.flush()
+        return b"".join(zstd.compress(piece) for _ in range(pieces)) + zstd.flush()
+    lz4_frame = lz4.frame.LZ4FrameCompressor()
+    data = lz4_frame.begin() + b"".join(lz4_frame.compress(piece) for _ in range(pieces))
+    return bytes(data + lz4_frame.flush())
+
+
+def bomb_chunk(compression: str, declared: int) -> bytes:
+    """A chunk record whose data decompress to 1 GiB of zeros, declaring ``declared``
+    bytes.
+    """
+    data = gibibyte_of_zeros(compression)
     name = compression.encode()
     content = (
         struct.pack("<QQQII", 1000 * 10**9, 1001 * 10**9, declared, 0, len(name))

@@ -14,6 +14,7 @@ from rrd_files import column_values, read_rrd
 from scenario_files import lump_scenario
 from suite_run import start_suite
 
+from pipe_conveyor_monitor.nodes.recording_bridge import GRAPH_INFRASTRUCTURE
 from pipe_conveyor_monitor.recording.loss_counter import TopicLosses
 
 NO_LOSSES = TopicLosses(0, 0, 0)
@@ -68,7 +69,10 @@ def test_the_injected_overload_is_warned_within_debounce_and_every_message_is_re
 
     def recorded_besides_the_log() -> int:
         status = supervisor.recorder_status()
-        return status.written - supervisor.losses().get("/rosout", NO_LOSSES).taken
+        losses = supervisor.losses()
+        return status.written - sum(
+            losses.get(topic, NO_LOSSES).taken for topic in GRAPH_INFRASTRUCTURE
+        )
 
     suite_ros.spin_until(
         lambda: recorded_besides_the_log() == sum(run.observer.counts().values()),
@@ -79,7 +83,9 @@ def test_the_injected_overload_is_warned_within_debounce_and_every_message_is_re
 
     recorded = read_with_rosbags(sorted(output.glob("*.mcap")))
     assert counts(recorded).pop("/rosout") > 0  # the log is recorded too
-    assert {t: n for t, n in counts(recorded).items() if t != "/rosout"} == run.observer.counts()
+    assert {
+        t: n for t, n in counts(recorded).items() if t not in GRAPH_INFRASTRUCTURE
+    } == run.observer.counts()
     recorded_forces = [
         r.message.wrench.force.x for r in recorded if r.topic == "/belt/lateral_force"
     ]
