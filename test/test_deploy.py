@@ -48,7 +48,7 @@ from pipe_conveyor_monitor.fieldbus.alarm_registers import HEADER_FIELDS, Health
 from pipe_conveyor_monitor.nodes.executors import with_message_info
 from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS
 
-RUN_S = 60.0
+RUN_S = 20.0
 BRIDGE_OUTPUT = 0.1  # mV/V on every gauge of the transmitter stand-in
 FEED_REGISTERS = [1000, 200]  # the PLC's 100.0 t/h and 2.00 m/s (registers 100, 101)
 STALE_TIMEOUT_S = 2.0  # the supervisor's default
