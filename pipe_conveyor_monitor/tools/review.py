@@ -7,8 +7,10 @@ Prints the time span, every topic with its type, count, rate and gaps, the recor
 settings, and the incidents with the feed at their peak, cross-checked against the force
 streams. ``--start``/``--end``: seconds from the start of the recording, or an ISO time.
 ``--redetect`` runs detection again on the recorded streams, with the recorded settings and
-any ``--set``, and lists what it would have raised beside what was raised. A file this
-cannot use is one line and exit status 2; a truncated file is read up to its damage.
+any ``--set``, each recorded change of a setting taking effect at its time, and lists what
+it would have raised beside what was raised. A file this cannot use is one line and exit
+status 2; a truncated file is read up to its damage, a damaged chunk is skipped and named,
+a message not of its type counted.
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ from typing import Any
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipe_conveyor_monitor.detection.input_screen import ScreenLimits
+from pipe_conveyor_monitor.detection.input_screen import STEP_READINGS, ScreenLimits
 from pipe_conveyor_monitor.detection.overload import (
     DetectionLimits,
     Incident,
@@ -97,11 +97,20 @@ def valid_stream(draw: st.DrawFn) -> list[Event]:
     return events
 
 
-def bad_input(draw: st.DrawFn, arrival: float, last_stamp: dict[str, float]) -> Event:
-    """One input the screen must refuse, arriving at ``arrival`` (s)."""
+def bad_input(
+    draw: st.DrawFn, arrival: float, last_stamp: dict[str, float], older: dict[str, int]
+) -> Event:
+    """One input the screen must refuse, arriving at ``arrival`` (s). ``older`` counts, per
+    gauge, the stamps before its last one slipped in since its last valid reading: fewer
+    than STEP_READINGS in a row, for that many on an earlier base are a step of the
+    source's clock, which the screen follows by design.
+    """
     gauge = draw(st.sampled_from(GAUGES))
     kinds = ["nan", "inf", "zero", "ahead", "behind", "frame", "prediction", "feed"]
-    kind = draw(st.sampled_from([*kinds, "older"] if gauge in last_stamp else kinds))
+    may_be_older = gauge in last_stamp and older.get(gauge, 0) < STEP_READINGS - 1
+    kind = draw(st.sampled_from([*kinds, "older"] if may_be_older else kinds))
+    if kind == "older":
+        older[gauge] = older.get(gauge, 0) + 1
     far = draw(st.floats(min_value=2.001, max_value=1e9))
     stamp = {
         "ahead": arrival + far,
@@ -132,15 +141,17 @@ def mixed(draw: st.DrawFn) -> tuple[list[Event], list[Event]]:
     valid = draw(valid_stream())
     with_bad: list[Event] = []
     last_stamp: dict[str, float] = {}
+    older: dict[str, int] = {}
     arrival = T0
     for event in valid:
         for _ in range(draw(st.integers(min_value=0, max_value=2))):
-            with_bad.append(bad_input(draw, arrival, last_stamp))
+            with_bad.append(bad_input(draw, arrival, last_stamp, older))
         with_bad.append(event)
         method, arguments = event
         arrival = arguments[-1]
         if method == "measure":
             last_stamp[arguments[0]] = arguments[2]
+            older[arguments[0]] = 0
     return valid, with_bad
 
 
