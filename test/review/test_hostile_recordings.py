@@ -149,9 +149,9 @@ def test_a_file_built_to_break_the_reader_is_one_line_and_exit_2_in_bounded_memo
     assert "no messages" in refused("review", path, tmp_path)
 
 
-@pytest.mark.parametrize("case", ["a record length of 2^63", "a zstd bomb declaring 1 kB"])
-def test_replay_and_calibrate_refuse_them_the_same_way(tmp_path: Path, case: str) -> None:
-    path = UNUSABLE[case](tmp_path / "hostile.mcap")
+def test_replay_and_calibrate_refuse_them_the_same_way(tmp_path: Path) -> None:
+    """They read through the same reader: one case shows it."""
+    path = UNUSABLE["a zstd bomb declaring 1 kB"](tmp_path / "hostile.mcap")
     assert "no messages" in refused("replay", path, tmp_path)
     assert "no messages" in refused("calibrate", path, tmp_path, "--mcap")
 

@@ -43,7 +43,7 @@ def test_a_replayed_recording_raises_the_same_incidents_at_the_recorded_times(
             str(REPLAY),
             *map(str, feed_steps_recording),
             "--rate",
-            "2",
+            "4",
             "--exclude",
             "/supervisor/overload",
         ],
