@@ -17,7 +17,9 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from mcap_files import counts, read_with_rosbags
 from model_probe import values
+from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
 from ros_harness import RosHarness
 
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, SENSOR_QOS, STREAM_QOS
@@ -48,6 +50,15 @@ def supervisor(
     )
 
 
+def publish_force(probe: Node, publisher: Publisher[WrenchStamped], newtons: float) -> None:
+    """A force of gauge_0 stamped now by ``probe``'s clock."""
+    message = WrenchStamped()
+    message.header.stamp = probe.get_clock().now().to_msg()
+    message.header.frame_id = "gauge_0"
+    message.wrench.force.x = newtons
+    publisher.publish(message)
+
+
 def test_two_conveyors_supervisors_in_one_directory_keep_apart_files(
     ros: RosHarness, tmp_path: Path
 ) -> None:
@@ -63,11 +74,7 @@ def test_two_conveyors_supervisors_in_one_directory_keep_apart_files(
     )
     for k in range(50):
         for publisher in publishers.values():
-            message = WrenchStamped()
-            message.header.stamp = probe.get_clock().now().to_msg()
-            message.header.frame_id = "gauge_0"
-            message.wrench.force.x = float(k)
-            publisher.publish(message)
+            publish_force(probe, publisher, float(k))
         ros.spin_until(lambda: True, awaiting="a spin", timeout_s=1.0)
     ros.spin_until(
         lambda: all(n.recorder_status().written >= 50 for n in nodes.values()),
@@ -104,11 +111,7 @@ def test_every_file_retention_deletes_is_logged_also_at_shutdown(
     publisher = probe.create_publisher(WrenchStamped, "/budget/belt/lateral_force", SENSOR_QOS)
     ros.spin_until(lambda: publisher.get_subscription_count() > 0, awaiting="a subscription")
     for k in range(4):
-        message = WrenchStamped()
-        message.header.stamp = probe.get_clock().now().to_msg()
-        message.header.frame_id = "gauge_0"
-        message.wrench.force.x = float(k)
-        publisher.publish(message)
+        publish_force(probe, publisher, float(k))
         ros.spin_until(lambda: True, awaiting="a spin", timeout_s=0.3)
     ros.spin_until(lambda: len(node.recorder_status().files) >= 3, awaiting="three files")
     ros.executor.remove_node(node)
@@ -251,11 +254,7 @@ def test_a_hung_disk_never_stops_detection_and_loses_nothing_once_it_answers(
     node = supervisor(ros, "/", tmp_path)
     ros.spin_until(lambda: forces.get_subscription_count() > 0, awaiting="the supervisor")
     for k in range(200):
-        message = WrenchStamped()
-        message.header.stamp = probe.get_clock().now().to_msg()
-        message.header.frame_id = "gauge_0"
-        message.wrench.force.x = 20.0 if k < 100 else 300.0
-        forces.publish(message)
+        publish_force(probe, forces, 20.0 if k < 100 else 300.0)
         ros.executor.spin_once(timeout_sec=0.0)
     ros.spin_until(
         lambda: any(values(e)["rule"] == "absolute_limit" for e in events),
@@ -283,11 +282,7 @@ def test_another_supervisors_latched_events_are_recorded_with_their_origin_not_a
     probe.create_subscription(DiagnosticStatus, "/supervisor/overload", events.append, EVENT_QOS)
     measured = probe.create_publisher(WrenchStamped, "/belt/lateral_force", SENSOR_QOS)
     ros.spin_until(lambda: measured.get_subscription_count() > 0, awaiting="the subscription")
-    force = WrenchStamped()
-    force.header.stamp = probe.get_clock().now().to_msg()
-    force.header.frame_id = "gauge_0"
-    force.wrench.force.x = 400.0
-    measured.publish(force)
+    publish_force(probe, measured, 400.0)
     ros.spin_until(lambda: bool(events), awaiting="the first supervisor's overload")
     second = supervisor(ros, "/", tmp_path / "second")
     ros.spin_until(
