@@ -309,7 +309,7 @@ class _SkippedChunk:
     """
 
     def __init__(self, damage: DamageLog) -> None:
-        self._damage = damage
+        self.damage = damage
         self._chunk: LostChunk | None = None
         self._messages = 0
 
@@ -324,7 +324,7 @@ class _SkippedChunk:
 
     def close(self) -> None:
         if self._chunk is not None:
-            self._damage.lose(dataclasses.replace(self._chunk, messages=self._messages or None))
+            self.damage.lose(dataclasses.replace(self._chunk, messages=self._messages or None))
             self._chunk = None
 
 
@@ -350,7 +350,7 @@ def _linear_chunk(
     except DamagedRecordError as error:
         skipped.skip(_lost(content, at, error.reason))
         return
-    yield from _chunk_messages(records, at, schemas, channels, skipped._damage)
+    yield from _chunk_messages(records, at, schemas, channels, skipped.damage)
 
 
 def _lost(content: bytes, at: int, reason: str) -> LostChunk:
@@ -448,8 +448,6 @@ def _chunk_records(content: bytes, at: int) -> bytes:
     data = content[data_at:]
     try:
         records = _decompressed(compression, data, uncompressed_size)
-    except DamagedRecordError:
-        raise
     except Exception as error:  # a decompressor's complaint about its input
         raise DamagedRecordError(at, f"the chunk does not decompress: {error}") from None
     if len(records) != uncompressed_size:
@@ -463,11 +461,16 @@ def _chunk_records(content: bytes, at: int) -> bytes:
 
 
 def _decompressed(compression: bytes, data: bytes, limit: int) -> bytes:
-    """``data`` decompressed, never to more than ``limit`` + 1 bytes."""
+    """``data`` decompressed, never to more than ``limit`` + 1 bytes.
+
+    Raises:
+        ValueError: a frame declaring more, or an unknown compression (as the
+            decompressors raise on bad data).
+    """
     if compression == b"zstd":
         declared = zstandard.frame_content_size(data)
         if declared > limit:
-            raise DamagedRecordError(0, f"a zstd frame declaring {declared} bytes")
+            raise ValueError(f"a zstd frame declaring {declared} bytes")
         if declared >= 0:
             return bytes(zstandard.ZstdDecompressor().decompress(data))
         return bytes(zstandard.ZstdDecompressor().decompress(data, max_output_size=limit + 1))
@@ -475,7 +478,7 @@ def _decompressed(compression: bytes, data: bytes, limit: int) -> bytes:
         return bytes(lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=limit + 1))
     if compression == b"":
         return data
-    raise DamagedRecordError(0, f"a chunk compressed with {compression[:32]!r}, unknown here")
+    raise ValueError(f"compressed with {compression[:32]!r}, unknown here")
 
 
 def _chunk_messages(
