@@ -36,6 +36,13 @@ class ScenarioFeedNode(Node):
         return (self.get_clock().now().nanoseconds - self._start_ns) / NS_PER_S
 
     @property
+    def end_ns(self) -> int | None:
+        """When (ROS time, ns) the scenario ends (None before the first tick)."""
+        if self._start_ns is None:
+            return None
+        return self._start_ns + round(self.scenario.duration * NS_PER_S)
+
+    @property
     def finished(self) -> bool:
         """The scenario's duration has passed."""
         return self.elapsed >= self.scenario.duration

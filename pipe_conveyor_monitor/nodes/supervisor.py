@@ -103,6 +103,7 @@ class SupervisorNode(Node):
         self._input_fault_hold = float(values["input_fault_hold"])
         self._rerun = RerunSink(rerun_settings_from(values))
         self._measured: dict[str, float] = {}
+        self._judged_until_ns: int | None = None
         self._predicted: float | None = None
         self._reported_viewer_failure: str | None = None
         self._heartbeat = 0
@@ -181,6 +182,11 @@ class SupervisorNode(Node):
         """Every incident so far, in opening order."""
         return list(self._detector.incidents)
 
+    @property
+    def judged_until_ns(self) -> int | None:
+        """The latest stamp (ns) of a measured force detection has judged (None before one)."""
+        return self._judged_until_ns
+
     def recorder_status(self) -> RecorderStatus:
         """The recorder's state (files, counts, failure)."""
         return self._bridge.status()
@@ -242,6 +248,7 @@ class SupervisorNode(Node):
         )
         if self._detector.used_last_input:  # the viewer and the alarms show what detection used
             self._measured[gauge] = force
+            self._judged_until_ns = max(stamp, self._judged_until_ns or stamp)
             self._rerun.measured_force(gauge, stamp, force)
         self._handle(transitions)
 

@@ -5,9 +5,10 @@
 On a scenario (default: config/scenarios/oversize_lumps.yaml) it runs strain_sensor on the
 simulated rig, lateral_force_model, the scenario's feed and supervisor on one multi-threaded
 executor, records to DIR (default recordings/: MCAP files and monitor_<UTC start>.rrd), stops
-when the scenario ends (or at Ctrl-C with --until-interrupted) and prints the incidents
-detected. A demo publishes a made-up feed: it refuses to start (status 2) when it sees
-another supervisor in its ROS domain, a plant's or another demo's.
+once the supervisor has judged the rig's readings to the scenario's end (or at Ctrl-C with
+--until-interrupted) and prints the incidents detected. A demo publishes a made-up feed: it
+refuses to start (status 2) when it sees another supervisor in its ROS domain, a plant's or
+another demo's.
 With --params-file and no --scenario it starts the suite on the plant's inputs (the file
 selects e.g. the Modbus source and the calibration), with plant_feed when the file has a
 section for it (else feed/* must come from elsewhere), and runs until Ctrl-C.
@@ -42,6 +43,7 @@ from pipe_conveyor_monitor.config_files import load_yaml
 from pipe_conveyor_monitor.detection.overload import Incident
 from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
+from pipe_conveyor_monitor.nodes.messages import NS_PER_S
 from pipe_conveyor_monitor.nodes.plant_feed import PlantFeedNode
 from pipe_conveyor_monitor.nodes.process import (
     STARTUP_FAILED,
@@ -66,6 +68,7 @@ WAIT_STEP_S = 0.1
 STALL_S = 10.0
 """Longest the executor may go without turning before the monitor gives up on it."""
 EXECUTOR_STOPPED = 1
+STOPPED_THERE = "detection stopped there"
 DISCOVERY_S = 0.5
 """How long after joining the domain the demo looks for other supervisors before it starts
 (the construction of its nodes counts). Discovery on one host takes 0.2-0.35 s or, when
@@ -283,19 +286,19 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
     executor = MonitorExecutor(context=context)
     for node in (supervisor, *others):
         executor.add_node(node)
-    origin = supervisor.get_clock().now().nanoseconds / 1e9
+    origin = supervisor.get_clock().now().nanoseconds / NS_PER_S
     inputs = "the plant's inputs" if scenario_path is None else _shown(scenario_path)
     print(f"monitor: {inputs}, recording to {arguments.output}/", flush=True)
     done: Future[bool] = Future(executor=executor)
     turns = TurnWatch(supervisor)
     spinner = Spinner(executor, done)
-    deadline = (
+    played = (
         None
         if scenario is None or arguments.until_interrupted
-        else time.monotonic() + scenario.duration
+        else ScenarioEnd(supervisor, next(n for n in others if isinstance(n, ScenarioFeedNode)))
     )
     try:
-        failure, sharing = _watch(stop, spinner, turns, deadline, supervisor, demo=bool(scenario))
+        failure, sharing = _watch(stop, spinner, turns, played, supervisor, demo=bool(scenario))
     finally:
         # the spinning thread leaves first: shutting the executor down under it would destroy
         # the guard conditions its wait set is using
@@ -313,7 +316,7 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
 
     _print_outcome(incidents, origin, [*files, *([viewer] if viewer is not None else [])], losses)
     if failure is not None:
-        print(f"monitor: error: {failure}; detection stopped there", file=sys.stderr)
+        print(f"monitor: error: {failure}", file=sys.stderr)
         return EXECUTOR_STOPPED
     if sharing is not None:
         print(f"monitor: error: {sharing}", file=sys.stderr)
@@ -321,24 +324,59 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
     return 0
 
 
+class ScenarioEnd:
+    """Whether the supervisor has judged the scenario to its end: its feed has played out and
+    detection has taken a measured force stamped at or after the scenario's end. A loaded
+    machine delays the messages, not the verdict: the demo waits for them, up to
+    ``scenario.duration + STALL_S`` from its start.
+    """
+
+    def __init__(self, supervisor: SupervisorNode, feed: ScenarioFeedNode) -> None:
+        self._supervisor = supervisor
+        self._feed = feed
+        self.duration_s = feed.scenario.duration
+        self.deadline = time.monotonic() + self.duration_s + STALL_S
+
+    def reached(self) -> bool:
+        """The scenario's end has been judged."""
+        end, judged = self._feed.end_ns, self._supervisor.judged_until_ns
+        return self._feed.finished and end is not None and judged is not None and judged >= end
+
+    def shortfall(self) -> str:
+        """What was judged of the scenario when the deadline passed."""
+        end, judged = self._feed.end_ns, self._supervisor.judged_until_ns
+        until = (
+            "no measured force"
+            if end is None or judged is None
+            else f"the measured forces to {self.duration_s - (end - judged) / NS_PER_S:.2f} s"
+        )
+        return (
+            f"the supervisor judged {until} of the {self.duration_s:g} s scenario within "
+            f"{self.duration_s + STALL_S:g} s; {STOPPED_THERE}"
+        )
+
+
 def _watch(
     stop: StopSignal,
     spinner: Spinner,
     turns: TurnWatch,
-    deadline: float | None,
+    played: ScenarioEnd | None,
     supervisor: SupervisorNode,
     *,
     demo: bool,
 ) -> tuple[str | None, SharedDomainError | None]:
-    """Until the ``deadline`` (monotonic s), a stop request, the executor's failure or, for a
-    ``demo``, another supervisor seen (discovery may take seconds: a demo keeps looking).
+    """Until the scenario has been ``played`` (never without one), a stop request, the
+    executor's failure or, for a ``demo``, another supervisor seen (discovery may take
+    seconds: a demo keeps looking).
     """
     own = supervisor.get_fully_qualified_name()
-    while supervisor.context.ok() and (deadline is None or time.monotonic() < deadline):
+    while supervisor.context.ok() and (played is None or not played.reached()):
         if stop.requested.wait(WAIT_STEP_S):
             break
         if (failure := _executor_failure(spinner, turns)) is not None:
             return failure, None
+        if played is not None and time.monotonic() > played.deadline:
+            return played.shortfall(), None
         if demo and (seen := supervisors_seen(supervisor, own)):
             return None, SharedDomainError(supervisor.context.get_domain_id(), seen)
     return None, None
@@ -365,10 +403,13 @@ def _print_outcome(
 def _executor_failure(spinner: Spinner, turns: TurnWatch) -> str | None:
     """Why the suite no longer runs, if it does not."""
     if not spinner.thread.is_alive():
-        return f"the executor stopped: {spinner.failure or 'its thread ended'}"
+        return f"the executor stopped: {spinner.failure or 'its thread ended'}; {STOPPED_THERE}"
     stalled = turns.stalled_for()
     if stalled > STALL_S:
-        return f"the executor has not turned for {stalled:.1f} s (a callback that never returns)"
+        return (
+            f"the executor has not turned for {stalled:.1f} s (a callback that never returns); "
+            + STOPPED_THERE
+        )
     return None
 
 

@@ -216,6 +216,30 @@ def test_a_callback_that_never_returns_ends_the_monitor_with_status_1(
     assert "monitor: error: the executor has not turned for 1." in capsys.readouterr().err
 
 
+def test_a_scenario_the_supervisor_never_judged_ends_with_status_1_never_an_all_clear(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The supervisor watches a gauge the rig does not have: no measured force is judged, and
+    at the scenario's end (plus the stall bound, here 1 s) the monitor says so and exits 1
+    instead of printing ``incidents (0)`` as if the rig had been watched.
+    """
+    params = tmp_path / "params.yaml"
+    params.write_text(
+        yaml.safe_dump({"supervisor": {"ros__parameters": {"gauges": ["gauge_7"]}}}),
+        encoding="utf-8",
+    )
+    monkeypatch.setattr(monitor, "STALL_S", 1.0)
+    scenario = lump_scenario(tmp_path / "s.yaml", duration=1.0, lump_start=0.2, lump_duration=0.5)
+    arguments = ["--scenario", str(scenario), "--params-file", str(params)]
+    assert main([*arguments, "--output", str(tmp_path / "out")]) == EXECUTOR_STOPPED
+    printed = capsys.readouterr()
+    assert printed.err.strip().endswith(
+        "monitor: error: the supervisor judged no measured force of the 1 s scenario within "
+        "2 s; detection stopped there"
+    )
+    assert "incidents (" in printed.out  # what was detected until then, said to be partial
+
+
 def test_malformed_bytes_during_a_run_leave_the_monitor_running_and_its_report_true(
     tmp_path: Path, ros: RosHarness
 ) -> None:
