@@ -1,9 +1,10 @@
-"""Each node's parameter table as the README shows it, rendered from the declarations."""
+"""Each node's parameter table as its page in docs/ shows it, rendered from the declarations."""
 
 from __future__ import annotations
 
 import enum
 import math
+from pathlib import Path
 
 from pipe_conveyor_monitor.nodes.lateral_force_model import model_node_parameters
 from pipe_conveyor_monitor.nodes.plant_feed import PLANT_FEED_PARAMETERS
@@ -57,6 +58,22 @@ TABLES = {
     "plant_feed": PLANT_FEED_PARAMETERS,
 }
 
-if __name__ == "__main__":
+
+def rewrite_page(page: Path, parameters: dict[str, NodeParameter]) -> None:
+    """Replace the parameter table on ``page`` (the rows after its header) with the one
+    the declarations give.
+    """
+    lines = page.read_text(encoding="utf-8").split("\n")
+    start = lines.index(HEADER.split("\n", maxsplit=1)[0])
+    end = start + 2
+    while end < len(lines) and lines[end].startswith("| `"):
+        end += 1
+    lines[start:end] = table(parameters).split("\n")
+    page.write_text("\n".join(lines), encoding="utf-8")
+
+
+if __name__ == "__main__":  # make docs: each node's page, docs/<node>.md
+    docs = Path(__file__).parents[1] / "docs"
     for node, parameters in TABLES.items():
-        print(f"## {node}\n{table(parameters)}\n")
+        rewrite_page(docs / f"{node}.md", parameters)
+        print(f"docs/{node}.md: {len(parameters)} parameters")
