@@ -35,6 +35,7 @@ from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
+from pipe_conveyor_monitor.core.units import nanoseconds, split_stamp
 from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS
 
 STAMP_OFFSET = 4  # after the CDR encapsulation header: header.stamp.sec, .nanosec
@@ -59,7 +60,7 @@ def publish(topic: str, rate: float, seconds: float) -> None:
         due = min(total, int(rate * (time.monotonic() - start)) + 1)
         while sent < due:
             now = time.time_ns()
-            struct.pack_into("<iI", data, STAMP_OFFSET, now // 1_000_000_000, now % 1_000_000_000)
+            struct.pack_into("<iI", data, STAMP_OFFSET, *split_stamp(now))
             publisher.publish(bytes(data))
             sent += 1
         time.sleep(PACING_STEP_S)
@@ -123,8 +124,9 @@ def clock(speed: float) -> None:
     start_ns = time.time_ns()
 
     def tick() -> None:
-        now = start_ns + round(speed * (time.monotonic() - start_wall) * 1e9)
-        publisher.publish(Clock(clock=Time(sec=now // 1_000_000_000, nanosec=now % 1_000_000_000)))
+        now = start_ns + nanoseconds(speed * (time.monotonic() - start_wall))
+        sec, nanosec = split_stamp(now)
+        publisher.publish(Clock(clock=Time(sec=sec, nanosec=nanosec)))
 
     node.create_timer(0.01, tick)
     spin_until_sigint(node)

@@ -41,6 +41,7 @@ from scipy import signal
 from suite_run import start_suite
 
 from pipe_conveyor_monitor.acquisition.low_pass import LowPassDesign
+from pipe_conveyor_monitor.core.units import seconds
 from pipe_conveyor_monitor.detection.overload import DetectionLimits
 from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
 from pipe_conveyor_monitor.nodes.process import share_the_interpreter
@@ -113,7 +114,7 @@ def latencies(
         run.stop_publishers()
     onsets = first + FIRST_LUMP_S + SPACING_S * np.arange(trials)
     stamp = np.array([float(values(s)["time_s"]) for s, _ in arrivals[:trials]]) - onsets
-    wall = np.array([ns / 1e9 for _, ns in arrivals[:trials]]) - onsets
+    wall = np.array([seconds(ns) for _, ns in arrivals[:trials]]) - onsets
     return stamp, wall
 
 

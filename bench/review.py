@@ -30,6 +30,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message, serialize_message
 
+from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.recording.mcap_recorder import (
     ChannelSpec,
     McapRecorder,
@@ -37,7 +38,6 @@ from pipe_conveyor_monitor.recording.mcap_recorder import (
 )
 
 TARGET_MB_S, TARGET_PEAK_MIB = 100.0, 300.0
-NS_PER_S = 1_000_000_000
 GIB = 1024**3
 STAMPED = {
     "geometry_msgs/msg/WrenchStamped",

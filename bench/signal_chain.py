@@ -26,6 +26,7 @@ from pipe_conveyor_monitor.acquisition.force_calibration import ForceCalibration
 from pipe_conveyor_monitor.acquisition.low_pass import LowPassDesign
 from pipe_conveyor_monitor.acquisition.samples import SampleBlock
 from pipe_conveyor_monitor.acquisition.signal_chain import ChainSettings, SignalChain
+from pipe_conveyor_monitor.core.units import NS_PER_S
 
 BLOCKS = (10, 100, 1000)
 
@@ -40,7 +41,7 @@ def per_block_us(channels: int, rate: float, block: int, seconds: float) -> tupl
         ForceCalibration.uniform(channels, 1.0e5),
         channels,
     )
-    period_ns = round(1e9 / rate)
+    period_ns = round(NS_PER_S / rate)
     offsets_ns = period_ns * np.arange(block, dtype=np.int64)
     blocks = max(1, int(seconds * rate / block))
     stamped = [SampleBlock(k * block * period_ns + offsets_ns, ratios) for k in range(blocks)]

@@ -34,9 +34,10 @@ from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rclpy.subscription import MessageInfo
 from ros_harness import RosHarness
 
+from pipe_conveyor_monitor.core.cdr_fields import stamped_first_float64
+from pipe_conveyor_monitor.core.units import seconds
 from pipe_conveyor_monitor.nodes.executors import node_executor, with_message_info
 from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS, STREAM_QOS
-from pipe_conveyor_monitor.recording.cdr_fields import stamped_first_float64
 
 BIN = REPO / ".venv" / "bin"
 DISCOVERY_S = 5.0
@@ -156,7 +157,7 @@ def main() -> None:
             rss_start = {name: rss_mib(p.pid) for name, p in nodes.items()}
             wall_start, plant_start = time.monotonic(), published.latest_stamp_ns[force]
             wait(plant_s / options.speed)
-            plant = (published.latest_stamp_ns[force] - plant_start) / 1e9
+            plant = seconds(published.latest_stamp_ns[force] - plant_start)
             speed = plant / (time.monotonic() - wall_start)
             rss_end = {name: rss_mib(p.pid) for name, p in nodes.items()}
         finally:

@@ -49,6 +49,7 @@ from rclpy.serialization import deserialize_message
 from rclpy.subscription import MessageInfo
 from ros_harness import RosHarness
 
+from pipe_conveyor_monitor.core.units import stamp_ns
 from pipe_conveyor_monitor.nodes.executors import node_executor, with_message_info
 from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS
 
@@ -85,7 +86,7 @@ class ForceWindow:
         assert gid is not None
         assert number is not None
         header = deserialize_message(data, WrenchStamped).header
-        self.heard.add((header.frame_id, header.stamp.sec * 1_000_000_000 + header.stamp.nanosec))
+        self.heard.add((header.frame_id, stamp_ns(header.stamp.sec, header.stamp.nanosec)))
         seen = self.numbers.setdefault(bytes(gid["data"]), [number, number])
         seen[0], seen[1] = min(seen[0], number), max(seen[1], number)
 
@@ -102,9 +103,7 @@ def recorded(directory: Path) -> set[tuple[str, int]]:
                 topics=["/belt/lateral_force"], log_time_order=False
             ):
                 header = deserialize_message(message.data, WrenchStamped).header
-                found.add(
-                    (header.frame_id, header.stamp.sec * 1_000_000_000 + header.stamp.nanosec)
-                )
+                found.add((header.frame_id, stamp_ns(header.stamp.sec, header.stamp.nanosec)))
     return found
 
 

@@ -19,11 +19,11 @@ import signal
 import sys
 from typing import NoReturn
 
-from pipe_conveyor_monitor.stop_signal import StopSignal
+from pipe_conveyor_monitor.core.exit_status import INTERRUPTED, UNUSABLE
+from pipe_conveyor_monitor.core.stop_signal import StopSignal
 
 __all__ = ["NODES", "TOOLS", "main", "run"]
 
-INTERRUPTED = 128 + signal.SIGINT
 NODES = {
     "strain_sensor": "pipe_conveyor_monitor.nodes.strain_sensor",
     "lateral_force_model": "pipe_conveyor_monitor.nodes.lateral_force_model",
@@ -72,7 +72,7 @@ def main() -> NoReturn:
         print(
             f"usage: python -m {__spec__.name} {{{','.join(NODES | TOOLS)}}} ...", file=sys.stderr
         )
-        raise SystemExit(2)
+        raise SystemExit(UNUSABLE)
     sys.argv = sys.argv[1:]
     run(sys.argv[0])
 

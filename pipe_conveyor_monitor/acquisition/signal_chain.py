@@ -27,6 +27,7 @@ from pipe_conveyor_monitor.acquisition.force_calibration import ForceCalibration
 from pipe_conveyor_monitor.acquisition.low_pass import LowPassDesign, StreamingLowPass
 from pipe_conveyor_monitor.acquisition.quarter_bridge import QuarterBridge
 from pipe_conveyor_monitor.acquisition.samples import SampleBlock
+from pipe_conveyor_monitor.core.units import NS_PER_S
 
 __all__ = ["ChainCounters", "ChainOutput", "ChainSettings", "SignalChain"]
 
@@ -146,7 +147,7 @@ class SignalChain:
         """``block`` split where the stamps jump; the filter restarts before each jump."""
         if len(block) == 0:
             return []
-        gap_ns = self.settings.gap_timeout_s * 1e9
+        gap_ns = self.settings.gap_timeout_s * NS_PER_S
         times = block.times_ns
         previous = times[0] if self._last_time_ns is None else self._last_time_ns
         self._last_time_ns = int(times[-1])

@@ -22,7 +22,7 @@ import yaml
 
 from pipe_conveyor_monitor.acquisition.errors import TareFileError
 from pipe_conveyor_monitor.acquisition.force_calibration import tare_offsets
-from pipe_conveyor_monitor.config_files import ConfigFileError, load_yaml
+from pipe_conveyor_monitor.core.config_files import ConfigFileError, load_yaml
 
 __all__ = ["KeptTare", "TareRecord", "Zero", "read_tare", "tare_path", "tare_record", "write_tare"]
 

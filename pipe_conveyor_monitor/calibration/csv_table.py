@@ -20,10 +20,10 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from pipe_conveyor_monitor.config_files import ConfigFileError, check_regular
+from pipe_conveyor_monitor.calibration.errors import CalibrationInputError
+from pipe_conveyor_monitor.core.config_files import ConfigFileError, check_regular
 from pipe_conveyor_monitor.detection.feed_health import FeedBounds
 from pipe_conveyor_monitor.physics.calibration import CalibrationData
-from pipe_conveyor_monitor.tools.errors import ToolInputError
 
 MAX_CSV_BYTES = 1024**3
 """The largest calibration table read (streamed: about 20 million rows)."""
@@ -49,7 +49,7 @@ def read_calibration_csv(
     """The rows of a calibration CSV, in file order.
 
     Raises:
-        ToolInputError: unreadable or not UTF-8 or not CSV, a missing column, a value that
+        CalibrationInputError: unreadable or not UTF-8 or not CSV, a missing column, a value that
             is not a finite number or lies outside its bounds, or no data rows.
     """
     columns: list[array.array[float]] = [array.array("d") for _ in (*COLUMNS, SPEED_COLUMN)]
@@ -62,7 +62,7 @@ def read_calibration_csv(
             header = [name.strip() for name in next(reader, [])]
             missing = [c for c in COLUMNS if c not in header]
             if missing:
-                raise ToolInputError(
+                raise CalibrationInputError(
                     f"{path}: missing column(s) {', '.join(missing)}; "
                     f"the header must name {','.join(COLUMNS)}"
                 )
@@ -73,7 +73,7 @@ def read_calibration_csv(
                 if not any(cell.strip() for cell in row):
                     continue  # a blank line
                 if len(row) < len(header):
-                    raise ToolInputError(
+                    raise CalibrationInputError(
                         f"{path}:{line}: {len(row)} value(s), the header names {len(header)}"
                     )
                 for column, index, name in zip(columns, wanted, COLUMNS, strict=False):
@@ -84,17 +84,17 @@ def read_calibration_csv(
                 )
                 lines.append(line)
     except UnicodeDecodeError as error:
-        raise ToolInputError(
+        raise CalibrationInputError(
             f"{path}: not UTF-8 text (byte {error.start}); save the CSV as UTF-8"
         ) from None
     except csv.Error as error:
-        raise ToolInputError(f"{path}:{line + 1}: not CSV: {error}") from None
+        raise CalibrationInputError(f"{path}:{line + 1}: not CSV: {error}") from None
     except OSError as error:
-        raise ToolInputError(f"{path}: cannot read: {error.strerror}") from error
+        raise CalibrationInputError(f"{path}: cannot read: {error.strerror}") from error
     except ConfigFileError as error:
-        raise ToolInputError(str(error)) from None
+        raise CalibrationInputError(str(error)) from None
     if not lines:
-        raise ToolInputError(f"{path}: no data rows")
+        raise CalibrationInputError(f"{path}: no data rows")
     line_numbers = np.frombuffer(lines, dtype=np.int64)
     data = CalibrationData(*(np.frombuffer(c, dtype=np.float64) for c in columns))
     check_bounds(path, data, line_numbers, bounds)
@@ -103,21 +103,21 @@ def read_calibration_csv(
 
 
 def _number(path: Path, line: int, name: str, text: str) -> float:
-    """One cell as a finite number; ToolInputError naming the place otherwise."""
+    """One cell as a finite number; CalibrationInputError naming the place otherwise."""
     try:
         value = float(text)
     except ValueError:
         shown = text if len(text) <= 40 else text[:40] + "..."
-        raise ToolInputError(f"{path}:{line}: {name} is not a number: {shown!r}") from None
+        raise CalibrationInputError(f"{path}:{line}: {name} is not a number: {shown!r}") from None
     if not math.isfinite(value):
-        raise ToolInputError(f"{path}:{line}: {name} is not finite: {text.strip()!r}")
+        raise CalibrationInputError(f"{path}:{line}: {name} is not finite: {text.strip()!r}")
     return value
 
 
 def check_bounds(
     path: Path, data: CalibrationData, lines: npt.NDArray[np.int64], bounds: FeedBounds
 ) -> None:
-    """Every value within the model's bounds; ToolInputError naming the first row outside."""
+    """Every value within the model's bounds; CalibrationInputError naming the first row outside."""
     checks = (  # name, values, low, high, unit, whether low and high are excluded
         ("particle_size_m", data.particle_size, 0.0, bounds.max_particle_size, "m", True, True),
         ("mass_flow_kg_s", data.mass_flow, 0.0, bounds.max_mass_flow, "kg/s", True, False),
@@ -138,7 +138,7 @@ def check_bounds(
         bad = np.flatnonzero(outside)
         if bad.size:
             interval = f"{'(' if open_low else '['}{low:g}, {high:g}{')' if open_high else ']'}"
-            raise ToolInputError(
+            raise CalibrationInputError(
                 f"{path}:{lines[bad[0]]}: {name} must lie in {interval} {unit}, "
                 f"got {values[bad[0]]:g}"
             )

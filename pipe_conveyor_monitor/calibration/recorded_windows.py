@@ -11,6 +11,9 @@ from typing import Any
 import numpy as np
 import yaml
 
+from pipe_conveyor_monitor.calibration.csv_table import CalibrationTable, check_bounds
+from pipe_conveyor_monitor.calibration.errors import CalibrationInputError
+from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.detection.feed_health import FeedBounds
 from pipe_conveyor_monitor.physics.calibration import CalibrationData
 from pipe_conveyor_monitor.review.recordings import Recordings
@@ -22,26 +25,23 @@ from pipe_conveyor_monitor.review.steady_windows import (
 )
 from pipe_conveyor_monitor.review.streams import Sample, Signal, samples
 from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
-from pipe_conveyor_monitor.tools.calibration_csv import CalibrationTable, check_bounds
-from pipe_conveyor_monitor.tools.errors import ToolInputError
 
 __all__ = ["recorded_model_parameters", "recorded_windows", "window_table"]
 
 MODEL_NODE = "lateral_force_model"
-NS_PER_S = 1_000_000_000
 
 
 def _suite(recordings: Recordings) -> SuiteTopics:
     """Where the suite's topics are in ``recordings``.
 
     Raises:
-        ToolInputError: no messages (and what was damaged), or none of this suite.
+        CalibrationInputError: no messages (and what was damaged), or none of this suite.
     """
     recordings.span_ns()
     try:
         return SuiteTopics.of(recordings.channels())
-    except ToolInputError as error:
-        raise ToolInputError(f"{', '.join(map(str, recordings.paths))}: {error}") from None
+    except CalibrationInputError as error:
+        raise CalibrationInputError(f"{', '.join(map(str, recordings.paths))}: {error}") from None
 
 
 FITTED = frozenset({"fractal_dimension", "scale"})
@@ -56,7 +56,7 @@ def recorded_model_parameters(
     record's, then each of ``changes`` before a window's start.
 
     Raises:
-        ToolInputError: a parameter the fit depends on changed between the windows.
+        CalibrationInputError: a parameter the fit depends on changed between the windows.
     """
     suite = _suite(recordings)
     node = f"{suite.namespace}/{MODEL_NODE}"
@@ -73,7 +73,7 @@ def recorded_model_parameters(
         differ = sorted(n for n in names if earlier.get(n) != later.get(n))
         if differ:
             name = differ[0]
-            raise ToolInputError(
+            raise CalibrationInputError(
                 f"{', '.join(map(str, recordings.paths))}: {node}'s {name} changed from "
                 f"{earlier.get(name)} to {later.get(name)} before the window at "
                 f"{window.start_s:.2f} s: windows of different models cannot be fitted as one"
@@ -95,7 +95,7 @@ def recorded_windows(
     every parameter change on the way.
 
     Raises:
-        ToolInputError: not a recording of this suite, or no steady window in it.
+        CalibrationInputError: not a recording of this suite, or no steady window in it.
     """
     suite = _suite(recordings)
     changes: list[SettingChange] = []
@@ -116,7 +116,7 @@ def recorded_windows(
         if w.point.mass_flow > 0 and w.point.lateral_force > 0
     ]
     if not windows:
-        raise ToolInputError(
+        raise CalibrationInputError(
             f"no steady window in the recording: no feed held for {settings.steady_for:g} s "
             "with the belt loaded, a force measured and no incident open"
         )
@@ -129,7 +129,7 @@ def window_table(
     """The windows as calibration rows, numbered from 1 in place of CSV lines.
 
     Raises:
-        ToolInputError: a window's feed outside the model's bounds.
+        CalibrationInputError: a window's feed outside the model's bounds.
     """
     points = [w.point for w in windows]
     data = CalibrationData.of(points, belt_speed=default_belt_speed)

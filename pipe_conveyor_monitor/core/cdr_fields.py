@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import struct
 
+from pipe_conveyor_monitor.core.units import stamp_ns
+
 __all__ = ["STAMPED_BODY_BYTES", "CdrLayoutError", "first_float64", "stamped_first_float64"]
 
 CDR_LE = b"\x00\x01"
@@ -52,7 +54,7 @@ def stamped_first_float64(data: bytes, body_bytes: int = 8) -> tuple[int, str, f
         (value,) = FLOAT64.unpack_from(data, at)
     except (struct.error, UnicodeDecodeError) as error:
         raise CdrLayoutError(str(error)) from None
-    return sec * 1_000_000_000 + nanosec, frame_id, value
+    return stamp_ns(sec, nanosec), frame_id, value
 
 
 def first_float64(data: bytes) -> float:

@@ -15,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 
-from pipe_conveyor_monitor.detection.levels import HealthReport, Level
+from pipe_conveyor_monitor.core.levels import HealthReport, Level
 from pipe_conveyor_monitor.physics.errors import ModelDomainError
 from pipe_conveyor_monitor.physics.fill import tube_cross_section
 from pipe_conveyor_monitor.physics.validation import require_in_range

@@ -15,7 +15,7 @@ import numpy.typing as npt
 
 from pipe_conveyor_monitor.acquisition.signal_chain import ChainCounters
 from pipe_conveyor_monitor.acquisition.tare_store import Zero
-from pipe_conveyor_monitor.detection.levels import HealthReport, Level
+from pipe_conveyor_monitor.core.levels import HealthReport, Level
 
 __all__ = ["CounterWindow", "GaugeLimits", "GaugeWindow", "SourceState", "assess_gauge"]
 

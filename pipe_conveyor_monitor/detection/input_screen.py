@@ -26,7 +26,7 @@ import dataclasses
 import enum
 import math
 
-from pipe_conveyor_monitor.detection.levels import HealthReport, Level
+from pipe_conveyor_monitor.core.levels import HealthReport, Level
 from pipe_conveyor_monitor.detection.numbers import fixed
 
 __all__ = ["InputScreen", "Refusal", "RefusalCount", "ScreenLimits", "Screened"]

@@ -42,8 +42,8 @@ import dataclasses
 import enum
 import math
 
+from pipe_conveyor_monitor.core.levels import Level, rolled_up
 from pipe_conveyor_monitor.detection.input_screen import InputScreen, ScreenLimits
-from pipe_conveyor_monitor.detection.levels import Level, rolled_up
 from pipe_conveyor_monitor.detection.numbers import fixed
 
 __all__ = ["DetectionLimits", "Incident", "OverloadDetector", "Rule", "Transition"]

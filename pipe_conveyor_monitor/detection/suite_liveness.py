@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from pipe_conveyor_monitor.detection.levels import HealthReport, Level
+from pipe_conveyor_monitor.core.levels import HealthReport, Level
 from pipe_conveyor_monitor.detection.numbers import fixed
 
 __all__ = ["MAX_WATCHED", "SuiteLiveness"]

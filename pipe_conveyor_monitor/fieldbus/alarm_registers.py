@@ -8,7 +8,7 @@ over every subject and the suite's health bits (:class:`HealthBit`); a block of
 :data:`GAUGE_STRIDE` registers per gauge slot (:data:`GAUGE_FIELDS`, from
 :data:`FIRST_GAUGE_ADDRESS`) holds that gauge's last measured force and its rules' levels.
 Levels are DiagnosticStatus's numbers (0 OK, 1 WARN, 2 ERROR, 3 STALE), rolled up as
-ros/diagnostics' aggregator rolls them (:func:`~..detection.levels.rolled_up`: a stale part
+ros/diagnostics' aggregator rolls them (:func:`~..core.levels.rolled_up`: a stale part
 never hides an ERROR). Every level register has a held twin (``held_...``): the most severe
 level it showed over the last ``hold`` seconds (:class:`LevelHold`), so that a PLC polling
 slower than an overload lasts still sees it. 32-bit values take two registers, high word
@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from pipe_conveyor_monitor.detection.levels import HOLD_SEVERITY, Level, rolled_up
+from pipe_conveyor_monitor.core.levels import HOLD_SEVERITY, Level, rolled_up
 from pipe_conveyor_monitor.detection.overload import Incident, Rule
 
 __all__ = [

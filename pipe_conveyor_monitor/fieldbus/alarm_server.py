@@ -38,7 +38,7 @@ from pymodbus.server import ModbusTcpServer
 from pymodbus.server.requesthandler import ServerRequestHandler
 from pymodbus.simulator import DataType, SimData, SimDevice
 
-from pipe_conveyor_monitor.detection.levels import HealthReport, Level
+from pipe_conveyor_monitor.core.levels import HealthReport, Level
 from pipe_conveyor_monitor.fieldbus.alarm_registers import GAUGE_SLOTS, REGISTER_COUNT, GaugeSlots
 from pipe_conveyor_monitor.fieldbus.alarm_settings import (
     AlarmServerSettings,

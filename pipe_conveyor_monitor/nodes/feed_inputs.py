@@ -13,6 +13,7 @@ from rclpy.node import Node
 from rclpy.time import Time
 from std_msgs.msg import Float64
 
+from pipe_conveyor_monitor.core.units import seconds
 from pipe_conveyor_monitor.detection.feed_health import FeedInput, FeedTracker
 from pipe_conveyor_monitor.nodes.messages import MalformedMessageError, float64_of
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
@@ -40,10 +41,10 @@ def subscribe_feed(
             try:
                 value = float64_of(data)
             except MalformedMessageError as error:
-                tracker.reject(f"malformed {feed_input.value}: {error}", now.nanoseconds * 1e-9)
+                tracker.reject(f"malformed {feed_input.value}: {error}", seconds(now.nanoseconds))
                 shown = "a malformed message"
             else:
-                if tracker.accept(feed_input, value, now.nanoseconds * 1e-9):
+                if tracker.accept(feed_input, value, seconds(now.nanoseconds)):
                     on_accepted(feed_input, now)
                     return
                 shown = repr(value)

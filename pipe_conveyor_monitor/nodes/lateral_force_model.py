@@ -22,6 +22,8 @@ from rclpy.parameter import Parameter
 from rclpy.time import Time
 from std_msgs.msg import Float64
 
+from pipe_conveyor_monitor.core.levels import HealthReport
+from pipe_conveyor_monitor.core.units import seconds
 from pipe_conveyor_monitor.detection.activity import Activity
 from pipe_conveyor_monitor.detection.feed_health import (
     FeedBounds,
@@ -29,7 +31,6 @@ from pipe_conveyor_monitor.detection.feed_health import (
     FeedInput,
     FeedTracker,
 )
-from pipe_conveyor_monitor.detection.levels import HealthReport
 from pipe_conveyor_monitor.nodes.diagnostics import (
     DIAGNOSTICS_PARAMETERS,
     DiagnosticsReporter,
@@ -177,14 +178,14 @@ class LateralForceModelNode(Node):
 
     def _on_feed(self, feed_input: FeedInput, received: Time) -> None:
         self._newest_stamp = received
-        self._activity.took(received.nanoseconds * 1e-9)
+        self._activity.took(seconds(received.nanoseconds))
         self._predict()
 
     def _predict(self) -> None:
         size = self._feed.value(FeedInput.PARTICLE_SIZE)
         flow = self._feed.value(FeedInput.MASS_FLOW)
         parameters = self._model_parameters
-        now_s = self.get_clock().now().nanoseconds * 1e-9
+        now_s = seconds(self.get_clock().now().nanoseconds)
         if (
             parameters is None
             or size is None
@@ -228,7 +229,7 @@ class LateralForceModelNode(Node):
     # --- diagnostics --------------------------------------------------------------------
 
     def _reports(self) -> Reports:
-        now = self.get_clock().now().nanoseconds * 1e-9
+        now = seconds(self.get_clock().now().nanoseconds)
         report = self._health.assess(
             self._feed, now, fill_ratio=self._fill_ratio, defect=self._defect or self._feed_failure
         )

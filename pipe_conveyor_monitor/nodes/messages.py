@@ -10,15 +10,15 @@ from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64
 
-from pipe_conveyor_monitor.recording.cdr_fields import (
+from pipe_conveyor_monitor.core.cdr_fields import (
     STAMPED_BODY_BYTES,
     CdrLayoutError,
     first_float64,
     stamped_first_float64,
 )
+from pipe_conveyor_monitor.core.units import NS_PER_S
 
 __all__ = [
-    "NS_PER_S",
     "MalformedMessageError",
     "decoded",
     "float64_of",
@@ -28,7 +28,6 @@ __all__ = [
     "stamped_value",
 ]
 
-NS_PER_S = 1_000_000_000
 M = TypeVar("M")
 TYPE_NAMES = {
     WrenchStamped: "geometry_msgs/msg/WrenchStamped",

@@ -31,8 +31,9 @@ from pipe_conveyor_monitor.acquisition.sources.plant_feed import (
     PlantFeed,
     PlantFeedSettings,
 )
+from pipe_conveyor_monitor.core.levels import HealthReport, Level
+from pipe_conveyor_monitor.core.units import seconds
 from pipe_conveyor_monitor.detection.activity import Activity
-from pipe_conveyor_monitor.detection.levels import HealthReport, Level
 from pipe_conveyor_monitor.nodes.diagnostics import (
     DIAGNOSTICS_PARAMETERS,
     DiagnosticsReporter,
@@ -170,18 +171,18 @@ class PlantFeedNode(Node):
             self._outputs[reading.quantity].publish(Float64(data=reading.value))
             self._latest[reading.quantity] = reading.value
         if readings:
-            self._activity.took(max(r.stamp_ns for r in readings) / 1e9)
-            self._activity.gave(now_ns / 1e9)
+            self._activity.took(seconds(max(r.stamp_ns for r in readings)))
+            self._activity.gave(seconds(now_ns))
         for quantity, count in self._feed.dropped.items():
             if count > self._dropped[quantity]:
                 self._dropped[quantity] = count
-                self._last_drop_s[quantity] = now_ns / 1e9
+                self._last_drop_s[quantity] = seconds(now_ns)
         self._diagnostics.publish_if_changed(self._reports())
 
     def _reports(self) -> Reports:
         assert self._feed is not None
         status = self._feed.status()
-        now_s = self.get_clock().now().nanoseconds / 1e9
+        now_s = seconds(self.get_clock().now().nanoseconds)
         values: dict[str, str] = {"source": status.message} | self._activity.values(now_s)
         dropped = []
         for channel in self._settings.channels:

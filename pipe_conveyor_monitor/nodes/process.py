@@ -32,7 +32,9 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import RCLError
 
-from pipe_conveyor_monitor.config_files import ConfigFileError, load_yaml
+from pipe_conveyor_monitor.core.config_files import ConfigFileError, load_yaml
+from pipe_conveyor_monitor.core.exit_status import UNUSABLE
+from pipe_conveyor_monitor.core.stop_signal import StopSignal
 from pipe_conveyor_monitor.nodes.executors import node_executor
 from pipe_conveyor_monitor.nodes.ros_parameters import (
     NodeParameter,
@@ -40,10 +42,8 @@ from pipe_conveyor_monitor.nodes.ros_parameters import (
     parameter_table,
 )
 from pipe_conveyor_monitor.nodes.systemd_notify import SystemdNotifier
-from pipe_conveyor_monitor.stop_signal import StopSignal
 
 __all__ = [
-    "STARTUP_FAILED",
     "NodeCommand",
     "StartupError",
     "StopSignal",
@@ -54,7 +54,6 @@ __all__ = [
     "share_the_interpreter",
 ]
 
-STARTUP_FAILED = 2
 SPIN_STEP_S = 0.1
 CLEANUP_S = 10.0
 """Longest a node's clean-up may take once it stops spinning. rclpy can spin for good in
@@ -81,7 +80,7 @@ class StartupError(ValueError):
 
 def check_parameters_files(arguments: Sequence[str]) -> None:
     """Every ``--params-file`` among the ROS arguments is a readable YAML mapping, read by
-    the rules of :mod:`~pipe_conveyor_monitor.config_files` (a regular file of at most
+    the rules of :mod:`~pipe_conveyor_monitor.core.config_files` (a regular file of at most
     1 MiB, no deep nesting, aliases, repeated keys or NULs).
 
     Raises:
@@ -164,7 +163,7 @@ def run_command(
             "--ros-args; --help lists the parameters)",
             file=sys.stderr,
         )
-        return STARTUP_FAILED
+        return UNUSABLE
     share_the_interpreter()
     if stop is not None:
         return _run(command, arguments, stop)
@@ -187,7 +186,7 @@ def _run(command: NodeCommand, arguments: list[str], stop: StopSignal) -> int:
         context = init_context(arguments)
     except StartupError as error:
         print(f"{program}: error: {error}", file=sys.stderr)
-        return STARTUP_FAILED
+        return UNUSABLE
     executor = node_executor(context)
     node: Node | None = None
     status = 0
@@ -202,7 +201,7 @@ def _run(command: NodeCommand, arguments: list[str], stop: StopSignal) -> int:
             systemd.keep_alive()
     except ParameterError as error:
         print(f"{program}: error: {error}", file=sys.stderr)
-        status = STARTUP_FAILED
+        status = UNUSABLE
     finally:
         systemd.stopping()
         deadline = _exit_after(CLEANUP_S, program, status)

@@ -35,9 +35,10 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import MessageInfo
 
-from pipe_conveyor_monitor.detection.levels import HealthReport
+from pipe_conveyor_monitor.core.levels import HealthReport
+from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.nodes.executors import with_message_info
-from pipe_conveyor_monitor.nodes.messages import NS_PER_S, message_class
+from pipe_conveyor_monitor.nodes.messages import message_class
 from pipe_conveyor_monitor.nodes.qos import CONTRACT_QOS
 from pipe_conveyor_monitor.nodes.topic_contract import contract_topics
 from pipe_conveyor_monitor.recording.log_times import LogTimes

@@ -19,9 +19,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
+from pipe_conveyor_monitor.core.units import NS_PER_S
+
 __all__ = ["ClockRefusals", "guard_ros_time"]
 
-NS_PER_S = 1_000_000_000
 CLOCK_TOPIC = "/clock"
 LOG_THROTTLE_S = 5.0
 

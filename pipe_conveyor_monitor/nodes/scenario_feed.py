@@ -1,6 +1,8 @@
 """scenario_feed node: publishes a scenario file's feed schedule, as the plant's feed
 instruments would: ``feed/particle_size`` (m) and ``feed/mass_flow`` (kg/s) every
-``feed_period`` from the start of the run until the scenario's duration.
+``feed_period`` from the start of the run. After the scenario's duration its last step
+holds, as the simulated rig's does, until the node stops: a demo that waits for a busy
+supervisor to judge the last instant never sees a feed that merely ended.
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64
 
 from pipe_conveyor_monitor.acquisition.sources.scenario import Scenario
-from pipe_conveyor_monitor.nodes.messages import NS_PER_S
+from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 
 __all__ = ["ScenarioFeedNode"]
@@ -50,8 +52,6 @@ class ScenarioFeedNode(Node):
     def _publish(self) -> None:
         if self._start_ns is None:
             self._start_ns = self.get_clock().now().nanoseconds
-        if self.finished:
-            return
         step = self.scenario.feed_at(self.elapsed)
         if step is None:
             return

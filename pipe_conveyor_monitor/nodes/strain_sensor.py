@@ -34,6 +34,8 @@ from pipe_conveyor_monitor.acquisition.signal_chain import ChainOutput, ChainSet
 from pipe_conveyor_monitor.acquisition.sources.simulated_rig import SimulatedRig
 from pipe_conveyor_monitor.acquisition.sources.source import BridgeSource, SourceStatus
 from pipe_conveyor_monitor.acquisition.tare_store import KeptTare, tare_path, tare_record
+from pipe_conveyor_monitor.core.levels import HealthReport
+from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.detection.activity import Activity
 from pipe_conveyor_monitor.detection.feed_health import FeedInput, FeedTracker
 from pipe_conveyor_monitor.detection.gauge_health import (
@@ -42,11 +44,10 @@ from pipe_conveyor_monitor.detection.gauge_health import (
     SourceState,
     assess_gauge,
 )
-from pipe_conveyor_monitor.detection.levels import HealthReport
 from pipe_conveyor_monitor.nodes.bridge_sources import open_source, simulated_feed_bounds
 from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsReporter, Reports
 from pipe_conveyor_monitor.nodes.feed_inputs import subscribe_feed
-from pipe_conveyor_monitor.nodes.messages import NS_PER_S, stamp_from_ns
+from pipe_conveyor_monitor.nodes.messages import stamp_from_ns
 from pipe_conveyor_monitor.nodes.process import NodeCommand, run_command
 from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS
 from pipe_conveyor_monitor.nodes.ros_parameters import (

@@ -23,6 +23,7 @@ from pipe_conveyor_monitor.acquisition.sources.modbus_poller import (
     RegisterType,
 )
 from pipe_conveyor_monitor.acquisition.sources.modbus_tcp import ModbusSettings
+from pipe_conveyor_monitor.acquisition.sources.simulated_rig import PLANT_BIAS
 from pipe_conveyor_monitor.acquisition.sources.tdms_replay import TdmsReplaySettings
 from pipe_conveyor_monitor.detection.gauge_health import GaugeLimits
 from pipe_conveyor_monitor.nodes.diagnostics import DIAGNOSTICS_PARAMETERS
@@ -123,7 +124,7 @@ STRAIN_SENSOR_PARAMETERS: dict[str, NodeParameter] = {
         "", "scenario file of gauge events (empty: none)", read_only=True
     ),
     "simulated.plant_bias": node_parameter(
-        1.08, "true force over the model's prediction", "1", 0.1, 10.0, read_only=True
+        PLANT_BIAS, "true force over the model's prediction", "1", 0.1, 10.0, read_only=True
     ),
     "simulated.zero_offset": node_parameter(
         3e-05,

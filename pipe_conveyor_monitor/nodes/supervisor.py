@@ -29,8 +29,9 @@ from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from pipe_conveyor_monitor.core.levels import Level
+from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.detection.activity import Activity
-from pipe_conveyor_monitor.detection.levels import Level
 from pipe_conveyor_monitor.detection.overload import Incident, OverloadDetector, Rule, Transition
 from pipe_conveyor_monitor.detection.overload_report import (
     incident_record,
@@ -48,7 +49,6 @@ from pipe_conveyor_monitor.fieldbus.alarm_registers import (
 from pipe_conveyor_monitor.fieldbus.alarm_settings import AlarmServerSettingsError
 from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsReporter, Reports
 from pipe_conveyor_monitor.nodes.messages import (
-    NS_PER_S,
     MalformedMessageError,
     decoded,
     float64_of,

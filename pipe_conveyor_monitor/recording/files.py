@@ -30,6 +30,8 @@ import os
 import re
 from pathlib import Path
 
+from pipe_conveyor_monitor.core.units import seconds
+
 __all__ = [
     "INCIDENT_SUFFIX",
     "CheckedStream",
@@ -111,7 +113,7 @@ def create_exclusive(
     writing; the path, its descriptor and the index used (a taken name, or one whose
     incident twin exists, moves it on). ``O_EXCL`` also refuses a symlink at the name.
     """
-    started = datetime.datetime.fromtimestamp(started_ns / 1e9, tz=datetime.UTC)
+    started = datetime.datetime.fromtimestamp(seconds(started_ns), tz=datetime.UTC)
     for candidate in range(index, index + MAX_INDEX):
         path = directory / f"{stem}_{started:%Y%m%dT%H%M%SZ}_{candidate:03d}.mcap"
         if os.path.lexists(incident_name(path)):

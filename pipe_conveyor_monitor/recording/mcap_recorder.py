@@ -39,6 +39,7 @@ from pathlib import Path
 
 from mcap.writer import CompressionType, Writer
 
+from pipe_conveyor_monitor.core.units import NS_PER_S, seconds
 from pipe_conveyor_monitor.recording.files import (
     CheckedStream,
     RetentionSettings,
@@ -57,7 +58,6 @@ MIB = 1024 * 1024
 MAX_DELETIONS_LOGGED_ONE_BY_ONE = 3
 """Retention deleting more files at once says so in one line (a first pass over a year of
 files would otherwise log thousands)."""
-NS_PER_S = 1_000_000_000
 Metadata = dict[str, dict[str, str]]
 """MCAP metadata records by name."""
 
@@ -496,7 +496,7 @@ class McapRecorder:
     def _fail(self, reason: str, now: int) -> None:
         first = self._failure is None
         if first:
-            since = datetime.datetime.fromtimestamp(now / 1e9, tz=datetime.UTC)
+            since = datetime.datetime.fromtimestamp(seconds(now), tz=datetime.UTC)
             self._failing_since = f"{since:%Y-%m-%d %H:%M:%S}Z"
         else:
             self._backoff_s = min(2.0 * self._backoff_s, self.settings.max_retry_period_s)

@@ -6,6 +6,8 @@ import dataclasses
 
 import yaml
 
+from pipe_conveyor_monitor.core.units import split_stamp
+
 __all__ = ["OfferedQos", "offered_qos_profiles"]
 
 INFINITE = {"sec": 2147483647, "nsec": 4294967295}  # rmw's "infinite" duration
@@ -30,7 +32,8 @@ class OfferedQos:
 def _duration(ns: int | None) -> dict[str, int]:
     if ns is None:
         return dict(INFINITE)
-    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+    sec, nsec = split_stamp(ns)
+    return {"sec": sec, "nsec": nsec}
 
 
 def offered_qos_profiles(publishers: list[OfferedQos]) -> str:

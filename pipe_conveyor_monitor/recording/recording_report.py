@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from pipe_conveyor_monitor.detection.levels import HealthReport, Level
+from pipe_conveyor_monitor.core.levels import HealthReport, Level
 from pipe_conveyor_monitor.recording.loss_counter import TopicLosses
 from pipe_conveyor_monitor.recording.mcap_recorder import RecorderStatus
 

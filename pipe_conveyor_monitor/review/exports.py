@@ -16,6 +16,7 @@ mpl.use("Agg")  # files only, no screen
 import matplotlib.pyplot as plt
 import numpy as np
 
+from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.review.report import RecordedIncident
 from pipe_conveyor_monitor.review.streams import Sample, Signal
 from pipe_conveyor_monitor.visualisation.rerun_sink import (
@@ -26,7 +27,6 @@ from pipe_conveyor_monitor.visualisation.rerun_sink import (
 
 __all__ = ["write_csv", "write_plot", "write_rrd"]
 
-NS_PER_S = 1_000_000_000
 RRD_BLOCK = 10_000
 """Samples logged between two writes of the encoded .rrd stream."""
 PLOT_BINS = 1500

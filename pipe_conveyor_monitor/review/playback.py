@@ -9,11 +9,10 @@ from collections.abc import Sequence
 
 import yaml
 
-from pipe_conveyor_monitor.tools.errors import ToolInputError
+from pipe_conveyor_monitor.review.errors import ReviewError
 
 __all__ = ["Pace", "RecordedQos", "TopicChoice", "recorded_qos"]
 
-NS_PER_S = 1_000_000_000
 NOT_REPLAYED = ("/rosout", "/parameter_events", "/clock")
 """Left out unless asked for by name: logs and the graph's own traffic are not data."""
 
@@ -62,13 +61,13 @@ class TopicChoice:
         """From the command line; ``remap`` entries are ``OLD:=NEW``.
 
         Raises:
-            ToolInputError: a remap without ``:=``.
+            ReviewError: a remap without ``:=``.
         """
         pairs = []
         for entry in remap:
             old, sep, new = entry.partition(":=")
             if not sep or not old or not new:
-                raise ToolInputError(f"--remap {entry!r}: expected OLD:=NEW")
+                raise ReviewError(f"--remap {entry!r}: expected OLD:=NEW")
             pairs.append((old, new))
         return cls(tuple(only), tuple(exclude), tuple(pairs))
 

@@ -8,7 +8,7 @@ where it stopped; its metadata records are found on the way. A damaged chunk (it
 compression, its declared size) is skipped and named, with the messages and the span it
 held, and the chunks after it are read (:mod:`mcap_reading`). A message whose bytes are
 not of its type is :class:`UnreadableMessageError`. A file that is not a regular file, not
-MCAP, or holds nothing, is a :class:`ToolInputError`.
+MCAP, or holds nothing, is a :class:`ReviewError`.
 """
 
 from __future__ import annotations
@@ -26,12 +26,14 @@ from typing import BinaryIO
 from mcap.records import Channel, Schema
 from mcap_ros2.decoder import DecoderFactory
 
-from pipe_conveyor_monitor.recording.cdr_fields import (
+from pipe_conveyor_monitor.core.cdr_fields import (
     STAMPED_BODY_BYTES,
     CdrLayoutError,
     first_float64,
     stamped_first_float64,
 )
+from pipe_conveyor_monitor.core.units import NS_PER_S
+from pipe_conveyor_monitor.review.errors import ReviewError
 from pipe_conveyor_monitor.review.mcap_reading import (
     DamagedRecordError,
     DamageLog,
@@ -43,7 +45,6 @@ from pipe_conveyor_monitor.review.mcap_reading import (
     linear_messages,
     read_index,
 )
-from pipe_conveyor_monitor.tools.errors import ToolInputError
 
 __all__ = [
     "FileSummary",
@@ -56,10 +57,7 @@ __all__ = [
 MAGIC = b"\x89MCAP0\r\n"
 
 
-NS_PER_S = 1_000_000_000
-
-
-class UnreadableMessageError(ToolInputError):
+class UnreadableMessageError(ReviewError):
     """A recorded message whose bytes are not a message of its type (recorded as they came:
     the supervisor records what it refused, too), or of a type the file cannot decode.
     """
@@ -162,7 +160,7 @@ class Recordings:
     def __init__(self, paths: Iterable[Path]) -> None:
         self.paths = [Path(p) for p in paths]
         if not self.paths:
-            raise ToolInputError("no recording given")
+            raise ReviewError("no recording given")
         self._sizes = [_checked_size(path) for path in self.paths]
         self.files: list[FileSummary] = [FileSummary(path) for path in self.paths]
         self._damage = [DamageLog() for _ in self.paths]
@@ -215,13 +213,11 @@ class Recordings:
         """When the earliest and the latest message of the files were logged (ns).
 
         Raises:
-            ToolInputError: no file holds a message.
+            ReviewError: no file holds a message.
         """
         spans = [span for n in range(len(self.paths)) if (span := self._catalogue(n).span_ns)]
         if not spans:
-            raise ToolInputError(
-                f"{', '.join(map(str, self.paths))}: no messages{self.damage_note()}"
-            )
+            raise ReviewError(f"{', '.join(map(str, self.paths))}: no messages{self.damage_note()}")
         return min(s[0] for s in spans), max(s[1] for s in spans)
 
     def messages(
@@ -373,12 +369,12 @@ def _checked_size(path: Path) -> int:
     try:
         status = path.stat()
         if not stat.S_ISREG(status.st_mode):
-            raise ToolInputError(f"{path}: not a regular file")
+            raise ReviewError(f"{path}: not a regular file")
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
         with os.fdopen(fd, "rb") as stream:
             head = stream.read(len(MAGIC))
     except OSError as error:
-        raise ToolInputError(f"{path}: cannot read: {error.strerror}") from error
+        raise ReviewError(f"{path}: cannot read: {error.strerror}") from error
     if head != MAGIC:
-        raise ToolInputError(f"{path}: not an MCAP file")
+        raise ReviewError(f"{path}: not an MCAP file")
     return status.st_size

@@ -15,8 +15,8 @@ from collections.abc import Iterable, Mapping
 
 from pipe_conveyor_monitor.detection.input_screen import ScreenLimits
 from pipe_conveyor_monitor.detection.overload import DetectionLimits, Incident, OverloadDetector
+from pipe_conveyor_monitor.review.errors import ReviewError
 from pipe_conveyor_monitor.review.streams import Sample, Signal
-from pipe_conveyor_monitor.tools.errors import ToolInputError
 
 __all__ = ["DETECTION_SETTINGS", "detection_settings", "redetect"]
 
@@ -34,7 +34,7 @@ def detection_settings(
     """The detection settings: the recorded supervisor parameters, then ``overrides``.
 
     Raises:
-        ToolInputError: an override that is not a detection setting or not a number.
+        ReviewError: an override that is not a detection setting or not a number.
     """
     defaults = DetectionLimits()
     values: dict[str, float] = {
@@ -46,12 +46,12 @@ def detection_settings(
             if name not in DETECTION_SETTINGS:
                 if source == "--set":
                     known = ", ".join(DETECTION_SETTINGS)
-                    raise ToolInputError(f"--set {name}: not a detection setting; one of {known}")
+                    raise ReviewError(f"--set {name}: not a detection setting; one of {known}")
                 continue
             try:
                 values[name] = float(text)
             except ValueError:
-                raise ToolInputError(f"{source} {name}={text!r}: not a number") from None
+                raise ReviewError(f"{source} {name}={text!r}: not a number") from None
     return values
 
 

@@ -17,6 +17,8 @@ import textwrap
 from collections.abc import Callable, Iterable
 from typing import Any
 
+from pipe_conveyor_monitor.core.units import NS_PER_S
+from pipe_conveyor_monitor.review.errors import ReviewError
 from pipe_conveyor_monitor.review.mcap_reading import LostChunk
 from pipe_conveyor_monitor.review.recordings import (
     FileSummary,
@@ -30,11 +32,9 @@ from pipe_conveyor_monitor.review.setting_changes import (
     changes_of,
 )
 from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
-from pipe_conveyor_monitor.tools.errors import ToolInputError
 
 __all__ = ["RecordedIncident", "Review", "TopicStats", "file_lines", "review"]
 
-NS_PER_S = 1_000_000_000
 FORCE_RULES = ("absolute_limit", "exceeds_prediction")
 GAP_FACTOR = 10.0
 """A stream's gap: more than this many times its usual interval (the 90th percentile of its
@@ -338,7 +338,7 @@ def review(
     """The report of ``recordings`` within [``start_ns``, ``end_ns``).
 
     Raises:
-        ToolInputError: nothing of this suite in the window.
+        ReviewError: nothing of this suite in the window.
     """
     topics: dict[str, TopicStats] = {}
     events: list[dict[str, str]] = []
@@ -375,7 +375,7 @@ def review(
             progress(k)
     counted = [f.messages for f in recordings.files]  # the window passes below count again
     if not topics:
-        raise ToolInputError(
+        raise ReviewError(
             f"{', '.join(map(str, recordings.paths))}: no messages in the recording"
             + (" window" if start_ns or end_ns else "")
             + recordings.damage_note()

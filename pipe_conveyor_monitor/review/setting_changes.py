@@ -1,6 +1,6 @@
 """The settings of a recording at each moment: the parameter records written at its start,
 then every change after it as ``/parameter_events`` carried it (``ros2 param set``, a tare
-setting ``strain_offsets``), at the time the recorder received it.
+setting ``strain_offsets``), at the time the node set them (the event's stamp).
 
 The changes are a topic, not metadata, because ROS publishes them so, with the node's name,
 and a topic's messages have times: a metadata record has none.
@@ -12,12 +12,14 @@ import dataclasses
 from collections.abc import Iterable, Mapping
 from types import SimpleNamespace
 
+from pipe_conveyor_monitor.core.units import nanoseconds, stamp_ns
 from pipe_conveyor_monitor.review.recordings import RecordedMessage, UnreadableMessageError
 
 __all__ = ["PARAMETER_EVENTS", "SettingChange", "changes_of", "settings_at"]
 
 PARAMETER_EVENTS = "/parameter_events"
-NS_PER_S = 1_000_000_000
+MAX_EVENT_DELAY_S = 5.0
+"""The longest a parameter event is taken to have been on its way to the recorder."""
 _FIELDS = {
     1: "bool_value",
     2: "integer_value",
@@ -35,7 +37,7 @@ _FIELDS = {
 @dataclasses.dataclass(frozen=True)
 class SettingChange:
     """A parameter of ``node`` (fully qualified name) set to ``value`` (as ``ros2 param
-    get`` shows it) at ``time_ns`` (the recorder's receipt, ns).
+    get`` shows it) at ``time_ns`` (when the node set it, ns).
     """
 
     time_ns: int
@@ -59,9 +61,10 @@ def changes_of(message: RecordedMessage) -> list[SettingChange]:
     event = message.decoded()
     try:
         parameters: list[SimpleNamespace] = [*event.new_parameters, *event.changed_parameters]
+        set_at = _set_at(stamp_ns(int(event.stamp.sec), int(event.stamp.nanosec)), message)
         return [
             SettingChange(
-                message.log_time_ns,
+                set_at,
                 str(event.node),
                 str(p.name),
                 _shown(getattr(p.value, _FIELDS[int(p.value.type)])),
@@ -71,6 +74,16 @@ def changes_of(message: RecordedMessage) -> list[SettingChange]:
         ]
     except (AttributeError, TypeError, ValueError):
         raise UnreadableMessageError(f"{message.topic}: not a parameter event") from None
+
+
+def _set_at(stamp: int, message: RecordedMessage) -> int:
+    """When the node set the parameters: the event's stamp (rclpy stamps it as it applies
+    them; the recorder receives it later on a busy machine), or the receipt when the stamp
+    is none (0) or cannot be (after the receipt, or more than ``MAX_EVENT_DELAY_S`` before).
+    """
+    receipt = message.log_time_ns
+    plausible = 0 < stamp <= receipt and receipt - stamp <= nanoseconds(MAX_EVENT_DELAY_S)
+    return stamp if plausible else receipt
 
 
 def settings_at(

@@ -10,6 +10,7 @@ import dataclasses
 import enum
 from collections.abc import Iterator
 
+from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.review.recordings import (
     RecordedMessage,
     Recordings,
@@ -19,8 +20,6 @@ from pipe_conveyor_monitor.review.setting_changes import PARAMETER_EVENTS, chang
 from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
 
 __all__ = ["Sample", "Signal", "samples"]
-
-NS_PER_S = 1_000_000_000
 
 
 class Signal(enum.Enum):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Iterable
 
-from pipe_conveyor_monitor.tools.errors import ToolInputError
+from pipe_conveyor_monitor.review.errors import ReviewError
 
 __all__ = ["SuiteTopics"]
 
@@ -23,14 +23,14 @@ class SuiteTopics:
         """The namespace of the first marker topic found.
 
         Raises:
-            ToolInputError: no topic of this suite (a foreign recording).
+            ReviewError: no topic of this suite (a foreign recording).
         """
         names = sorted(topics)
         for marker in MARKERS:
             for topic in names:
                 if topic.endswith("/" + marker):
                     return cls(topic[: -len(marker) - 1])
-        raise ToolInputError(
+        raise ReviewError(
             "no topic of this suite in the recording (no supervisor/overload, belt/lateral_force "
             f"or model/lateral_force; it has {', '.join(names[:8]) or 'no topics'})"
         )

@@ -34,10 +34,15 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from pipe_conveyor_monitor.calibration.csv_table import CalibrationTable, read_calibration_csv
+from pipe_conveyor_monitor.calibration.recorded_windows import (
+    recorded_model_parameters,
+    recorded_windows,
+    window_table,
+)
 from pipe_conveyor_monitor.detection.feed_health import FeedBounds
 from pipe_conveyor_monitor.nodes.lateral_force_model import NODE_PARAMETERS
 from pipe_conveyor_monitor.physics.calibration import CalibrationResult, evaluate, fit
-from pipe_conveyor_monitor.physics.errors import ModelDomainError
 from pipe_conveyor_monitor.physics.parameters import (
     ModelParameters,
     model_parameters_from,
@@ -46,19 +51,13 @@ from pipe_conveyor_monitor.physics.parameters import (
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 from pipe_conveyor_monitor.review.recordings import Recordings
 from pipe_conveyor_monitor.review.steady_windows import SteadyWindow, WindowSettings
-from pipe_conveyor_monitor.tools.calibration_csv import CalibrationTable, read_calibration_csv
-from pipe_conveyor_monitor.tools.calibration_recordings import (
-    recorded_model_parameters,
-    recorded_windows,
-    window_table,
-)
-from pipe_conveyor_monitor.tools.errors import ToolError, ToolInputError
+from pipe_conveyor_monitor.tools.cli import REFUSED, refuse
+from pipe_conveyor_monitor.tools.errors import ToolInputError
 from pipe_conveyor_monitor.tools.parameters_file import read_node_parameters, write_node_parameters
 
 __all__ = ["main"]
 
 DEFAULT_BELT_SPEED = 2.0
-UNUSABLE_INPUT = 2
 WARNING_ROWS_SHOWN = 10
 
 
@@ -66,9 +65,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     arguments = _parser().parse_args(argv)
     try:
         report = _run(arguments)
-    except (ToolError, ModelDomainError) as error:
-        print(f"calibrate: error: {type(error).__name__}: {error}", file=sys.stderr)
-        return UNUSABLE_INPUT
+    except REFUSED as error:
+        return refuse("calibrate", error)
     print(json.dumps(report, indent=2) if arguments.json else _text(report))
     return 0
 

@@ -37,17 +37,15 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
 
-from pipe_conveyor_monitor.acquisition.errors import ScenarioError
 from pipe_conveyor_monitor.acquisition.sources.scenario import Scenario, load_scenario
-from pipe_conveyor_monitor.config_files import load_yaml
+from pipe_conveyor_monitor.core.config_files import load_yaml
+from pipe_conveyor_monitor.core.exit_status import FAILED, UNUSABLE
+from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.detection.overload import Incident
 from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
-from pipe_conveyor_monitor.nodes.messages import NS_PER_S
 from pipe_conveyor_monitor.nodes.plant_feed import PlantFeedNode
 from pipe_conveyor_monitor.nodes.process import (
-    STARTUP_FAILED,
-    StartupError,
     StopSignal,
     init_context,
     share_the_interpreter,
@@ -60,6 +58,7 @@ from pipe_conveyor_monitor.nodes.strain_sensor_parameters import STRAIN_SENSOR_P
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 from pipe_conveyor_monitor.nodes.topic_contract import contract_path
 from pipe_conveyor_monitor.recording.loss_counter import TopicLosses
+from pipe_conveyor_monitor.tools.cli import REFUSED, refuse
 
 __all__ = ["main"]
 
@@ -67,7 +66,6 @@ DEFAULT_SCENARIO = contract_path().parents[1] / "config" / "scenarios" / "oversi
 WAIT_STEP_S = 0.1
 STALL_S = 10.0
 """Longest the executor may go without turning before the monitor gives up on it."""
-EXECUTOR_STOPPED = 1
 STOPPED_THERE = "detection stopped there"
 DISCOVERY_S = 0.5
 """How long after joining the domain the demo looks for other supervisors before it starts
@@ -266,9 +264,8 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
         scenario = None if scenario_path is None else load_scenario(scenario_path)
         context = init_context(["monitor", *ros_args])
         joined_at = time.monotonic()
-    except (ScenarioError, StartupError) as error:
-        print(f"monitor: error: {error}", file=sys.stderr)
-        return STARTUP_FAILED
+    except REFUSED as error:
+        return refuse("monitor", error)
     try:
         supervisor, others = build_nodes(
             context,
@@ -282,7 +279,7 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
         where = f"{error.node}: " if isinstance(error, ParameterError) else ""
         print(f"monitor: error: {where}{error}", file=sys.stderr)
         rclpy.try_shutdown(context=context)  # destroys whatever nodes were built
-        return STARTUP_FAILED
+        return UNUSABLE
     executor = MonitorExecutor(context=context)
     for node in (supervisor, *others):
         executor.add_node(node)
@@ -317,16 +314,17 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
     _print_outcome(incidents, origin, [*files, *([viewer] if viewer is not None else [])], losses)
     if failure is not None:
         print(f"monitor: error: {failure}", file=sys.stderr)
-        return EXECUTOR_STOPPED
+        return FAILED
     if sharing is not None:
         print(f"monitor: error: {sharing}", file=sys.stderr)
-        return STARTUP_FAILED
+        return UNUSABLE
     return 0
 
 
 class ScenarioEnd:
-    """Whether the supervisor has judged the scenario to its end: its feed has played out and
-    detection has taken a measured force stamped at or after the scenario's end. A loaded
+    """Whether the supervisor has judged the scenario to its end: its feed has played out (its
+    last step holds from then on) and detection has taken a measured force stamped at or
+    after the scenario's end. A loaded
     machine delays the messages, not the verdict: the demo waits for them, up to
     ``scenario.duration + STALL_S`` from its start.
     """
@@ -375,7 +373,7 @@ def _watch(
             break
         if (failure := _executor_failure(spinner, turns)) is not None:
             return failure, None
-        if played is not None and time.monotonic() > played.deadline:
+        if played is not None and time.monotonic() > played.deadline and not played.reached():
             return played.shortfall(), None
         if demo and (seen := supervisors_seen(supervisor, own)):
             return None, SharedDomainError(supervisor.context.get_domain_id(), seen)

@@ -10,7 +10,7 @@ from typing import Any
 
 import yaml
 
-from pipe_conveyor_monitor.config_files import ConfigFileError, load_yaml
+from pipe_conveyor_monitor.core.config_files import ConfigFileError, load_yaml
 from pipe_conveyor_monitor.tools.errors import ToolInputError
 
 __all__ = ["NODE_KEY", "read_node_parameters", "write_node_parameters"]

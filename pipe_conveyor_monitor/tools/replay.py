@@ -30,9 +30,9 @@ from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.nodes.messages import message_class, stamp_from_ns
 from pipe_conveyor_monitor.nodes.process import (
-    STARTUP_FAILED,
     StartupError,
     StopSignal,
     init_context,
@@ -40,14 +40,13 @@ from pipe_conveyor_monitor.nodes.process import (
 from pipe_conveyor_monitor.review.playback import Pace, TopicChoice, recorded_qos
 from pipe_conveyor_monitor.review.recordings import Recordings
 from pipe_conveyor_monitor.review.report import file_lines
-from pipe_conveyor_monitor.tools.errors import ToolError
+from pipe_conveyor_monitor.tools.cli import REFUSED, refuse
 from pipe_conveyor_monitor.tools.time_arguments import time_argument
 
 SKIPPED_DAMAGE = 1
 
 __all__ = ["main"]
 
-NS_PER_S = 1_000_000_000
 MAX_WAIT_S = 0.01
 PROGRESS_PERIOD_S = 0.2
 CLOCK_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -165,9 +164,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             if not arguments.rate > 0:
                 raise StartupError(f"--rate must be > 0, got {arguments.rate}")
             context = init_context(["replay"])
-        except (ToolError, StartupError) as error:
-            print(f"replay: error: {error}", file=sys.stderr)
-            return STARTUP_FAILED
+        except REFUSED as error:
+            return refuse("replay", error)
         node = Node("replay", context=context)
         try:
             player = _Player(node, recordings, choice, clock=not arguments.no_clock)

@@ -22,6 +22,7 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.detection.overload import Incident
 from pipe_conveyor_monitor.review.exports import write_csv, write_plot, write_rrd
 from pipe_conveyor_monitor.review.recordings import Recordings
@@ -29,13 +30,12 @@ from pipe_conveyor_monitor.review.redetect import detection_settings, redetect
 from pipe_conveyor_monitor.review.report import RecordedIncident, Review, review
 from pipe_conveyor_monitor.review.streams import samples
 from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
-from pipe_conveyor_monitor.tools.errors import ToolError, ToolInputError
+from pipe_conveyor_monitor.tools.cli import REFUSED, refuse
+from pipe_conveyor_monitor.tools.errors import ToolInputError
 from pipe_conveyor_monitor.tools.time_arguments import time_argument
 
 __all__ = ["main"]
 
-NS_PER_S = 1_000_000_000
-UNUSABLE = 2
 MATCH_TOLERANCE_S = 0.05
 
 
@@ -44,9 +44,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     arguments = _parser().parse_args(argv)
     try:
         _run(arguments)
-    except (ToolError, OSError) as error:
-        print(f"review: error: {type(error).__name__}: {error}", file=sys.stderr)
-        return UNUSABLE
+    except REFUSED as error:
+        return refuse("review", error)
     return 0
 
 

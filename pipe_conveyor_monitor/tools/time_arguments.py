@@ -6,11 +6,10 @@ from __future__ import annotations
 
 import datetime
 
+from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.tools.errors import ToolInputError
 
 __all__ = ["time_argument"]
-
-NS_PER_S = 1_000_000_000
 
 
 def time_argument(text: str | None, origin_ns: int) -> int | None:

@@ -35,6 +35,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import FrameType
 
+from pipe_conveyor_monitor.tools.cli import REFUSED, refuse
 from pipe_conveyor_monitor.tools.errors import ToolError
 from pipe_conveyor_monitor.virtual_rig.case_run import (
     MEASURED_PARTICLE_STEPS_PER_S,
@@ -45,6 +46,7 @@ from pipe_conveyor_monitor.virtual_rig.case_run import (
 )
 from pipe_conveyor_monitor.virtual_rig.config import RigConfig, SizeCase, load_rig_config
 from pipe_conveyor_monitor.virtual_rig.engine import Engine, RunningProcesses, find_engine
+from pipe_conveyor_monitor.virtual_rig.errors import VirtualRigError
 from pipe_conveyor_monitor.virtual_rig.outputs import (
     write_case_mcap,
     write_case_rrd,
@@ -107,9 +109,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         output = arguments.output or Path("virtual_rig") / config.name
         output.mkdir(parents=True, exist_ok=True)
         lock = _lock(output)
-    except (ToolError, OSError) as error:
-        print(f"virtual_rig: {error}", file=sys.stderr)
-        return 2
+    except REFUSED as error:
+        return refuse("virtual_rig", error)
     print(
         f"virtual_rig {config.name}: {len(cases)} case(s), {jobs} at a time, "
         f"{max(1, cores // jobs)} MPI rank(s) each; about {_duration(estimate_s)} at "
@@ -241,7 +242,7 @@ def _run(
                 try:
                     result = future.result()
                     _write_case(config, output, result)
-                except (ToolError, OSError) as error:  # OSError: a full or failing disk
+                except (VirtualRigError, OSError) as error:  # OSError: a full or failing disk
                     board.update(case.name, 0, 0.0, "failed")
                     failed.append(f"{case.name}: {error}")
                     continue

@@ -12,7 +12,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from pipe_conveyor_monitor.config_files import ConfigFileError, StrictLoader, load_yaml
+from pipe_conveyor_monitor.core.config_files import ConfigFileError, StrictLoader, load_yaml
 from pipe_conveyor_monitor.virtual_rig.errors import RigConfigError
 from pipe_conveyor_monitor.virtual_rig.wall_force import BATCHES
 

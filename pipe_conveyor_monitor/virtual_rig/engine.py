@@ -32,7 +32,10 @@ __all__ = [
 ]
 
 _THERMO = re.compile(r"^\s*(\d+)\s+(\S+)\s+(\d+)\s+(\S+)\s*$")
-INSTALL_HINT = "install them with: pip install lammps==2025.7.22.4.0 mpich==5.0.2"
+ENGINE_PINS = ("lammps==2025.7.22.4.0", "mpich==5.0.2")
+"""The engine's wheels, as requirements/virtual_rig.txt pins them (a test holds the two
+together)."""
+INSTALL_HINT = f"install them with: pip install {' '.join(ENGINE_PINS)}"
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,15 +1,21 @@
-"""The virtual rig's errors, each a :class:`~pipe_conveyor_monitor.tools.errors.ToolError`
-so that the command prints one line and exits 2.
-"""
+"""The virtual rig's errors, under one root the command turns into one line and exit 2."""
 
 from __future__ import annotations
 
-from pipe_conveyor_monitor.tools.errors import ToolError, ToolInputError
+__all__ = [
+    "EngineMissingError",
+    "RigConfigError",
+    "SimulationFailedError",
+    "UnstableTimeStepError",
+    "VirtualRigError",
+]
 
-__all__ = ["EngineMissingError", "RigConfigError", "SimulationFailedError", "UnstableTimeStepError"]
+
+class VirtualRigError(Exception):
+    """The virtual rig cannot do what it was asked; the message says why."""
 
 
-class RigConfigError(ToolInputError):
+class RigConfigError(VirtualRigError):
     """The rig's configuration file cannot be used; the message names the key."""
 
 
@@ -17,9 +23,9 @@ class UnstableTimeStepError(RigConfigError):
     """The time step exceeds the stable share of the Rayleigh critical step."""
 
 
-class EngineMissingError(ToolError):
+class EngineMissingError(VirtualRigError):
     """LAMMPS or its MPI launcher is not installed where the rig looks for it."""
 
 
-class SimulationFailedError(ToolError):
+class SimulationFailedError(VirtualRigError):
     """A case's LAMMPS run ended without a usable result (crashed, lost particles)."""

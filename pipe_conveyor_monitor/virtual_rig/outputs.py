@@ -18,10 +18,11 @@ mpl.use("Agg")  # files only, no screen
 import matplotlib.pyplot as plt
 from mcap_ros2.writer import Writer as Ros2Writer
 
+from pipe_conveyor_monitor.calibration.csv_table import COLUMNS, SPEED_COLUMN
+from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.recording.message_definitions import ros2msg_definition
 from pipe_conveyor_monitor.review.exports import write_rrd
 from pipe_conveyor_monitor.review.streams import Sample, Signal
-from pipe_conveyor_monitor.tools.calibration_csv import COLUMNS, SPEED_COLUMN
 from pipe_conveyor_monitor.virtual_rig.case_run import CaseResult
 from pipe_conveyor_monitor.virtual_rig.config import RigConfig
 
@@ -33,7 +34,6 @@ __all__ = [
     "write_size_plot",
 ]
 
-NS_PER_S = 1_000_000_000
 CONFIDENCE = 1.96
 """Error bars: +- this many standard errors (95 % for a normal mean)."""
 CSV_COLUMNS = (

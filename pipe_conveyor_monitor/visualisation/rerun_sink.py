@@ -30,7 +30,7 @@ if TYPE_CHECKING:  # rerun is imported where it is used: a node without a sink n
     import rerun as rr
     import rerun.blueprint as rrb
 
-from pipe_conveyor_monitor.detection.levels import HealthReport, Level
+from pipe_conveyor_monitor.core.levels import HealthReport, Level
 
 __all__ = ["RerunSettings", "RerunSink", "SinkMode", "blueprint"]
 

@@ -31,7 +31,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pipe_conveyor_monitor.acquisition.errors import ScenarioError
-from pipe_conveyor_monitor.config_files import ConfigFileError, load_yaml
+from pipe_conveyor_monitor.core.config_files import ConfigFileError, load_yaml
 
 __all__ = ["EventKind", "FeedStep", "RigEvent", "Scenario", "load_scenario"]
 

@@ -26,6 +26,7 @@ from pipe_conveyor_monitor.acquisition.quarter_bridge import QuarterBridge
 from pipe_conveyor_monitor.acquisition.samples import SampleBlock
 from pipe_conveyor_monitor.acquisition.sources.scenario import EventKind, Scenario
 from pipe_conveyor_monitor.acquisition.sources.source import SourceStatus
+from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 
 __all__ = ["RigSettings", "SimulatedRig"]
@@ -34,6 +35,11 @@ FloatArray = npt.NDArray[np.float64]
 MAX_CATCH_UP_S = 1.0
 """Longest stretch generated in one read; after a longer stall the rig skips ahead (a gap),
 as a DAQ buffer would overrun."""
+
+
+PLANT_BIAS = 1.08
+"""The simulated plant's true force over the model's prediction (1): a plant the study rig's
+calibration misjudges by 8 %, which a plant calibration would find."""
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -46,7 +52,7 @@ class RigSettings:
         default_factory=lambda: ForceCalibration.uniform(1, 1.0e5)
     )
     """True gain (N per unit strain) and zero strain of each gauge."""
-    plant_bias: float = 1.08
+    plant_bias: float = PLANT_BIAS
     """True force over the calibrated model's prediction (1)."""
     idler_spacing: float = 1.0
     """m; the ripple frequency is belt speed / idler spacing."""
@@ -122,7 +128,7 @@ class SimulatedRig:
             self._start_ns = now_ns
         rate = self.settings.sample_rate_hz
         # rows 0 .. floor(elapsed x rate) are due: row 0 is taken at the start itself
-        due = int((now_ns - self._start_ns) * rate // 1_000_000_000) + 1
+        due = int((now_ns - self._start_ns) * rate // NS_PER_S) + 1
         self._next_index = max(self._next_index, due - int(MAX_CATCH_UP_S * rate))
         indices = np.arange(self._next_index, due, dtype=np.int64)
         self._next_index = max(self._next_index, due)
@@ -131,7 +137,7 @@ class SimulatedRig:
         keep = np.ones(indices.shape[0], dtype=bool)
         for event in self._scenario.of_kind(EventKind.DROPOUT):
             keep &= ~event.active(times_s)
-        times_ns = self._start_ns + np.round(indices * (1e9 / rate)).astype(np.int64)
+        times_ns = self._start_ns + np.round(indices * (NS_PER_S / rate)).astype(np.int64)
         return SampleBlock(times_ns[keep], ratio[keep])
 
     def status(self) -> SourceStatus:

@@ -20,6 +20,7 @@ from pipe_conveyor_monitor.acquisition.errors import SourceConfigError
 from pipe_conveyor_monitor.acquisition.reading_units import ReadingUnit
 from pipe_conveyor_monitor.acquisition.samples import SampleBlock
 from pipe_conveyor_monitor.acquisition.sources.source import SourceStatus
+from pipe_conveyor_monitor.core.units import NS_PER_S
 
 __all__ = ["TdmsReplay", "TdmsReplaySettings"]
 
@@ -78,7 +79,7 @@ class TdmsReplay:
             self._replay_start_ns = now_ns
         if self.settings.realtime:
             # rows 0 .. floor(elapsed x rate) are due: row 0 is replayed at the start itself
-            due = int((now_ns - self._replay_start_ns) * self._rate // 1_000_000_000) + 1
+            due = int((now_ns - self._replay_start_ns) * self._rate // NS_PER_S) + 1
         else:
             due = self._next + max(1, round(self.settings.chunk_s * self._rate))
         due = min(due, self._length)
@@ -90,7 +91,7 @@ class TdmsReplay:
         indices = np.arange(self._next, due, dtype=np.int64)
         self._next = due
         return SampleBlock(
-            start_ns + np.round(indices * (1e9 / self._rate)).astype(np.int64), ratio
+            start_ns + np.round(indices * (NS_PER_S / self._rate)).astype(np.int64), ratio
         )
 
     def status(self) -> SourceStatus:
