@@ -3,7 +3,9 @@
 #   make run      the monitor demo: the whole suite on the default scenario (about 40 s),
 #                 printing the incidents; MCAP files and .rrd in recordings/; DDS domain 42
 #                 (make run ROS_DOMAIN_ID=N for another)
-#   make test     ruff, mypy (strict) and pytest; what CI runs (.ci/run)
+#   make check    ruff, mypy (strict) and the unit tier: the inner loop, under a minute
+#   make test     ruff, mypy (strict) and every test, on two workers; what CI runs
+#   make docs     the generated parts of docs/ (each node's parameter table)
 #   make bench    the benchmarks, printing a table of figures against their floors and targets
 #   make install  a plant PC's runtime-only venv at PREFIX (/opt/pipe_conveyor_monitor): the
 #                 nodes, review, replay and calibrate (requirements/runtime.txt), the package
@@ -23,7 +25,7 @@ run: export ROS_DOMAIN_ID := 42
 unexport ROS_LOCALHOST_ONLY
 export AMENT_PREFIX_PATH := $(CURDIR)/$(VENV)$(if $(AMENT_PREFIX_PATH),:$(AMENT_PREFIX_PATH))
 
-.PHONY: run test bench install
+.PHONY: run lint check test bench docs install
 
 PREFIX ?= /opt/pipe_conveyor_monitor
 
@@ -31,15 +33,27 @@ run: $(READY)
 	@echo "to watch from another terminal: export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$$ROS_DOMAIN_ID"
 	$(VENV)/bin/monitor
 
+# the generated parts of docs/: each node's parameter table, from its declarations
+docs: $(READY)
+	PYTHONPATH=test $(PYTHON) test/parameter_tables.py
+
 # every benchmark (about 20 minutes), then the table; figures in bench/results.json
 bench: $(READY)
 	PYTHONPATH=test:bench $(PYTHON) bench/run.py
 
-test: $(READY)
+# Two pytest-xdist workers, each in a ROS domain of its own: one runs the timed tests
+# (nodes at the plant's rates) one at a time, the other the CPU-bound ones (test/conftest.py)
+
+lint: $(READY)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 	$(VENV)/bin/mypy
-	$(PYTHON) -m pytest
+
+check: lint
+	$(PYTHON) -m pytest -m unit -n 2
+
+test: lint
+	$(PYTHON) -m pytest -n 2 --dist loadgroup
 
 # $(call make_venv,DIRECTORY,REQUIREMENTS): a venv with the pinned REQUIREMENTS. With an importable rclpy (a sourced ROS 2 install), the venv sees it through
 # the system site packages and the ROS wheels (requirements/ros.txt) are not installed:

@@ -5,12 +5,16 @@ shutdown).
 
 from __future__ import annotations
 
+import fcntl
 import os
+import shutil
 import sys
+
+from ros_domain import worker_domain
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
-os.environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
+os.environ["ROS_DOMAIN_ID"] = str(worker_domain())
 os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)  # the venv holds the ROS packages
 
 from collections.abc import Iterator
@@ -23,6 +27,35 @@ from scenario_files import FEED_STEPS_SCENARIO
 
 from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
 from pipe_conveyor_monitor.tools.monitor import main as monitor
+
+TIERS = ("unit", "ros", "process")
+SLOW_TIMEOUT_S = 900
+"""A slow test's own bound (the default, 120 s, is for the others)."""
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Every test is of exactly one tier; a slow one gets the slow bound.
+
+    Under pytest-xdist (``--dist loadgroup``) the tests run in two lines, one worker each:
+    the timed line (nodes at the plant's rates, in this process or as commands) and the CPU
+    line (the unit tier, and the slow tests that only compute: LAMMPS, colcon, the
+    benchmarks' smoke). Side by side with a CPU-bound test, a timed one on a two-core
+    machine starves (its best-effort forces dropped, its inputs gone stale), so no two
+    timed tests, and no two CPU-bound ones, ever run at once.
+    """
+    wrong = [
+        item.nodeid
+        for item in items
+        if sum(item.get_closest_marker(tier) is not None for tier in TIERS) != 1
+    ]
+    if wrong:
+        raise pytest.UsageError(f"tests not of exactly one tier {TIERS}: {wrong}")
+    for item in items:
+        slow = item.get_closest_marker("slow") is not None
+        if slow:
+            item.add_marker(pytest.mark.timeout(SLOW_TIMEOUT_S))
+        line = "cpu" if slow or item.get_closest_marker("unit") is not None else "timed"
+        item.add_marker(pytest.mark.xdist_group(line))
 
 
 @pytest.fixture(autouse=True)
@@ -48,16 +81,23 @@ def suite_ros() -> Iterator[RosHarness]:
 
 
 def _viewers() -> set[int]:
-    """Process ids of this environment's rerun viewer binary."""
+    """Process ids of this environment's rerun viewer binary started from this session (or
+    this pytest-xdist worker: a viewer inherits its environment, so a worker never counts
+    another's).
+    """
     binary = str(Path(rerun_cli.__file__).parent / "rerun")
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "").encode()
     found = set()
-    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+    for process in Path("/proc").glob("[0-9]*"):
         try:
-            arguments = cmdline.read_bytes().split(b"\0")
+            arguments = (process / "cmdline").read_bytes().split(b"\0")
+            environment = (process / "environ").read_bytes().split(b"\0")
         except OSError:
             continue
-        if arguments and arguments[0].decode(errors="replace") == binary:
-            found.add(int(cmdline.parent.name))
+        if arguments[0].decode(errors="replace") != binary:
+            continue
+        if not worker or b"PYTEST_XDIST_WORKER=" + worker in environment:
+            found.add(int(process.name))
     return found
 
 
@@ -72,10 +112,21 @@ def no_viewer_outlives_the_tests() -> Iterator[None]:
 
 @pytest.fixture(scope="session")
 def feed_steps_recording(tmp_path_factory: pytest.TempPathFactory) -> list[Path]:
-    """The MCAP files the monitor records on config/scenarios/feed_steps.yaml (34 s, once)."""
-    directory = tmp_path_factory.mktemp("feed_steps")
-    output = directory / "out"
-    assert monitor(["--scenario", str(FEED_STEPS_SCENARIO), "--output", str(output)]) == 0
+    """The MCAP files the monitor records on config/scenarios/feed_steps.yaml (34 s), once
+    for the whole run: the first pytest-xdist worker to need them records them in the run's
+    shared directory, under a lock the others wait on.
+    """
+    shared = tmp_path_factory.getbasetemp()
+    if "PYTEST_XDIST_WORKER" in os.environ:
+        shared = shared.parent
+    output = shared / "feed_steps"
+    with (shared / "feed_steps.lock").open("w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (output / "done").exists():
+            shutil.rmtree(output, ignore_errors=True)  # a worker that failed midway
+            arguments = ["--scenario", str(FEED_STEPS_SCENARIO), "--output", str(output)]
+            assert monitor(arguments) == 0
+            (output / "done").touch()
     files = sorted(output.glob("*.mcap"))
     assert files
     return files

@@ -8,7 +8,7 @@ from rclpy.node import Node
 from ros_harness import RosHarness
 from std_msgs.msg import Float64
 
-from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.core.levels import Level
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 
 RATED_FLOW = 600 / 3.6  # kg/s

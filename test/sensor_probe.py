@@ -14,12 +14,13 @@ from ros_harness import RosHarness
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
-from pipe_conveyor_monitor.detection.levels import Level
-from pipe_conveyor_monitor.nodes.messages import NS_PER_S, stamp_ns
+from pipe_conveyor_monitor.core.levels import Level
+from pipe_conveyor_monitor.core.units import NS_PER_S
+from pipe_conveyor_monitor.nodes.messages import stamp_ns
 from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
 
-__all__ = ["NS_PER_S", "SensorProbe", "stamp_ns"]
+__all__ = ["SensorProbe", "stamp_ns"]
 
 
 class SensorProbe:

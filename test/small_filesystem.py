@@ -1,13 +1,15 @@
-"""A filesystem that fills: a real tmpfs of a few hundred KiB when this process may mount
-one (root, and the kernel lets it), else a directory whose writes fail with ENOSPC past a
-byte budget (the recorder's writes all go through ``files.write_to_fd``, which is patched).
-``kind`` says which one a test ran on, and the test prints it.
+"""Filesystems that fill, none of them on this machine's own mounts.
+
+- :func:`small_filesystem`, for this process: a directory whose writes fail with ENOSPC past
+  a byte budget (the recorder's writes all go through ``files.write_to_fd``, patched here).
+- :func:`on_small_disk`, for a program of its own (LAMMPS writes outside this process): the
+  command runs in a mount namespace of its own (``unshare --mount``) where the directory is
+  a real tmpfs of a few hundred KiB; the mount never exists outside it and ends with it.
 """
 
 from __future__ import annotations
 
 import errno
-import os
 import shutil
 import subprocess
 from collections.abc import Iterator
@@ -18,15 +20,28 @@ import pytest
 
 from pipe_conveyor_monitor.recording import files
 
+__all__ = ["LEFT", "SmallFilesystem", "namespaces_allowed", "on_small_disk", "small_filesystem"]
+
+LEFT = "left on the disk: "
+"""The prefix of each path :func:`on_small_disk` lists after the command."""
+_SCRIPT = """
+mount -t tmpfs -o size="$1" tmpfs "$2" || exit 97
+disk=$2
+shift 2
+"$@"
+status=$?
+find "$disk" -mindepth 1 | sed 's|^|LEFT|'
+exit $status
+""".replace("LEFT", LEFT)
+
 
 class SmallFilesystem:
     """``directory`` holds at most about ``size`` bytes; ``free()`` makes room again."""
 
-    def __init__(self, directory: Path, size: int, kind: str) -> None:
+    def __init__(self, directory: Path, size: int) -> None:
         self.directory = directory
         self.size = size
-        self.kind = kind
-        self.budget = size  # for the injected kind
+        self.budget = size
 
     def free(self, taking_room: Path) -> None:
         """Delete ``taking_room``: there is room again."""
@@ -38,31 +53,45 @@ class SmallFilesystem:
 def small_filesystem(
     root: Path, size: int, monkeypatch: pytest.MonkeyPatch
 ) -> Iterator[SmallFilesystem]:
+    """``root/small``, where this process's recorder can write about ``size`` bytes."""
     directory = root / "small"
     directory.mkdir()
-    mounted = (
-        os.geteuid() == 0
-        and shutil.which("mount") is not None
-        and subprocess.run(
-            ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(directory)],
-            capture_output=True,
-            check=False,
-        ).returncode
-        == 0
-    )
-    filesystem = SmallFilesystem(directory, size, "tmpfs" if mounted else "injected ENOSPC")
-    if not mounted:
-        real_write = files.write_to_fd
+    filesystem = SmallFilesystem(directory, size)
+    real_write = files.write_to_fd
 
-        def limited_write(fd: int, data: bytes | memoryview) -> int:
-            if len(data) > filesystem.budget:
-                raise OSError(errno.ENOSPC, "No space left on device (injected)")
-            filesystem.budget -= len(data)
-            return real_write(fd, data)
+    def limited_write(fd: int, data: bytes | memoryview) -> int:
+        if len(data) > filesystem.budget:
+            raise OSError(errno.ENOSPC, "No space left on device (injected)")
+        filesystem.budget -= len(data)
+        return real_write(fd, data)
 
-        monkeypatch.setattr(files, "write_to_fd", limited_write)
-    try:
-        yield filesystem
-    finally:
-        if mounted:
-            subprocess.run(["umount", "-l", str(directory)], check=False)
+    monkeypatch.setattr(files, "write_to_fd", limited_write)
+    yield filesystem
+
+
+def namespaces_allowed() -> bool:
+    """Whether this process may run a command in a mount namespace of its own with a tmpfs."""
+    if shutil.which("unshare") is None:
+        return False
+    probe = ["unshare", "--mount", "--propagation", "private", "true"]
+    return subprocess.run(probe, capture_output=True, check=False).returncode == 0
+
+
+def on_small_disk(command: list[str], directory: Path, size: int) -> list[str]:
+    """``command`` with ``directory`` (which must exist) a tmpfs of ``size`` bytes, in a
+    mount namespace of its own; after it, each path left on that disk is printed on
+    standard output after :data:`LEFT`, and its status is the command's.
+    """
+    return [
+        "unshare",
+        "--mount",
+        "--propagation",
+        "private",
+        "sh",
+        "-c",
+        _SCRIPT,
+        "sh",
+        str(size),
+        str(directory),
+        *command,
+    ]

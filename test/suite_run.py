@@ -17,7 +17,8 @@ from rclpy.parameter import Parameter
 from ros_harness import RosHarness
 
 from pipe_conveyor_monitor.acquisition.sources.scenario import load_scenario
-from pipe_conveyor_monitor.nodes.messages import NS_PER_S, message_class, stamp_ns
+from pipe_conveyor_monitor.core.units import NS_PER_S
+from pipe_conveyor_monitor.nodes.messages import message_class, stamp_ns
 from pipe_conveyor_monitor.nodes.qos import CONTRACT_QOS
 from pipe_conveyor_monitor.nodes.scenario_feed import ScenarioFeedNode
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode

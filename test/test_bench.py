@@ -12,6 +12,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = [pytest.mark.process, pytest.mark.slow]
+
 REPO = Path(__file__).parents[1]
 BENCHMARKS = {
     "recorder",

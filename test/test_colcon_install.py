@@ -19,6 +19,9 @@ from geometry_msgs.msg import WrenchStamped
 from ros_harness import RosHarness
 
 from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS
+from pipe_conveyor_monitor.physics.parameters import ModelParameters
+
+pytestmark = [pytest.mark.process, pytest.mark.slow]
 
 REPO = Path(__file__).parents[1]
 PACKAGE = "pipe_conveyor_monitor"
@@ -223,4 +226,5 @@ def test_the_installed_calibrate_fits_the_installed_table(
     calibrate = executable(package_prefix, "calibrate")
     command = f"{shlex.quote(str(calibrate))} {shlex.quote(str(table))} --json"
     report = json.loads(sourced(workspace, command))
-    assert report["fractal_dimension"]["value"] == pytest.approx(2.494, abs=1e-3)
+    shipped = ModelParameters().fractal_dimension  # the model ships with this table's fit
+    assert report["fractal_dimension"]["value"] == pytest.approx(shipped, abs=1e-5)

@@ -14,6 +14,8 @@ from ros_harness import RosHarness
 from pipe_conveyor_monitor.nodes import lateral_force_model, plant_feed, strain_sensor, supervisor
 from pipe_conveyor_monitor.nodes.process import NodeCommand
 
+pytestmark = pytest.mark.process
+
 BIN = Path(sys.prefix) / "bin"
 TOOLS = ("calibrate", "monitor", "review", "replay", "virtual_rig")
 NODES = ("strain_sensor", "lateral_force_model", "supervisor", "plant_feed")

@@ -43,10 +43,13 @@ from rclpy.serialization import deserialize_message
 from rclpy.subscription import MessageInfo
 from ros_harness import RosHarness
 
-from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.core.levels import Level
+from pipe_conveyor_monitor.core.units import seconds, stamp_ns
 from pipe_conveyor_monitor.fieldbus.alarm_registers import HEADER_FIELDS, HealthBit
 from pipe_conveyor_monitor.nodes.executors import with_message_info
 from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS
+
+pytestmark = [pytest.mark.process, pytest.mark.timeout(900)]  # make install: minutes
 
 RUN_S = 20.0
 BRIDGE_OUTPUT = 0.1  # mV/V on every gauge of the transmitter stand-in
@@ -133,7 +136,7 @@ class PublishedForces:
         assert gid is not None
         assert number is not None
         message = deserialize_message(data, WrenchStamped)
-        stamp = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+        stamp = stamp_ns(message.header.stamp.sec, message.header.stamp.nanosec)
         self.messages.setdefault(bytes(gid["data"]), {})[int(number)] = (
             message.header.frame_id,
             stamp,
@@ -143,10 +146,10 @@ class PublishedForces:
         """The gauges heard so far."""
         return {frame for numbers in self.messages.values() for frame, _ in numbers.values()}
 
-    def complete(self) -> set[tuple[str, int]]:
-        """The messages of every publisher, each numbered run without a gap: published."""
-        for numbers in self.messages.values():
-            assert len(numbers) == max(numbers) - min(numbers) + 1, "this test's listener lost some"
+    def heard(self) -> set[tuple[str, int]]:
+        """Every message heard. A best-effort listener in a busy test process may miss some
+        (its gaps show in the numbers), so it proves what was published, never all of it.
+        """
         return {message for numbers in self.messages.values() for message in numbers.values()}
 
 
@@ -258,16 +261,30 @@ def test_the_station_runs_as_its_units_start_it_and_a_killed_node_is_reported_st
     recorded = read_with_rosbags(recordings)
     forces = [r.message for r in recorded if r.topic == "/belt/lateral_force"]
     stamps = {
-        (f.header.frame_id, f.header.stamp.sec * 1_000_000_000 + f.header.stamp.nanosec)
-        for f in forces
+        (f.header.frame_id, stamp_ns(f.header.stamp.sec, f.header.stamp.nanosec)) for f in forces
     }
-    heard = published.complete()
+    heard = published.heard()
+    recording_statuses = [
+        status
+        for r in recorded
+        if r.topic == "/diagnostics"
+        for status in r.message.status
+        if status.name == "/supervisor: recording"
+    ]
+    assert recording_statuses
+    # the supervisor's own count of the forces it missed, by the publishers' sequence numbers
+    assert not [
+        pair.value
+        for status in recording_statuses
+        for pair in status.values
+        if pair.key in ("lost./belt/lateral_force", "reported_lost./belt/lateral_force")
+    ]
     for gauge in gauges:  # heard from every gauge over the run (stamps at acquisition: the
         # chain's lag under load shifts the ends)
         gauge_stamps = [stamp for frame, stamp in heard if frame == gauge]
-        assert (max(gauge_stamps) - min(gauge_stamps)) * 1e-9 >= 0.9 * RUN_S
-    assert heard - stamps == set()  # every force message published while we listened
-    last_force_s = max(stamp for _, stamp in stamps) * 1e-9
+        assert seconds(max(gauge_stamps) - min(gauge_stamps)) >= 0.9 * RUN_S
+    assert heard - stamps == set()  # every force message this test heard was recorded
+    last_force_s = seconds(max(stamp for _, stamp in stamps))
     stale = [
         r.message.header.stamp.sec + r.message.header.stamp.nanosec * 1e-9
         for r in recorded
@@ -279,7 +296,9 @@ def test_the_station_runs_as_its_units_start_it_and_a_killed_node_is_reported_st
         )
     ]
     assert min(stale) - last_force_s <= STALE_TIMEOUT_S + DIAGNOSTIC_PERIOD_S + 0.5
-    after_the_kill = [r for r in recorded if r.log_time_ns * 1e-9 > last_force_s + STALE_TIMEOUT_S]
+    after_the_kill = [
+        r for r in recorded if seconds(r.log_time_ns) > last_force_s + STALE_TIMEOUT_S
+    ]
     assert {"/model/lateral_force", "/diagnostics"} <= {r.topic for r in after_the_kill}
     reviewed = subprocess.run(
         [str(runtime_venv / "bin" / "review"), *map(str, recordings)],

@@ -13,12 +13,14 @@ from __future__ import annotations
 import os
 import random
 import signal
+import socket
 import subprocess
 import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
+import pytest
 from loopback import free_port
 from mcap.reader import make_reader
 from processes import start, wait_for_handler
@@ -28,11 +30,14 @@ from waiting import wait_until
 
 from pipe_conveyor_monitor.nodes.process import CLEANUP_S
 
+pytestmark = pytest.mark.process
+
 BIN = Path(sys.prefix) / "bin"
 REPO = Path(__file__).parents[1]
 MAX_DELAY_S = 3.0
 """Signals come uniformly from 0 to this long after exec."""
-SEED = int(os.environ.get("SIGNAL_TRIALS_SEED", str(int(time.time()))))
+SEED = int(os.environ.get("SIGNAL_TRIALS_SEED", "20261218"))
+"""The same moments every run (CI reproducible); set SIGNAL_TRIALS_SEED for others."""
 NODES = ("strain_sensor", "plant_feed", "lateral_force_model", "supervisor")
 
 
@@ -132,21 +137,34 @@ def test_a_signal_at_any_moment_from_exec_is_a_clean_stop_for_every_command(
 
 
 def test_a_second_signal_while_stopping_ends_the_process_at_once(tmp_path: Path) -> None:
-    process = start("supervisor", supervisor_arguments("second_signal"), tmp_path)
-    try:
-        wait_for_handler(process, signal.SIGTERM)
-        wait_until(  # running and recording: there is something to stop
-            lambda: any((tmp_path / "recordings").glob("*.mcap")) or process.poll() is not None,
-            awaiting="the supervisor's first recording",
-            timeout_s=60.0,
+    """The first SIGTERM starts the clean-up, which here never returns (as rclpy's
+    destroy_when_not_in_use can); the second, sent once the node has said STOPPING=1, ends
+    the process with 128 + SIGTERM, not at the clean-up's bound with the run's status 0.
+    """
+    (tmp_path / "hang_at_exit").touch()
+    with socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM) as listening:
+        listening.bind(str(tmp_path / "notify"))
+        listening.settimeout(60.0)
+        node = subprocess.Popen(
+            [sys.executable, str(REPO / "test" / "hanging_node.py")],
+            cwd=tmp_path,
+            env=os.environ | {"PYTHONPATH": str(REPO), "NOTIFY_SOCKET": str(tmp_path / "notify")},
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
         )
-        process.send_signal(signal.SIGTERM)
-        process.send_signal(signal.SIGTERM)
-        output, _ = process.communicate(timeout=30)
-    except subprocess.TimeoutExpired:
-        process.kill()
-        raise
-    assert process.returncode in (0, 128 + signal.SIGTERM), output
+        try:
+            assert listening.recv(256) == b"READY=1"
+            node.send_signal(signal.SIGTERM)
+            assert listening.recv(256) == b"STOPPING=1"
+            node.send_signal(signal.SIGTERM)
+            output, _ = node.communicate(timeout=60)
+        finally:
+            if node.poll() is None:
+                node.kill()
+                node.communicate(timeout=10)
+    assert node.returncode == 128 + signal.SIGTERM, output
+    assert "did not finish" not in output
     assert "Traceback" not in output
 
 

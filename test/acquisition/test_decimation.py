@@ -9,6 +9,8 @@ from hypothesis import strategies as st
 from pipe_conveyor_monitor.acquisition.decimation import Decimator, decimation_factor
 from pipe_conveyor_monitor.acquisition.errors import ChainSettingsError
 
+pytestmark = pytest.mark.unit
+
 
 def test_10_khz_published_at_100_hz_keeps_every_100th_sample() -> None:
     assert decimation_factor(10_000.0, 100.0) == 100

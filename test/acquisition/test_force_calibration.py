@@ -8,6 +8,8 @@ import pytest
 from pipe_conveyor_monitor.acquisition.errors import ChainSettingsError, TareRefusedError
 from pipe_conveyor_monitor.acquisition.force_calibration import ForceCalibration, tare_offsets
 
+pytestmark = pytest.mark.unit
+
 CALIBRATION = ForceCalibration(gains=(1.0e5, 2.0e5), offsets=(1.0e-4, -5.0e-5))
 
 

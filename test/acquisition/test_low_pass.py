@@ -13,6 +13,8 @@ from hypothesis import strategies as st
 from pipe_conveyor_monitor.acquisition.errors import ChainSettingsError
 from pipe_conveyor_monitor.acquisition.low_pass import LowPassDesign, StreamingLowPass
 
+pytestmark = pytest.mark.unit
+
 RATE = 1000.0
 DESIGN = LowPassDesign(cutoff_hz=20.0, order=4, sample_rate_hz=RATE)
 

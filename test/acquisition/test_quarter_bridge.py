@@ -10,6 +10,8 @@ import pytest
 from pipe_conveyor_monitor.acquisition.errors import ChainSettingsError
 from pipe_conveyor_monitor.acquisition.quarter_bridge import QuarterBridge
 
+pytestmark = pytest.mark.unit
+
 
 def test_minus_one_millivolt_per_volt_is_2004_microstrain_at_gauge_factor_2() -> None:
     """Vr = -0.001: strain = 0.004 / (2 x 0.998) = 2.004e-3."""

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from pipe_conveyor_monitor.acquisition.reading_units import ReadingUnit
+
+pytestmark = pytest.mark.unit
 
 
 def test_volts_are_divided_by_the_excitation() -> None:

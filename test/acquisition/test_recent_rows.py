@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
 from pipe_conveyor_monitor.acquisition.recent_rows import RecentRows
+
+pytestmark = pytest.mark.unit
 
 
 @given(blocks=st.lists(st.integers(0, 30), max_size=10), capacity=st.integers(1, 25))

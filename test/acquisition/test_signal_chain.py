@@ -16,6 +16,8 @@ from pipe_conveyor_monitor.acquisition.quarter_bridge import QuarterBridge
 from pipe_conveyor_monitor.acquisition.samples import SampleBlock
 from pipe_conveyor_monitor.acquisition.signal_chain import ChainSettings, SignalChain
 
+pytestmark = pytest.mark.unit
+
 RATE = 1000.0
 PERIOD_NS = 1_000_000
 SETTINGS = ChainSettings(

@@ -11,13 +11,16 @@ from hypothesis import strategies as st
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Float64
 
-from pipe_conveyor_monitor.nodes.messages import float64_of, stamped_value
-from pipe_conveyor_monitor.recording.cdr_fields import (
+from pipe_conveyor_monitor.core.cdr_fields import (
     STAMPED_BODY_BYTES,
     CdrLayoutError,
     first_float64,
     stamped_first_float64,
 )
+from pipe_conveyor_monitor.core.units import stamp_ns
+from pipe_conveyor_monitor.nodes.messages import float64_of, stamped_value
+
+pytestmark = pytest.mark.unit
 
 FRAME_IDS = st.text(
     st.characters(exclude_categories=["Cs"], exclude_characters="\x00"), max_size=40
@@ -47,7 +50,7 @@ def test_stamp_frame_and_first_value_match_rclpys_deserialization(
     else:
         message.vector.x, message.vector.y = value, 7.0
     stamp, frame, first = stamped_first_float64(serialize_message(message))
-    assert (stamp, frame) == (sec * 1_000_000_000 + nanosec, frame_id)
+    assert (stamp, frame) == (stamp_ns(sec, nanosec), frame_id)
     assert same(first, value)
 
 

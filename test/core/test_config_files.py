@@ -21,13 +21,15 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 
-from pipe_conveyor_monitor.config_files import ConfigFileError, load_yaml
+from pipe_conveyor_monitor.core.config_files import ConfigFileError, load_yaml
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
 from pipe_conveyor_monitor.nodes.plant_feed import PlantFeedNode
 from pipe_conveyor_monitor.nodes.process import run_node
 from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 from pipe_conveyor_monitor.tools import calibrate, monitor, virtual_rig
+
+pytestmark = pytest.mark.process
 
 NODES: dict[str, Callable[..., Node]] = {
     "strain_sensor": StrainSensorNode,
@@ -36,7 +38,7 @@ NODES: dict[str, Callable[..., Node]] = {
     "supervisor": SupervisorNode,
 }
 BIN = Path(sys.prefix) / "bin"
-REPO = Path(__file__).parents[1]
+REPO = Path(__file__).parents[2]
 SCENARIO = REPO / "config" / "scenarios" / "oversize_lumps.yaml"
 STUDY_CSV = REPO / "config" / "calibration" / "study_rig_dem.csv"
 HEAD = "/**:\n  ros__parameters:\n"

@@ -6,7 +6,9 @@ from __future__ import annotations
 
 import pytest
 
-from pipe_conveyor_monitor.detection.levels import Level, held_worst, rolled_up
+from pipe_conveyor_monitor.core.levels import Level, held_worst, rolled_up
+
+pytestmark = pytest.mark.unit
 
 OK, WARN, ERROR, STALE = Level.OK, Level.WARN, Level.ERROR, Level.STALE
 

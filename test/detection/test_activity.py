@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import pytest
+
 from pipe_conveyor_monitor.detection.activity import Activity
+
+pytestmark = pytest.mark.unit
 
 
 def test_it_says_never_until_something_came_then_how_long_ago() -> None:

@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import pytest
 
+from pipe_conveyor_monitor.core.levels import Level
 from pipe_conveyor_monitor.detection.feed_health import (
     FeedBounds,
     FeedHealth,
     FeedInput,
     FeedTracker,
 )
-from pipe_conveyor_monitor.detection.levels import Level
 from pipe_conveyor_monitor.physics.errors import NegativeRadicandError
+
+pytestmark = pytest.mark.unit
 
 HEALTH = FeedHealth(feed_timeout=5.0)
 STUDY_TUBE = FeedBounds.of_tube(

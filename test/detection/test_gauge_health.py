@@ -7,6 +7,7 @@ import pytest
 
 from pipe_conveyor_monitor.acquisition.signal_chain import ChainCounters
 from pipe_conveyor_monitor.acquisition.tare_store import Zero
+from pipe_conveyor_monitor.core.levels import Level
 from pipe_conveyor_monitor.detection.gauge_health import (
     CounterWindow,
     GaugeLimits,
@@ -14,7 +15,8 @@ from pipe_conveyor_monitor.detection.gauge_health import (
     SourceState,
     assess_gauge,
 )
-from pipe_conveyor_monitor.detection.levels import Level
+
+pytestmark = pytest.mark.unit
 
 LIMITS = GaugeLimits(stale_timeout=1.0, max_dropped_fraction=0.01)
 UP = SourceState(up=True, message="simulated rig", last_sample_time=10.0)

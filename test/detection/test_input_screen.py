@@ -8,19 +8,21 @@ import math
 
 import pytest
 
+from pipe_conveyor_monitor.core.levels import Level
 from pipe_conveyor_monitor.detection.input_screen import (
     MAX_SUBJECTS,
     OTHER_SUBJECTS,
     Refusal,
     ScreenLimits,
 )
-from pipe_conveyor_monitor.detection.levels import Level
 from pipe_conveyor_monitor.detection.overload import (
     DetectionLimits,
     OverloadDetector,
     Rule,
     Transition,
 )
+
+pytestmark = pytest.mark.unit
 
 T0 = 1_797_000_000.0  # s, a ROS time of today
 LIMITS = DetectionLimits(absolute_limit=150.0, prediction_tolerance=0.2, debounce=0.5)

@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import pytest
 
+from pipe_conveyor_monitor.core.levels import Level
 from pipe_conveyor_monitor.detection.input_screen import ScreenLimits
-from pipe_conveyor_monitor.detection.levels import Level
 from pipe_conveyor_monitor.detection.overload import (
     DetectionLimits,
     OverloadDetector,
     Rule,
     Transition,
 )
+
+pytestmark = pytest.mark.unit
 
 LIMITS = DetectionLimits(
     absolute_limit=100.0,

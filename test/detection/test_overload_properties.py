@@ -9,6 +9,7 @@ import dataclasses
 import math
 from typing import Any
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -19,6 +20,8 @@ from pipe_conveyor_monitor.detection.overload import (
     OverloadDetector,
     Transition,
 )
+
+pytestmark = pytest.mark.unit
 
 T0 = 1_797_000_000.0
 GAUGES = ("gauge_0", "gauge_1")

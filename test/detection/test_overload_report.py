@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from pipe_conveyor_monitor.detection.levels import Level
+import pytest
+
+from pipe_conveyor_monitor.core.levels import Level
 from pipe_conveyor_monitor.detection.overload import (
     DetectionLimits,
     Incident,
@@ -10,6 +12,8 @@ from pipe_conveyor_monitor.detection.overload import (
     Transition,
 )
 from pipe_conveyor_monitor.detection.overload_report import overload_report, transition_report
+
+pytestmark = pytest.mark.unit
 
 LUMP = Incident(
     rule=Rule.EXCEEDS_PREDICTION,

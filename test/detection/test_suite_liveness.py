@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
-from pipe_conveyor_monitor.detection.levels import Level
+import pytest
+
+from pipe_conveyor_monitor.core.levels import Level
 from pipe_conveyor_monitor.detection.suite_liveness import MAX_WATCHED, SuiteLiveness
+
+pytestmark = pytest.mark.unit
 
 
 def test_an_expected_node_never_heard_is_missing_after_the_timeout() -> None:

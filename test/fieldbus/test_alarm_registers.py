@@ -10,7 +10,7 @@ import pytest
 import yaml
 from pymodbus.client import ModbusTcpClient
 
-from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.core.levels import Level
 from pipe_conveyor_monitor.detection.overload import Incident, Rule
 from pipe_conveyor_monitor.fieldbus.alarm_registers import (
     FIRST_GAUGE_ADDRESS,
@@ -24,6 +24,8 @@ from pipe_conveyor_monitor.fieldbus.alarm_registers import (
     encode,
     register_map_document,
 )
+
+pytestmark = pytest.mark.unit
 
 FLOAT32, UINT32 = ModbusTcpClient.DATATYPE.FLOAT32, ModbusTcpClient.DATATYPE.UINT32
 MAP_DOCUMENT = Path(__file__).parents[2] / "msg_schemas" / "alarm_registers.yaml"

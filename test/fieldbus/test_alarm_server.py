@@ -15,13 +15,15 @@ from pymodbus.client import ModbusTcpClient
 from pymodbus.exceptions import ConnectionException
 from waiting import wait_until
 
-from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.core.levels import Level
 from pipe_conveyor_monitor.fieldbus.alarm_registers import REGISTER_COUNT, GaugeSlots
 from pipe_conveyor_monitor.fieldbus.alarm_server import (
     AlarmServer,
     AlarmServerSettings,
     AlarmServerSettingsError,
 )
+
+pytestmark = pytest.mark.unit
 
 ILLEGAL_FUNCTION, ILLEGAL_ADDRESS, ILLEGAL_VALUE, GATEWAY_TARGET_FAILED = 1, 2, 3, 0x0B
 TABLE = [k % 65536 for k in range(1000, 1000 + REGISTER_COUNT)]

@@ -17,6 +17,8 @@ from ros_harness import RosHarness
 from pipe_conveyor_monitor.nodes.executors import MonitorExecutor, node_executor, with_message_info
 from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS
 
+pytestmark = pytest.mark.ros
+
 EXECUTORS: dict[str, Callable[..., Executor]] = {
     "single-threaded": SingleThreadedExecutor,
     "events": node_executor,

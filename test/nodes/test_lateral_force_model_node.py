@@ -15,11 +15,14 @@ from ros_harness import RosHarness
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
-from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.core.levels import Level
+from pipe_conveyor_monitor.core.units import nanoseconds
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
+
+pytestmark = pytest.mark.ros
 
 EXPECTED = LateralForceModel(ModelParameters())
 FAST_DIAGNOSTICS = Parameter("diagnostic_period", value=0.05)
@@ -188,7 +191,7 @@ def test_a_silent_feed_goes_stale_on_ros_time(ros: RosHarness) -> None:
 
     def tick(seconds: float) -> None:
         nonlocal now_ns
-        now_ns += int(seconds * 1e9)
+        now_ns += nanoseconds(seconds)
         message = Clock()
         message.clock.sec, message.clock.nanosec = divmod(now_ns, 10**9)
         clock.publish(message)

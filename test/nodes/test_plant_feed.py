@@ -20,13 +20,15 @@ from rclpy.time import Time
 from ros_harness import RosHarness
 from std_msgs.msg import Float64
 
-from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.core.levels import Level
 from pipe_conveyor_monitor.fieldbus.alarm_registers import HealthBit
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
 from pipe_conveyor_monitor.nodes.plant_feed import PlantFeedNode
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.nodes.ros_parameters import ParameterError
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
+
+pytestmark = pytest.mark.ros
 
 READ_INPUT = 4
 PREDICTION_STALE = HealthBit.PREDICTION_STALE.value

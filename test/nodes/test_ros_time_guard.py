@@ -25,6 +25,8 @@ from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 
+pytestmark = pytest.mark.ros
+
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 NODES: dict[str, Callable[..., Node]] = {
     "strain_sensor": StrainSensorNode,

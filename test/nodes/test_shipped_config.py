@@ -33,6 +33,8 @@ from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 from pipe_conveyor_monitor.nodes.supervisor_parameters import SUPERVISOR_PARAMETERS
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
 
+pytestmark = pytest.mark.ros
+
 CONFIG = Path(__file__).parents[2] / "config"
 
 

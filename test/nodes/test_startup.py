@@ -22,6 +22,8 @@ from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 from pipe_conveyor_monitor.tools import monitor
 
+pytestmark = pytest.mark.ros
+
 NODES: dict[str, Callable[..., Node]] = {
     "supervisor": SupervisorNode,
     "strain_sensor": StrainSensorNode,

@@ -19,17 +19,21 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import qos_profile_rosout_default
 from ros_harness import RosHarness
-from sensor_probe import NS_PER_S, SensorProbe, stamp_ns
+from sensor_probe import SensorProbe, stamp_ns
 from std_msgs.msg import Float64
 from tdms_files import write_recording
 
-from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.acquisition.sources.simulated_rig import PLANT_BIAS
+from pipe_conveyor_monitor.core.levels import Level
+from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 
+pytestmark = pytest.mark.ros
+
 SIZE, FLOW = 0.03, 83.3
-PLANT_FORCE = 1.08 * float(LateralForceModel(ModelParameters()).predict(SIZE, FLOW, 2.0))
+PLANT_FORCE = PLANT_BIAS * float(LateralForceModel(ModelParameters()).predict(SIZE, FLOW, 2.0))
 TWO_GAUGES: list[Parameter[Any]] = [
     Parameter("gauges", value=["gauge_a", "gauge_b"]),
     Parameter("force_gains", value=[1.0e5, 2.0e5]),

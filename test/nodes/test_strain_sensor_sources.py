@@ -15,7 +15,9 @@ from sensor_probe import SensorProbe, stamp_ns
 from tdms_files import GROUP, write_recording
 
 from pipe_conveyor_monitor.acquisition.tare_store import TareRecord, write_tare
-from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.core.levels import Level
+
+pytestmark = pytest.mark.ros
 
 READ_INPUT = 4
 GAIN = 1.0e5  # N per unit strain, the default

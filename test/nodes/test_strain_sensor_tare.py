@@ -15,7 +15,9 @@ from ros_harness import RosHarness
 from sensor_probe import SensorProbe
 
 from pipe_conveyor_monitor.acquisition.tare_store import read_tare
-from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.core.levels import Level
+
+pytestmark = pytest.mark.ros
 
 ZERO_OFFSET = 3.0e-5  # the simulated rig's unloaded strain
 TARE_WINDOW = Parameter("tare_window", value=0.3)

@@ -17,6 +17,7 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
+import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from loopback import HOST, free_port
 from modbus_frames import answer, request
@@ -30,6 +31,8 @@ from waiting import wait_until
 
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
+
+pytestmark = pytest.mark.process
 
 UNIT = 1
 ILLEGAL_FUNCTION = 1

@@ -19,12 +19,14 @@ from pymodbus.client import ModbusTcpClient
 from rclpy.parameter import Parameter
 from ros_harness import RosHarness
 
-from pipe_conveyor_monitor.detection.levels import Level
+from pipe_conveyor_monitor.core.levels import Level
 from pipe_conveyor_monitor.fieldbus.alarm_registers import HealthBit
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
 from pipe_conveyor_monitor.nodes.messages import stamp_from_ns
 from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
+
+pytestmark = pytest.mark.ros
 
 LEVEL, HELD_LEVEL, HEALTH = 2, 16, 23
 

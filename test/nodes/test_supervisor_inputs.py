@@ -19,9 +19,12 @@ from rclpy.qos import qos_profile_rosout_default
 from ros_harness import RosHarness
 from std_msgs.msg import Float64
 
-from pipe_conveyor_monitor.nodes.messages import NS_PER_S, stamp_from_ns
+from pipe_conveyor_monitor.core.units import NS_PER_S
+from pipe_conveyor_monitor.nodes.messages import stamp_from_ns
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, SENSOR_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
+
+pytestmark = pytest.mark.ros
 
 PREDICTED_N, OVERLOAD_N = 19.9, 40.0
 DEBOUNCE_S = 0.5

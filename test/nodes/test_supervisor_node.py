@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from mcap_files import read_with_rosbags
@@ -20,6 +21,8 @@ from std_msgs.msg import String
 
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, SENSOR_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
+
+pytestmark = pytest.mark.ros
 
 
 def start(ros: RosHarness, *overrides: Parameter[Any]) -> SupervisorNode:

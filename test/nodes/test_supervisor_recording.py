@@ -4,6 +4,7 @@ one directory keep apart files; what a flood makes it lose is counted and report
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import subprocess
@@ -28,10 +29,23 @@ from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 from pipe_conveyor_monitor.recording import files
 from pipe_conveyor_monitor.tools.review import main as review_main
 
+pytestmark = pytest.mark.process
+
 REPO = Path(__file__).parents[2]
 FLOOD = 30_000
 MARK_ATTEMPTS = 10
 WARN = DiagnosticStatus.WARN
+
+
+def taken(node: SupervisorNode, topic: str) -> int:
+    """How many messages of ``topic`` the supervisor has taken so far."""
+    entry = node.losses().get(topic)
+    return 0 if entry is None else entry.taken
+
+
+def all_taken(nodes: dict[str, SupervisorNode], count: int) -> bool:
+    """Every supervisor (by namespace) has taken ``count`` forces of its namespace."""
+    return all(taken(n, f"{ns}/belt/lateral_force") >= count for ns, n in nodes.items())
 
 
 def supervisor(
@@ -75,11 +89,9 @@ def test_two_conveyors_supervisors_in_one_directory_keep_apart_files(
     for k in range(50):
         for publisher in publishers.values():
             publish_force(probe, publisher, float(k))
-        ros.spin_until(lambda: True, awaiting="a spin", timeout_s=1.0)
-    ros.spin_until(
-        lambda: all(n.recorder_status().written >= 50 for n in nodes.values()),
-        awaiting="both recorded the forces",
-    )
+        ros.spin_until(  # one at a time: best effort on loopback loses none then
+            functools.partial(all_taken, nodes, k + 1), awaiting=f"force {k} taken by both"
+        )
     for node in nodes.values():
         ros.executor.remove_node(node)
         node.destroy_node()
@@ -90,7 +102,7 @@ def test_two_conveyors_supervisors_in_one_directory_keep_apart_files(
         assert all(
             t.startswith(f"{ns}/") or t in ("/diagnostics", "/parameter_events") for t in topics
         ), topics
-        assert topics[f"{ns}/belt/lateral_force"] >= 45  # best effort, on loopback
+        assert topics[f"{ns}/belt/lateral_force"] == 50
 
 
 def test_every_file_retention_deletes_is_logged_also_at_shutdown(
@@ -112,7 +124,12 @@ def test_every_file_retention_deletes_is_logged_also_at_shutdown(
     ros.spin_until(lambda: publisher.get_subscription_count() > 0, awaiting="a subscription")
     for k in range(4):
         publish_force(probe, publisher, float(k))
-        ros.spin_until(lambda: True, awaiting="a spin", timeout_s=0.3)
+        ros.spin_until(
+            functools.partial(
+                lambda sent: taken(node, "/budget/belt/lateral_force") >= sent, k + 1
+            ),
+            awaiting=f"force {k} taken",
+        )
     ros.spin_until(lambda: len(node.recorder_status().files) >= 3, awaiting="three files")
     ros.executor.remove_node(node)
     node.destroy_node()

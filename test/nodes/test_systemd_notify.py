@@ -18,6 +18,8 @@ from pathlib import Path
 import pytest
 from processes import REPO, wait_for_handler
 
+pytestmark = pytest.mark.process
+
 WATCHDOG_S = 1.0
 
 

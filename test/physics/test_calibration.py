@@ -19,6 +19,8 @@ from pipe_conveyor_monitor.physics.calibration import (
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 
+pytestmark = pytest.mark.unit
+
 RATED_FLOW = 600 / 3.6
 STUDY_TABLE = [
     CalibrationPoint(particle_size=d, mass_flow=RATED_FLOW, lateral_force=f)

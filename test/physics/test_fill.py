@@ -7,6 +7,8 @@ import pytest
 from pipe_conveyor_monitor.physics.errors import NonPhysicalInputError
 from pipe_conveyor_monitor.physics.fill import fill_ratio, tube_cross_section
 
+pytestmark = pytest.mark.unit
+
 
 def test_rated_feed_of_the_study_rig_needs_141_percent_of_the_tube() -> None:
     """600 t/h at 2 m/s with 1200 kg/m^3 in a 250 mm tube (the study's rated feed)."""

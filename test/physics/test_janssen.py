@@ -21,6 +21,8 @@ from pipe_conveyor_monitor.physics.janssen import (
     wall_friction_balance,
 )
 
+pytestmark = pytest.mark.unit
+
 COAL_COAL = 0.6
 COAL_BELT = 0.5
 D1 = 0.25

@@ -25,6 +25,8 @@ from pipe_conveyor_monitor.physics.parameters import (
 )
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 
+pytestmark = pytest.mark.unit
+
 RATED_FLOW = 600 / 3.6  # kg/s
 STUDY_SIZES = np.array([0.01, 0.02, 0.03, 0.04, 0.05])
 STUDY_FORCES = np.array([31.5, 44.9, 57.2, 64.3, 70.1])
@@ -144,48 +146,73 @@ def test_any_finite_fill_ratio_input_gives_a_finite_ratio_or_a_named_error(
     assert np.isfinite(ratio).all()
 
 
-@settings(max_examples=500, deadline=None)
-@given(
-    values=st.fixed_dictionaries(
-        {
-            field.name: finite
-            for field in dataclasses.fields(ModelParameters)
-            if field.name != "friction_ordering"
-        }
-    ),
-    ordering=st.sampled_from(list(FrictionOrdering)),
-    feed=st.tuples(finite, finite, finite),
-)
-def test_any_finite_parameters_build_a_model_that_predicts_finite_or_a_named_error(
+def finite_or_refused(
     values: dict[str, float], ordering: FrictionOrdering, feed: tuple[float, float, float]
-) -> None:
+) -> bool:
+    """True if the model these parameters build predicts ``feed`` (finite, asserted here),
+    False if it refuses the parameters or the feed with a named error.
+    """
     try:
         model = LateralForceModel(ModelParameters(**values, friction_ordering=ordering))
         force = model.predict(*feed)
     except ModelDomainError:
-        return
+        return False
     assert np.isfinite(force).all()
+    return True
 
 
-@settings(max_examples=1000, deadline=None)
-@given(
-    values=st.fixed_dictionaries(
-        {
-            field.name: st.floats(parameter_spec(field).low, parameter_spec(field).high)
-            for field in dataclasses.fields(ModelParameters)
-            if field.name != "friction_ordering"
-        }
-    ),
-    ordering=st.sampled_from(list(FrictionOrdering)),
-    feed=st.tuples(finite, finite, finite),
-)
-def test_parameters_anywhere_in_their_declared_ranges_predict_finite_or_a_named_error(
-    values: dict[str, float], ordering: FrictionOrdering, feed: tuple[float, float, float]
-) -> None:
-    """What `ros2 param set` can reach (the descriptors' ranges), with any finite feed."""
-    try:
-        model = LateralForceModel(ModelParameters(**values, friction_ordering=ordering))
-        force = model.predict(*feed)
-    except ModelDomainError:
-        return
-    assert np.isfinite(force).all()
+PHYSICAL_FEED = st.tuples(st.floats(1e-4, 0.2), st.floats(0.0, 1e3), st.floats(0.01, 20.0))
+"""Sizes below the smallest declared tube, any flow, the belt speeds a node takes."""
+
+
+def test_any_finite_parameters_build_a_model_that_predicts_finite_or_a_named_error() -> None:
+    outcomes: list[bool] = []
+
+    @settings(max_examples=500, deadline=None)
+    @given(
+        values=st.fixed_dictionaries(
+            {
+                field.name: finite
+                for field in dataclasses.fields(ModelParameters)
+                if field.name != "friction_ordering"
+            }
+        ),
+        ordering=st.sampled_from(list(FrictionOrdering)),
+        feed=st.tuples(finite, finite, finite),
+    )
+    def any_finite(
+        values: dict[str, float], ordering: FrictionOrdering, feed: tuple[float, float, float]
+    ) -> None:
+        outcomes.append(finite_or_refused(values, ordering, feed))
+
+    any_finite()
+    assert outcomes.count(False) > 0  # the hostile corners were reached and refused
+
+
+def test_parameters_anywhere_in_their_declared_ranges_predict_finite_or_a_named_error() -> None:
+    """What `ros2 param set` can reach (the descriptors' ranges), with a physical feed: never
+    a NaN; refused only as the model's named defects, and a good share predicted (37 % of
+    1000 in one run: the eq. 2 radicand turns negative over much of the friction ranges; a
+    model that refused everything would pass the first half alone).
+    """
+    outcomes: list[bool] = []
+
+    @settings(max_examples=1000, deadline=None)
+    @given(
+        values=st.fixed_dictionaries(
+            {
+                field.name: st.floats(parameter_spec(field).low, parameter_spec(field).high)
+                for field in dataclasses.fields(ModelParameters)
+                if field.name != "friction_ordering"
+            }
+        ),
+        ordering=st.sampled_from(list(FrictionOrdering)),
+        feed=PHYSICAL_FEED,
+    )
+    def in_ranges(
+        values: dict[str, float], ordering: FrictionOrdering, feed: tuple[float, float, float]
+    ) -> None:
+        outcomes.append(finite_or_refused(values, ordering, feed))
+
+    in_ranges()
+    assert outcomes.count(True) > len(outcomes) / 10, f"{outcomes.count(True)} of {len(outcomes)}"

@@ -13,6 +13,8 @@ from pipe_conveyor_monitor.physics.validation import (
     require_positive,
 )
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.mark.parametrize("q", [2.0, 3.0, 1.5, 3.2])
 def test_the_fractal_dimension_lies_strictly_between_2_and_3(q: float) -> None:

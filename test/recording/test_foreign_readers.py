@@ -16,6 +16,8 @@ from scenario_files import lump_scenario
 
 from pipe_conveyor_monitor.tools.monitor import main as monitor
 
+pytestmark = pytest.mark.process
+
 
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory: pytest.TempPathFactory) -> list[Path]:

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import pytest
+
 from pipe_conveyor_monitor.recording.log_times import CLOCK_SET_BACK_NS, LogTimes
+
+pytestmark = pytest.mark.unit
 
 
 def test_in_order_receive_stamps_are_the_log_times() -> None:

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import pytest
+
 from pipe_conveyor_monitor.recording.loss_counter import LossCounter, TopicLosses
+
+pytestmark = pytest.mark.unit
 
 A, B = b"publisher-a", b"publisher-b"
 

@@ -7,44 +7,17 @@ from pathlib import Path
 
 import pytest
 import yaml
-from geometry_msgs.msg import WrenchStamped
 from mcap.reader import make_reader
 from mcap_files import counts, read_linearly, read_with_rosbags
-from rclpy.serialization import serialize_message
+from recorder_inputs import SECOND, SPEC, TOPIC, FakeWallClock, force
 
 from pipe_conveyor_monitor.recording.mcap_recorder import (
-    ChannelSpec,
     McapRecorder,
     RecordingSettings,
 )
 from pipe_conveyor_monitor.recording.message_definitions import ros2msg_definition
-from pipe_conveyor_monitor.recording.qos_metadata import OfferedQos, offered_qos_profiles
 
-TOPIC = "/conveyor/belt/lateral_force"
-SPEC = ChannelSpec(
-    topic=TOPIC,
-    type_name="geometry_msgs/msg/WrenchStamped",
-    definition=ros2msg_definition("geometry_msgs/msg/WrenchStamped"),
-    offered_qos=offered_qos_profiles([OfferedQos(reliability="best_effort", depth=1000)]),
-)
-SECOND = 1_000_000_000
-
-
-class FakeWallClock:
-    """Wall time the test moves by hand (ns)."""
-
-    def __init__(self) -> None:
-        self.now = 1_765_000_000 * SECOND
-
-    def __call__(self) -> int:
-        return self.now
-
-
-def force(value: float) -> bytes:
-    message = WrenchStamped()
-    message.header.frame_id = "gauge_0"
-    message.wrench.force.x = value
-    return serialize_message(message)
+pytestmark = pytest.mark.unit
 
 
 def recorder(directory: Path, clock: FakeWallClock, **settings: float) -> McapRecorder:

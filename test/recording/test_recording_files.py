@@ -10,11 +10,13 @@ from pathlib import Path
 
 import pytest
 from mcap_files import read_linearly, read_with_rosbags
+from recorder_inputs import SECOND, SPEC, TOPIC, FakeWallClock, force
 from small_filesystem import small_filesystem
-from test_mcap_recorder import SECOND, SPEC, TOPIC, FakeWallClock, force
 
 from pipe_conveyor_monitor.recording.files import RetentionSettings, StoredFile, expired
 from pipe_conveyor_monitor.recording.mcap_recorder import McapRecorder, RecordingSettings
+
+pytestmark = pytest.mark.unit
 
 DAY = 86400.0
 
@@ -71,8 +73,6 @@ def test_a_filesystem_that_fills_is_reported_with_true_counts_and_backed_off_ret
 ) -> None:
     clock = FakeWallClock()
     with small_filesystem(tmp_path, 256 * 1024, monkeypatch) as disk:
-        with capsys.disabled():
-            print(f"\n  recording onto a filling filesystem: {disk.kind}")
         recording = recorder(disk.directory, clock, chunk_bytes=4096, retry_period_s=1.0)
         sent = 0
         while recording.status.ok:  # fill the disk with messages, 10 ms apart

@@ -10,12 +10,14 @@ from pathlib import Path
 
 import pytest
 from mcap_files import read_with_rosbags
-from test_mcap_recorder import SPEC, TOPIC, FakeWallClock, force
+from recorder_inputs import SPEC, TOPIC, FakeWallClock, force
 from waiting import wait_until
 
 from pipe_conveyor_monitor.recording import files
 from pipe_conveyor_monitor.recording.mcap_recorder import McapRecorder, RecordingSettings
 from pipe_conveyor_monitor.recording.recording_queue import RecordingQueue
+
+pytestmark = pytest.mark.unit
 
 
 def queue_in(directory: Path, capacity: int) -> RecordingQueue:

@@ -13,16 +13,22 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from mcap_files import counts, read_linearly, read_with_rosbags
+from mcap.reader import make_reader
+from mcap_files import read_linearly, read_with_rosbags
 from rclpy.serialization import deserialize_message
 from ros_harness import RosHarness
 from std_msgs.msg import Float64
 
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 
+pytestmark = pytest.mark.process
+
 RATE_HZ = 200.0
 TOPIC = "/crash/feed/mass_flow"  # a contract topic in the supervisor's namespace
 FLUSH_PERIOD_S = 0.5
+MAX_LOST_AT_SIGKILL = round(2 * FLUSH_PERIOD_S * RATE_HZ)
+"""What SIGKILL may cost: the flush period not yet written out, and as much again still on
+its way into a busy recorder; a recorder that wrote only at the end would lose it all."""
 
 
 @pytest.fixture
@@ -131,6 +137,7 @@ def test_sigkill_leaves_an_unfinished_file_with_what_was_written_out_unbroken(
     # DDS discovery decides when the first message arrives: count from the first recorded
     lost = stream.sent - min(values) - len(values)
     print(f"SIGKILL after {stream.sent} messages at {RATE_HZ:g} Hz: {lost} lost")
+    assert lost <= MAX_LOST_AT_SIGKILL, f"{lost} of {stream.sent} lost"
 
 
 def test_sigterm_finishes_the_file_with_every_message_it_wrote(
@@ -144,6 +151,7 @@ def test_sigterm_finishes_the_file_with_every_message_it_wrote(
         awaiting="the last message written out",
         timeout_s=30.0,
     )
+    written_out = set(recorded_so_far(tmp_path))
     supervisor.send_signal(signal.SIGTERM)
     output, _ = supervisor.communicate(timeout=15)
     assert supervisor.returncode == 0, output.decode()
@@ -151,4 +159,10 @@ def test_sigterm_finishes_the_file_with_every_message_it_wrote(
     values = [int(r.message.data) for r in recorded if r.topic == TOPIC]
     assert unbroken(values)
     assert max(values) == count - 1
-    assert counts(recorded)[TOPIC] == len(values)
+    assert written_out <= set(values)  # nothing written out before the stop is lost at it
+    with recording(tmp_path).open("rb") as file:  # the finished file's own count agrees
+        summary = make_reader(file).get_summary()
+    assert summary is not None
+    assert summary.statistics is not None
+    (channel,) = [c.id for c in summary.channels.values() if c.topic == TOPIC]
+    assert summary.statistics.channel_message_counts[channel] == len(values)

@@ -17,6 +17,8 @@ from mcap_files import counts, read_with_rosbags, split_at
 
 from pipe_conveyor_monitor.tools.review import main as review
 
+pytestmark = pytest.mark.ros
+
 
 def json_report(capsys: pytest.CaptureFixture[str], tmp_path: Path, *files: Path) -> dict[str, Any]:
     path = tmp_path / "report.json"

@@ -16,6 +16,8 @@ from rrd_files import column_values, read_rrd
 
 from pipe_conveyor_monitor.tools.review import main as review
 
+pytestmark = pytest.mark.ros
+
 MEASURED = "/belt/lateral_force"
 
 

@@ -29,6 +29,8 @@ from mcap_files import force, small_recording
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
+pytestmark = pytest.mark.process
+
 BIN = Path(sys.prefix) / "bin"
 PEAK_MEMORY = Path(__file__).parents[1] / "peak_memory.py"
 MAGIC = b"\x89MCAP0\r\n"

@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import pytest
 
+from pipe_conveyor_monitor.review.errors import ReviewError
 from pipe_conveyor_monitor.review.playback import Pace, RecordedQos, TopicChoice, recorded_qos
-from pipe_conveyor_monitor.tools.errors import ToolInputError
+
+pytestmark = pytest.mark.unit
 
 RELIABLE_LATCHED = (
     "- history: keep_last\n  depth: 10\n  reliability: reliable\n  durability: transient_local\n"
@@ -45,7 +47,7 @@ def test_a_remap_renames_and_a_malformed_one_is_refused() -> None:
     choice = TopicChoice.of([], [], ["/belt/lateral_force:=/replayed/force"])
     assert choice.name("/belt/lateral_force") == "/replayed/force"
     assert choice.name("/model/lateral_force") == "/model/lateral_force"
-    with pytest.raises(ToolInputError, match="expected OLD:=NEW"):
+    with pytest.raises(ReviewError, match="expected OLD:=NEW"):
         TopicChoice.of([], [], ["/belt/lateral_force=/x"])
 
 

@@ -18,6 +18,8 @@ from pipe_conveyor_monitor.review.streams import samples
 from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
 from pipe_conveyor_monitor.tools.review import main as review_main
 
+pytestmark = pytest.mark.ros
+
 
 def redetected(files: list[Path], **overrides: str) -> tuple[list[Incident], Recordings]:
     recordings = Recordings(files)
@@ -87,7 +89,7 @@ def test_a_setting_it_cannot_use_is_one_line_and_exit_2(
     files = list(map(str, feed_steps_recording))
     assert review_main([*files, "--redetect", "--set", setting]) == 2
     (line,) = capsys.readouterr().err.splitlines()
-    assert line.startswith("review: error: ToolInputError: ")
+    assert line.startswith("review: error: ")
     assert said in line
 
 
@@ -98,9 +100,7 @@ def test_a_bad_setting_is_refused_before_any_report_is_printed(
     assert review_main([*files, "--redetect", "--set", "absolute_limit=lots"]) == 2
     captured = capsys.readouterr()
     assert captured.out == ""
-    assert captured.err.strip() == (
-        "review: error: ToolInputError: --set absolute_limit='lots': not a number"
-    )
+    assert captured.err.strip() == ("review: error: --set absolute_limit='lots': not a number")
 
 
 def test_an_unfinished_file_shows_the_settings_written_at_its_start_and_redetects_with_them(

@@ -20,7 +20,10 @@ from scenario_files import (
     STEPS_LUMP_START_S,
 )
 
+from pipe_conveyor_monitor.physics.parameters import ModelParameters
 from pipe_conveyor_monitor.tools.review import main as review
+
+pytestmark = pytest.mark.ros
 
 SCHEMA = Path(__file__).parents[2] / "msg_schemas" / "review.schema.json"
 
@@ -77,7 +80,8 @@ def test_the_recorded_settings_are_reported(report: dict[str, Any]) -> None:
     assert settings["software"]["package"] == "pipe_conveyor_monitor"
     assert settings["conveyor"]["namespace"] == "/"
     assert settings["parameters /supervisor"]["prediction_tolerance"] == "0.2"
-    assert settings["parameters /lateral_force_model"]["fractal_dimension"] == "2.49406"
+    shipped = str(ModelParameters().fractal_dimension)
+    assert settings["parameters /lateral_force_model"]["fractal_dimension"] == shipped
     assert settings["parameters /strain_sensor"]["cutoff_frequency"] == "20.0"
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import pytest
@@ -20,12 +21,17 @@ from rclpy.parameter_client import AsyncParameterClient
 from ros_harness import RosHarness
 from std_srvs.srv import Trigger
 
+from pipe_conveyor_monitor.core.units import NS_PER_S, nanoseconds
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
 from pipe_conveyor_monitor.nodes.plant_feed import PlantFeedNode
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS
 from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
+from pipe_conveyor_monitor.review.recordings import RecordedMessage
+from pipe_conveyor_monitor.review.setting_changes import PARAMETER_EVENTS, changes_of
 from pipe_conveyor_monitor.tools.review import main as review_main
+
+pytestmark = pytest.mark.ros
 
 FEED = [
     Parameter("particle_size.source", value="parameter"),
@@ -138,3 +144,40 @@ def test_redetection_applies_each_change_at_its_time_and_raises_exactly_the_reco
     assert found == recorded.split(" ")[0]
     assert any("absolute_limit on gauge_0" in row for row in rows)
     assert all("as recorded" in row for row in rows), comparison
+
+
+def parameter_event(stamp_ns: int, log_time_ns: int) -> RecordedMessage:
+    """A recorded /parameter_events message setting the supervisor's absolute_limit to 5."""
+    event = SimpleNamespace(
+        node="/supervisor",
+        stamp=SimpleNamespace(sec=stamp_ns // NS_PER_S, nanosec=stamp_ns % NS_PER_S),
+        new_parameters=[],
+        changed_parameters=[
+            SimpleNamespace(name="absolute_limit", value=SimpleNamespace(type=3, double_value=5.0))
+        ],
+    )
+    return RecordedMessage(
+        PARAMETER_EVENTS, "rcl_interfaces/msg/ParameterEvent", log_time_ns, b"", lambda _: event
+    )
+
+
+@pytest.mark.parametrize(
+    ("stamp_s", "taken_s"),
+    [
+        (99.9, 99.9),  # the node's stamp: it set the limit 0.1 s before the recorder heard of it
+        (0.0, 100.0),  # no stamp: the receipt
+        (100.5, 100.0),  # a stamp after the receipt cannot be: the receipt
+        (90.0, 100.0),  # 10 s on the way cannot be either
+    ],
+)
+def test_a_change_is_dated_when_the_node_set_it_if_its_stamp_can_say_so(
+    stamp_s: float, taken_s: float
+) -> None:
+    message = parameter_event(nanoseconds(stamp_s), nanoseconds(100.0))
+    (change,) = changes_of(message)
+    assert (change.time_ns, change.node, change.name, change.value) == (
+        nanoseconds(taken_s),
+        "/supervisor",
+        "absolute_limit",
+        "5.0",
+    )

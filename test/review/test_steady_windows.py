@@ -13,6 +13,8 @@ import pytest
 from pipe_conveyor_monitor.review.steady_windows import WindowSettings, steady_windows
 from pipe_conveyor_monitor.review.streams import Sample, Signal
 
+pytestmark = pytest.mark.unit
+
 SETTINGS = WindowSettings(steady_for=3.0, settle=1.0, tolerance=0.02, end_margin=0.2)
 RATE_HZ = 100
 

@@ -15,18 +15,21 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from ros_harness import RosHarness
 
+from pipe_conveyor_monitor.calibration.errors import CalibrationInputError
+from pipe_conveyor_monitor.calibration.recorded_windows import (
+    recorded_model_parameters,
+    recorded_windows,
+)
+from pipe_conveyor_monitor.core.units import nanoseconds
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
 from pipe_conveyor_monitor.review.recordings import Recordings
 from pipe_conveyor_monitor.review.setting_changes import SettingChange
 from pipe_conveyor_monitor.review.steady_windows import WindowSettings
 from pipe_conveyor_monitor.tools.calibrate import main
-from pipe_conveyor_monitor.tools.calibration_recordings import (
-    recorded_model_parameters,
-    recorded_windows,
-)
-from pipe_conveyor_monitor.tools.errors import ToolInputError
 from pipe_conveyor_monitor.tools.parameters_file import read_node_parameters
+
+pytestmark = pytest.mark.ros
 
 REPO = Path(__file__).parents[2]
 STUDY_CSV = REPO / "config" / "calibration" / "study_rig_dem.csv"
@@ -61,7 +64,8 @@ def test_json_report_has_the_fit_its_standard_errors_and_a_bounded_summary(
 ) -> None:
     report = run_json(capsys, str(STUDY_CSV))
     q = report["fractal_dimension"]
-    assert q["value"] == pytest.approx(2.494, abs=1e-3)
+    # the model ships with this table's fit (rounded to its six digits)
+    assert q["value"] == pytest.approx(ModelParameters().fractal_dimension, abs=1e-5)
     assert 0 < q["standard_error"] < 0.05
     assert report["summary"]["rows"] == 5
     assert report["summary"]["max_abs_relative_error"] < 0.033
@@ -299,7 +303,7 @@ def test_any_file_gives_a_fit_or_one_clear_line_never_a_traceback(
         assert line.startswith("calibrate: error: ")
 
 
-RIG_FRACTAL_DIMENSION = 2.49406  # the simulated rig's model, as shipped
+RIG_FRACTAL_DIMENSION = ModelParameters().fractal_dimension  # the simulated rig's model
 RIG_RIPPLE_PERIOD_S = 0.5  # idlers 1 m apart, belt at 2 m/s
 T_99_3_DOF = 5.841  # two-sided 99 % quantile of Student's t with 5 windows - 2 parameters
 
@@ -358,7 +362,7 @@ def test_the_model_parameters_in_force_over_the_windows_are_used_and_a_change_be
     first, second = windows[0].start_s, windows[1].start_s
 
     def change(at_s: float, name: str, value: str) -> SettingChange:
-        return SettingChange(int(at_s * 1e9), "/lateral_force_model", name, value)
+        return SettingChange(nanoseconds(at_s), "/lateral_force_model", name, value)
 
     before = recorded_model_parameters(
         recordings, windows, [change(first - 1, "bulk_density", "900.0")]
@@ -368,7 +372,7 @@ def test_the_model_parameters_in_force_over_the_windows_are_used_and_a_change_be
         recordings, windows, [change((first + second) / 2, "fractal_dimension", "2.2")]
     )
     assert fitted_only["bulk_density"] == 1200.0
-    with pytest.raises(ToolInputError) as refused:
+    with pytest.raises(CalibrationInputError) as refused:
         recorded_model_parameters(
             recordings, windows, [change((first + second) / 2, "bulk_density", "900.0")]
         )

@@ -10,6 +10,8 @@ import pytest
 
 from pipe_conveyor_monitor.tools.model_demo import main
 
+pytestmark = pytest.mark.unit
+
 ROW = re.compile(r"^\s*(\d+) mm .* (\d+\.\d+) N\s+(\d+\.\d) N\s+([+-]\d+\.\d) %$")
 STUDY_DEM = {10: 31.5, 20: 44.9, 30: 57.2, 40: 64.3, 50: 70.1}  # mm: N, the study's table
 

@@ -19,9 +19,12 @@ from scenario_files import lump_scenario
 from tdms_files import write_recording
 from waiting import wait_until
 
+from pipe_conveyor_monitor.core.exit_status import FAILED
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 from pipe_conveyor_monitor.tools import monitor
-from pipe_conveyor_monitor.tools.monitor import DEFAULT_SCENARIO, EXECUTOR_STOPPED, main
+from pipe_conveyor_monitor.tools.monitor import DEFAULT_SCENARIO, main
+
+pytestmark = pytest.mark.process
 
 
 def start_monitor(*arguments: str | Path) -> subprocess.Popen[str]:
@@ -187,7 +190,7 @@ def test_a_callback_that_raises_ends_the_monitor_with_status_1_never_an_all_clea
         real_tick(node)
 
     monkeypatch.setattr(SupervisorNode, "_tick", faulty_tick)
-    assert main(short_scenario(tmp_path)) == EXECUTOR_STOPPED
+    assert main(short_scenario(tmp_path)) == FAILED
     printed = capsys.readouterr()
     assert printed.err.strip().endswith(
         "monitor: error: the executor stopped: RuntimeError: injected fault; detection "
@@ -212,7 +215,7 @@ def test_a_callback_that_never_returns_ends_the_monitor_with_status_1(
 
     monkeypatch.setattr(SupervisorNode, "_tick", hanging_tick)
     monkeypatch.setattr(monitor, "STALL_S", 1.0)
-    assert main(short_scenario(tmp_path)) == EXECUTOR_STOPPED
+    assert main(short_scenario(tmp_path)) == FAILED
     assert "monitor: error: the executor has not turned for 1." in capsys.readouterr().err
 
 
@@ -231,7 +234,7 @@ def test_a_scenario_the_supervisor_never_judged_ends_with_status_1_never_an_all_
     monkeypatch.setattr(monitor, "STALL_S", 1.0)
     scenario = lump_scenario(tmp_path / "s.yaml", duration=1.0, lump_start=0.2, lump_duration=0.5)
     arguments = ["--scenario", str(scenario), "--params-file", str(params)]
-    assert main([*arguments, "--output", str(tmp_path / "out")]) == EXECUTOR_STOPPED
+    assert main([*arguments, "--output", str(tmp_path / "out")]) == FAILED
     printed = capsys.readouterr()
     assert printed.err.strip().endswith(
         "monitor: error: the supervisor judged no measured force of the 1 s scenario within "

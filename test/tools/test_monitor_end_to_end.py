@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 from mcap_files import counts, read_with_rosbags
 from model_probe import values
 from rclpy.parameter import Parameter
@@ -16,6 +17,8 @@ from suite_run import start_suite
 
 from pipe_conveyor_monitor.nodes.recording_bridge import GRAPH_INFRASTRUCTURE
 from pipe_conveyor_monitor.recording.loss_counter import TopicLosses
+
+pytestmark = pytest.mark.ros
 
 NO_LOSSES = TopicLosses(0, 0, 0)
 

@@ -9,17 +9,21 @@ import re
 import signal
 import subprocess
 import sys
-import time
 from datetime import UTC, datetime
 from pathlib import Path
 
+import pytest
+from mcap_files import read_with_rosbags
 from rclpy.parameter import Parameter
 from ros_harness import RosHarness
 from rosgraph_msgs.msg import Clock
 
+from pipe_conveyor_monitor.core.units import stamp_ns
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 from pipe_conveyor_monitor.review.recordings import Recordings
 from pipe_conveyor_monitor.review.report import review
+
+pytestmark = pytest.mark.process
 
 REPLAY = Path(sys.prefix) / "bin" / "replay"  # the command the set-up installs
 ONE_SAMPLE_S = 0.01  # forces are published at 100 Hz
@@ -58,8 +62,15 @@ def test_a_replayed_recording_raises_the_same_incidents_at_the_recorded_times(
         player.kill()
     out, err = player.communicate()
     assert player.returncode == 0, err
-    settle = time.monotonic() + 1.0  # the last messages on their way
-    ros.spin_until(lambda: time.monotonic() > settle, awaiting="a second")
+    last_force_ns = max(
+        stamp_ns(r.message.header.stamp.sec, r.message.header.stamp.nanosec)
+        for r in read_with_rosbags(feed_steps_recording)
+        if r.topic == "/belt/lateral_force"
+    )
+    ros.spin_until(  # the last messages on their way
+        lambda: (supervisor.judged_until_ns or 0) >= last_force_ns,
+        awaiting="the recording's last force judged",
+    )
     ros.executor.remove_node(supervisor)
     supervisor.destroy_node()
 

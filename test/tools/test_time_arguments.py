@@ -9,6 +9,8 @@ import pytest
 from pipe_conveyor_monitor.tools.errors import ToolInputError
 from pipe_conveyor_monitor.tools.time_arguments import time_argument
 
+pytestmark = pytest.mark.unit
+
 ORIGIN_NS = 1_797_220_714_000_000_000
 
 

@@ -11,6 +11,8 @@ from rig_configs import STUDY_RIG, study_rig, tiny_rig, write_rig
 from pipe_conveyor_monitor.virtual_rig.config import load_rig_config, rig_config_from
 from pipe_conveyor_monitor.virtual_rig.errors import RigConfigError
 
+pytestmark = pytest.mark.unit
+
 
 def test_the_study_rig_is_the_studys_setup_with_softened_coal() -> None:
     config = load_rig_config(STUDY_RIG)

@@ -13,6 +13,8 @@ from rig_configs import study_rig, tiny_rig
 from pipe_conveyor_monitor.virtual_rig.config import rig_config_from
 from pipe_conveyor_monitor.virtual_rig.packing import draw_diameters, loose_bed, solid_volume
 
+pytestmark = pytest.mark.unit
+
 
 def test_a_one_metre_column_of_10_mm_coal_needs_about_62000_spheres_not_12000() -> None:
     config = rig_config_from(study_rig())

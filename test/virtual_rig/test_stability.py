@@ -15,6 +15,8 @@ from pipe_conveyor_monitor.virtual_rig.stability import (
     rayleigh_time_step,
 )
 
+pytestmark = pytest.mark.unit
+
 
 def test_the_rayleigh_step_of_a_10_mm_coal_sphere_is_about_13_microseconds() -> None:
     config = rig_config_from(study_rig())

@@ -12,10 +12,18 @@ from pathlib import Path
 
 import pytest
 from rig_configs import REPO, study_rig, tiny_rig, write_rig
-from small_filesystem import small_filesystem
+from small_filesystem import LEFT, namespaces_allowed, on_small_disk
 
-from pipe_conveyor_monitor.virtual_rig.engine import FinishedLog, find_engine, finished_log
+from pipe_conveyor_monitor.virtual_rig.engine import (
+    ENGINE_PINS,
+    INSTALL_HINT,
+    FinishedLog,
+    find_engine,
+    finished_log,
+)
 from pipe_conveyor_monitor.virtual_rig.errors import EngineMissingError
+
+pytestmark = pytest.mark.process
 
 BIN = Path(sys.prefix) / "bin"
 
@@ -39,7 +47,7 @@ def test_the_studys_unscaled_step_is_one_line_and_exit_2_before_anything_runs(
     result = virtual_rig(str(write_rig(tmp_path / "study.yaml", document)), cwd=tmp_path)
     assert result.returncode == 2
     (line,) = result.stderr.splitlines()
-    assert line.startswith("virtual_rig: ")
+    assert line.startswith("virtual_rig: error: ")
     assert "time.step 0.0003 s is 23.8 x the Rayleigh critical step" in line
     assert not (tmp_path / "virtual_rig").exists()
 
@@ -50,7 +58,7 @@ def test_a_missing_engine_is_one_error_that_says_how_to_install_it(tmp_path: Pat
     message = str(missing.value)
     assert f"MPI ({tmp_path}/bin/mpirun)" in message
     assert f"libmpi.so.12 ({tmp_path}/lib)" in message
-    assert message.endswith("pip install lammps==2025.7.22.4.0 mpich==5.0.2")
+    assert message.endswith(INSTALL_HINT)
     assert find_engine().lmp.is_file()  # and this environment has it
 
 
@@ -62,7 +70,7 @@ def test_a_directory_another_run_holds_is_refused(tmp_path: Path) -> None:
     assert result.returncode == 2
     assert (
         result.stderr
-        == f"virtual_rig: out is in use by another virtual_rig (process {os.getpid()})\n"
+        == f"virtual_rig: error: out is in use by another virtual_rig (process {os.getpid()})\n"
     )
 
 
@@ -71,9 +79,10 @@ def test_an_unknown_case_is_refused_with_the_known_ones(tmp_path: Path) -> None:
         str(write_rig(tmp_path / "t.yaml", tiny_rig())), "--case", "d9mm", cwd=tmp_path
     )
     assert result.returncode == 2
-    assert result.stderr == "virtual_rig: no case d9mm; the configuration has d8mm, d6mm\n"
+    assert result.stderr == "virtual_rig: error: no case d9mm; the configuration has d8mm, d6mm\n"
 
 
+@pytest.mark.slow
 def test_sigterm_stops_lammps_and_leaves_no_half_file_and_no_lock(tmp_path: Path) -> None:
     long_run = tiny_rig(
         sizes={"diameters": [0.008], "spread": 0.05},
@@ -128,6 +137,7 @@ def _processes_in(directory: Path) -> list[int]:
     return found
 
 
+@pytest.mark.slow
 def test_a_finished_case_is_read_back_and_a_changed_one_runs_again(tmp_path: Path) -> None:
     short = tiny_rig(sizes={"diameters": [0.008], "spread": 0.05})
     config = write_rig(tmp_path / "tiny.yaml", short)
@@ -163,30 +173,42 @@ def test_only_a_log_with_lammps_closing_line_counts_as_finished(tmp_path: Path) 
 @pytest.mark.parametrize(
     ("size", "stage"), [(100 * 1024, "LAMMPS's input"), (200 * 1024, "the outputs")]
 )
+@pytest.mark.slow
 def test_a_full_disk_fails_the_case_by_name_and_leaves_no_half_file(
-    size: int, stage: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+    size: int, stage: str, tmp_path: Path
 ) -> None:
     """The tiny case's LAMMPS files take about 160 kB, its MCAP and rrd about 135 kB more:
     the disk fills while writing {stage}.
     """
-    with small_filesystem(tmp_path, size, monkeypatch) as disk:
-        if disk.kind != "tmpfs":
-            pytest.skip("needs a real tmpfs (root): LAMMPS writes outside this process")
-        config = write_rig(
-            tmp_path / "tiny.yaml", tiny_rig(sizes={"diameters": [0.008], "spread": 0.05})
-        )
-        result = virtual_rig(str(config), "--output", str(disk.directory / "out"), cwd=tmp_path)
-        assert result.returncode == 1, result.stdout
-        (failure,) = [line for line in result.stderr.splitlines() if "failed" in line]
-        assert failure.startswith("virtual_rig: failed: d8mm: "), stage
-        # the OS's words, LAMMPS's own error, or rerun's (its file writer stops)
-        reasons = ("No space left on device", "LAMMPS failed", "cannot write")
-        assert any(reason in failure for reason in reasons), failure
-        assert "Traceback" not in result.stderr
-        out = disk.directory / "out"
-        assert [p.name for p in out.rglob(".*.partial")] == []
-        assert not (out / "d8mm.rrd").exists()
-        assert not (out / ".virtual_rig.lock").exists()
+    if not namespaces_allowed():
+        pytest.skip("needs a mount namespace of its own (root): LAMMPS writes outside this process")
+    config = write_rig(
+        tmp_path / "tiny.yaml", tiny_rig(sizes={"diameters": [0.008], "spread": 0.05})
+    )
+    disk = tmp_path / "small"
+    disk.mkdir()
+    command = [str(BIN / "virtual_rig"), str(config), "--output", str(disk / "out")]
+    result = subprocess.run(
+        on_small_disk(command, disk, size),
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=300,
+    )
+    assert result.returncode == 1, result.stdout
+    (failure,) = [line for line in result.stderr.splitlines() if "failed" in line]
+    assert failure.startswith("virtual_rig: failed: d8mm: "), stage
+    # the OS's words, LAMMPS's own error, or rerun's (its file writer stops)
+    reasons = ("No space left on device", "LAMMPS failed", "cannot write")
+    assert any(reason in failure for reason in reasons), failure
+    assert "Traceback" not in result.stderr
+    left = [Path(line[len(LEFT) :]) for line in result.stdout.splitlines() if line.startswith(LEFT)]
+    assert left  # the case began on that disk
+    assert [p for p in left if p.name.endswith(".partial")] == []
+    assert disk / "out" / "d8mm.rrd" not in left
+    assert disk / "out" / ".virtual_rig.lock" not in left
+    assert list(disk.iterdir()) == []  # and the tmpfs was never this machine's
 
 
 def test_the_command_without_mpi_is_one_line_and_exit_2(tmp_path: Path) -> None:
@@ -211,8 +233,8 @@ def test_the_command_without_mpi_is_one_line_and_exit_2(tmp_path: Path) -> None:
     )
     assert result.returncode == 2
     assert result.stderr == (
-        f"virtual_rig: the DEM engine is missing: MPI ({bare}/bin/mpirun), libmpi.so.12 "
-        f"({bare}/lib); install them with: pip install lammps==2025.7.22.4.0 mpich==5.0.2\n"
+        f"virtual_rig: error: the DEM engine is missing: MPI ({bare}/bin/mpirun), libmpi.so.12 "
+        f"({bare}/lib); {INSTALL_HINT}\n"
     )
     assert not (tmp_path / "virtual_rig").exists()
 
@@ -229,7 +251,9 @@ def test_a_case_of_weeks_is_refused_before_lammps_unless_confirmed(tmp_path: Pat
     result = virtual_rig(str(write_rig(tmp_path / "deep.yaml", document)), cwd=tmp_path)
     assert result.returncode == 2, result.stderr
     (line,) = result.stderr.splitlines()
-    assert line.startswith(f"virtual_rig: {tmp_path / 'deep.yaml'}: the sweep would take about ")
+    assert line.startswith(
+        f"virtual_rig: error: {tmp_path / 'deep.yaml'}: the sweep would take about "
+    )
     assert " days here (d10mm: " in line
     assert line.endswith("particle-steps); run again with --yes to start it")
     assert not (tmp_path / "virtual_rig").exists()
@@ -272,4 +296,9 @@ def test_a_config_built_to_hang_the_reader_is_refused_at_once(tmp_path: Path, te
     result = virtual_rig(str(path), cwd=tmp_path)
     assert result.returncode == 2
     (line,) = result.stderr.splitlines()
-    assert line.startswith(f"virtual_rig: cannot read the rig configuration: {path}: ")
+    assert line.startswith(f"virtual_rig: error: cannot read the rig configuration: {path}: ")
+
+
+def test_the_install_hint_names_the_pinned_engine() -> None:
+    pinned = (REPO / "requirements" / "virtual_rig.txt").read_text(encoding="utf-8").split("\n")
+    assert [line for line in pinned if "==" in line] == list(ENGINE_PINS)

@@ -26,6 +26,8 @@ from pipe_conveyor_monitor.virtual_rig.case_run import run_rig_case
 from pipe_conveyor_monitor.virtual_rig.config import rig_config_from
 from pipe_conveyor_monitor.virtual_rig.engine import RunningProcesses, find_engine
 
+pytestmark = [pytest.mark.process, pytest.mark.slow]
+
 BIN = Path(sys.prefix) / "bin"
 CASES = ("d6mm", "d8mm")
 
@@ -166,7 +168,8 @@ def test_each_case_is_an_mcap_that_rosbags_and_foxglove_read(run: tuple[Path, st
         assert metadata.name == "virtual_rig"
         assert metadata.metadata["stiffness"].startswith("stiffness scaled")
         assert metadata.metadata["case"] == case
-        assert metadata.metadata["engine"] == "LAMMPS (22 Jul 2025 - Update 4), pair_style granular"
+        banner = (output / case / "log.lammps").read_text(encoding="utf-8").splitlines()[0]
+        assert metadata.metadata["engine"] == f"{banner}, pair_style granular"
     decoded = decode_with_foxglove(paths)
     assert decoded["/belt/lateral_force"] == sum(len(patch_force(output, c)) for c in CASES)
     assert set(decoded) == {

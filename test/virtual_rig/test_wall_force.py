@@ -12,6 +12,8 @@ import pytest
 from pipe_conveyor_monitor.virtual_rig.errors import SimulationFailedError
 from pipe_conveyor_monitor.virtual_rig.wall_force import batch_means, read_force_series
 
+pytestmark = pytest.mark.unit
+
 
 def test_batch_means_of_independent_samples_match_their_plain_standard_error() -> None:
     values = np.random.default_rng(2).normal(10.0, 2.0, 100_000)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 from loopback import free_port
 from rrd_files import column_values, read_rrd
 from waiting import wait_until
@@ -14,6 +15,8 @@ from pipe_conveyor_monitor.visualisation.rerun_sink import (
     RerunSink,
     SinkMode,
 )
+
+pytestmark = pytest.mark.unit
 
 T0 = 1_765_000_000_000_000_000
 

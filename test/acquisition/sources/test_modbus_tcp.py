@@ -23,6 +23,8 @@ from pipe_conveyor_monitor.acquisition.sources.modbus_poller import (
 )
 from pipe_conveyor_monitor.acquisition.sources.modbus_tcp import ModbusSettings, ModbusTcpSource
 
+pytestmark = pytest.mark.unit
+
 READ_HOLDING, READ_INPUT = 3, 4
 
 

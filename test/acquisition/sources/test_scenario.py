@@ -13,6 +13,8 @@ from pipe_conveyor_monitor.acquisition.sources.scenario import (
     scenario_from_mapping,
 )
 
+pytestmark = pytest.mark.unit
+
 SHIPPED = Path(__file__).parents[3] / "config" / "scenarios" / "oversize_lumps.yaml"
 
 

@@ -10,15 +10,22 @@ from pipe_conveyor_monitor.acquisition.force_calibration import ForceCalibration
 from pipe_conveyor_monitor.acquisition.samples import SampleBlock
 from pipe_conveyor_monitor.acquisition.signal_chain import ChainSettings, SignalChain
 from pipe_conveyor_monitor.acquisition.sources.scenario import Scenario, scenario_from_mapping
-from pipe_conveyor_monitor.acquisition.sources.simulated_rig import RigSettings, SimulatedRig
+from pipe_conveyor_monitor.acquisition.sources.simulated_rig import (
+    PLANT_BIAS,
+    RigSettings,
+    SimulatedRig,
+)
+from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
+
+pytestmark = pytest.mark.unit
 
 MODEL = LateralForceModel(ModelParameters())
 CALIBRATION = ForceCalibration(gains=(1.0e5, 1.0e5), offsets=(2.0e-5, -1.0e-5))
 SETTINGS = RigSettings(calibration=CALIBRATION, seed=1)
 SIZE, FLOW, SPEED = 0.03, 83.3, 2.0
-SECOND_NS = 1_000_000_000
+SECOND_NS = NS_PER_S
 
 
 def run(rig: SimulatedRig, seconds: float, step_s: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
@@ -46,7 +53,7 @@ def test_rows_come_at_the_sample_rate_on_the_rigs_own_clock() -> None:
 
 
 def test_the_mean_force_is_the_plant_bias_times_the_model() -> None:
-    expected = 1.08 * MODEL.predict(SIZE, FLOW, SPEED)
+    expected = PLANT_BIAS * MODEL.predict(SIZE, FLOW, SPEED)
     force = measured_force(fed_rig(), 10.0)[100:]  # whole ripple periods after 1 s
     np.testing.assert_allclose(force[:-1].mean(axis=0), expected, rtol=2e-3)
 

@@ -14,6 +14,8 @@ from pipe_conveyor_monitor.acquisition.errors import SourceConfigError
 from pipe_conveyor_monitor.acquisition.reading_units import ReadingUnit
 from pipe_conveyor_monitor.acquisition.sources.tdms_replay import TdmsReplay, TdmsReplaySettings
 
+pytestmark = pytest.mark.unit
+
 START = np.datetime64("2026-03-04T05:06:07", "ns")
 START_NS = int(START.astype(np.int64))
 MS = 1_000_000
