@@ -41,8 +41,9 @@ docs: $(READY)
 bench: $(READY)
 	PYTHONPATH=test:bench $(PYTHON) bench/run.py
 
-# Two pytest-xdist workers, each in a ROS domain of its own: one runs the timed tests
-# (nodes at the plant's rates) one at a time, the other the CPU-bound ones (test/conftest.py)
+# Two pytest-xdist workers, each in a ROS domain and on a core of its own: one runs the
+# timed tests (nodes at the plant's rates) one at a time, the other the CPU-bound ones
+# (test/conftest.py)
 
 lint: $(READY)
 	$(VENV)/bin/ruff check .

@@ -164,7 +164,9 @@ def source_recording(directory: Path, smoke: bool) -> Path:
             encoding="utf-8",
         )
         command += ["--scenario", str(scenario)]
-    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    made = subprocess.run(command, capture_output=True, text=True, check=False)
+    if made.returncode != 0:
+        raise SystemExit(f"review: the source recording failed: {made.stderr[-2000:]}")
     (path,) = directory.glob("*.mcap")
     return path
 

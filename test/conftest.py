@@ -10,7 +10,7 @@ import os
 import shutil
 import sys
 
-from ros_domain import worker_domain
+from ros_domain import pin_worker_to_its_cores, worker_domain
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_LOCALHOST_ONLY", None)
@@ -28,6 +28,8 @@ from scenario_files import FEED_STEPS_SCENARIO
 from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
 from pipe_conveyor_monitor.tools.monitor import main as monitor
 
+pin_worker_to_its_cores()  # before any test starts a thread or a program
+
 TIERS = ("unit", "ros", "process")
 SLOW_TIMEOUT_S = 900
 """A slow test's own bound (the default, 120 s, is for the others)."""
@@ -39,9 +41,10 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     Under pytest-xdist (``--dist loadgroup``) the tests run in two lines, one worker each:
     the timed line (nodes at the plant's rates, in this process or as commands) and the CPU
     line (the unit tier, and the slow tests that only compute: LAMMPS, colcon, the
-    benchmarks' smoke). Side by side with a CPU-bound test, a timed one on a two-core
-    machine starves (its best-effort forces dropped, its inputs gone stale), so no two
-    timed tests, and no two CPU-bound ones, ever run at once.
+    benchmarks' smoke). Each worker keeps to its own share of the cores
+    (:func:`pin_worker_to_its_cores`): side by side with LAMMPS on both cores of a
+    two-core machine, a timed test starves (its best-effort forces dropped, its inputs
+    gone stale), so no two timed tests ever run at once, nor share a core with the others.
     """
     wrong = [
         item.nodeid

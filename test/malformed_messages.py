@@ -4,7 +4,9 @@ broken or hostile publisher can put on the wire.
 
 from __future__ import annotations
 
+import functools
 import struct
+import time
 from collections.abc import Mapping
 from typing import Any
 
@@ -53,10 +55,19 @@ MALFORMED_TOPICS: dict[str, type[Any]] = {
 
 
 def send_malformed(
-    ros: RosHarness, topics: Mapping[str, type[Any]], *, timeout_s: float = 10.0
+    ros: RosHarness,
+    topics: Mapping[str, type[Any]],
+    *,
+    timeout_s: float = 10.0,
+    rounds: int = 1,
+    period_s: float = 0.2,
 ) -> int:
     """From a node of its own, once something subscribes to each topic, every malformed
-    case of its type on it; how many were sent.
+    case of its type on it, ``rounds`` times ``period_s`` apart; how many were sent.
+
+    The publisher sees a subscriber before that subscriber has matched the publisher, and
+    a best-effort subscriber drops what comes in between: another process's subscriber
+    (one this test cannot ask) is sure to get some only over several rounds.
     """
     node = ros.node("attacker")
     publishers = [(node.create_publisher(k, t, STREAM_QOS), k) for t, k in topics.items()]
@@ -66,8 +77,17 @@ def send_malformed(
         timeout_s=timeout_s,
     )
     sent = 0
-    for publisher, kind in publishers:
-        for data in malformed_cases(kind).values():
-            publisher.publish(data)
-            sent += 1
+    for round_number in range(rounds):
+        if round_number:
+            ros.spin_until(
+                functools.partial(_passed, time.monotonic() + period_s), awaiting="the next round"
+            )
+        for publisher, kind in publishers:
+            for data in malformed_cases(kind).values():
+                publisher.publish(data)
+                sent += 1
     return sent
+
+
+def _passed(deadline: float) -> bool:
+    return time.monotonic() >= deadline

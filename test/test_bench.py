@@ -1,4 +1,6 @@
-"""``make bench`` still runs: every benchmark, briefly (``--smoke``, four at a time), as CI's
+"""``make bench`` still runs: every benchmark, briefly (``--smoke``, one at a time: on the one
+core a test worker keeps to, the recorder's 20,000 msg/s flood beside the demo starved the
+demo's supervisor past its scenario's end), as CI's
 proof that the scripts work. Their figures are not checked here (no timing in the tests); that each
 benchmark gave its rows, with numbers, is.
 """
@@ -37,7 +39,7 @@ def test_every_benchmark_runs_and_the_table_lists_its_rows(tmp_path: Path) -> No
             str(REPO / "bench" / "run.py"),
             "--smoke",
             "--jobs",
-            "4",
+            "1",
             "--json",
             str(results),
         ],

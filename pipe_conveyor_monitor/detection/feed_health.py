@@ -1,7 +1,7 @@
 """Health of the lateral-force model's inputs: is the feed complete, fresh and physical?
 
 Each input must be plausible (:class:`FeedBounds`): a particle smaller than the tube, a belt
-speed in the range the belt_speed parameter allows, a mass flow the tube could carry at ten
+speed in the range the suite takes (BELT_SPEED_RANGE), a mass flow the tube could carry at ten
 times a full tube at the fastest speed. Anything else is dropped and counted.
 
 Pure and clock-free: every method takes the current time ``now`` in seconds (ROS time in
@@ -13,25 +13,17 @@ yet" until every required input has arrived. Whether the feed itself overloads t
 from __future__ import annotations
 
 import dataclasses
-import enum
 
+from pipe_conveyor_monitor.core.feed import BELT_SPEED_RANGE, FeedQuantity
 from pipe_conveyor_monitor.core.levels import HealthReport, Level
 from pipe_conveyor_monitor.physics.errors import ModelDomainError
 from pipe_conveyor_monitor.physics.fill import tube_cross_section
 from pipe_conveyor_monitor.physics.validation import require_in_range
 
-__all__ = ["PLAUSIBLE_FILL_RATIO", "FeedBounds", "FeedHealth", "FeedInput", "FeedTracker"]
+__all__ = ["PLAUSIBLE_FILL_RATIO", "FeedBounds", "FeedHealth", "FeedTracker"]
 
 PLAUSIBLE_FILL_RATIO = 10.0
 """Fill ratio of the largest plausible mass flow: far above any overfeed limit (at most 5)."""
-
-
-class FeedInput(enum.Enum):
-    """The model's inputs, with the topic each comes from."""
-
-    PARTICLE_SIZE = "feed/particle_size"
-    MASS_FLOW = "feed/mass_flow"
-    BELT_SPEED = "belt/speed"
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -51,13 +43,13 @@ class FeedBounds:
         *,
         inner_diameter: float,
         bulk_density: float,
-        min_belt_speed: float,
-        max_belt_speed: float,
     ) -> FeedBounds:
         """Bounds of a tube D1 (m) carrying material of ``bulk_density`` (kg/m^3): sizes
-        below D1, mass flow up to PLAUSIBLE_FILL_RATIO x rho v_max pi D1^2 / 4.
+        below D1, belt speeds in BELT_SPEED_RANGE, mass flow up to PLAUSIBLE_FILL_RATIO x
+        rho v_max pi D1^2 / 4.
         """
         area = float(tube_cross_section(inner_diameter))
+        min_belt_speed, max_belt_speed = BELT_SPEED_RANGE
         return cls(
             max_particle_size=inner_diameter,
             min_belt_speed=min_belt_speed,
@@ -65,11 +57,11 @@ class FeedBounds:
             max_mass_flow=PLAUSIBLE_FILL_RATIO * bulk_density * max_belt_speed * area,
         )
 
-    def check(self, source: FeedInput, value: float) -> None:
+    def check(self, source: FeedQuantity, value: float) -> None:
         """Raise the NonPhysicalInputError (NonFiniteInputError) of an implausible value."""
-        if source is FeedInput.PARTICLE_SIZE:
+        if source is FeedQuantity.PARTICLE_SIZE:
             require_in_range(
-                source.value,
+                source.topic,
                 value,
                 0.0,
                 self.max_particle_size,
@@ -77,9 +69,9 @@ class FeedBounds:
                 high_inclusive=False,
                 unit="m (below the tube's inner diameter)",
             )
-        elif source is FeedInput.BELT_SPEED:
+        elif source is FeedQuantity.BELT_SPEED:
             require_in_range(
-                source.value,
+                source.topic,
                 value,
                 self.min_belt_speed,
                 self.max_belt_speed,
@@ -89,7 +81,7 @@ class FeedBounds:
             )
         else:
             require_in_range(
-                source.value,
+                source.topic,
                 value,
                 0.0,
                 self.max_mass_flow,
@@ -115,12 +107,12 @@ class FeedTracker:
     def __init__(self, default_belt_speed: float, bounds: FeedBounds) -> None:
         self.default_belt_speed = default_belt_speed
         self.bounds = bounds
-        self._readings: dict[FeedInput, _Reading] = {}
+        self._readings: dict[FeedQuantity, _Reading] = {}
         self.dropped_count = 0
         self.last_rejection: str | None = None
         self.last_rejection_time: float | None = None
 
-    def accept(self, source: FeedInput, value: float, now: float) -> bool:
+    def accept(self, source: FeedQuantity, value: float, now: float) -> bool:
         """Store ``value`` if it is plausible; otherwise count it and return False."""
         try:
             self.bounds.check(source, value)
@@ -136,7 +128,7 @@ class FeedTracker:
         self.last_rejection = reason
         self.last_rejection_time = now
 
-    def value(self, source: FeedInput) -> float | None:
+    def value(self, source: FeedQuantity) -> float | None:
         """The newest accepted value of ``source`` (None before the first)."""
         reading = self._readings.get(source)
         return None if reading is None else reading.value
@@ -144,20 +136,22 @@ class FeedTracker:
     @property
     def belt_speed(self) -> float:
         """Measured belt speed if one arrived, else the default, m/s."""
-        measured = self.value(FeedInput.BELT_SPEED)
+        measured = self.value(FeedQuantity.BELT_SPEED)
         return self.default_belt_speed if measured is None else measured
 
-    def missing(self) -> list[FeedInput]:
+    def missing(self) -> list[FeedQuantity]:
         """Required inputs that have not arrived yet."""
         return [
-            s for s in (FeedInput.PARTICLE_SIZE, FeedInput.MASS_FLOW) if s not in self._readings
+            s
+            for s in (FeedQuantity.PARTICLE_SIZE, FeedQuantity.MASS_FLOW)
+            if s not in self._readings
         ]
 
     def oldest_time(self) -> float | None:
         """Receipt time of the least recently refreshed input, s."""
         return min((r.time for r in self._readings.values()), default=None)
 
-    def stale(self, now: float, timeout: float) -> list[FeedInput]:
+    def stale(self, now: float, timeout: float) -> list[FeedQuantity]:
         """The inputs in use (the belt speed once measured) not refreshed for longer than
         ``timeout`` (s) at ``now``: nothing may be predicted from them.
         """
@@ -191,13 +185,13 @@ class FeedHealth:
             )
         missing = feed.missing()
         if missing:
-            names = ", ".join(s.value for s in missing)
+            names = ", ".join(s.topic for s in missing)
             return HealthReport(level=Level.ERROR, message=f"no feed yet ({names})", values=values)
         stale = feed.stale(now, self.feed_timeout)
         if stale:
             oldest = feed.oldest_time()
             assert oldest is not None
-            names = ", ".join(s.value for s in stale)
+            names = ", ".join(s.topic for s in stale)
             return HealthReport(
                 level=Level.STALE,
                 message=f"no prediction: {names} stopped; the oldest {now - oldest:.1f} s ago "
@@ -219,10 +213,10 @@ class FeedHealth:
             return "none" if value is None else f"{value:.6g}"
 
         return {
-            "particle_size_m": show(feed.value(FeedInput.PARTICLE_SIZE)),
-            "mass_flow_kg_s": show(feed.value(FeedInput.MASS_FLOW)),
+            "particle_size_m": show(feed.value(FeedQuantity.PARTICLE_SIZE)),
+            "mass_flow_kg_s": show(feed.value(FeedQuantity.MASS_FLOW)),
             "belt_speed_m_s": show(feed.belt_speed),
-            "belt_speed_measured": str(feed.value(FeedInput.BELT_SPEED) is not None).lower(),
+            "belt_speed_measured": str(feed.value(FeedQuantity.BELT_SPEED) is not None).lower(),
             "fill_ratio": show(fill_ratio),
             "dropped_inputs": str(feed.dropped_count),
             "last_rejected_input": feed.last_rejection or "none",

@@ -15,7 +15,6 @@ from pipe_conveyor_monitor.acquisition.sources.source import BridgeSource
 from pipe_conveyor_monitor.acquisition.sources.tdms_replay import TdmsReplay
 from pipe_conveyor_monitor.detection.feed_health import FeedBounds
 from pipe_conveyor_monitor.nodes.strain_sensor_parameters import (
-    STRAIN_SENSOR_PARAMETERS,
     calibration_from,
     modbus_settings_from,
     tdms_settings_from,
@@ -53,13 +52,8 @@ def open_source(values: Mapping[str, Any], clock_ns: Callable[[], int]) -> Bridg
 
 def simulated_feed_bounds() -> FeedBounds:
     """The feed the simulated rig (the study rig's tube and coal) takes as plausible."""
-    study, speed = ModelParameters(), STRAIN_SENSOR_PARAMETERS["simulated.belt_speed"].spec
-    return FeedBounds.of_tube(
-        inner_diameter=study.inner_diameter,
-        bulk_density=study.bulk_density,
-        min_belt_speed=speed.low,
-        max_belt_speed=speed.high,
-    )
+    study = ModelParameters()
+    return FeedBounds.of_tube(inner_diameter=study.inner_diameter, bulk_density=study.bulk_density)
 
 
 def simulated_rig_from(values: Mapping[str, Any]) -> SimulatedRig:

@@ -22,9 +22,12 @@ from __future__ import annotations
 
 import contextlib
 import inspect
+import os
 import sys
 import threading
+import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 from rclpy.context import Context
@@ -32,29 +35,67 @@ from rclpy.executors import (
     ConditionReachedException,
     Executor,
     ExternalShutdownException,
-    MultiThreadedExecutor,
     ShutdownException,
     TimeoutException,
     TimeoutObject,
 )
 from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.subscription import MessageInfo
+from rclpy.task import Future, Task
 
 __all__ = ["MonitorExecutor", "node_executor", "with_message_info"]
 
 HANDOVER_TIMEOUT_S = 0.1
 
 
-class MonitorExecutor(MultiThreadedExecutor):
-    """MultiThreadedExecutor whose dispatch waits for a worker to take each task."""
+class MonitorExecutor(Executor):
+    """A multi-threaded executor whose dispatch waits for a worker to take each task.
 
-    def _spin_once_impl(
-        self,
-        timeout_sec: float | TimeoutObject | None = None,
-        wait_condition: Callable[[], bool] = lambda: False,
+    Built on rclpy's public executor API (``wait_for_ready_callbacks``, ``spin_once``,
+    ``spin_once_until_future_complete``; callback groups are honoured there), with a thread
+    pool of its own. ``spin_until_future_complete`` is its own as well: rclpy's calls a
+    private hook.
+    """
+
+    def __init__(self, num_threads: int | None = None, *, context: Context | None = None) -> None:
+        super().__init__(context=context)
+        self._pool = ThreadPoolExecutor(num_threads or len(os.sched_getaffinity(0)))
+        self._running: list[Task[None]] = []
+        self._stopped = False
+
+    def spin_once(self, timeout_sec: float | None = None) -> None:
+        self._dispatch(timeout_sec, _never)
+
+    def spin_once_until_future_complete(
+        self, future: Future[Any], timeout_sec: float | TimeoutObject | None = None
+    ) -> None:
+        future.add_done_callback(lambda _: self.wake())
+        self._dispatch(timeout_sec, future.done)
+
+    def spin_until_future_complete(
+        self, future: Future[Any], timeout_sec: float | None = None
+    ) -> None:
+        future.add_done_callback(lambda _: self.wake())
+        end = None if timeout_sec is None or timeout_sec < 0 else time.monotonic() + timeout_sec
+        left = None if end is None else TimeoutObject(end - time.monotonic())
+        while self.context.ok() and not self._stopped and not future.done():
+            if left is not None and end is not None:
+                left.timeout = end - time.monotonic()
+                if left.timeout <= 0:
+                    return
+            self._dispatch(left, future.done)
+
+    def shutdown(self, timeout_sec: float | None = None) -> bool:
+        self._stopped = True
+        finished = super().shutdown(timeout_sec)
+        self._pool.shutdown(wait=True)
+        return finished
+
+    def _dispatch(
+        self, timeout_sec: float | TimeoutObject | None, condition: Callable[[], bool]
     ) -> None:
         try:
-            handler, _, _ = self.wait_for_ready_callbacks(timeout_sec, None, wait_condition)
+            task, _, _ = self.wait_for_ready_callbacks(timeout_sec=timeout_sec, condition=condition)
         except (
             ExternalShutdownException,
             ShutdownException,
@@ -64,17 +105,21 @@ class MonitorExecutor(MultiThreadedExecutor):
             return
         started = threading.Event()
 
-        def run() -> Any:  # noqa: ANN401 (the task's result)
+        def run() -> None:
             started.set()
-            return handler()
+            task()
 
-        self._executor.submit(run)
-        self._futures.append(handler)
+        self._pool.submit(run)
+        self._running.append(task)
         started.wait(HANDOVER_TIMEOUT_S)
-        for future in self._futures[:]:
-            if future.done():
-                self._futures.remove(future)
-                future.result()  # raise any exceptions
+        for running in self._running[:]:
+            if running.done():
+                self._running.remove(running)
+                running.result()  # raise any exceptions
+
+
+def _never() -> bool:
+    return False
 
 
 def node_executor(context: Context) -> Executor:

@@ -13,8 +13,9 @@ from rclpy.node import Node
 from rclpy.time import Time
 from std_msgs.msg import Float64
 
+from pipe_conveyor_monitor.core.feed import FeedQuantity
 from pipe_conveyor_monitor.core.units import seconds
-from pipe_conveyor_monitor.detection.feed_health import FeedInput, FeedTracker
+from pipe_conveyor_monitor.detection.feed_health import FeedTracker
 from pipe_conveyor_monitor.nodes.messages import MalformedMessageError, float64_of
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 
@@ -27,21 +28,21 @@ def subscribe_feed(
     node: Node,
     tracker: FeedTracker,
     *,
-    on_accepted: Callable[[FeedInput, Time], None],
-    on_dropped: Callable[[FeedInput], None] = lambda _: None,
+    on_accepted: Callable[[FeedQuantity, Time], None],
+    on_dropped: Callable[[FeedQuantity], None] = lambda _: None,
 ) -> None:
-    """Subscribe ``node`` to every :class:`FeedInput`. A value ``tracker`` accepts is passed
+    """Subscribe ``node`` to every :class:`FeedQuantity`. A value ``tracker`` accepts is passed
     on with its receipt time (ROS time); one it drops, and a message that is no Float64, is
     logged (at most every 5 s) and reported to ``on_dropped``.
     """
 
-    def callback_for(feed_input: FeedInput) -> Callable[[bytes], None]:
+    def callback_for(feed_input: FeedQuantity) -> Callable[[bytes], None]:
         def callback(data: bytes) -> None:
             now = node.get_clock().now()
             try:
                 value = float64_of(data)
             except MalformedMessageError as error:
-                tracker.reject(f"malformed {feed_input.value}: {error}", seconds(now.nanoseconds))
+                tracker.reject(f"malformed {feed_input.topic}: {error}", seconds(now.nanoseconds))
                 shown = "a malformed message"
             else:
                 if tracker.accept(feed_input, value, seconds(now.nanoseconds)):
@@ -49,14 +50,14 @@ def subscribe_feed(
                     return
                 shown = repr(value)
             node.get_logger().warning(
-                f"dropped {feed_input.value} = {shown}: {tracker.last_rejection}",
+                f"dropped {feed_input.topic} = {shown}: {tracker.last_rejection}",
                 throttle_duration_sec=DROP_LOG_THROTTLE_S,
             )
             on_dropped(feed_input)
 
         return callback
 
-    for feed_input in FeedInput:
+    for feed_input in FeedQuantity:
         node.create_subscription(
-            Float64, feed_input.value, callback_for(feed_input), STREAM_QOS, raw=True
+            Float64, feed_input.topic, callback_for(feed_input), STREAM_QOS, raw=True
         )

@@ -22,13 +22,14 @@ from rclpy.parameter import Parameter
 from rclpy.time import Time
 from std_msgs.msg import Float64
 
+from pipe_conveyor_monitor.core.feed import BELT_SPEED_RANGE, FeedQuantity
 from pipe_conveyor_monitor.core.levels import HealthReport
+from pipe_conveyor_monitor.core.topics import FILL_RATIO, PREDICTED_FORCE
 from pipe_conveyor_monitor.core.units import seconds
 from pipe_conveyor_monitor.detection.activity import Activity
 from pipe_conveyor_monitor.detection.feed_health import (
     FeedBounds,
     FeedHealth,
-    FeedInput,
     FeedTracker,
 )
 from pipe_conveyor_monitor.nodes.diagnostics import (
@@ -60,7 +61,7 @@ __all__ = ["COMMAND", "LateralForceModelNode", "main"]
 
 NODE_PARAMETERS: dict[str, NodeParameter] = {
     "belt_speed": node_parameter(
-        2.0, "belt speed used until belt/speed arrives", "m/s", 0.01, 20.0
+        2.0, "belt speed used until belt/speed arrives", "m/s", *BELT_SPEED_RANGE
     ),
     "feed_timeout": node_parameter(
         5.0, "feed silence after which the model is STALE", "s", 0.01, 3600.0
@@ -88,13 +89,9 @@ PARAMETERS = model_node_parameters()
 
 
 def feed_bounds_from(values: dict[str, Any]) -> FeedBounds:
-    """The plausible feed for the plant's tube and material; belt speeds as the parameter's."""
-    speed = NODE_PARAMETERS["belt_speed"].spec
+    """The plausible feed for the plant's tube and material."""
     return FeedBounds.of_tube(
-        inner_diameter=float(values["inner_diameter"]),
-        bulk_density=float(values["bulk_density"]),
-        min_belt_speed=speed.low,
-        max_belt_speed=speed.high,
+        inner_diameter=float(values["inner_diameter"]), bulk_density=float(values["bulk_density"])
     )
 
 
@@ -123,8 +120,8 @@ class LateralForceModelNode(Node):
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
-        self._force_pub = self.create_publisher(WrenchStamped, "model/lateral_force", STREAM_QOS)
-        self._fill_pub = self.create_publisher(Float64, "model/fill_ratio", STREAM_QOS)
+        self._force_pub = self.create_publisher(WrenchStamped, PREDICTED_FORCE.name, STREAM_QOS)
+        self._fill_pub = self.create_publisher(Float64, FILL_RATIO.name, STREAM_QOS)
         self._diagnostics = DiagnosticsReporter(
             self,
             hardware_id=str(values["hardware_id"]),
@@ -176,14 +173,14 @@ class LateralForceModelNode(Node):
 
     # --- feed and prediction ------------------------------------------------------------
 
-    def _on_feed(self, feed_input: FeedInput, received: Time) -> None:
+    def _on_feed(self, feed_input: FeedQuantity, received: Time) -> None:
         self._newest_stamp = received
         self._activity.took(seconds(received.nanoseconds))
         self._predict()
 
     def _predict(self) -> None:
-        size = self._feed.value(FeedInput.PARTICLE_SIZE)
-        flow = self._feed.value(FeedInput.MASS_FLOW)
+        size = self._feed.value(FeedQuantity.PARTICLE_SIZE)
+        flow = self._feed.value(FeedQuantity.MASS_FLOW)
         parameters = self._model_parameters
         now_s = seconds(self.get_clock().now().nanoseconds)
         if (
@@ -248,8 +245,8 @@ class LateralForceModelNode(Node):
     def _feed_origins(self) -> dict[str, str]:
         """Per feed input, the nodes publishing it (``<input>_from``): where it comes from."""
         origins = {}
-        for feed_input in FeedInput:
-            topic = self.resolve_topic_name(feed_input.value)
+        for feed_input in FeedQuantity:
+            topic = self.resolve_topic_name(feed_input.topic)
             nodes = sorted(
                 f"{info.node_namespace.rstrip('/')}/{info.node_name}"
                 for info in self.get_publishers_info_by_topic(topic)

@@ -56,23 +56,13 @@ from pipe_conveyor_monitor.nodes.ros_time_guard import guard_ros_time
 
 __all__ = ["COMMAND", "PLANT_FEED_PARAMETERS", "PlantFeedNode", "main"]
 
-TOPICS = {
-    FeedQuantity.PARTICLE_SIZE: "feed/particle_size",
-    FeedQuantity.MASS_FLOW: "feed/mass_flow",
-    FeedQuantity.BELT_SPEED: "belt/speed",
-}
-SI_UNITS = {
-    FeedQuantity.PARTICLE_SIZE: "m",
-    FeedQuantity.MASS_FLOW: "kg/s",
-    FeedQuantity.BELT_SPEED: "m/s",
-}
 STATUS_PART = "feed"
 DROP_HOLD_S = 10.0
 """How long the status stays WARN after a non-finite reading was dropped."""
 
 
 def _quantity_parameters(quantity: FeedQuantity) -> dict[str, NodeParameter]:
-    name, si = quantity.value, SI_UNITS[quantity]
+    name, si = quantity.value, quantity.unit
     return {
         f"{name}.source": node_parameter(
             "none",
@@ -150,7 +140,7 @@ class PlantFeedNode(Node):
         self._activity = Activity()
         self._last_drop_s: dict[FeedQuantity, float] = {}
         self._outputs = {
-            c.quantity: self.create_publisher(Float64, TOPICS[c.quantity], STREAM_QOS)
+            c.quantity: self.create_publisher(Float64, c.quantity.topic, STREAM_QOS)
             for c in self._settings.channels
             if c.origin is not FeedOrigin.NONE
         }

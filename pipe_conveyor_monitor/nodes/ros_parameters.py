@@ -147,13 +147,27 @@ def _problem(name: str, value: Any, parameter: NodeParameter) -> str | None:  # 
     return None
 
 
+def given_overrides(node: Node) -> dict[str, Parameter[Any]]:
+    """The parameters given to ``node`` (its parameters files, ``-p``, the constructor's
+    overrides), declared or not.
+
+    rclpy 9.1 has no public way to see them: a value given for an undeclared name is dropped
+    silently, and one given as ``[]`` reaches ``declare_parameter`` untyped. This reads the
+    node's private ``_parameter_overrides``; if rclpy renames it, this returns nothing, and
+    the unknown-name cases of test/nodes/test_startup.py and the empty-list cases of
+    test/core/test_config_files.py fail.
+    """
+    overrides: dict[str, Parameter[Any]] = getattr(node, "_parameter_overrides", {})
+    return overrides
+
+
 def declare_node_parameters(node: Node, parameters: dict[str, NodeParameter]) -> None:
     """Declare each of ``parameters`` on ``node``, taking whole numbers for doubles.
 
     Raises:
         ParameterError: a value from a parameters file or ``-p`` the node cannot use.
     """
-    overrides: dict[str, Parameter[Any]] = getattr(node, "_parameter_overrides", {})
+    overrides = given_overrides(node)
     emptied = set()
     for name in set(parameters) & set(overrides):
         if overrides[name].type_ is Parameter.Type.NOT_SET:
@@ -229,7 +243,7 @@ def reject_unknown_parameters(node: Node) -> None:
     Raises:
         ParameterError: naming the parameter and the closest declared name.
     """
-    overrides: dict[str, Parameter[Any]] = getattr(node, "_parameter_overrides", {})
+    overrides = given_overrides(node)
     declared = [n for n in node.get_parameters_by_prefix("") if n not in ROS_OWN_PARAMETERS]
     for name in overrides:
         if node.has_parameter(name):

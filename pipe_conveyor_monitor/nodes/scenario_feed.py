@@ -13,6 +13,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64
 
 from pipe_conveyor_monitor.acquisition.sources.scenario import Scenario
+from pipe_conveyor_monitor.core.topics import MASS_FLOW, PARTICLE_SIZE
 from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 
@@ -26,8 +27,8 @@ class ScenarioFeedNode(Node):
         super().__init__("scenario_feed", **kwargs)
         self.scenario = scenario
         self._start_ns: int | None = None
-        self._size = self.create_publisher(Float64, "feed/particle_size", STREAM_QOS)
-        self._flow = self.create_publisher(Float64, "feed/mass_flow", STREAM_QOS)
+        self._size = self.create_publisher(Float64, PARTICLE_SIZE.name, STREAM_QOS)
+        self._flow = self.create_publisher(Float64, MASS_FLOW.name, STREAM_QOS)
         self.create_timer(feed_period, self._publish)
 
     @property

@@ -34,10 +34,12 @@ from pipe_conveyor_monitor.acquisition.signal_chain import ChainOutput, ChainSet
 from pipe_conveyor_monitor.acquisition.sources.simulated_rig import SimulatedRig
 from pipe_conveyor_monitor.acquisition.sources.source import BridgeSource, SourceStatus
 from pipe_conveyor_monitor.acquisition.tare_store import KeptTare, tare_path, tare_record
+from pipe_conveyor_monitor.core.feed import FeedQuantity
 from pipe_conveyor_monitor.core.levels import HealthReport
+from pipe_conveyor_monitor.core.topics import MEASURED_FORCE, STRAIN
 from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.detection.activity import Activity
-from pipe_conveyor_monitor.detection.feed_health import FeedInput, FeedTracker
+from pipe_conveyor_monitor.detection.feed_health import FeedTracker
 from pipe_conveyor_monitor.detection.gauge_health import (
     CounterWindow,
     GaugeWindow,
@@ -118,8 +120,8 @@ class StrainSensorNode(Node):
         self.add_post_set_parameters_callback(self._apply_parameters)
         self._load_tare()
 
-        self._strain_pub = self.create_publisher(Vector3Stamped, "belt/strain", SENSOR_QOS)
-        self._force_pub = self.create_publisher(WrenchStamped, "belt/lateral_force", SENSOR_QOS)
+        self._strain_pub = self.create_publisher(Vector3Stamped, STRAIN.name, SENSOR_QOS)
+        self._force_pub = self.create_publisher(WrenchStamped, MEASURED_FORCE.name, SENSOR_QOS)
         self._diagnostics = DiagnosticsReporter(
             self,
             hardware_id=str(values["hardware_id"]),
@@ -179,9 +181,9 @@ class StrainSensorNode(Node):
 
     # --- samples ------------------------------------------------------------------------
 
-    def _on_feed(self, feed_input: FeedInput, received: Time) -> None:
-        size = self._feed.value(FeedInput.PARTICLE_SIZE)
-        flow = self._feed.value(FeedInput.MASS_FLOW)
+    def _on_feed(self, feed_input: FeedQuantity, received: Time) -> None:
+        size = self._feed.value(FeedQuantity.PARTICLE_SIZE)
+        flow = self._feed.value(FeedQuantity.MASS_FLOW)
         if size is not None and flow is not None and self._rig is not None:
             self._rig.set_feed(size, flow, self._feed.belt_speed)
 

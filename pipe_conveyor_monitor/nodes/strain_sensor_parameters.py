@@ -25,6 +25,7 @@ from pipe_conveyor_monitor.acquisition.sources.modbus_poller import (
 from pipe_conveyor_monitor.acquisition.sources.modbus_tcp import ModbusSettings
 from pipe_conveyor_monitor.acquisition.sources.simulated_rig import PLANT_BIAS
 from pipe_conveyor_monitor.acquisition.sources.tdms_replay import TdmsReplaySettings
+from pipe_conveyor_monitor.core.feed import BELT_SPEED_RANGE
 from pipe_conveyor_monitor.detection.gauge_health import GaugeLimits
 from pipe_conveyor_monitor.nodes.diagnostics import DIAGNOSTICS_PARAMETERS
 from pipe_conveyor_monitor.nodes.modbus_parameters import (
@@ -135,7 +136,7 @@ STRAIN_SENSOR_PARAMETERS: dict[str, NodeParameter] = {
         read_only=True,
     ),
     "simulated.belt_speed": node_parameter(
-        2.0, "belt speed until belt/speed arrives", "m/s", 0.01, 20.0, read_only=True
+        2.0, "belt speed until belt/speed arrives", "m/s", *BELT_SPEED_RANGE, read_only=True
     ),
     "simulated.seed": node_parameter(
         0, "seed of the gauge noise", "1", 0, 2**31 - 1, read_only=True

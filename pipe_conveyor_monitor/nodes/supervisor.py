@@ -30,6 +30,15 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from pipe_conveyor_monitor.core.levels import Level
+from pipe_conveyor_monitor.core.topics import (
+    FILL_RATIO,
+    MASS_FLOW,
+    MEASURED_FORCE,
+    OVERLOAD,
+    PARTICLE_SIZE,
+    PREDICTED_FORCE,
+    STRAIN,
+)
 from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.detection.activity import Activity
 from pipe_conveyor_monitor.detection.overload import Incident, OverloadDetector, Rule, Transition
@@ -126,9 +135,7 @@ class SupervisorNode(Node):
         )
         self.add_post_set_parameters_callback(self._apply_parameters)
 
-        self._overload_pub = self.create_publisher(
-            DiagnosticStatus, "supervisor/overload", EVENT_QOS
-        )
+        self._overload_pub = self.create_publisher(DiagnosticStatus, OVERLOAD.name, EVENT_QOS)
         self._diagnostics = DiagnosticsReporter(
             self,
             hardware_id=str(values["hardware_id"]),
@@ -138,12 +145,12 @@ class SupervisorNode(Node):
         self._decoders: dict[str, Callable[[bytes, int, float], None]] = {
             self.resolve_topic_name(name): handler
             for name, handler in (
-                ("belt/lateral_force", self._on_measured),
-                ("model/lateral_force", self._on_predicted),
-                ("model/fill_ratio", self._on_fill_ratio),
-                ("feed/particle_size", self._on_particle_size),
-                ("feed/mass_flow", self._on_mass_flow),
-                ("belt/strain", self._on_strain),
+                (MEASURED_FORCE.name, self._on_measured),
+                (PREDICTED_FORCE.name, self._on_predicted),
+                (FILL_RATIO.name, self._on_fill_ratio),
+                (PARTICLE_SIZE.name, self._on_particle_size),
+                (MASS_FLOW.name, self._on_mass_flow),
+                (STRAIN.name, self._on_strain),
                 ("/diagnostics", self._on_diagnostics),
             )
         }

@@ -17,7 +17,9 @@ import textwrap
 from collections.abc import Callable, Iterable
 from typing import Any
 
+from pipe_conveyor_monitor.core.topics import DIAGNOSTICS, OVERLOAD, SUITE_TOPICS
 from pipe_conveyor_monitor.core.units import NS_PER_S
+from pipe_conveyor_monitor.detection.overload import FORCE_RULES
 from pipe_conveyor_monitor.review.errors import ReviewError
 from pipe_conveyor_monitor.review.mcap_reading import LostChunk
 from pipe_conveyor_monitor.review.recordings import (
@@ -35,7 +37,6 @@ from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
 
 __all__ = ["RecordedIncident", "Review", "TopicStats", "file_lines", "review"]
 
-FORCE_RULES = ("absolute_limit", "exceeds_prediction")
 GAP_FACTOR = 10.0
 """A stream's gap: more than this many times its usual interval (the 90th percentile of its
 intervals: streams come in bursts, two feed values at once, a row per gauge)..."""
@@ -359,7 +360,7 @@ def review(
             stats = topics[message.topic] = TopicStats(message.topic, message.type_name)
             readers[message.topic] = (
                 take_event
-                if message.topic.endswith("/supervisor/overload")
+                if message.topic.endswith(OVERLOAD.under("/"))
                 else take_changes
                 if message.topic == PARAMETER_EVENTS
                 else None
@@ -421,15 +422,8 @@ def review(
 
 
 EXPECTED_TYPES = {
-    "/belt/lateral_force": "geometry_msgs/msg/WrenchStamped",
-    "/model/lateral_force": "geometry_msgs/msg/WrenchStamped",
-    "/belt/strain": "geometry_msgs/msg/Vector3Stamped",
-    "/model/fill_ratio": "std_msgs/msg/Float64",
-    "/feed/particle_size": "std_msgs/msg/Float64",
-    "/feed/mass_flow": "std_msgs/msg/Float64",
-    "/belt/speed": "std_msgs/msg/Float64",
-    "/supervisor/overload": "diagnostic_msgs/msg/DiagnosticStatus",
-    "/parameter_events": "rcl_interfaces/msg/ParameterEvent",
+    **{t.under("/"): t.type_name for t in SUITE_TOPICS if t is not DIAGNOSTICS},
+    PARAMETER_EVENTS: "rcl_interfaces/msg/ParameterEvent",
 }
 """The types the review reads the suite's topics as (by the end of their names)."""
 
@@ -527,7 +521,7 @@ def _cross_check(recordings: Recordings, suite: SuiteTopics, incident: RecordedI
     gives for the peak is one of its measurements (and when); the feed at the peak.
     """
     peak_time = incident.start_s
-    if incident.rule in FORCE_RULES:
+    if incident.rule in {rule.value for rule in FORCE_RULES}:
         end = incident.end_s if incident.end_s is not None else incident.start_s + 3600.0
         announced = incident.measured_force_n
         window = recordings.messages(

@@ -5,11 +5,21 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Iterable
 
+from pipe_conveyor_monitor.core.topics import (
+    BELT_SPEED,
+    FILL_RATIO,
+    MASS_FLOW,
+    MEASURED_FORCE,
+    OVERLOAD,
+    PARTICLE_SIZE,
+    PREDICTED_FORCE,
+    STRAIN,
+)
 from pipe_conveyor_monitor.review.errors import ReviewError
 
 __all__ = ["SuiteTopics"]
 
-MARKERS = ("supervisor/overload", "belt/lateral_force", "model/lateral_force")
+MARKERS = (OVERLOAD.name, MEASURED_FORCE.name, PREDICTED_FORCE.name)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -41,32 +51,32 @@ class SuiteTopics:
 
     @property
     def overload(self) -> str:
-        return self.topic("supervisor/overload")
+        return self.topic(OVERLOAD.name)
 
     @property
     def measured(self) -> str:
-        return self.topic("belt/lateral_force")
+        return self.topic(MEASURED_FORCE.name)
 
     @property
     def strain(self) -> str:
-        return self.topic("belt/strain")
+        return self.topic(STRAIN.name)
 
     @property
     def predicted(self) -> str:
-        return self.topic("model/lateral_force")
+        return self.topic(PREDICTED_FORCE.name)
 
     @property
     def fill_ratio(self) -> str:
-        return self.topic("model/fill_ratio")
+        return self.topic(FILL_RATIO.name)
 
     @property
     def particle_size(self) -> str:
-        return self.topic("feed/particle_size")
+        return self.topic(PARTICLE_SIZE.name)
 
     @property
     def mass_flow(self) -> str:
-        return self.topic("feed/mass_flow")
+        return self.topic(MASS_FLOW.name)
 
     @property
     def belt_speed(self) -> str:
-        return self.topic("belt/speed")
+        return self.topic(BELT_SPEED.name)

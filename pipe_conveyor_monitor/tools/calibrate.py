@@ -41,7 +41,6 @@ from pipe_conveyor_monitor.calibration.recorded_windows import (
     window_table,
 )
 from pipe_conveyor_monitor.detection.feed_health import FeedBounds
-from pipe_conveyor_monitor.nodes.lateral_force_model import NODE_PARAMETERS
 from pipe_conveyor_monitor.physics.calibration import CalibrationResult, evaluate, fit
 from pipe_conveyor_monitor.physics.parameters import (
     ModelParameters,
@@ -108,13 +107,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _bounds(base: ModelParameters) -> FeedBounds:
-    speed = NODE_PARAMETERS["belt_speed"].spec
-    return FeedBounds.of_tube(
-        inner_diameter=base.inner_diameter,
-        bulk_density=base.bulk_density,
-        min_belt_speed=speed.low,
-        max_belt_speed=speed.high,
-    )
+    return FeedBounds.of_tube(inner_diameter=base.inner_diameter, bulk_density=base.bulk_density)
 
 
 def _run(arguments: argparse.Namespace) -> dict[str, Any]:

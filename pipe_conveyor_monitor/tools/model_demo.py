@@ -23,6 +23,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64
 
 from pipe_conveyor_monitor.core.levels import Level
+from pipe_conveyor_monitor.core.topics import FILL_RATIO, MASS_FLOW, PARTICLE_SIZE, PREDICTED_FORCE
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.nodes.spinning import SpinTimeoutError, spin_until
@@ -68,11 +69,11 @@ def _run(executor: SingleThreadedExecutor, feed: Node) -> None:
     predictions: list[WrenchStamped] = []
     fill_ratios: list[float] = []
     diagnostics: list[DiagnosticArray] = []
-    size_pub = feed.create_publisher(Float64, "feed/particle_size", STREAM_QOS)
-    flow_pub = feed.create_publisher(Float64, "feed/mass_flow", STREAM_QOS)
-    feed.create_subscription(WrenchStamped, "model/lateral_force", predictions.append, STREAM_QOS)
+    size_pub = feed.create_publisher(Float64, PARTICLE_SIZE.name, STREAM_QOS)
+    flow_pub = feed.create_publisher(Float64, MASS_FLOW.name, STREAM_QOS)
+    feed.create_subscription(WrenchStamped, PREDICTED_FORCE.name, predictions.append, STREAM_QOS)
     feed.create_subscription(
-        Float64, "model/fill_ratio", lambda m: fill_ratios.append(m.data), STREAM_QOS
+        Float64, FILL_RATIO.name, lambda m: fill_ratios.append(m.data), STREAM_QOS
     )
     feed.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, STREAM_QOS)
     spin_until(

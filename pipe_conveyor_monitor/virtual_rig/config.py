@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from pipe_conveyor_monitor.core.config_files import ConfigFileError, StrictLoader, load_yaml
+from pipe_conveyor_monitor.core.feed import BELT_SPEED_RANGE
 from pipe_conveyor_monitor.virtual_rig.errors import RigConfigError
 from pipe_conveyor_monitor.virtual_rig.wall_force import BATCHES
 
@@ -256,7 +257,7 @@ def rig_config_from(document: object) -> RigConfig:
     reference = top.optional_section("reference")
     inner_diameter = tube.number("inner_diameter", low=0.0)
     density = material.number("density", low=0.0)
-    belt_speed = top.number("belt_speed", low=0.0, high=20.0)
+    belt_speed = top.number("belt_speed", low=0.0, high=BELT_SPEED_RANGE[1])
     amount = _column(column)
     full_tube = math.pi * inner_diameter**2 / 4.0 * density * belt_speed  # kg/s
     config = RigConfig(

@@ -19,6 +19,7 @@ import matplotlib.pyplot as plt
 from mcap_ros2.writer import Writer as Ros2Writer
 
 from pipe_conveyor_monitor.calibration.csv_table import COLUMNS, SPEED_COLUMN
+from pipe_conveyor_monitor.core.topics import BELT_SPEED, MASS_FLOW, MEASURED_FORCE, PARTICLE_SIZE
 from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.recording.message_definitions import ros2msg_definition
 from pipe_conveyor_monitor.review.exports import write_rrd
@@ -50,11 +51,11 @@ CSV_COLUMNS = (
     "wall_time_s",
     "stiffness",
 )
-FORCE_TOPIC = "/belt/lateral_force"
+FORCE_TOPIC = MEASURED_FORCE.under("/")
 FEED_TOPICS = {
-    Signal.PARTICLE_SIZE: "/feed/particle_size",
-    Signal.MASS_FLOW: "/feed/mass_flow",
-    Signal.BELT_SPEED: "/belt/speed",
+    Signal.PARTICLE_SIZE: PARTICLE_SIZE.under("/"),
+    Signal.MASS_FLOW: MASS_FLOW.under("/"),
+    Signal.BELT_SPEED: BELT_SPEED.under("/"),
 }
 
 

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import pytest
 
+from pipe_conveyor_monitor.core.feed import FeedQuantity
 from pipe_conveyor_monitor.core.levels import Level
 from pipe_conveyor_monitor.detection.feed_health import (
     FeedBounds,
     FeedHealth,
-    FeedInput,
     FeedTracker,
 )
 from pipe_conveyor_monitor.physics.errors import NegativeRadicandError
@@ -16,15 +16,13 @@ from pipe_conveyor_monitor.physics.errors import NegativeRadicandError
 pytestmark = pytest.mark.unit
 
 HEALTH = FeedHealth(feed_timeout=5.0)
-STUDY_TUBE = FeedBounds.of_tube(
-    inner_diameter=0.25, bulk_density=1200.0, min_belt_speed=0.01, max_belt_speed=20.0
-)
+STUDY_TUBE = FeedBounds.of_tube(inner_diameter=0.25, bulk_density=1200.0)
 
 
 def fed(size: float = 0.03, flow: float = 50.0, at: float = 100.0) -> FeedTracker:
     feed = FeedTracker(2.0, STUDY_TUBE)
-    assert feed.accept(FeedInput.PARTICLE_SIZE, size, at)
-    assert feed.accept(FeedInput.MASS_FLOW, flow, at)
+    assert feed.accept(FeedQuantity.PARTICLE_SIZE, size, at)
+    assert feed.accept(FeedQuantity.MASS_FLOW, flow, at)
     return feed
 
 
@@ -33,7 +31,7 @@ def test_it_fails_closed_until_size_and_mass_flow_have_arrived() -> None:
     report = HEALTH.assess(feed, 0.0, fill_ratio=None, defect=None)
     assert report.level is Level.ERROR
     assert report.message == "no feed yet (feed/particle_size, feed/mass_flow)"
-    feed.accept(FeedInput.MASS_FLOW, 50.0, 1.0)
+    feed.accept(FeedQuantity.MASS_FLOW, 50.0, 1.0)
     assert HEALTH.assess(feed, 1.0, fill_ratio=0.4, defect=None).message == (
         "no feed yet (feed/particle_size)"
     )
@@ -66,7 +64,7 @@ def test_a_feed_silent_for_longer_than_the_timeout_is_stale() -> None:
 
 def test_a_measured_belt_speed_replaces_the_default_and_must_stay_fresh() -> None:
     feed = fed(at=100.0)
-    feed.accept(FeedInput.BELT_SPEED, 1.5, 90.0)
+    feed.accept(FeedQuantity.BELT_SPEED, 1.5, 90.0)
     assert feed.belt_speed == 1.5
     assert HEALTH.assess(feed, 101.0, fill_ratio=0.4, defect=None).level is Level.STALE
 
@@ -81,14 +79,14 @@ def test_a_defect_is_an_error_named_by_its_class() -> None:
 @pytest.mark.parametrize(
     ("source", "value", "error"),
     [
-        (FeedInput.PARTICLE_SIZE, float("nan"), "NonFiniteInputError"),
-        (FeedInput.PARTICLE_SIZE, 0.0, "NonPhysicalInputError"),
-        (FeedInput.MASS_FLOW, -3.0, "NonPhysicalInputError"),
-        (FeedInput.BELT_SPEED, float("inf"), "NonFiniteInputError"),
+        (FeedQuantity.PARTICLE_SIZE, float("nan"), "NonFiniteInputError"),
+        (FeedQuantity.PARTICLE_SIZE, 0.0, "NonPhysicalInputError"),
+        (FeedQuantity.MASS_FLOW, -3.0, "NonPhysicalInputError"),
+        (FeedQuantity.BELT_SPEED, float("inf"), "NonFiniteInputError"),
     ],
 )
 def test_a_non_physical_input_is_dropped_counted_and_warned_about(
-    source: FeedInput, value: float, error: str
+    source: FeedQuantity, value: float, error: str
 ) -> None:
     feed = fed(at=100.0)
     before = feed.value(source)  # the size or flow fed at 100 s; no belt speed was measured
@@ -96,11 +94,11 @@ def test_a_non_physical_input_is_dropped_counted_and_warned_about(
     assert feed.value(source) == before  # the last good value stays, the bad one is not stored
     report = HEALTH.assess(feed, 102.0, fill_ratio=0.4, defect=None)
     assert report.level is Level.WARN
-    assert report.message.startswith(f"dropped input ({error}: {source.value} must ")
+    assert report.message.startswith(f"dropped input ({error}: {source.topic} must ")
     assert report.values["dropped_inputs"] == "1"
     # the warning clears once the feed timeout has passed without further drops
-    feed.accept(FeedInput.PARTICLE_SIZE, 0.03, 106.5)
-    feed.accept(FeedInput.MASS_FLOW, 50.0, 106.5)
+    feed.accept(FeedQuantity.PARTICLE_SIZE, 0.03, 106.5)
+    feed.accept(FeedQuantity.MASS_FLOW, 50.0, 106.5)
     assert HEALTH.assess(feed, 106.5, fill_ratio=0.4, defect=None).level is Level.OK
 
 
@@ -113,15 +111,15 @@ def test_the_plausible_mass_flow_is_ten_full_tubes_at_the_fastest_belt() -> None
 @pytest.mark.parametrize(
     ("source", "value", "message"),
     [
-        (FeedInput.PARTICLE_SIZE, 1e308, "feed/particle_size must lie in (0, 0.25) m"),
-        (FeedInput.PARTICLE_SIZE, 0.25, "below the tube's inner diameter"),
-        (FeedInput.MASS_FLOW, 1e308, "feed/mass_flow must lie in [0, 11781] kg/s"),
-        (FeedInput.BELT_SPEED, 1e308, "belt/speed must lie in [0.01, 20] m/s"),
-        (FeedInput.BELT_SPEED, 1e-300, "belt/speed must lie in [0.01, 20] m/s, got 1e-300"),
+        (FeedQuantity.PARTICLE_SIZE, 1e308, "feed/particle_size must lie in (0, 0.25) m"),
+        (FeedQuantity.PARTICLE_SIZE, 0.25, "below the tube's inner diameter"),
+        (FeedQuantity.MASS_FLOW, 1e308, "feed/mass_flow must lie in [0, 11781] kg/s"),
+        (FeedQuantity.BELT_SPEED, 1e308, "belt/speed must lie in [0.01, 20] m/s"),
+        (FeedQuantity.BELT_SPEED, 1e-300, "belt/speed must lie in [0.01, 20] m/s, got 1e-300"),
     ],
 )
 def test_an_implausible_feed_value_is_dropped_with_its_bounds_named(
-    source: FeedInput, value: float, message: str
+    source: FeedQuantity, value: float, message: str
 ) -> None:
     feed = fed(at=100.0)
     assert not feed.accept(source, value, 101.0)

@@ -10,12 +10,13 @@ import yaml
 from model_probe import ModelProbe, values
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSDurabilityPolicy, QoSReliabilityPolicy
+from rclpy.qos import QoSDurabilityPolicy, QoSHistoryPolicy, QoSReliabilityPolicy
 from ros_harness import RosHarness
 
 from pipe_conveyor_monitor.core.levels import Level
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
 from pipe_conveyor_monitor.nodes.plant_feed import PlantFeedNode
+from pipe_conveyor_monitor.nodes.qos import CONTRACT_QOS
 from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 
@@ -186,3 +187,17 @@ def test_two_conveyors_in_one_graph_do_not_hear_each_other(ros: RosHarness) -> N
     assert second.statuses[-1].level[0] == Level.ERROR
     assert second.statuses[-1].message.startswith("no feed yet")
     assert values(first.wait_for_status(Level.OK))["particle_size_m"] == "0.03"
+
+
+def test_the_nodes_qos_profiles_are_the_contracts_depth_and_history_included() -> None:
+    """nodes/qos.py builds each profile the YAML names: the graph shows only reliability and
+    durability, so depth and history are held here.
+    """
+    assert set(CONTRACT_QOS) == set(CONTRACT["qos_profiles"])
+    for name, profile in CONTRACT["qos_profiles"].items():
+        built = CONTRACT_QOS[name]
+        assert built.reliability == RELIABILITY[profile["reliability"]], name
+        assert built.durability == DURABILITY[profile["durability"]], name
+        assert built.history == QoSHistoryPolicy.KEEP_LAST, name
+        assert profile["history"] == "keep_last", name
+        assert built.depth == profile["depth"], name

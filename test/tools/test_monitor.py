@@ -254,7 +254,7 @@ def test_malformed_bytes_during_a_run_leave_the_monitor_running_and_its_report_t
     output = tmp_path / "out"
     process = start_monitor("--scenario", scenario, "--output", output)
     try:
-        send_malformed(ros, MALFORMED_TOPICS, timeout_s=30.0)
+        send_malformed(ros, MALFORMED_TOPICS, timeout_s=30.0, rounds=10)
         printed, _ = process.communicate(timeout=60)
     finally:
         if process.poll() is None:

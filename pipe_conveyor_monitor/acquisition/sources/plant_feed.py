@@ -24,6 +24,7 @@ from pipe_conveyor_monitor.acquisition.sources.modbus_poller import (
     RegisterType,
 )
 from pipe_conveyor_monitor.acquisition.sources.source import SourceStatus
+from pipe_conveyor_monitor.core.feed import FeedQuantity
 
 __all__ = [
     "UNITS",
@@ -36,21 +37,12 @@ __all__ = [
 ]
 
 
-class FeedQuantity(enum.Enum):
-    """What the feed is made of, by its SI unit."""
-
-    PARTICLE_SIZE = "particle_size"  # m
-    MASS_FLOW = "mass_flow"  # kg/s
-    BELT_SPEED = "belt_speed"  # m/s
-
-
 UNITS: dict[FeedQuantity, dict[str, float]] = {
     FeedQuantity.PARTICLE_SIZE: {"m": 1.0, "mm": 1.0e-3},
     FeedQuantity.MASS_FLOW: {"kg/s": 1.0, "t/h": 1000.0 / 3600.0},
     FeedQuantity.BELT_SPEED: {"m/s": 1.0, "m/min": 1.0 / 60.0},
 }
 """The units a register may be in, and the factor to the SI unit."""
-SI_UNITS = {q: next(iter(units)) for q, units in UNITS.items()}
 
 
 class FeedOrigin(enum.Enum):
@@ -97,7 +89,7 @@ class FeedChannel:
             return f"non-finite {self.quantity.value} readings"
         if value < 0 or (value == 0 and self.quantity is FeedQuantity.PARTICLE_SIZE):
             return (
-                f"implausible {self.quantity.value} {value:.6g} {SI_UNITS[self.quantity]} "
+                f"implausible {self.quantity.value} {value:.6g} {self.quantity.unit} "
                 "(check modbus.data_type and the scale)"
             )
         return None
