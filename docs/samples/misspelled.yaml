@@ -1,0 +1,3 @@
+/**/strain_sensor:
+  ros__parameters:
+    cutof_frequency: 20.0
