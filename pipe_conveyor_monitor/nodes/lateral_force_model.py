@@ -17,7 +17,6 @@ from typing import Any
 
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.time import Time
 from std_msgs.msg import Float64
@@ -34,7 +33,6 @@ from pipe_conveyor_monitor.detection.feed_health import (
 )
 from pipe_conveyor_monitor.nodes.diagnostics import (
     DIAGNOSTICS_PARAMETERS,
-    DiagnosticsReporter,
     Reports,
 )
 from pipe_conveyor_monitor.nodes.feed_inputs import subscribe_feed
@@ -42,12 +40,9 @@ from pipe_conveyor_monitor.nodes.process import NodeCommand, run_command
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.nodes.ros_parameters import (
     NodeParameter,
-    check_parameters,
-    declare_node_parameters,
     node_parameter,
-    reject_unknown_parameters,
 )
-from pipe_conveyor_monitor.nodes.ros_time_guard import guard_ros_time
+from pipe_conveyor_monitor.nodes.suite_node import SuiteNode
 from pipe_conveyor_monitor.physics.errors import ModelDomainError
 from pipe_conveyor_monitor.physics.fill import fill_ratio
 from pipe_conveyor_monitor.physics.parameters import (
@@ -95,15 +90,12 @@ def feed_bounds_from(values: dict[str, Any]) -> FeedBounds:
     )
 
 
-class LateralForceModelNode(Node):
+class LateralForceModelNode(SuiteNode):
     """Thin shell around :class:`LateralForceModel` and :class:`FeedHealth`."""
 
     def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
-        super().__init__("lateral_force_model", **kwargs)
-        guard_ros_time(self)
-        declare_node_parameters(self, PARAMETERS)
-        reject_unknown_parameters(self)
-        values = self._current_values()
+        super().__init__("lateral_force_model", PARAMETERS, **kwargs)
+        values = self.parameter_values()
 
         self._feed = FeedTracker(float(values["belt_speed"]), feed_bounds_from(values))
         self._health = FeedHealth(feed_timeout=float(values["feed_timeout"]))
@@ -117,18 +109,9 @@ class LateralForceModelNode(Node):
         self._newest_stamp: Time | None = None
         self._activity = Activity()
 
-        self.add_on_set_parameters_callback(self._validate_parameters)
-        self.add_post_set_parameters_callback(self._apply_parameters)
-
         self._force_pub = self.create_publisher(WrenchStamped, PREDICTED_FORCE.name, STREAM_QOS)
         self._fill_pub = self.create_publisher(Float64, FILL_RATIO.name, STREAM_QOS)
-        self._diagnostics = DiagnosticsReporter(
-            self,
-            hardware_id=str(values["hardware_id"]),
-            period_s=float(values["diagnostic_period"]),
-            log_changes=True,
-            collect=self._reports,
-        )
+        self._diagnostics = self.diagnostics_reporter(self._reports)
         subscribe_feed(
             self,
             self._feed,
@@ -138,23 +121,16 @@ class LateralForceModelNode(Node):
 
     # --- parameters ---------------------------------------------------------------------
 
-    def _current_values(self) -> dict[str, Any]:
-        names = (*MODEL_FIELDS, *NODE_PARAMETERS)
-        return {name: self.get_parameter(name).value for name in names}
-
-    def _validate_parameters(self, parameters: list[Parameter[Any]]) -> SetParametersResult:
-        checked = check_parameters(PARAMETERS, parameters)
-        if not checked.successful:
-            return checked
-        values = self._current_values() | {p.name: p.value for p in parameters}
+    def validate_parameters(self, parameters: list[Parameter[Any]]) -> SetParametersResult:
+        values = self.parameter_values() | {p.name: p.value for p in parameters}
         try:
             LateralForceModel(model_parameters_from(values))
         except ModelDomainError as error:
             return SetParametersResult(successful=False, reason=f"{type(error).__name__}: {error}")
         return SetParametersResult(successful=True)
 
-    def _apply_parameters(self, parameters: list[Parameter[Any]]) -> None:
-        values = self._current_values()
+    def apply_parameters(self, parameters: list[Parameter[Any]]) -> None:
+        values = self.parameter_values()
         self._feed.default_belt_speed = float(values["belt_speed"])
         self._feed.bounds = feed_bounds_from(values)
         self._health.feed_timeout = float(values["feed_timeout"])

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 from typing import Any
 
-from rclpy.node import Node
 from std_msgs.msg import Float64
 
 from pipe_conveyor_monitor.acquisition.errors import SourceConfigError
@@ -36,7 +35,6 @@ from pipe_conveyor_monitor.core.units import seconds
 from pipe_conveyor_monitor.detection.activity import Activity
 from pipe_conveyor_monitor.nodes.diagnostics import (
     DIAGNOSTICS_PARAMETERS,
-    DiagnosticsReporter,
     Reports,
 )
 from pipe_conveyor_monitor.nodes.modbus_parameters import (
@@ -48,11 +46,9 @@ from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.nodes.ros_parameters import (
     NodeParameter,
     ParameterError,
-    declare_node_parameters,
     node_parameter,
-    reject_unknown_parameters,
 )
-from pipe_conveyor_monitor.nodes.ros_time_guard import guard_ros_time
+from pipe_conveyor_monitor.nodes.suite_node import SuiteNode
 
 __all__ = ["COMMAND", "PLANT_FEED_PARAMETERS", "PlantFeedNode", "main"]
 
@@ -120,15 +116,12 @@ def plant_feed_settings_from(values: dict[str, Any]) -> PlantFeedSettings:
     )
 
 
-class PlantFeedNode(Node):
+class PlantFeedNode(SuiteNode):
     """Thin shell around a :class:`PlantFeed`."""
 
     def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
-        super().__init__("plant_feed", **kwargs)
-        guard_ros_time(self)
-        declare_node_parameters(self, PLANT_FEED_PARAMETERS)
-        reject_unknown_parameters(self)
-        values = {name: self.get_parameter(name).value for name in PLANT_FEED_PARAMETERS}
+        super().__init__("plant_feed", PLANT_FEED_PARAMETERS, **kwargs)
+        values = self.parameter_values()
         self._feed: PlantFeed | None = None
         try:
             self._settings = plant_feed_settings_from(values)
@@ -144,13 +137,7 @@ class PlantFeedNode(Node):
             for c in self._settings.channels
             if c.origin is not FeedOrigin.NONE
         }
-        self._diagnostics = DiagnosticsReporter(
-            self,
-            hardware_id=str(values["hardware_id"]),
-            period_s=float(values["diagnostic_period"]),
-            log_changes=True,
-            collect=self._reports,
-        )
+        self._diagnostics = self.diagnostics_reporter(self._reports)
         self.create_timer(self._settings.period_s, self._publish)
 
     def _publish(self) -> None:

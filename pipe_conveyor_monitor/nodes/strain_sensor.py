@@ -22,7 +22,6 @@ from typing import Any
 import numpy as np
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.time import Time
 from std_srvs.srv import Trigger
@@ -47,23 +46,18 @@ from pipe_conveyor_monitor.detection.gauge_health import (
     assess_gauge,
 )
 from pipe_conveyor_monitor.nodes.bridge_sources import open_source, simulated_feed_bounds
-from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsReporter, Reports
+from pipe_conveyor_monitor.nodes.diagnostics import Reports
 from pipe_conveyor_monitor.nodes.feed_inputs import subscribe_feed
 from pipe_conveyor_monitor.nodes.messages import stamp_from_ns
 from pipe_conveyor_monitor.nodes.process import NodeCommand, run_command
 from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS
-from pipe_conveyor_monitor.nodes.ros_parameters import (
-    check_parameters,
-    declare_node_parameters,
-    reject_unknown_parameters,
-)
-from pipe_conveyor_monitor.nodes.ros_time_guard import guard_ros_time
 from pipe_conveyor_monitor.nodes.strain_sensor_parameters import (
     STRAIN_SENSOR_PARAMETERS,
     calibration_from,
     chain_settings_from,
     gauge_limits_from,
 )
+from pipe_conveyor_monitor.nodes.suite_node import SuiteNode
 
 __all__ = ["COMMAND", "StrainSensorNode", "main"]
 
@@ -71,15 +65,12 @@ LEVEL_CHECK_S = 0.1
 """Longest a change of level that no count shows (silence, the source's state) waits, s."""
 
 
-class StrainSensorNode(Node):
+class StrainSensorNode(SuiteNode):
     """Thin shell around a :class:`BridgeSource` and the :class:`SignalChain`."""
 
     def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
-        super().__init__("strain_sensor", **kwargs)
-        guard_ros_time(self)
-        declare_node_parameters(self, STRAIN_SENSOR_PARAMETERS)
-        reject_unknown_parameters(self)
-        values = self._values()
+        super().__init__("strain_sensor", STRAIN_SENSOR_PARAMETERS, **kwargs)
+        values = self.parameter_values()
         self._gauges = [str(g) for g in values["gauges"]]
         self._feed = FeedTracker(float(values["simulated.belt_speed"]), simulated_feed_bounds())
         self._source: BridgeSource | None = None
@@ -116,18 +107,12 @@ class StrainSensorNode(Node):
         )
         self._kept_tare.set_by_parameter(tuple(float(x) for x in values["strain_offsets"]))
         self._taring = False
-        self.add_on_set_parameters_callback(self._validate_parameters)
-        self.add_post_set_parameters_callback(self._apply_parameters)
         self._load_tare()
 
         self._strain_pub = self.create_publisher(Vector3Stamped, STRAIN.name, SENSOR_QOS)
         self._force_pub = self.create_publisher(WrenchStamped, MEASURED_FORCE.name, SENSOR_QOS)
-        self._diagnostics = DiagnosticsReporter(
-            self,
-            hardware_id=str(values["hardware_id"]),
-            period_s=float(values["diagnostic_period"]),
-            log_changes=True,
-            collect=lambda: self._reports(self._window.take(self._chain.counters)),
+        self._diagnostics = self.diagnostics_reporter(
+            lambda: self._reports(self._window.take(self._chain.counters))
         )
         if self._rig is not None:
             subscribe_feed(self, self._feed, on_accepted=self._on_feed)
@@ -135,9 +120,6 @@ class StrainSensorNode(Node):
         self.create_timer(float(values["read_period"]), self._read)
 
     # --- parameters ---------------------------------------------------------------------
-
-    def _values(self) -> dict[str, Any]:
-        return {name: self.get_parameter(name).value for name in STRAIN_SENSOR_PARAMETERS}
 
     def _clock_ns(self) -> int:
         """ROS time now, ns (the sources' clock)."""
@@ -152,11 +134,8 @@ class StrainSensorNode(Node):
         rows = max(1, round(float(values["tare_window"]) * float(values["publish_rate"])))
         return RecentRows(rows, len(self._gauges))
 
-    def _validate_parameters(self, parameters: list[Parameter[Any]]) -> SetParametersResult:
-        checked = check_parameters(STRAIN_SENSOR_PARAMETERS, parameters)
-        if not checked.successful:
-            return checked
-        values = self._values() | {p.name: p.value for p in parameters}
+    def validate_parameters(self, parameters: list[Parameter[Any]]) -> SetParametersResult:
+        values = self.parameter_values() | {p.name: p.value for p in parameters}
         try:
             chain_settings_from(values, self._sample_rate())
             calibration_from(values)
@@ -164,8 +143,8 @@ class StrainSensorNode(Node):
             return SetParametersResult(successful=False, reason=f"{type(error).__name__}: {error}")
         return SetParametersResult(successful=True)
 
-    def _apply_parameters(self, parameters: list[Parameter[Any]]) -> None:
-        values = self._values()
+    def apply_parameters(self, parameters: list[Parameter[Any]]) -> None:
+        values = self.parameter_values()
         settings = chain_settings_from(values, self._sample_rate())
         if settings != self._chain.settings:
             self._chain.reconfigure(settings)

@@ -26,7 +26,6 @@ from typing import TYPE_CHECKING, Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from pipe_conveyor_monitor.core.levels import Level
@@ -56,7 +55,7 @@ from pipe_conveyor_monitor.fieldbus.alarm_registers import (
     encode,
 )
 from pipe_conveyor_monitor.fieldbus.alarm_settings import AlarmServerSettingsError
-from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsReporter, Reports
+from pipe_conveyor_monitor.nodes.diagnostics import Reports
 from pipe_conveyor_monitor.nodes.messages import (
     MalformedMessageError,
     decoded,
@@ -69,11 +68,8 @@ from pipe_conveyor_monitor.nodes.recorded_context import RecordedContext
 from pipe_conveyor_monitor.nodes.recording_bridge import RecordingBridge
 from pipe_conveyor_monitor.nodes.ros_parameters import (
     ParameterError,
-    check_parameters,
-    declare_node_parameters,
-    reject_unknown_parameters,
 )
-from pipe_conveyor_monitor.nodes.ros_time_guard import guard_ros_time
+from pipe_conveyor_monitor.nodes.suite_node import SuiteNode
 from pipe_conveyor_monitor.nodes.supervisor_parameters import (
     SUPERVISOR_PARAMETERS,
     alarm_server_settings_from,
@@ -95,14 +91,12 @@ RERUN_LEVELS = {Level.OK: "INFO", Level.WARN: "WARN", Level.ERROR: "ERROR", Leve
 DISCOVERY_PERIOD_S = 1.0
 
 
-class SupervisorNode(Node):
+class SupervisorNode(SuiteNode):
     """Thin shell around :class:`OverloadDetector`, :class:`McapRecorder`, :class:`RerunSink`."""
 
     def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
-        super().__init__("supervisor", **kwargs)
-        declare_node_parameters(self, SUPERVISOR_PARAMETERS)
-        reject_unknown_parameters(self)
-        values = self._values()
+        super().__init__("supervisor", SUPERVISOR_PARAMETERS, **kwargs)
+        values = self.parameter_values()
         self._detector = OverloadDetector(
             detection_limits_from(values),
             self._now_s(),
@@ -129,19 +123,10 @@ class SupervisorNode(Node):
         self._activity = Activity()
         # detection and the viewer see one message at a time (the recorder locks itself)
         self._lock = threading.RLock()
-        guard_ros_time(self, self._refuse_clock)
-        self.add_on_set_parameters_callback(
-            lambda changed: check_parameters(SUPERVISOR_PARAMETERS, changed)
-        )
-        self.add_post_set_parameters_callback(self._apply_parameters)
 
         self._overload_pub = self.create_publisher(DiagnosticStatus, OVERLOAD.name, EVENT_QOS)
-        self._diagnostics = DiagnosticsReporter(
-            self,
-            hardware_id=str(values["hardware_id"]),
-            period_s=float(values["diagnostic_period"]),
-            collect=self._reports,
-        )
+        # its transitions are logged as incidents, not as its statuses' changes
+        self._diagnostics = self.diagnostics_reporter(self._reports, log_changes=False)
         self._decoders: dict[str, Callable[[bytes, int, float], None]] = {
             self.resolve_topic_name(name): handler
             for name, handler in (
@@ -207,12 +192,9 @@ class SupervisorNode(Node):
         settings = self._rerun.settings
         return settings.path if settings.mode is SinkMode.SAVE else None
 
-    def _values(self) -> dict[str, Any]:
-        return {name: self.get_parameter(name).value for name in SUPERVISOR_PARAMETERS}
-
-    def _apply_parameters(self, parameters: list[Parameter[Any]]) -> None:
+    def apply_parameters(self, parameters: list[Parameter[Any]]) -> None:
         """New thresholds take effect at once (their ranges are the descriptors')."""
-        values = self._values()
+        values = self.parameter_values()
         with self._lock:
             self._detector.limits = detection_limits_from(values)
             self._detector.screen.limits = screen_limits_from(values)
@@ -242,7 +224,7 @@ class SupervisorNode(Node):
                 self._detector.malformed(topic, now, str(error))
                 self._handle([])
 
-    def _refuse_clock(self, reason: str) -> None:
+    def refuse_clock(self, reason: str) -> None:
         """A /clock message that is no time: counted on the inputs status."""
         with self._lock:
             self._detector.malformed("/clock", self._now_s(), reason)

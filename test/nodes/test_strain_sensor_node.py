@@ -159,7 +159,8 @@ def test_a_cut_off_at_nyquist_is_refused_and_a_new_one_redesigns_the_filter(
     refused = set_cutoff(500.0)
     assert not refused.successful
     assert "below the Nyquist frequency of 1000 Hz sampling" in refused.reason
-    assert ripple_amplitude(probe.forces[-100:]) == pytest.approx(0.1 * PLANT_FORCE, rel=0.05)
+    last_second = [m for m in probe.forces if stamp_ns(probe.forces[-1]) - stamp_ns(m) < NS_PER_S]
+    assert ripple_amplitude(last_second) == pytest.approx(0.1 * PLANT_FORCE, rel=0.05)
     assert set_cutoff(1.0).successful
     changed_at = stamp_ns(probe.forces[-1])
     probe.ros.spin_until(
@@ -172,10 +173,15 @@ def test_a_cut_off_at_nyquist_is_refused_and_a_new_one_redesigns_the_filter(
 
 
 def ripple_amplitude(forces: list[WrenchStamped]) -> float:
-    """Amplitude (N) of the 2 Hz idler ripple over a whole number of its periods."""
+    """Amplitude (N) of the 2 Hz idler ripple: a least-squares fit of a mean and a 2 Hz sine
+    at the messages' stamps, true whichever messages a best-effort subscriber missed.
+    """
     times = np.array([stamp_ns(m) for m in forces]) / NS_PER_S
     force = np.array([m.wrench.force.x for m in forces])
-    return float(2.0 * np.abs(np.mean(force * np.exp(-2j * np.pi * 2.0 * times))))
+    phase = 2.0 * np.pi * 2.0 * (times - times[0])
+    basis = np.column_stack([np.ones_like(phase), np.cos(phase), np.sin(phase)])
+    (_, cosine, sine), *_ = np.linalg.lstsq(basis, force, rcond=None)
+    return float(np.hypot(cosine, sine))
 
 
 @pytest.mark.parametrize(
