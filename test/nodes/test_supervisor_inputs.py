@@ -1,6 +1,6 @@
 """The supervisor node fed what a wrong clock, a broken sensor or a foreign publisher sends:
 each bad message is refused and reported, and a live 2 x overload after it is still warned
-within the debounce (plus 50 ms) of the measurement stamps.
+on the first reading stamped a debounce after the overload began.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from ros_harness import RosHarness
 from std_msgs.msg import Float64
 
 from pipe_conveyor_monitor.core.units import NS_PER_S
+from pipe_conveyor_monitor.detection.input_screen import STEP_READINGS
 from pipe_conveyor_monitor.nodes.messages import stamp_from_ns
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, SENSOR_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
@@ -121,7 +122,13 @@ class Plant:
         )
         self.live_force = None
         opened_at = float(values(self.opened("exceeds_prediction")[-1])["time_s"])
-        return opened_at - self.live_stamps[0] / NS_PER_S
+        first = self.live_stamps[0] / NS_PER_S
+        # the WARN opens on the first reading stamped a debounce after the overload's first:
+        # exactly that reading's stamp (time_s is to the microsecond), however the test's own
+        # publisher was paced
+        due = min(t / NS_PER_S for t in self.live_stamps if t / NS_PER_S - first >= DEBOUNCE_S)
+        assert opened_at == pytest.approx(due, abs=1e-6)
+        return opened_at - first
 
     def inputs_status(self) -> DiagnosticStatus:
         return [s for s in self.statuses if s.name == "/supervisor: inputs"][-1]
@@ -169,9 +176,7 @@ def test_after_each_bad_measurement_a_live_overload_is_warned_within_the_debounc
             awaiting=f"{case} refused",
         )
         assert plant.inputs_status().level == b"\x01", case
-        latency = plant.overload_latency()
-        # time_s is given to the ms
-        assert DEBOUNCE_S - 0.001 <= latency <= DEBOUNCE_S + 0.05, (case, latency)
+        assert plant.overload_latency() >= DEBOUNCE_S, case
     # nothing but the live overloads opened: no absolute limit, no staleness of gauge_99
     assert {values(e)["rule"] for e in plant.events} == {"exceeds_prediction"}
     assert len(plant.opened("exceeds_prediction")) == len(BAD)
@@ -186,8 +191,7 @@ def test_an_infinite_prediction_is_refused_and_the_one_before_still_holds(
         lambda: values(plant.inputs_status()).get("refused.prediction.not_finite") == "1",
         awaiting="the infinite prediction refused",
     )
-    latency = plant.overload_latency()  # 40 N against the 19.9 N held
-    assert DEBOUNCE_S - 0.001 <= latency <= DEBOUNCE_S + 0.05
+    assert plant.overload_latency() >= DEBOUNCE_S  # 40 N against the 19.9 N held
 
 
 def test_an_open_error_survives_a_zero_stamped_reading(ros: RosHarness, plant: Plant) -> None:
@@ -244,15 +248,14 @@ def test_malformed_bytes_on_every_topic_it_decodes_are_refused_and_counted(
     for topic, kind in MALFORMED_TOPICS.items():
         assert f"{plant.node.resolve_topic_name(topic)}: " in inputs.message
         assert f"bytes are no {kind.__name__}" in inputs.message
-    latency = plant.overload_latency()
-    assert DEBOUNCE_S - 0.001 <= latency <= DEBOUNCE_S + 0.05
+    assert plant.overload_latency() >= DEBOUNCE_S
 
 
 def test_a_daq_clock_stepping_back_is_followed_and_an_overload_after_it_is_an_error_at_once(
     ros: RosHarness, plant: Plant
 ) -> None:
     """Stamps step back 1.5 s (an NTP correction, inside the 2 s tolerance) and 300 N
-    follows for 1.3 s: ERROR within 50 ms of the new stamps; nothing refused.
+    follows for 1.3 s: ERROR on the readings that make the new time base; nothing refused.
     """
     plant.live_force = PREDICTED_N
     ros.spin_until(lambda: len(plant.live_stamps) > 20, awaiting="readings")
@@ -261,7 +264,11 @@ def test_a_daq_clock_stepping_back_is_followed_and_an_overload_after_it_is_an_er
     plant.live_force = 300.0
     ros.spin_until(lambda: bool(plant.opened("absolute_limit")), awaiting="the ERROR")
     opened_at = float(values(plant.opened("absolute_limit")[0])["time_s"])
-    assert -1e-6 <= opened_at - plant.live_stamps[0] / NS_PER_S <= 0.05  # time_s: to the µs
+    # on one of the readings that made the new time base (time_s: to the µs)
+    assert any(abs(opened_at - t / NS_PER_S) <= 1e-6 for t in plant.live_stamps[:STEP_READINGS]), (
+        opened_at,
+        plant.live_stamps[:STEP_READINGS],
+    )
     plant.live_force = None
     ros.spin_until(
         lambda: "clock_steps.gauge_0" in values(plant.inputs_status()), awaiting="the step"
