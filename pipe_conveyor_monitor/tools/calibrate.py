@@ -31,17 +31,15 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-import numpy.typing as npt
-
-from pipe_conveyor_monitor.calibration.csv_table import CalibrationTable, read_calibration_csv
+from pipe_conveyor_monitor.calibration.csv_table import read_calibration_csv
 from pipe_conveyor_monitor.calibration.recorded_windows import (
     recorded_model_parameters,
     recorded_windows,
     window_table,
 )
+from pipe_conveyor_monitor.calibration.report import CalibrationReport, calibration_report
 from pipe_conveyor_monitor.detection.feed_health import FeedBounds
-from pipe_conveyor_monitor.physics.calibration import CalibrationResult, evaluate, fit
+from pipe_conveyor_monitor.physics.calibration import evaluate, fit
 from pipe_conveyor_monitor.physics.parameters import (
     ModelParameters,
     model_parameters_from,
@@ -49,7 +47,7 @@ from pipe_conveyor_monitor.physics.parameters import (
 )
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 from pipe_conveyor_monitor.review.recordings import Recordings
-from pipe_conveyor_monitor.review.steady_windows import SteadyWindow, WindowSettings
+from pipe_conveyor_monitor.review.steady_windows import WindowSettings
 from pipe_conveyor_monitor.tools.cli import REFUSED, refuse
 from pipe_conveyor_monitor.tools.errors import ToolInputError
 from pipe_conveyor_monitor.tools.parameters_file import read_node_parameters, write_node_parameters
@@ -57,7 +55,6 @@ from pipe_conveyor_monitor.tools.parameters_file import read_node_parameters, wr
 __all__ = ["main"]
 
 DEFAULT_BELT_SPEED = 2.0
-WARNING_ROWS_SHOWN = 10
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -66,7 +63,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         report = _run(arguments)
     except REFUSED as error:
         return refuse("calibrate", error)
-    print(json.dumps(report, indent=2) if arguments.json else _text(report))
+    print(json.dumps(report.json(), indent=2) if arguments.json else report.text())
     return 0
 
 
@@ -110,7 +107,7 @@ def _bounds(base: ModelParameters) -> FeedBounds:
     return FeedBounds.of_tube(inner_diameter=base.inner_diameter, bulk_density=base.bulk_density)
 
 
-def _run(arguments: argparse.Namespace) -> dict[str, Any]:
+def _run(arguments: argparse.Namespace) -> CalibrationReport:
     if (arguments.data is None) == (arguments.mcap is None):
         raise ToolInputError("give either a CSV file or --mcap FILE...")
     recordings = Recordings(arguments.mcap) if arguments.mcap else None
@@ -162,10 +159,16 @@ def _run(arguments: argparse.Namespace) -> dict[str, Any]:
             comment="lateral_force_model parameters calibrated by "
             f"`calibrate {_source(arguments)}`",
         )
-    report = _report(result, table, evaluation, belt_speed, arguments)
-    if windows is not None:
-        report["windows"] = [_window_entry(n, w) for n, w in enumerate(windows, start=1)]
-    return report
+    return calibration_report(
+        result,
+        table,
+        evaluation,
+        data=_source(arguments),
+        belt_speed=belt_speed,
+        output=None if arguments.output is None else str(arguments.output),
+        rows=arguments.rows,
+        windows=windows,
+    )
 
 
 def _source(arguments: argparse.Namespace) -> str:
@@ -195,156 +198,6 @@ def _window_settings(arguments: argparse.Namespace) -> WindowSettings:
         tolerance=arguments.feed_tolerance,
         ripple_period=arguments.ripple_period,
     )
-
-
-def _window_entry(number: int, window: SteadyWindow) -> dict[str, Any]:
-    point = window.point
-    return {
-        "window": number,
-        "start": window.start_s,
-        "end": window.end_s,
-        "gauge": window.gauge,
-        "samples": window.samples,
-        "particle_size_m": point.particle_size,
-        "mass_flow_kg_s": point.mass_flow,
-        "belt_speed_m_s": point.belt_speed,
-        "mean_force_n": point.lateral_force,
-    }
-
-
-def _report(
-    result: CalibrationResult,
-    table: CalibrationTable,
-    evaluation: tuple[CalibrationTable, npt.NDArray[np.float64], npt.NDArray[np.float64]] | None,
-    belt_speed: float,
-    arguments: argparse.Namespace,
-) -> dict[str, Any]:
-    fitted: ModelParameters = result.parameters
-    report: dict[str, Any] = {
-        "fractal_dimension": {
-            "value": fitted.fractal_dimension,
-            "standard_error": result.fractal_dimension_stderr,
-        },
-        "scale": {"value": fitted.scale, "standard_error": result.scale_stderr},
-        "summary": _summary(table, result.relative_error),
-        "warnings": [
-            {
-                "name": warning.doubt.value,
-                "message": warning.message,
-                "lines": [int(table.lines[r]) for r in warning.rows[:WARNING_ROWS_SHOWN]],
-            }
-            for warning in result.warnings
-        ]
-        + [
-            {
-                "name": "ignored_columns",
-                "message": f"column(s) {', '.join(map(repr, table.ignored_columns))} ignored",
-                "lines": [],
-            }
-            for _ in table.ignored_columns[:1]
-        ],
-        "evaluation_summary": None,
-        "data": _source(arguments),
-        "belt_speed_m_s": belt_speed,
-        "output": None if arguments.output is None else str(arguments.output),
-    }
-    if evaluation is not None:
-        report["evaluation_summary"] = _summary(evaluation[0], evaluation[2])
-    if arguments.rows:
-        report["fit"] = _rows(table, result.predicted, result.relative_error)
-        report["evaluation"] = [] if evaluation is None else _rows(*evaluation)
-    return report
-
-
-def _summary(table: CalibrationTable, relative: npt.NDArray[np.float64]) -> dict[str, Any]:
-    worst = int(np.argmax(np.abs(relative)))
-    return {
-        "rows": int(relative.size),
-        "max_abs_relative_error": float(abs(relative[worst])),
-        "worst_line": int(table.lines[worst]),
-        "rms_relative_error": float(np.sqrt(np.mean(relative**2))),
-    }
-
-
-def _rows(
-    table: CalibrationTable,
-    predicted: npt.NDArray[np.float64],
-    relative: npt.NDArray[np.float64],
-) -> list[dict[str, float]]:
-    data = table.data
-    return [
-        {
-            "line": int(line),
-            "particle_size_m": float(d),
-            "mass_flow_kg_s": float(m),
-            "belt_speed_m_s": float(v),
-            "measured_n": float(f),
-            "predicted_n": float(p),
-            "relative_error": float(r),
-        }
-        for line, d, m, v, f, p, r in zip(
-            table.lines,
-            data.particle_size,
-            data.mass_flow,
-            data.belt_speed,
-            data.lateral_force,
-            predicted,
-            relative,
-            strict=True,
-        )
-    ]
-
-
-def _text(report: dict[str, Any]) -> str:
-    def estimate(entry: dict[str, Any]) -> str:
-        se = entry["standard_error"]
-        return f"{entry['value']:.6g}" + (
-            " (no standard error: no degrees of freedom)" if se is None else f" +/- {se:.2g}"
-        )
-
-    def summary(entry: dict[str, Any]) -> str:
-        return (
-            f"{entry['rows']} rows, relative error RMS {100 * entry['rms_relative_error']:.2f} %, "
-            f"largest {100 * entry['max_abs_relative_error']:.2f} % (line {entry['worst_line']})"
-        )
-
-    lines = [
-        f"calibrated on {report['data']} (belt speed {report['belt_speed_m_s']:g} m/s "
-        "where a row states none)",
-        f"  fractal dimension Q = {estimate(report['fractal_dimension'])}",
-        f"  scale C             = {estimate(report['scale'])}",
-        f"fit: {summary(report['summary'])}",
-    ]
-    if report["evaluation_summary"] is not None:
-        lines.append(f"evaluation: {summary(report['evaluation_summary'])}")
-    if "windows" in report:
-        lines.append(f"steady windows ({len(report['windows'])}), the rows of the fit:")
-        origin = min((w["start"] for w in report["windows"]), default=0.0)
-        lines.extend(
-            f"  {w['window']:4d}  {w['start'] - origin:8.2f} s .. {w['end'] - origin:8.2f} s"
-            f"  {w['gauge']}  {1e3 * w['particle_size_m']:.1f} mm  {w['mass_flow_kg_s']:.4g} kg/s"
-            f"  mean {w['mean_force_n']:.4g} N of {w['samples']} samples"
-            for w in report["windows"]
-        )
-    for warning in report["warnings"]:
-        where = f" (lines {', '.join(map(str, warning['lines']))})" if warning["lines"] else ""
-        lines.append(f"warning: {warning['name']}: {warning['message']}{where}")
-    for title in ("fit", "evaluation"):
-        if report.get(title):
-            lines.append(f"{title} rows:")
-            lines.append(
-                "  line  particle_size_m  mass_flow_kg_s  belt_speed_m_s  measured_n"
-                "  predicted_n  relative_error"
-            )
-            lines.extend(
-                f"  {r['line']:4d}  {r['particle_size_m']:15.4g}  {r['mass_flow_kg_s']:14.5g}"
-                f"  {r['belt_speed_m_s']:14.4g}  {r['measured_n']:10.4g}"
-                f"  {r['predicted_n']:11.4g}  {100 * r['relative_error']:+13.2f} %"
-                for r in report[title]
-            )
-    if report["output"]:
-        lines.append(f"parameters written to {report['output']}")
-    return "\n".join(lines)
 
 
 if __name__ == "__main__":

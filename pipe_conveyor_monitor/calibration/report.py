@@ -1,0 +1,257 @@
+"""What a calibration found, as typed records: the fitted Q and C with their standard errors,
+the relative errors (s, N, 1 throughout), the warnings with the lines they point at, the
+rows and windows when asked for; as JSON (``calibrate --json``) or as text.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from pipe_conveyor_monitor.calibration.csv_table import CalibrationTable
+from pipe_conveyor_monitor.physics.calibration import CalibrationResult
+from pipe_conveyor_monitor.review.steady_windows import SteadyWindow
+
+__all__ = [
+    "WARNING_ROWS_SHOWN",
+    "CalibrationReport",
+    "Estimate",
+    "FitRow",
+    "FitSummary",
+    "FitWarning",
+    "WindowEntry",
+    "calibration_report",
+]
+
+WARNING_ROWS_SHOWN = 10
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclasses.dataclass(frozen=True)
+class Estimate:
+    """A fitted value and its standard error (None: no degrees of freedom)."""
+
+    value: float
+    standard_error: float | None
+
+    def text(self) -> str:
+        if self.standard_error is None:
+            return f"{self.value:.6g} (no standard error: no degrees of freedom)"
+        return f"{self.value:.6g} +/- {self.standard_error:.2g}"
+
+
+@dataclasses.dataclass(frozen=True)
+class FitSummary:
+    """The relative errors of a table's rows: how many, the largest (and its file line), RMS."""
+
+    rows: int
+    max_abs_relative_error: float
+    worst_line: int
+    rms_relative_error: float
+
+    @classmethod
+    def of(cls, table: CalibrationTable, relative: FloatArray) -> FitSummary:
+        worst = int(np.argmax(np.abs(relative)))
+        return cls(
+            rows=int(relative.size),
+            max_abs_relative_error=float(abs(relative[worst])),
+            worst_line=int(table.lines[worst]),
+            rms_relative_error=float(np.sqrt(np.mean(relative**2))),
+        )
+
+    def text(self) -> str:
+        return (
+            f"{self.rows} rows, relative error RMS {100 * self.rms_relative_error:.2f} %, "
+            f"largest {100 * self.max_abs_relative_error:.2f} % (line {self.worst_line})"
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class FitWarning:
+    """A doubt about the fit, by name, with the file lines it concerns (the first few)."""
+
+    name: str
+    message: str
+    lines: list[int]
+
+    def text(self) -> str:
+        where = f" (lines {', '.join(map(str, self.lines))})" if self.lines else ""
+        return f"warning: {self.name}: {self.message}{where}"
+
+
+@dataclasses.dataclass(frozen=True)
+class FitRow:
+    """One row of a table: its file line, the feed, measured and predicted force (N)."""
+
+    line: int
+    particle_size_m: float
+    mass_flow_kg_s: float
+    belt_speed_m_s: float
+    measured_n: float
+    predicted_n: float
+    relative_error: float
+
+    HEADER = (
+        "  line  particle_size_m  mass_flow_kg_s  belt_speed_m_s  measured_n"
+        "  predicted_n  relative_error"
+    )
+
+    def text(self) -> str:
+        return (
+            f"  {self.line:4d}  {self.particle_size_m:15.4g}  {self.mass_flow_kg_s:14.5g}"
+            f"  {self.belt_speed_m_s:14.4g}  {self.measured_n:10.4g}"
+            f"  {self.predicted_n:11.4g}  {100 * self.relative_error:+13.2f} %"
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class WindowEntry:
+    """A recording's steady window that became a row: its span (s), gauge and mean."""
+
+    window: int
+    start: float
+    end: float
+    gauge: str
+    samples: int
+    particle_size_m: float
+    mass_flow_kg_s: float
+    belt_speed_m_s: float | None
+    """None: no belt/speed in the recording (the fit took its default)."""
+    mean_force_n: float
+
+    @classmethod
+    def of(cls, number: int, window: SteadyWindow) -> WindowEntry:
+        point = window.point
+        return cls(
+            window=number,
+            start=window.start_s,
+            end=window.end_s,
+            gauge=window.gauge,
+            samples=window.samples,
+            particle_size_m=point.particle_size,
+            mass_flow_kg_s=point.mass_flow,
+            belt_speed_m_s=point.belt_speed,
+            mean_force_n=point.lateral_force,
+        )
+
+    def text(self, origin: float) -> str:
+        return (
+            f"  {self.window:4d}  {self.start - origin:8.2f} s .. {self.end - origin:8.2f} s"
+            f"  {self.gauge}  {1e3 * self.particle_size_m:.1f} mm  {self.mass_flow_kg_s:.4g} kg/s"
+            f"  mean {self.mean_force_n:.4g} N of {self.samples} samples"
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class CalibrationReport:
+    """Everything ``calibrate`` reports; ``fit`` and ``evaluation`` only with its rows asked
+    for, ``windows`` only for recordings.
+    """
+
+    fractal_dimension: Estimate
+    scale: Estimate
+    summary: FitSummary
+    warnings: list[FitWarning]
+    evaluation_summary: FitSummary | None
+    data: str
+    belt_speed_m_s: float
+    output: str | None
+    fit: list[FitRow] | None = None
+    evaluation: list[FitRow] | None = None
+    windows: list[WindowEntry] | None = None
+
+    def json(self) -> dict[str, Any]:
+        """The report as JSON values (the parts not asked for left out)."""
+        document = dataclasses.asdict(self)
+        for optional in ("fit", "evaluation", "windows"):
+            if document[optional] is None:
+                del document[optional]
+        return document
+
+    def text(self) -> str:
+        lines = [
+            f"calibrated on {self.data} (belt speed {self.belt_speed_m_s:g} m/s where a row "
+            "states none)",
+            f"  fractal dimension Q = {self.fractal_dimension.text()}",
+            f"  scale C             = {self.scale.text()}",
+            f"fit: {self.summary.text()}",
+        ]
+        if self.evaluation_summary is not None:
+            lines.append(f"evaluation: {self.evaluation_summary.text()}")
+        if self.windows is not None:
+            lines.append(f"steady windows ({len(self.windows)}), the rows of the fit:")
+            origin = min((w.start for w in self.windows), default=0.0)
+            lines.extend(w.text(origin) for w in self.windows)
+        lines.extend(warning.text() for warning in self.warnings)
+        for title, rows in (("fit", self.fit), ("evaluation", self.evaluation)):
+            if rows:
+                lines += [f"{title} rows:", FitRow.HEADER, *(row.text() for row in rows)]
+        if self.output:
+            lines.append(f"parameters written to {self.output}")
+        return "\n".join(lines)
+
+
+def calibration_report(
+    result: CalibrationResult,
+    table: CalibrationTable,
+    evaluation: tuple[CalibrationTable, FloatArray, FloatArray] | None,
+    *,
+    data: str,
+    belt_speed: float,
+    output: str | None,
+    rows: bool,
+    windows: Sequence[SteadyWindow] | None,
+) -> CalibrationReport:
+    """The report of ``result`` fitted to ``table`` (and, if given, its model's prediction
+    of another table: ``evaluation``, as (table, predicted, relative error)).
+    """
+    warnings = [
+        FitWarning(
+            warning.doubt.value,
+            warning.message,
+            [int(table.lines[r]) for r in warning.rows[:WARNING_ROWS_SHOWN]],
+        )
+        for warning in result.warnings
+    ]
+    if table.ignored_columns:
+        ignored = ", ".join(map(repr, table.ignored_columns))
+        warnings.append(FitWarning("ignored_columns", f"column(s) {ignored} ignored", []))
+    fitted = result.parameters
+    return CalibrationReport(
+        fractal_dimension=Estimate(fitted.fractal_dimension, result.fractal_dimension_stderr),
+        scale=Estimate(fitted.scale, result.scale_stderr),
+        summary=FitSummary.of(table, result.relative_error),
+        warnings=warnings,
+        evaluation_summary=None
+        if evaluation is None
+        else FitSummary.of(evaluation[0], evaluation[2]),
+        data=data,
+        belt_speed_m_s=belt_speed,
+        output=output,
+        fit=_rows(table, result.predicted, result.relative_error) if rows else None,
+        evaluation=(([] if evaluation is None else _rows(*evaluation)) if rows else None),
+        windows=None
+        if windows is None
+        else [WindowEntry.of(n, w) for n, w in enumerate(windows, start=1)],
+    )
+
+
+def _rows(table: CalibrationTable, predicted: FloatArray, relative: FloatArray) -> list[FitRow]:
+    data = table.data
+    return [
+        FitRow(int(line), float(d), float(m), float(v), float(f), float(p), float(r))
+        for line, d, m, v, f, p, r in zip(
+            table.lines,
+            data.particle_size,
+            data.mass_flow,
+            data.belt_speed,
+            data.lateral_force,
+            predicted,
+            relative,
+            strict=True,
+        )
+    ]
