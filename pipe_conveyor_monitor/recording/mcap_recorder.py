@@ -30,7 +30,6 @@ from __future__ import annotations
 import collections
 import contextlib
 import dataclasses
-import datetime
 import os
 import threading
 import time
@@ -39,25 +38,21 @@ from pathlib import Path
 
 from mcap.writer import CompressionType, Writer
 
-from pipe_conveyor_monitor.core.units import NS_PER_S, seconds
+from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.recording.files import (
     CheckedStream,
     RetentionSettings,
-    StoredFile,
     create_exclusive,
-    expired,
     hold_stem,
     incident_name,
     rename_no_replace,
-    stored_files,
 )
+from pipe_conveyor_monitor.recording.retention import Retention
+from pipe_conveyor_monitor.recording.write_failures import WriteFailures
 
 __all__ = ["ChannelSpec", "McapRecorder", "RecorderStatus", "RecordingSettings"]
 
 MIB = 1024 * 1024
-MAX_DELETIONS_LOGGED_ONE_BY_ONE = 3
-"""Retention deleting more files at once says so in one line (a first pass over a year of
-files would otherwise log thousands)."""
 Metadata = dict[str, dict[str, str]]
 """MCAP metadata records by name."""
 
@@ -137,7 +132,6 @@ class McapRecorder:
     ) -> None:
         self.settings = settings
         self._clock_ns = clock_ns
-        self._file_clock_s = file_clock_s
         self._closing_metadata = closing_metadata
         self._metadata: Metadata = {}
         self._lock = threading.Lock()
@@ -149,16 +143,13 @@ class McapRecorder:
         self._not_written = 0
         self._finishing: list[_OpenFile] = []  # split off or closed, to finish unlocked
         self._retention_due = False
-        self._stored: list[StoredFile] | None = None  # this recorder's finished files
-        self._failure: str | None = None
-        self._retry_at_ns: int | None = None
-        self._backoff_s = settings.retry_period_s
+        self._retention = Retention(settings.directory, settings.retention, file_clock_s)
+        self._failures = WriteFailures(settings.retry_period_s, settings.max_retry_period_s)
         self._last_flush_ns = clock_ns()
         self._closed = False
         self._stem: str | None = None
         self._lock_fd: int | None = None
         self._incident_open = False
-        self._failing_since = ""
         self.notices: collections.deque[str] = collections.deque()
         """Lines for the log (the name taken, files deleted); the caller pops them."""
         self._last_status = RecorderStatus(
@@ -179,14 +170,14 @@ class McapRecorder:
             return self._last_status
         try:
             current = self._file.path if self._file else None
-            if self._failure is not None:
-                message = self._failure
+            if self._failures.message is not None:
+                message = self._failures.message
             elif current is not None:
                 message = f"recording to {current}"
             else:
                 message = "closed" if self._closed else "waiting for the first message"
             self._last_status = RecorderStatus(
-                ok=self._failure is None,
+                ok=not self._failures.failing,
                 message=message,
                 path=current,
                 files=tuple(self._files),
@@ -265,7 +256,7 @@ class McapRecorder:
                 file = self._finishing.pop(0)
             self._finish(file)
         if due and self._stem is not None:
-            self._enforce_retention(current)
+            self.notices.extend(self._retention.apply(self._stem, current))
 
     def _finish(self, file: _OpenFile) -> None:
         good = file.stream.position
@@ -289,48 +280,11 @@ class McapRecorder:
                     f"{file.path} holds an incident but keeps its name: "
                     f"renaming it to {renamed.name} failed: {error}"
                 )
-        try:
-            stat = kept.stat()
-        except OSError:  # removed meanwhile: nothing to keep track of
-            stat = None
+        self._retention.kept(kept)
         with self._lock:
             self._settle(file)
             self._files[self._files.index(file.path)] = kept
-            if self._stored is not None and stat is not None:
-                self._stored.append(StoredFile(kept, stat.st_size, stat.st_mtime))
             self._retention_due = True
-
-    def _enforce_retention(self, current: Path | None) -> None:
-        """Delete what retention says of this recorder's files: the directory is scanned
-        the first time (the files of its earlier runs), then the recorder keeps the list
-        itself (a scan of a year of files each split would take the interpreter from
-        everything else).
-        """
-        assert self._stem is not None
-        if self._stored is None:
-            found = stored_files(self.settings.directory, self._stem, except_path=current)
-            with self._lock:
-                self._stored = found
-        with self._lock:
-            doomed = expired(self._stored, self._file_clock_s(), self.settings.retention)
-            gone = {id(f) for f, _ in doomed}
-            self._stored = [f for f in self._stored if id(f) not in gone]
-        deleted: list[tuple[StoredFile, str]] = []
-        for stored, reason in doomed:
-            with contextlib.suppress(FileNotFoundError):
-                stored.path.unlink()
-                deleted.append((stored, reason))
-        if len(deleted) <= MAX_DELETIONS_LOGGED_ONE_BY_ONE:
-            for stored, reason in deleted:
-                self.notices.append(f"deleted {stored.path} ({stored.size} bytes): {reason}")
-            return
-        reasons = collections.Counter(reason for _, reason in deleted)
-        self.notices.append(
-            f"deleted {len(deleted)} files ({sum(f.size for f, _ in deleted)} bytes) in "
-            f"{self.settings.directory}, {deleted[0][0].path.name} to "
-            f"{deleted[-1][0].path.name}: "
-            + ", ".join(f"{count} {reason}" for reason, count in reasons.items())
-        )
 
     # --- with the lock held -------------------------------------------------------------
 
@@ -380,7 +334,7 @@ class McapRecorder:
             self._detach()
             file = None
         if file is None:
-            if self._retry_at_ns is not None and now < self._retry_at_ns:
+            if not self._failures.may_try(now):
                 return None
             file = self._open(now)
         return file
@@ -411,16 +365,14 @@ class McapRecorder:
             if path is not None:  # a file that could not even be started goes again
                 with contextlib.suppress(OSError):
                     path.unlink()
-            self._fail(f"cannot open a recording in {directory}: {error}", now)
+            self._failures.fail(f"cannot open a recording in {directory}: {error}", now)
             return None
-        if self._failure is not None:
+        if self._failures.failing:
             self.notices.append(f"recording again, to {path}")
         self._file = file
         self._files.append(path)
         self._index += 1
-        self._failure = None
-        self._retry_at_ns = None
-        self._backoff_s = self.settings.retry_period_s
+        self._failures.recovered()
         if len(self._files) == 1:
             self._retention_due = True  # files of this recorder's earlier runs
         return file
@@ -491,16 +443,4 @@ class McapRecorder:
         file.stream.close()
         if self._file is file:
             self._file = None
-        self._fail(reason, self._clock_ns())
-
-    def _fail(self, reason: str, now: int) -> None:
-        first = self._failure is None
-        if first:
-            since = datetime.datetime.fromtimestamp(seconds(now), tz=datetime.UTC)
-            self._failing_since = f"{since:%Y-%m-%d %H:%M:%S}Z"
-        else:
-            self._backoff_s = min(2.0 * self._backoff_s, self.settings.max_retry_period_s)
-        self._retry_at_ns = now + round(self._backoff_s * NS_PER_S)
-        self._failure = (
-            f"{reason} (failing since {self._failing_since}; next attempt in {self._backoff_s:g} s)"
-        )
+        self._failures.fail(reason, self._clock_ns())
