@@ -12,7 +12,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from pipe_conveyor_monitor.core.config_files import ConfigFileError, StrictLoader, load_yaml
+from pipe_conveyor_monitor.core.config_files import ConfigFileError, load_yaml
 from pipe_conveyor_monitor.core.feed import BELT_SPEED_RANGE
 from pipe_conveyor_monitor.virtual_rig.errors import RigConfigError
 from pipe_conveyor_monitor.virtual_rig.wall_force import BATCHES
@@ -204,28 +204,14 @@ class RigConfig:
         )
 
 
-class _Loader(StrictLoader):
-    """YAML that reads 1.98e9 as a number, as YAML 1.2 does (PyYAML's 1.1 wants 1.98e+9)."""
-
-
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(
-        r"^[-+]?(?:[0-9][0-9_]*\.[0-9_]*(?:[eE][-+]?[0-9]+)?|\.[0-9_]+(?:[eE][-+]?[0-9]+)?"
-        r"|[0-9][0-9_]*[eE][-+]?[0-9]+|\.inf|\.Inf|\.INF|\.nan|\.NaN|\.NAN)$"
-    ),
-    list("-+0123456789."),
-)
-
-
 def read_rig_document(path: Path) -> object:
-    """The YAML document in ``path``, numbers as YAML 1.2 reads them.
+    """The YAML document in ``path``.
 
     Raises:
         RigConfigError: unreadable or not YAML.
     """
     try:
-        return load_yaml(path, loader=_Loader)
+        return load_yaml(path)
     except ConfigFileError as error:
         raise RigConfigError(f"cannot read the rig configuration: {error}") from None
 

@@ -103,12 +103,13 @@ def test_every_rule_is_one_named_error(tmp_path: Path, case: str) -> None:
     assert said in str(refused.value)
 
 
-def test_what_a_person_writes_is_read_as_before(tmp_path: Path) -> None:
+def test_what_a_person_writes_is_read_as_rcl_reads_it(tmp_path: Path) -> None:
+    """A date stays text, 1e6 is a number (rcl's parameter parser takes it for a double)."""
     path = file_of(HEAD + "    gauges: [gauge_0]\n    started: 2026-12-18\n    limit: 1e6\n")(
         tmp_path / "ok.yaml"
     )
     assert load_yaml(path) == {
-        "/**": {"ros__parameters": {"gauges": ["gauge_0"], "started": "2026-12-18", "limit": "1e6"}}
+        "/**": {"ros__parameters": {"gauges": ["gauge_0"], "started": "2026-12-18", "limit": 1e6}}
     }
 
 
@@ -221,3 +222,12 @@ def test_a_rig_configuration_and_a_calibration_table_are_read_by_the_same_rules(
     table = make(tmp_path / "table.csv")
     line = one_line(capsys, calibrate.main([str(table)]), "calibrate")
     assert line.endswith(f"{table}: not a regular file")
+
+
+def test_a_number_in_exponent_form_is_a_number_in_every_file(tmp_path: Path) -> None:
+    """As YAML 1.2 and rcl's parameter parser read it (PyYAML alone would give '1e-3'):
+    scenarios, rig configurations and parameters files agree on what 1e-3 is.
+    """
+    path = tmp_path / "numbers.yaml"
+    path.write_text("small: 1e-3\nlarge: 1.98e9\nplain: 2\ndate: 2026-12-18\n", encoding="utf-8")
+    assert load_yaml(path) == {"small": 0.001, "large": 1.98e9, "plain": 2, "date": "2026-12-18"}
