@@ -136,6 +136,20 @@ def test_a_signal_at_any_moment_from_exec_is_a_clean_stop_for_every_command(
             assert finished, f"{where}: {path.name} has no summary"
 
 
+def hanging_node(directory: Path, **environment: str) -> subprocess.Popen[str]:
+    """test/hanging_node.py in ``directory`` (its files there say where it hangs), with
+    ``environment`` added to this one, its output piped as text.
+    """
+    return subprocess.Popen(
+        [sys.executable, str(REPO / "test" / "hanging_node.py")],
+        cwd=directory,
+        env=os.environ | {"PYTHONPATH": str(REPO)} | environment,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+
+
 def test_a_second_signal_while_stopping_ends_the_process_at_once(tmp_path: Path) -> None:
     """The first SIGTERM starts the clean-up, which here never returns (as rclpy's
     destroy_when_not_in_use can); the second, sent once the node has said STOPPING=1, ends
@@ -145,14 +159,7 @@ def test_a_second_signal_while_stopping_ends_the_process_at_once(tmp_path: Path)
     with socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM) as listening:
         listening.bind(str(tmp_path / "notify"))
         listening.settimeout(60.0)
-        node = subprocess.Popen(
-            [sys.executable, str(REPO / "test" / "hanging_node.py")],
-            cwd=tmp_path,
-            env=os.environ | {"PYTHONPATH": str(REPO), "NOTIFY_SOCKET": str(tmp_path / "notify")},
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-        )
+        node = hanging_node(tmp_path, NOTIFY_SOCKET=str(tmp_path / "notify"))
         try:
             assert listening.recv(256) == b"READY=1"
             node.send_signal(signal.SIGTERM)
@@ -213,14 +220,7 @@ def test_a_clean_up_that_never_returns_still_ends_the_process_with_its_status(
     tmp_path: Path,
 ) -> None:
     (tmp_path / "hang_at_exit").touch()  # its destroy_node will never return
-    node = subprocess.Popen(
-        [sys.executable, str(REPO / "test" / "hanging_node.py")],
-        cwd=tmp_path,
-        env=os.environ | {"PYTHONPATH": str(REPO)},
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
+    node = hanging_node(tmp_path)
     try:
         wait_for_handler(node, signal.SIGTERM)
         node.send_signal(signal.SIGTERM)
