@@ -33,10 +33,12 @@ run: $(READY)
 	@echo "to watch from another terminal: export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_DOMAIN_ID=$$ROS_DOMAIN_ID"
 	$(VENV)/bin/monitor
 
-# the generated parts of docs/: each node's parameter table, from its declarations, and
-# every marked command sample, from its command's output
+# the generated parts of docs/: each node's parameter table, from its declarations, the
+# alarm register map, from the code that serves it, and every marked command sample, from
+# its command's output
 docs: $(READY)
 	PYTHONPATH=test $(PYTHON) test/parameter_tables.py
+	PYTHONPATH=test $(PYTHON) test/register_tables.py
 	$(PYTHON) test/doc_samples.py
 
 # every benchmark (about 20 minutes), then the table; figures in bench/results.json

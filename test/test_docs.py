@@ -1,5 +1,6 @@
-"""The documentation's parameter tables are the nodes' declarations, row for row, each on
-its node's page (``make docs`` writes them there).
+"""The documentation's tables are the code's: each node's parameters as declared, on its
+node's page, and the alarm register map as the supervisor serves it (``make docs`` writes
+them there).
 """
 
 from __future__ import annotations
@@ -8,6 +9,7 @@ from pathlib import Path
 
 import pytest
 from parameter_tables import TABLES, table
+from register_tables import PAGE, tables
 
 pytestmark = pytest.mark.unit
 
@@ -17,3 +19,7 @@ DOCS = Path(__file__).parents[1] / "docs"
 @pytest.mark.parametrize("node", sorted(TABLES))
 def test_each_nodes_page_shows_its_parameters_as_declared(node: str) -> None:
     assert table(TABLES[node]) in (DOCS / f"{node}.md").read_text(encoding="utf-8")
+
+
+def test_the_supervisors_page_shows_the_register_map_as_the_code_serves_it() -> None:
+    assert tables() in PAGE.read_text(encoding="utf-8")
