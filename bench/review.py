@@ -31,8 +31,8 @@ from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message, serialize_message
 
 from pipe_conveyor_monitor.core.units import NS_PER_S
+from pipe_conveyor_monitor.recording.mcap_file import ChannelSpec
 from pipe_conveyor_monitor.recording.mcap_recorder import (
-    ChannelSpec,
     McapRecorder,
     RecordingSettings,
 )

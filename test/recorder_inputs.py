@@ -8,7 +8,7 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.serialization import serialize_message
 
 from pipe_conveyor_monitor.core.units import NS_PER_S
-from pipe_conveyor_monitor.recording.mcap_recorder import ChannelSpec
+from pipe_conveyor_monitor.recording.mcap_file import ChannelSpec
 from pipe_conveyor_monitor.recording.message_definitions import ros2msg_definition
 from pipe_conveyor_monitor.recording.qos_metadata import OfferedQos, offered_qos_profiles
 

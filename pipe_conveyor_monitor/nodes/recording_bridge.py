@@ -43,10 +43,9 @@ from pipe_conveyor_monitor.nodes.qos import CONTRACT_QOS
 from pipe_conveyor_monitor.nodes.topic_contract import contract_topics
 from pipe_conveyor_monitor.recording.log_times import LogTimes
 from pipe_conveyor_monitor.recording.loss_counter import LossCounter, TopicLosses
+from pipe_conveyor_monitor.recording.mcap_file import ChannelSpec, Metadata
 from pipe_conveyor_monitor.recording.mcap_recorder import (
-    ChannelSpec,
     McapRecorder,
-    Metadata,
     RecorderStatus,
     RecordingSettings,
 )

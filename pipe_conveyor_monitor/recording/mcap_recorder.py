@@ -1,9 +1,8 @@
 """Serialized ROS 2 messages to MCAP files, as rosbag2 writes them.
 
-Profile ``ros2``; per type a schema with encoding ``ros2msg`` and the complete definition;
-per topic a channel with message encoding ``cdr`` and metadata ``offered_qos_profiles``;
-messages as they arrived (no decode, no re-encode), log time = receive time. zstd chunks,
-flushed at least every ``flush_period_s`` so that a crash loses at most that much. Files
+Each file is written as :mod:`mcap_file` lays it out (rosbag2's); messages as they arrived
+(no decode, no re-encode), log time = receive time, the chunk in progress flushed at least
+every ``flush_period_s`` so that a crash loses at most that much. Files
 (:mod:`files`) are named ``<prefix>_<identity>_<UTC start>_<index>.mcap`` (the identity is
 the recording node's namespace and name), created exclusively, split by size and duration,
 finished (summary and index) by :meth:`McapRecorder.close`; a file that was written while an
@@ -36,25 +35,21 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from mcap.writer import CompressionType, Writer
-
 from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.recording.files import (
-    CheckedStream,
     RetentionSettings,
     create_exclusive,
     hold_stem,
     incident_name,
     rename_no_replace,
 )
+from pipe_conveyor_monitor.recording.mcap_file import ChannelSpec, Metadata, RecordingFile
 from pipe_conveyor_monitor.recording.retention import Retention
 from pipe_conveyor_monitor.recording.write_failures import WriteFailures
 
-__all__ = ["ChannelSpec", "McapRecorder", "RecorderStatus", "RecordingSettings"]
+__all__ = ["McapRecorder", "RecorderStatus", "RecordingSettings"]
 
 MIB = 1024 * 1024
-Metadata = dict[str, dict[str, str]]
-"""MCAP metadata records by name."""
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -82,18 +77,6 @@ class RecordingSettings:
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
-class ChannelSpec:
-    """One topic: its type (``package/msg/Name``), complete ros2msg definition and the
-    ``offered_qos_profiles`` YAML.
-    """
-
-    topic: str
-    type_name: str
-    definition: str
-    offered_qos: str
-
-
-@dataclasses.dataclass(frozen=True, kw_only=True)
 class RecorderStatus:
     """Healthy or not, why, the current file, the files so far, and the message counts."""
 
@@ -103,18 +86,6 @@ class RecorderStatus:
     files: tuple[Path, ...]
     written: int
     not_written: int
-
-
-@dataclasses.dataclass
-class _OpenFile:
-    path: Path
-    stream: CheckedStream
-    writer: Writer
-    started_ns: int
-    channel_ids: dict[str, int]
-    written: int = 0  # durable messages in this file
-    pending: int = 0  # messages in its chunk in progress
-    incident: bool = False
 
 
 class McapRecorder:
@@ -136,12 +107,12 @@ class McapRecorder:
         self._metadata: Metadata = {}
         self._lock = threading.Lock()
         self._channels: dict[str, ChannelSpec] = {}
-        self._file: _OpenFile | None = None
+        self._file: RecordingFile | None = None
         self._files: list[Path] = []
         self._index = 0
         self._written = 0
         self._not_written = 0
-        self._finishing: list[_OpenFile] = []  # split off or closed, to finish unlocked
+        self._finishing: list[RecordingFile] = []  # split off or closed, to finish unlocked
         self._retention_due = False
         self._retention = Retention(settings.directory, settings.retention, file_clock_s)
         self._failures = WriteFailures(settings.retry_period_s, settings.max_retry_period_s)
@@ -193,14 +164,14 @@ class McapRecorder:
         with self._lock:
             self._channels[spec.topic] = spec
             if self._file is not None:
-                self._guarded(lambda f: self._register(f, spec))
+                self._guarded(lambda f: f.register(spec))
 
     def set_metadata(self, name: str, data: dict[str, str]) -> None:
         """A metadata record ``name`` for every file from the current one on."""
         with self._lock:
             self._metadata[name] = dict(data)
             if self._file is not None:
-                self._guarded(lambda f: f.writer.add_metadata(name, data))
+                self._guarded(lambda f: f.add_metadata(name, data))
 
     def note_incident(self, open_now: bool) -> None:
         """Whether an incident is open now: every file written meanwhile holds one."""
@@ -258,17 +229,14 @@ class McapRecorder:
         if due and self._stem is not None:
             self.notices.extend(self._retention.apply(self._stem, current))
 
-    def _finish(self, file: _OpenFile) -> None:
+    def _finish(self, file: RecordingFile) -> None:
         good = file.stream.position
         try:
-            for name, data in self._closing_metadata().items():
-                file.writer.add_metadata(name, data)
-            file.writer.finish()
+            file.finish(self._closing_metadata())
         except OSError as error:
             with self._lock:
                 self._abandon(file, good, f"finishing {file.path} failed: {error}")
             return
-        file.stream.close()
         kept = file.path
         if file.incident:
             renamed = incident_name(file.path)
@@ -296,28 +264,19 @@ class McapRecorder:
             return False
         before = file.stream.position
         written = self._guarded(
-            lambda f: f.writer.add_message(
-                channel_id=f.channel_ids[topic],
-                log_time=log_time_ns,
-                publish_time=publish_time_ns,
-                data=data,
-            ),
-            in_flight=1,
+            lambda f: f.add_message(topic, data, log_time_ns, publish_time_ns), in_flight=1
         )
         if not written:
             return False
-        file.pending += 1
         if file.stream.position != before:  # a full chunk went out, this message in it
             self._settle(file)
         if now - self._last_flush_ns >= self.settings.flush_period_s * NS_PER_S:
             self._flush(now)
         return True
 
-    def _settle(self, file: _OpenFile) -> None:
+    def _settle(self, file: RecordingFile) -> None:
         """The pending messages are in the file now."""
-        file.written += file.pending
-        self._written += file.pending
-        file.pending = 0
+        self._written += file.settle()
 
     def _detach(self) -> None:
         """The current file, if any, is to be finished (outside the lock)."""
@@ -325,7 +284,7 @@ class McapRecorder:
             self._finishing.append(self._file)
             self._file = None
 
-    def _file_for(self, now: int) -> _OpenFile | None:
+    def _file_for(self, now: int) -> RecordingFile | None:
         file = self._file
         if file is not None and (
             now - file.started_ns >= self.settings.split_seconds * NS_PER_S
@@ -339,29 +298,23 @@ class McapRecorder:
             file = self._open(now)
         return file
 
-    def _open(self, now: int) -> _OpenFile | None:
+    def _open(self, now: int) -> RecordingFile | None:
         directory = self.settings.directory
         path: Path | None = None
-        stream: CheckedStream | None = None
         try:
             directory.mkdir(parents=True, exist_ok=True)
             stem = self._held_stem()
             path, fd, self._index = create_exclusive(directory, stem, now, self._index)
-            stream = CheckedStream(fd)
-            writer = Writer(
-                stream,  # type: ignore[arg-type]
-                chunk_size=self.settings.chunk_bytes,
-                compression=CompressionType.ZSTD,
+            file = RecordingFile.start(
+                path,
+                fd,
+                now,
+                chunk_bytes=self.settings.chunk_bytes,
+                channels=self._channels.values(),
+                metadata=self._metadata,
+                incident=self._incident_open,
             )
-            writer.start(profile="ros2", library="pipe_conveyor_monitor")
-            file = _OpenFile(path, stream, writer, now, {}, incident=self._incident_open)
-            for spec in self._channels.values():
-                self._register(file, spec)
-            for name, data in self._metadata.items():
-                writer.add_metadata(name, data)
         except OSError as error:
-            if stream is not None:
-                stream.close()
             if path is not None:  # a file that could not even be started goes again
                 with contextlib.suppress(OSError):
                     path.unlink()
@@ -387,19 +340,7 @@ class McapRecorder:
                 )
         return self._stem
 
-    @staticmethod
-    def _register(file: _OpenFile, spec: ChannelSpec) -> None:
-        schema_id = file.writer.register_schema(
-            name=spec.type_name, encoding="ros2msg", data=spec.definition.encode("utf-8")
-        )
-        file.channel_ids[spec.topic] = file.writer.register_channel(
-            topic=spec.topic,
-            message_encoding="cdr",
-            schema_id=schema_id,
-            metadata={"offered_qos_profiles": spec.offered_qos},
-        )
-
-    def _guarded(self, action: Callable[[_OpenFile], object], *, in_flight: int = 0) -> bool:
+    def _guarded(self, action: Callable[[RecordingFile], object], *, in_flight: int = 0) -> bool:
         """Run ``action`` on the current file; on a failure the pending messages (and
         ``in_flight`` more) are not written, and the file is dropped.
         """
@@ -429,18 +370,16 @@ class McapRecorder:
             self._abandon(file, file.stream.position, f"{file.path} was removed while recording")
             self._files.remove(file.path)
             return
-        if self._guarded(lambda f: f.writer.flush()):
+        if self._guarded(lambda f: f.flush()):
             self._settle(file)
 
-    def _abandon(self, file: _OpenFile, good_offset: int, reason: str) -> None:
+    def _abandon(self, file: RecordingFile, good_offset: int, reason: str) -> None:
         """Count the chunk in progress as lost, cut the file back to ``good_offset`` (its
         last complete record: readable, as after a crash), close it and fail.
         """
         self._not_written += file.pending
         file.pending = 0
-        with contextlib.suppress(OSError):
-            file.stream.cut_to(good_offset)
-        file.stream.close()
+        file.cut_back(good_offset)
         if self._file is file:
             self._file = None
         self._failures.fail(reason, self._clock_ns())

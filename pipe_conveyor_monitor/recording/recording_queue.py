@@ -17,8 +17,8 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
+from pipe_conveyor_monitor.recording.mcap_file import ChannelSpec
 from pipe_conveyor_monitor.recording.mcap_recorder import (
-    ChannelSpec,
     McapRecorder,
     RecorderStatus,
 )
