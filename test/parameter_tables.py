@@ -6,7 +6,7 @@ import enum
 import math
 from pathlib import Path
 
-from pipe_conveyor_monitor.nodes.lateral_force_model import model_node_parameters
+from pipe_conveyor_monitor.nodes.lateral_force_model import PARAMETERS as MODEL_NODE_PARAMETERS
 from pipe_conveyor_monitor.nodes.plant_feed import PLANT_FEED_PARAMETERS
 from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter
 from pipe_conveyor_monitor.nodes.strain_sensor_parameters import STRAIN_SENSOR_PARAMETERS
@@ -42,7 +42,7 @@ def _row(name: str, parameter: NodeParameter) -> str:
         allowed = f"[{_number(spec.low)}, {_number(spec.high)}]"
     else:
         allowed = ""
-    meaning = spec.description + (" (read-only)" if parameter.read_only else "")
+    meaning = spec.description + (" (read-only)" if spec.read_only else "")
     return f"| `{name}` | {_value(parameter.default)} | {spec.unit} | {allowed} | {meaning} |"
 
 
@@ -52,7 +52,7 @@ def table(parameters: dict[str, NodeParameter]) -> str:
 
 
 TABLES = {
-    "lateral_force_model": model_node_parameters(),
+    "lateral_force_model": MODEL_NODE_PARAMETERS,
     "strain_sensor": STRAIN_SENSOR_PARAMETERS,
     "supervisor": SUPERVISOR_PARAMETERS,
     "plant_feed": PLANT_FEED_PARAMETERS,

@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pipe_conveyor_monitor.acquisition.errors import ChainSettingsError
+from pipe_conveyor_monitor.core.settings import setting
 
 __all__ = ["QuarterBridge"]
 
@@ -30,11 +31,11 @@ class QuarterBridge:
     does not state it).
     """
 
-    gauge_factor: float = 2.0
-    gauge_resistance: float = 120.0
-    """R_gauge, ohm."""
-    lead_resistance: float = 0.0
-    """R_lead, ohm, of one lead wire in series with the gauge."""
+    gauge_factor: float = setting(2.0, "GF, gauge factor", "1", 0.5, 10.0)
+    gauge_resistance: float = setting(120.0, "R_gauge, gauge resistance", "ohm", 1.0, 100000.0)
+    lead_resistance: float = setting(
+        0.0, "R_lead, resistance of one lead wire (in series with the gauge)", "ohm", 0.0, 1000.0
+    )
 
     def __post_init__(self) -> None:
         for name in ("gauge_factor", "gauge_resistance"):

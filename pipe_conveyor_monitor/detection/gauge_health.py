@@ -16,6 +16,7 @@ import numpy.typing as npt
 from pipe_conveyor_monitor.acquisition.signal_chain import ChainCounters
 from pipe_conveyor_monitor.acquisition.tare_store import Zero
 from pipe_conveyor_monitor.core.levels import HealthReport, Level
+from pipe_conveyor_monitor.core.settings import setting
 
 __all__ = ["CounterWindow", "GaugeLimits", "GaugeWindow", "SourceState", "assess_gauge"]
 
@@ -26,8 +27,12 @@ class GaugeLimits:
     above which it is WARN (1).
     """
 
-    stale_timeout: float
-    max_dropped_fraction: float
+    stale_timeout: float = setting(
+        1.0, "sample silence after which a gauge is STALE", "s", 0.01, 3600.0
+    )
+    max_dropped_fraction: float = setting(
+        0.01, "share of non-finite samples per report above which a gauge is WARN", "1", 0.0, 1.0
+    )
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

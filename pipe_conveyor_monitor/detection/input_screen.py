@@ -27,6 +27,7 @@ import enum
 import math
 
 from pipe_conveyor_monitor.core.levels import HealthReport, Level
+from pipe_conveyor_monitor.core.settings import setting
 from pipe_conveyor_monitor.detection.numbers import fixed
 
 __all__ = ["InputScreen", "Refusal", "RefusalCount", "ScreenLimits", "Screened"]
@@ -60,9 +61,28 @@ class ScreenLimits:
     measurement's stamp and the clock, and how long (s) a learnt gauge may be silent.
     """
 
-    gauges: tuple[str, ...] = ("gauge_0",)
-    stamp_tolerance: float = 2.0
-    forget_after: float = 60.0
+    gauges: tuple[str, ...] = setting(
+        ("gauge_0",),
+        "frame ids of the gauges supervised (empty: learn them from belt/lateral_force)",
+        read_only=True,
+        min_items=0,
+        distinct=True,
+    )
+    stamp_tolerance: float = setting(
+        2.0,
+        "largest distance between a measurement's stamp and the clock; beyond it, refused",
+        "s",
+        0.001,
+        1.0e9,
+    )
+    forget_after: float = setting(
+        60.0,
+        "silence after which a learnt gauge is let go (gauges empty only)",
+        "s",
+        1.0,
+        1.0e6,
+        name="forget_gauge_after",
+    )
 
 
 @dataclasses.dataclass

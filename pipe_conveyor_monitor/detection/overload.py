@@ -43,6 +43,7 @@ import enum
 import math
 
 from pipe_conveyor_monitor.core.levels import Level, rolled_up
+from pipe_conveyor_monitor.core.settings import setting
 from pipe_conveyor_monitor.detection.input_screen import InputScreen, ScreenLimits
 from pipe_conveyor_monitor.detection.numbers import fixed
 
@@ -82,13 +83,31 @@ class DetectionLimits:
     fill ratio (1), lump size (m), silence (s), clearing hysteresis (share of a threshold).
     """
 
-    absolute_limit: float = 150.0
-    prediction_tolerance: float = 0.2
-    debounce: float = 0.5
-    fill_ratio_limit: float = 0.75
-    max_lump_size: float = 0.05
-    stale_timeout: float = 2.0
-    hysteresis: float = 0.05
+    absolute_limit: float = setting(
+        150.0, "measured force above which the belt is at risk (ERROR)", "N", 0.0, 1.0e6
+    )
+    prediction_tolerance: float = setting(
+        0.2,
+        "share by which measured may exceed predicted before a WARN; above the model's error",
+        "1",
+        0.0,
+        10.0,
+    )
+    debounce: float = setting(
+        0.5, "time measured must exceed the prediction before the WARN", "s", 0.0, 600.0
+    )
+    fill_ratio_limit: float = setting(
+        0.75, "fill ratio above which the feed is an overfeed (WARN)", "1", 0.0, 5.0
+    )
+    max_lump_size: float = setting(
+        0.05, "particle size above which lumps are oversize (WARN)", "m", 0.0, 1.0
+    )
+    stale_timeout: float = setting(
+        2.0, "silence of measurement or prediction after which it is STALE", "s", 0.01, 3600.0
+    )
+    hysteresis: float = setting(
+        0.05, "share of a threshold the value must fall below it to clear", "1", 0.0, 0.5
+    )
 
 
 @dataclasses.dataclass

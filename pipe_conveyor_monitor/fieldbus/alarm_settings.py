@@ -7,6 +7,8 @@ from __future__ import annotations
 import dataclasses
 import ipaddress
 
+from pipe_conveyor_monitor.core.settings import setting
+
 __all__ = ["AlarmServerSettings", "AlarmServerSettingsError"]
 
 
@@ -20,13 +22,40 @@ class AlarmServerSettings:
     port, and the Modbus unit id that answers.
     """
 
-    address: str = "127.0.0.1"
-    port: int = 5020
-    unit_id: int = 1
-    max_connections: int = 16
-    """Clients at once; one more closes the connection idle the longest."""
-    idle_timeout_s: float = 30.0
-    """A client that sends nothing for this long is closed."""
+    address: str = setting(
+        "127.0.0.1",
+        "IP address to listen on (127.0.0.1: this machine only; the plant network "
+        "interface's address lets the PLC in)",
+        read_only=True,
+    )
+    port: int = setting(
+        5020, "TCP port (502, the Modbus port, needs privileges)", "1", 1, 65535, read_only=True
+    )
+    unit_id: int = setting(
+        1,
+        "Modbus unit (device) id that answers (others get exception 0B, broadcasts to 0 no answer)",
+        "1",
+        1,
+        255,
+        read_only=True,
+    )
+    max_connections: int = setting(
+        16,
+        "clients at once; one more closes the connection idle the longest",
+        "1",
+        1,
+        256,
+        read_only=True,
+    )
+    idle_timeout_s: float = setting(
+        30.0,
+        "a client that sends nothing for this long is disconnected",
+        "s",
+        1.0,
+        86400.0,
+        name="idle_timeout",
+        read_only=True,
+    )
     retry_s: float = 5.0
     """Delay between attempts to listen while the address cannot be bound."""
 

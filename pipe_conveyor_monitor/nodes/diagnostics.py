@@ -10,26 +10,30 @@ only /diagnostics).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
 from pipe_conveyor_monitor.core.levels import HealthReport, Level
+from pipe_conveyor_monitor.core.settings import setting
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
-from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter, node_parameter
 
-__all__ = ["DIAGNOSTICS_PARAMETERS", "DiagnosticsReporter", "Reports"]
+__all__ = ["DiagnosticsReporter", "DiagnosticsSettings", "Reports"]
 
-DIAGNOSTICS_PARAMETERS: dict[str, NodeParameter] = {
-    "diagnostic_period": node_parameter(
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class DiagnosticsSettings:
+    """Every node's: how often it reports (s), and the conveyor its statuses belong to."""
+
+    diagnostic_period: float = setting(
         1.0, "period of the /diagnostics report", "s", 0.01, 60.0, read_only=True
-    ),
-    "hardware_id": node_parameter(
+    )
+    hardware_id: str = setting(
         "pipe_conveyor", "hardware id of the diagnostics (the conveyor)", read_only=True
-    ),
-}
-"""Every node's: how often it reports, and the conveyor its statuses belong to."""
+    )
+
 
 Reports = Mapping[str, HealthReport]
 """The node's reports now, by part name, in the order they are published."""

@@ -23,6 +23,7 @@ from std_msgs.msg import Float64
 
 from pipe_conveyor_monitor.core.feed import BELT_SPEED_RANGE, FeedQuantity
 from pipe_conveyor_monitor.core.levels import HealthReport
+from pipe_conveyor_monitor.core.settings import group, setting
 from pipe_conveyor_monitor.core.topics import FILL_RATIO, PREDICTED_FORCE
 from pipe_conveyor_monitor.core.units import seconds
 from pipe_conveyor_monitor.detection.activity import Activity
@@ -31,78 +32,59 @@ from pipe_conveyor_monitor.detection.feed_health import (
     FeedHealth,
     FeedTracker,
 )
-from pipe_conveyor_monitor.nodes.diagnostics import (
-    DIAGNOSTICS_PARAMETERS,
-    Reports,
-)
+from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsSettings, Reports
 from pipe_conveyor_monitor.nodes.feed_inputs import subscribe_feed
 from pipe_conveyor_monitor.nodes.process import NodeCommand, run_command
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
-from pipe_conveyor_monitor.nodes.ros_parameters import (
-    NodeParameter,
-    node_parameter,
-)
+from pipe_conveyor_monitor.nodes.ros_parameters import node_parameters
 from pipe_conveyor_monitor.nodes.suite_node import SuiteNode
 from pipe_conveyor_monitor.physics.errors import ModelDomainError
 from pipe_conveyor_monitor.physics.fill import fill_ratio
-from pipe_conveyor_monitor.physics.parameters import (
-    ModelParameters,
-    model_parameters_from,
-    parameter_spec,
-)
+from pipe_conveyor_monitor.physics.parameters import ModelParameters
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 
 __all__ = ["COMMAND", "LateralForceModelNode", "main"]
 
-NODE_PARAMETERS: dict[str, NodeParameter] = {
-    "belt_speed": node_parameter(
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class ModelNodeSettings:
+    """The model's plant parameters (the study rig's defaults), then the node's own."""
+
+    model: ModelParameters = group(ModelParameters)
+    belt_speed: float = setting(
         2.0, "belt speed used until belt/speed arrives", "m/s", *BELT_SPEED_RANGE
-    ),
-    "feed_timeout": node_parameter(
+    )
+    feed_timeout: float = setting(
         5.0, "feed silence after which the model is STALE", "s", 0.01, 3600.0
-    ),
-    **DIAGNOSTICS_PARAMETERS,
-    "frame_id": node_parameter("gauge_0", "frame of the gauge the prediction is for"),
-}
-MODEL_FIELDS = tuple(f.name for f in dataclasses.fields(ModelParameters))
+    )
+    diagnostics: DiagnosticsSettings = group(DiagnosticsSettings)
+    frame_id: str = setting("gauge_0", "frame of the gauge the prediction is for")
+
+    @property
+    def feed_bounds(self) -> FeedBounds:
+        """The plausible feed for the plant's tube and material."""
+        return FeedBounds.of_tube(
+            inner_diameter=self.model.inner_diameter, bulk_density=self.model.bulk_density
+        )
+
+
+PARAMETERS = node_parameters(ModelNodeSettings())
 STATUS_PART = "lateral force prediction"
 
 
-def model_node_parameters() -> dict[str, NodeParameter]:
-    """Every parameter of the node: the model's fields (the study rig's defaults), then the
-    node's own.
-    """
-    defaults = ModelParameters()
-    fields = {
-        f.name: NodeParameter(getattr(defaults, f.name), parameter_spec(f))
-        for f in dataclasses.fields(ModelParameters)
-    }
-    return fields | NODE_PARAMETERS
-
-
-PARAMETERS = model_node_parameters()
-
-
-def feed_bounds_from(values: dict[str, Any]) -> FeedBounds:
-    """The plausible feed for the plant's tube and material."""
-    return FeedBounds.of_tube(
-        inner_diameter=float(values["inner_diameter"]), bulk_density=float(values["bulk_density"])
-    )
-
-
-class LateralForceModelNode(SuiteNode):
+class LateralForceModelNode(SuiteNode[ModelNodeSettings]):
     """Thin shell around :class:`LateralForceModel` and :class:`FeedHealth`."""
 
     def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
-        super().__init__("lateral_force_model", PARAMETERS, **kwargs)
-        values = self.parameter_values()
+        super().__init__("lateral_force_model", ModelNodeSettings, **kwargs)
+        settings = self.settings()
 
-        self._feed = FeedTracker(float(values["belt_speed"]), feed_bounds_from(values))
-        self._health = FeedHealth(feed_timeout=float(values["feed_timeout"]))
+        self._feed = FeedTracker(settings.belt_speed, settings.feed_bounds)
+        self._health = FeedHealth(feed_timeout=settings.feed_timeout)
         self._model_parameters: ModelParameters | None = None
         self._model: LateralForceModel | None = None
         self._defect: ModelDomainError | None = None
-        self._apply_model(values)
+        self._apply_model(settings.model)
         self._fill_ratio: float | None = None
         self._force: float | None = None
         self._feed_failure: ModelDomainError | None = None
@@ -122,26 +104,25 @@ class LateralForceModelNode(SuiteNode):
     # --- parameters ---------------------------------------------------------------------
 
     def validate_parameters(self, parameters: list[Parameter[Any]]) -> SetParametersResult:
-        values = self.parameter_values() | {p.name: p.value for p in parameters}
         try:
-            LateralForceModel(model_parameters_from(values))
+            LateralForceModel(self.settings(parameters).model)
         except ModelDomainError as error:
             return SetParametersResult(successful=False, reason=f"{type(error).__name__}: {error}")
         return SetParametersResult(successful=True)
 
     def apply_parameters(self, parameters: list[Parameter[Any]]) -> None:
-        values = self.parameter_values()
-        self._feed.default_belt_speed = float(values["belt_speed"])
-        self._feed.bounds = feed_bounds_from(values)
-        self._health.feed_timeout = float(values["feed_timeout"])
-        self._apply_model(values)
+        settings = self.settings()
+        self._feed.default_belt_speed = settings.belt_speed
+        self._feed.bounds = settings.feed_bounds
+        self._health.feed_timeout = settings.feed_timeout
+        self._apply_model(settings.model)
         self._predict()
 
-    def _apply_model(self, values: dict[str, Any]) -> None:
+    def _apply_model(self, parameters: ModelParameters) -> None:
         self._model = None
         try:
-            self._model_parameters = model_parameters_from(values)
-            self._model = LateralForceModel(self._model_parameters)
+            self._model_parameters = parameters
+            self._model = LateralForceModel(parameters)
             self._defect = None
         except ModelDomainError as error:
             self._defect = error

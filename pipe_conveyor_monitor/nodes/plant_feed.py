@@ -13,15 +13,12 @@ quantities until it answers again. See msg_schemas/topics.yaml.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 from std_msgs.msg import Float64
 
 from pipe_conveyor_monitor.acquisition.errors import SourceConfigError
-from pipe_conveyor_monitor.acquisition.sources.modbus_poller import (
-    RegisterDataType,
-    RegisterType,
-)
 from pipe_conveyor_monitor.acquisition.sources.plant_feed import (
     UNITS,
     FeedChannel,
@@ -31,23 +28,14 @@ from pipe_conveyor_monitor.acquisition.sources.plant_feed import (
     PlantFeedSettings,
 )
 from pipe_conveyor_monitor.core.levels import HealthReport, Level
+from pipe_conveyor_monitor.core.settings import group, setting
 from pipe_conveyor_monitor.core.units import seconds
 from pipe_conveyor_monitor.detection.activity import Activity
-from pipe_conveyor_monitor.nodes.diagnostics import (
-    DIAGNOSTICS_PARAMETERS,
-    Reports,
-)
-from pipe_conveyor_monitor.nodes.modbus_parameters import (
-    MODBUS_PARAMETERS,
-    modbus_connection_from,
-)
+from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsSettings, Reports
+from pipe_conveyor_monitor.nodes.modbus_parameters import ModbusClientParameters
 from pipe_conveyor_monitor.nodes.process import NodeCommand, run_command
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
-from pipe_conveyor_monitor.nodes.ros_parameters import (
-    NodeParameter,
-    ParameterError,
-    node_parameter,
-)
+from pipe_conveyor_monitor.nodes.ros_parameters import ParameterError, node_parameters
 from pipe_conveyor_monitor.nodes.suite_node import SuiteNode
 
 __all__ = ["COMMAND", "PLANT_FEED_PARAMETERS", "PlantFeedNode", "main"]
@@ -57,74 +45,90 @@ DROP_HOLD_S = 10.0
 """How long the status stays WARN after a non-finite reading was dropped."""
 
 
-def _quantity_parameters(quantity: FeedQuantity) -> dict[str, NodeParameter]:
-    name, si = quantity.value, quantity.unit
-    return {
-        f"{name}.source": node_parameter(
-            "none",
-            f"where {name} comes from",
-            choices=tuple(o.value for o in FeedOrigin),
-            read_only=True,
-        ),
-        f"{name}.value": node_parameter(
-            0.0, f"the fixed {name} (source parameter)", si, 0.0, 1.0e6, read_only=True
-        ),
-        f"{name}.address": node_parameter(
-            0, f"register of {name} (source modbus, 0-based)", "1", 0, 65535, read_only=True
-        ),
-        f"{name}.scale": node_parameter(
-            1.0, f"{name}.unit per raw count (source modbus)", f"{name}.unit", read_only=True
-        ),
-        f"{name}.unit": node_parameter(
-            si,
-            "unit of the scaled register (source modbus)",
-            choices=tuple(UNITS[quantity]),
-            read_only=True,
-        ),
-    }
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class FeedChannelParameters:
+    """Where one quantity comes from: a fixed value (SI), or a register, its scale and unit."""
 
+    source: FeedOrigin = setting(FeedOrigin.NONE, "where {quantity} comes from", read_only=True)
+    value: float = setting(
+        0.0, "the fixed {quantity} (source parameter)", "{si}", 0.0, 1.0e6, read_only=True
+    )
+    address: int = setting(
+        0, "register of {quantity} (source modbus, 0-based)", "1", 0, 65535, read_only=True
+    )
+    scale: float = setting(
+        1.0, "{quantity}.unit per raw count (source modbus)", "{quantity}.unit", read_only=True
+    )
+    unit: str = setting(
+        "", "unit of the scaled register (source modbus)", choices=("{units}",), read_only=True
+    )
 
-PLANT_FEED_PARAMETERS: dict[str, NodeParameter] = {
-    "period": node_parameter(
-        0.1, "period of the fixed values and of the PLC polls", "s", 0.01, 60.0, read_only=True
-    ),
-    **{k: v for q in FeedQuantity for k, v in _quantity_parameters(q).items()},
-    **MODBUS_PARAMETERS,
-    **DIAGNOSTICS_PARAMETERS,
-}
+    def channel(self, quantity: FeedQuantity) -> FeedChannel:
+        """The channel of ``quantity``.
 
-
-def plant_feed_settings_from(values: dict[str, Any]) -> PlantFeedSettings:
-    """The settings; raises SourceConfigError with the reason."""
-    channels = tuple(
-        FeedChannel(
-            quantity=q,
-            origin=FeedOrigin(values[f"{q.value}.source"]),
-            value=float(values[f"{q.value}.value"]),
-            address=int(values[f"{q.value}.address"]),
-            scale=float(values[f"{q.value}.scale"]),
-            unit=str(values[f"{q.value}.unit"]),
+        Raises:
+            SourceConfigError: a fixed value not above 0, a unit or scale it cannot have.
+        """
+        return FeedChannel(
+            quantity=quantity,
+            origin=self.source,
+            value=self.value,
+            address=self.address,
+            scale=self.scale,
+            unit=self.unit,
         )
-        for q in FeedQuantity
-    )
-    return PlantFeedSettings(
-        channels=channels,
-        connection=modbus_connection_from(values),
-        register_type=RegisterType(values["modbus.register_type"]),
-        data_type=RegisterDataType(values["modbus.data_type"]),
-        period_s=float(values["period"]),
+
+
+def channel_group(quantity: FeedQuantity) -> Any:  # noqa: ANN401 (a dataclass field)
+    """The group of ``quantity``'s parameters, ``<quantity>.*``, its unit SI by default."""
+    return group(
+        lambda: FeedChannelParameters(unit=quantity.unit),
+        f"{quantity.value}.",
+        quantity=quantity.value,
+        si=quantity.unit,
+        units="|".join(UNITS[quantity]),
     )
 
 
-class PlantFeedNode(SuiteNode):
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class PlantFeedNodeSettings:
+    """Everything the plant_feed node is set with."""
+
+    period: float = setting(
+        0.1, "period of the fixed values and of the PLC polls", "s", 0.01, 60.0, read_only=True
+    )
+    particle_size: FeedChannelParameters = channel_group(FeedQuantity.PARTICLE_SIZE)
+    mass_flow: FeedChannelParameters = channel_group(FeedQuantity.MASS_FLOW)
+    belt_speed: FeedChannelParameters = channel_group(FeedQuantity.BELT_SPEED)
+    modbus: ModbusClientParameters = group(ModbusClientParameters, "modbus.")
+    diagnostics: DiagnosticsSettings = group(DiagnosticsSettings)
+
+    def plant_feed_settings(self) -> PlantFeedSettings:
+        """The plant feed's settings.
+
+        Raises:
+            SourceConfigError: a channel that cannot be read, or nothing to publish.
+        """
+        return PlantFeedSettings(
+            channels=tuple(getattr(self, q.value).channel(q) for q in FeedQuantity),
+            connection=self.modbus.connection,
+            register_type=self.modbus.register_type,
+            data_type=self.modbus.data_type,
+            period_s=self.period,
+        )
+
+
+PLANT_FEED_PARAMETERS = node_parameters(PlantFeedNodeSettings())
+
+
+class PlantFeedNode(SuiteNode[PlantFeedNodeSettings]):
     """Thin shell around a :class:`PlantFeed`."""
 
     def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
-        super().__init__("plant_feed", PLANT_FEED_PARAMETERS, **kwargs)
-        values = self.parameter_values()
+        super().__init__("plant_feed", PlantFeedNodeSettings, **kwargs)
         self._feed: PlantFeed | None = None
         try:
-            self._settings = plant_feed_settings_from(values)
+            self._settings = self.settings().plant_feed_settings()
         except SourceConfigError as error:
             raise ParameterError(self.get_name(), str(error)) from None
         self._feed = PlantFeed(self._settings, lambda: self.get_clock().now().nanoseconds)

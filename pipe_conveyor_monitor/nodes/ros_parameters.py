@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
-import enum
 import math
+import typing
 from typing import Any
 
 from rcl_interfaces.msg import (
@@ -34,21 +34,19 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from pipe_conveyor_monitor.physics.parameters import ParameterSpec
+from pipe_conveyor_monitor.core.settings import DeclaredSetting, ParameterSpec, declared_settings
 
 __all__ = [
     "NodeParameter",
     "ParameterError",
-    "ParameterValue",
     "check_parameters",
     "declare_node_parameters",
     "descriptor",
-    "node_parameter",
+    "node_parameters",
     "parameter_table",
     "reject_unknown_parameters",
 ]
 
-ParameterValue = float | int | str | bool | enum.Enum | list[float] | list[int] | list[str]
 ROS_OWN_PARAMETERS = frozenset({"use_sim_time", "start_type_description_service"})
 
 
@@ -64,36 +62,77 @@ class ParameterError(ValueError):
 
 @dataclasses.dataclass(frozen=True)
 class NodeParameter:
-    """A node's parameter: its default, what it means, and whether it is fixed at start-up;
-    for a list, the fewest entries it needs and whether they must differ.
+    """A declared setting as a ROS parameter: the value it is declared with and how rclpy
+    types it.
     """
 
-    default: ParameterValue
-    spec: ParameterSpec
-    read_only: bool = False
-    min_items: int = 0
-    distinct: bool = False
+    setting: DeclaredSetting
+
+    @property
+    def spec(self) -> ParameterSpec:
+        """What it means."""
+        return self.setting.spec
+
+    @property
+    def default(self) -> Any:  # noqa: ANN401 (any parameter value)
+        """The value it is declared with; an empty list of names as ``['']``, since rclpy
+        cannot type an empty list.
+        """
+        if self.setting.default == [] and typing.get_args(self.setting.kind) == (str, ...):
+            return [""]
+        return self.setting.default
+
+    @property
+    def item_kind(self) -> Any:  # noqa: ANN401 (a type)
+        """Its type, or its entries' for a list."""
+        kind = self.setting.kind
+        return typing.get_args(kind)[0] if typing.get_origin(kind) is tuple else kind
+
+    @property
+    def is_list(self) -> bool:
+        """Declared as a list."""
+        return typing.get_origin(self.setting.kind) is tuple
 
     @property
     def is_double(self) -> bool:
         """Declared as a double (or a list of doubles)."""
-        sample = (
-            self.default[0] if isinstance(self.default, list) and self.default else self.default
-        )
-        return isinstance(sample, float)
+        return self.item_kind is float
+
+    @property
+    def is_integer(self) -> bool:
+        """Declared as an integer (or a list of them)."""
+        return self.item_kind is int
+
+    @property
+    def min_items(self) -> int:
+        """The fewest entries the list needs: as declared, else one if its default has any."""
+        if self.spec.min_items is not None:
+            return self.spec.min_items
+        return 1 if self.is_list and self.setting.default else 0
 
 
-def descriptor(
-    spec: ParameterSpec, *, read_only: bool = False, integer: bool = False
-) -> ParameterDescriptor:
-    """ParameterDescriptor with the unit in the description and the closed range, if any
-    (an integer range for an ``integer`` parameter).
+def node_parameters(settings: object) -> dict[str, NodeParameter]:
+    """The ROS parameters ``settings`` (a settings dataclass instance, its values the
+    defaults) declares, by name.
     """
+    declared = declared_settings(settings)
+    names = [d.name for d in declared]
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise ValueError(f"{type(settings).__name__} declares {', '.join(repeated)} twice")
+    return {d.name: NodeParameter(d) for d in declared}
+
+
+def descriptor(parameter: NodeParameter) -> ParameterDescriptor:
+    """ParameterDescriptor with the unit in the description and the closed range, if any
+    (an integer range for an integer parameter).
+    """
+    spec = parameter.spec
     unit = f" [{spec.unit}]" if spec.unit else ""
-    result = ParameterDescriptor(description=f"{spec.description}{unit}", read_only=read_only)
+    result = ParameterDescriptor(description=f"{spec.description}{unit}", read_only=spec.read_only)
     if spec.choices:
         result.additional_constraints = f"one of: {', '.join(spec.choices)}"
-    if math.isfinite(spec.low) and math.isfinite(spec.high) and integer:
+    if math.isfinite(spec.low) and math.isfinite(spec.high) and parameter.is_integer:
         result.integer_range = [
             IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=1)
         ]
@@ -132,17 +171,17 @@ def _problem(name: str, value: Any, parameter: NodeParameter) -> str | None:  # 
     spec = parameter.spec
     if spec.choices and value not in spec.choices:
         return f"must be one of {', '.join(spec.choices)}"
-    if isinstance(parameter.default, list):
+    if parameter.is_list:
         items = [] if value is None else list(value)
         if len(items) < parameter.min_items:
             return f"must name at least {parameter.min_items} entry"
         unusable = [
             v for v in items if isinstance(v, str) and (not v.strip() or not v.isprintable())
         ]
-        if parameter.distinct and unusable:
+        if spec.distinct and unusable:
             return f"holds {_shown(unusable[0])}: each entry must be printable text, not empty"
         repeated = sorted({str(v) for v in items if items.count(v) > 1})
-        if parameter.distinct and repeated:
+        if spec.distinct and repeated:
             return f"repeats {', '.join(repeated)}: each entry must be distinct"
     return None
 
@@ -171,7 +210,7 @@ def declare_node_parameters(node: Node, parameters: dict[str, NodeParameter]) ->
     emptied = set()
     for name in set(parameters) & set(overrides):
         if overrides[name].type_ is Parameter.Type.NOT_SET:
-            if not isinstance(parameters[name].default, list):
+            if not parameters[name].is_list:
                 raise ParameterError(node.get_name(), f"{name}: given no value")
             if parameters[name].min_items > 0:
                 raise ParameterError(
@@ -185,10 +224,8 @@ def declare_node_parameters(node: Node, parameters: dict[str, NodeParameter]) ->
     for name in doubles & set(overrides):
         overrides[name] = _as_double(overrides[name])
     for name, parameter in parameters.items():
-        default = parameter.default
-        value = default.value if isinstance(default, enum.Enum) else default
-        integer = isinstance(value, int) and not isinstance(value, bool)
-        describe = descriptor(parameter.spec, read_only=parameter.read_only, integer=integer)
+        value = parameter.default
+        describe = descriptor(parameter)
         describe.dynamic_typing = name in emptied
         try:
             declared = node.declare_parameter(name, value, describe)
@@ -210,13 +247,10 @@ def declare_node_parameters(node: Node, parameters: dict[str, NodeParameter]) ->
 def _reason(error: Exception, parameter: NodeParameter) -> str:
     spec = parameter.spec
     if isinstance(error, InvalidParameterTypeException):
-        kind = type(
-            parameter.default.value
-            if isinstance(parameter.default, enum.Enum)
-            else parameter.default
-        )
-        expected = {float: "a number", int: "a whole number", bool: "true or false", list: "a list"}
-        return f"expects {expected.get(kind, 'text')}"
+        if parameter.is_list:
+            return "expects a list"
+        expected = {float: "a number", int: "a whole number", bool: "true or false"}
+        return f"expects {expected.get(parameter.item_kind, 'text')}"
     if math.isfinite(spec.low) and math.isfinite(spec.high):
         unit = f" {spec.unit}" if spec.unit and spec.unit != "1" else ""
         return f"must lie in [{_number(spec.low)}, {_number(spec.high)}]{unit}"
@@ -253,42 +287,13 @@ def reject_unknown_parameters(node: Node) -> None:
         raise ParameterError(node.get_name(), f"unknown parameter {name!r}{hint}")
 
 
-def node_parameter(
-    default: ParameterValue,
-    description: str,
-    unit: str = "",
-    low: float = -math.inf,
-    high: float = math.inf,
-    *,
-    choices: tuple[str, ...] = (),
-    read_only: bool = False,
-    min_items: int | None = None,
-    distinct: bool = False,
-) -> NodeParameter:
-    """A :class:`NodeParameter` from its default, meaning, unit and closed range [low, high];
-    a list needs ``min_items`` entries (default: one, if its default has any).
-    """
-    spec = ParameterSpec(description=description, unit=unit, low=low, high=high, choices=choices)
-    if min_items is None:
-        min_items = 1 if isinstance(default, list) and default else 0
-    return NodeParameter(default, spec, read_only=read_only, min_items=min_items, distinct=distinct)
+def _type_name(parameter: NodeParameter) -> str:
+    names = {bool: "bool", int: "integer", float: "double"}
+    name = names.get(parameter.item_kind, "string")
+    return f"{name}[]" if parameter.is_list else name
 
 
-def _type_name(value: ParameterValue) -> str:
-    if isinstance(value, list):
-        return f"{_type_name(value[0]) if value else 'string'}[]"
-    if isinstance(value, bool):
-        return "bool"
-    if isinstance(value, int):
-        return "integer"
-    if isinstance(value, float):
-        return "double"
-    return "string"
-
-
-def _default_text(value: ParameterValue) -> str:
-    if isinstance(value, enum.Enum):
-        return str(value.value)
+def _default_text(value: Any) -> str:  # noqa: ANN401 (any parameter value)
     if isinstance(value, bool):
         return str(value).lower()
     if isinstance(value, float):
@@ -305,19 +310,23 @@ def parameter_table(parameters: dict[str, NodeParameter]) -> str:
     rows = [("name", "type", "default", "unit", "range", "meaning")]
     for name, parameter in parameters.items():
         spec = parameter.spec
-        value = (
-            parameter.default.value
-            if isinstance(parameter.default, enum.Enum)
-            else (parameter.default)
-        )
         if spec.choices:
             allowed = "|".join(spec.choices)
         elif math.isfinite(spec.low) and math.isfinite(spec.high):
             allowed = f"[{_number(spec.low)}, {_number(spec.high)}]"
         else:
             allowed = ""
-        meaning = spec.description + (" (read-only)" if parameter.read_only else "")
-        rows.append((name, _type_name(value), _default_text(value), spec.unit, allowed, meaning))
+        meaning = spec.description + (" (read-only)" if spec.read_only else "")
+        rows.append(
+            (
+                name,
+                _type_name(parameter),
+                _default_text(parameter.default),
+                spec.unit,
+                allowed,
+                meaning,
+            )
+        )
     widths = [max(len(row[k]) for row in rows) for k in range(5)]
     return "\n".join(
         "  ".join(cell.ljust(width) for cell, width in zip(row[:5], widths, strict=True))

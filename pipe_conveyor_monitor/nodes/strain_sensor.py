@@ -53,9 +53,7 @@ from pipe_conveyor_monitor.nodes.process import NodeCommand, run_command
 from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS
 from pipe_conveyor_monitor.nodes.strain_sensor_parameters import (
     STRAIN_SENSOR_PARAMETERS,
-    calibration_from,
-    chain_settings_from,
-    gauge_limits_from,
+    StrainSensorSettings,
 )
 from pipe_conveyor_monitor.nodes.suite_node import SuiteNode
 
@@ -65,14 +63,14 @@ LEVEL_CHECK_S = 0.1
 """Longest a change of level that no count shows (silence, the source's state) waits, s."""
 
 
-class StrainSensorNode(SuiteNode):
+class StrainSensorNode(SuiteNode[StrainSensorSettings]):
     """Thin shell around a :class:`BridgeSource` and the :class:`SignalChain`."""
 
     def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
-        super().__init__("strain_sensor", STRAIN_SENSOR_PARAMETERS, **kwargs)
-        values = self.parameter_values()
-        self._gauges = [str(g) for g in values["gauges"]]
-        self._feed = FeedTracker(float(values["simulated.belt_speed"]), simulated_feed_bounds())
+        super().__init__("strain_sensor", StrainSensorSettings, **kwargs)
+        values = self.settings()
+        self._gauges = list(values.gauges)
+        self._feed = FeedTracker(values.simulated.belt_speed, simulated_feed_bounds())
         self._source: BridgeSource | None = None
         self._rig: SimulatedRig | None = None
         self._source_failure = ""
@@ -82,19 +80,19 @@ class StrainSensorNode(SuiteNode):
         try:
             self._source = open_source(values, self._clock_ns)
             self._rig = self._source if isinstance(self._source, SimulatedRig) else None
-            settings = chain_settings_from(values, self._sample_rate())
-            calibration = calibration_from(values)
+            settings = values.chain_settings(self._sample_rate())
+            calibration = values.calibration()
         except AcquisitionError as error:
             # the node stays up and says why it measures nothing
             self._source_failure = f"{type(error).__name__}: {error}"
-            self.get_logger().error(f"source {values['source']!r} cannot start: {error}")
+            self.get_logger().error(f"source {values.source.value!r} cannot start: {error}")
             if self._source is not None:
                 self._source.close()
             self._source = self._rig = None
             settings = ChainSettings()
             calibration = ForceCalibration.uniform(len(self._gauges), 1.0)
         self._chain = SignalChain(settings, calibration, channels=len(self._gauges))
-        self._limits = gauge_limits_from(values)
+        self._limits = values.gauge_limits
         self._tare_rows = self._tare_buffer(values)
         self._window = CounterWindow(len(self._gauges))
         self._last_sample_time: float | None = None
@@ -102,10 +100,10 @@ class StrainSensorNode(SuiteNode):
         self._latest_force = np.full(len(self._gauges), np.nan)
 
         self._kept_tare = KeptTare(
-            tare_path(str(values["state_directory"]), self.get_namespace(), self.get_name()),
+            tare_path(values.state_directory, self.get_namespace(), self.get_name()),
             tuple(self._gauges),
         )
-        self._kept_tare.set_by_parameter(tuple(float(x) for x in values["strain_offsets"]))
+        self._kept_tare.set_by_parameter(values.strain_offsets)
         self._taring = False
         self._load_tare()
 
@@ -117,7 +115,7 @@ class StrainSensorNode(SuiteNode):
         if self._rig is not None:
             subscribe_feed(self, self._feed, on_accepted=self._on_feed)
         self.create_service(Trigger, "~/tare", self._tare)
-        self.create_timer(float(values["read_period"]), self._read)
+        self.create_timer(values.read_period, self._read)
 
     # --- parameters ---------------------------------------------------------------------
 
@@ -127,33 +125,33 @@ class StrainSensorNode(SuiteNode):
 
     def _sample_rate(self) -> float:
         if self._source is None:
-            return float(self.get_parameter("sample_rate").value)
+            return self.settings().sample_rate
         return self._source.sample_rate_hz
 
-    def _tare_buffer(self, values: dict[str, Any]) -> RecentRows:
-        rows = max(1, round(float(values["tare_window"]) * float(values["publish_rate"])))
+    def _tare_buffer(self, values: StrainSensorSettings) -> RecentRows:
+        rows = max(1, round(values.tare_window * values.publish_rate))
         return RecentRows(rows, len(self._gauges))
 
     def validate_parameters(self, parameters: list[Parameter[Any]]) -> SetParametersResult:
-        values = self.parameter_values() | {p.name: p.value for p in parameters}
         try:
-            chain_settings_from(values, self._sample_rate())
-            calibration_from(values)
+            values = self.settings(parameters)
+            values.chain_settings(self._sample_rate())
+            values.calibration()
         except AcquisitionError as error:
             return SetParametersResult(successful=False, reason=f"{type(error).__name__}: {error}")
         return SetParametersResult(successful=True)
 
     def apply_parameters(self, parameters: list[Parameter[Any]]) -> None:
-        values = self.parameter_values()
-        settings = chain_settings_from(values, self._sample_rate())
+        values = self.settings()
+        settings = values.chain_settings(self._sample_rate())
         if settings != self._chain.settings:
             self._chain.reconfigure(settings)
             self.get_logger().info(f"signal chain reconfigured: {settings.low_pass}")
-        calibration = calibration_from(values)
+        calibration = values.calibration()
         if calibration.offsets != self._chain.calibration.offsets and not self._taring:
             self._kept_tare.set_by_parameter(calibration.offsets)
         self._chain.calibration = calibration
-        self._limits = gauge_limits_from(values)
+        self._limits = values.gauge_limits
         tare_rows = self._tare_buffer(values)
         if tare_rows.capacity != self._tare_rows.capacity:
             self._tare_rows = tare_rows
@@ -238,7 +236,7 @@ class StrainSensorNode(SuiteNode):
                 self._tare_rows.rows(),
                 tuple(self._gauges),
                 min_samples=self._tare_rows.capacity,
-                max_deviation=float(self.get_parameter("tare_max_deviation").value),
+                max_deviation=self.settings().tare_max_deviation,
                 now=datetime.datetime.now(datetime.UTC),
             )
         except TareRefusedError as error:

@@ -1,44 +1,54 @@
 """What every node of the suite does before its own work: ROS time guarded, its parameters
-declared from its table and every change checked against it, its diagnostics reporter.
+declared from its settings class and every change checked against them, its settings built
+back from them, its diagnostics reporter.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
-from typing import Any
+from collections.abc import Callable, Sequence
+from typing import Any, Generic, TypeVar
 
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsReporter, Reports
+from pipe_conveyor_monitor.core.settings import settings_from
+from pipe_conveyor_monitor.nodes.diagnostics import (
+    DiagnosticsReporter,
+    DiagnosticsSettings,
+    Reports,
+)
 from pipe_conveyor_monitor.nodes.ros_parameters import (
-    NodeParameter,
     check_parameters,
     declare_node_parameters,
+    node_parameters,
     reject_unknown_parameters,
 )
 from pipe_conveyor_monitor.nodes.ros_time_guard import LOG_THROTTLE_S, guard_ros_time
 
 __all__ = ["SuiteNode"]
 
+S = TypeVar("S")
 
-class SuiteNode(Node):
-    """A node of the suite. On construction: ``use_sim_time`` made read-only and /clock
-    screened (a refusal goes to :meth:`refuse_clock`), every parameter of ``parameters``
-    declared (a value it cannot use, or a name it does not have, raises ParameterError).
-    A change at run time is checked against the table, then by :meth:`validate_parameters`,
-    and once taken handed to :meth:`apply_parameters`.
+
+class SuiteNode(Node, Generic[S]):
+    """A node of the suite, set with ``settings_kind`` (a settings dataclass whose defaults
+    are the node's). On construction: ``use_sim_time`` made read-only and /clock screened
+    (a refusal goes to :meth:`refuse_clock`), every setting declared as a parameter (a value
+    it cannot use, or a name it does not have, raises ParameterError). A change at run time
+    is checked against the declarations, then by :meth:`validate_parameters`, and once
+    taken handed to :meth:`apply_parameters`.
     """
 
     def __init__(
         self,
         name: str,
-        parameters: Mapping[str, NodeParameter],
+        settings_kind: type[S],
         **kwargs: Any,  # noqa: ANN401 (rclpy.node.Node's keywords)
     ) -> None:
         super().__init__(name, **kwargs)
-        self.parameter_table = dict(parameters)
+        self._settings_kind = settings_kind
+        self.parameter_table = node_parameters(settings_kind())
         self._clock_guard = guard_ros_time(self, self.refuse_clock)
         declare_node_parameters(self, self.parameter_table)
         reject_unknown_parameters(self)
@@ -48,6 +58,16 @@ class SuiteNode(Node):
     def parameter_values(self) -> dict[str, Any]:
         """Every parameter of the table, by name, as it is now."""
         return {name: self.get_parameter(name).value for name in self.parameter_table}
+
+    def settings(self, changed: Sequence[Parameter[Any]] = ()) -> S:
+        """The node's settings from its parameters as they are now, with ``changed`` (a
+        change not yet taken) applied.
+
+        Raises:
+            ValueError: what the settings' own checks raise (naming what is wrong).
+        """
+        values = self.parameter_values() | {p.name: p.value for p in changed}
+        return settings_from(self._settings_kind, values)
 
     def validate_parameters(self, parameters: list[Parameter[Any]]) -> SetParametersResult:
         """Whether a change each parameter's range allows makes settings the node can use
@@ -69,11 +89,11 @@ class SuiteNode(Node):
         self, collect: Callable[[], Reports], *, log_changes: bool = True
     ) -> DiagnosticsReporter:
         """The node's reporter on /diagnostics, with its ``hardware_id`` and period."""
-        values = self.parameter_values()
+        settings = settings_from(DiagnosticsSettings, self.parameter_values())
         return DiagnosticsReporter(
             self,
-            hardware_id=str(values["hardware_id"]),
-            period_s=float(values["diagnostic_period"]),
+            hardware_id=settings.hardware_id,
+            period_s=settings.diagnostic_period,
             collect=collect,
             log_changes=log_changes,
         )

@@ -72,11 +72,7 @@ from pipe_conveyor_monitor.nodes.ros_parameters import (
 from pipe_conveyor_monitor.nodes.suite_node import SuiteNode
 from pipe_conveyor_monitor.nodes.supervisor_parameters import (
     SUPERVISOR_PARAMETERS,
-    alarm_server_settings_from,
-    detection_limits_from,
-    recording_settings_from,
-    rerun_settings_from,
-    screen_limits_from,
+    SupervisorSettings,
 )
 from pipe_conveyor_monitor.recording.loss_counter import TopicLosses
 from pipe_conveyor_monitor.recording.mcap_recorder import RecorderStatus
@@ -91,32 +87,35 @@ RERUN_LEVELS = {Level.OK: "INFO", Level.WARN: "WARN", Level.ERROR: "ERROR", Leve
 DISCOVERY_PERIOD_S = 1.0
 
 
-class SupervisorNode(SuiteNode):
+class SupervisorNode(SuiteNode[SupervisorSettings]):
     """Thin shell around :class:`OverloadDetector`, :class:`McapRecorder`, :class:`RerunSink`."""
 
     def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
-        super().__init__("supervisor", SUPERVISOR_PARAMETERS, **kwargs)
-        values = self.parameter_values()
+        super().__init__("supervisor", SupervisorSettings, **kwargs)
+        try:
+            settings = self.settings()
+        except AlarmServerSettingsError as error:
+            raise ParameterError(self.get_name(), f"alarm_server.address = {error}") from None
         self._detector = OverloadDetector(
-            detection_limits_from(values),
+            settings.detection,
             self._now_s(),
-            screen_limits_from(values),
-            tick_period=float(values["diagnostic_period"]),
+            settings.screen,
+            tick_period=settings.diagnostics.diagnostic_period,
         )
-        self._input_fault_hold = float(values["input_fault_hold"])
-        self._rerun = RerunSink(rerun_settings_from(values))
+        self._input_fault_hold = settings.input_fault_hold
+        self._rerun = RerunSink(settings.rerun)
         self._measured: dict[str, float] = {}
         self._judged_until_ns: int | None = None
         self._predicted: float | None = None
         self._reported_viewer_failure: str | None = None
         self._heartbeat = 0
         self._alarm_slots = GaugeSlots(self._detector.screen.limits.gauges)
-        self._alarm_hold = LevelHold(float(values["alarm_server.hold"]))
+        self._alarm_hold = LevelHold(settings.alarm_server.hold)
         self._alarms: AlarmServer | None = None  # imported when enabled
         self._liveness_since = self._detector.started_at
         self._liveness = SuiteLiveness(
-            [str(n) for n in values["suite_nodes"] or ()],
-            float(values["node_timeout"]),
+            list(settings.suite_nodes),
+            settings.node_timeout,
             self._liveness_since,
         )
         self._feed_source_down = False
@@ -140,34 +139,31 @@ class SupervisorNode(SuiteNode):
             )
         }
         identity = self.get_fully_qualified_name()[1:].replace("/", "_")
+        recording = settings.recording
         self._bridge = RecordingBridge(
             self,
-            recording_settings_from(values, identity) if values["recording.enabled"] else None,
+            dataclasses.replace(recording.files, identity=identity) if recording.enabled else None,
             self._decode,
-            max_lost_fraction=float(values["recording.max_lost_fraction"]),
+            max_lost_fraction=recording.max_lost_fraction,
             closing_metadata=self._incidents_metadata,
         )
         self._run_id = uuid.uuid4().hex[:16]
         """This run's id: in every overload event and the recording's ``conveyor`` record,
         so that a review tells its own events from another supervisor's."""
         RecordedContext(
-            self, str(values["hardware_id"]), self._bridge.set_metadata, run_id=self._run_id
+            self, settings.diagnostics.hardware_id, self._bridge.set_metadata, run_id=self._run_id
         )
         self._bridge.subscribe_contract()
-        if values["recording.all_topics"]:
+        if recording.all_topics:
             self.create_timer(DISCOVERY_PERIOD_S, self._bridge.discover)
-        self.create_timer(float(values["recording.flush_period"]), self._housekeeping)
-        self.create_timer(float(values["diagnostic_period"]), self._tick)
-        if values["alarm_server.enabled"]:
-            try:
-                settings = alarm_server_settings_from(values)
-            except AlarmServerSettingsError as error:
-                raise ParameterError(self.get_name(), f"alarm_server.address = {error}") from None
+        self.create_timer(recording.files.flush_period_s, self._housekeeping)
+        self.create_timer(settings.diagnostics.diagnostic_period, self._tick)
+        if settings.alarm_server.enabled:
             from pipe_conveyor_monitor.fieldbus.alarm_server import (  # noqa: PLC0415
                 AlarmServer,
             )
 
-            self._alarms = AlarmServer(settings, self._alarm_table())
+            self._alarms = AlarmServer(settings.alarm_server.server, self._alarm_table())
 
     @property
     def incidents(self) -> list[Incident]:
@@ -194,12 +190,12 @@ class SupervisorNode(SuiteNode):
 
     def apply_parameters(self, parameters: list[Parameter[Any]]) -> None:
         """New thresholds take effect at once (their ranges are the descriptors')."""
-        values = self.parameter_values()
+        settings = self.settings()
         with self._lock:
-            self._detector.limits = detection_limits_from(values)
-            self._detector.screen.limits = screen_limits_from(values)
-            self._input_fault_hold = float(values["input_fault_hold"])
-            self._bridge.max_lost_fraction = float(values["recording.max_lost_fraction"])
+            self._detector.limits = settings.detection
+            self._detector.screen.limits = settings.screen
+            self._input_fault_hold = settings.input_fault_hold
+            self._bridge.max_lost_fraction = settings.recording.max_lost_fraction
 
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds / NS_PER_S

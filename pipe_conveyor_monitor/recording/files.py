@@ -30,6 +30,7 @@ import os
 import re
 from pathlib import Path
 
+from pipe_conveyor_monitor.core.settings import setting
 from pipe_conveyor_monitor.core.units import seconds
 
 __all__ = [
@@ -145,9 +146,33 @@ class RetentionSettings:
     limit); files holding an incident are kept for ``incident_retention_s`` instead.
     """
 
-    max_total_bytes: int = 0
-    max_age_s: float = 0.0
-    incident_retention_s: float = 0.0
+    max_total_bytes: int = setting(
+        0,
+        "total size of this recorder's files beyond which the oldest go (0: no limit)",
+        "byte",
+        0,
+        2**50,
+        name="max_total_size",
+        read_only=True,
+    )
+    max_age_s: float = setting(
+        0.0,
+        "age beyond which this recorder's files go (0: no limit)",
+        "s",
+        0.0,
+        1.0e9,
+        name="max_age",
+        read_only=True,
+    )
+    incident_retention_s: float = setting(
+        0.0,
+        "age up to which a file that holds an incident is kept, whatever the size (0: always)",
+        "s",
+        0.0,
+        1.0e9,
+        name="incident_retention",
+        read_only=True,
+    )
 
 
 @dataclasses.dataclass(frozen=True)

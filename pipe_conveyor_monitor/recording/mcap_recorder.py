@@ -35,6 +35,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from pipe_conveyor_monitor.core.settings import group, setting
 from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.recording.files import (
     RetentionSettings,
@@ -59,16 +60,40 @@ class RecordingSettings:
     the longest delay between attempts after a failure (s), retention.
     """
 
-    directory: Path
-    prefix: str = "pipe_conveyor"
+    directory: Path = setting(Path("recordings"), "directory of the MCAP files", read_only=True)
+    prefix: str = setting("pipe_conveyor", "start of the MCAP file names", read_only=True)
     identity: str = ""
-    split_bytes: int = 512 * MIB
-    split_seconds: float = 3600.0
-    flush_period_s: float = 0.5
+    split_bytes: int = setting(
+        512 * MIB,
+        "file size after which a new file starts",
+        "byte",
+        1024,
+        2**40,
+        name="split_size",
+        read_only=True,
+    )
+    split_seconds: float = setting(
+        3600.0,
+        "duration after which a new file starts",
+        "s",
+        1.0,
+        604800.0,
+        name="split_duration",
+        read_only=True,
+    )
+    flush_period_s: float = setting(
+        0.5,
+        "period of writing buffered messages out (what a crash can lose)",
+        "s",
+        0.05,
+        1.0,
+        name="flush_period",
+        read_only=True,
+    )
     chunk_bytes: int = MIB
     retry_period_s: float = 1.0
     max_retry_period_s: float = 60.0
-    retention: RetentionSettings = dataclasses.field(default_factory=RetentionSettings)
+    retention: RetentionSettings = group(RetentionSettings)
 
     @property
     def stem(self) -> str:

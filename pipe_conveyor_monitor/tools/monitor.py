@@ -54,7 +54,7 @@ from pipe_conveyor_monitor.nodes.ros_parameters import ParameterError
 from pipe_conveyor_monitor.nodes.scenario_feed import ScenarioFeedNode
 from pipe_conveyor_monitor.nodes.spinning import TurnWatch
 from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
-from pipe_conveyor_monitor.nodes.strain_sensor_parameters import STRAIN_SENSOR_PARAMETERS
+from pipe_conveyor_monitor.nodes.strain_sensor_parameters import StrainSensorSettings
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 from pipe_conveyor_monitor.nodes.topic_contract import contract_path
 from pipe_conveyor_monitor.recording.loss_counter import TopicLosses
@@ -72,7 +72,7 @@ DISCOVERY_S = 0.5
 (the construction of its nodes counts). Discovery on one host takes 0.2-0.35 s or, when
 Fast DDS answers only at its next announcement, up to 3 s: the demo keeps looking as it
 runs."""
-SIMULATED_ZERO_OFFSET = float(STRAIN_SENSOR_PARAMETERS["simulated.zero_offset"].default)  # type: ignore[arg-type]
+SIMULATED_ZERO_OFFSET = StrainSensorSettings().simulated.zero_offset
 
 
 class Spinner:

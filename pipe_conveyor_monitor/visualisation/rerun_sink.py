@@ -31,6 +31,7 @@ if TYPE_CHECKING:  # rerun is imported where it is used: a node without a sink n
     import rerun.blueprint as rrb
 
 from pipe_conveyor_monitor.core.levels import HealthReport, Level
+from pipe_conveyor_monitor.core.settings import setting
 
 __all__ = ["RerunSettings", "RerunSink", "SinkMode", "blueprint"]
 
@@ -54,11 +55,23 @@ class SinkMode(enum.Enum):
 class RerunSettings:
     """Sink, its URL (connect), .rrd path (save) or ports (serve: gRPC and web viewer)."""
 
-    mode: SinkMode = SinkMode.NONE
-    url: str = "rerun+http://127.0.0.1:9876/proxy"
-    path: Path = Path("recordings/monitor.rrd")
-    grpc_port: int = 9876
-    web_port: int = 9090
+    mode: SinkMode = setting(
+        SinkMode.NONE,
+        "rerun sink",
+        # bytes: the exports' own writing, not a node's sink
+        choices=tuple(m.value for m in SinkMode if m is not SinkMode.BYTES),
+        read_only=True,
+    )
+    url: str = setting(
+        "rerun+http://127.0.0.1:9876/proxy", "viewer gRPC URL (mode connect)", read_only=True
+    )
+    path: Path = setting(Path("recordings/monitor.rrd"), ".rrd file (mode save)", read_only=True)
+    grpc_port: int = setting(
+        9876, "gRPC port on 127.0.0.1 (mode serve)", "1", 1, 65535, read_only=True
+    )
+    web_port: int = setting(
+        9090, "web viewer port on 127.0.0.1 (mode serve)", "1", 1, 65535, read_only=True
+    )
     application_id: str = "pipe_conveyor_monitor"
 
 

@@ -4,8 +4,6 @@ the node takes as they are written; the defaults files hold every parameter at i
 
 from __future__ import annotations
 
-import dataclasses
-import enum
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -15,40 +13,31 @@ import yaml
 from rclpy.node import Node
 from ros_harness import RosHarness
 
+from pipe_conveyor_monitor.core.settings import settings_from
 from pipe_conveyor_monitor.fieldbus.alarm_registers import FIRST_GAUGE_ADDRESS, GAUGE_STRIDE
-from pipe_conveyor_monitor.nodes.lateral_force_model import NODE_PARAMETERS, LateralForceModelNode
+from pipe_conveyor_monitor.nodes.lateral_force_model import PARAMETERS as MODEL_NODE_PARAMETERS
+from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
 from pipe_conveyor_monitor.nodes.plant_feed import (
     PLANT_FEED_PARAMETERS,
     PlantFeedNode,
-    plant_feed_settings_from,
+    PlantFeedNodeSettings,
 )
 from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
 from pipe_conveyor_monitor.nodes.strain_sensor_parameters import (
     STRAIN_SENSOR_PARAMETERS,
-    calibration_from,
-    chain_settings_from,
-    modbus_settings_from,
+    StrainSensorSettings,
 )
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 from pipe_conveyor_monitor.nodes.supervisor_parameters import SUPERVISOR_PARAMETERS
-from pipe_conveyor_monitor.physics.parameters import ModelParameters
 
 pytestmark = pytest.mark.ros
 
 CONFIG = Path(__file__).parents[2] / "config"
 
 
-def plain(value: Any) -> Any:
-    return value.value if isinstance(value, enum.Enum) else value
-
-
 DECLARED: dict[str, dict[str, Any]] = {
     "strain_sensor": {name: p.default for name, p in STRAIN_SENSOR_PARAMETERS.items()},
-    "lateral_force_model": {
-        f.name: plain(getattr(ModelParameters(), f.name))
-        for f in dataclasses.fields(ModelParameters)
-    }
-    | {name: p.default for name, p in NODE_PARAMETERS.items()},
+    "lateral_force_model": {name: p.default for name, p in MODEL_NODE_PARAMETERS.items()},
     "supervisor": {name: p.default for name, p in SUPERVISOR_PARAMETERS.items()},
     "plant_feed": {name: p.default for name, p in PLANT_FEED_PARAMETERS.items()},
 }
@@ -130,23 +119,24 @@ def test_the_node_starts_with_the_file_and_holds_its_values(
 @pytest.mark.parametrize("file_name", ["strain_sensor.yaml", "strain_sensor_six_gauges.yaml"])
 def test_a_strain_sensor_file_makes_the_studys_20_hz_chain_for_every_gauge(file_name: str) -> None:
     values = DECLARED["strain_sensor"] | written(file_name)
-    settings = chain_settings_from(values, float(values["sample_rate"]))
+    declared = settings_from(StrainSensorSettings, values)
+    settings = declared.chain_settings(declared.sample_rate)
     assert settings.low_pass.cutoff_hz == 20.0
-    assert len(calibration_from(values).gains) == len(values["gauges"])
+    assert len(declared.calibration().gains) == len(values["gauges"])
 
 
 def test_the_six_gauge_station_reads_one_float_per_gauge_in_one_request() -> None:
     values = DECLARED["strain_sensor"] | written("strain_sensor_six_gauges.yaml")
-    settings = modbus_settings_from(values)
+    settings = settings_from(StrainSensorSettings, values).modbus_settings()
     assert len(values["gauges"]) == 6
     assert settings.registers.data_type.value == "float32"
     assert (settings.registers.start, settings.registers.count) == (0, 12)
 
 
 def test_the_station_feed_reads_the_belt_scale_and_drive_and_fixes_the_size() -> None:
-    settings = plant_feed_settings_from(
-        DECLARED["plant_feed"] | written("plant_feed_station_3.yaml")
-    )
+    settings = settings_from(
+        PlantFeedNodeSettings, DECLARED["plant_feed"] | written("plant_feed_station_3.yaml")
+    ).plant_feed_settings()
     described = [settings.describe(c) for c in settings.channels]
     assert described == [
         "parameter particle_size.value",

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from pipe_conveyor_monitor.core.settings import declared_settings
 from pipe_conveyor_monitor.physics.errors import (
     ModelDomainError,
     NegativeRadicandError,
@@ -21,7 +22,6 @@ from pipe_conveyor_monitor.physics.parameters import (
     ModelParameters,
     model_parameters_from,
     model_parameters_to_mapping,
-    parameter_spec,
 )
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 
@@ -201,9 +201,9 @@ def test_parameters_anywhere_in_their_declared_ranges_predict_finite_or_a_named_
     @given(
         values=st.fixed_dictionaries(
             {
-                field.name: st.floats(parameter_spec(field).low, parameter_spec(field).high)
-                for field in dataclasses.fields(ModelParameters)
-                if field.name != "friction_ordering"
+                declared.name: st.floats(declared.spec.low, declared.spec.high)
+                for declared in declared_settings(ModelParameters())
+                if declared.name != "friction_ordering"
             }
         ),
         ordering=st.sampled_from(list(FrictionOrdering)),

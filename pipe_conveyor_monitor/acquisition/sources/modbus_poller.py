@@ -27,6 +27,7 @@ import numpy.typing as npt
 
 from pipe_conveyor_monitor.acquisition.errors import SourceConfigError
 from pipe_conveyor_monitor.acquisition.sources.source import SourceStatus
+from pipe_conveyor_monitor.core.settings import setting
 
 __all__ = [
     "BadReplyError",
@@ -122,11 +123,21 @@ class RegisterMap:
 class ModbusConnection:
     """Server and device, request timeout (s), longest retry delay (s)."""
 
-    host: str
-    port: int = 502
-    unit_id: int = 1
-    timeout_s: float = 0.5
-    max_backoff_s: float = 5.0
+    host: str = setting("127.0.0.1", "address of the transmitter or PLC", read_only=True)
+    port: int = setting(502, "TCP port", "1", 1, 65535, read_only=True)
+    unit_id: int = setting(1, "Modbus unit (device) id", "1", 0, 255, read_only=True)
+    timeout_s: float = setting(
+        0.5, "request timeout", "s", 0.01, 30.0, name="timeout", read_only=True
+    )
+    max_backoff_s: float = setting(
+        5.0,
+        "longest delay between reconnection attempts",
+        "s",
+        0.1,
+        600.0,
+        name="max_backoff",
+        read_only=True,
+    )
 
     @property
     def address(self) -> str:
