@@ -75,7 +75,7 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*"]),
-    package_data={PACKAGE: ["py.typed"]},
+    package_data={PACKAGE: ["py.typed", "virtual_rig/*.schema.json"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
@@ -95,6 +95,7 @@ setup(
         "zstandard",
         "mcap-ros2-support",
         "matplotlib",
+        "jsonschema",
     ],
     # the supervisor's rerun view and review --rrd; the nodes run and record without it
     extras_require={"viewer": ["rerun-sdk"]},

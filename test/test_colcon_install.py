@@ -101,6 +101,22 @@ def test_share_holds_package_xml_config_and_the_topic_contract(package_prefix: P
     ).is_file()
 
 
+def test_the_installed_package_reads_a_rig_file_against_its_installed_schema(
+    workspace: Path, package_prefix: Path
+) -> None:
+    rig = REPO / "config" / "virtual_rig" / "study_rig.yaml"
+    code = (
+        "from pathlib import Path; "
+        "from pipe_conveyor_monitor.virtual_rig import config; "
+        f"print(config.__file__); print(config.load_rig_config(Path({str(rig)!r})).name)"
+    )
+    module, name = sourced(
+        workspace, f"{shlex.quote(sys.executable)} -c {shlex.quote(code)}"
+    ).split()
+    assert Path(module).is_relative_to(package_prefix)
+    assert name == "study_rig"
+
+
 @pytest.mark.parametrize(
     "name",
     [

@@ -1,24 +1,30 @@
 """The virtual rig's configuration: one YAML file, every value in SI units (m, kg/m^3, Pa,
-s, rad), read strictly: an unknown key, a missing one or a value out of range is one
-:class:`RigConfigError` naming the key.
+s, rad), read strictly against its JSON Schema (``rig_config.schema.json``): an unknown key,
+a missing one, a value out of range or not finite is one :class:`RigConfigError` naming the
+key; then the rules across keys the schema does not state.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import json
 import math
-import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
+
+from jsonschema import Draft202012Validator, ValidationError
+from jsonschema.exceptions import best_match
 
 from pipe_conveyor_monitor.core.config_files import ConfigFileError, load_yaml
-from pipe_conveyor_monitor.core.feed import BELT_SPEED_RANGE
 from pipe_conveyor_monitor.virtual_rig.errors import RigConfigError
 from pipe_conveyor_monitor.virtual_rig.wall_force import BATCHES
 
-NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
-"""A rig's name: a plain file name (it names the output directory), never a path."""
+SCHEMA = "rig_config.schema.json"
+"""The file's keys, their units and ranges, as a JSON Schema beside this module (an editor
+that reads JSON Schema checks a rig file as it is written)."""
 
 __all__ = [
     "Column",
@@ -230,89 +236,86 @@ def load_rig_config(path: Path) -> RigConfig:
 
 
 def rig_config_from(document: object) -> RigConfig:
-    """The configuration of a parsed YAML document (see :func:`load_rig_config`)."""
-    top = _Section(document, "")
-    tube = top.section("tube")
-    material = top.section("material")
-    belt = top.section("belt")
-    column = top.section("column")
-    sizes = top.section("sizes")
-    patch = top.section("patch")
-    timing = top.section("time")
-    scaling = top.optional_section("stiffness_scaling")
-    reference = top.optional_section("reference")
-    inner_diameter = tube.number("inner_diameter", low=0.0)
-    density = material.number("density", low=0.0)
-    belt_speed = top.number("belt_speed", low=0.0, high=BELT_SPEED_RANGE[1])
+    """The configuration of a parsed YAML document (see :func:`load_rig_config`): each key
+    as the rig's schema (``rig_config.schema.json``) describes it, then the rules across
+    keys.
+    """
+    _refuse_non_finite(document, "")
+    problem = best_match(_validator().iter_errors(document))
+    if problem is not None:
+        raise RigConfigError(_said(problem))
+    top = cast(dict[str, Any], document)  # a mapping: the schema says so
+    tube, material, column = top["tube"], top["material"], top["column"]
     amount = _column(column)
-    full_tube = math.pi * inner_diameter**2 / 4.0 * density * belt_speed  # kg/s
+    scaling = top.get("stiffness_scaling")
+    reference = top.get("reference")
+    full_tube = (
+        math.pi * tube["inner_diameter"] ** 2 / 4.0 * material["density"] * top["belt_speed"]
+    )
     config = RigConfig(
-        name=_name(top.text("name")),
-        inner_diameter=inner_diameter,
-        belt_thickness=tube.number("belt_thickness", low=0.0),
-        density=density,
+        name=top["name"],
+        inner_diameter=float(tube["inner_diameter"]),
+        belt_thickness=float(tube["belt_thickness"]),
+        density=float(material["density"]),
         material=_contact(material),
-        belt=_contact(belt),
-        belt_speed=belt_speed,
+        belt=_contact(top["belt"]),
+        belt_speed=float(top["belt_speed"]),
         column=amount,
         mass_flow=_mass_flow(top, amount, full_tube),
-        cases=_cases(sizes),
-        patch=Patch(
-            angle=patch.number("angle", low=0.0, high=2.0 * math.pi, high_inclusive=True),
-            bottom=patch.number("bottom", low=0.0, low_inclusive=True),
-            top=patch.number("top", low=0.0),
+        cases=_cases(top["sizes"]),
+        patch=Patch(**_floats(top["patch"])),
+        timing=Timing(**_floats(top["time"])),
+        softened_shear_modulus=None if scaling is None else float(scaling["shear_modulus"]),
+        seed=top["seed"],
+        reference=None
+        if reference is None
+        else Reference(
+            label=reference["label"],
+            diameters=tuple(float(d) for d in reference["diameters"]),
+            forces=tuple(float(f) for f in reference["forces"]),
         ),
-        timing=Timing(
-            step=timing.number("step", low=0.0),
-            settle=timing.number("settle", low=0.0),
-            belt=timing.number("belt", low=0.0),
-            steady_from=timing.number("steady_from", low=0.0, low_inclusive=True),
-            sample_period=timing.number("sample_period", low=0.0),
-        ),
-        softened_shear_modulus=None
-        if scaling is None
-        else scaling.number("shear_modulus", low=0.0),
-        seed=top.integer("seed", low=1),
-        reference=None if reference is None else _reference(reference),
     )
-    for section in (top, tube, material, belt, column, sizes, patch, timing, scaling, reference):
-        if section is not None:
-            section.refuse_unknown()
     _check_consistency(config)
     return config
 
 
-def _contact(section: _Section) -> Contact:
-    return Contact(
-        shear_modulus=section.number("shear_modulus", low=0.0),
-        poisson_ratio=section.number("poisson_ratio", low=-1.0, high=0.5),
-        restitution=section.number("restitution", low=0.0, high=1.0, high_inclusive=True),
-        friction=section.number("friction", low=0.0, low_inclusive=True, high=10.0),
-        rolling_friction=section.number("rolling_friction", low=0.0, low_inclusive=True, high=1.0),
-    )
+@functools.cache
+def _validator() -> Draft202012Validator:
+    schema = json.loads(resources.files(__package__).joinpath(SCHEMA).read_text("utf-8"))
+    return Draft202012Validator(schema)
 
 
-def _column(section: _Section) -> Column:
-    given = [key for key in ("height", "fill_ratio") if key in section.mapping]
+def _floats(section: Mapping[str, Any]) -> dict[str, float]:
+    return {key: float(value) for key, value in section.items()}
+
+
+def _contact(section: Mapping[str, Any]) -> Contact:
+    fields = [f.name for f in dataclasses.fields(Contact)]
+    return Contact(**{name: float(section[name]) for name in fields})
+
+
+def _column(section: Mapping[str, Any]) -> Column:
+    given = [key for key in ("height", "fill_ratio") if key in section]
     if len(given) != 1:
         raise RigConfigError("column: give exactly one of height (m) or fill_ratio")
-    fill = "fill_ratio" in given
     return Column(
-        height=None if fill else section.number("height", low=0.0),
-        fill_ratio=section.number("fill_ratio", low=0.0) if fill else None,
-        section_length=section.number("section_length", low=0.0) if fill else None,
-        packing_fraction=section.number("packing_fraction", low=0.0, high=0.74048),
+        height=section.get("height"),
+        fill_ratio=section.get("fill_ratio"),
+        section_length=section.get("section_length"),
+        packing_fraction=float(section["packing_fraction"]),
     )
 
 
-def _mass_flow(top: _Section, column: Column, full_tube: float) -> float:
+def _mass_flow(top: Mapping[str, Any], column: Column, full_tube: float) -> float:
     """The feed the cases stand for, kg/s: given with a column height; with a fill ratio it
     follows from it, m_dot = fill ratio x ``full_tube`` (pi D1^2 / 4 x rho x v, kg/s), and
     may not be given.
     """
     if column.fill_ratio is None:
-        return top.number("mass_flow", low=0.0)
-    if "mass_flow" in top.mapping:
+        if "mass_flow" not in top:
+            raise RigConfigError("mass_flow: missing (with column.height)")
+        return float(top["mass_flow"])
+    if "mass_flow" in top:
         raise RigConfigError(
             "mass_flow: follows from column.fill_ratio (fill ratio x tube area x density x "
             "belt speed); give one of them"
@@ -320,22 +323,13 @@ def _mass_flow(top: _Section, column: Column, full_tube: float) -> float:
     return column.fill_ratio * full_tube
 
 
-def _cases(section: _Section) -> tuple[SizeCase, ...]:
-    cases: list[SizeCase] = []
-    if "diameters" in section.mapping:
-        spread = section.number("spread", low=0.0, low_inclusive=True, high=0.5)
-        for index, diameter in enumerate(section.numbers("diameters")):
-            if diameter <= 0.0:
-                raise RigConfigError(f"sizes.diameters[{index}] = {diameter} m: must be above 0")
-            cases.append(SizeCase(name=f"d{diameter * 1e3:g}mm", diameter=diameter, spread=spread))
-    for index, item in enumerate(section.list_of("fractal")):
-        fractal = _Section(item, f"sizes.fractal[{index}].")
-        sizes = FractalSizes(
-            q=fractal.number("q", low=2.0, high=3.0),
-            d_min=fractal.number("d_min", low=0.0),
-            d_max=fractal.number("d_max", low=0.0),
-        )
-        fractal.refuse_unknown()
+def _cases(section: Mapping[str, Any]) -> tuple[SizeCase, ...]:
+    cases = [
+        SizeCase(name=f"d{diameter * 1e3:g}mm", diameter=diameter, spread=section["spread"])
+        for diameter in section.get("diameters", ())
+    ]
+    for index, item in enumerate(section.get("fractal", ())):
+        sizes = FractalSizes(**_floats(item))
         if sizes.d_max <= sizes.d_min:
             raise RigConfigError(f"sizes.fractal[{index}]: d_max must exceed d_min")
         name = f"fractal_q{sizes.q:g}_{sizes.d_min * 1e3:g}-{sizes.d_max * 1e3:g}mm"
@@ -346,14 +340,6 @@ def _cases(section: _Section) -> tuple[SizeCase, ...]:
     if len(set(names)) != len(names):
         raise RigConfigError(f"sizes: two cases of the same size ({', '.join(names)})")
     return tuple(cases)
-
-
-def _reference(section: _Section) -> Reference:
-    diameters = section.numbers("diameters")
-    forces = section.numbers("forces")
-    if len(diameters) != len(forces):
-        raise RigConfigError("reference: as many forces as diameters")
-    return Reference(label=section.text("label"), diameters=diameters, forces=forces)
 
 
 def _check_consistency(config: RigConfig) -> None:
@@ -378,95 +364,129 @@ def _check_consistency(config: RigConfig) -> None:
             )
 
 
-class _Section:
-    """A mapping of the document, read key by key; ``prefix`` names it in messages."""
-
-    def __init__(self, value: object, prefix: str) -> None:
-        if not isinstance(value, Mapping):
-            where = prefix.rstrip(".") or "the file"
-            raise RigConfigError(f"{where}: expected a mapping, got {type(value).__name__}")
-        self.mapping: Mapping[Any, Any] = value
-        self.prefix = prefix
-        self._read: set[str] = set()
-
-    def _value(self, key: str) -> object:
-        self._read.add(key)
-        if key not in self.mapping:
-            raise RigConfigError(f"{self.prefix}{key}: missing")
-        return self.mapping[key]
-
-    def section(self, key: str) -> _Section:
-        return _Section(self._value(key), f"{self.prefix}{key}.")
-
-    def optional_section(self, key: str) -> _Section | None:
-        self._read.add(key)
-        return self.section(key) if self.mapping.get(key) is not None else None
-
-    def list_of(self, key: str) -> list[object]:
-        self._read.add(key)
-        value = self.mapping.get(key, [])
-        if not isinstance(value, list):
-            raise RigConfigError(f"{self.prefix}{key}: expected a list")
-        return value
-
-    def text(self, key: str) -> str:
-        value = self._value(key)
-        if not isinstance(value, str) or not value.strip():
-            raise RigConfigError(f"{self.prefix}{key}: expected a non-empty text")
-        return value
-
-    def integer(self, key: str, *, low: int) -> int:
-        value = self._value(key)
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise RigConfigError(
-                f"{self.prefix}{key} = {_shown(value)}: expected an integer >= {low}"
-            )
-        return value
-
-    def number(
-        self,
-        key: str,
-        *,
-        low: float,
-        high: float = math.inf,
-        low_inclusive: bool = False,
-        high_inclusive: bool = False,
-    ) -> float:
-        value = _finite(f"{self.prefix}{key}", self._value(key))
-        above = value >= low if low_inclusive else value > low
-        below = value <= high if high_inclusive else value < high
-        if not (above and below):
-            interval = (
-                f"{'[' if low_inclusive else '('}{low:g}, {high:g}{']' if high_inclusive else ')'}"
-            )
-            raise RigConfigError(f"{self.prefix}{key} = {value:g}: outside {interval}")
-        return value
-
-    def numbers(self, key: str) -> tuple[float, ...]:
-        values = self._value(key)
-        if not isinstance(values, list) or not values:
-            raise RigConfigError(f"{self.prefix}{key}: expected a non-empty list of numbers")
-        return tuple(_finite(f"{self.prefix}{key}[{i}]", v) for i, v in enumerate(values))
-
-    def refuse_unknown(self) -> None:
-        unknown = sorted(str(key) for key in self.mapping if key not in self._read)
-        if unknown:
-            raise RigConfigError(f"unknown key(s) {', '.join(self.prefix + k for k in unknown)}")
+def _refuse_non_finite(value: object, where: str) -> None:
+    """A NaN or an infinity anywhere in the document is refused by its key: no range the
+    schema states refuses it everywhere.
+    """
+    if isinstance(value, float) and not math.isfinite(value):
+        raise RigConfigError(f"{where} = {value}: expected a finite number")
+    if isinstance(value, Mapping):
+        for key, item in value.items():
+            _refuse_non_finite(item, f"{where}.{key}" if where else str(key))
+    elif isinstance(value, list):
+        for index, item in enumerate(value):
+            _refuse_non_finite(item, f"{where}[{index}]")
 
 
-def _finite(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise RigConfigError(f"{name} = {_shown(value)}: expected a finite number")
-    return float(value)
-
-
-def _name(text: str) -> str:
-    if not NAME.match(text) or ".." in text:
-        raise RigConfigError(
-            f"name = {_shown(text)}: a plain name of letters, digits, '.', '_' and '-' "
-            "(it names the output directory; not a path)"
-        )
+def _key(path: Sequence[object]) -> str:
+    """A document path as the file's keys: ``sizes.fractal[0].q``."""
+    text = ""
+    for part in path:
+        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
     return text
+
+
+EXPECTED = {
+    "object": "expected a mapping",
+    "number": "expected a finite number",
+    "integer": "expected an integer",
+    "string": "expected a non-empty text",
+    "array": "expected a list",
+}
+NAME_RULE = (
+    "a plain name of letters, digits, '.', '_' and '-' (it names the output directory; not a path)"
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Failure:
+    """One failed schema rule: where (``key``; ``within``, the prefix of a key in it), the
+    value there, the rule's own value and the schema that holds the rule.
+    """
+
+    key: str
+    value: Any
+    rule_value: Any
+    schema: Any
+
+    @property
+    def within(self) -> str:
+        return f"{self.key}." if self.key else ""
+
+
+def _missing(failure: _Failure) -> str:
+    missing = next(k for k in failure.rule_value if k not in failure.value)
+    return f"{failure.within}{missing}: missing"
+
+
+def _missing_with(failure: _Failure) -> str:
+    for given, needs in failure.rule_value.items():
+        missing = [k for k in needs if given in failure.value and k not in failure.value]
+        if missing:
+            return f"{failure.within}{missing[0]}: missing (with {given})"
+    return f"{failure.key}: a key needs another"
+
+
+def _unknown(failure: _Failure) -> str:
+    known = failure.schema.get("properties", {})
+    unknown = sorted(str(k) for k in failure.value if k not in known)
+    return f"unknown key(s) {', '.join(failure.within + k for k in unknown)}"
+
+
+def _outside(failure: _Failure) -> str:
+    return f"{failure.key} = {failure.value:g}: outside {_interval(failure.schema)}"
+
+
+def _wrong_type(failure: _Failure) -> str:
+    kinds = failure.rule_value if isinstance(failure.rule_value, list) else [failure.rule_value]
+    if "object" in kinds:
+        return (
+            f"{failure.key or 'the file'}: expected a mapping, got {type(failure.value).__name__}"
+        )
+    return f"{failure.key} = {_shown(failure.value)}: {EXPECTED[kinds[0]]}"
+
+
+def _not_text(failure: _Failure) -> str:
+    reason = NAME_RULE if failure.key == "name" else EXPECTED["string"]
+    return f"{failure.key} = {_shown(failure.value)}: {reason}"
+
+
+def _empty_list(failure: _Failure) -> str:
+    return f"{failure.key}: expected a non-empty list"
+
+
+SAID = {
+    "required": _missing,
+    "dependentRequired": _missing_with,
+    "additionalProperties": _unknown,
+    "minimum": _outside,
+    "exclusiveMinimum": _outside,
+    "maximum": _outside,
+    "exclusiveMaximum": _outside,
+    "type": _wrong_type,
+    "pattern": _not_text,
+    "minItems": _empty_list,
+}
+"""What each schema rule the rig's schema uses says when it fails, by key."""
+
+
+def _said(error: ValidationError) -> str:
+    """What is wrong, by key, in the file's own words (a bound as an interval)."""
+    failure = _Failure(
+        _key(error.absolute_path), error.instance, error.validator_value, error.schema
+    )
+    said = SAID.get(str(error.validator))
+    return said(failure) if said else f"{failure.key or 'the file'}: {error.message}"
+
+
+def _interval(schema: Mapping[str, Any]) -> str:
+    """The closed or open interval a number's schema allows: ``(0, 20)``, ``[0, inf)``."""
+    low, high = schema.get("exclusiveMinimum"), schema.get("exclusiveMaximum")
+    opening = "(" if low is not None or "minimum" not in schema else "["
+    closing = ")" if high is not None or "maximum" not in schema else "]"
+    low = schema.get("minimum", -math.inf) if low is None else low
+    high = schema.get("maximum", math.inf) if high is None else high
+    return f"{opening}{low:g}, {high:g}{closing}"
 
 
 def _shown(value: object) -> str:

@@ -2,16 +2,27 @@
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
 import pytest
-from rig_configs import STUDY_RIG, study_rig, tiny_rig, write_rig
+from jsonschema import Draft202012Validator
+from rig_configs import REPO, STUDY_RIG, study_rig, tiny_rig, write_rig
 
-from pipe_conveyor_monitor.virtual_rig.config import load_rig_config, rig_config_from
+import pipe_conveyor_monitor
+from pipe_conveyor_monitor.core.feed import BELT_SPEED_RANGE
+from pipe_conveyor_monitor.virtual_rig.config import (
+    SCHEMA,
+    load_rig_config,
+    read_rig_document,
+    rig_config_from,
+)
 from pipe_conveyor_monitor.virtual_rig.errors import RigConfigError
 
 pytestmark = pytest.mark.unit
+
+PACKAGE = Path(pipe_conveyor_monitor.__file__).parent
 
 
 def test_the_study_rig_is_the_studys_setup_with_softened_coal() -> None:
@@ -95,3 +106,63 @@ def test_a_file_that_is_not_yaml_is_one_error(tmp_path: Path) -> None:
     with pytest.raises(RigConfigError, match="the file: expected a mapping"):
         load_rig_config(path)
     assert study_rig()["name"] == "study_rig"
+
+
+@pytest.mark.parametrize(
+    ("change", "said"),
+    [
+        (
+            {"tube": {"inner_diameter": math.inf, "belt_thickness": 0.01}},
+            "tube.inner_diameter = inf: expected a finite number",
+        ),
+        ({"seed": 0}, "seed = 0: outside [1, inf)"),
+        ({"seed": True}, "seed = True: expected an integer"),
+        ({"name": "../etc"}, "name = '../etc': a plain name"),
+        ({"name": "a..b"}, "name = 'a..b': a plain name"),
+        ({"sizes": {"diameters": [], "spread": 0.0}}, "sizes.diameters: expected a non-empty list"),
+        (
+            {"sizes": {"diameters": [0.0], "spread": 0.0}},
+            r"sizes.diameters[0] = 0: outside (0, inf)",
+        ),
+        ({"sizes": {"spread": 0.05}}, "sizes.diameters: missing (with spread)"),
+        (
+            {"column": {"height": 0.08, "section_length": 1.0, "packing_fraction": 0.6}},
+            "column.fill_ratio: missing (with section_length)",
+        ),
+        (
+            {"patch": {"angle": 7.0, "bottom": 0.01, "top": 0.03}},
+            "patch.angle = 7: outside (0, 6.28319]",
+        ),
+        ({"stiffness_scaling": [2.0e5]}, "stiffness_scaling: expected a mapping, got list"),
+        (
+            {"reference": {"label": " ", "diameters": [0.01], "forces": [1.0]}},
+            "reference.label = ' ': expected a non-empty text",
+        ),
+    ],
+)
+def test_each_mistake_is_said_by_its_key_in_the_files_own_words(
+    change: dict[str, object], said: str
+) -> None:
+    with pytest.raises(RigConfigError) as refused:
+        rig_config_from(tiny_rig(**change))
+    assert str(refused.value).startswith(said)
+
+
+def test_a_column_by_height_needs_the_mass_flow_it_stands_for() -> None:
+    document = tiny_rig()
+    del document["mass_flow"]
+    with pytest.raises(RigConfigError, match=r"^mass_flow: missing \(with column\.height\)$"):
+        rig_config_from(document)
+
+
+def test_the_schema_is_a_valid_json_schema_and_bounds_the_belt_speed_as_the_suite_does() -> None:
+    schema = json.loads((PACKAGE / "virtual_rig" / SCHEMA).read_text(encoding="utf-8"))
+    Draft202012Validator.check_schema(schema)
+    assert schema["properties"]["belt_speed"]["exclusiveMaximum"] == BELT_SPEED_RANGE[1]
+    assert schema["properties"]["patch"]["properties"]["angle"]["maximum"] == 2 * math.pi
+
+
+def test_the_shipped_rig_and_the_docs_sample_rig_are_valid_by_the_schema_alone() -> None:
+    schema = json.loads((PACKAGE / "virtual_rig" / SCHEMA).read_text(encoding="utf-8"))
+    for path in [STUDY_RIG, REPO / "docs" / "samples" / "deep_column.yaml"]:
+        Draft202012Validator(schema).validate(read_rig_document(path))
