@@ -119,13 +119,17 @@ class InputScreen:
         self.limits = limits
         self.refusals: dict[tuple[str, Refusal], RefusalCount] = {}
         """Every refusal so far by (subject, reason), in the order first seen."""
-        self.notices: list[str] = []
-        """One line per first refusal of a kind, for the log; the caller empties it."""
+        self._notices: list[str] = []
         self.clock_steps: dict[str, RefusalCount] = {}
         """Per gauge, the steps back of its clock taken as a new time base."""
         self._last_stamp: dict[str, float] = {}
         self._held: dict[str, list[_Held]] = {}  # stamps back, until the next say what they are
         self._learnt: dict[str, float] = {}  # learnt gauge: last arrival (s)
+
+    def take_notices(self) -> list[str]:
+        """One line per first refusal of a kind since the last call, for the log."""
+        notices, self._notices = self._notices, []
+        return notices
 
     @property
     def learning(self) -> bool:
@@ -187,7 +191,7 @@ class InputScreen:
             self.clock_steps[gauge] = RefusalCount(1, arrival, detail)
         else:
             entry.count, entry.last_time, entry.detail = entry.count + 1, arrival, detail
-        self.notices.append(f"{gauge}: {detail}")
+        self._notices.append(f"{gauge}: {detail}")
 
     def value(self, subject: str, value: float, arrival: float, *, positive: bool) -> bool:
         """Whether a prediction, fill ratio or particle size may be used (finite, not
@@ -281,7 +285,7 @@ class InputScreen:
         entry = self.refusals.get((subject, refusal))
         if entry is None:
             self.refusals[(subject, refusal)] = RefusalCount(1, arrival, detail)
-            self.notices.append(f"refused {subject}: {detail} (further ones are counted)")
+            self._notices.append(f"refused {subject}: {detail} (further ones are counted)")
         else:
             entry.count += 1
             entry.last_time = arrival

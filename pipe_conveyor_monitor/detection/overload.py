@@ -47,7 +47,7 @@ from pipe_conveyor_monitor.core.settings import setting
 from pipe_conveyor_monitor.detection.input_screen import InputScreen, ScreenLimits
 from pipe_conveyor_monitor.detection.numbers import fixed
 
-__all__ = ["DetectionLimits", "Incident", "OverloadDetector", "Rule", "Transition"]
+__all__ = ["DetectionLimits", "Incident", "Judgement", "OverloadDetector", "Rule", "Transition"]
 
 BEFORE_FIRST_MEASUREMENT = "measurement"
 """The subject of staleness while no gauge is known (gauges learnt from traffic)."""
@@ -174,6 +174,18 @@ class Transition:
     cause: str = ""
 
 
+@dataclasses.dataclass(frozen=True)
+class Judgement:
+    """What one input (or tick) did: whether the screen let the input through (a tick:
+    always), the transitions it caused, in order, and the lines it has for the log (first
+    refusals, restarts, gauges let go).
+    """
+
+    used: bool
+    transitions: list[Transition]
+    notices: list[str]
+
+
 @dataclasses.dataclass
 class _Watch:
     """The state of one rule on one subject; ``last_time``: of its latest input (s)."""
@@ -184,7 +196,7 @@ class _Watch:
 
 
 class OverloadDetector:
-    """Feeds each usable input to its rules and returns the transitions it causes."""
+    """Feeds each usable input to its rules; each input returns its :class:`Judgement`."""
 
     def __init__(
         self,
@@ -200,10 +212,8 @@ class OverloadDetector:
         self.screen = InputScreen(screen or ScreenLimits())
         self.incidents: list[Incident] = []
         """Every incident so far, open and closed, in opening order."""
-        self.notices: list[str] = []
-        """Lines for the log (first refusals, restarts, gauges let go); the caller empties it."""
-        self.used_last_input = False
-        """Whether the screen let the latest input through."""
+        self._notices: list[str] = []
+        """The lines of the input being judged."""
         self._now = start_time
         self._start(start_time)
 
@@ -220,7 +230,7 @@ class OverloadDetector:
 
     def measure(
         self, gauge: str, force: float, stamp: float, arrival: float, now: float | None = None
-    ) -> list[Transition]:
+    ) -> Judgement:
         """A measured force (N) of ``gauge`` acquired at ``stamp``, received at ``arrival``
         and handled at ``now`` (s; by default ``arrival``). The stamp is screened against the
         arrival; detection's clock moves to ``now``, so a message handled late (a backlog)
@@ -228,13 +238,13 @@ class OverloadDetector:
         """
         transitions = self._advance(arrival if now is None else now)
         screened = self.screen.measurement(gauge, force, stamp, arrival)
-        if not self._screened(bool(screened.readings)):
-            return transitions
+        if not screened.readings:
+            return self._judged(False, transitions)
         if screened.step_back is not None:
             transitions += self._clock_stepped(gauge, screened.step_back)
         for reading_stamp, reading in screened.readings:
             transitions += self._use_measurement(gauge, reading, reading_stamp)
-        return transitions
+        return self._judged(True, transitions)
 
     def _use_measurement(self, gauge: str, force: float, stamp: float) -> list[Transition]:
         self._last_measurement[gauge] = self._now
@@ -265,39 +275,42 @@ class OverloadDetector:
         transitions += self._refresh(Rule.STALE_MEASUREMENT, BEFORE_FIRST_MEASUREMENT, self._now)
         return transitions + self._refresh(Rule.STALE_MEASUREMENT, gauge, self._now)
 
-    def predict(self, force: float, arrival: float) -> list[Transition]:
+    def predict(self, force: float, arrival: float) -> Judgement:
         """A predicted force (N) received at ``arrival``."""
         transitions = self._advance(arrival)
-        if not self._screened(self.screen.value("prediction", force, self._now, positive=False)):
-            return transitions
+        if not self.screen.value("prediction", force, self._now, positive=False):
+            return self._judged(False, transitions)
         self._predicted = force
         self._last_prediction = self._now
-        return transitions + self._refresh(Rule.STALE_PREDICTION, "prediction", self._now)
+        transitions += self._refresh(Rule.STALE_PREDICTION, "prediction", self._now)
+        return self._judged(True, transitions)
 
-    def fill_ratio(self, value: float, arrival: float) -> list[Transition]:
+    def fill_ratio(self, value: float, arrival: float) -> Judgement:
         """The feed's fill ratio (1), received at ``arrival``."""
         transitions = self._advance(arrival)
-        if not self._screened(self.screen.value("fill_ratio", value, self._now, positive=False)):
-            return transitions
+        if not self.screen.value("fill_ratio", value, self._now, positive=False):
+            return self._judged(False, transitions)
         threshold = self.limits.fill_ratio_limit
-        return transitions + self._step(Rule.OVERFEED, "feed", self._now, value, threshold)
+        transitions += self._step(Rule.OVERFEED, "feed", self._now, value, threshold)
+        return self._judged(True, transitions)
 
-    def particle_size(self, value: float, arrival: float) -> list[Transition]:
+    def particle_size(self, value: float, arrival: float) -> Judgement:
         """The feed's particle size (m), received at ``arrival``."""
         transitions = self._advance(arrival)
-        if not self._screened(self.screen.value("particle_size", value, self._now, positive=True)):
-            return transitions
+        if not self.screen.value("particle_size", value, self._now, positive=True):
+            return self._judged(False, transitions)
         threshold = self.limits.max_lump_size
-        return transitions + self._step(Rule.OVERSIZE, "feed", self._now, value, threshold)
+        transitions += self._step(Rule.OVERSIZE, "feed", self._now, value, threshold)
+        return self._judged(True, transitions)
 
-    def malformed(self, topic: str, arrival: float, detail: str) -> None:
+    def malformed(self, topic: str, arrival: float, detail: str) -> Judgement:
         """A message on ``topic`` that could not be decoded: counted by the screen, and no
         input of detection.
         """
         self.screen.malformed(topic, arrival, detail)
-        self._screened(False)
+        return self._judged(False, [])
 
-    def tick(self, now: float) -> list[Transition]:
+    def tick(self, now: float) -> Judgement:
         """Staleness at ``now`` (s): of each supervised gauge (or of any measurement, while
         none is known) and of the prediction; learnt gauges silent too long are let go.
         """
@@ -310,7 +323,8 @@ class OverloadDetector:
         for gauge, arrival in arrivals.items():
             transitions += self._stale(Rule.STALE_MEASUREMENT, gauge, now, now - arrival, timeout)
         age = now - self._last_prediction
-        return transitions + self._stale(Rule.STALE_PREDICTION, "prediction", now, age, timeout)
+        transitions += self._stale(Rule.STALE_PREDICTION, "prediction", now, age, timeout)
+        return self._judged(True, transitions)
 
     # --- state ------------------------------------------------------------------------
 
@@ -335,11 +349,10 @@ class OverloadDetector:
         """
         return rolled_up(self.part_levels().values())
 
-    def _screened(self, usable: bool) -> bool:
-        self.notices += self.screen.notices
-        self.screen.notices.clear()
-        self.used_last_input = usable
-        return usable
+    def _judged(self, used: bool, transitions: list[Transition]) -> Judgement:
+        notices = self._notices + self.screen.take_notices()
+        self._notices = []
+        return Judgement(used, transitions, notices)
 
     @property
     def saturated_gauges(self) -> frozenset[str]:
@@ -371,7 +384,7 @@ class OverloadDetector:
             if behind <= tolerance:
                 return []  # a little late: taken at the latest time
             cause = f"the clock went back {fixed(behind, 3)} s"
-        self.notices.append(f"{cause}: detection starts afresh")
+        self._notices.append(f"{cause}: detection starts afresh")
         transitions = [
             self._end(watch, cause) for watch in self._watches.values() if watch.incident
         ]
@@ -395,7 +408,7 @@ class OverloadDetector:
         return transitions
 
     def _let_go(self, gauge: str, now: float) -> list[Transition]:
-        self.notices.append(
+        self._notices.append(
             f"{gauge} let go: silent for more than {self.screen.limits.forget_after:g} s"
         )
         self._last_measurement.pop(gauge, None)

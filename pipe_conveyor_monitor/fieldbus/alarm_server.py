@@ -216,7 +216,7 @@ class AlarmServer:
         self._failure: str | None = None
         self._server: _AlarmModbusServer | None = None
         self._task: asyncio.Task[None] | None = None
-        self.notices: list[str] = []
+        self._notices: list[str] = []
         """Lines for the log (accepting failed, accepting again): :meth:`take_notices`."""
         self._loop = asyncio.new_event_loop()
         self._loop.set_exception_handler(self._loop_error)
@@ -287,7 +287,7 @@ class AlarmServer:
     def take_notices(self) -> list[str]:
         """The lines for the log since the previous call."""
         with self._lock:
-            notices, self.notices = self.notices, []
+            notices, self._notices = self._notices, []
         return notices
 
     def close(self) -> None:
@@ -311,7 +311,7 @@ class AlarmServer:
         if not self._accepting:
             with self._lock:
                 self._accepting = True
-                self.notices.append("alarm server: accepting clients again")
+                self._notices.append("alarm server: accepting clients again")
 
     def closed(self, *, by_cap: bool) -> None:
         with self._lock:
@@ -334,7 +334,7 @@ class AlarmServer:
             self._accept_failures += 1
             if self._accepting:
                 self._accepting = False
-                self.notices.append(
+                self._notices.append(
                     f"alarm server: {context.get('message', 'error')}: {reason} "
                     "(counted from now on, not logged each time)"
                 )

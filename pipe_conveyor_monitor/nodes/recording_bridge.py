@@ -187,9 +187,8 @@ class RecordingBridge:
 
     def _log_notices(self) -> None:
         assert self._recorder is not None
-        notices = self._recorder.recorder.notices
-        while notices:
-            self._node.get_logger().info(notices.popleft())
+        for notice in self._recorder.recorder.take_notices():
+            self._node.get_logger().info(notice)
 
     def subscribe_contract(self) -> None:
         """Every contract topic, with the contract's reliability and durability, the log and

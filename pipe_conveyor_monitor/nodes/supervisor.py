@@ -40,7 +40,13 @@ from pipe_conveyor_monitor.core.topics import (
 )
 from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.detection.activity import Activity
-from pipe_conveyor_monitor.detection.overload import Incident, OverloadDetector, Rule, Transition
+from pipe_conveyor_monitor.detection.overload import (
+    Incident,
+    Judgement,
+    OverloadDetector,
+    Rule,
+    Transition,
+)
 from pipe_conveyor_monitor.detection.overload_report import (
     incident_record,
     overload_report,
@@ -217,45 +223,43 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
             try:
                 handler(data, arrival_ns, now)
             except MalformedMessageError as error:  # recorded as it came, refused here
-                self._detector.malformed(topic, now, str(error))
-                self._handle([])
+                self._handle(self._detector.malformed(topic, now, str(error)))
 
     def refuse_clock(self, reason: str) -> None:
         """A /clock message that is no time: counted on the inputs status."""
         with self._lock:
-            self._detector.malformed("/clock", self._now_s(), reason)
-            self._handle([])
+            self._handle(self._detector.malformed("/clock", self._now_s(), reason))
 
     def _on_measured(self, data: bytes, arrival_ns: int, now: float) -> None:
         stamp, gauge, force = stamped_value(data, WrenchStamped)
-        transitions = self._detector.measure(
-            gauge, force, stamp / NS_PER_S, arrival_ns / NS_PER_S, now
-        )
-        if self._detector.used_last_input:  # the viewer and the alarms show what detection used
+        judged = self._detector.measure(gauge, force, stamp / NS_PER_S, arrival_ns / NS_PER_S, now)
+        if judged.used:  # the viewer and the alarms show what detection used
             self._measured[gauge] = force
             self._judged_until_ns = max(stamp, self._judged_until_ns or stamp)
             self._rerun.measured_force(gauge, stamp, force)
-        self._handle(transitions)
+        self._handle(judged)
 
     def _on_predicted(self, data: bytes, arrival_ns: int, now: float) -> None:
         stamp, _, force = stamped_value(data, WrenchStamped)
-        transitions = self._detector.predict(force, now)
-        if self._detector.used_last_input:
+        judged = self._detector.predict(force, now)
+        if judged.used:
             self._predicted = force
             limit = self._detector.limits.absolute_limit
             self._rerun.predicted_force(stamp, force, limit)
-        self._handle(transitions)
+        self._handle(judged)
 
     def _on_fill_ratio(self, data: bytes, arrival_ns: int, now: float) -> None:
         value = float64_of(data)
-        self._handle(self._detector.fill_ratio(value, now))
-        if self._detector.used_last_input:
+        judged = self._detector.fill_ratio(value, now)
+        self._handle(judged)
+        if judged.used:
             self._rerun.feed("fill_ratio", arrival_ns, value)
 
     def _on_particle_size(self, data: bytes, arrival_ns: int, now: float) -> None:
         value = float64_of(data)
-        self._handle(self._detector.particle_size(value, now))
-        if self._detector.used_last_input:
+        judged = self._detector.particle_size(value, now)
+        self._handle(judged)
+        if judged.used:
             self._rerun.feed("particle_size", arrival_ns, value)
 
     def _on_mass_flow(self, data: bytes, arrival_ns: int, now: float) -> None:
@@ -327,10 +331,10 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
         records = [json.dumps(incident_record(incident)) for incident in incidents]
         return {"incidents": {f"{k:04d}": record for k, record in enumerate(records)}}
 
-    def _handle(self, transitions: list[Transition]) -> None:
-        for notice in self._detector.notices:
+    def _handle(self, judged: Judgement) -> None:
+        for notice in judged.notices:
             self.get_logger().warning(notice)
-        self._detector.notices.clear()
+        transitions = judged.transitions
         if transitions:  # the PLC's registers first: it may act on them alone
             self._publish_alarms()
         for transition in transitions:

@@ -146,8 +146,7 @@ class McapRecorder:
         self._stem: str | None = None
         self._lock_fd: int | None = None
         self._incident_open = False
-        self.notices: collections.deque[str] = collections.deque()
-        """Lines for the log (the name taken, files deleted); the caller pops them."""
+        self._notices: collections.deque[str] = collections.deque()  # appended on any thread
         self._last_status = RecorderStatus(
             ok=True,
             message="waiting for the first message",
@@ -156,6 +155,15 @@ class McapRecorder:
             written=0,
             not_written=0,
         )
+
+    def take_notices(self) -> list[str]:
+        """The lines for the log since the last call (the name taken, files deleted,
+        recording again), oldest first; thread-safe.
+        """
+        notices = []
+        while self._notices:
+            notices.append(self._notices.popleft())
+        return notices
 
     @property
     def status(self) -> RecorderStatus:
@@ -252,7 +260,7 @@ class McapRecorder:
                 file = self._finishing.pop(0)
             self._finish(file)
         if due and self._stem is not None:
-            self.notices.extend(self._retention.apply(self._stem, current))
+            self._notices.extend(self._retention.apply(self._stem, current))
 
     def _finish(self, file: RecordingFile) -> None:
         good = file.stream.position
@@ -269,7 +277,7 @@ class McapRecorder:
                 rename_no_replace(file.path, renamed)
                 kept = renamed
             except OSError as error:
-                self.notices.append(
+                self._notices.append(
                     f"{file.path} holds an incident but keeps its name: "
                     f"renaming it to {renamed.name} failed: {error}"
                 )
@@ -346,7 +354,7 @@ class McapRecorder:
             self._failures.fail(f"cannot open a recording in {directory}: {error}", now)
             return None
         if self._failures.failing:
-            self.notices.append(f"recording again, to {path}")
+            self._notices.append(f"recording again, to {path}")
         self._file = file
         self._files.append(path)
         self._index += 1
@@ -359,7 +367,7 @@ class McapRecorder:
         if self._stem is None:
             self._stem, self._lock_fd = hold_stem(self.settings.directory, self.settings.stem)
             if self._stem != self.settings.stem:
-                self.notices.append(
+                self._notices.append(
                     f"another recorder records as {self.settings.stem} in "
                     f"{self.settings.directory}: this one records as {self._stem}"
                 )

@@ -17,6 +17,7 @@ from pipe_conveyor_monitor.detection.input_screen import (
 )
 from pipe_conveyor_monitor.detection.overload import (
     DetectionLimits,
+    Judgement,
     OverloadDetector,
     Rule,
     Transition,
@@ -43,7 +44,7 @@ def live_overload(watch: OverloadDetector, start: float, seconds: float = 1.0) -
     """
     for k in range(round(seconds / STEP_S)):
         t = start + k * STEP_S
-        for transition in watch.measure("gauge_0", 40.0, stamp=t, arrival=t):
+        for transition in watch.measure("gauge_0", 40.0, stamp=t, arrival=t).transitions:
             if transition.opened and transition.incident.rule is Rule.EXCEEDS_PREDICTION:
                 return transition.time - start
     return None
@@ -67,7 +68,7 @@ def test_after_a_bad_measurement_a_live_overload_still_opens_within_the_debounce
 ) -> None:
     gauge, force, stamp, refusal = BAD_MEASUREMENTS[case]
     watch = detector()
-    assert watch.measure(gauge, force, stamp, arrival=T0 + 0.5) == []
+    assert watch.measure(gauge, force, stamp, arrival=T0 + 0.5).transitions == []
     assert watch.screen.refusals[(gauge, refusal)].count == 1
     assert watch.incidents == []
     latency = live_overload(watch, start=T0 + 1.0)
@@ -78,9 +79,9 @@ def test_after_a_bad_measurement_a_live_overload_still_opens_within_the_debounce
 def test_a_zero_stamped_reading_neither_skips_the_debounce_nor_clears_an_error() -> None:
     watch = detector()
     t = T0 + 1.0
-    (opened,) = [x for x in watch.measure("gauge_0", 200.0, t, t) if x.opened]
+    (opened,) = [x for x in watch.measure("gauge_0", 200.0, t, t).transitions if x.opened]
     assert opened.incident.rule is Rule.ABSOLUTE_LIMIT
-    assert watch.measure("gauge_0", 20.0, stamp=0.0, arrival=t + 0.1) == []
+    assert watch.measure("gauge_0", 20.0, stamp=0.0, arrival=t + 0.1).transitions == []
     assert [i.rule for i in watch.open_incidents()] == [Rule.ABSOLUTE_LIMIT]
     assert watch.level() is Level.ERROR
 
@@ -88,10 +89,10 @@ def test_a_zero_stamped_reading_neither_skips_the_debounce_nor_clears_an_error()
 def test_a_repeated_stamp_or_one_out_of_order_is_refused() -> None:
     watch = detector()
     watch.measure("gauge_0", 10.0, stamp=T0 + 1.0, arrival=T0 + 1.0)
-    assert watch.measure("gauge_0", 200.0, stamp=T0 + 1.0, arrival=T0 + 1.01) == []
+    assert watch.measure("gauge_0", 200.0, stamp=T0 + 1.0, arrival=T0 + 1.01).transitions == []
     # one stamped back, then the stamps go on where they were: it was out of order
-    assert watch.measure("gauge_0", 200.0, stamp=T0 + 0.9, arrival=T0 + 1.02) == []
-    assert watch.measure("gauge_0", 10.0, stamp=T0 + 1.03, arrival=T0 + 1.03) == []
+    assert watch.measure("gauge_0", 200.0, stamp=T0 + 0.9, arrival=T0 + 1.02).transitions == []
+    assert watch.measure("gauge_0", 10.0, stamp=T0 + 1.03, arrival=T0 + 1.03).transitions == []
     assert watch.screen.refusals[("gauge_0", Refusal.STAMP_NOT_LATER)].count == 2
     assert watch.screen.clock_steps == {}
     assert watch.incidents == []
@@ -108,7 +109,7 @@ def test_a_step_back_of_the_sources_clock_is_a_new_time_base_and_an_overload_sti
     stepped: list[Transition] = []
     for k in range(130):  # 1.3 s of overload on the new base
         arrival = T0 + 1.5 + 0.01 * k
-        stepped += watch.measure("gauge_0", 300.0, stamp=arrival - 1.5, arrival=arrival)
+        stepped += watch.measure("gauge_0", 300.0, stamp=arrival - 1.5, arrival=arrival).transitions
     opened = {t.incident.rule: t for t in stepped if t.opened}
     assert opened[Rule.ABSOLUTE_LIMIT].time == pytest.approx(T0)  # the first on the new base
     assert opened[Rule.EXCEEDS_PREDICTION].time == pytest.approx(T0 + LIMITS.debounce)
@@ -135,7 +136,9 @@ def test_an_open_overload_across_a_step_ends_and_opens_again_on_the_new_base() -
     transitions: list[Transition] = []
     for k in range(30):  # still 200 N, stamped 1.5 s back
         arrival = T0 + 2.5 + 0.05 * k
-        transitions += watch.measure("gauge_0", 200.0, stamp=arrival - 1.5, arrival=arrival)
+        transitions += watch.measure(
+            "gauge_0", 200.0, stamp=arrival - 1.5, arrival=arrival
+        ).transitions
     ended = [t for t in transitions if not t.opened]
     assert {t.cause for t in ended} == {"gauge_0's clock went back 1.450 s"}
     reopened = {t.incident.rule: t for t in transitions if t.opened}
@@ -146,17 +149,19 @@ def test_an_open_overload_across_a_step_ends_and_opens_again_on_the_new_base() -
 
 def test_a_refused_measurement_does_not_refresh_staleness() -> None:
     watch = detector()
-    stale = watch.tick(T0 + 2.5)
+    stale = watch.tick(T0 + 2.5).transitions
     assert (Rule.STALE_MEASUREMENT, "gauge_0") in {
         (t.incident.rule, t.incident.subject) for t in stale
     }
-    assert watch.measure("gauge_0", math.nan, stamp=T0 + 2.6, arrival=T0 + 2.6) == []
+    assert watch.measure("gauge_0", math.nan, stamp=T0 + 2.6, arrival=T0 + 2.6).transitions == []
     assert Rule.STALE_MEASUREMENT in {i.rule for i in watch.open_incidents()}
 
 
 def test_an_absurd_but_finite_force_is_an_error_shown_in_bounded_width() -> None:
     watch = detector()
-    (opened,) = [x for x in watch.measure("gauge_0", 1.0e308, T0 + 1, T0 + 1) if x.opened]
+    (opened,) = [
+        x for x in watch.measure("gauge_0", 1.0e308, T0 + 1, T0 + 1).transitions if x.opened
+    ]
     assert opened.incident.rule is Rule.ABSOLUTE_LIMIT
     assert opened.incident.describe() == (
         "absolute_limit on gauge_0: measured 1.000e+308 N above the limit 150 N"
@@ -166,11 +171,11 @@ def test_an_absurd_but_finite_force_is_an_error_shown_in_bounded_width() -> None
 def test_non_finite_or_negative_feed_values_and_predictions_are_refused() -> None:
     watch = detector()
     t = T0 + 1.0
-    assert watch.particle_size(math.nan, arrival=t) == []
-    assert watch.particle_size(0.0, arrival=t) == []
-    assert watch.fill_ratio(math.inf, arrival=t) == []
-    assert watch.fill_ratio(-1.0, arrival=t) == []
-    assert watch.predict(math.inf, arrival=t) == []
+    assert watch.particle_size(math.nan, arrival=t).transitions == []
+    assert watch.particle_size(0.0, arrival=t).transitions == []
+    assert watch.fill_ratio(math.inf, arrival=t).transitions == []
+    assert watch.fill_ratio(-1.0, arrival=t).transitions == []
+    assert watch.predict(math.inf, arrival=t).transitions == []
     assert watch.incidents == []
     assert set(watch.screen.refusals) == {
         ("particle_size", Refusal.NOT_FINITE),
@@ -185,10 +190,13 @@ def test_non_finite_or_negative_feed_values_and_predictions_are_refused() -> Non
 
 def test_an_unknown_frame_is_reported_once_and_never_goes_stale() -> None:
     watch = detector()
-    for k in range(5):
-        watch.measure("gauge_99", 40.0, stamp=T0 + k, arrival=T0 + k)
-    assert len([n for n in watch.notices if "gauge_99" in n]) == 1
-    subjects = {t.incident.subject for t in watch.tick(T0 + 24.0)}
+    notices = [
+        notice
+        for k in range(5)
+        for notice in watch.measure("gauge_99", 40.0, stamp=T0 + k, arrival=T0 + k).notices
+    ]
+    assert len([n for n in notices if "gauge_99" in n]) == 1
+    subjects = {t.incident.subject for t in watch.tick(T0 + 24.0).transitions}
     assert "gauge_99" not in subjects
     assert "gauge_99" not in {i.subject for i in watch.open_incidents()}
     assert watch.screen.refusals[("gauge_99", Refusal.UNKNOWN_GAUGE)].count == 5
@@ -222,33 +230,41 @@ def test_the_clock_going_back_ends_open_incidents_and_starts_afresh() -> None:
     watch.measure("gauge_0", 200.0, stamp=t, arrival=t)
     watch.measure("gauge_0", 210.0, stamp=t + 0.1, arrival=t + 0.1)
     back = T0 - 3600.0  # a playback restarting an hour earlier
-    ended = watch.tick(back)
-    (closed,) = [x for x in ended if x.incident.rule is Rule.ABSOLUTE_LIMIT]
+    restart = watch.tick(back)
+    (closed,) = [x for x in restart.transitions if x.incident.rule is Rule.ABSOLUTE_LIMIT]
     assert not closed.opened
     assert closed.cause.startswith("the clock went back 3601.100 s")
     assert closed.incident.end == pytest.approx(t + 0.1)  # its latest input, not the jump
     assert watch.open_incidents() == []
-    assert any("detection starts afresh" in n for n in watch.notices)
+    assert restart.notices == ["the clock went back 3601.100 s: detection starts afresh"]
     # on the new time base the same gauge is supervised from scratch
-    (opened,) = [x for x in watch.measure("gauge_0", 200.0, back + 0.1, back + 0.1) if x.opened]
+    (opened,) = [
+        x for x in watch.measure("gauge_0", 200.0, back + 0.1, back + 0.1).transitions if x.opened
+    ]
     assert opened.incident.start == pytest.approx(back + 0.1)
 
 
-def ticks(watch: OverloadDetector, start: float, end: float) -> list[Transition]:
-    """Ticks every second from ``start`` to ``end`` (s), as the supervisor's timer does."""
+def ticks(watch: OverloadDetector, start: float, end: float) -> Judgement:
+    """Ticks every second from ``start`` to ``end`` (s), as the supervisor's timer does:
+    what they did, together.
+    """
     transitions: list[Transition] = []
+    notices: list[str] = []
     t = start
     while t <= end + 1e-9:
-        transitions += watch.tick(t)
+        judged = watch.tick(t)
+        transitions += judged.transitions
+        notices += judged.notices
         t += 1.0
-    return transitions
+    return Judgement(True, transitions, notices)
 
 
 def test_a_small_step_back_of_the_clock_is_taken_at_the_latest_time() -> None:
     watch = detector()
     ticks(watch, T0 + 1.0, T0 + 10.0)
-    watch.measure("gauge_0", 10.0, stamp=T0 + 9.5, arrival=T0 + 9.5)  # 0.5 s late: no restart
-    assert not any("afresh" in n for n in watch.notices)
+    late = watch.measure("gauge_0", 10.0, stamp=T0 + 9.5, arrival=T0 + 9.5)  # 0.5 s late
+    assert late.used
+    assert late.notices == []  # no restart
     assert watch.screen.refusals == {}
 
 
@@ -257,49 +273,51 @@ def test_a_learnt_gauge_that_stops_is_let_go_with_its_incidents() -> None:
         LIMITS, start_time=T0, screen=ScreenLimits(gauges=(), forget_after=60.0)
     )
     watch.measure("roller_1", 10.0, stamp=T0 + 1.0, arrival=T0 + 1.0)
-    stale = watch.tick(T0 + 5.0)
+    stale = watch.tick(T0 + 5.0).transitions
     assert (Rule.STALE_MEASUREMENT, "roller_1") in {
         (t.incident.rule, t.incident.subject) for t in stale
     }
     let_go = ticks(watch, T0 + 6.0, T0 + 62.0)
-    (ended,) = [t for t in let_go if t.incident.subject == "roller_1"]
+    (ended,) = [t for t in let_go.transitions if t.incident.subject == "roller_1"]
     assert ended.cause == "roller_1 let go after 60 s of silence"
     assert watch.screen.supervised() == ()
-    assert any(n.startswith("roller_1 let go") for n in watch.notices)
+    assert let_go.notices == ["roller_1 let go: silent for more than 60 s"]
     # with no gauge left the measurement as a whole goes stale again, counted from then
-    assert watch.tick(T0 + 63.0) == []
-    assert {t.incident.subject for t in watch.tick(T0 + 64.5)} == {"measurement"}
+    assert watch.tick(T0 + 63.0).transitions == []
+    assert {t.incident.subject for t in watch.tick(T0 + 64.5).transitions} == {"measurement"}
 
 
 def test_a_clock_jumping_ahead_raises_no_staleness_and_starts_afresh() -> None:
     """A replay started after another, hours later: the jump itself is no incident."""
     watch = detector()
     watch.measure("gauge_0", 200.0, stamp=T0 + 1.0, arrival=T0 + 1.0)
-    ended = watch.tick(T0 + 7200.0)
+    ended = watch.tick(T0 + 7200.0).transitions
     assert [(t.opened, t.incident.rule) for t in ended] == [(False, Rule.ABSOLUTE_LIMIT)]
     assert ended[0].cause == "the clock jumped ahead 7199.000 s"
-    assert watch.tick(T0 + 7201.0) == []  # nothing is stale: the references started again
+    assert (
+        watch.tick(T0 + 7201.0).transitions == []
+    )  # nothing is stale: the references started again
     assert watch.open_incidents() == []
 
 
 def test_a_clock_that_has_not_started_starts_at_its_first_time() -> None:
     """use_sim_time before the first /clock: ROS time 0, then the recording's time."""
     watch = OverloadDetector(LIMITS, start_time=0.0, screen=SCREEN)
-    assert watch.tick(T0) == []
-    assert watch.predict(PREDICTED_N, arrival=T0 + 0.5) == []
-    assert watch.tick(T0 + 1.0) == []  # no stale_prediction "for 1.8e9 s"
+    assert watch.tick(T0).transitions == []
+    assert watch.predict(PREDICTED_N, arrival=T0 + 0.5).transitions == []
+    assert watch.tick(T0 + 1.0).transitions == []  # no stale_prediction "for 1.8e9 s"
 
 
 def test_an_incident_from_a_saturated_gauge_says_so() -> None:
     watch = detector()
     watch.mark_saturated("gauge_0", True)
-    (opened,) = [x for x in watch.measure("gauge_0", 432.5, T0 + 1, T0 + 1) if x.opened]
+    (opened,) = [x for x in watch.measure("gauge_0", 432.5, T0 + 1, T0 + 1).transitions if x.opened]
     assert opened.incident.saturated
     assert opened.incident.describe().endswith(
         "above the limit 150 N (saturated: the converter read its full scale)"
     )
     watch.mark_saturated("gauge_0", False)
-    assert not [x for x in watch.measure("gauge_0", 10.0, T0 + 2, T0 + 2) if x.opened]
+    assert not [x for x in watch.measure("gauge_0", 10.0, T0 + 2, T0 + 2).transitions if x.opened]
 
 
 def test_measurements_handled_late_are_screened_on_their_arrival_and_restart_nothing() -> None:
@@ -311,11 +329,29 @@ def test_measurements_handled_late_are_screened_on_their_arrival_and_restart_not
     ticks(watch, T0 + 1.0, T0 + 14.0)  # the timer ran on while the messages queued
     handled = T0 + 14.5
     opened: list[Transition] = []
+    notices: list[str] = []
     for k in range(100):  # received 10.0 .. 11.0 s, handled at 14.5 s
         arrival = T0 + 10.0 + 0.01 * k
         force = 300.0 if k >= 50 else 20.0
-        opened += watch.measure("gauge_0", force, arrival - 0.005, arrival, now=handled)
+        judged = watch.measure("gauge_0", force, arrival - 0.005, arrival, now=handled)
+        opened += judged.transitions
+        notices += judged.notices
     assert watch.screen.refusals == {}
-    assert not any("afresh" in n for n in watch.notices)
+    assert notices == []  # nothing restarted
     (error,) = [t for t in opened if t.opened and t.incident.rule is Rule.ABSOLUTE_LIMIT]
     assert error.time == pytest.approx(T0 + 10.5 - 0.005)
+
+
+def test_each_input_says_whether_detection_used_it_and_what_it_has_for_the_log() -> None:
+    watch = detector()
+    used = watch.measure("gauge_0", 40.0, stamp=T0 + 1.0, arrival=T0 + 1.0)
+    refused = watch.measure("gauge_0", math.nan, stamp=T0 + 1.1, arrival=T0 + 1.1)
+    again = watch.measure("gauge_0", math.nan, stamp=T0 + 1.2, arrival=T0 + 1.2)
+    undecodable = watch.malformed("belt/lateral_force", T0 + 1.3, "3 bytes: truncated CDR")
+    assert (used.used, used.notices) == (True, [])
+    assert (refused.used, refused.transitions) == (False, [])
+    assert len(refused.notices) == 1
+    assert refused.notices[0].startswith("refused gauge_0: ")
+    assert (again.used, again.notices) == (False, [])  # further ones are counted, not logged
+    assert undecodable.used is False
+    assert len(undecodable.notices) == 1

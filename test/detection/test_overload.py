@@ -43,7 +43,7 @@ def feed_forces(
     transitions: list[Transition] = []
     for k, force in enumerate(forces):
         t = T0 + start + k * step
-        transitions += watch.measure("gauge_0", force, stamp=t, arrival=t)
+        transitions += watch.measure("gauge_0", force, stamp=t, arrival=t).transitions
     return transitions
 
 
@@ -134,18 +134,18 @@ def test_gauges_are_watched_apart() -> None:
 
 def test_overfeed_and_oversize_warn_at_once_and_clear_with_hysteresis() -> None:
     watch = detector()
-    (overfeed,) = watch.fill_ratio(0.80, arrival=T0 + 1.0)
-    (oversize,) = watch.particle_size(0.08, arrival=T0 + 1.0)
+    (overfeed,) = watch.fill_ratio(0.80, arrival=T0 + 1.0).transitions
+    (oversize,) = watch.particle_size(0.08, arrival=T0 + 1.0).transitions
     assert {overfeed.incident.rule, oversize.incident.rule} == {Rule.OVERFEED, Rule.OVERSIZE}
-    assert watch.fill_ratio(0.72, arrival=T0 + 2.0) == []  # above 0.75 x 0.95 = 0.7125
-    (cleared,) = watch.fill_ratio(0.70, arrival=T0 + 3.0)
+    assert watch.fill_ratio(0.72, arrival=T0 + 2.0).transitions == []  # above 0.75 x 0.95 = 0.7125
+    (cleared,) = watch.fill_ratio(0.70, arrival=T0 + 3.0).transitions
     assert cleared.incident.rule is Rule.OVERFEED
     assert "particle size 80 mm above 50 mm" in oversize.incident.describe()
 
 
 def test_silence_is_stale_on_each_supervised_gauge_and_its_next_input_clears_it() -> None:
     watch = OverloadDetector(LIMITS, start_time=T0, screen=GAUGES)
-    stale = watch.tick(T0 + 2.5)
+    stale = watch.tick(T0 + 2.5).transitions
     assert {(t.incident.rule, t.incident.subject) for t in stale} == {
         (Rule.STALE_MEASUREMENT, "gauge_0"),
         (Rule.STALE_MEASUREMENT, "gauge_1"),
@@ -153,14 +153,19 @@ def test_silence_is_stale_on_each_supervised_gauge_and_its_next_input_clears_it(
     }
     assert watch.level() is Level.STALE
     t = T0 + 3.0
-    cleared = watch.measure("gauge_0", 10.0, stamp=t, arrival=t) + watch.predict(10.0, arrival=t)
+    cleared = (
+        watch.measure("gauge_0", 10.0, stamp=t, arrival=t).transitions
+        + watch.predict(10.0, arrival=t).transitions
+    )
     assert {(t.incident.rule, t.incident.subject) for t in cleared if not t.opened} == {
         (Rule.STALE_MEASUREMENT, "gauge_0"),
         (Rule.STALE_PREDICTION, "prediction"),
     }
-    assert watch.tick(T0 + 4.0) == []
+    assert watch.tick(T0 + 4.0).transitions == []
     # both went quiet at 3 s: each is stale on its own subject at 5.1 s
-    assert {(t.incident.rule, t.incident.subject, t.opened) for t in watch.tick(T0 + 5.1)} == {
+    assert {
+        (t.incident.rule, t.incident.subject, t.opened) for t in watch.tick(T0 + 5.1).transitions
+    } == {
         (Rule.STALE_MEASUREMENT, "gauge_0", True),
         (Rule.STALE_PREDICTION, "prediction", True),
     }
@@ -169,9 +174,11 @@ def test_silence_is_stale_on_each_supervised_gauge_and_its_next_input_clears_it(
 
 def test_learning_gauges_the_measurement_is_stale_until_one_is_heard() -> None:
     watch = OverloadDetector(LIMITS, start_time=T0, screen=ScreenLimits(gauges=()))
-    (stale,) = [t for t in watch.tick(T0 + 2.5) if t.incident.rule is Rule.STALE_MEASUREMENT]
+    (stale,) = [
+        t for t in watch.tick(T0 + 2.5).transitions if t.incident.rule is Rule.STALE_MEASUREMENT
+    ]
     assert stale.incident.subject == "measurement"
-    (cleared,) = watch.measure("roller_3", 10.0, stamp=T0 + 3.0, arrival=T0 + 3.0)
+    (cleared,) = watch.measure("roller_3", 10.0, stamp=T0 + 3.0, arrival=T0 + 3.0).transitions
     assert (cleared.opened, cleared.incident.subject) == (False, "measurement")
     assert watch.screen.supervised() == ("roller_3",)
 

@@ -39,7 +39,7 @@ def run(
     watch = OverloadDetector(LIMITS, start_time=T0, screen=screen)
     transitions: list[Transition] = []
     for method, arguments in events:
-        transitions += getattr(watch, method)(*arguments)
+        transitions += getattr(watch, method)(*arguments).transitions
     return watch, transitions
 
 

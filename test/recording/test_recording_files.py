@@ -57,7 +57,7 @@ def test_a_second_recorder_of_the_same_name_takes_its_own_and_says_so(tmp_path: 
     first, second = recorder(tmp_path, clock), recorder(tmp_path, clock)
     for recording in (first, second):
         recording.write(TOPIC, force(1.0), log_time_ns=clock.now, publish_time_ns=0)
-    assert list(second.notices) == [
+    assert list(second.take_notices()) == [
         f"another recorder records as pipe_conveyor_a_supervisor in {tmp_path}: "
         "this one records as pipe_conveyor_a_supervisor-2"
     ]
@@ -100,7 +100,7 @@ def test_a_filesystem_that_fills_is_reported_with_true_counts_and_backed_off_ret
         assert recording.write(TOPIC, force(7.0), log_time_ns=clock.now, publish_time_ns=0)
         again = recording.status
         assert again.ok, again.message
-        assert recording.notices[-1].startswith("recording again, to ")
+        assert recording.take_notices()[-1].startswith("recording again, to ")
         recording.close()
         resumed = recording.status.files[-1]
         assert [r.message.wrench.force.x for r in read_with_rosbags([resumed])] == [7.0]
@@ -143,7 +143,7 @@ def test_the_recorder_applies_retention_to_its_own_finished_files_only(tmp_path:
     recording.close()
     assert not old.exists()
     assert foreign.exists()  # another recorder's
-    assert any(n.startswith(f"deleted {old}") for n in recording.notices)
+    assert any(n.startswith(f"deleted {old}") for n in recording.take_notices())
     (kept,) = recording.status.files
     assert kept.name.endswith("_000_incident.mcap")
 
@@ -157,7 +157,7 @@ def test_retention_deleting_many_files_says_so_in_one_line(tmp_path: Path) -> No
     recording = recorder(tmp_path, clock, retention=RetentionSettings(max_age_s=30 * DAY))
     recording.write(TOPIC, force(1.0), log_time_ns=clock.now, publish_time_ns=0)
     recording.close()
-    (line,) = [n for n in recording.notices if n.startswith("deleted")]
+    (line,) = [n for n in recording.take_notices() if n.startswith("deleted")]
     assert line == (
         f"deleted 50 files (150 bytes) in {tmp_path}, "
         "pipe_conveyor_a_supervisor_20240101T000000Z_000.mcap to "
@@ -205,7 +205,7 @@ def test_retention_ages_files_by_the_wall_clock_whatever_clock_names_them(
     (own,) = recording.status.files
     assert own.name == "pipe_conveyor_a_supervisor_20271206T054640Z_000_incident.mcap"
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([*earlier, own.name])
-    assert not [n for n in recording.notices if n.startswith("deleted")]
+    assert not [n for n in recording.take_notices() if n.startswith("deleted")]
 
 
 def test_the_recorder_ages_files_by_the_real_wall_clock_by_default(tmp_path: Path) -> None:
@@ -263,7 +263,8 @@ def test_an_incident_name_taken_meanwhile_is_never_replaced(tmp_path: Path) -> N
     assert recording.status.files == (path,)
     assert [r.message.wrench.force.x for r in read_with_rosbags([path])] == [1.0]
     assert any(
-        n.startswith(f"{path} holds an incident but keeps its name") for n in recording.notices
+        n.startswith(f"{path} holds an incident but keeps its name")
+        for n in recording.take_notices()
     )
 
 
@@ -282,7 +283,7 @@ def test_a_budget_smaller_than_one_file_keeps_the_newest_and_says_what_it_delete
     assert len(created) == 4
     left = list(tmp_path.iterdir())
     assert left == [created[-1]]
-    deleted = [n for n in recording.notices if n.startswith("deleted")]
+    deleted = [n for n in recording.take_notices() if n.startswith("deleted")]
     assert [n.split(" ")[1] for n in deleted] == [str(p) for p in created[:-1]]
 
 
