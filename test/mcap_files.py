@@ -6,12 +6,14 @@ as a truncated file must be read).
 from __future__ import annotations
 
 import collections
+import contextlib
 import dataclasses
 import io
 import json
 import shutil
 import struct
 import subprocess
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -94,18 +96,19 @@ def read_linearly(path: Path) -> LinearRead:
     return found
 
 
-def split_at(path: Path, at_ns: int, directory: Path) -> list[Path]:
-    """The file as two, as the recorder's split parts would be: messages logged before
-    ``at_ns`` in the first, the rest in the second; schemas, channels and metadata in both.
+def rewritten(
+    path: Path, parts: list[Path], part_of: Callable[[Channel, Message], int | None]
+) -> list[Path]:
+    """The file rewritten as ``parts``: each message into the part ``part_of`` names (None:
+    left out); schemas, channels and metadata into every part.
     """
-    parts = [directory / f"{path.stem}_part{k}.mcap" for k in (0, 1)]
-    with path.open("rb") as stream, parts[0].open("wb") as first, parts[1].open("wb") as second:
-        reader = make_reader(stream)
+    with contextlib.ExitStack() as files:
+        reader = make_reader(files.enter_context(path.open("rb")))
         summary = reader.get_summary()
         assert summary is not None
         writers, channel_ids = [], []
-        for output in (first, second):
-            writer = Writer(output)
+        for part in parts:
+            writer = Writer(files.enter_context(part.open("wb")))
             writer.start(profile="ros2", library="test")
             schema_ids = {
                 schema.id: writer.register_schema(schema.name, schema.encoding, schema.data)
@@ -126,9 +129,11 @@ def split_at(path: Path, at_ns: int, directory: Path) -> list[Path]:
                 writer.add_metadata(record.name, dict(record.metadata))
             writers.append(writer)
         for _, channel, message in reader.iter_messages(log_time_order=False):
-            part = int(message.log_time >= at_ns)
-            writers[part].add_message(
-                channel_ids[part][channel.id],
+            index = part_of(channel, message)
+            if index is None:
+                continue
+            writers[index].add_message(
+                channel_ids[index][channel.id],
                 message.log_time,
                 message.data,
                 message.publish_time,
@@ -137,6 +142,20 @@ def split_at(path: Path, at_ns: int, directory: Path) -> list[Path]:
         for writer in writers:
             writer.finish()  # type: ignore[no-untyped-call]
     return parts
+
+
+def split_at(path: Path, at_ns: int, directory: Path) -> list[Path]:
+    """The file as two, as the recorder's split parts would be: messages logged before
+    ``at_ns`` in the first, the rest in the second; schemas, channels and metadata in both.
+    """
+    parts = [directory / f"{path.stem}_part{k}.mcap" for k in (0, 1)]
+    return rewritten(path, parts, lambda _, message: int(message.log_time >= at_ns))
+
+
+def without_topic(path: Path, topic: str, output: Path) -> Path:
+    """The file without the messages of ``topic`` (its channel and everything else kept)."""
+    (copy,) = rewritten(path, [output], lambda channel, _: None if channel.topic == topic else 0)
+    return copy
 
 
 FORCE_TOPIC = "/belt/lateral_force"

@@ -127,6 +127,8 @@ class Incident:
     end: float | None = None
     saturated: bool = False
     """A reading at the peak or the opening came from a gauge reported saturated."""
+    cause: str = ""
+    """Why detection ended it without the value falling back (empty: open, or cleared)."""
 
     @property
     def level(self) -> Level:
@@ -486,7 +488,7 @@ class OverloadDetector:
 
     @staticmethod
     def _close(watch: _Watch, incident: Incident, time: float, cause: str = "") -> Transition:
-        incident.end = time
+        incident.end, incident.cause = time, cause
         closed = dataclasses.replace(incident)
         watch.incident = None
         watch.pending_since = None

@@ -12,7 +12,13 @@ from pipe_conveyor_monitor.core.levels import HealthReport, Level
 from pipe_conveyor_monitor.detection.numbers import fixed
 from pipe_conveyor_monitor.detection.overload import DetectionLimits, Incident, Transition
 
-__all__ = ["TransitionReport", "incident_record", "overload_report", "transition_report"]
+__all__ = [
+    "TransitionReport",
+    "incident_record",
+    "incident_state",
+    "overload_report",
+    "transition_report",
+]
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -74,6 +80,13 @@ def transition_report(transition: Transition) -> TransitionReport:
     )
 
 
+def incident_state(incident: Incident) -> str:
+    """``open``; ``cleared`` (the value fell back); or ``ended`` (detection ended it)."""
+    if incident.end is None:
+        return "open"
+    return "ended" if incident.cause else "cleared"
+
+
 def incident_record(incident: Incident) -> dict[str, object]:
     """An incident as plain values (s, N, 1; None where it does not apply), for files."""
     return {
@@ -82,6 +95,8 @@ def incident_record(incident: Incident) -> dict[str, object]:
         "subject": incident.subject,
         "start_s": incident.start,
         "end_s": incident.end,
+        "state": incident_state(incident),
+        "cause": incident.cause,
         "peak": incident.peak,
         "limit": incident.limit,
         "measured_force_n": incident.measured,

@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from pipe_conveyor_monitor.core.units import NS_PER_S
-from pipe_conveyor_monitor.review.report import RecordedIncident
+from pipe_conveyor_monitor.review.incidents import RecordedIncident
 from pipe_conveyor_monitor.review.streams import Sample, Signal
 from pipe_conveyor_monitor.visualisation.rerun_sink import (
     RerunSettings,

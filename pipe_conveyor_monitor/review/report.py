@@ -2,9 +2,10 @@
 every incident with the feed at its peak, cross-checked against the force streams.
 
 Two passes over the files, memory bounded whatever their size: the first counts every topic
-(gaps found from a sample of its intervals) and decodes the overload events; the second
-reads, for each force incident, only its window of the measured forces and the feed before
-its peak.
+(gaps found from a sample of its intervals) and decodes the overload events; the incidents
+are then the files' incident records, with the events where a file holds none
+(:mod:`incidents`); the second pass reads, for each force incident, only its window of the
+measured forces and the feed before its peak.
 """
 
 from __future__ import annotations
@@ -14,13 +15,20 @@ import datetime
 import random
 import statistics
 import textwrap
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from typing import Any
 
 from pipe_conveyor_monitor.core.topics import DIAGNOSTICS, OVERLOAD, SUITE_TOPICS
 from pipe_conveyor_monitor.core.units import NS_PER_S
-from pipe_conveyor_monitor.detection.overload import FORCE_RULES
 from pipe_conveyor_monitor.review.errors import ReviewError
+from pipe_conveyor_monitor.review.incidents import (
+    INCIDENTS_RECORD,
+    RecordedIncident,
+    cross_check,
+    incidents_from_events,
+    incidents_from_records,
+    merged,
+)
 from pipe_conveyor_monitor.review.mcap_reading import LostChunk
 from pipe_conveyor_monitor.review.recordings import (
     FileSummary,
@@ -35,7 +43,7 @@ from pipe_conveyor_monitor.review.setting_changes import (
 )
 from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
 
-__all__ = ["RecordedIncident", "Review", "TopicStats", "file_lines", "review"]
+__all__ = ["Review", "TopicStats", "file_lines", "review"]
 
 GAP_FACTOR = 10.0
 """A stream's gap: more than this many times its usual interval (the 90th percentile of its
@@ -45,11 +53,7 @@ MIN_GAP_S = 0.05
 MIN_MESSAGES_FOR_GAPS = 50
 INTERVAL_SAMPLE = 2000
 MAX_GAPS_KEPT = 1000
-FEED_LOOKBACK_S = 10.0
 TEXT_WIDTH = 100
-RECEIPT_SLACK_S = 0.05
-"""The feed that raised an incident may be logged a little after its start (the recorder
-stamps receipt on the same clock, a moment later)."""
 
 
 @dataclasses.dataclass
@@ -94,32 +98,6 @@ class TopicStats:
         self.gaps = [(start, length) for start, length in self._candidates if length > expected]
 
 
-@dataclasses.dataclass
-class RecordedIncident:
-    """An incident as the supervisor announced it, with what the streams say about it."""
-
-    rule: str
-    subject: str
-    level: int
-    start_s: float
-    end_s: float | None
-    state: str
-    """cleared, ended (detection closed it), or open (still open when the recording ends)."""
-    peak: float
-    limit: float
-    measured_force_n: float | None
-    predicted_force_n: float | None
-    saturated: bool
-    description: str
-    peak_time_s: float | None = None
-    stream_peak_n: float | None = None
-    """The largest measured force of the gauge in the incident, from belt/lateral_force."""
-    agrees: bool | None = None
-    """Whether the announced force at the peak is the stream's (None: not a force rule)."""
-    fill_ratio_at_peak: float | None = None
-    particle_size_at_peak_m: float | None = None
-
-
 @dataclasses.dataclass(frozen=True)
 class ForeignEvent:
     """An overload event another supervisor published (another run id): its log time (ns),
@@ -145,6 +123,9 @@ class Review:
     incidents: list[RecordedIncident]
     unreadable: dict[str, tuple[int, str]] = dataclasses.field(default_factory=dict)
     """Per topic, messages skipped as not of their type: how many, the first's reason."""
+    unreadable_records: dict[str, tuple[int, str]] = dataclasses.field(default_factory=dict)
+    """Per metadata record, its entries that could not be read: how many, the first's
+    reason."""
     foreign_events: list[ForeignEvent] = dataclasses.field(default_factory=list)
     setting_changes: list[SettingChange] = dataclasses.field(default_factory=list)
     """The parameter changes of the suite's nodes after the start, in time order."""
@@ -198,6 +179,10 @@ class Review:
                 topic: {"count": count, "first": first}
                 for topic, (count, first) in sorted(self.unreadable.items())
             },
+            "unreadable_records": {
+                name: {"count": count, "first": first}
+                for name, (count, first) in sorted(self.unreadable_records.items())
+            },
         }
 
     def as_text(self) -> str:
@@ -210,8 +195,7 @@ class Review:
         ]
         for f in self.files:
             lines.extend(file_lines(f, self.first_ns))
-        for topic, (count, first) in sorted(self.unreadable.items()):
-            lines.append(f"  UNREADABLE: {count} messages on {topic} skipped; the first: {first}")
+        lines.extend(self._unreadable_lines())
         lines.append("topics:")
         for t in self.topics:
             lines.append(f"  {t.name:40} {t.type_name:38} {t.count:9d}  {t.rate_hz():8.2f} Hz")
@@ -253,6 +237,15 @@ class Review:
             if extras:
                 lines.append("             " + "; ".join(extras))
         return "\n".join(lines + self._foreign_lines())
+
+    def _unreadable_lines(self) -> list[str]:
+        return [
+            f"  UNREADABLE: {count} messages on {topic} skipped; the first: {first}"
+            for topic, (count, first) in sorted(self.unreadable.items())
+        ] + [
+            f"  UNREADABLE: {count} entries of the {name} record skipped; the first: {first}"
+            for name, (count, first) in sorted(self.unreadable_records.items())
+        ]
 
     def _change_lines(self) -> list[str]:
         if not self.setting_changes:
@@ -322,13 +315,6 @@ def _iso(ns: int) -> str:
     return when.isoformat(timespec="milliseconds").replace("+00:00", "Z")
 
 
-def _number(value: str) -> float | None:
-    try:
-        return float(value) if value else None
-    except ValueError:
-        return None
-
-
 def review(
     recordings: Recordings,
     *,
@@ -394,9 +380,15 @@ def review(
         settings |= summary.metadata
     own_run = settings.get("conveyor", {}).get("run")
     foreign = [e for e in events if own_run is not None and e.get("run", own_run) != own_run]
-    incidents = _incidents(e for e in events if e not in foreign)
+    records = incidents_from_records(summary.metadata for summary in recordings.files)
+    announced = incidents_from_events(e for e in events if e not in foreign)
+    incidents = [
+        incident
+        for incident in merged(records.incidents, announced)
+        if _began_within(incident, start_ns, end_ns)
+    ]
     for incident in incidents:
-        _cross_check(recordings, suite, incident)
+        cross_check(recordings, suite, incident)
     for summary, count in zip(recordings.files, counted, strict=True):
         summary.messages = count
     return Review(
@@ -408,6 +400,11 @@ def review(
         settings=settings,
         incidents=incidents,
         unreadable=recordings.unreadable,
+        unreadable_records=(
+            {INCIDENTS_RECORD: (records.unreadable, records.first_reason)}
+            if records.unreadable
+            else {}
+        ),
         setting_changes=[c for c in changes if c.node in _suite_nodes(suite)],
         foreign_events=[
             ForeignEvent(
@@ -457,95 +454,7 @@ def _event(message: RecordedMessage) -> dict[str, str]:
         raise UnreadableMessageError(f"{message.topic}: not a diagnostic status") from None
 
 
-def _incidents(events: Iterable[dict[str, str]]) -> list[RecordedIncident]:
-    """Pair each opening with its closing (same rule, subject and start)."""
-    found: dict[tuple[str, str, str], RecordedIncident] = {}
-    for event in events:
-        key = (event.get("rule", ""), event.get("subject", ""), event.get("start_s", ""))
-        start = _number(event.get("start_s", ""))
-        if start is None:
-            continue
-        if event.get("state") == "opened":
-            found[key] = RecordedIncident(
-                rule=key[0],
-                subject=key[1],
-                level=int(event.get("level", "0") or 0),
-                start_s=start,
-                end_s=None,
-                state="open",
-                peak=_number(event.get("peak", "")) or 0.0,
-                limit=_number(event.get("limit", "")) or 0.0,
-                measured_force_n=_number(event.get("measured_force_n", "")),
-                predicted_force_n=_number(event.get("predicted_force_n", "")),
-                saturated=event.get("saturated") == "true",
-                description=event["message"].removeprefix("opened: "),
-            )
-        elif key in found:
-            incident = found[key]
-            incident.end_s = _number(event.get("end_s", ""))
-            incident.state = event.get("state", "cleared")
-            incident.peak = _number(event.get("peak", "")) or incident.peak
-            incident.measured_force_n = _number(event.get("measured_force_n", ""))
-            incident.predicted_force_n = _number(event.get("predicted_force_n", ""))
-            incident.saturated = event.get("saturated") == "true"
-            text = event["message"]
-            incident.description = (
-                text[text.find("(peak: ") + 7 : -1] if "(peak: " in text else text
-            )
-    return sorted(found.values(), key=lambda i: i.start_s)
-
-
-def _last_values(
-    recordings: Recordings, topics: tuple[str, ...], at_s: float
-) -> list[float | None]:
-    """The latest value of each Float64 topic at ``at_s``: from the last second, else from
-    the last FEED_LOOKBACK_S.
-    """
-    end = int((at_s + RECEIPT_SLACK_S) * NS_PER_S) + 1
-    values: dict[str, float] = {}
-    for lookback in (1.0, FEED_LOOKBACK_S):
-        start = int((at_s - lookback) * NS_PER_S)
-        for message in recordings.messages(start_ns=start, end_ns=end):
-            if message.topic in topics:
-                try:
-                    values[message.topic] = message.float_value()
-                except UnreadableMessageError as error:
-                    recordings.skip_unreadable(message, error)
-        if len(values) == len(topics):
-            break
-    return [values.get(topic) for topic in topics]
-
-
-def _cross_check(recordings: Recordings, suite: SuiteTopics, incident: RecordedIncident) -> None:
-    """The force stream over the incident: its largest force, and whether the force the event
-    gives for the peak is one of its measurements (and when); the feed at the peak.
-    """
-    peak_time = incident.start_s
-    if incident.rule in {rule.value for rule in FORCE_RULES}:
-        end = incident.end_s if incident.end_s is not None else incident.start_s + 3600.0
-        announced = incident.measured_force_n
-        window = recordings.messages(
-            start_ns=int((incident.start_s - 1.0) * NS_PER_S), end_ns=int((end + 1.0) * NS_PER_S)
-        )
-        largest: float | None = None
-        incident.agrees = False
-        for message in window:
-            if message.topic != suite.measured:
-                continue
-            try:
-                stamp_ns, frame_id, value = message.stamped_value()
-            except UnreadableMessageError as error:
-                recordings.skip_unreadable(message, error)
-                continue
-            sec, nanosec = divmod(stamp_ns, NS_PER_S)
-            stamp = sec + nanosec / NS_PER_S
-            if frame_id != incident.subject or not incident.start_s <= stamp <= end:
-                continue
-            largest = value if largest is None else max(largest, value)
-            if announced is not None and abs(value - announced) <= 1e-5 * max(1.0, abs(value)):
-                incident.agrees, peak_time = True, stamp
-        incident.stream_peak_n = largest
-    incident.peak_time_s = peak_time
-    incident.fill_ratio_at_peak, incident.particle_size_at_peak_m = _last_values(
-        recordings, (suite.fill_ratio, suite.particle_size), peak_time
-    )
+def _began_within(incident: RecordedIncident, start_ns: int | None, end_ns: int | None) -> bool:
+    """Whether ``incident`` began in the window [``start_ns``, ``end_ns``) (None: open)."""
+    start = incident.start_s * NS_PER_S
+    return (start_ns is None or start >= start_ns) and (end_ns is None or start < end_ns)

@@ -25,9 +25,10 @@ from pathlib import Path
 from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.detection.overload import Incident
 from pipe_conveyor_monitor.review.exports import write_csv, write_plot, write_rrd
+from pipe_conveyor_monitor.review.incidents import RecordedIncident
 from pipe_conveyor_monitor.review.recordings import Recordings
 from pipe_conveyor_monitor.review.redetect import detection_settings, redetect
-from pipe_conveyor_monitor.review.report import RecordedIncident, Review, review
+from pipe_conveyor_monitor.review.report import Review, review
 from pipe_conveyor_monitor.review.streams import samples
 from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
 from pipe_conveyor_monitor.tools.cli import REFUSED, refuse

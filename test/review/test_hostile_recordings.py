@@ -25,7 +25,7 @@ from mcap.opcode import Opcode
 from mcap.reader import make_reader
 from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
-from mcap_files import force, small_recording
+from mcap_files import force, small_recording, without_topic
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
@@ -275,3 +275,25 @@ def test_replay_says_what_it_skipped_and_exits_1(
     assert status == 1, (out, err)
     assert f"replay: DAMAGED chunk at byte {offset} skipped (" in err
     assert f"replay: lost: {held} messages in 1 damaged chunks" in err
+
+
+def test_a_recording_whose_overload_events_are_gone_still_reports_every_incident(
+    feed_steps_recording: list[Path], tmp_path: Path
+) -> None:
+    """The events lost (a chunk, a full queue, a topic left out of a copy): each finished
+    file's incident record still says what happened, typed as the supervisor held it.
+    """
+    (recording,) = feed_steps_recording
+    silent = without_topic(recording, "/supervisor/overload", tmp_path / "no_events.mcap")
+    intact_json, silent_json = tmp_path / "intact.json", tmp_path / "silent.json"
+    assert run("review", str(recording), "--json", str(intact_json), tmp_path=tmp_path)[0] == 0
+    status, _, err, _ = run("review", str(silent), "--json", str(silent_json), tmp_path=tmp_path)
+    assert status == 0, err
+    intact, silent_report = (
+        json.loads(p.read_text(encoding="utf-8")) for p in (intact_json, silent_json)
+    )
+    assert any(t["name"] == "/supervisor/overload" for t in intact["topics"])
+    assert not any(t["name"] == "/supervisor/overload" for t in silent_report["topics"])
+    assert silent_report["incidents"] == intact["incidents"]
+    assert intact["incidents"]
+    assert {i["source"] for i in silent_report["incidents"]} == {"record"}
