@@ -261,7 +261,7 @@ def test_a_case_of_weeks_is_refused_before_lammps_unless_confirmed(tmp_path: Pat
 
 @pytest.mark.parametrize(
     ("name", "said"),
-    [("/etc/x", "not a path"), ("../../x", "not a path"), ("", "expected a non-empty text")],
+    [("/etc/x", "not a path"), ("../../x", "not a path"), ("", "a plain name of letters")],
 )
 def test_a_name_is_a_name_never_a_path(tmp_path: Path, name: str, said: str) -> None:
     result = virtual_rig(str(write_rig(tmp_path / "r.yaml", tiny_rig(name=name))), cwd=tmp_path)
