@@ -18,6 +18,7 @@ COMMANDS = (
     "review",
     "replay",
     "virtual_rig",
+    "discovery_server",
 )
 SCRIPT = """#!/bin/sh
 # {package}'s {name}, on the interpreter it was installed with.

@@ -36,6 +36,7 @@ TOOLS = {
     "review": "pipe_conveyor_monitor.tools.review",
     "calibrate": "pipe_conveyor_monitor.tools.calibrate",
     "virtual_rig": "pipe_conveyor_monitor.tools.virtual_rig",
+    "discovery_server": "pipe_conveyor_monitor.tools.discovery_server",
 }
 
 

@@ -24,6 +24,8 @@ DEPLOY = REPO / "deploy"
 TEMPLATE = DEPLOY / "pipe-conveyor-monitor@.service"
 TARGET = DEPLOY / "pipe-conveyor-monitor.target"
 ENVIRONMENT = DEPLOY / "pipe-conveyor-monitor.env"
+DISCOVERY_SERVER = DEPLOY / "pipe-conveyor-discovery-server@.service"
+DISCOVERY_ENVIRONMENT = DEPLOY / "discovery-server.env"
 INSTALLED = "/opt/pipe_conveyor_monitor"
 """Where the unit expects ``make install``'s venv."""
 CONFIGURED = "/etc/pipe_conveyor_monitor"
@@ -75,11 +77,14 @@ def station_file(directory: Path, ports: StationPorts) -> Path:
     return plant
 
 
-def exec_start(node: str, installed: Path, variables: Mapping[str, str]) -> list[str]:
-    """The template's ExecStart for ``node``: the venv at ``installed``, ``${NAME}`` from
-    ``variables``.
+def exec_start(
+    instance: str, installed: Path, variables: Mapping[str, str], unit: Path = TEMPLATE
+) -> list[str]:
+    """The ExecStart of ``unit`` (a template) for ``instance``: the venv at ``installed``,
+    ``${NAME}`` from ``variables``.
     """
-    line = unit_settings()["ExecStart"][0].replace(INSTALLED, str(installed)).replace("%i", node)
+    line = unit_settings(unit)["ExecStart"][0].replace(INSTALLED, str(installed))
+    line = line.replace("%i", instance)
     return [
         variables.get(arg[2:-1], arg) if arg.startswith("${") else arg for arg in shlex.split(line)
     ]

@@ -17,7 +17,7 @@ from pipe_conveyor_monitor.nodes.process import NodeCommand
 pytestmark = pytest.mark.process
 
 BIN = Path(sys.prefix) / "bin"
-TOOLS = ("calibrate", "monitor", "review", "replay", "virtual_rig")
+TOOLS = ("calibrate", "monitor", "review", "replay", "virtual_rig", "discovery_server")
 NODES = ("strain_sensor", "lateral_force_model", "supervisor", "plant_feed")
 COMMANDS: dict[str, NodeCommand] = {
     module.COMMAND.program: module.COMMAND

@@ -19,6 +19,8 @@ from pathlib import Path
 import pytest
 from deployment import (
     CONFIGURED,
+    DISCOVERY_ENVIRONMENT,
+    DISCOVERY_SERVER,
     ENVIRONMENT,
     INSTALLED,
     NODES,
@@ -108,6 +110,24 @@ def test_systemd_accepts_every_nodes_unit_and_the_target(
     )
     assert result.returncode == 0, result.stderr
     assert result.stderr == ""
+
+
+def test_systemd_accepts_the_discovery_servers_unit(runtime_venv: Path, tmp_path: Path) -> None:
+    environment = tmp_path / "discovery-server-0.env"
+    environment.write_text(DISCOVERY_ENVIRONMENT.read_text("utf-8"), "utf-8")
+    unit = tmp_path / "pipe-conveyor-discovery-server@0.service"
+    unit.write_text(
+        DISCOVERY_SERVER.read_text("utf-8")
+        .replace(INSTALLED, str(runtime_venv))
+        .replace(f"{CONFIGURED}/discovery-server-%i.env", str(environment)),
+        "utf-8",
+    )
+    result = subprocess.run(
+        ["systemd-analyze", "verify", str(unit)], capture_output=True, text=True, check=False
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stderr == ""
+    assert (runtime_venv / "bin" / "discovery_server").is_file()
 
 
 def test_the_units_run_as_a_dedicated_account_hardened_with_a_watchdog() -> None:

@@ -1,0 +1,42 @@
+"""A DDS talker or listener for the plant network tests, run inside a host's namespace.
+
+dds_probe.py talk TOPIC            publish std_msgs/String on TOPIC every 0.1 s
+dds_probe.py listen TOPIC SECONDS  print how many arrived within SECONDS, and when the
+                                   first did (s after start; -1: none)
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from std_msgs.msg import String
+
+
+def main(argv: list[str]) -> None:
+    role, topic = argv[0], argv[1]
+    rclpy.init()
+    node = rclpy.create_node(f"probe_{role}")
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    start = time.monotonic()
+    if role == "talk":
+        publisher = node.create_publisher(String, topic, 10)
+        node.create_timer(0.1, lambda: publisher.publish(String(data="plant")))
+        while True:
+            executor.spin_once(timeout_sec=0.1)
+    received: list[float] = []
+    node.create_subscription(String, topic, lambda _: received.append(time.monotonic()), 10)
+    seconds = float(argv[2])
+    after = float(argv[3]) if len(argv) > 3 else 0.0
+    while time.monotonic() - start < seconds:
+        executor.spin_once(timeout_sec=0.1)
+    first = received[0] - start if received else -1.0
+    late = sum(1 for t in received if t - start >= after)
+    print(f"received {len(received)} after {late} first {first:.3f}", flush=True)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

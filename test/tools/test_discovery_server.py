@@ -1,0 +1,124 @@
+"""A site on a plant network that blocks multicast, each PC a network namespace of its own
+(test/plant_network.py): default DDS discovery finds nothing across the hosts, and through
+the site's Discovery Servers (the ``discovery_server`` command, a primary and a backup)
+every host finds the others, also once the primary is gone. The servers start as their
+unit (deploy/pipe-conveyor-discovery-server@.service) starts them.
+
+What runs in the namespaces uses DDS's default discovery range there (the namespaces reach
+nothing but each other) and UDP only: on one machine, Fast DDS's shared memory would join
+the "hosts" outside the plant network.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import sys
+from pathlib import Path
+
+import pytest
+from deployment import DISCOVERY_SERVER, exec_start
+from plant_network import Host, needs_network_namespaces, plant_network
+from ros_domain import worker_domain
+
+pytestmark = [pytest.mark.process, pytest.mark.slow, needs_network_namespaces]
+
+PREFIX = Path(sys.prefix)
+PROBE = Path(__file__).parents[1] / "dds_probe.py"
+TOPIC = "/plant/probe"
+PORT = 11811
+
+
+def host_environment(**extra: str) -> dict[str, str]:
+    """What a host's processes run with: this domain, default discovery, UDP only."""
+    inherited = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOCALHOST_ONLY", "ROS_DISCOVERY_SERVER")
+    }
+    return inherited | {
+        "ROS_DOMAIN_ID": str(worker_domain()),
+        "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4",
+        **extra,
+    }
+
+
+def listened(
+    host: Host, environment: dict[str, str], seconds: float, after: float = 0.0
+) -> tuple[int, int]:
+    """Messages of the talker ``host`` heard in ``seconds``: all, and those after ``after`` s
+    (printed, with when the first came).
+    """
+    result = host.run(
+        [sys.executable, str(PROBE), "listen", TOPIC, str(seconds), str(after)],
+        environment,
+        timeout_s=seconds + 60.0,
+    )
+    found = re.search(r"received (\d+) after (\d+) first (\S+)", result.stdout)
+    assert found, result.stdout + result.stderr
+    print(f"{host.name} heard {found[1]} messages in {seconds:g} s, the first after {found[3]} s")
+    return int(found[1]), int(found[2])
+
+
+@pytest.mark.parametrize("blocked", [False, True], ids=["multicast passes", "multicast blocked"])
+def test_default_discovery_reaches_another_host_only_where_multicast_passes(
+    blocked: bool, tmp_path: Path
+) -> None:
+    with plant_network(["conveyor_1", "conveyor_2"], block_multicast=blocked) as network:
+        environment = host_environment()
+        talker = network.hosts["conveyor_1"].start(
+            [sys.executable, str(PROBE), "talk", TOPIC], environment, tmp_path / "talker.log"
+        )
+        heard, _ = listened(network.hosts["conveyor_2"], environment, 10.0)
+        talker.terminate()
+        if blocked:
+            print(f"the plant network dropped {network.dropped_multicast()} multicast packets")
+            assert heard == 0
+            assert network.dropped_multicast() > 0
+        else:
+            assert heard > 0
+
+
+def test_through_the_site_servers_every_host_finds_the_others_also_with_the_primary_gone(
+    tmp_path: Path,
+) -> None:
+    hosts = ["site", "site_backup", "conveyor_1", "conveyor_2"]
+    with plant_network(hosts, block_multicast=True) as network:
+        site, backup = network.hosts["site"], network.hosts["site_backup"]
+        servers = [  # as their units start them
+            host.start(
+                exec_start(str(k), PREFIX, {"DISCOVERY_ADDRESS": host.address}, DISCOVERY_SERVER),
+                host_environment(),
+                tmp_path / f"server_{k}.log",
+            )
+            for k, host in enumerate((site, backup))
+        ]
+        clients = host_environment(
+            ROS_DISCOVERY_SERVER=f"{site.address}:{PORT};{backup.address}:{PORT}"
+        )
+        conveyor_1, conveyor_2 = network.hosts["conveyor_1"], network.hosts["conveyor_2"]
+        talker = conveyor_1.start(
+            [sys.executable, str(PROBE), "talk", TOPIC], clients, tmp_path / "talker.log"
+        )
+        heard, _ = listened(conveyor_2, clients, 10.0)
+        assert heard > 0
+        # a listener matched through both servers hears on after the primary is lost
+        running = conveyor_2.start(
+            [sys.executable, str(PROBE), "listen", TOPIC, "16", "10"],
+            clients,
+            tmp_path / "running.log",
+        )
+        listened(conveyor_2, clients, 4.0)  # the running listener matches meanwhile
+        servers[0].send_signal(signal.SIGTERM)
+        assert servers[0].wait(timeout=30) == 0
+        # a node started once the primary is gone joins through the backup
+        joined, _ = listened(conveyor_2, clients, 10.0)
+        assert running.wait(timeout=60) == 0
+        late = re.search(r"after (\d+)", (tmp_path / "running.log").read_text())
+        assert late, (tmp_path / "running.log").read_text()
+        assert int(late[1]) > 0
+        assert joined > 0
+        talker.terminate()
+        servers[1].terminate()
+        assert servers[1].wait(timeout=30) == 0
