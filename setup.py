@@ -19,6 +19,7 @@ COMMANDS = (
     "replay",
     "virtual_rig",
     "discovery_server",
+    "site",
 )
 SCRIPT = """#!/bin/sh
 # {package}'s {name}, on the interpreter it was installed with.

@@ -29,6 +29,7 @@ NODES = {
     "lateral_force_model": "pipe_conveyor_monitor.nodes.lateral_force_model",
     "plant_feed": "pipe_conveyor_monitor.nodes.plant_feed",
     "supervisor": "pipe_conveyor_monitor.nodes.supervisor",
+    "site": "pipe_conveyor_monitor.nodes.site",
 }
 TOOLS = {
     "monitor": "pipe_conveyor_monitor.tools.monitor",

@@ -9,6 +9,7 @@ from pathlib import Path
 from pipe_conveyor_monitor.nodes.lateral_force_model import PARAMETERS as MODEL_NODE_PARAMETERS
 from pipe_conveyor_monitor.nodes.plant_feed import PLANT_FEED_PARAMETERS
 from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter
+from pipe_conveyor_monitor.nodes.site import PARAMETERS as SITE_PARAMETERS
 from pipe_conveyor_monitor.nodes.strain_sensor_parameters import STRAIN_SENSOR_PARAMETERS
 from pipe_conveyor_monitor.nodes.supervisor_parameters import SUPERVISOR_PARAMETERS
 
@@ -56,6 +57,7 @@ TABLES = {
     "strain_sensor": STRAIN_SENSOR_PARAMETERS,
     "supervisor": SUPERVISOR_PARAMETERS,
     "plant_feed": PLANT_FEED_PARAMETERS,
+    "site": SITE_PARAMETERS,
 }
 
 

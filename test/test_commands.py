@@ -11,17 +11,23 @@ from pathlib import Path
 import pytest
 from ros_harness import RosHarness
 
-from pipe_conveyor_monitor.nodes import lateral_force_model, plant_feed, strain_sensor, supervisor
+from pipe_conveyor_monitor.nodes import (
+    lateral_force_model,
+    plant_feed,
+    site,
+    strain_sensor,
+    supervisor,
+)
 from pipe_conveyor_monitor.nodes.process import NodeCommand
 
 pytestmark = pytest.mark.process
 
 BIN = Path(sys.prefix) / "bin"
 TOOLS = ("calibrate", "monitor", "review", "replay", "virtual_rig", "discovery_server")
-NODES = ("strain_sensor", "lateral_force_model", "supervisor", "plant_feed")
+NODES = ("strain_sensor", "lateral_force_model", "supervisor", "plant_feed", "site")
 COMMANDS: dict[str, NodeCommand] = {
     module.COMMAND.program: module.COMMAND
-    for module in (strain_sensor, lateral_force_model, supervisor, plant_feed)
+    for module in (strain_sensor, lateral_force_model, supervisor, plant_feed, site)
 }
 
 

@@ -1,0 +1,153 @@
+"""site node: one view of every conveyor of a site, for its control room.
+
+Finds the conveyors in the graph (each namespace that holds a ``supervisor``; ``conveyors``
+names them beforehand), takes every status their nodes publish on ``/diagnostics``, and
+keeps one state per conveyor with the aggregator's roll-up: STALE once a conveyor has been
+silent for ``stale_after``, except that one last heard in ERROR stays ERROR. Publishes on
+``/diagnostics`` one status per conveyor (``/site: <conveyor>``, its level and why, its
+supervisor's incident counts) and the site's (``/site: site``), on each change and every
+``diagnostic_period``, and logs each change of a conveyor's level. Run it at the root
+namespace, on the site PC (docs/site.md).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+
+from pipe_conveyor_monitor.core.levels import HealthReport, Level
+from pipe_conveyor_monitor.core.settings import group, setting
+from pipe_conveyor_monitor.core.units import seconds
+from pipe_conveyor_monitor.detection.site_state import ConveyorView, SiteState
+from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsSettings, Reports
+from pipe_conveyor_monitor.nodes.process import NodeCommand, run_command
+from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
+from pipe_conveyor_monitor.nodes.ros_parameters import node_parameters
+from pipe_conveyor_monitor.nodes.suite_node import SuiteNode
+
+__all__ = ["COMMAND", "SiteNode", "SiteSettings", "main"]
+
+SUPERVISOR = "supervisor"
+SITE_PART = "site"
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class SiteSettings:
+    """Everything the site node is set with."""
+
+    conveyors: tuple[str, ...] = setting(
+        (),
+        "namespaces of the site's conveyors, watched from the start (empty: those found in "
+        "the graph; found ones are added to named ones)",
+        read_only=True,
+        min_items=0,
+    )
+    stale_after: float = setting(
+        3.0,
+        "silence of a conveyor's statuses after which it is STALE (its nodes report every "
+        "diagnostic_period)",
+        "s",
+        0.1,
+        3600.0,
+        read_only=True,
+    )
+    discovery_period: float = setting(
+        1.0, "period of looking for conveyors in the graph", "s", 0.1, 60.0, read_only=True
+    )
+    diagnostics: DiagnosticsSettings = group(lambda: DiagnosticsSettings(hardware_id="site"))
+
+
+PARAMETERS = node_parameters(SiteSettings())
+
+
+def conveyor_report(view: ConveyorView) -> HealthReport:
+    """What the site says of one conveyor."""
+    values = {
+        "heartbeat": str(view.heartbeat),
+        "statuses": str(len(view.statuses)),
+        "open_incidents": "none" if view.open_incidents is None else str(view.open_incidents),
+        "incidents": "none" if view.incident_count is None else str(view.incident_count),
+        "predicted_force_n": "none"
+        if view.predicted_force_n is None
+        else f"{view.predicted_force_n:.6g}",
+    }
+    return HealthReport(level=view.level, message=view.message, values=values)
+
+
+class SiteNode(SuiteNode[SiteSettings]):
+    """Thin shell around a :class:`SiteState`."""
+
+    def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
+        super().__init__("site", SiteSettings, **kwargs)
+        settings = self.settings()
+        self._state = SiteState(settings.stale_after, tuple(settings.conveyors))
+        self._diagnostics = self.diagnostics_reporter(self._reports)
+        self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, STREAM_QOS)
+        self._refused = 0
+        self.create_timer(settings.discovery_period, self._discover)
+        self._discover()
+
+    def views(self) -> list[ConveyorView]:
+        """Every conveyor now."""
+        return self._state.views(self._now_s())
+
+    def _now_s(self) -> float:
+        return seconds(self.get_clock().now().nanoseconds)
+
+    def _discover(self) -> None:
+        for name, namespace in self.get_node_names_and_namespaces():
+            if name == SUPERVISOR and namespace != "/":
+                self._state.expect(namespace)
+        self._diagnostics.publish_if_changed(self._reports())
+
+    def _on_diagnostics(self, message: DiagnosticArray) -> None:
+        now = self._now_s()
+        taken = False
+        for status in message.status:
+            byte = status.level[0] if isinstance(status.level, bytes) else status.level
+            try:
+                level = Level(byte)
+            except ValueError:
+                self._refused += 1
+                self.get_logger().warning(
+                    f"refused a status of level {byte!r}, no DiagnosticStatus level "
+                    f"({status.name!r}; {self._refused} so far)",
+                    throttle_duration_sec=5.0,
+                )
+                continue
+            report = HealthReport(
+                level=level,
+                message=str(status.message),
+                values={str(kv.key): str(kv.value) for kv in status.values},
+            )
+            taken |= self._state.take(str(status.name), report, now)
+        if taken:
+            self._diagnostics.publish_if_changed(self._reports())
+
+    def _reports(self) -> Reports:
+        now = self._now_s()
+        views = self._state.views(now)
+        reports = {view.name: conveyor_report(view) for view in views}
+        level = self._state.site_level(now)
+        counts = {lvl.name: sum(1 for v in views if v.level is lvl) for lvl in Level}
+        shown = ", ".join(f"{n} {name}" for name, n in counts.items() if n)
+        site = HealthReport(
+            level=level,
+            message=f"{len(views)} conveyors: {shown}" if views else "no conveyor found yet",
+            values={"conveyors": str(len(views)), "refused_statuses": str(self._refused)},
+        )
+        return {SITE_PART: site, **reports}
+
+
+COMMAND = NodeCommand("site", SiteNode, PARAMETERS, __doc__.split("\n\n")[0])
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console script: run the node until SIGINT or SIGTERM (exit 0; 2 if it cannot start)."""
+    raise SystemExit(run_command(COMMAND, args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,139 @@
+"""The site node in one process with stand-ins for two conveyors' supervisors: each conveyor
+at its own level, a silent one STALE and an ERROR never hidden, conveyors found in the
+graph, and a status of no level refused.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from ros_harness import RosHarness
+
+from pipe_conveyor_monitor.core.levels import Level
+from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
+from pipe_conveyor_monitor.nodes.site import SiteNode
+
+pytestmark = pytest.mark.ros
+
+
+def conveyor(ros: RosHarness, namespace: str, level: int, message: str) -> Node:
+    """A stand-in for a conveyor's supervisor: its overload status every 0.1 s."""
+    node = ros.node("supervisor", namespace=namespace)
+    publisher = node.create_publisher(DiagnosticArray, "/diagnostics", STREAM_QOS)
+
+    def publish() -> None:
+        status = DiagnosticStatus(
+            name=f"{namespace}/supervisor: overload",
+            message=message,
+            hardware_id=namespace.strip("/"),
+            values=[KeyValue(key="open_incidents", value="1" if level else "0")],
+        )
+        status.level = bytes([level])
+        publisher.publish(DiagnosticArray(status=[status]))
+
+    node.create_timer(0.1, publish)
+    return node
+
+
+def site_node(ros: RosHarness) -> SiteNode:
+    overrides = [
+        Parameter("stale_after", value=1.0),
+        Parameter("diagnostic_period", value=0.2),
+        Parameter("discovery_period", value=0.2),
+    ]
+    return ros.add(SiteNode(context=ros.context, parameter_overrides=overrides))
+
+
+def levels_of(site: SiteNode) -> Callable[[], dict[str, Level]]:
+    return lambda: {view.name: view.level for view in site.views()}
+
+
+def published(ros: RosHarness) -> dict[str, DiagnosticStatus]:
+    """The site's statuses as it publishes them, by name, the latest of each."""
+    latest: dict[str, DiagnosticStatus] = {}
+    listener = ros.node("site_listener")
+
+    def take(message: DiagnosticArray) -> None:
+        for status in message.status:
+            if status.name.startswith("/site: "):
+                latest[status.name] = status
+
+    listener.create_subscription(DiagnosticArray, "/diagnostics", take, STREAM_QOS)
+    return latest
+
+
+def level(status: DiagnosticStatus | None) -> int | None:
+    return None if status is None else status.level[0]
+
+
+def test_each_conveyor_at_its_level_a_silent_one_stale_and_an_error_never_hidden(
+    ros: RosHarness,
+) -> None:
+    seen = published(ros)
+    site = site_node(ros)
+    failing = conveyor(ros, "/conveyor_1", Level.ERROR, "absolute_limit on gauge_0")
+    running = conveyor(ros, "/conveyor_2", Level.OK, "no overload")
+    ros.spin_until(
+        lambda: (
+            (
+                level(seen.get("/site: /conveyor_1")),
+                level(seen.get("/site: /conveyor_2")),
+                level(seen.get("/site: site")),
+            )
+            == (Level.ERROR, Level.OK, Level.ERROR)
+        ),
+        awaiting="the site to publish conveyor_1 ERROR, conveyor_2 OK, the site ERROR",
+    )
+    assert "absolute_limit on gauge_0" in seen["/site: /conveyor_1"].message
+    for node in (failing, running):  # both PCs fall silent
+        for timer in list(node.timers):
+            node.destroy_timer(timer)
+    ros.spin_until(
+        lambda: levels_of(site)() == {"/conveyor_1": Level.ERROR, "/conveyor_2": Level.STALE},
+        awaiting="conveyor_2 STALE while conveyor_1 stays ERROR",
+    )
+    ros.spin_until(
+        lambda: level(seen.get("/site: /conveyor_2")) == Level.STALE,
+        awaiting="the site to publish conveyor_2 STALE",
+    )
+    assert level(seen["/site: /conveyor_1"]) == Level.ERROR
+    assert seen["/site: /conveyor_1"].message.startswith("silent for ")
+    assert level(seen["/site: site"]) == Level.ERROR
+
+
+def test_a_conveyor_found_in_the_graph_is_watched_before_it_reports(ros: RosHarness) -> None:
+    site = site_node(ros)
+    ros.node("supervisor", namespace="/conveyor_7")  # joined, publishes nothing yet
+    ros.spin_until(
+        lambda: levels_of(site)() == {"/conveyor_7": Level.STALE},
+        awaiting="the site to find /conveyor_7 in the graph",
+    )
+    (view,) = site.views()
+    assert view.message == "never heard"
+
+
+def test_a_status_of_no_level_is_refused_and_counted_and_the_site_goes_on(
+    ros: RosHarness,
+) -> None:
+    seen = published(ros)
+    site = site_node(ros)
+    bogus = ros.node("supervisor", namespace="/conveyor_8")
+    publisher = bogus.create_publisher(DiagnosticArray, "/diagnostics", STREAM_QOS)
+    status = DiagnosticStatus(name="/conveyor_8/supervisor: overload", message="?")
+    status.level = bytes([9])
+    bogus.create_timer(0.1, lambda: publisher.publish(DiagnosticArray(status=[status])))
+    conveyor(ros, "/conveyor_2", Level.OK, "no overload")
+    ros.spin_until(
+        lambda: (
+            "/site: site" in seen
+            and {kv.key: kv.value for kv in seen["/site: site"].values}.get("refused_statuses")
+            not in (None, "0")
+            and level(seen.get("/site: /conveyor_2")) == Level.OK
+            and levels_of(site)().get("/conveyor_8") is Level.STALE  # found, never a level
+        ),
+        awaiting="the site to count the refused status and go on with conveyor_2",
+    )
