@@ -11,12 +11,13 @@ import sys
 import time
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import String
 
 
 def main(argv: list[str]) -> None:
-    role, topic = argv[0], argv[1]
+    role, topic = argv[0], argv[1] if len(argv) > 1 else ""
     rclpy.init()
     node = rclpy.create_node(f"probe_{role}")
     executor = SingleThreadedExecutor()
@@ -25,6 +26,19 @@ def main(argv: list[str]) -> None:
     if role == "talk":
         publisher = node.create_publisher(String, topic, 10)
         node.create_timer(0.1, lambda: publisher.publish(String(data="plant")))
+        while True:
+            executor.spin_once(timeout_sec=0.1)
+    if role == "site":
+        levels: dict[str, int] = {}
+
+        def take(message: DiagnosticArray) -> None:
+            for status in message.status:
+                level = status.level[0]
+                if status.name.startswith("/site: ") and levels.get(status.name) != level:
+                    levels[status.name] = level
+                    print(f"{time.monotonic() - start:.3f} {status.name} {level}", flush=True)
+
+        node.create_subscription(DiagnosticArray, "/diagnostics", take, 100)
         while True:
             executor.spin_once(timeout_sec=0.1)
     received: list[float] = []

@@ -81,12 +81,13 @@ def exec_start(
     instance: str, installed: Path, variables: Mapping[str, str], unit: Path = TEMPLATE
 ) -> list[str]:
     """The ExecStart of ``unit`` (a template) for ``instance``: the venv at ``installed``,
-    ``${NAME}`` from ``variables``.
+    ``${NAME}`` (a word or part of one, as systemd substitutes) from ``variables``.
     """
     line = unit_settings(unit)["ExecStart"][0].replace(INSTALLED, str(installed))
     line = line.replace("%i", instance)
     return [
-        variables.get(arg[2:-1], arg) if arg.startswith("${") else arg for arg in shlex.split(line)
+        re.sub(r"\$\{(\w+)\}", lambda m: variables.get(m[1], m[0]), word)
+        for word in shlex.split(line)
     ]
 
 

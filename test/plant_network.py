@@ -79,14 +79,16 @@ class Host:
         command: Sequence[str],
         environment: Mapping[str, str],
         log: Path,
+        cwd: Path | None = None,
     ) -> subprocess.Popen[bytes]:
-        """``command`` running inside this host with exactly ``environment``, its output
-        to ``log``.
+        """``command`` running inside this host with exactly ``environment`` (in ``cwd``),
+        its output to ``log``.
         """
         with log.open("wb") as output:
             process = subprocess.Popen(
                 self.command(*command),
                 env=dict(environment),
+                cwd=cwd,
                 stdout=output,
                 stderr=subprocess.STDOUT,
                 start_new_session=True,

@@ -1,0 +1,190 @@
+"""A site as it runs: two conveyor PCs and the site PC (and the backup server's) as network
+namespaces on a plant network that drops multicast (test/plant_network.py), every process
+started as its unit starts it. Each conveyor's suite runs in its own namespace on its
+simulated rig, one with its gauge saturating (an ERROR), the other normal; the site node
+shows each at its own level. One conveyor PC's cable pulled for 10 s: the site shows it
+STALE while the other stays as it was, and live again once it is back; that conveyor went on
+recording locally without a gap.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+from deployment import DISCOVERY_SERVER, NODES, REPO, environment_file, exec_start
+from plant_network import Host, needs_network_namespaces, plant_network
+from ros_domain import worker_domain
+
+pytestmark = [pytest.mark.process, pytest.mark.slow, needs_network_namespaces]
+
+PREFIX = Path(sys.prefix)
+PROBE = Path(__file__).parent / "dds_probe.py"
+PORT = 11811
+DEFAULTS = ("strain_sensor.yaml", "plant_feed.yaml", "lateral_force_model.yaml", "supervisor.yaml")
+STALE_AFTER_S = 3.0
+SATURATION = {
+    "duration": 3600.0,
+    "events": [{"kind": "saturation", "start": 4.0, "duration": 3600.0, "gauges": [0]}],
+}
+"""The failing conveyor's gauge reads full scale from 4 s on: an absolute_limit ERROR."""
+ERROR, OK, STALE = 2, 0, 3
+
+
+def plant_file(directory: Path, *, scenario: Path | None) -> Path:
+    """The shipped defaults, one section per node, with a fixed feed (30 mm coal at 300 t/h
+    on a belt at 2 m/s), the gauge tared by parameter, the files kept in ``directory``.
+    """
+    sections: dict[str, Any] = {}
+    for name in DEFAULTS:
+        sections |= yaml.safe_load((REPO / "config" / name).read_text("utf-8"))
+    feed = sections["/**/plant_feed"]["ros__parameters"]
+    for quantity, value in (("particle_size", 0.03), ("mass_flow", 83.3), ("belt_speed", 2.0)):
+        feed[quantity] |= {"source": "parameter", "value": value}
+    sensor = sections["/**/strain_sensor"]["ros__parameters"]
+    sensor["strain_offsets"] = [sensor["simulated"]["zero_offset"]]
+    sensor["state_directory"] = str(directory / "state")
+    sensor["simulated"]["scenario"] = "" if scenario is None else str(scenario)
+    sections["/**/supervisor"]["ros__parameters"]["recording"]["directory"] = str(
+        directory / "recordings"
+    )
+    path = directory / "plant.yaml"
+    path.write_text(yaml.safe_dump(sections), "utf-8")
+    return path
+
+
+def environment(working: Path, **variables: str) -> dict[str, str]:
+    """What a unit's process runs with on a site's host: systemd's own, the environment
+    file's with the site's discovery, UDP only (no shared memory across the "hosts").
+    """
+    return (
+        {"PATH": "/usr/local/bin:/usr/bin:/bin", "HOME": str(working), "LANG": "C.UTF-8"}
+        | environment_file()
+        | {
+            "ROS_DOMAIN_ID": str(worker_domain()),
+            "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET",
+            "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4",
+        }
+        | variables
+    )
+
+
+def start_unit(
+    host: Host, node: str, variables: dict[str, str], directory: Path
+) -> subprocess.Popen[bytes]:
+    working = directory / host.name / node
+    working.mkdir(parents=True)
+    return host.start(
+        exec_start(node, PREFIX, variables),
+        environment(working, **variables),
+        working / "output.log",
+        cwd=working,
+    )
+
+
+def site_levels(log: Path) -> dict[str, int]:
+    """The site's statuses' latest levels, as the probe on the site PC saw them change."""
+    levels = {}
+    for line in log.read_text("utf-8").splitlines():
+        found = re.fullmatch(r"[\d.]+ (/site: \S+) (\d)", line)
+        if found:
+            levels[found[1]] = int(found[2])
+    return levels
+
+
+def wait_for(condition: Callable[[], bool], awaiting: str, timeout_s: float = 90.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out awaiting {awaiting}")
+        time.sleep(0.2)
+
+
+def test_each_conveyor_reaches_the_site_at_its_level_and_a_pulled_cable_is_stale_then_live(
+    tmp_path: Path,
+) -> None:
+    hosts = ["site", "site_backup", "conveyor_1", "conveyor_2"]
+    with plant_network(hosts, block_multicast=True) as network:
+        site, backup = network.hosts["site"], network.hosts["site_backup"]
+        servers = f"{site.address}:{PORT};{backup.address}:{PORT}"
+        for k, host in enumerate((site, backup)):
+            host.start(
+                exec_start(str(k), PREFIX, {"DISCOVERY_ADDRESS": host.address}, DISCOVERY_SERVER),
+                environment(tmp_path),
+                tmp_path / f"server_{k}.log",
+            )
+        site_file = tmp_path / "site.yaml"
+        site_file.write_text(
+            yaml.safe_dump({"/**/site": {"ros__parameters": {"stale_after": STALE_AFTER_S}}}),
+            "utf-8",
+        )
+        common = {"ROS_DISCOVERY_SERVER": servers, "CONVEYOR_NAMESPACE": "/"}
+        start_unit(site, "site", common | {"PARAMS_FILE": str(site_file)}, tmp_path)
+        seen = tmp_path / "seen.log"
+        site.start([sys.executable, str(PROBE), "site"], environment(tmp_path, **common), seen)
+        units: dict[tuple[str, str], subprocess.Popen[bytes]] = {}
+        scenario = tmp_path / "saturation.yaml"
+        scenario.write_text(yaml.safe_dump(SATURATION), "utf-8")
+        for name, failing in (("conveyor_1", True), ("conveyor_2", False)):
+            directory = tmp_path / name
+            directory.mkdir()
+            plant = plant_file(directory, scenario=scenario if failing else None)
+            variables = common | {"PARAMS_FILE": str(plant), "CONVEYOR_NAMESPACE": f"/{name}"}
+            for node in NODES:
+                units[name, node] = start_unit(network.hosts[name], node, variables, tmp_path)
+        wait_for(
+            lambda: (
+                {k: v for k, v in site_levels(seen).items() if k != "/site: site"}
+                == {"/site: /conveyor_1": ERROR, "/site: /conveyor_2": OK}
+            ),
+            "the site to show conveyor_1 in ERROR and conveyor_2 OK",
+        )
+        assert site_levels(seen)["/site: site"] == ERROR
+
+        cut = network.hosts["conveyor_2"]
+        cut.link(up=False)
+        pulled = time.monotonic()
+        wait_for(
+            lambda: site_levels(seen).get("/site: /conveyor_2") == STALE,
+            "the site to show conveyor_2 STALE with its cable pulled",
+        )
+        print(
+            f"conveyor_2 shown STALE {time.monotonic() - pulled:.1f} s after its cable was pulled"
+        )
+        assert site_levels(seen)["/site: /conveyor_1"] == ERROR
+        time.sleep(max(0.0, 10.0 - (time.monotonic() - pulled)))
+        cut.link(up=True)
+        plugged = time.monotonic()
+        wait_for(
+            lambda: site_levels(seen).get("/site: /conveyor_2") == OK,
+            "the site to show conveyor_2 live again",
+        )
+        print(f"conveyor_2 live again {time.monotonic() - plugged:.1f} s after its cable was back")
+        assert site_levels(seen)["/site: /conveyor_1"] == ERROR
+
+        supervisor = units["conveyor_2", "supervisor"]
+        supervisor.terminate()
+        assert supervisor.wait(timeout=30) == 0
+    recordings = sorted((tmp_path / "conveyor_2" / "recordings").glob("*.mcap"))
+    report = tmp_path / "review.json"
+    reviewed = subprocess.run(
+        [str(PREFIX / "bin" / "review"), *map(str, recordings), "--json", str(report)],
+        capture_output=True,
+        text=True,
+        check=False,
+        env=os.environ | {"ROS_DOMAIN_ID": str(worker_domain())},
+    )
+    assert reviewed.returncode == 0, reviewed.stderr
+    topics = {t["name"]: t for t in json.loads(report.read_text("utf-8"))["topics"]}
+    forces = topics["/conveyor_2/belt/lateral_force"]
+    assert forces["count"] > 0
+    assert forces["gaps"] == []  # the cable pulled, the recording went on
