@@ -97,10 +97,14 @@ def read_linearly(path: Path) -> LinearRead:
 
 
 def rewritten(
-    path: Path, parts: list[Path], part_of: Callable[[Channel, Message], int | None]
+    path: Path,
+    parts: list[Path],
+    part_of: Callable[[Channel, Message], int | None],
+    metadata_kept: Callable[[str], bool] = lambda _: True,
 ) -> list[Path]:
     """The file rewritten as ``parts``: each message into the part ``part_of`` names (None:
-    left out); schemas, channels and metadata into every part.
+    left out); schemas, channels and the metadata records ``metadata_kept`` keeps (by name)
+    into every part.
     """
     with contextlib.ExitStack() as files:
         reader = make_reader(files.enter_context(path.open("rb")))
@@ -126,7 +130,8 @@ def rewritten(
                 }
             )
             for record in reader.iter_metadata():
-                writer.add_metadata(record.name, dict(record.metadata))
+                if metadata_kept(record.name):
+                    writer.add_metadata(record.name, dict(record.metadata))
             writers.append(writer)
         for _, channel, message in reader.iter_messages(log_time_order=False):
             index = part_of(channel, message)
@@ -150,6 +155,19 @@ def split_at(path: Path, at_ns: int, directory: Path) -> list[Path]:
     """
     parts = [directory / f"{path.stem}_part{k}.mcap" for k in (0, 1)]
     return rewritten(path, parts, lambda _, message: int(message.log_time >= at_ns))
+
+
+def cut_before(path: Path, at_ns: int, output: Path) -> Path:
+    """The file as a crash at ``at_ns`` would have left its messages: those logged before,
+    and the metadata of its start but not the incidents record of its finish.
+    """
+    (copy,) = rewritten(
+        path,
+        [output],
+        lambda _, message: 0 if message.log_time < at_ns else None,
+        lambda name: name != "incidents",
+    )
+    return copy
 
 
 def without_topic(path: Path, topic: str, output: Path) -> Path:

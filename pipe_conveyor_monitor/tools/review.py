@@ -2,6 +2,7 @@
 
     review FILE.mcap... [--start T] [--end T] [--json FILE] [--plot FILE.png] [--csv FILE]
            [--rrd FILE.rrd] [--redetect [--set NAME=VALUE ...]]
+    review --site DIRECTORY... [--jobs N] [--json FILE]
 
 Prints the time span, every topic with its type, count, rate and gaps, the recorded
 settings, and the incidents with the feed at their peak, cross-checked against the force
@@ -11,6 +12,11 @@ any ``--set``, each recorded change of a setting taking effect at its time, and 
 it would have raised beside what was raised. A file this cannot use is one line and exit
 status 2; a truncated file is read up to its damage, a damaged chunk is skipped and named,
 a message not of its type counted.
+
+``--site``: the directories are conveyors' recording directories (or a site's, with a folder
+per conveyor); each conveyor is reviewed as above, ``--jobs`` at a time in processes of
+their own, and their incidents listed in one table in time order. A conveyor that cannot be
+reviewed is named with the reason, and the status is then 1 (2 when none can be).
 """
 
 from __future__ import annotations
@@ -18,17 +24,20 @@ from __future__ import annotations
 import argparse
 import ast
 import json
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.detection.overload import Incident
+from pipe_conveyor_monitor.review.errors import ReviewError
 from pipe_conveyor_monitor.review.exports import write_csv, write_plot, write_rrd
 from pipe_conveyor_monitor.review.incidents import RecordedIncident
 from pipe_conveyor_monitor.review.recordings import Recordings
 from pipe_conveyor_monitor.review.redetect import detection_settings, redetect
 from pipe_conveyor_monitor.review.report import Review, review
+from pipe_conveyor_monitor.review.site_review import conveyor_recordings, site_review
 from pipe_conveyor_monitor.review.streams import samples
 from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
 from pipe_conveyor_monitor.tools.cli import REFUSED, refuse
@@ -44,15 +53,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Print the report (and write what was asked for); 2 when the files cannot be used."""
     arguments = _parser().parse_args(argv)
     try:
-        _run(arguments)
+        return _site(arguments) if arguments.site else _run(arguments)
     except REFUSED as error:
         return refuse("review", error)
-    return 0
 
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="review", description=__doc__.split("\n\n")[0])
-    parser.add_argument("files", nargs="+", type=Path, help="MCAP files (the parts of a run)")
+    parser.add_argument(
+        "files",
+        nargs="+",
+        type=Path,
+        help="MCAP files (the parts of a run); with --site, directories",
+    )
+    parser.add_argument(
+        "--site", action="store_true", help="review conveyors' recording directories together"
+    )
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=len(os.sched_getaffinity(0)),
+        help="conveyors reviewed at once (--site; default: this process's cores)",
+    )
     parser.add_argument("--start", help="s from the start of the recording, or an ISO time")
     parser.add_argument("--end", help="s from the start of the recording, or an ISO time")
     parser.add_argument("--json", type=Path, help="write the report as JSON here")
@@ -76,7 +98,25 @@ def _progress() -> Callable[[int], None]:
     return show
 
 
-def _run(arguments: argparse.Namespace) -> None:
+SINGLE_ONLY = ("start", "end", "plot", "csv", "rrd", "redetect", "set")
+
+
+def _site(arguments: argparse.Namespace) -> int:
+    given = [f"--{name}" for name in SINGLE_ONLY if getattr(arguments, name)]
+    if given:
+        raise ToolInputError(f"{', '.join(given)}: for one conveyor's recording, not --site")
+    if arguments.jobs < 1:
+        raise ToolInputError(f"--jobs {arguments.jobs}: at least 1")
+    report = site_review(conveyor_recordings(arguments.files), arguments.jobs)
+    if not report.conveyors:
+        raise ReviewError("; ".join(f"{name}: {why}" for name, why in report.failed.items()))
+    print(report.as_text())
+    if arguments.json:
+        arguments.json.write_text(json.dumps(report.as_json(), indent=2), encoding="utf-8")
+    return 1 if report.failed else 0
+
+
+def _run(arguments: argparse.Namespace) -> int:
     overrides = dict(_setting(text) for text in arguments.set)
     gauges = overrides.pop("gauges", None)
     detection_settings({}, overrides)  # a bad --set is refused before any work
@@ -95,6 +135,7 @@ def _run(arguments: argparse.Namespace) -> None:
         for topic, (count, first) in sorted(recordings.unreadable.items()):
             if said.get(topic, (0, ""))[0] != count:
                 print(f"UNREADABLE: {count} messages on {topic} skipped; the first: {first}")
+    return 0
 
 
 def _outputs(
