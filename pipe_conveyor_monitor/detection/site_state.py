@@ -6,6 +6,8 @@ stops reporting has not gone away); the site is every conveyor rolled up.
 
 A conveyor is a namespace (``/conveyor_1``): a status belongs to the conveyor of the node
 that published it, whose name the status carries (``/conveyor_1/supervisor: overload``).
+Its supervisor's overload events (transient local: a site that restarts gets the last ones
+again at once) are counted and the newest kept.
 """
 
 from __future__ import annotations
@@ -53,6 +55,10 @@ class ConveyorView:
     predicted_force_n: float | None
     heartbeat: int
     last_heard_s: float | None
+    events: int = 0
+    """Overload events of its supervisor heard (the last ones again after a restart)."""
+    last_event: str = ""
+    """The newest of them, in its words."""
 
 
 @dataclasses.dataclass
@@ -60,6 +66,8 @@ class _Conveyor:
     statuses: dict[str, HealthReport] = dataclasses.field(default_factory=dict)
     heartbeat: int = 0
     last_heard_s: float | None = None
+    events: int = 0
+    last_event: str = ""
 
 
 class SiteState:
@@ -88,6 +96,13 @@ class SiteState:
         state.heartbeat += 1
         state.last_heard_s = now_s
         return True
+
+    def take_event(self, conveyor: str, message: str) -> None:
+        """An overload event of ``conveyor``'s supervisor (an incident opened or closed)."""
+        state = self._conveyors.get(conveyor)
+        if state is not None:
+            state.events += 1
+            state.last_event = message
 
     def views(self, now_s: float) -> list[ConveyorView]:
         """Every conveyor now, by name."""
@@ -125,6 +140,8 @@ class SiteState:
             predicted_force_n=_number(values.get("predicted_force_n")),
             heartbeat=state.heartbeat,
             last_heard_s=state.last_heard_s,
+            events=state.events,
+            last_event=state.last_event,
         )
 
 

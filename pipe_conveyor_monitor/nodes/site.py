@@ -3,10 +3,11 @@
 Finds the conveyors in the graph (each namespace that holds a ``supervisor``; ``conveyors``
 names them beforehand), takes every status their nodes publish on ``/diagnostics``, and
 keeps one state per conveyor with the aggregator's roll-up: STALE once a conveyor has been
-silent for ``stale_after``, except that one last heard in ERROR stays ERROR. Publishes on
-``/diagnostics`` one status per conveyor (``/site: <conveyor>``, its level and why, its
-supervisor's incident counts) and the site's (``/site: site``), on each change and every
-``diagnostic_period``, and logs each change of a conveyor's level. Run it at the root
+silent for ``stale_after``, except that one last heard in ERROR stays ERROR; and takes each
+conveyor's ``supervisor/overload`` events (a restarted site gets the last ones at once).
+Publishes on ``/diagnostics`` one status per conveyor (``/site: <conveyor>``, its level and
+why, its supervisor's incident counts) and the site's (``/site: site``), on each change and
+every ``diagnostic_period``, and logs each change of a conveyor's level. Run it at the root
 namespace, on the site PC (docs/site.md).
 """
 
@@ -15,15 +16,16 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
 from pipe_conveyor_monitor.core.levels import HealthReport, Level
 from pipe_conveyor_monitor.core.settings import group, setting
+from pipe_conveyor_monitor.core.topics import OVERLOAD
 from pipe_conveyor_monitor.core.units import seconds
 from pipe_conveyor_monitor.detection.site_state import ConveyorView, SiteState
 from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsSettings, Reports
 from pipe_conveyor_monitor.nodes.process import NodeCommand, run_command
-from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
+from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.ros_parameters import node_parameters
 from pipe_conveyor_monitor.nodes.suite_node import SuiteNode
 
@@ -72,6 +74,8 @@ def conveyor_report(view: ConveyorView) -> HealthReport:
         "predicted_force_n": "none"
         if view.predicted_force_n is None
         else f"{view.predicted_force_n:.6g}",
+        "events": str(view.events),
+        "last_event": view.last_event or "none",
     }
     return HealthReport(level=view.level, message=view.message, values=values)
 
@@ -86,6 +90,7 @@ class SiteNode(SuiteNode[SiteSettings]):
         self._diagnostics = self.diagnostics_reporter(self._reports)
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, STREAM_QOS)
         self._refused = 0
+        self._subscribed: set[str] = set()
         self.create_timer(settings.discovery_period, self._discover)
         self._discover()
 
@@ -100,6 +105,19 @@ class SiteNode(SuiteNode[SiteSettings]):
         for name, namespace in self.get_node_names_and_namespaces():
             if name == SUPERVISOR and namespace != "/":
                 self._state.expect(namespace)
+        for view in self._state.views(self._now_s()):
+            if view.name not in self._subscribed:
+                self._subscribed.add(view.name)
+                self.create_subscription(
+                    DiagnosticStatus,
+                    f"{view.name}/{OVERLOAD.name}",
+                    lambda event, conveyor=view.name: self._on_event(conveyor, event),
+                    EVENT_QOS,
+                )
+        self._diagnostics.publish_if_changed(self._reports())
+
+    def _on_event(self, conveyor: str, event: DiagnosticStatus) -> None:
+        self._state.take_event(conveyor, str(event.message))
         self._diagnostics.publish_if_changed(self._reports())
 
     def _on_diagnostics(self, message: DiagnosticArray) -> None:

@@ -101,3 +101,12 @@ def test_values_that_are_no_numbers_are_none_never_made_up() -> None:
     )
     (view,) = site.views(T0)
     assert (view.open_incidents, view.incident_count, view.predicted_force_n) == (None, None, None)
+
+
+def test_a_conveyors_overload_events_are_counted_with_the_newest_kept() -> None:
+    site = SiteState(stale_after_s=3.0, expected=("/conveyor_1",))
+    site.take_event("/conveyor_1", "opened: absolute_limit on gauge_0")
+    site.take_event("/conveyor_1", "cleared after 0.31 s")
+    site.take_event("/conveyor_9", "not of this site")  # no such conveyor: not kept
+    (view,) = site.views(T0)
+    assert (view.events, view.last_event) == (2, "cleared after 0.31 s")

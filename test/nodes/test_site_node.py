@@ -1,6 +1,7 @@
 """The site node in one process with stand-ins for two conveyors' supervisors: each conveyor
 at its own level, a silent one STALE and an ERROR never hidden, conveyors found in the
-graph, and a status of no level refused.
+graph, a status of no level refused, and the last overload events taken by a site that
+starts after them.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from rclpy.parameter import Parameter
 from ros_harness import RosHarness
 
 from pipe_conveyor_monitor.core.levels import Level
-from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
+from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.site import SiteNode
 
 pytestmark = pytest.mark.ros
@@ -136,4 +137,24 @@ def test_a_status_of_no_level_is_refused_and_counted_and_the_site_goes_on(
             and levels_of(site)().get("/conveyor_8") is Level.STALE  # found, never a level
         ),
         awaiting="the site to count the refused status and go on with conveyor_2",
+    )
+
+
+def test_a_site_started_after_the_events_gets_the_last_ones_at_once(ros: RosHarness) -> None:
+    """A restarted site: the supervisor's overload events are transient local, so the site
+    knows the newest one before the next incident.
+    """
+    supervisor = ros.node("supervisor", namespace="/conveyor_1")
+    events = supervisor.create_publisher(
+        DiagnosticStatus, "/conveyor_1/supervisor/overload", EVENT_QOS
+    )
+    for message in ("opened: absolute_limit on gauge_0", "cleared after 0.31 s (peak: ...)"):
+        events.publish(DiagnosticStatus(name="/conveyor_1/supervisor: overload", message=message))
+    site = site_node(ros)
+    ros.spin_until(
+        lambda: (
+            [(v.events, v.last_event) for v in site.views()]
+            == [(2, "cleared after 0.31 s (peak: ...)")]
+        ),
+        awaiting="the restarted site to take the supervisor's last events",
     )
