@@ -15,7 +15,6 @@ import re
 import subprocess
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +23,7 @@ import yaml
 from deployment import DISCOVERY_SERVER, NODES, REPO, environment_file, exec_start
 from plant_network import Host, needs_network_namespaces, plant_network
 from ros_domain import worker_domain
+from waiting import wait_until
 
 pytestmark = [pytest.mark.process, pytest.mark.slow, needs_network_namespaces]
 
@@ -38,6 +38,8 @@ SATURATION = {
 }
 """The failing conveyor's gauge reads full scale from 4 s on: an absolute_limit ERROR."""
 ERROR, OK, STALE = 2, 0, 3
+WAIT_S = 90.0
+"""Long enough for two suites and the site to start on a busy two-core machine."""
 
 
 def plant_file(directory: Path, *, scenario: Path | None) -> Path:
@@ -101,14 +103,6 @@ def site_levels(log: Path) -> dict[str, int]:
     return levels
 
 
-def wait_for(condition: Callable[[], bool], awaiting: str, timeout_s: float = 90.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out awaiting {awaiting}")
-        time.sleep(0.2)
-
-
 def test_each_conveyor_reaches_the_site_at_its_level_and_a_pulled_cable_is_stale_then_live(
     tmp_path: Path,
 ) -> None:
@@ -141,32 +135,35 @@ def test_each_conveyor_reaches_the_site_at_its_level_and_a_pulled_cable_is_stale
             variables = common | {"PARAMS_FILE": str(plant), "CONVEYOR_NAMESPACE": f"/{name}"}
             for node in NODES:
                 units[name, node] = start_unit(network.hosts[name], node, variables, tmp_path)
-        wait_for(
+        wait_until(
             lambda: (
                 {k: v for k, v in site_levels(seen).items() if k != "/site: site"}
                 == {"/site: /conveyor_1": ERROR, "/site: /conveyor_2": OK}
             ),
-            "the site to show conveyor_1 in ERROR and conveyor_2 OK",
+            awaiting="the site to show conveyor_1 in ERROR and conveyor_2 OK",
+            timeout_s=WAIT_S,
         )
         assert site_levels(seen)["/site: site"] == ERROR
 
         cut = network.hosts["conveyor_2"]
         cut.link(up=False)
         pulled = time.monotonic()
-        wait_for(
+        wait_until(
             lambda: site_levels(seen).get("/site: /conveyor_2") == STALE,
-            "the site to show conveyor_2 STALE with its cable pulled",
+            awaiting="the site to show conveyor_2 STALE with its cable pulled",
+            timeout_s=WAIT_S,
         )
         print(
             f"conveyor_2 shown STALE {time.monotonic() - pulled:.1f} s after its cable was pulled"
         )
         assert site_levels(seen)["/site: /conveyor_1"] == ERROR
-        time.sleep(max(0.0, 10.0 - (time.monotonic() - pulled)))
+        time.sleep(max(0.0, 10.0 - (time.monotonic() - pulled)))  # the cable stays out 10 s
         cut.link(up=True)
         plugged = time.monotonic()
-        wait_for(
+        wait_until(
             lambda: site_levels(seen).get("/site: /conveyor_2") == OK,
-            "the site to show conveyor_2 live again",
+            awaiting="the site to show conveyor_2 live again",
+            timeout_s=WAIT_S,
         )
         print(f"conveyor_2 live again {time.monotonic() - plugged:.1f} s after its cable was back")
         assert site_levels(seen)["/site: /conveyor_1"] == ERROR
