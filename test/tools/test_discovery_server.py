@@ -1,8 +1,9 @@
 """A site on a plant network that blocks multicast, each PC a network namespace of its own
 (test/plant_network.py): default DDS discovery finds nothing across the hosts, and through
 the site's Discovery Servers (the ``discovery_server`` command, a primary and a backup)
-every host finds the others, also once the primary is gone. The servers start as their
-unit (deploy/pipe-conveyor-discovery-server@.service) starts them.
+every host finds the others, also once the primary is gone, and again through the primary
+once it is back. The servers start as their unit
+(deploy/pipe-conveyor-discovery-server@.service) starts them.
 
 What runs in the namespaces uses DDS's default discovery range there (the namespaces reach
 nothing but each other) and UDP only: on one machine, Fast DDS's shared memory would join
@@ -80,7 +81,7 @@ def test_default_discovery_reaches_another_host_only_where_multicast_passes(
             assert heard > 0
 
 
-def test_through_the_site_servers_every_host_finds_the_others_also_with_the_primary_gone(
+def test_through_the_site_servers_every_host_finds_the_others_also_with_a_server_gone(
     tmp_path: Path,
 ) -> None:
     hosts = ["site", "site_backup", "conveyor_1", "conveyor_2"]
@@ -119,6 +120,18 @@ def test_through_the_site_servers_every_host_finds_the_others_also_with_the_prim
         assert late, (tmp_path / "running.log").read_text()
         assert int(late[1]) > 0
         assert joined > 0
-        talker.terminate()
-        servers[1].terminate()
+        # both servers gone, then the primary back: a node that knows only the primary finds
+        # the talker, which registered with the restarted primary again on its own
+        servers[1].send_signal(signal.SIGTERM)
         assert servers[1].wait(timeout=30) == 0
+        restarted = site.start(
+            exec_start("0", PREFIX, {"DISCOVERY_ADDRESS": site.address}, DISCOVERY_SERVER),
+            host_environment(),
+            tmp_path / "server_0_restarted.log",
+        )
+        primary_only = host_environment(ROS_DISCOVERY_SERVER=f"{site.address}:{PORT}")
+        rejoined, _ = listened(conveyor_2, primary_only, 15.0)
+        assert rejoined > 0
+        talker.terminate()
+        restarted.send_signal(signal.SIGTERM)
+        assert restarted.wait(timeout=30) == 0
