@@ -36,7 +36,8 @@ def main(argv: list[str]) -> None:
                 level = status.level[0]
                 if status.name.startswith("/site: ") and levels.get(status.name) != level:
                     levels[status.name] = level
-                    print(f"{time.monotonic() - start:.3f} {status.name} {level}", flush=True)
+                    elapsed = time.monotonic() - start
+                    print(f"{elapsed:.3f} {status.name} {level} {status.message}", flush=True)
 
         node.create_subscription(DiagnosticArray, "/diagnostics", take, 100)
         while True:

@@ -11,16 +11,17 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import os
 import re
 import shutil
 import signal
 import subprocess
-import time
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 
 import pytest
+from waiting import wait_until
 
 __all__ = ["Host", "PlantNetwork", "needs_network_namespaces", "plant_network"]
 
@@ -156,22 +157,27 @@ def _block_multicast(bridge: str, ports: list[str]) -> None:
     )  # fmt: skip
 
 
+def _pids(namespace: str) -> list[str]:
+    """The processes running in ``namespace``."""
+    listed = subprocess.run(
+        ["ip", "netns", "pids", namespace], capture_output=True, text=True, check=False
+    )
+    return listed.stdout.split()
+
+
+def _empty(namespace: str) -> bool:
+    return not _pids(namespace)
+
+
 def _remove(
     bridge: str, namespaces: list[str], interfaces: list[str], hosts: Sequence[Host]
 ) -> None:
     for namespace in namespaces:
-        pids = subprocess.run(
-            ["ip", "netns", "pids", namespace], capture_output=True, text=True, check=False
-        ).stdout.split()
-        for pid in pids:
+        for pid in _pids(namespace):
             with contextlib.suppress(ProcessLookupError):
                 os.kill(int(pid), signal.SIGKILL)
-        deadline = time.monotonic() + 10.0
-        while pids and time.monotonic() < deadline:
-            pids = subprocess.run(
-                ["ip", "netns", "pids", namespace], capture_output=True, text=True, check=False
-            ).stdout.split()
-            time.sleep(0.05)
+        with contextlib.suppress(TimeoutError):  # deleted all the same: the best we can do
+            wait_until(functools.partial(_empty, namespace), awaiting=f"{namespace} to empty")
         subprocess.run(["ip", "netns", "delete", namespace], capture_output=True, check=False)
     for process in (p for host in hosts for p in host.started):
         if process.poll() is None:

@@ -1,7 +1,7 @@
 """A site as it runs: two conveyor PCs and the site PC (and the backup server's) as network
 namespaces on a plant network that drops multicast (test/plant_network.py), every process
 started as its unit starts it. Each conveyor's suite runs in its own namespace on its
-simulated rig, one with its gauge saturating (an ERROR), the other normal; the site node
+simulated rig, one with a lump wedged at its gauge (an ERROR), the other normal; the site node
 shows each at its own level. One conveyor PC's cable pulled for 10 s: the site shows it
 STALE while the other stays as it was, and live again once it is back; that conveyor went on
 recording locally without a gap.
@@ -32,11 +32,12 @@ PROBE = Path(__file__).parent / "dds_probe.py"
 PORT = 11811
 DEFAULTS = ("strain_sensor.yaml", "plant_feed.yaml", "lateral_force_model.yaml", "supervisor.yaml")
 STALE_AFTER_S = 3.0
-SATURATION = {
+LUMP = {
     "duration": 3600.0,
-    "events": [{"kind": "saturation", "start": 4.0, "duration": 3600.0, "gauges": [0]}],
+    "events": [{"kind": "lump", "start": 4.0, "duration": 3600.0, "force": 200.0}],
 }
-"""The failing conveyor's gauge reads full scale from 4 s on: an absolute_limit ERROR."""
+"""A lump wedged at the failing conveyor's gauge from 4 s on: 200 N more than the feed
+explains, above the 150 N absolute limit (an ERROR that holds)."""
 ERROR, OK, STALE = 2, 0, 3
 WAIT_S = 90.0
 """Long enough for two suites and the site to start on a busy two-core machine."""
@@ -93,14 +94,27 @@ def start_unit(
     )
 
 
-def site_levels(log: Path) -> dict[str, int]:
-    """The site's statuses' latest levels, as the probe on the site PC saw them change."""
-    levels = {}
+def site_statuses(log: Path) -> dict[str, tuple[int, str]]:
+    """The site's statuses' latest levels and messages, as the probe on the site PC saw
+    their levels change.
+    """
+    statuses = {}
     for line in log.read_text("utf-8").splitlines():
-        found = re.fullmatch(r"[\d.]+ (/site: \S+) (\d)", line)
+        found = re.fullmatch(r"[\d.]+ (/site: \S+) (\d) ?(.*)", line)
         if found:
-            levels[found[1]] = int(found[2])
-    return levels
+            statuses[found[1]] = (int(found[2]), found[3])
+    return statuses
+
+
+def site_levels(log: Path) -> dict[str, int]:
+    """The site's statuses' latest levels."""
+    return {name: level for name, (level, _) in site_statuses(log).items()}
+
+
+def lump_shown(log: Path) -> bool:
+    """The site shows conveyor_1 in ERROR for its lump (not a passing start-up fault)."""
+    level, message = site_statuses(log).get("/site: /conveyor_1", (OK, ""))
+    return level == ERROR and "absolute_limit" in message
 
 
 def test_each_conveyor_reaches_the_site_at_its_level_and_a_pulled_cable_is_stale_then_live(
@@ -126,8 +140,8 @@ def test_each_conveyor_reaches_the_site_at_its_level_and_a_pulled_cable_is_stale
         seen = tmp_path / "seen.log"
         site.start([sys.executable, str(PROBE), "site"], environment(tmp_path, **common), seen)
         units: dict[tuple[str, str], subprocess.Popen[bytes]] = {}
-        scenario = tmp_path / "saturation.yaml"
-        scenario.write_text(yaml.safe_dump(SATURATION), "utf-8")
+        scenario = tmp_path / "lump.yaml"
+        scenario.write_text(yaml.safe_dump(LUMP), "utf-8")
         for name, failing in (("conveyor_1", True), ("conveyor_2", False)):
             directory = tmp_path / name
             directory.mkdir()
@@ -136,11 +150,8 @@ def test_each_conveyor_reaches_the_site_at_its_level_and_a_pulled_cable_is_stale
             for node in NODES:
                 units[name, node] = start_unit(network.hosts[name], node, variables, tmp_path)
         wait_until(
-            lambda: (
-                {k: v for k, v in site_levels(seen).items() if k != "/site: site"}
-                == {"/site: /conveyor_1": ERROR, "/site: /conveyor_2": OK}
-            ),
-            awaiting="the site to show conveyor_1 in ERROR and conveyor_2 OK",
+            lambda: lump_shown(seen) and site_levels(seen).get("/site: /conveyor_2") == OK,
+            awaiting="the site to show conveyor_1 in ERROR for its lump and conveyor_2 OK",
             timeout_s=WAIT_S,
         )
         assert site_levels(seen)["/site: site"] == ERROR
@@ -156,7 +167,7 @@ def test_each_conveyor_reaches_the_site_at_its_level_and_a_pulled_cable_is_stale
         print(
             f"conveyor_2 shown STALE {time.monotonic() - pulled:.1f} s after its cable was pulled"
         )
-        assert site_levels(seen)["/site: /conveyor_1"] == ERROR
+        assert lump_shown(seen)
         time.sleep(max(0.0, 10.0 - (time.monotonic() - pulled)))  # the cable stays out 10 s
         cut.link(up=True)
         plugged = time.monotonic()
@@ -166,7 +177,7 @@ def test_each_conveyor_reaches_the_site_at_its_level_and_a_pulled_cable_is_stale
             timeout_s=WAIT_S,
         )
         print(f"conveyor_2 live again {time.monotonic() - plugged:.1f} s after its cable was back")
-        assert site_levels(seen)["/site: /conveyor_1"] == ERROR
+        assert lump_shown(seen)
 
         supervisor = units["conveyor_2", "supervisor"]
         supervisor.terminate()
