@@ -98,6 +98,7 @@ setup(
         "mcap-ros2-support",
         "matplotlib",
         "jsonschema",
+        "asyncua",
     ],
     # the supervisor's rerun view and review --rrd; the nodes run and record without it
     extras_require={"viewer": ["rerun-sdk"]},

@@ -8,7 +8,7 @@ import dataclasses
 import math
 from collections.abc import Mapping
 
-from pipe_conveyor_monitor.core.levels import HealthReport, Level
+from pipe_conveyor_monitor.core.levels import HealthReport, Level, rolled_up
 from pipe_conveyor_monitor.detection.numbers import fixed
 from pipe_conveyor_monitor.detection.overload import DetectionLimits, Incident, Transition
 
@@ -116,7 +116,8 @@ def overload_report(
     measured: Mapping[str, float],
 ) -> HealthReport:
     """The overload status: ``level`` (detection's parts rolled up), every open incident in
-    words, the counts, which parts are stale, the newest forces (N) and the force thresholds.
+    words, the counts, which parts are stale, the newest forces (N), each gauge's level (its
+    open incidents rolled up, ``level.<gauge>``) and the force thresholds.
     """
     stale = sorted({i.subject for i in open_incidents if i.level is Level.STALE})
     values = {
@@ -127,6 +128,9 @@ def overload_report(
         "absolute_limit_n": f"{limits.absolute_limit:g}",
         "prediction_tolerance": f"{limits.prediction_tolerance:g}",
     } | {f"measured_force_n.{gauge}": _number(force) for gauge, force in measured.items()}
+    for gauge in measured:
+        gauge_level = rolled_up(i.level for i in open_incidents if i.subject == gauge)
+        values[f"level.{gauge}"] = gauge_level.name
     return HealthReport(
         level=level,
         message="; ".join(i.describe() for i in open_incidents) or "no overload",

@@ -8,6 +8,12 @@ A conveyor is a namespace (``/conveyor_1``): a status belongs to the conveyor of
 that published it, whose name the status carries (``/conveyor_1/supervisor: overload``).
 Its supervisor's overload events (transient local: a site that restarts gets the last ones
 again at once) are counted and the newest kept.
+
+A conveyor's gauges are those its nodes report a ``gauge <frame>`` status for, or its
+supervisor a force for: each with its force (the supervisor's, else the strain sensor's
+latest, N) and its level, the sensor's status and the supervisor's rules on it rolled up, so
+that an overloaded gauge is never shown better than its rules say; a silent conveyor's
+gauges are stale with it (ERROR stays ERROR).
 """
 
 from __future__ import annotations
@@ -19,13 +25,22 @@ from collections.abc import Mapping
 from pipe_conveyor_monitor.core.levels import HealthReport, Level, rolled_up
 from pipe_conveyor_monitor.detection.numbers import fixed
 
-__all__ = ["ConveyorView", "SiteState", "conveyor_of"]
+__all__ = ["ConveyorView", "GaugeView", "SiteState", "conveyor_of"]
 
 MAX_CONVEYORS = 256
 """More namespaces than a site has conveyors: statuses of further ones are not kept."""
 MAX_STATUSES = 256
 """Statuses kept per conveyor (its nodes' parts)."""
 OVERLOAD_PART = "supervisor: overload"
+GAUGE_PART = "gauge "
+
+
+@dataclasses.dataclass(frozen=True)
+class GaugeView:
+    """One gauge of a conveyor now: its force (N; None: not known) and level."""
+
+    force_n: float | None
+    level: Level
 
 
 def conveyor_of(status_name: str) -> str | None:
@@ -59,6 +74,8 @@ class ConveyorView:
     """Overload events of its supervisor heard (the last ones again after a restart)."""
     last_event: str = ""
     """The newest of them, in its words."""
+    gauges: dict[str, GaugeView] = dataclasses.field(default_factory=dict)
+    """Its gauges by frame id."""
 
 
 @dataclasses.dataclass
@@ -120,9 +137,10 @@ class SiteState:
             for status, report in state.statuses.items()
             if report.level is live and live is not Level.OK
         ]
+        silent = state.last_heard_s is None or now_s - state.last_heard_s > self.stale_after_s
         if state.last_heard_s is None:
             level, message = Level.STALE, "never heard"
-        elif now_s - state.last_heard_s > self.stale_after_s:
+        elif silent:
             silence = f"silent for {fixed(now_s - state.last_heard_s, 1)} s"
             level = Level.ERROR if live is Level.ERROR else Level.STALE
             message = f"{silence}; last heard in {live.name}" + (f": {worst[0]}" if worst else "")
@@ -142,7 +160,43 @@ class SiteState:
             last_heard_s=state.last_heard_s,
             events=state.events,
             last_event=state.last_event,
+            gauges=_gauges(name, state.statuses, values, silent=silent),
         )
+
+
+def _gauges(
+    conveyor: str,
+    statuses: Mapping[str, HealthReport],
+    overload: Mapping[str, str],
+    *,
+    silent: bool,
+) -> dict[str, GaugeView]:
+    """A conveyor's gauges from its statuses (see the module's docstring)."""
+    sensed: dict[str, HealthReport] = {}
+    for status, status_report in statuses.items():
+        _, _, part = status.removeprefix(conveyor).partition(": ")
+        if part.startswith(GAUGE_PART):
+            sensed[part.removeprefix(GAUGE_PART)] = status_report
+    measured = {
+        key.removeprefix("measured_force_n."): _number(text)
+        for key, text in overload.items()
+        if key.startswith("measured_force_n.")
+    }
+    gauges = {}
+    for gauge in sorted(sensed.keys() | measured.keys()):
+        report = sensed.get(gauge)
+        levels = [report.level] if report else []
+        rules = overload.get(f"level.{gauge}", "")
+        if rules in Level.__members__:
+            levels.append(Level[rules])
+        level = rolled_up(levels) if levels else Level.STALE
+        if silent:
+            level = Level.ERROR if level is Level.ERROR else Level.STALE
+        force = measured.get(gauge)
+        if force is None and report is not None:
+            force = _number(report.values.get("latest_force_n"))
+        gauges[gauge] = GaugeView(force_n=force, level=level)
+    return gauges
 
 
 def _whole(text: str | None) -> int | None:

@@ -7,14 +7,16 @@ silent for ``stale_after``, except that one last heard in ERROR stays ERROR; and
 conveyor's ``supervisor/overload`` events (a restarted site gets the last ones at once).
 Publishes on ``/diagnostics`` one status per conveyor (``/site: <conveyor>``, its level and
 why, its supervisor's incident counts) and the site's (``/site: site``), on each change and
-every ``diagnostic_period``, and logs each change of a conveyor's level. Run it at the root
-namespace, on the site PC (docs/site.md).
+every ``diagnostic_period``, and logs each change of a conveyor's level. With
+``opcua.enabled`` it serves the same state to SCADA over OPC UA (read-only, secured:
+:mod:`~pipe_conveyor_monitor.fieldbus.site_opcua`), with its own status ``/site: opcua``.
+Run it at the root namespace, on the site PC (docs/site.md).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
@@ -23,16 +25,29 @@ from pipe_conveyor_monitor.core.settings import group, setting
 from pipe_conveyor_monitor.core.topics import OVERLOAD
 from pipe_conveyor_monitor.core.units import seconds
 from pipe_conveyor_monitor.detection.site_state import ConveyorView, SiteState
+from pipe_conveyor_monitor.fieldbus.opcua_settings import OpcUaSettings
 from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsSettings, Reports
 from pipe_conveyor_monitor.nodes.process import NodeCommand, run_command
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.ros_parameters import node_parameters
 from pipe_conveyor_monitor.nodes.suite_node import SuiteNode
 
-__all__ = ["COMMAND", "SiteNode", "SiteSettings", "main"]
+if TYPE_CHECKING:
+    from pipe_conveyor_monitor.fieldbus.site_opcua import SiteOpcUaServer
+
+__all__ = ["COMMAND", "OpcUaParameters", "SiteNode", "SiteSettings", "main"]
 
 SUPERVISOR = "supervisor"
 SITE_PART = "site"
+OPCUA_PART = "opcua"
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class OpcUaParameters:
+    """Whether to serve the site over OPC UA, and how."""
+
+    enabled: bool = setting(False, "serve the site to SCADA over OPC UA", read_only=True)
+    server: OpcUaSettings = group(OpcUaSettings)
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -58,6 +73,7 @@ class SiteSettings:
     discovery_period: float = setting(
         1.0, "period of looking for conveyors in the graph", "s", 0.1, 60.0, read_only=True
     )
+    opcua: OpcUaParameters = group(OpcUaParameters, "opcua.")
     diagnostics: DiagnosticsSettings = group(lambda: DiagnosticsSettings(hardware_id="site"))
 
 
@@ -87,6 +103,13 @@ class SiteNode(SuiteNode[SiteSettings]):
         super().__init__("site", SiteSettings, **kwargs)
         settings = self.settings()
         self._state = SiteState(settings.stale_after, tuple(settings.conveyors))
+        self._opcua: SiteOpcUaServer | None = None
+        if settings.opcua.enabled:
+            from pipe_conveyor_monitor.fieldbus.site_opcua import (  # noqa: PLC0415 (asyncua only when served)
+                SiteOpcUaServer,
+            )
+
+            self._opcua = SiteOpcUaServer(settings.opcua.server)
         self._diagnostics = self.diagnostics_reporter(self._reports)
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, STREAM_QOS)
         self._refused = 0
@@ -114,11 +137,11 @@ class SiteNode(SuiteNode[SiteSettings]):
                     lambda event, conveyor=view.name: self._on_event(conveyor, event),
                     EVENT_QOS,
                 )
-        self._diagnostics.publish_if_changed(self._reports())
+        self._refresh()
 
     def _on_event(self, conveyor: str, event: DiagnosticStatus) -> None:
         self._state.take_event(conveyor, str(event.message))
-        self._diagnostics.publish_if_changed(self._reports())
+        self._refresh()
 
     def _on_diagnostics(self, message: DiagnosticArray) -> None:
         now = self._now_s()
@@ -142,21 +165,46 @@ class SiteNode(SuiteNode[SiteSettings]):
             )
             taken |= self._state.take(str(status.name), report, now)
         if taken:
-            self._diagnostics.publish_if_changed(self._reports())
+            self._refresh()
+
+    def _refresh(self) -> None:
+        """Show the state now: to OPC UA (each change, in order) and on ``/diagnostics``
+        (when a report changed); log the OPC UA server's notices.
+        """
+        now = self._now_s()
+        views = self._state.views(now)
+        site = self._site_report(views, now)
+        if self._opcua is not None:
+            from pipe_conveyor_monitor.fieldbus.site_opcua import SiteSnapshot  # noqa: PLC0415
+
+            self._opcua.publish(SiteSnapshot(site.level, site.message, views))
+            for notice in self._opcua.take_notices():
+                self.get_logger().warning(notice)
+        self._diagnostics.publish_if_changed(self._reports())
+
+    def _site_report(self, views: list[ConveyorView], now: float) -> HealthReport:
+        counts = {lvl.name: sum(1 for v in views if v.level is lvl) for lvl in Level}
+        shown = ", ".join(f"{n} {name}" for name, n in counts.items() if n)
+        return HealthReport(
+            level=self._state.site_level(now),
+            message=f"{len(views)} conveyors: {shown}" if views else "no conveyor found yet",
+            values={"conveyors": str(len(views)), "refused_statuses": str(self._refused)},
+        )
 
     def _reports(self) -> Reports:
         now = self._now_s()
         views = self._state.views(now)
-        reports = {view.name: conveyor_report(view) for view in views}
-        level = self._state.site_level(now)
-        counts = {lvl.name: sum(1 for v in views if v.level is lvl) for lvl in Level}
-        shown = ", ".join(f"{n} {name}" for name, n in counts.items() if n)
-        site = HealthReport(
-            level=level,
-            message=f"{len(views)} conveyors: {shown}" if views else "no conveyor found yet",
-            values={"conveyors": str(len(views)), "refused_statuses": str(self._refused)},
-        )
-        return {SITE_PART: site, **reports}
+        reports = {SITE_PART: self._site_report(views, now)}
+        if self._opcua is not None:
+            reports[OPCUA_PART] = self._opcua.report()
+        return reports | {view.name: conveyor_report(view) for view in views}
+
+    def destroy_node(self) -> None:
+        """Stop the OPC UA server with the node (first: a stopping site shows nothing)."""
+        opcua = getattr(self, "_opcua", None)
+        if opcua is not None:
+            opcua.close()
+        super().destroy_node()
 
 
 COMMAND = NodeCommand("site", SiteNode, PARAMETERS, __doc__.split("\n\n")[0])

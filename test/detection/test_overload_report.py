@@ -85,6 +85,10 @@ def test_the_overload_status_has_the_level_given_and_every_open_incident_in_word
     assert report.values["open_incidents"] == "2"
     assert report.values["incidents"] == "5"
     assert report.values["measured_force_n.gauge_1"] == "40.25"
+    assert (report.values["level.gauge_0"], report.values["level.gauge_1"]) == (
+        LUMP.level.name,
+        "OK",
+    )
     quiet = overload_report(
         [], level=Level.OK, incident_count=0, limits=DetectionLimits(), predicted=None, measured={}
     )

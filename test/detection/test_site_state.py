@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 
 from pipe_conveyor_monitor.core.levels import HealthReport, Level
-from pipe_conveyor_monitor.detection.site_state import SiteState, conveyor_of
+from pipe_conveyor_monitor.detection.site_state import GaugeView, SiteState, conveyor_of
 
 pytestmark = pytest.mark.unit
 
@@ -110,3 +110,32 @@ def test_a_conveyors_overload_events_are_counted_with_the_newest_kept() -> None:
     site.take_event("/conveyor_9", "not of this site")  # no such conveyor: not kept
     (view,) = site.views(T0)
     assert (view.events, view.last_event) == (2, "cleared after 0.31 s")
+
+
+def test_a_gauge_shows_its_force_and_is_never_shown_better_than_its_rules_say() -> None:
+    site = SiteState(stale_after_s=3.0)
+    overload = {
+        "measured_force_n.gauge_0": "212.5",
+        "level.gauge_0": "ERROR",
+        "measured_force_n.gauge_1": "none",
+        "level.gauge_1": "OK",
+    }
+    site.take("/conveyor_1/supervisor: overload", report(Level.ERROR, **overload), T0)
+    site.take("/conveyor_1/strain_sensor: gauge gauge_0", report(Level.OK), T0)
+    site.take(
+        "/conveyor_1/strain_sensor: gauge gauge_1", report(Level.WARN, latest_force_n="40.5"), T0
+    )
+    not_a_number = report(Level.OK, latest_force_n="nan")
+    site.take("/conveyor_1/strain_sensor: gauge gauge_2", not_a_number, T0)
+    (view,) = site.views(T0 + 1.0)
+    assert view.gauges["gauge_0"] == GaugeView(force_n=212.5, level=Level.ERROR)
+    # no force from detection yet: the sensor's latest, at the sensor's level
+    assert view.gauges["gauge_1"] == GaugeView(force_n=40.5, level=Level.WARN)
+    # a force that is not a number is no force
+    assert view.gauges["gauge_2"] == GaugeView(force_n=None, level=Level.OK)
+    (silent,) = site.views(T0 + 10.0)
+    assert {gauge: g.level for gauge, g in silent.gauges.items()} == {
+        "gauge_0": Level.ERROR,
+        "gauge_1": Level.STALE,
+        "gauge_2": Level.STALE,
+    }

@@ -6,15 +6,22 @@ starts after them.
 
 from __future__ import annotations
 
+import asyncio
 from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import pytest
+from asyncua import ua
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from loopback import HOST, free_port
+from opcua_clients import client_identity, connected
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from ros_harness import RosHarness
 
 from pipe_conveyor_monitor.core.levels import Level
+from pipe_conveyor_monitor.fieldbus.site_opcua import NAMESPACE_URI
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.site import SiteNode
 
@@ -40,11 +47,12 @@ def conveyor(ros: RosHarness, namespace: str, level: int, message: str) -> Node:
     return node
 
 
-def site_node(ros: RosHarness) -> SiteNode:
+def site_node(ros: RosHarness, *extra: Parameter[Any]) -> SiteNode:
     overrides = [
         Parameter("stale_after", value=1.0),
         Parameter("diagnostic_period", value=0.2),
         Parameter("discovery_period", value=0.2),
+        *extra,
     ]
     return ros.add(SiteNode(context=ros.context, parameter_overrides=overrides))
 
@@ -158,3 +166,47 @@ def test_a_site_started_after_the_events_gets_the_last_ones_at_once(ros: RosHarn
         ),
         awaiting="the restarted site to take the supervisor's last events",
     )
+
+
+def test_scada_reads_over_opc_ua_what_the_site_publishes_and_a_silent_conveyor_goes_stale(
+    ros: RosHarness, tmp_path: Path
+) -> None:
+    port = free_port()
+    seen = published(ros)
+    site_node(
+        ros,
+        Parameter("opcua.enabled", value=True),
+        Parameter("opcua.address", value=HOST),
+        Parameter("opcua.port", value=port),
+        Parameter("opcua.state_directory", value=str(tmp_path / "opcua")),
+    )
+    scada = client_identity(tmp_path / "clients", "control_room")
+    scada.trust(tmp_path / "opcua" / "trusted")
+    conveyor(ros, "/conveyor_1", Level.ERROR, "absolute_limit on gauge_0")
+    running = conveyor(ros, "/conveyor_2", Level.OK, "no overload")
+
+    def levels() -> tuple[object, ...]:
+        async def session() -> tuple[object, ...]:
+            async with connected(f"opc.tcp://{HOST}:{port}/", scada) as client:
+                namespace = ua.Int16(await client.get_namespace_index(NAMESPACE_URI))
+                paths = ("Site/Level", "Site/conveyor_1/Level", "Site/conveyor_2/Level")
+                nodes = [client.get_node(ua.NodeId(ua.String(p), namespace)) for p in paths]
+                return tuple([await n.read_value() for n in nodes])
+
+        return asyncio.run(session())
+
+    ros.spin_until(
+        lambda: (
+            level(seen.get("/site: opcua")) == Level.OK
+            and level(seen.get("/site: /conveyor_2")) == Level.OK
+        ),
+        awaiting="the site serving OPC UA with both conveyors heard",
+    )
+    assert levels() == (Level.ERROR, Level.ERROR, Level.OK)
+    for timer in list(running.timers):
+        running.destroy_timer(timer)
+    ros.spin_until(
+        lambda: level(seen.get("/site: /conveyor_2")) == Level.STALE,
+        awaiting="the site to publish conveyor_2 STALE",
+    )
+    assert levels() == (Level.ERROR, Level.ERROR, Level.STALE)
