@@ -3,6 +3,9 @@
 dds_probe.py talk TOPIC            publish std_msgs/String on TOPIC every 0.1 s
 dds_probe.py listen TOPIC SECONDS  print how many arrived within SECONDS, and when the
                                    first did (s after start; -1: none)
+dds_probe.py site                  print each change of level of the site's statuses and of
+                                   the supervisors' overload statuses, with the time it was
+                                   seen (CLOCK_MONOTONIC, s: one clock for every namespace)
 """
 
 from __future__ import annotations
@@ -14,6 +17,8 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import String
+
+OVERLOAD = "/supervisor: overload"
 
 
 def main(argv: list[str]) -> None:
@@ -34,10 +39,11 @@ def main(argv: list[str]) -> None:
         def take(message: DiagnosticArray) -> None:
             for status in message.status:
                 level = status.level[0]
-                if status.name.startswith("/site: ") and levels.get(status.name) != level:
+                shown = status.name.startswith("/site: ") or status.name.endswith(OVERLOAD)
+                if shown and levels.get(status.name) != level:
                     levels[status.name] = level
-                    elapsed = time.monotonic() - start
-                    print(f"{elapsed:.3f} {status.name} {level} {status.message}", flush=True)
+                    seen = time.monotonic()
+                    print(f"{seen:.3f} {status.name} {level} {status.message}", flush=True)
 
         node.create_subscription(DiagnosticArray, "/diagnostics", take, 100)
         while True:

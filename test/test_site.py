@@ -2,9 +2,10 @@
 namespaces on a plant network that drops multicast (test/plant_network.py), every process
 started as its unit starts it. Each conveyor's suite runs in its own namespace on its
 simulated rig, one with a lump wedged at its gauge (an ERROR), the other normal; the site node
-shows each at its own level. One conveyor PC's cable pulled for 10 s: the site shows it
-STALE while the other stays as it was, and live again once it is back; that conveyor went on
-recording locally without a gap.
+shows each at its own level, and so does SCADA on a host of its own, subscribed over OPC UA.
+One conveyor PC's cable pulled for 10 s: the site (and SCADA) show it STALE while the other
+stays as it was, and live again once it is back; that conveyor went on recording locally
+without a gap.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from typing import Any
 import pytest
 import yaml
 from deployment import DISCOVERY_SERVER, NODES, REPO, environment_file, exec_start
+from opcua_clients import client_identity
 from plant_network import Host, needs_network_namespaces, plant_network
 from ros_domain import worker_domain
 from waiting import wait_until
@@ -29,6 +31,9 @@ pytestmark = [pytest.mark.process, pytest.mark.slow, needs_network_namespaces]
 
 PREFIX = Path(sys.prefix)
 PROBE = Path(__file__).parent / "dds_probe.py"
+SCADA = Path(__file__).parent / "opcua_probe.py"
+OPCUA_PORT = 4840
+WATCHED = ("Site/conveyor_1/Level", "Site/conveyor_2/Level", "Site/conveyor_1/Gauges/gauge_0/Level")
 PORT = 11811
 DEFAULTS = ("strain_sensor.yaml", "plant_feed.yaml", "lateral_force_model.yaml", "supervisor.yaml")
 STALE_AFTER_S = 3.0
@@ -106,6 +111,50 @@ def site_statuses(log: Path) -> dict[str, tuple[int, str]]:
     return statuses
 
 
+def scada_values(log: Path) -> dict[str, list[tuple[float, str]]]:
+    """Each OPC UA node's data changes as SCADA received them: (CLOCK_MONOTONIC s, value)."""
+    changes: dict[str, list[tuple[float, str]]] = {}
+    for line in log.read_text("utf-8").splitlines():
+        found = re.fullmatch(r"([\d.]+) (Site/\S+) (.*)", line)
+        if found:
+            changes.setdefault(found[2], []).append((float(found[1]), found[3]))
+    return changes
+
+
+def scada_level(log: Path, path: str) -> int | None:
+    """The latest level SCADA received for ``path``."""
+    changes = scada_values(log).get(path)
+    return int(changes[-1][1]) if changes else None
+
+
+def first_seen(log: Path, status: str, level: int, saying: str) -> float | None:
+    """When the DDS probe first saw ``status`` at ``level`` with a message that says
+    ``saying`` (CLOCK_MONOTONIC s).
+    """
+    for line in log.read_text("utf-8").splitlines():
+        found = re.fullmatch(r"([\d.]+) (.+?) (\d) ?(.*)", line)
+        if found and (found[2], int(found[3])) == (status, level) and saying in found[4]:
+            return float(found[1])
+    return None
+
+
+def print_error_latency(seen: Path, scada: Path) -> None:
+    """How long conveyor_1's lump ERROR took from its supervisor to the site's status and to
+    SCADA's OPC UA notification (not measured if the site showed it in ERROR before).
+    """
+    raised = first_seen(seen, "/conveyor_1/supervisor: overload", ERROR, "absolute_limit")
+    shown = first_seen(seen, "/site: /conveyor_1", ERROR, "absolute_limit")
+    changes = scada_values(scada)[WATCHED[0]]
+    if raised is None or shown is None or any(t < raised and v == str(ERROR) for t, v in changes):
+        print("conveyor_1's ERROR latency not measured: it was in ERROR before its lump")
+        return
+    notified = next(t for t, v in changes if v == str(ERROR))
+    print(
+        f"conveyor_1's lump ERROR: the site's status {shown - raised:.3f} s after its "
+        f"supervisor's, SCADA's OPC UA notification {notified - raised:.3f} s after it"
+    )
+
+
 def site_levels(log: Path) -> dict[str, int]:
     """The site's statuses' latest levels."""
     return {name: level for name, (level, _) in site_statuses(log).items()}
@@ -117,44 +166,84 @@ def lump_shown(log: Path) -> bool:
     return level == ERROR and "absolute_limit" in message
 
 
+def start_servers(primary: Host, backup: Host, directory: Path) -> None:
+    """The site's discovery servers, as their units start them."""
+    for k, host in enumerate((primary, backup)):
+        host.start(
+            exec_start(str(k), PREFIX, {"DISCOVERY_ADDRESS": host.address}, DISCOVERY_SERVER),
+            environment(directory),
+            directory / f"server_{k}.log",
+        )
+
+
+def site_parameters(directory: Path, address: str) -> Path:
+    """The site node's parameters: STALE after STALE_AFTER_S, OPC UA served on ``address``
+    with its PKI in ``directory``/opcua.
+    """
+    opcua = {
+        "enabled": True,
+        "address": address,
+        "port": OPCUA_PORT,
+        "state_directory": str(directory / "opcua"),
+    }
+    parameters = {"stale_after": STALE_AFTER_S, "opcua": opcua}
+    path = directory / "site.yaml"
+    path.write_text(yaml.safe_dump({"/**/site": {"ros__parameters": parameters}}), "utf-8")
+    return path
+
+
+def start_conveyors(
+    hosts: dict[str, Host], common: dict[str, str], directory: Path
+) -> dict[tuple[str, str], subprocess.Popen[bytes]]:
+    """Each conveyor's four node units in its namespace: conveyor_1 with the lump."""
+    units = {}
+    scenario = directory / "lump.yaml"
+    scenario.write_text(yaml.safe_dump(LUMP), "utf-8")
+    for name, failing in (("conveyor_1", True), ("conveyor_2", False)):
+        files = directory / name
+        files.mkdir()
+        plant = plant_file(files, scenario=scenario if failing else None)
+        variables = common | {"PARAMS_FILE": str(plant), "CONVEYOR_NAMESPACE": f"/{name}"}
+        for node in NODES:
+            units[name, node] = start_unit(hosts[name], node, variables, directory)
+    return units
+
+
 def test_each_conveyor_reaches_the_site_at_its_level_and_a_pulled_cable_is_stale_then_live(
     tmp_path: Path,
 ) -> None:
-    hosts = ["site", "site_backup", "conveyor_1", "conveyor_2"]
+    hosts = ["site", "site_backup", "conveyor_1", "conveyor_2", "scada"]
     with plant_network(hosts, block_multicast=True) as network:
         site, backup = network.hosts["site"], network.hosts["site_backup"]
+        control_room = client_identity(tmp_path / "scada", "control_room")
+        control_room.trust(tmp_path / "opcua" / "trusted")
         servers = f"{site.address}:{PORT};{backup.address}:{PORT}"
-        for k, host in enumerate((site, backup)):
-            host.start(
-                exec_start(str(k), PREFIX, {"DISCOVERY_ADDRESS": host.address}, DISCOVERY_SERVER),
-                environment(tmp_path),
-                tmp_path / f"server_{k}.log",
-            )
-        site_file = tmp_path / "site.yaml"
-        site_file.write_text(
-            yaml.safe_dump({"/**/site": {"ros__parameters": {"stale_after": STALE_AFTER_S}}}),
-            "utf-8",
-        )
+        start_servers(site, backup, tmp_path)
+        site_file = site_parameters(tmp_path, site.address)
         common = {"ROS_DISCOVERY_SERVER": servers, "CONVEYOR_NAMESPACE": "/"}
         start_unit(site, "site", common | {"PARAMS_FILE": str(site_file)}, tmp_path)
         seen = tmp_path / "seen.log"
         site.start([sys.executable, str(PROBE), "site"], environment(tmp_path, **common), seen)
-        units: dict[tuple[str, str], subprocess.Popen[bytes]] = {}
-        scenario = tmp_path / "lump.yaml"
-        scenario.write_text(yaml.safe_dump(LUMP), "utf-8")
-        for name, failing in (("conveyor_1", True), ("conveyor_2", False)):
-            directory = tmp_path / name
-            directory.mkdir()
-            plant = plant_file(directory, scenario=scenario if failing else None)
-            variables = common | {"PARAMS_FILE": str(plant), "CONVEYOR_NAMESPACE": f"/{name}"}
-            for node in NODES:
-                units[name, node] = start_unit(network.hosts[name], node, variables, tmp_path)
+        scada = tmp_path / "scada.log"
+        url = f"opc.tcp://{site.address}:{OPCUA_PORT}/"
+        network.hosts["scada"].start(
+            [sys.executable, str(SCADA), url, str(tmp_path / "scada"), "control_room", *WATCHED],
+            environment(tmp_path),
+            scada,
+        )
+        units = start_conveyors(network.hosts, common, tmp_path)
         wait_until(
             lambda: lump_shown(seen) and site_levels(seen).get("/site: /conveyor_2") == OK,
             awaiting="the site to show conveyor_1 in ERROR for its lump and conveyor_2 OK",
             timeout_s=WAIT_S,
         )
         assert site_levels(seen)["/site: site"] == ERROR
+        wait_until(
+            lambda: [scada_level(scada, path) for path in WATCHED] == [ERROR, OK, ERROR],
+            awaiting="SCADA to get conveyor_1 and its gauge in ERROR and conveyor_2 OK over OPC UA",
+            timeout_s=WAIT_S,
+        )
+        print_error_latency(seen, scada)
 
         cut = network.hosts["conveyor_2"]
         cut.link(up=False)
@@ -167,6 +256,11 @@ def test_each_conveyor_reaches_the_site_at_its_level_and_a_pulled_cable_is_stale
         print(
             f"conveyor_2 shown STALE {time.monotonic() - pulled:.1f} s after its cable was pulled"
         )
+        wait_until(
+            lambda: scada_level(scada, WATCHED[1]) == STALE,
+            awaiting="SCADA to get conveyor_2 STALE over OPC UA",
+            timeout_s=WAIT_S,
+        )
         assert lump_shown(seen)
         time.sleep(max(0.0, 10.0 - (time.monotonic() - pulled)))  # the cable stays out 10 s
         cut.link(up=True)
@@ -178,6 +272,12 @@ def test_each_conveyor_reaches_the_site_at_its_level_and_a_pulled_cable_is_stale
         )
         print(f"conveyor_2 live again {time.monotonic() - plugged:.1f} s after its cable was back")
         assert lump_shown(seen)
+        wait_until(
+            lambda: scada_level(scada, WATCHED[1]) == OK,
+            awaiting="SCADA to get conveyor_2 OK again over OPC UA",
+            timeout_s=WAIT_S,
+        )
+        assert scada_level(scada, WATCHED[0]) == ERROR
 
         supervisor = units["conveyor_2", "supervisor"]
         supervisor.terminate()
