@@ -27,12 +27,21 @@ from plant_network import Host, needs_network_namespaces, plant_network
 from ros_domain import worker_domain
 from waiting import wait_until
 
+from pipe_conveyor_monitor.fieldbus.site_registers import CONVEYOR_STRIDE, FIRST_CONVEYOR_ADDRESS
+
 pytestmark = [pytest.mark.process, pytest.mark.slow, needs_network_namespaces]
 
 PREFIX = Path(sys.prefix)
 PROBE = Path(__file__).parent / "dds_probe.py"
 SCADA = Path(__file__).parent / "opcua_probe.py"
 OPCUA_PORT = 4840
+MODBUS_PORT = 5020
+PLC_READ = (
+    "import sys; from pymodbus.client import ModbusTcpClient as C; c = C(sys.argv[1], "
+    "port=int(sys.argv[2]), timeout=5.0); c.connect(); "
+    "print(*c.read_input_registers(0, count=125, device_id=1).registers)"
+)
+"""A PLC's read of the site registers' first 125 words."""
 WATCHED = ("Site/conveyor_1/Level", "Site/conveyor_2/Level", "Site/conveyor_1/Gauges/gauge_0/Level")
 PORT = 11811
 DEFAULTS = ("strain_sensor.yaml", "plant_feed.yaml", "lateral_force_model.yaml", "supervisor.yaml")
@@ -178,7 +187,7 @@ def start_servers(primary: Host, backup: Host, directory: Path) -> None:
 
 def site_parameters(directory: Path, address: str) -> Path:
     """The site node's parameters: STALE after STALE_AFTER_S, OPC UA served on ``address``
-    with its PKI in ``directory``/opcua.
+    with its PKI in ``directory``/opcua, the site registers on ``address`` too.
     """
     opcua = {
         "enabled": True,
@@ -186,10 +195,24 @@ def site_parameters(directory: Path, address: str) -> Path:
         "port": OPCUA_PORT,
         "state_directory": str(directory / "opcua"),
     }
-    parameters = {"stale_after": STALE_AFTER_S, "opcua": opcua}
+    modbus = {"enabled": True, "address": address, "port": MODBUS_PORT}
+    parameters = {"stale_after": STALE_AFTER_S, "opcua": opcua, "alarm_server": modbus}
     path = directory / "site.yaml"
     path.write_text(yaml.safe_dump({"/**/site": {"ros__parameters": parameters}}), "utf-8")
     return path
+
+
+def plc_levels(plc: Host, address: str, directory: Path) -> list[int]:
+    """The site's level and its first two conveyors' as a PLC on ``plc`` reads them from
+    the site registers.
+    """
+    read = plc.run(
+        [sys.executable, "-c", PLC_READ, address, str(MODBUS_PORT)], environment(directory)
+    )
+    assert read.returncode == 0, read.stderr
+    registers = [int(word) for word in read.stdout.split()]
+    blocks = [FIRST_CONVEYOR_ADDRESS + k * CONVEYOR_STRIDE for k in range(2)]
+    return [registers[2], registers[blocks[0]], registers[blocks[1]]]
 
 
 def start_conveyors(
@@ -244,6 +267,8 @@ def test_each_conveyor_reaches_the_site_at_its_level_and_a_pulled_cable_is_stale
             timeout_s=WAIT_S,
         )
         print_error_latency(seen, scada)
+        # the site, then conveyor_1 and conveyor_2 in their blocks (found in that order)
+        assert plc_levels(network.hosts["scada"], site.address, tmp_path) == [ERROR, ERROR, OK]
 
         cut = network.hosts["conveyor_2"]
         cut.link(up=False)

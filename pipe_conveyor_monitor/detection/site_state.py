@@ -20,12 +20,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 from pipe_conveyor_monitor.core.levels import HealthReport, Level, rolled_up
 from pipe_conveyor_monitor.detection.numbers import fixed
 
-__all__ = ["ConveyorView", "GaugeView", "SiteState", "conveyor_of"]
+__all__ = ["ConveyorView", "GaugeView", "SiteSnapshot", "SiteState", "conveyor_of"]
 
 MAX_CONVEYORS = 256
 """More namespaces than a site has conveyors: statuses of further ones are not kept."""
@@ -76,6 +76,15 @@ class ConveyorView:
     """The newest of them, in its words."""
     gauges: dict[str, GaugeView] = dataclasses.field(default_factory=dict)
     """Its gauges by frame id."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SiteSnapshot:
+    """The site now, as SCADA is shown it: its level and why, and every conveyor."""
+
+    level: Level
+    message: str
+    conveyors: Sequence[ConveyorView]
 
 
 @dataclasses.dataclass

@@ -43,12 +43,14 @@ __all__ = [
     "REGISTER_COUNT",
     "AlarmSnapshot",
     "Field",
-    "GaugeSlots",
     "HealthBit",
     "LevelHold",
+    "Slots",
     "WordType",
     "alarm_snapshot",
     "encode",
+    "held_pairs",
+    "place",
     "register_map_document",
 ]
 
@@ -205,23 +207,27 @@ GAUGE_FIELDS: tuple[Field, ...] = (
 )
 
 
-class GaugeSlots:
-    """Gauge -> slot, fixed for the process: the configured gauges first, in their order,
-    then gauges learnt from traffic as they first appear; beyond :data:`GAUGE_SLOTS` a gauge
-    has no slot (:attr:`unmapped`).
+class Slots:
+    """Name -> slot, fixed for the process: the configured names first, in their order, then
+    names learnt from traffic as they first appear; beyond ``capacity`` a name has no slot
+    (:attr:`unmapped`). ``kind`` says what is slotted (gauge, conveyor), for messages.
     """
 
-    def __init__(self, configured: Sequence[str]) -> None:
+    def __init__(
+        self, configured: Sequence[str], capacity: int = GAUGE_SLOTS, kind: str = "gauge"
+    ) -> None:
+        self.capacity = capacity
+        self.kind = kind
         self.names: list[str] = []
         self.unmapped: list[str] = []
         self.add(configured)
 
-    def add(self, gauges: Iterable[str]) -> None:
-        """Give each new gauge the next free slot, if any."""
-        for gauge in gauges:
-            if gauge in self.names or gauge in self.unmapped:
+    def add(self, names: Iterable[str]) -> None:
+        """Give each new name the next free slot, if any."""
+        for name in names:
+            if name in self.names or name in self.unmapped:
                 continue
-            (self.names if len(self.names) < GAUGE_SLOTS else self.unmapped).append(gauge)
+            (self.names if len(self.names) < self.capacity else self.unmapped).append(name)
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -250,7 +256,7 @@ def alarm_snapshot(
     incident_count: int,
     predicted: float | None,
     measured: Mapping[str, float],
-    slots: GaugeSlots,
+    slots: Slots,
     saturated: Collection[str],
     health: Collection[HealthBit] = (),
     hold_s: float = 0.0,
@@ -303,7 +309,7 @@ def encode(snapshot: AlarmSnapshot) -> list[int]:
     for rule in Rule:
         header[f"level_{rule.value}"] = int(snapshot.rule_levels.get(rule, Level.OK))
         header[f"held_level_{rule.value}"] = header[f"level_{rule.value}"]
-    _place(registers, 0, HEADER_FIELDS, header)
+    place(registers, 0, HEADER_FIELDS, header)
     for slot, gauge in enumerate(snapshot.gauges):
         force = snapshot.measured.get(gauge)
         levels = {rule: snapshot.gauge_levels.get((gauge, rule), Level.OK) for rule in GAUGE_RULES}
@@ -319,18 +325,21 @@ def encode(snapshot: AlarmSnapshot) -> list[int]:
         }
         for rule, rule_level in levels.items():
             values[f"level_{rule.value}"] = values[f"held_level_{rule.value}"] = int(rule_level)
-        _place(registers, FIRST_GAUGE_ADDRESS + slot * GAUGE_STRIDE, GAUGE_FIELDS, values)
+        place(registers, FIRST_GAUGE_ADDRESS + slot * GAUGE_STRIDE, GAUGE_FIELDS, values)
     return registers
 
 
-def _held_pairs() -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
-    """(live, held) addresses of every level register and its held twin."""
+HeldPairs = tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]
+"""The addresses of every live level register and, in the same order, of its held twin."""
+
+
+def held_pairs(blocks: Iterable[tuple[int, Sequence[Field]]]) -> HeldPairs:
+    """(live, held) addresses of every level register and its held twin in ``blocks``
+    (each a base address and the fields at offsets from it).
+    """
     pairs = [
         (live.address + base, held.address + base)
-        for base, fields in (
-            (0, HEADER_FIELDS),
-            *((FIRST_GAUGE_ADDRESS + k * GAUGE_STRIDE, GAUGE_FIELDS) for k in range(GAUGE_SLOTS)),
-        )
+        for base, fields in blocks
         for live in fields
         if live.name == "level" or live.name.startswith("level_")
         for held in fields
@@ -340,7 +349,12 @@ def _held_pairs() -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
     return np.asarray(live, dtype=np.intp), np.asarray(held, dtype=np.intp)
 
 
-LIVE_LEVELS, HELD_LEVELS = _held_pairs()
+ALARM_LEVELS = held_pairs(
+    (
+        (0, HEADER_FIELDS),
+        *((FIRST_GAUGE_ADDRESS + k * GAUGE_STRIDE, GAUGE_FIELDS) for k in range(GAUGE_SLOTS)),
+    )
+)
 _SEVERITY = np.zeros(WRAP_16, dtype=np.uint8)
 for _level, _rank in HOLD_SEVERITY.items():
     _SEVERITY[int(_level)] = _rank
@@ -348,14 +362,16 @@ _LEVEL_OF_SEVERITY = np.asarray(sorted(HOLD_SEVERITY, key=HOLD_SEVERITY.__getite
 
 
 class LevelHold:
-    """Fills each held level register with the most severe level its live twin showed over
-    the last ``hold_s`` seconds (ERROR over STALE over WARN over OK): a 0.3 s overload stays
-    in the held registers for ``hold_s`` whatever the PLC's poll. Times are the caller's
-    clock (s); a clock that goes back starts the hold afresh.
+    """Fills each held level register (of ``levels``: the alarm map's unless told) with the
+    most severe level its live twin showed over the last ``hold_s`` seconds (ERROR over
+    STALE over WARN over OK): a 0.3 s overload stays in the held registers for ``hold_s``
+    whatever the PLC's poll. Times are the caller's clock (s); a clock that goes back starts
+    the hold afresh.
     """
 
-    def __init__(self, hold_s: float) -> None:
+    def __init__(self, hold_s: float, levels: HeldPairs = ALARM_LEVELS) -> None:
         self.hold_s = hold_s
+        self._live, self._held = levels
         self._times: list[float] = []
         self._severities: list[npt.NDArray[np.uint8]] = []
 
@@ -367,18 +383,21 @@ class LevelHold:
             self._times, self._severities = [], []
         table = np.asarray(registers, dtype=np.int64)
         self._times.append(now)
-        self._severities.append(_SEVERITY[table[LIVE_LEVELS]])
+        self._severities.append(_SEVERITY[table[self._live]])
         # the oldest table kept is the one in force when the window began
         first = max(bisect.bisect_right(self._times, now - self.hold_s) - 1, 0)
         del self._times[:first], self._severities[:first]
         worst = np.max(np.stack(self._severities), axis=0)
-        table[HELD_LEVELS] = _LEVEL_OF_SEVERITY[worst]
+        table[self._held] = _LEVEL_OF_SEVERITY[worst]
         return [int(word) for word in table]
 
 
-def _place(
+def place(
     registers: list[int], base: int, fields: Sequence[Field], values: Mapping[str, float]
 ) -> None:
+    """Write each of ``fields`` (at offsets from ``base``) into ``registers`` from ``values``,
+    laid out as its type says.
+    """
     for field in fields:
         address, value = base + field.address, values[field.name]
         match field.type:

@@ -39,7 +39,7 @@ from pymodbus.server.requesthandler import ServerRequestHandler
 from pymodbus.simulator import DataType, SimData, SimDevice
 
 from pipe_conveyor_monitor.core.levels import HealthReport, Level
-from pipe_conveyor_monitor.fieldbus.alarm_registers import GAUGE_SLOTS, REGISTER_COUNT, GaugeSlots
+from pipe_conveyor_monitor.fieldbus.alarm_registers import REGISTER_COUNT, Slots
 from pipe_conveyor_monitor.fieldbus.alarm_settings import (
     AlarmServerSettings,
     AlarmServerSettingsError,
@@ -87,10 +87,12 @@ class Verdict(enum.Enum):
         }[self]
 
 
-def screen_request(unit_id: int, pdu: bytes, *, served_unit: int) -> Verdict:
+def screen_request(
+    unit_id: int, pdu: bytes, *, served_unit: int, table_size: int = REGISTER_COUNT
+) -> Verdict:
     """The verdict on a request to ``unit_id`` whose PDU (function code first) is ``pdu``:
-    only a well-formed read of 1 to 125 registers of the table, to ``served_unit``, is
-    served.
+    only a well-formed read of 1 to 125 registers of the table (``table_size`` registers
+    from 0), to ``served_unit``, is served.
     """
     if unit_id == BROADCAST_UNIT:
         return Verdict.NO_ANSWER
@@ -98,17 +100,17 @@ def screen_request(unit_id: int, pdu: bytes, *, served_unit: int) -> Verdict:
         return Verdict.NO_SUCH_UNIT
     if not pdu or pdu[0] not in READ_CODES:
         return Verdict.ILLEGAL_FUNCTION
-    return _read_verdict(pdu)
+    return _read_verdict(pdu, table_size)
 
 
-def _read_verdict(pdu: bytes) -> Verdict:
+def _read_verdict(pdu: bytes, table_size: int) -> Verdict:
     """A register read's verdict: 1 to 125 registers inside the table."""
     if len(pdu) != 5:
         return Verdict.ILLEGAL_VALUE
     address, count = struct.unpack_from(">HH", pdu, 1)
     if not 1 <= count <= MAX_READ:
         return Verdict.ILLEGAL_VALUE
-    if address + count > REGISTER_COUNT:
+    if address + count > table_size:
         return Verdict.ILLEGAL_ADDRESS
     return Verdict.SERVE
 
@@ -155,7 +157,9 @@ class _ScreeningHandler(ServerRequestHandler):
         if len(data) < end:
             return 0  # the rest of the frame is on its way
         pdu = data[MBAP.size : end]
-        verdict = screen_request(unit, pdu, served_unit=self.alarms.settings.unit_id)
+        verdict = screen_request(
+            unit, pdu, served_unit=self.alarms.settings.unit_id, table_size=self.alarms.size
+        )
         if verdict is Verdict.SERVE:
             return int(super().callback_data(data[:end], addr))
         self.alarms.count_refused()
@@ -204,6 +208,8 @@ class AlarmServer:
 
     def __init__(self, settings: AlarmServerSettings, registers: Sequence[int]) -> None:
         self.settings = settings
+        self.size = len(registers)
+        """Registers in the table (the first one handed in sets it)."""
         # pymodbus logs refused connections and requests at ERROR, with frame dumps; what
         # matters is in the status (and so in diagnostics)
         logging.getLogger("pymodbus.logging").setLevel(logging.CRITICAL)
@@ -245,7 +251,7 @@ class AlarmServer:
                 accept_failures=self._accept_failures,
             )
 
-    def report(self, slots: GaugeSlots) -> HealthReport:
+    def report(self, slots: Slots) -> HealthReport:
         """ERROR while not listening; WARN while accepting clients fails or with gauges that
         have no slot; else OK. Values: the endpoint, the counts and each slot's gauge.
         """
@@ -275,7 +281,7 @@ class AlarmServer:
             problems.append(f"accepting clients fails ({status.accept_failures} times)")
         if slots.unmapped:
             problems.append(
-                f"beyond the {GAUGE_SLOTS} gauge slots, not on the map: "
+                f"beyond the {slots.capacity} {slots.kind} slots, not on the map: "
                 + ", ".join(slots.unmapped)
             )
         if problems:
@@ -339,11 +345,10 @@ class AlarmServer:
                     "(counted from now on, not logged each time)"
                 )
 
-    @staticmethod
-    def _checked(registers: Sequence[int]) -> list[int]:
+    def _checked(self, registers: Sequence[int]) -> list[int]:
         table = list(registers)
-        if len(table) != REGISTER_COUNT or not all(0 <= word <= 0xFFFF for word in table):
-            raise ValueError(f"an alarm table is {REGISTER_COUNT} words of 0..65535")
+        if len(table) != self.size or not all(0 <= word <= 0xFFFF for word in table):
+            raise ValueError(f"this alarm table is {self.size} words of 0..65535")
         return table
 
     async def _finish(self) -> None:
@@ -357,7 +362,7 @@ class AlarmServer:
         self._task = asyncio.current_task()
         device = SimDevice(
             id=self.settings.unit_id,
-            simdata=[SimData(address=0, count=REGISTER_COUNT, datatype=DataType.REGISTERS)],
+            simdata=[SimData(address=0, count=self.size, datatype=DataType.REGISTERS)],
             action=self._access,
         )
         address = (self.settings.address, self.settings.port)

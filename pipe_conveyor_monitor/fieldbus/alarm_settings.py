@@ -7,9 +7,9 @@ from __future__ import annotations
 import dataclasses
 import ipaddress
 
-from pipe_conveyor_monitor.core.settings import setting
+from pipe_conveyor_monitor.core.settings import group, setting
 
-__all__ = ["AlarmServerSettings", "AlarmServerSettingsError"]
+__all__ = ["AlarmParameters", "AlarmServerSettings", "AlarmServerSettingsError"]
 
 
 class AlarmServerSettingsError(ValueError):
@@ -71,3 +71,22 @@ class AlarmServerSettings:
     def endpoint(self) -> str:
         """``address:port unit N``, for messages."""
         return f"{self.address}:{self.port} unit {self.unit_id}"
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class AlarmParameters:
+    """Whether to serve the alarm registers, where, and how long a held level lasts (s)."""
+
+    enabled: bool = setting(
+        False, "serve the alarm registers to a PLC or SCADA over Modbus TCP", read_only=True
+    )
+    server: AlarmServerSettings = group(AlarmServerSettings)
+    hold: float = setting(
+        5.0,
+        "how long each held level register keeps the most severe level it saw (at least "
+        "twice the PLC's poll; 0: held = live)",
+        "s",
+        0.0,
+        60.0,
+        read_only=True,
+    )

@@ -20,7 +20,9 @@ __all__ = ["OpcUaPaths", "OpcUaSettings", "OpcUaSettingsError"]
 
 
 class OpcUaSettingsError(ValueError):
-    """Settings the OPC UA server cannot run with (the reason)."""
+    """Settings the OPC UA server cannot run with: the reason, starting with the setting's
+    name.
+    """
 
 
 @dataclasses.dataclass(frozen=True)
@@ -79,7 +81,8 @@ class OpcUaSettings:
             ipaddress.ip_address(self.address)
         except ValueError:
             raise OpcUaSettingsError(
-                f"{self.address!r} is not an IP address (one of this machine's, e.g. 127.0.0.1)"
+                f"address = {self.address!r} is not an IP address (one of this machine's, "
+                "e.g. 127.0.0.1)"
             ) from None
         if bool(self.certificate) != bool(self.private_key):
             raise OpcUaSettingsError(
@@ -87,7 +90,7 @@ class OpcUaSettings:
                 "server's own"
             )
         if not self.state_directory:
-            raise OpcUaSettingsError("state_directory is empty: the server needs its PKI")
+            raise OpcUaSettingsError("state_directory is empty: the server keeps its PKI there")
 
     @property
     def endpoint(self) -> str:

@@ -41,7 +41,6 @@ import os
 import socket
 import tempfile
 import threading
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -61,7 +60,7 @@ from cryptography.hazmat.primitives.serialization import Encoding, load_pem_priv
 from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
 from pipe_conveyor_monitor.core.levels import HealthReport, Level
-from pipe_conveyor_monitor.detection.site_state import ConveyorView
+from pipe_conveyor_monitor.detection.site_state import SiteSnapshot
 from pipe_conveyor_monitor.fieldbus.opcua_settings import (
     OpcUaPaths,
     OpcUaSettings,
@@ -73,7 +72,6 @@ __all__ = [
     "OpcUaServerStatus",
     "Reading",
     "SiteOpcUaServer",
-    "SiteSnapshot",
     "browse_name",
     "own_certificate",
     "readings",
@@ -152,15 +150,6 @@ class Reading:
         )
 
 
-@dataclasses.dataclass(frozen=True)
-class SiteSnapshot:
-    """What the server shows: the site's level and why, and every conveyor."""
-
-    level: Level
-    message: str
-    conveyors: Sequence[ConveyorView]
-
-
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class OpcUaServerStatus:
     """Listening or not (and why not), clients connected now, requests and clients refused,
@@ -218,7 +207,7 @@ def own_certificate(paths: OpcUaPaths, application_uri: str) -> tuple[x509.Certi
     try:
         certificate = _x509_of(paths.certificate.read_bytes())
     except (OSError, ValueError) as error:
-        raise OpcUaSettingsError(f"server certificate {paths.certificate}: {error}") from None
+        raise OpcUaSettingsError(f"certificate = {str(paths.certificate)!r}: {error}") from None
     _read_key(paths.private_key)
     return certificate, paths.private_key.read_bytes()
 
@@ -227,9 +216,11 @@ def _read_key(path: Path) -> rsa.RSAPrivateKey:
     try:
         key = load_pem_private_key(path.read_bytes(), password=None)
     except (OSError, ValueError, TypeError) as error:
-        raise OpcUaSettingsError(f"server private key {path}: {error}") from None
+        raise OpcUaSettingsError(f"private_key = {str(path)!r}: {error}") from None
     if not isinstance(key, rsa.RSAPrivateKey):
-        raise OpcUaSettingsError(f"server private key {path}: not an RSA key (Basic256Sha256)")
+        raise OpcUaSettingsError(
+            f"private_key = {str(path)!r}: not an RSA key (Basic256Sha256 needs one)"
+        )
     return key
 
 

@@ -9,7 +9,9 @@ Publishes on ``/diagnostics`` one status per conveyor (``/site: <conveyor>``, it
 why, its supervisor's incident counts) and the site's (``/site: site``), on each change and
 every ``diagnostic_period``, and logs each change of a conveyor's level. With
 ``opcua.enabled`` it serves the same state to SCADA over OPC UA (read-only, secured:
-:mod:`~pipe_conveyor_monitor.fieldbus.site_opcua`), with its own status ``/site: opcua``.
+:mod:`~pipe_conveyor_monitor.fieldbus.site_opcua`), with its own status ``/site: opcua``;
+with ``alarm_server.enabled``, as read-only Modbus registers, a block per conveyor
+(:mod:`~pipe_conveyor_monitor.fieldbus.site_registers`), status ``/site: alarm_server``.
 Run it at the root namespace, on the site PC (docs/site.md).
 """
 
@@ -24,15 +26,18 @@ from pipe_conveyor_monitor.core.levels import HealthReport, Level
 from pipe_conveyor_monitor.core.settings import group, setting
 from pipe_conveyor_monitor.core.topics import OVERLOAD
 from pipe_conveyor_monitor.core.units import seconds
-from pipe_conveyor_monitor.detection.site_state import ConveyorView, SiteState
-from pipe_conveyor_monitor.fieldbus.opcua_settings import OpcUaSettings
+from pipe_conveyor_monitor.detection.site_state import ConveyorView, SiteSnapshot, SiteState
+from pipe_conveyor_monitor.fieldbus.alarm_settings import AlarmParameters, AlarmServerSettingsError
+from pipe_conveyor_monitor.fieldbus.opcua_settings import OpcUaSettings, OpcUaSettingsError
+from pipe_conveyor_monitor.fieldbus.site_registers import SiteRegisters
 from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsSettings, Reports
 from pipe_conveyor_monitor.nodes.process import NodeCommand, run_command
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, STREAM_QOS
-from pipe_conveyor_monitor.nodes.ros_parameters import node_parameters
+from pipe_conveyor_monitor.nodes.ros_parameters import ParameterError, node_parameters
 from pipe_conveyor_monitor.nodes.suite_node import SuiteNode
 
 if TYPE_CHECKING:
+    from pipe_conveyor_monitor.fieldbus.alarm_server import AlarmServer
     from pipe_conveyor_monitor.fieldbus.site_opcua import SiteOpcUaServer
 
 __all__ = ["COMMAND", "OpcUaParameters", "SiteNode", "SiteSettings", "main"]
@@ -40,6 +45,7 @@ __all__ = ["COMMAND", "OpcUaParameters", "SiteNode", "SiteSettings", "main"]
 SUPERVISOR = "supervisor"
 SITE_PART = "site"
 OPCUA_PART = "opcua"
+ALARM_PART = "alarm_server"
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -74,6 +80,7 @@ class SiteSettings:
         1.0, "period of looking for conveyors in the graph", "s", 0.1, 60.0, read_only=True
     )
     opcua: OpcUaParameters = group(OpcUaParameters, "opcua.")
+    alarm_server: AlarmParameters = group(AlarmParameters, "alarm_server.")
     diagnostics: DiagnosticsSettings = group(lambda: DiagnosticsSettings(hardware_id="site"))
 
 
@@ -101,18 +108,35 @@ class SiteNode(SuiteNode[SiteSettings]):
 
     def __init__(self, **kwargs: Any) -> None:  # noqa: ANN401 (rclpy.node.Node's keywords)
         super().__init__("site", SiteSettings, **kwargs)
-        settings = self.settings()
+        try:
+            settings = self.settings()
+        except OpcUaSettingsError as error:
+            raise ParameterError(self.get_name(), f"opcua.{error}") from None
+        except AlarmServerSettingsError as error:
+            raise ParameterError(self.get_name(), f"alarm_server.address = {error}") from None
         self._state = SiteState(settings.stale_after, tuple(settings.conveyors))
+        self._refused = 0
+        self._heartbeat = 0
+        self._registers = SiteRegisters(tuple(settings.conveyors), settings.alarm_server.hold)
+        self._alarms: AlarmServer | None = None
+        if settings.alarm_server.enabled:
+            from pipe_conveyor_monitor.fieldbus.alarm_server import (  # noqa: PLC0415 (pymodbus only when served)
+                AlarmServer,
+            )
+
+            self._alarms = AlarmServer(settings.alarm_server.server, self._table(self._snapshot()))
         self._opcua: SiteOpcUaServer | None = None
         if settings.opcua.enabled:
             from pipe_conveyor_monitor.fieldbus.site_opcua import (  # noqa: PLC0415 (asyncua only when served)
                 SiteOpcUaServer,
             )
 
-            self._opcua = SiteOpcUaServer(settings.opcua.server)
+            try:
+                self._opcua = SiteOpcUaServer(settings.opcua.server)
+            except OpcUaSettingsError as error:
+                raise ParameterError(self.get_name(), f"opcua.{error}") from None
         self._diagnostics = self.diagnostics_reporter(self._reports)
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, STREAM_QOS)
-        self._refused = 0
         self._subscribed: set[str] = set()
         self.create_timer(settings.discovery_period, self._discover)
         self._discover()
@@ -125,6 +149,7 @@ class SiteNode(SuiteNode[SiteSettings]):
         return seconds(self.get_clock().now().nanoseconds)
 
     def _discover(self) -> None:
+        self._heartbeat += 1
         for name, namespace in self.get_node_names_and_namespaces():
             if name == SUPERVISOR and namespace != "/":
                 self._state.expect(namespace)
@@ -168,19 +193,28 @@ class SiteNode(SuiteNode[SiteSettings]):
             self._refresh()
 
     def _refresh(self) -> None:
-        """Show the state now: to OPC UA (each change, in order) and on ``/diagnostics``
-        (when a report changed); log the OPC UA server's notices.
+        """Show the state now: to OPC UA (each change, in order), to the registers and on
+        ``/diagnostics`` (when a report changed); log the servers' notices.
         """
+        snapshot = self._snapshot()
+        for server in (self._opcua, self._alarms):
+            for notice in server.take_notices() if server is not None else []:
+                self.get_logger().warning(notice)
+        if self._opcua is not None:
+            self._opcua.publish(snapshot)
+        if self._alarms is not None:
+            self._alarms.publish(self._table(snapshot))
+        self._diagnostics.publish_if_changed(self._reports())
+
+    def _snapshot(self) -> SiteSnapshot:
         now = self._now_s()
         views = self._state.views(now)
         site = self._site_report(views, now)
-        if self._opcua is not None:
-            from pipe_conveyor_monitor.fieldbus.site_opcua import SiteSnapshot  # noqa: PLC0415
+        return SiteSnapshot(site.level, site.message, views)
 
-            self._opcua.publish(SiteSnapshot(site.level, site.message, views))
-            for notice in self._opcua.take_notices():
-                self.get_logger().warning(notice)
-        self._diagnostics.publish_if_changed(self._reports())
+    def _table(self, snapshot: SiteSnapshot) -> list[int]:
+        """The site registers now (msg_schemas/site_registers.yaml)."""
+        return self._registers.table(snapshot, self._heartbeat, self._now_s())
 
     def _site_report(self, views: list[ConveyorView], now: float) -> HealthReport:
         counts = {lvl.name: sum(1 for v in views if v.level is lvl) for lvl in Level}
@@ -197,13 +231,15 @@ class SiteNode(SuiteNode[SiteSettings]):
         reports = {SITE_PART: self._site_report(views, now)}
         if self._opcua is not None:
             reports[OPCUA_PART] = self._opcua.report()
+        if self._alarms is not None:
+            reports[ALARM_PART] = self._alarms.report(self._registers.slots())
         return reports | {view.name: conveyor_report(view) for view in views}
 
     def destroy_node(self) -> None:
-        """Stop the OPC UA server with the node (first: a stopping site shows nothing)."""
-        opcua = getattr(self, "_opcua", None)
-        if opcua is not None:
-            opcua.close()
+        """Stop the servers with the node (first: a stopping site shows nothing)."""
+        for server in (getattr(self, "_opcua", None), getattr(self, "_alarms", None)):
+            if server is not None:
+                server.close()
         super().destroy_node()
 
 

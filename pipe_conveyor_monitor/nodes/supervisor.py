@@ -54,9 +54,9 @@ from pipe_conveyor_monitor.detection.overload_report import (
 )
 from pipe_conveyor_monitor.detection.suite_liveness import SuiteLiveness
 from pipe_conveyor_monitor.fieldbus.alarm_registers import (
-    GaugeSlots,
     HealthBit,
     LevelHold,
+    Slots,
     alarm_snapshot,
     encode,
 )
@@ -115,7 +115,7 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
         self._predicted: float | None = None
         self._reported_viewer_failure: str | None = None
         self._heartbeat = 0
-        self._alarm_slots = GaugeSlots(self._detector.screen.limits.gauges)
+        self._alarm_slots = Slots(self._detector.screen.limits.gauges)
         self._alarm_hold = LevelHold(settings.alarm_server.hold)
         self._alarms: AlarmServer | None = None  # imported when enabled
         self._liveness_since = self._detector.started_at

@@ -12,7 +12,7 @@ from pathlib import Path
 from pipe_conveyor_monitor.core.settings import group, setting
 from pipe_conveyor_monitor.detection.input_screen import ScreenLimits
 from pipe_conveyor_monitor.detection.overload import DetectionLimits
-from pipe_conveyor_monitor.fieldbus.alarm_settings import AlarmServerSettings
+from pipe_conveyor_monitor.fieldbus.alarm_settings import AlarmParameters
 from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsSettings
 from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter, node_parameters
 from pipe_conveyor_monitor.recording.files import RetentionSettings
@@ -21,7 +21,6 @@ from pipe_conveyor_monitor.visualisation.rerun_sink import RerunSettings
 
 __all__ = [
     "SUPERVISOR_PARAMETERS",
-    "AlarmParameters",
     "RecordingParameters",
     "SupervisorSettings",
 ]
@@ -53,25 +52,6 @@ class RecordingParameters:
         "1",
         0.0,
         1.0,
-    )
-
-
-@dataclasses.dataclass(frozen=True, kw_only=True)
-class AlarmParameters:
-    """Whether to serve the alarm registers, where, and how long a held level lasts (s)."""
-
-    enabled: bool = setting(
-        False, "serve the alarm registers to a PLC or SCADA over Modbus TCP", read_only=True
-    )
-    server: AlarmServerSettings = group(AlarmServerSettings)
-    hold: float = setting(
-        5.0,
-        "how long each held level register keeps the most severe level it saw (at least "
-        "twice the PLC's poll; 0: held = live)",
-        "s",
-        0.0,
-        60.0,
-        read_only=True,
     )
 
 

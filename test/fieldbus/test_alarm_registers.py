@@ -17,9 +17,9 @@ from pipe_conveyor_monitor.fieldbus.alarm_registers import (
     GAUGE_SLOTS,
     GAUGE_STRIDE,
     REGISTER_COUNT,
-    GaugeSlots,
     HealthBit,
     LevelHold,
+    Slots,
     alarm_snapshot,
     encode,
     register_map_document,
@@ -53,7 +53,7 @@ def table(
     *,
     measured: dict[str, float] | None = None,
     predicted: float | None = 27.5,
-    slots: GaugeSlots | None = None,
+    slots: Slots | None = None,
     heartbeat: int = 7,
     incident_count: int | None = None,
     saturated: Sequence[str] = (),
@@ -68,7 +68,7 @@ def table(
             incident_count=len(incidents) if incident_count is None else incident_count,
             predicted=predicted,
             measured={"gauge_0": 30.0, "gauge_1": 40.25} if measured is None else measured,
-            slots=slots or GaugeSlots(["gauge_0", "gauge_1"]),
+            slots=slots or Slots(["gauge_0", "gauge_1"]),
             saturated=saturated,
             health=health,
             hold_s=5.0,
@@ -193,7 +193,7 @@ def test_counters_wrap_and_a_force_beyond_float32_reads_as_infinity() -> None:
 
 
 def test_slots_are_fixed_configured_first_then_as_learnt_and_32_at_most() -> None:
-    slots = GaugeSlots(["roller_2", "roller_1"])
+    slots = Slots(["roller_2", "roller_1"])
     slots.add(["roller_1", "learnt_a"])
     assert slots.names == ["roller_2", "roller_1", "learnt_a"]
     slots.add(f"extra_{k}" for k in range(GAUGE_SLOTS))
@@ -204,7 +204,7 @@ def test_slots_are_fixed_configured_first_then_as_learnt_and_32_at_most() -> Non
 
 
 def test_a_gauge_learnt_from_traffic_takes_the_next_slot() -> None:
-    slots = GaugeSlots([])
+    slots = Slots([])
     registers = table(measured={"b": 2.0, "a": 1.0}, slots=slots)
     assert slots.names == ["b", "a"]
     assert registers[6] == 2

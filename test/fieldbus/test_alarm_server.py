@@ -16,7 +16,7 @@ from pymodbus.exceptions import ConnectionException
 from waiting import wait_until
 
 from pipe_conveyor_monitor.core.levels import Level
-from pipe_conveyor_monitor.fieldbus.alarm_registers import REGISTER_COUNT, GaugeSlots
+from pipe_conveyor_monitor.fieldbus.alarm_registers import REGISTER_COUNT, Slots
 from pipe_conveyor_monitor.fieldbus.alarm_server import (
     AlarmServer,
     AlarmServerSettings,
@@ -100,7 +100,7 @@ def test_an_address_in_use_is_an_error_with_the_reason_until_it_frees(
         alarms = AlarmServer(settings, TABLE)
         try:
             wait_until(lambda: alarms.status().failure is not None, awaiting="the failure")
-            report = alarms.report(GaugeSlots(["gauge_0"]))
+            report = alarms.report(Slots(["gauge_0"]))
             assert report.level is Level.ERROR
             assert report.message == (
                 f"cannot listen on {HOST}:{settings.port}: Address already in use; "
@@ -108,7 +108,7 @@ def test_an_address_in_use_is_an_error_with_the_reason_until_it_frees(
             )
             squatter.close()
             wait_until(lambda: alarms.status().listening, awaiting="listening once it is free")
-            assert alarms.report(GaugeSlots(["gauge_0"])).values["slot_0"] == "gauge_0"
+            assert alarms.report(Slots(["gauge_0"])).values["slot_0"] == "gauge_0"
         finally:
             alarms.close()
 
@@ -125,7 +125,7 @@ def test_closing_closes_the_connections_and_frees_the_port(
 
 
 def test_gauges_without_a_slot_are_a_warning_naming_them(server: AlarmServer) -> None:
-    slots = GaugeSlots([f"g{k}" for k in range(33)])
+    slots = Slots([f"g{k}" for k in range(33)])
     report = server.report(slots)
     assert report.level is Level.WARN
     assert report.message.endswith("beyond the 32 gauge slots, not on the map: g32")

@@ -27,12 +27,11 @@ from opcua_clients import SIGN, ClientIdentity, client_identity, connected
 from waiting import wait_until
 
 from pipe_conveyor_monitor.core.levels import Level
-from pipe_conveyor_monitor.detection.site_state import ConveyorView, GaugeView
+from pipe_conveyor_monitor.detection.site_state import ConveyorView, GaugeView, SiteSnapshot
 from pipe_conveyor_monitor.fieldbus.opcua_settings import OpcUaSettings, OpcUaSettingsError
 from pipe_conveyor_monitor.fieldbus.site_opcua import (
     NAMESPACE_URI,
     SiteOpcUaServer,
-    SiteSnapshot,
     browse_name,
     own_certificate,
 )
@@ -337,7 +336,7 @@ def test_a_given_certificate_that_is_not_one_is_refused_by_name(tmp_path: Path) 
     settings = OpcUaSettings(
         certificate=str(tmp_path / "server.der"), private_key=str(tmp_path / "server.pem")
     )
-    with pytest.raises(OpcUaSettingsError, match=r"server certificate .*server\.der"):
+    with pytest.raises(OpcUaSettingsError, match=r"certificate = '.*server\.der'"):
         own_certificate(settings.paths(), "urn:site")
 
 

@@ -16,12 +16,14 @@ from asyncua import ua
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from loopback import HOST, free_port
 from opcua_clients import client_identity, connected
+from pymodbus.client import ModbusTcpClient
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from ros_harness import RosHarness
 
 from pipe_conveyor_monitor.core.levels import Level
 from pipe_conveyor_monitor.fieldbus.site_opcua import NAMESPACE_URI
+from pipe_conveyor_monitor.fieldbus.site_registers import CONVEYOR_STRIDE, FIRST_CONVEYOR_ADDRESS
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.site import SiteNode
 
@@ -210,3 +212,45 @@ def test_scada_reads_over_opc_ua_what_the_site_publishes_and_a_silent_conveyor_g
         awaiting="the site to publish conveyor_2 STALE",
     )
     assert levels() == (Level.ERROR, Level.ERROR, Level.STALE)
+
+
+def test_a_plc_reads_each_conveyor_in_its_block_of_the_site_registers(ros: RosHarness) -> None:
+    port = free_port()
+    seen = published(ros)
+    site_node(
+        ros,
+        Parameter("conveyors", value=["/conveyor_2"]),
+        Parameter("alarm_server.enabled", value=True),
+        Parameter("alarm_server.address", value=HOST),
+        Parameter("alarm_server.port", value=port),
+    )
+    conveyor(ros, "/conveyor_1", Level.ERROR, "absolute_limit on gauge_0")
+    conveyor(ros, "/conveyor_2", Level.OK, "no overload")
+    ros.spin_until(
+        lambda: (
+            level(seen.get("/site: alarm_server")) == Level.OK
+            and level(seen.get("/site: /conveyor_1")) == Level.ERROR
+            and level(seen.get("/site: /conveyor_2")) == Level.OK
+        ),
+        awaiting="the site serving its registers with both conveyors heard",
+    )
+    plc = ModbusTcpClient(HOST, port=port, timeout=2.0, retries=0)
+    assert plc.connect()
+    try:
+        answer = plc.read_input_registers(0, count=125, device_id=1)
+        refused = plc.write_register(FIRST_CONVEYOR_ADDRESS, 0, device_id=1)
+    finally:
+        plc.close()
+    assert not answer.isError(), answer
+    registers = answer.registers
+    blocks = [FIRST_CONVEYOR_ADDRESS + k * CONVEYOR_STRIDE for k in range(2)]
+    # /conveyor_2 named first takes slot 0; /conveyor_1, found, slot 1
+    assert [registers[2], registers[4], registers[blocks[0]], registers[blocks[1]]] == [
+        Level.ERROR,
+        2,
+        Level.OK,
+        Level.ERROR,
+    ]
+    assert refused.isError()
+    slots = {kv.key: kv.value for kv in seen["/site: alarm_server"].values}
+    assert (slots["slot_0"], slots["slot_1"]) == ("/conveyor_2", "/conveyor_1")

@@ -18,6 +18,7 @@ from ros_harness import RosHarness
 
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
 from pipe_conveyor_monitor.nodes.process import run_node
+from pipe_conveyor_monitor.nodes.site import SiteNode
 from pipe_conveyor_monitor.nodes.strain_sensor import StrainSensorNode
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 from pipe_conveyor_monitor.tools import monitor
@@ -28,6 +29,7 @@ NODES: dict[str, Callable[..., Node]] = {
     "supervisor": SupervisorNode,
     "strain_sensor": StrainSensorNode,
     "lateral_force_model": LateralForceModelNode,
+    "site": SiteNode,
 }
 
 
@@ -63,6 +65,21 @@ def refusal(capsys: pytest.CaptureFixture[str], node: str, *ros_args: str) -> st
             "lateral_force_model",
             {"fractal_dimention": 2.5},
             "unknown parameter 'fractal_dimention' (did you mean 'fractal_dimension'?)",
+        ),
+        (
+            "site",
+            {"opcua": {"enabled": True, "address": "scada.local"}},
+            "opcua.address = 'scada.local' is not an IP address (one of this machine's",
+        ),
+        (
+            "site",
+            {"opcua": {"enabled": True, "certificate": "/etc/site.der"}},
+            "opcua.certificate and private_key go together",
+        ),
+        (
+            "site",
+            {"alarm_server": {"enabled": True, "address": "plc.local"}},
+            "alarm_server.address = 'plc.local' is not an IP address",
         ),
         ("strain_sensor", {"gauges": []}, "gauges = []: must name at least 1 entry"),
         ("strain_sensor", {"gauges": ["g", "g"]}, "gauges = ['g', 'g']: repeats g"),
