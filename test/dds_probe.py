@@ -3,6 +3,8 @@
 dds_probe.py talk TOPIC            publish std_msgs/String on TOPIC every 0.1 s
 dds_probe.py listen TOPIC SECONDS  print how many arrived within SECONDS, and when the
                                    first did (s after start; -1: none)
+dds_probe.py graph                 print the graph's nodes (namespace/name, space-separated)
+                                   each time they change, with the CLOCK_MONOTONIC time
 dds_probe.py site                  print each change of level of the site's statuses and of
                                    the supervisors' overload statuses, with the time it was
                                    seen (CLOCK_MONOTONIC, s: one clock for every namespace)
@@ -33,6 +35,17 @@ def main(argv: list[str]) -> None:
         node.create_timer(0.1, lambda: publisher.publish(String(data="plant")))
         while True:
             executor.spin_once(timeout_sec=0.1)
+    if role == "graph":
+        shown: list[str] = []
+        while True:
+            executor.spin_once(timeout_sec=0.1)
+            names = sorted(
+                f"{namespace.rstrip('/')}/{name}"
+                for name, namespace in node.get_node_names_and_namespaces()
+            )
+            if names != shown:
+                shown = names
+                print(f"{time.monotonic():.3f} {' '.join(names)}", flush=True)
     if role == "site":
         levels: dict[str, int] = {}
 

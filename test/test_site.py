@@ -43,6 +43,7 @@ PLC_READ = (
 )
 """A PLC's read of the site registers' first 125 words."""
 WATCHED = ("Site/conveyor_1/Level", "Site/conveyor_2/Level", "Site/conveyor_1/Gauges/gauge_0/Level")
+EVENTS = "Site/conveyor_1/Events"
 PORT = 11811
 DEFAULTS = ("strain_sensor.yaml", "plant_feed.yaml", "lateral_force_model.yaml", "supervisor.yaml")
 STALE_AFTER_S = 3.0
@@ -196,7 +197,12 @@ def site_parameters(directory: Path, address: str) -> Path:
         "state_directory": str(directory / "opcua"),
     }
     modbus = {"enabled": True, "address": address, "port": MODBUS_PORT}
-    parameters = {"stale_after": STALE_AFTER_S, "opcua": opcua, "alarm_server": modbus}
+    parameters = {
+        "conveyors": ["/conveyor_1", "/conveyor_2"],  # their register blocks, in this order
+        "stale_after": STALE_AFTER_S,
+        "opcua": opcua,
+        "alarm_server": modbus,
+    }
     path = directory / "site.yaml"
     path.write_text(yaml.safe_dump({"/**/site": {"ros__parameters": parameters}}), "utf-8")
     return path
@@ -232,6 +238,78 @@ def start_conveyors(
     return units
 
 
+def pull_the_cable(cut: Host, seen: Path, scada: Path) -> None:
+    """conveyor_2's cable pulled for 10 s: STALE at the site and at SCADA, conveyor_1 still in
+    ERROR; plugged back in: OK again at both.
+    """
+    cut.link(up=False)
+    pulled = time.monotonic()
+    wait_until(
+        lambda: site_levels(seen).get("/site: /conveyor_2") == STALE,
+        awaiting="the site to show conveyor_2 STALE with its cable pulled",
+        timeout_s=WAIT_S,
+    )
+    print(f"conveyor_2 shown STALE {time.monotonic() - pulled:.1f} s after its cable was pulled")
+    wait_until(
+        lambda: scada_level(scada, WATCHED[1]) == STALE,
+        awaiting="SCADA to get conveyor_2 STALE over OPC UA",
+        timeout_s=WAIT_S,
+    )
+    assert lump_shown(seen)
+    time.sleep(max(0.0, 10.0 - (time.monotonic() - pulled)))  # the cable stays out 10 s
+    cut.link(up=True)
+    plugged = time.monotonic()
+    wait_until(
+        lambda: site_levels(seen).get("/site: /conveyor_2") == OK,
+        awaiting="the site to show conveyor_2 live again",
+        timeout_s=WAIT_S,
+    )
+    print(f"conveyor_2 live again {time.monotonic() - plugged:.1f} s after its cable was back")
+    assert lump_shown(seen)
+    wait_until(
+        lambda: scada_level(scada, WATCHED[1]) == OK,
+        awaiting="SCADA to get conveyor_2 OK again over OPC UA",
+        timeout_s=WAIT_S,
+    )
+    assert scada_level(scada, WATCHED[0]) == ERROR
+
+
+def super_client_graph(site: Host, common: dict[str, str], directory: Path) -> set[str]:
+    """The nodes a ros2cli-like introspection on the site PC sees as a Fast DDS super client
+    (ROS_SUPER_CLIENT with the site's ROS_DISCOVERY_SERVER), once every conveyor's are seen.
+    """
+    log = directory / "graph.log"
+    variables = common | {"ROS_SUPER_CLIENT": "TRUE"}
+    probe = site.start(
+        [sys.executable, str(PROBE), "graph"], environment(directory, **variables), log
+    )
+
+    def nodes() -> set[str]:
+        lines = [line for line in log.read_text("utf-8").splitlines() if line[:1].isdigit()]
+        return set(lines[-1].split()[1:]) if lines else set()
+
+    try:
+        wait_until(
+            lambda: sum(1 for name in nodes() if name.startswith("/conveyor_")) >= 2 * len(NODES),
+            awaiting="the super client to see every conveyor's nodes",
+            timeout_s=WAIT_S,
+        )
+        return nodes()
+    finally:
+        probe.terminate()
+        probe.wait(timeout=30)
+
+
+def rebuilt(scada: Path, *, after: float) -> bool:
+    """SCADA got, from a site started after ``after``, conveyor_1 in ERROR with at least one
+    overload event (the supervisor's transient-local ones, taken at once).
+    """
+    changes = scada_values(scada)
+    level = [v for t, v in changes.get(WATCHED[0], []) if t > after]
+    events = [v for t, v in changes.get(EVENTS, []) if t > after]
+    return bool(level and events) and level[-1] == str(ERROR) and int(events[-1]) >= 1
+
+
 def test_each_conveyor_reaches_the_site_at_its_level_and_a_pulled_cable_is_stale_then_live(
     tmp_path: Path,
 ) -> None:
@@ -244,13 +322,22 @@ def test_each_conveyor_reaches_the_site_at_its_level_and_a_pulled_cable_is_stale
         start_servers(site, backup, tmp_path)
         site_file = site_parameters(tmp_path, site.address)
         common = {"ROS_DISCOVERY_SERVER": servers, "CONVEYOR_NAMESPACE": "/"}
-        start_unit(site, "site", common | {"PARAMS_FILE": str(site_file)}, tmp_path)
+        site_variables = common | {"PARAMS_FILE": str(site_file)}
+        site_unit = start_unit(site, "site", site_variables, tmp_path)
         seen = tmp_path / "seen.log"
         site.start([sys.executable, str(PROBE), "site"], environment(tmp_path, **common), seen)
         scada = tmp_path / "scada.log"
         url = f"opc.tcp://{site.address}:{OPCUA_PORT}/"
         network.hosts["scada"].start(
-            [sys.executable, str(SCADA), url, str(tmp_path / "scada"), "control_room", *WATCHED],
+            [
+                sys.executable,
+                str(SCADA),
+                url,
+                str(tmp_path / "scada"),
+                "control_room",
+                *WATCHED,
+                EVENTS,
+            ],
             environment(tmp_path),
             scada,
         )
@@ -267,42 +354,23 @@ def test_each_conveyor_reaches_the_site_at_its_level_and_a_pulled_cable_is_stale
             timeout_s=WAIT_S,
         )
         print_error_latency(seen, scada)
-        # the site, then conveyor_1 and conveyor_2 in their blocks (found in that order)
+        # the site, then conveyor_1 and conveyor_2 in their blocks (named in that order)
         assert plc_levels(network.hosts["scada"], site.address, tmp_path) == [ERROR, ERROR, OK]
 
-        cut = network.hosts["conveyor_2"]
-        cut.link(up=False)
-        pulled = time.monotonic()
+        pull_the_cable(network.hosts["conveyor_2"], seen, scada)
+        graph = super_client_graph(site, common, tmp_path)
+        assert {f"/{c}/{n}" for c in ("conveyor_1", "conveyor_2") for n in NODES} <= graph
+        restarted = time.monotonic()
+        site_unit.terminate()
+        assert site_unit.wait(timeout=30) == 0
+        start_unit(site, "site", site_variables, tmp_path / "restarted")
         wait_until(
-            lambda: site_levels(seen).get("/site: /conveyor_2") == STALE,
-            awaiting="the site to show conveyor_2 STALE with its cable pulled",
+            lambda: rebuilt(scada, after=restarted),
+            awaiting="SCADA to get the restarted site's conveyor_1 ERROR with its last events",
             timeout_s=WAIT_S,
         )
-        print(
-            f"conveyor_2 shown STALE {time.monotonic() - pulled:.1f} s after its cable was pulled"
-        )
-        wait_until(
-            lambda: scada_level(scada, WATCHED[1]) == STALE,
-            awaiting="SCADA to get conveyor_2 STALE over OPC UA",
-            timeout_s=WAIT_S,
-        )
-        assert lump_shown(seen)
-        time.sleep(max(0.0, 10.0 - (time.monotonic() - pulled)))  # the cable stays out 10 s
-        cut.link(up=True)
-        plugged = time.monotonic()
-        wait_until(
-            lambda: site_levels(seen).get("/site: /conveyor_2") == OK,
-            awaiting="the site to show conveyor_2 live again",
-            timeout_s=WAIT_S,
-        )
-        print(f"conveyor_2 live again {time.monotonic() - plugged:.1f} s after its cable was back")
-        assert lump_shown(seen)
-        wait_until(
-            lambda: scada_level(scada, WATCHED[1]) == OK,
-            awaiting="SCADA to get conveyor_2 OK again over OPC UA",
-            timeout_s=WAIT_S,
-        )
-        assert scada_level(scada, WATCHED[0]) == ERROR
+        back = time.monotonic() - restarted
+        print(f"SCADA got conveyor_1's ERROR from the restarted site {back:.1f} s after its stop")
 
         supervisor = units["conveyor_2", "supervisor"]
         supervisor.terminate()
