@@ -131,6 +131,14 @@ class PlantNetwork:
         shown = _run("nft", "list", "table", "bridge", self.bridge)
         return sum(int(n) for n in re.findall(r"counter packets (\d+)", shown))
 
+    def escaped_packets(self) -> int:
+        """Packets of the plant network's subnet that reached this machine's own interfaces
+        (anything but the bridge and its ports, in either direction): nftables counters in
+        the machine's namespace, at the first and last hooks every IP packet passes.
+        """
+        shown = _run("nft", "list", "table", "inet", self.bridge)
+        return sum(int(n) for n in re.findall(r"counter packets (\d+)", shown))
+
     def bridge_packets(self) -> int:
         """Packets the hosts have sent onto the plant network so far (their ports' receive
         counters: what reached the bridge, dropped multicast included).
@@ -155,6 +163,28 @@ def _block_multicast(bridge: str, ports: list[str]) -> None:
         "iifname", "{ " + ", ".join(ports) + " }", "ip", "daddr", "224.0.0.0/4",
         "counter", "drop",
     )  # fmt: skip
+
+
+def _count_escapes(bridge: str, ports: list[str], subnet: str) -> None:
+    """An inet-family nftables table named after ``bridge`` that counts, in this machine's
+    own namespace, every packet from or to ``subnet`` coming in or going out on any
+    interface but the bridge and its ``ports``.
+    """
+    plant = "{ " + ", ".join([bridge, *ports]) + " }"
+    _run("nft", "add", "table", "inet", bridge)
+    for chain, hook, interface in (
+        ("inbound", "prerouting", "iifname"),
+        ("outbound", "postrouting", "oifname"),
+    ):
+        _run(
+            "nft", "add", "chain", "inet", bridge, chain,
+            f"{{ type filter hook {hook} priority -400 ; }}",
+        )  # fmt: skip
+        for direction in ("saddr", "daddr"):
+            _run(
+                "nft", "add", "rule", "inet", bridge, chain,
+                interface, "!=", plant, "ip", direction, subnet, "counter",
+            )  # fmt: skip
 
 
 def _pids(namespace: str) -> list[str]:
@@ -185,7 +215,8 @@ def _remove(
         process.wait(timeout=10)
     for interface in interfaces:
         subprocess.run(["ip", "link", "delete", interface], capture_output=True, check=False)
-    subprocess.run(["nft", "delete", "table", "bridge", bridge], capture_output=True, check=False)
+    for family in ("bridge", "inet"):
+        subprocess.run(["nft", "delete", "table", family, bridge], capture_output=True, check=False)
 
 
 @contextlib.contextmanager
@@ -225,8 +256,10 @@ def plant_network(
             _run(*exec_in, "ip", "link", "set", inside, "up")
             _run(*exec_in, "ip", "route", "add", "224.0.0.0/4", "dev", inside)
             hosts[name] = Host(name, namespace, inside, address, port)
+        ports = [host.port for host in hosts.values()]
+        _count_escapes(bridge, ports, subnet)
         if block_multicast:
-            _block_multicast(bridge, [host.port for host in hosts.values()])
+            _block_multicast(bridge, ports)
         yield PlantNetwork(bridge, subnet, hosts, block_multicast)
     finally:
         _remove(bridge, namespaces, interfaces, list(hosts.values()))

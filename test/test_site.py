@@ -375,6 +375,7 @@ def test_each_conveyor_reaches_the_site_at_its_level_and_a_pulled_cable_is_stale
         supervisor = units["conveyor_2", "supervisor"]
         supervisor.terminate()
         assert supervisor.wait(timeout=30) == 0
+        assert network.escaped_packets() == 0  # the site stayed on the plant network
     recordings = sorted((tmp_path / "conveyor_2" / "recordings").glob("*.mcap"))
     report = tmp_path / "review.json"
     reviewed = subprocess.run(

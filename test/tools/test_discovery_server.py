@@ -15,6 +15,8 @@ from __future__ import annotations
 import os
 import re
 import signal
+import socket
+import subprocess
 import sys
 from pathlib import Path
 
@@ -73,12 +75,32 @@ def test_default_discovery_reaches_another_host_only_where_multicast_passes(
         )
         heard, _ = listened(network.hosts["conveyor_2"], environment, 10.0)
         talker.terminate()
+        carried, escaped = network.bridge_packets(), network.escaped_packets()
+        print(f"the plant network carried {carried} packets; {escaped} reached this machine's")
+        assert carried > 0
+        assert escaped == 0  # nothing of the plant network on this machine's own interfaces
         if blocked:
             print(f"the plant network dropped {network.dropped_multicast()} multicast packets")
             assert heard == 0
             assert network.dropped_multicast() > 0
         else:
             assert heard > 0
+
+
+def test_the_escape_count_counts_a_packet_of_the_plant_subnet_on_this_machines_interface() -> None:
+    """The check above can fail: a packet from and to an address of the plant's subnet on
+    this machine's loopback is counted.
+    """
+    with plant_network(["conveyor_1"], block_multicast=False) as network:
+        address = network.subnet.replace(".0/", ".254/").split("/")[0]
+        subprocess.run(["ip", "addr", "add", f"{address}/32", "dev", "lo"], check=True)
+        try:
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sender:
+                sender.bind((address, 0))
+                sender.sendto(b"plant", (address, 9))
+        finally:
+            subprocess.run(["ip", "addr", "del", f"{address}/32", "dev", "lo"], check=True)
+        assert network.escaped_packets() >= 2  # out on lo, and in again
 
 
 def test_through_the_site_servers_every_host_finds_the_others_also_with_a_server_gone(
