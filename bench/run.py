@@ -32,6 +32,7 @@ BENCHMARKS = (
     "latency",
     "review",
     "soak",
+    "site",
     "virtual_rig",
 )
 

@@ -3,8 +3,9 @@ namespace, that subscribes to values and prints each change.
 
 opcua_probe.py URL IDENTITY_DIR NAME PATH...   with the client identity NAME made in
     IDENTITY_DIR (opcua_clients.client_identity), subscribe (publishing interval
-    PUBLISHING_MS) to each node of the site's namespace named by PATH, and print each data
-    change as ``<CLOCK_MONOTONIC s> <path> <value>``; connect again after a lost session
+    PUBLISHING_MS) to each node of the site's namespace named by PATH once they all exist,
+    and print each data change as ``<CLOCK_MONOTONIC s> <path> <value>``; connect again
+    after a lost session
 """
 
 from __future__ import annotations
@@ -41,6 +42,8 @@ async def watch(url: str, identity: ClientIdentity, paths: list[str]) -> None:
             async with connected(url, identity) as client:
                 namespace = ua.Int16(await client.get_namespace_index(NAMESPACE_URI))
                 nodes = [client.get_node(ua.NodeId(ua.String(p), namespace)) for p in paths]
+                for node in nodes:  # each there (a conveyor not found yet is not): else again
+                    await node.read_browse_name()
                 printer = Printer({str(n): p for n, p in zip(nodes, paths, strict=True)})
                 subscription = await client.create_subscription(PUBLISHING_MS, printer)
                 await subscription.subscribe_data_change(nodes)

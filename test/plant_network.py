@@ -139,12 +139,13 @@ class PlantNetwork:
         shown = _run("nft", "list", "table", "inet", self.bridge)
         return sum(int(n) for n in re.findall(r"counter packets (\d+)", shown))
 
-    def bridge_packets(self) -> int:
+    def bridge_packets(self, counter: str = "rx_packets") -> int:
         """Packets the hosts have sent onto the plant network so far (their ports' receive
-        counters: what reached the bridge, dropped multicast included).
+        counters: what reached the bridge, dropped multicast included); bytes with
+        ``counter="rx_bytes"``.
         """
         return sum(
-            int(Path(f"/sys/class/net/{host.port}/statistics/rx_packets").read_text())
+            int(Path(f"/sys/class/net/{host.port}/statistics/{counter}").read_text())
             for host in self.hosts.values()
         )
 

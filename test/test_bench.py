@@ -27,6 +27,7 @@ BENCHMARKS = {
     "latency",
     "review",
     "soak",
+    "site",
     "virtual_rig",
 }
 

@@ -21,21 +21,32 @@ from typing import Any
 
 import pytest
 import yaml
-from deployment import DISCOVERY_SERVER, NODES, REPO, environment_file, exec_start
+from deployment import NODES, REPO
 from opcua_clients import client_identity
 from plant_network import Host, needs_network_namespaces, plant_network
 from ros_domain import worker_domain
+from site_hosts import (
+    MODBUS_PORT,
+    OPCUA_PORT,
+    PORT,
+    PREFIX,
+    PROBE,
+    SCADA,
+    environment,
+    scada_level,
+    scada_values,
+    site_levels,
+    site_parameters,
+    site_statuses,
+    start_servers,
+    start_unit,
+)
 from waiting import wait_until
 
 from pipe_conveyor_monitor.fieldbus.site_registers import CONVEYOR_STRIDE, FIRST_CONVEYOR_ADDRESS
 
 pytestmark = [pytest.mark.process, pytest.mark.slow, needs_network_namespaces]
 
-PREFIX = Path(sys.prefix)
-PROBE = Path(__file__).parent / "dds_probe.py"
-SCADA = Path(__file__).parent / "opcua_probe.py"
-OPCUA_PORT = 4840
-MODBUS_PORT = 5020
 PLC_READ = (
     "import sys; from pymodbus.client import ModbusTcpClient as C; c = C(sys.argv[1], "
     "port=int(sys.argv[2]), timeout=5.0); c.connect(); "
@@ -44,7 +55,6 @@ PLC_READ = (
 """A PLC's read of the site registers' first 125 words."""
 WATCHED = ("Site/conveyor_1/Level", "Site/conveyor_2/Level", "Site/conveyor_1/Gauges/gauge_0/Level")
 EVENTS = "Site/conveyor_1/Events"
-PORT = 11811
 DEFAULTS = ("strain_sensor.yaml", "plant_feed.yaml", "lateral_force_model.yaml", "supervisor.yaml")
 STALE_AFTER_S = 3.0
 LUMP = {
@@ -80,63 +90,6 @@ def plant_file(directory: Path, *, scenario: Path | None) -> Path:
     return path
 
 
-def environment(working: Path, **variables: str) -> dict[str, str]:
-    """What a unit's process runs with on a site's host: systemd's own, the environment
-    file's with the site's discovery, UDP only (no shared memory across the "hosts").
-    """
-    return (
-        {"PATH": "/usr/local/bin:/usr/bin:/bin", "HOME": str(working), "LANG": "C.UTF-8"}
-        | environment_file()
-        | {
-            "ROS_DOMAIN_ID": str(worker_domain()),
-            "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET",
-            "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4",
-        }
-        | variables
-    )
-
-
-def start_unit(
-    host: Host, node: str, variables: dict[str, str], directory: Path
-) -> subprocess.Popen[bytes]:
-    working = directory / host.name / node
-    working.mkdir(parents=True)
-    return host.start(
-        exec_start(node, PREFIX, variables),
-        environment(working, **variables),
-        working / "output.log",
-        cwd=working,
-    )
-
-
-def site_statuses(log: Path) -> dict[str, tuple[int, str]]:
-    """The site's statuses' latest levels and messages, as the probe on the site PC saw
-    their levels change.
-    """
-    statuses = {}
-    for line in log.read_text("utf-8").splitlines():
-        found = re.fullmatch(r"[\d.]+ (/site: \S+) (\d) ?(.*)", line)
-        if found:
-            statuses[found[1]] = (int(found[2]), found[3])
-    return statuses
-
-
-def scada_values(log: Path) -> dict[str, list[tuple[float, str]]]:
-    """Each OPC UA node's data changes as SCADA received them: (CLOCK_MONOTONIC s, value)."""
-    changes: dict[str, list[tuple[float, str]]] = {}
-    for line in log.read_text("utf-8").splitlines():
-        found = re.fullmatch(r"([\d.]+) (Site/\S+) (.*)", line)
-        if found:
-            changes.setdefault(found[2], []).append((float(found[1]), found[3]))
-    return changes
-
-
-def scada_level(log: Path, path: str) -> int | None:
-    """The latest level SCADA received for ``path``."""
-    changes = scada_values(log).get(path)
-    return int(changes[-1][1]) if changes else None
-
-
 def first_seen(log: Path, status: str, level: int, saying: str) -> float | None:
     """When the DDS probe first saw ``status`` at ``level`` with a message that says
     ``saying`` (CLOCK_MONOTONIC s).
@@ -165,47 +118,10 @@ def print_error_latency(seen: Path, scada: Path) -> None:
     )
 
 
-def site_levels(log: Path) -> dict[str, int]:
-    """The site's statuses' latest levels."""
-    return {name: level for name, (level, _) in site_statuses(log).items()}
-
-
 def lump_shown(log: Path) -> bool:
     """The site shows conveyor_1 in ERROR for its lump (not a passing start-up fault)."""
     level, message = site_statuses(log).get("/site: /conveyor_1", (OK, ""))
     return level == ERROR and "absolute_limit" in message
-
-
-def start_servers(primary: Host, backup: Host, directory: Path) -> None:
-    """The site's discovery servers, as their units start them."""
-    for k, host in enumerate((primary, backup)):
-        host.start(
-            exec_start(str(k), PREFIX, {"DISCOVERY_ADDRESS": host.address}, DISCOVERY_SERVER),
-            environment(directory),
-            directory / f"server_{k}.log",
-        )
-
-
-def site_parameters(directory: Path, address: str) -> Path:
-    """The site node's parameters: STALE after STALE_AFTER_S, OPC UA served on ``address``
-    with its PKI in ``directory``/opcua, the site registers on ``address`` too.
-    """
-    opcua = {
-        "enabled": True,
-        "address": address,
-        "port": OPCUA_PORT,
-        "state_directory": str(directory / "opcua"),
-    }
-    modbus = {"enabled": True, "address": address, "port": MODBUS_PORT}
-    parameters = {
-        "conveyors": ["/conveyor_1", "/conveyor_2"],  # their register blocks, in this order
-        "stale_after": STALE_AFTER_S,
-        "opcua": opcua,
-        "alarm_server": modbus,
-    }
-    path = directory / "site.yaml"
-    path.write_text(yaml.safe_dump({"/**/site": {"ros__parameters": parameters}}), "utf-8")
-    return path
 
 
 def plc_levels(plc: Host, address: str, directory: Path) -> list[int]:
@@ -320,7 +236,12 @@ def test_each_conveyor_reaches_the_site_at_its_level_and_a_pulled_cable_is_stale
         control_room.trust(tmp_path / "opcua" / "trusted")
         servers = f"{site.address}:{PORT};{backup.address}:{PORT}"
         start_servers(site, backup, tmp_path)
-        site_file = site_parameters(tmp_path, site.address)
+        site_file = site_parameters(
+            tmp_path,
+            site.address,
+            conveyors=["/conveyor_1", "/conveyor_2"],  # their register blocks, in this order
+            stale_after=STALE_AFTER_S,
+        )
         common = {"ROS_DISCOVERY_SERVER": servers, "CONVEYOR_NAMESPACE": "/"}
         site_variables = common | {"PARAMS_FILE": str(site_file)}
         site_unit = start_unit(site, "site", site_variables, tmp_path)

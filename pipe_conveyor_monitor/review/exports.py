@@ -1,13 +1,15 @@
 """A recording's signals out to other tools: a CSV of the force streams for a spreadsheet,
-an .rrd with the live supervisor's entity paths and blueprint, and a plot for a person.
+an .rrd with the live supervisor's entity paths and blueprint, and a plot for a person; and
+a site's incidents as a timeline, a row per conveyor.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import datetime
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
 import matplotlib as mpl
@@ -15,6 +17,7 @@ import matplotlib as mpl
 mpl.use("Agg")  # files only, no screen
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.ticker import FuncFormatter
 
 from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.review.incidents import RecordedIncident
@@ -25,13 +28,14 @@ from pipe_conveyor_monitor.visualisation.rerun_sink import (
     SinkMode,
 )
 
-__all__ = ["write_csv", "write_plot", "write_rrd"]
+__all__ = ["TimelineIncident", "write_csv", "write_plot", "write_rrd", "write_site_plot"]
 
 RRD_BLOCK = 10_000
 """Samples logged between two writes of the encoded .rrd stream."""
 PLOT_BINS = 1500
 """Time bins of the plot; each keeps its smallest and largest force (bounded memory)."""
 LEVEL_COLOURS = {1: "#f2c14e", 2: "#d1495b", 3: "#7d7d7d"}
+DAY_S = 86400.0
 
 
 def write_csv(path: Path, samples: Iterable[Sample]) -> int:
@@ -175,3 +179,69 @@ def write_plot(
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)
+
+
+def _utc(seconds: float) -> datetime.datetime:
+    return datetime.datetime.fromtimestamp(seconds, datetime.UTC)
+
+
+@dataclasses.dataclass(frozen=True)
+class TimelineIncident:
+    """One bar of a site's timeline: its conveyor, start and end (s since the epoch; None:
+    still open when the recording ends) and level (DiagnosticStatus's number).
+    """
+
+    conveyor: str
+    start_s: float
+    end_s: float | None
+    level: int
+
+
+def write_site_plot(
+    path: Path,
+    spans: Mapping[str, tuple[float, float]],
+    incidents: Sequence[TimelineIncident],
+    title: str,
+) -> int:
+    """A row per conveyor of ``spans`` (its recording's first and last time, s since the
+    epoch) in grey, its incidents over it coloured by level (open ones hatched, to the end
+    of its recording); UTC on the time axis. Returns the bars of incidents drawn.
+    """
+    names = sorted(spans)
+    figure, axis = plt.subplots(figsize=(11, 1.2 + 0.6 * len(names)))
+
+    def days(seconds: float) -> float:
+        return seconds / DAY_S  # matplotlib's dates: days since its epoch, 1970-01-01 UTC
+
+    drawn = 0
+    for row, name in enumerate(names):
+        first, last = spans[name]
+        axis.broken_barh(
+            [(days(first), days(last) - days(first))], (row - 0.4, 0.8), color="#e6e6e6"
+        )
+        for incident in (i for i in incidents if i.conveyor == name):
+            end = last if incident.end_s is None else incident.end_s
+            width = max(days(end) - days(incident.start_s), 1e-9)
+            axis.broken_barh(
+                [(days(incident.start_s), width)],
+                (row - 0.3, 0.6),
+                facecolor=LEVEL_COLOURS.get(incident.level, "#7d7d7d"),
+                edgecolor="#3b3b3b" if incident.end_s is None else "none",
+                linewidth=0.0,
+                hatch="//" if incident.end_s is None else None,
+            )
+            drawn += 1
+    axis.set_yticks(range(len(names)), names)
+    axis.set_ylim(-0.6, len(names) - 0.4)
+    axis.xaxis_date(tz=datetime.UTC)
+    axis.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{_utc(x * DAY_S):%Y-%m-%d %H:%M}"))
+    axis.set_xlabel(
+        "UTC; grey: recorded; incidents yellow WARN, red ERROR, grey STALE (hatched: open)"
+    )
+    axis.set_title(title)
+    axis.grid(axis="x", alpha=0.3)
+    figure.autofmt_xdate()
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return drawn

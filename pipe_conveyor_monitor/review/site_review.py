@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from pipe_conveyor_monitor.review.errors import ReviewError
+from pipe_conveyor_monitor.review.exports import TimelineIncident
 from pipe_conveyor_monitor.review.recordings import Recordings
 from pipe_conveyor_monitor.review.report import review
 
@@ -60,6 +61,17 @@ class SiteReview:
             "incidents": [dataclasses.asdict(i) for i in self.incidents],
         }
 
+    def timeline(self) -> tuple[dict[str, tuple[float, float]], list[TimelineIncident]]:
+        """Each reviewed conveyor's recorded span (s since the epoch) and the incidents as
+        the site's timeline plot draws them.
+        """
+        spans = {
+            name: (_epoch_s(report["start"]), _epoch_s(report["end"]))
+            for name, report in self.conveyors.items()
+        }
+        bars = [TimelineIncident(i.conveyor, i.start_s, i.end_s, i.level) for i in self.incidents]
+        return spans, bars
+
     def as_text(self) -> str:
         """The site's table for a person."""
         lines = [f"site of {len(self.conveyors) + len(self.failed)} conveyors:"]
@@ -81,6 +93,10 @@ class SiteReview:
                 f"peak {i.peak:.4g} (limit {i.limit:.4g})"
             )
         return "\n".join(lines)
+
+
+def _epoch_s(iso: str) -> float:
+    return datetime.datetime.fromisoformat(iso.replace("Z", "+00:00")).timestamp()
 
 
 def conveyor_recordings(directories: Sequence[Path]) -> dict[str, list[Path]]:

@@ -2,7 +2,7 @@
 
     review FILE.mcap... [--start T] [--end T] [--json FILE] [--plot FILE.png] [--csv FILE]
            [--rrd FILE.rrd] [--redetect [--set NAME=VALUE ...]]
-    review --site DIRECTORY... [--jobs N] [--json FILE]
+    review --site DIRECTORY... [--jobs N] [--json FILE] [--plot FILE.png]
 
 Prints the time span, every topic with its type, count, rate and gaps, the recorded
 settings, and the incidents with the feed at their peak, cross-checked against the force
@@ -15,8 +15,9 @@ a message not of its type counted.
 
 ``--site``: the directories are conveyors' recording directories (or a site's, with a folder
 per conveyor); each conveyor is reviewed as above, ``--jobs`` at a time in processes of
-their own, and their incidents listed in one table in time order. A conveyor that cannot be
-reviewed is named with the reason, and the status is then 1 (2 when none can be).
+their own, and their incidents listed in one table in time order (``--plot``: as a timeline,
+a row per conveyor). A conveyor that cannot be reviewed is named with the reason, and the
+status is then 1 (2 when none can be).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from pathlib import Path
 from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.detection.overload import Incident
 from pipe_conveyor_monitor.review.errors import ReviewError
-from pipe_conveyor_monitor.review.exports import write_csv, write_plot, write_rrd
+from pipe_conveyor_monitor.review.exports import write_csv, write_plot, write_rrd, write_site_plot
 from pipe_conveyor_monitor.review.incidents import RecordedIncident
 from pipe_conveyor_monitor.review.recordings import Recordings
 from pipe_conveyor_monitor.review.redetect import detection_settings, redetect
@@ -98,7 +99,7 @@ def _progress() -> Callable[[int], None]:
     return show
 
 
-SINGLE_ONLY = ("start", "end", "plot", "csv", "rrd", "redetect", "set")
+SINGLE_ONLY = ("start", "end", "csv", "rrd", "redetect", "set")
 
 
 def _site(arguments: argparse.Namespace) -> int:
@@ -113,6 +114,10 @@ def _site(arguments: argparse.Namespace) -> int:
     print(report.as_text())
     if arguments.json:
         arguments.json.write_text(json.dumps(report.as_json(), indent=2), encoding="utf-8")
+    if arguments.plot:
+        spans, bars = report.timeline()
+        title = f"site: {len(spans)} conveyors, {len(bars)} incidents"
+        write_site_plot(arguments.plot, spans, bars, title)
     return 1 if report.failed else 0
 
 

@@ -12,8 +12,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import matplotlib.colors
+import matplotlib.image
+import numpy as np
 import pytest
 from mcap_files import cut_before
+
+from pipe_conveyor_monitor.review.exports import LEVEL_COLOURS
 
 pytestmark = pytest.mark.process
 
@@ -100,4 +105,19 @@ def test_a_directory_of_no_recording_is_named_and_a_broken_conveyor_does_not_hid
     assert partial.returncode == 1, partial.stderr
     assert "conveyor_3: NOT REVIEWED: " in partial.stdout
     assert "conveyor_1: " in partial.stdout
-    assert review("--site", str(site), "--plot", str(tmp_path / "p.png")).returncode == 2
+    assert review("--site", str(site), "--csv", str(tmp_path / "p.csv")).returncode == 2
+
+
+def test_the_site_plot_is_a_timeline_with_a_row_per_conveyor_and_a_bar_per_incident(
+    site: Path, tmp_path: Path
+) -> None:
+    path, report = tmp_path / "site.png", tmp_path / "site.json"
+    result = review("--site", str(site), "--json", str(report), "--plot", str(path))
+    assert result.returncode == 0, result.stderr
+    image = np.asarray(matplotlib.image.imread(path))
+    assert image.shape[1] >= 1000
+    levels = {i["level"] for i in json.loads(report.read_text("utf-8"))["incidents"]}
+    assert levels
+    for level in levels:  # each level's bars are drawn in its colour
+        colour = np.array(matplotlib.colors.to_rgb(LEVEL_COLOURS[level]))
+        assert (np.abs(image[..., :3] - colour).max(axis=-1) < 0.02).sum() > 50, level

@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from deployment import DISCOVERY_SERVER, exec_start
+from deployment import DISCOVERY_SERVER, REPO, exec_start
 from plant_network import Host, needs_network_namespaces, plant_network
 from ros_domain import worker_domain
 
@@ -101,6 +101,37 @@ def test_the_escape_count_counts_a_packet_of_the_plant_subnet_on_this_machines_i
         finally:
             subprocess.run(["ip", "addr", "del", f"{address}/32", "dev", "lo"], check=True)
         assert network.escaped_packets() >= 2  # out on lo, and in again
+
+
+def test_the_shipped_xml_profile_makes_a_node_a_client_of_the_site_servers(
+    tmp_path: Path,
+) -> None:
+    """deploy/fastdds-discovery-client.xml with the servers' addresses in place of its
+    examples, read through FASTDDS_DEFAULT_PROFILES_FILE, with no ROS_DISCOVERY_SERVER.
+    """
+    hosts = ["site", "site_backup", "conveyor_1", "conveyor_2"]
+    with plant_network(hosts, block_multicast=True) as network:
+        site, backup = network.hosts["site"], network.hosts["site_backup"]
+        for k, host in enumerate((site, backup)):
+            host.start(
+                exec_start(str(k), PREFIX, {"DISCOVERY_ADDRESS": host.address}, DISCOVERY_SERVER),
+                host_environment(),
+                tmp_path / f"server_{k}.log",
+            )
+        shipped = (REPO / "deploy" / "fastdds-discovery-client.xml").read_text("utf-8")
+        assert shipped.count("<address>10.20.0.1</address>") == 1
+        profile = tmp_path / "fastdds-discovery-client.xml"
+        profile.write_text(
+            shipped.replace("10.20.0.1", site.address).replace("10.20.0.2", backup.address),
+            "utf-8",
+        )
+        clients = host_environment(FASTDDS_DEFAULT_PROFILES_FILE=str(profile))
+        talker = network.hosts["conveyor_1"].start(
+            [sys.executable, str(PROBE), "talk", TOPIC], clients, tmp_path / "talker.log"
+        )
+        heard, _ = listened(network.hosts["conveyor_2"], clients, 10.0)
+        talker.terminate()
+        assert heard > 0
 
 
 def test_through_the_site_servers_every_host_finds_the_others_also_with_a_server_gone(
