@@ -1,0 +1,160 @@
+"""The force pattern of an idler station's rollers around the pipe, read as one. Pure.
+
+In the vertical section the material's lateral pressure is axisymmetric (Janssen), so the
+rollers' forces differ only by each roller's own belt-forming force (its baseline, seen at
+tare with the belt running empty) and by the overlap, whose double belt is stiffer and
+presses harder on the roller it sits on. Roller k sits at angle theta_k (rad, about the pipe
+axis, counter-clockwise seen along the belt's travel) and carries F_k (N).
+
+- mean force: F_mean = (1/n) sum F_k
+- net radial force: N = sum F_k (cos theta_k, sin theta_k) (N); zero for equal forces on
+  evenly spaced rollers, an eccentric load or a misset roller shows in it
+- harmonic m: c_m = (2/n) sum F_k exp(-i m theta_k) (N); the second's amplitude |c_2| is the
+  ovalisation, resolved only by 5 rollers or more (with fewer it aliases onto the first)
+- overlap angle: with the baselines taken off, d_k = (F_k - B_k) - mean_j (F_j - B_j), the
+  circular centroid of the rollers pressing harder than the ring's mean,
+  phi = atan2(sum w_k sin theta_k, sum w_k cos theta_k) with w_k = max(d_k, 0): the angle
+  of a roller when the overlap sits on it alone, between two rollers in proportion to
+  their excess, and undefined (None) when no roller stands out.
+"""
+
+from __future__ import annotations
+
+import cmath
+import dataclasses
+import math
+from collections.abc import Sequence
+
+__all__ = [
+    "StationGeometry",
+    "StationGeometryError",
+    "StationPattern",
+    "angle_difference",
+    "station_pattern",
+]
+
+TWO_PI = 2.0 * math.pi
+MIN_ROLLERS = 3
+SECOND_HARMONIC_ROLLERS = 5
+"""Rollers needed to resolve the second harmonic (more than twice its order)."""
+STANDS_OUT = 1e-9
+"""A roller's excess over the ring's mean (N) below which it does not stand out."""
+
+
+class StationGeometryError(ValueError):
+    """A station that cannot be read as a ring (the reason, naming the station)."""
+
+
+def angle_difference(a: float, b: float) -> float:
+    """``a - b`` wrapped into (-pi, pi] (rad)."""
+    difference = math.remainder(a - b, TWO_PI)
+    return math.pi if difference == -math.pi else difference
+
+
+@dataclasses.dataclass(frozen=True)
+class StationGeometry:
+    """A station: its name, its rollers' gauges in order around the ring, each roller's
+    angle (rad), and the overlap's angle when the belt runs right (rad).
+    """
+
+    name: str
+    gauges: tuple[str, ...]
+    angles: tuple[float, ...]
+    overlap_angle: float
+
+    def __post_init__(self) -> None:
+        where = f"station {self.name!r}"
+        if len(self.gauges) < MIN_ROLLERS:
+            raise StationGeometryError(f"{where}: at least {MIN_ROLLERS} rollers make a ring")
+        if len(set(self.gauges)) != len(self.gauges):
+            raise StationGeometryError(f"{where}: a gauge is named twice")
+        if len(self.angles) != len(self.gauges):
+            raise StationGeometryError(
+                f"{where}: {len(self.angles)} angles for {len(self.gauges)} rollers"
+            )
+        values = [*self.angles, self.overlap_angle]
+        if not all(math.isfinite(a) and 0.0 <= a < TWO_PI for a in values):
+            raise StationGeometryError(f"{where}: angles lie in [0, 2 pi) rad")
+        steps = [(b - a) % TWO_PI for a, b in zip(self.angles, self.angles[1:], strict=False)]
+        if not all(0.0 < step < math.pi for step in steps) or sum(steps) >= TWO_PI:
+            raise StationGeometryError(
+                f"{where}: the rollers go once around the ring, in order, counter-clockwise"
+            )
+
+    @classmethod
+    def evenly_spaced(
+        cls, name: str, gauges: Sequence[str], overlap_angle: float = 0.0
+    ) -> StationGeometry:
+        """Rollers 2 pi / n apart from angle 0 (a hexagonal station: 60 degrees)."""
+        n = len(gauges)
+        return cls(name, tuple(gauges), tuple(TWO_PI * k / n for k in range(n)), overlap_angle)
+
+    @property
+    def resolves_ovalisation(self) -> bool:
+        """Whether the rollers resolve the second harmonic."""
+        return len(self.gauges) >= SECOND_HARMONIC_ROLLERS
+
+
+@dataclasses.dataclass(frozen=True)
+class StationPattern:
+    """The pattern at one moment (forces in N, angles in rad, see the module's equations)."""
+
+    mean_force: float
+    net_force: tuple[float, float]
+    """The net radial force's x and y components (N)."""
+    ovalisation: float | None
+    """|c_2| (N); None when the rollers do not resolve it."""
+    overlap_angle: float | None
+    """Where the overlap presses, in [0, 2 pi); None when no roller stands out."""
+
+    @property
+    def net_magnitude(self) -> float:
+        """|N| (N)."""
+        return math.hypot(*self.net_force)
+
+    @property
+    def net_angle(self) -> float | None:
+        """The net force's direction in [0, 2 pi) (rad); None when it is zero."""
+        if self.net_magnitude == 0.0:
+            return None
+        return math.atan2(self.net_force[1], self.net_force[0]) % TWO_PI
+
+
+def _harmonic(forces: Sequence[float], angles: Sequence[float], order: int) -> complex:
+    n = len(forces)
+    return (
+        2.0 / n * sum(f * cmath.exp(-1j * order * a) for f, a in zip(forces, angles, strict=True))
+    )
+
+
+def station_pattern(
+    geometry: StationGeometry, forces: Sequence[float], baselines: Sequence[float]
+) -> StationPattern:
+    """The pattern of ``forces`` (N, one per roller in the geometry's order) over the
+    rollers' ``baselines`` (N, their forming forces).
+
+    Raises:
+        ValueError: not one finite force and baseline per roller.
+    """
+    n = len(geometry.gauges)
+    if len(forces) != n or len(baselines) != n:
+        raise ValueError(f"station {geometry.name!r}: {n} forces and baselines, one per roller")
+    if not all(math.isfinite(v) for v in (*forces, *baselines)):
+        raise ValueError(f"station {geometry.name!r}: forces and baselines must be finite")
+    angles = geometry.angles
+    net_x = sum(f * math.cos(a) for f, a in zip(forces, angles, strict=True))
+    net_y = sum(f * math.sin(a) for f, a in zip(forces, angles, strict=True))
+    excess = [f - b for f, b in zip(forces, baselines, strict=True)]
+    ring = sum(excess) / n
+    weights = [max(e - ring, 0.0) for e in excess]
+    overlap: float | None = None
+    if max(weights) > STANDS_OUT:
+        x = sum(w * math.cos(a) for w, a in zip(weights, angles, strict=True))
+        y = sum(w * math.sin(a) for w, a in zip(weights, angles, strict=True))
+        overlap = math.atan2(y, x) % TWO_PI if math.hypot(x, y) > STANDS_OUT else None
+    return StationPattern(
+        mean_force=sum(forces) / n,
+        net_force=(net_x, net_y),
+        ovalisation=abs(_harmonic(forces, angles, 2)) if geometry.resolves_ovalisation else None,
+        overlap_angle=overlap,
+    )
