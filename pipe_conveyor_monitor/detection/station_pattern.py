@@ -11,11 +11,14 @@ axis, counter-clockwise seen along the belt's travel) and carries F_k (N).
   evenly spaced rollers, an eccentric load or a misset roller shows in it
 - harmonic m: c_m = (2/n) sum F_k exp(-i m theta_k) (N); the second's amplitude |c_2| is the
   ovalisation, resolved only by 5 rollers or more (with fewer it aliases onto the first)
-- overlap angle: with the baselines taken off, d_k = (F_k - B_k) - mean_j (F_j - B_j), the
-  circular centroid of the rollers pressing harder than the ring's mean,
-  phi = atan2(sum w_k sin theta_k, sum w_k cos theta_k) with w_k = max(d_k, 0): the angle
-  of a roller when the overlap sits on it alone, between two rollers in proportion to
-  their excess, and undefined (None) when no roller stands out.
+- overlap angle: with the baselines taken off, each roller's excess over the ring's median,
+  d_k = (F_k - B_k) - median_j (F_j - B_j) (the median is the material's share while the
+  overlap presses on one or two rollers), the circular centroid of the rollers that stand
+  out, phi = atan2(sum w_k sin theta_k, sum w_k cos theta_k) with w_k = sqrt(max(d_k, 0)):
+  a roller's angle when the overlap sits on it alone, between two when it sits between
+  them, and None when no roller stands out. The square root suits an overlap whose force
+  two rollers share as cos^2 of their distance from it: the estimate is then within 2
+  degrees of the true angle on a hexagonal station, and exact on a roller and midway.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from __future__ import annotations
 import cmath
 import dataclasses
 import math
+import statistics
 from collections.abc import Sequence
 
 __all__ = [
@@ -37,8 +41,8 @@ TWO_PI = 2.0 * math.pi
 MIN_ROLLERS = 3
 SECOND_HARMONIC_ROLLERS = 5
 """Rollers needed to resolve the second harmonic (more than twice its order)."""
-STANDS_OUT = 1e-9
-"""A roller's excess over the ring's mean (N) below which it does not stand out."""
+STANDS_OUT = 1e-6
+"""A roller's weight (sqrt N) below which it does not stand out."""
 
 
 class StationGeometryError(ValueError):
@@ -145,8 +149,8 @@ def station_pattern(
     net_x = sum(f * math.cos(a) for f, a in zip(forces, angles, strict=True))
     net_y = sum(f * math.sin(a) for f, a in zip(forces, angles, strict=True))
     excess = [f - b for f, b in zip(forces, baselines, strict=True)]
-    ring = sum(excess) / n
-    weights = [max(e - ring, 0.0) for e in excess]
+    ring = statistics.median(excess)
+    weights = [math.sqrt(max(e - ring, 0.0)) for e in excess]
     overlap: float | None = None
     if max(weights) > STANDS_OUT:
         x = sum(w * math.cos(a) for w, a in zip(weights, angles, strict=True))
