@@ -13,6 +13,7 @@ from pipe_conveyor_monitor.acquisition.sources.source import BridgeSource
 from pipe_conveyor_monitor.acquisition.sources.tdms_replay import TdmsReplay
 from pipe_conveyor_monitor.detection.feed_health import FeedBounds
 from pipe_conveyor_monitor.nodes.strain_sensor_parameters import SourceKind, StrainSensorSettings
+from pipe_conveyor_monitor.physics.idler_ring import IdlerRing
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 
@@ -64,5 +65,10 @@ def simulated_rig_from(settings: StrainSensorSettings) -> SimulatedRig:
         plant_bias=simulated.plant_bias,
         full_scale_ratio=settings.full_scale,
         seed=simulated.seed,
+        ring=IdlerRing.evenly_spaced(
+            simulated.forming_forces, simulated.overlap_gain, simulated.overlap_angle
+        )
+        if simulated.forming_forces
+        else None,
     )
     return SimulatedRig(rig, LateralForceModel(ModelParameters()), scenario)

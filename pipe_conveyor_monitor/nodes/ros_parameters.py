@@ -166,6 +166,15 @@ def _number(value: float) -> str:
     return str(int(value)) if float(value).is_integer() else f"{value:g}"
 
 
+ENTRY_TYPES: dict[Any, type | tuple[type, ...]] = {
+    float: (int, float),
+    int: int,
+    str: str,
+    bool: bool,
+}
+ENTRY_WORDS = {float: "a number", int: "a whole number", str: "text", bool: "true or false"}
+
+
 def _problem(name: str, value: Any, parameter: NodeParameter) -> str | None:  # noqa: ANN401
     """Why ``value`` cannot be ``name``'s (None: it can), beyond what rclpy checks."""
     spec = parameter.spec
@@ -175,6 +184,10 @@ def _problem(name: str, value: Any, parameter: NodeParameter) -> str | None:  # 
         items = [] if value is None else list(value)
         if len(items) < parameter.min_items:
             return f"must name at least {parameter.min_items} entry"
+        kind = parameter.item_kind
+        wrong = [v for v in items if isinstance(v, bool) or not isinstance(v, ENTRY_TYPES[kind])]
+        if wrong:  # possible where the declaration takes any type (an empty list default)
+            return f"holds {_shown(wrong[0])}: each entry must be {ENTRY_WORDS[kind]}"
         unusable = [
             v for v in items if isinstance(v, str) and (not v.strip() or not v.isprintable())
         ]
@@ -226,7 +239,9 @@ def declare_node_parameters(node: Node, parameters: dict[str, NodeParameter]) ->
     for name, parameter in parameters.items():
         value = parameter.default
         describe = descriptor(parameter)
-        describe.dynamic_typing = name in emptied
+        # an empty list default has no type rclpy can see: its declaration takes any, and
+        # _problem checks the entries
+        describe.dynamic_typing = name in emptied or value == []
         try:
             declared = node.declare_parameter(name, value, describe)
         except (InvalidParameterTypeException, InvalidParameterValueException) as error:

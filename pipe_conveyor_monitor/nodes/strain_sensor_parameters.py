@@ -66,6 +66,34 @@ class SimulatedSourceParameters:
         2.0, "belt speed until belt/speed arrives", "m/s", *BELT_SPEED_RANGE, read_only=True
     )
     seed: int = setting(0, "seed of the gauge noise", "1", 0, 2**31 - 1, read_only=True)
+    forming_forces: tuple[float, ...] = setting(
+        (),
+        "the gauges as a station's rollers, in order around the ring and evenly spaced: "
+        "each one's forming force (the belt pressing it closed, what tare sees); empty: "
+        "each gauge carries the model's force",
+        "N",
+        0.0,
+        1.0e6,
+        read_only=True,
+        min_items=0,
+    )
+    overlap_gain: float = setting(
+        0.2,
+        "a station's overlap: the share of the material's force it adds on its roller",
+        "1",
+        0.0,
+        10.0,
+        read_only=True,
+    )
+    overlap_angle: float = setting(
+        0.0,
+        "a station's overlap: its angle about the pipe axis when the belt runs right "
+        "(the first roller at 0)",
+        "rad",
+        0.0,
+        6.283185307179586,
+        read_only=True,
+    )
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

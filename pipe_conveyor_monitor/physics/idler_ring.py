@@ -3,16 +3,18 @@ of the belt's forming, the material and the overlap.
 
 Roller k at angle theta_k (rad) carries
 
-    F_k = B_k + M (1 + e cos(theta_k - psi)) + O L(theta_k - phi) + m_k      (N)
+    F_k = B_k + M (1 + e cos(theta_k - psi)) (1 + kappa L(theta_k - phi)) + m_k      (N)
 
 - B_k: its forming force, the belt's own stiffness pressing it closed (N; what tare sees
   with the belt running empty);
 - M: the material's lateral force on one roller (N), axisymmetric in the vertical section
   (Janssen); e (1) and psi (rad): an eccentric fill, more material towards psi;
-- O: the overlap's extra force (N), where the double belt is stiffer, spread by the lobe
+- kappa: the overlap's gain (1): where the double belt is stiffer it passes more of the
+  material's pressure to the roller, kappa M more, spread by the lobe
   L(delta) = cos^2(n delta / 4) for |delta| < 2 pi / n, else 0, around the overlap's angle
   phi: all of it on a roller the overlap sits on, shared between two it sits between, in
-  total always O (the lobes of neighbours sum to 1);
+  total always kappa M (the lobes of neighbours sum to 1). With the belt empty (M = 0) the
+  overlap adds nothing: tare sees the forming forces alone;
 - m_k: a misset roller's excess (N): +m on it, -m on the roller opposite, which the belt
   then presses less.
 """
@@ -33,23 +35,22 @@ FloatArray = npt.NDArray[np.float64]
 @dataclasses.dataclass(frozen=True)
 class IdlerRing:
     """The station's rollers: their angles (rad, in order around the ring, evenly spaced),
-    forming forces (N), the overlap's extra force (N) and its angle when the belt runs
-    right (rad).
+    forming forces (N), the overlap's gain (1) and its angle when the belt runs right (rad).
     """
 
     angles: tuple[float, ...]
     forming_forces: tuple[float, ...]
-    overlap_force: float
+    overlap_gain: float
     overlap_angle: float
 
     @classmethod
     def evenly_spaced(
-        cls, forming_forces: tuple[float, ...], overlap_force: float, overlap_angle: float
+        cls, forming_forces: tuple[float, ...], overlap_gain: float, overlap_angle: float
     ) -> IdlerRing:
         """Rollers 2 pi / n apart from angle 0."""
         n = len(forming_forces)
         angles = tuple(2.0 * math.pi * k / n for k in range(n))
-        return cls(angles, forming_forces, overlap_force, overlap_angle)
+        return cls(angles, forming_forces, overlap_gain, overlap_angle)
 
     @property
     def rollers(self) -> int:
@@ -89,10 +90,9 @@ def ring_forces(
         if eccentricity is None
         else 1.0 + eccentricity[:, np.newaxis] * np.cos(angles - eccentric_angle)
     )
-    forces = forming + material[:, np.newaxis] * share * np.ones(shape)
-    forces += ring.overlap_force * overlap_lobe(
-        angles[np.newaxis, :] - overlap_angle[:, np.newaxis], ring.rollers
-    )
+    lobe = overlap_lobe(angles[np.newaxis, :] - overlap_angle[:, np.newaxis], ring.rollers)
+    forces = forming + material[:, np.newaxis] * share * (1.0 + ring.overlap_gain * lobe)
+    forces = forces * np.ones(shape)
     if misset is not None:
         forces += misset
     return forces

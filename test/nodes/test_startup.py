@@ -81,6 +81,11 @@ def refusal(capsys: pytest.CaptureFixture[str], node: str, *ros_args: str) -> st
             {"alarm_server": {"enabled": True, "address": "plc.local"}},
             "alarm_server.address = 'plc.local' is not an IP address",
         ),
+        (
+            "strain_sensor",
+            {"simulated": {"forming_forces": ["heavy"]}},
+            "simulated.forming_forces = ['heavy']: holds 'heavy': each entry must be a number",
+        ),
         ("strain_sensor", {"gauges": []}, "gauges = []: must name at least 1 entry"),
         ("strain_sensor", {"gauges": ["g", "g"]}, "gauges = ['g', 'g']: repeats g"),
         ("strain_sensor", {"filter_order": 4.5}, "filter_order = 4.5: expects a whole number"),

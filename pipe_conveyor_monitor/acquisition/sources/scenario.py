@@ -13,9 +13,18 @@ units, times in s from the start of the run::
       - {kind: dropout, start: 30.0, duration: 0.5}   # no samples at all (acquisition lost)
       - {kind: nan_burst, start: 32.0, duration: 0.2, gauges: [0]}  # converter gives NaN
       - {kind: saturation, start: 34.0, duration: 0.3, gauges: [0]}  # reads full scale
+      # a station's (the rig with forming forces, physics/idler_ring.py):
+      - {kind: overlap_rotation, start: 40.0, duration: 600.0, rate: 8.7e-4}  # rad/s
+      - {kind: misset_roller, start: 50.0, duration: 60.0, force: 15.0, gauges: [1]}  # N
+      - {kind: eccentric_fill, start: 60.0, duration: 30.0, factor: 0.3, angle: 3.14}
+      - {kind: zero_drift, start: 70.0, duration: 3600.0, rate: 1.0e-9, gauges: [2]}  # 1/s
 
 A lump is a force the feed measurement does not explain (an oversize lump wedged at the
-gauge); a surge scales the force (a slug of material the flow meter averages away).
+gauge); a surge scales the force (a slug of material the flow meter averages away). The
+overlap turns at ``rate`` while the event lasts and stays where it got to; a misset roller
+presses ``force`` more and the one opposite that much less while it lasts; an eccentric fill
+puts ``factor`` more of the material towards ``angle`` (rad); a gauge's zero drifts at
+``rate`` (strain per s) while the event lasts and stays where it got to.
 """
 
 from __future__ import annotations
@@ -44,6 +53,20 @@ class EventKind(enum.Enum):
     DROPOUT = "dropout"
     NAN_BURST = "nan_burst"
     SATURATION = "saturation"
+    OVERLAP_ROTATION = "overlap_rotation"
+    MISSET_ROLLER = "misset_roller"
+    ECCENTRIC_FILL = "eccentric_fill"
+    ZERO_DRIFT = "zero_drift"
+
+    @property
+    def needs_station(self) -> bool:
+        """Whether the event acts on a station's ring of rollers."""
+        return self in STATION_EVENTS
+
+
+STATION_EVENTS = frozenset(
+    {EventKind.OVERLAP_ROTATION, EventKind.MISSET_ROLLER, EventKind.ECCENTRIC_FILL}
+)
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -59,7 +82,9 @@ class FeedStep:
 class RigEvent:
     """An event from ``start`` for ``duration`` (s) on ``gauges`` (None: every gauge).
 
-    ``magnitude``: the added force (N) of a lump, the factor of a surge; unused otherwise.
+    ``magnitude``: the added force (N) of a lump or a misset roller, the factor of a surge
+    or an eccentric fill (1), the rate of an overlap's rotation (rad/s) or of a zero's drift
+    (1/s); ``angle``: an eccentric fill's direction (rad).
     """
 
     kind: EventKind
@@ -67,6 +92,11 @@ class RigEvent:
     duration: float
     gauges: tuple[int, ...] | None = None
     magnitude: float = 0.0
+    angle: float = 0.0
+
+    def elapsed(self, times_s: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """Time into the event at each of the times (s): 0 before, its duration after."""
+        return np.clip(times_s - self.start, 0.0, self.duration)
 
     def active(self, times_s: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
         """Which of the times (s from the start) fall inside the event."""
@@ -106,7 +136,15 @@ class Scenario:
         return [event for event in self.events if event.kind is kind]
 
 
-_MAGNITUDE_KEY = {EventKind.LUMP: "force", EventKind.SURGE: "factor"}
+_MAGNITUDE_KEY = {
+    EventKind.LUMP: "force",
+    EventKind.SURGE: "factor",
+    EventKind.OVERLAP_ROTATION: "rate",
+    EventKind.MISSET_ROLLER: "force",
+    EventKind.ECCENTRIC_FILL: "factor",
+    EventKind.ZERO_DRIFT: "rate",
+}
+_ANGLE_KINDS = {EventKind.ECCENTRIC_FILL}
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -164,6 +202,7 @@ def _event(entry: Any, where: str) -> RigEvent:  # noqa: ANN401
         raise ScenarioError(f"{where}: kind {entry['kind']!r} is not one of {kinds}") from None
     magnitude_key = _MAGNITUDE_KEY.get(kind)
     required = {"kind", "start", "duration"} | ({magnitude_key} if magnitude_key else set())
+    required |= {"angle"} if kind in _ANGLE_KINDS else set()
     _require_mapping(entry, where, required, allowed=required | {"gauges"})
     gauges = entry.get("gauges")
     if gauges is not None and (
@@ -177,6 +216,7 @@ def _event(entry: Any, where: str) -> RigEvent:  # noqa: ANN401
         duration=_number(entry, "duration", where, low=0.0, open_low=True),
         gauges=None if gauges is None else tuple(gauges),
         magnitude=0.0 if magnitude_key is None else _number(entry, magnitude_key, where),
+        angle=_number(entry, "angle", where) if kind in _ANGLE_KINDS else 0.0,
     )
 
 

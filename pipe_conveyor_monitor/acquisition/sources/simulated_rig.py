@@ -11,6 +11,11 @@ quarter bridge turns strain into Vout / Vex, and the bridge output picks up 50 H
 white noise; the converter clips at its full scale. Scenario events add lumps, surges,
 dropouts (no rows at all), NaN bursts and saturated channels. With no feed yet the belt
 runs empty (F = 0).
+
+With a ``ring`` the gauges are a station's rollers (physics/idler_ring.py): each carries
+its forming force, the material's share (the force above, ripple included) and the
+overlap's, and scenario events turn the overlap, misset a roller or fill eccentrically; any
+gauge's zero may drift.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from pipe_conveyor_monitor.acquisition.samples import SampleBlock
 from pipe_conveyor_monitor.acquisition.sources.scenario import EventKind, Scenario
 from pipe_conveyor_monitor.acquisition.sources.source import SourceStatus
 from pipe_conveyor_monitor.core.units import NS_PER_S
+from pipe_conveyor_monitor.physics.idler_ring import IdlerRing, ring_forces
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 
 __all__ = ["RigSettings", "SimulatedRig"]
@@ -66,6 +72,8 @@ class RigSettings:
     full_scale_ratio: float = 2.0e-3
     """|Vout / Vex| at which the converter clips (V/V)."""
     seed: int = 0
+    ring: IdlerRing | None = None
+    """The station the gauges are the rollers of (None: each gauge carries the force)."""
 
     @property
     def channels(self) -> int:
@@ -89,11 +97,21 @@ class SimulatedRig:
         self.settings = settings
         self._model = model
         self._scenario = scenario or Scenario(duration=float("inf"))
+        if settings.ring is not None and settings.ring.rollers != settings.channels:
+            raise SourceConfigError(
+                f"the station has {settings.ring.rollers} rollers (forming forces), but the rig "
+                f"{settings.channels} gauges"
+            )
         for event in self._scenario.events:
             if (event.columns(settings.channels) >= settings.channels).any():
                 raise SourceConfigError(
                     f"scenario event {event.kind.value} at {event.start:g} s names gauges "
                     f"{event.gauges}, but the rig has {settings.channels}"
+                )
+            if event.kind.needs_station and settings.ring is None:
+                raise SourceConfigError(
+                    f"scenario event {event.kind.value} at {event.start:g} s acts on a "
+                    "station: give the rig its rollers' forming forces"
                 )
         self._rng = np.random.default_rng(settings.seed)
         self._feed: _Feed | None = None
@@ -154,12 +172,21 @@ class SimulatedRig:
         ripple = settings.ripple_fraction * np.sin(
             2.0 * np.pi * speed / settings.idler_spacing * times_s
         )
-        force = np.repeat((self.true_force() * (1.0 + ripple))[:, np.newaxis], channels, axis=1)
+        material = self.true_force() * (1.0 + ripple)
+        if settings.ring is None:
+            force = np.repeat(material[:, np.newaxis], channels, axis=1)
+        else:
+            force = self._station_forces(settings.ring, material, times_s)
         for event in self._scenario.of_kind(EventKind.SURGE):
             force[event.cells(times_s, channels)] *= event.magnitude
         for event in self._scenario.of_kind(EventKind.LUMP):
             force[event.cells(times_s, channels)] += event.magnitude
-        ratio = settings.bridge.ratio(settings.calibration.strain(force))
+        strain = settings.calibration.strain(force)
+        for event in self._scenario.of_kind(EventKind.ZERO_DRIFT):
+            strain[:, event.columns(channels)] += (event.magnitude * event.elapsed(times_s))[
+                :, np.newaxis
+            ]
+        ratio = settings.bridge.ratio(strain)
         ratio += (
             settings.mains_amplitude
             * np.sin(2.0 * np.pi * settings.mains_frequency_hz * times_s)[:, np.newaxis]
@@ -172,3 +199,32 @@ class SimulatedRig:
         for event in self._scenario.of_kind(EventKind.NAN_BURST):
             ratio[event.cells(times_s, channels)] = np.nan
         return ratio
+
+    def _station_forces(
+        self, ring: IdlerRing, material: FloatArray, times_s: FloatArray
+    ) -> FloatArray:
+        """Each roller's force (N) at ``times_s`` with the station's events."""
+        overlap = np.full_like(times_s, ring.overlap_angle)
+        for event in self._scenario.of_kind(EventKind.OVERLAP_ROTATION):
+            overlap += event.magnitude * event.elapsed(times_s)
+        eccentricity = np.zeros_like(times_s)
+        angle = 0.0
+        for event in self._scenario.of_kind(EventKind.ECCENTRIC_FILL):
+            eccentricity[event.active(times_s)] += event.magnitude
+            angle = event.angle
+        misset = np.zeros((times_s.shape[0], ring.rollers))
+        for event in self._scenario.of_kind(EventKind.MISSET_ROLLER):
+            active = event.active(times_s)
+            for roller in event.columns(ring.rollers):
+                misset[active, roller] += event.magnitude
+                opposite = ring.opposite(int(roller))
+                if opposite is not None:
+                    misset[active, opposite] -= event.magnitude
+        return ring_forces(
+            ring,
+            material,
+            overlap,
+            eccentricity=eccentricity,
+            eccentric_angle=angle,
+            misset=misset,
+        )

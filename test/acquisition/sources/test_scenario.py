@@ -15,13 +15,18 @@ from pipe_conveyor_monitor.acquisition.sources.scenario import (
 
 pytestmark = pytest.mark.unit
 
-SHIPPED = Path(__file__).parents[3] / "config" / "scenarios" / "oversize_lumps.yaml"
+SCENARIOS = Path(__file__).parents[3] / "config" / "scenarios"
+SHIPPED = SCENARIOS / "oversize_lumps.yaml"
 
 
-def test_the_shipped_scenario_loads_with_every_event_kind() -> None:
+def test_the_shipped_scenarios_load_and_use_every_event_kind_between_them() -> None:
+    kinds = {e.kind for path in SCENARIOS.glob("*.yaml") for e in load_scenario(path).events}
+    assert kinds == set(EventKind)
     scenario = load_scenario(SHIPPED)
     assert scenario.duration == 40.0
-    assert {event.kind for event in scenario.events} == set(EventKind)
+    assert {event.kind for event in scenario.events} == {
+        kind for kind in EventKind if not kind.needs_station and kind is not EventKind.ZERO_DRIFT
+    }
     lump = scenario.of_kind(EventKind.LUMP)[0]
     assert (lump.start, lump.duration, lump.magnitude, lump.gauges) == (22.0, 3.0, 40.0, None)
 
