@@ -9,7 +9,13 @@ work). Each rule watches one value of one subject (a gauge, the feed, the predic
 - ``overfeed`` (WARN, at once): fill ratio above ``fill_ratio_limit``;
 - ``oversize`` (WARN, at once): particle size (m) above ``max_lump_size``;
 - ``stale_measurement``, ``stale_prediction`` (STALE, at once): no input for longer than
-  ``stale_timeout`` (s).
+  ``stale_timeout`` (s);
+- a station's (:meth:`OverloadDetector.station`, from its pattern: station_pattern.py):
+  ``belt_rotation`` (WARN, after ``belt_rotation_debounce``): the overlap further than
+  ``belt_rotation_limit`` (rad) from its set place, judged while the station is in balance;
+  ``station_imbalance`` (WARN, after
+  ``station_imbalance_debounce``): the net radial force above ``station_imbalance_limit``
+  times the rollers' mean force.
 
 A firing rule stays open until its value falls below the threshold less ``hysteresis`` (a
 fraction of the threshold; staleness clears on the next input). The force rules run on the
@@ -46,6 +52,11 @@ from pipe_conveyor_monitor.core.levels import Level, rolled_up
 from pipe_conveyor_monitor.core.settings import setting
 from pipe_conveyor_monitor.detection.input_screen import InputScreen, ScreenLimits
 from pipe_conveyor_monitor.detection.numbers import fixed
+from pipe_conveyor_monitor.detection.station_pattern import (
+    StationGeometry,
+    StationPattern,
+    angle_difference,
+)
 
 __all__ = ["DetectionLimits", "Incident", "Judgement", "OverloadDetector", "Rule", "Transition"]
 
@@ -62,6 +73,8 @@ class Rule(enum.Enum):
     OVERSIZE = "oversize"
     STALE_MEASUREMENT = "stale_measurement"
     STALE_PREDICTION = "stale_prediction"
+    BELT_ROTATION = "belt_rotation"
+    STATION_IMBALANCE = "station_imbalance"
 
     @property
     def level(self) -> Level:
@@ -108,6 +121,28 @@ class DetectionLimits:
     hysteresis: float = setting(
         0.05, "share of a threshold the value must fall below it to clear", "1", 0.0, 0.5
     )
+    belt_rotation_limit: float = setting(
+        math.pi / 6.0,
+        "a station's overlap this far from its set place is belt rotation (WARN); half the "
+        "roller spacing of a hexagonal station by default",
+        "rad",
+        0.0,
+        math.pi,
+    )
+    belt_rotation_debounce: float = setting(
+        10.0, "time the overlap must stay beyond the limit before the WARN", "s", 0.0, 3600.0
+    )
+    station_imbalance_limit: float = setting(
+        0.35,
+        "a station's net radial force above this share of its rollers' mean force is an "
+        "imbalance (WARN): an eccentric load or a misset roller",
+        "1",
+        0.0,
+        10.0,
+    )
+    station_imbalance_debounce: float = setting(
+        5.0, "time the imbalance must last before the WARN", "s", 0.0, 3600.0
+    )
 
 
 @dataclasses.dataclass
@@ -129,6 +164,8 @@ class Incident:
     """A reading at the peak or the opening came from a gauge reported saturated."""
     cause: str = ""
     """Why detection ended it without the value falling back (empty: open, or cleared)."""
+    detail: str = ""
+    """What a station rule saw at the peak (the overlap's angle, the roller that stands out)."""
 
     @property
     def level(self) -> Level:
@@ -140,7 +177,7 @@ class Incident:
         saturated = " (saturated: the converter read its full scale)" if self.saturated else ""
         return f"{self.rule.value} on {self.subject}: {self._what()}{saturated}"
 
-    def _what(self) -> str:
+    def _what(self) -> str:  # noqa: PLR0911 (one case per rule)
         match self.rule:
             case Rule.ABSOLUTE_LIMIT:
                 return f"measured {fixed(self.peak)} N above the limit {self.limit:g} N"
@@ -160,6 +197,16 @@ class Incident:
                 return f"no measured force for {fixed(self.peak)} s"
             case Rule.STALE_PREDICTION:
                 return f"no prediction for {fixed(self.peak)} s"
+            case Rule.BELT_ROTATION:
+                return (
+                    f"the overlap {fixed(math.degrees(self.peak), 1)} degrees from its set "
+                    f"place (limit {fixed(math.degrees(self.limit), 1)}): {self.detail}"
+                )
+            case Rule.STATION_IMBALANCE:
+                return (
+                    f"net radial force {fixed(self.peak, 2)} x the rollers' mean "
+                    f"(limit {self.limit:g}): {self.detail}"
+                )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -305,6 +352,46 @@ class OverloadDetector:
         transitions += self._step(Rule.OVERSIZE, "feed", self._now, value, threshold)
         return self._judged(True, transitions)
 
+    def station(self, geometry: StationGeometry, pattern: StationPattern, now: float) -> Judgement:
+        """A station's pattern at ``now`` (s; the rollers' forces over the pattern's window,
+        with load on the belt): its net radial force over its rollers' mean force, and,
+        while that is within its limit (an imbalance hides where the overlap is), its
+        overlap's distance from its set place (when a roller stands out).
+        """
+        transitions = self._advance(now)
+        limits, name = self.limits, geometry.name
+        imbalance = pattern.net_magnitude / pattern.mean_force if pattern.mean_force > 0 else 0.0
+        # a station out of balance hides where its overlap is: rotation is judged on the rest
+        if pattern.overlap_angle is not None and imbalance <= limits.station_imbalance_limit:
+            offset = abs(angle_difference(pattern.overlap_angle, geometry.overlap_angle))
+            transitions += self._step(
+                Rule.BELT_ROTATION,
+                name,
+                self._now,
+                offset,
+                limits.belt_rotation_limit,
+                debounce=limits.belt_rotation_debounce,
+                detail=(
+                    f"at {fixed(math.degrees(pattern.overlap_angle), 1)} degrees, set at "
+                    f"{fixed(math.degrees(geometry.overlap_angle), 1)}"
+                ),
+            )
+        if pattern.mean_force > 0.0:
+            strongest = pattern.strongest
+            transitions += self._step(
+                Rule.STATION_IMBALANCE,
+                name,
+                self._now,
+                imbalance,
+                limits.station_imbalance_limit,
+                debounce=limits.station_imbalance_debounce,
+                detail=(
+                    f"{geometry.gauges[strongest]} pressing "
+                    f"{fixed(pattern.deviations[strongest], 1)} N over the ring's median"
+                ),
+            )
+        return self._judged(True, transitions)
+
     def malformed(self, topic: str, arrival: float, detail: str) -> Judgement:
         """A message on ``topic`` that could not be decoded: counted by the screen, and no
         input of detection.
@@ -435,6 +522,7 @@ class OverloadDetector:
         debounce: float = 0.0,
         measured: float | None = None,
         predicted: float | None = None,
+        detail: str = "",
     ) -> list[Transition]:
         watch = self._watches.setdefault((rule, subject), _Watch())
         watch.last_time = time
@@ -444,6 +532,7 @@ class OverloadDetector:
             if value > incident.peak:
                 incident.peak, incident.measured, incident.predicted = value, measured, predicted
                 incident.saturated |= saturated
+                incident.detail = detail
             if value < threshold * (1.0 - self.limits.hysteresis):
                 return [self._close(watch, incident, time)]
             return []
@@ -463,6 +552,7 @@ class OverloadDetector:
             measured=measured,
             predicted=predicted,
             saturated=saturated,
+            detail=detail,
         )
         watch.incident = opened
         self.incidents.append(opened)

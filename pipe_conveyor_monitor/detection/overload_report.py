@@ -65,6 +65,8 @@ def transition_report(transition: Transition) -> TransitionReport:
         "predicted_force_n": _number(incident.predicted),
         "saturated": str(incident.saturated).lower(),
     }
+    if incident.detail:
+        values["detail"] = incident.detail
     if incident.measured is not None and incident.predicted:
         ratio = incident.measured / incident.predicted
         values["ratio"] = _number(ratio, 4) if math.isfinite(ratio) else ""
@@ -102,6 +104,7 @@ def incident_record(incident: Incident) -> dict[str, object]:
         "measured_force_n": incident.measured,
         "predicted_force_n": incident.predicted,
         "saturated": incident.saturated,
+        "detail": incident.detail,
         "description": incident.describe(),
     }
 

@@ -13,12 +13,16 @@ axis, counter-clockwise seen along the belt's travel) and carries F_k (N).
   ovalisation, resolved only by 5 rollers or more (with fewer it aliases onto the first)
 - overlap angle: with the baselines taken off, each roller's excess over the ring's median,
   d_k = (F_k - B_k) - median_j (F_j - B_j) (the median is the material's share while the
-  overlap presses on one or two rollers), the circular centroid of the rollers that stand
-  out, phi = atan2(sum w_k sin theta_k, sum w_k cos theta_k) with w_k = sqrt(max(d_k, 0)):
-  a roller's angle when the overlap sits on it alone, between two when it sits between
-  them, and None when no roller stands out. The square root suits an overlap whose force
-  two rollers share as cos^2 of their distance from it: the estimate is then within 2
-  degrees of the true angle on a hexagonal station, and exact on a roller and midway.
+  overlap presses on one or two rollers). The overlap's force spans two neighbouring
+  rollers at most, so it is sought on the neighbours (k, k + 1) with the largest
+  max(d_k, 0) + max(d_k+1, 0), at their circular centroid
+  phi = atan2(sum w_j sin theta_j, sum w_j cos theta_j) with w_j = sqrt(max(d_j, 0)) over
+  the two: a roller's angle when the overlap sits on it alone, between two when it sits
+  between them, and None when no roller stands out. The square root suits an overlap whose
+  force two rollers share as cos^2 of their distance from it: the estimate is then within 2
+  degrees of the true angle on a hexagonal station, and exact on a roller and midway. A
+  roller that stands out elsewhere on the ring (a misset roller, a drifting gauge) moves it
+  only once it stands out more than the overlap does.
 """
 
 from __future__ import annotations
@@ -110,6 +114,13 @@ class StationPattern:
     """|c_2| (N); None when the rollers do not resolve it."""
     overlap_angle: float | None
     """Where the overlap presses, in [0, 2 pi); None when no roller stands out."""
+    deviations: tuple[float, ...]
+    """Each roller's d_k: its excess over its baseline less the ring's median (N)."""
+
+    @property
+    def strongest(self) -> int:
+        """The roller pressing most above the ring's median (its index)."""
+        return max(range(len(self.deviations)), key=self.deviations.__getitem__)
 
     @property
     def net_magnitude(self) -> float:
@@ -131,6 +142,20 @@ def _harmonic(forces: Sequence[float], angles: Sequence[float], order: int) -> c
     )
 
 
+def _overlap_angle(deviations: Sequence[float], angles: Sequence[float]) -> float | None:
+    """The overlap's angle from the rollers' deviations (see the module's docstring)."""
+    n = len(deviations)
+    above = [max(d, 0.0) for d in deviations]
+    first = max(range(n), key=lambda k: above[k] + above[(k + 1) % n])
+    pair = (first, (first + 1) % n)
+    weights = [math.sqrt(above[k]) for k in pair]
+    if max(weights) <= STANDS_OUT:
+        return None
+    x = sum(w * math.cos(angles[k]) for w, k in zip(weights, pair, strict=True))
+    y = sum(w * math.sin(angles[k]) for w, k in zip(weights, pair, strict=True))
+    return math.atan2(y, x) % TWO_PI
+
+
 def station_pattern(
     geometry: StationGeometry, forces: Sequence[float], baselines: Sequence[float]
 ) -> StationPattern:
@@ -150,15 +175,12 @@ def station_pattern(
     net_y = sum(f * math.sin(a) for f, a in zip(forces, angles, strict=True))
     excess = [f - b for f, b in zip(forces, baselines, strict=True)]
     ring = statistics.median(excess)
-    weights = [math.sqrt(max(e - ring, 0.0)) for e in excess]
-    overlap: float | None = None
-    if max(weights) > STANDS_OUT:
-        x = sum(w * math.cos(a) for w, a in zip(weights, angles, strict=True))
-        y = sum(w * math.sin(a) for w, a in zip(weights, angles, strict=True))
-        overlap = math.atan2(y, x) % TWO_PI if math.hypot(x, y) > STANDS_OUT else None
+    deviations = tuple(e - ring for e in excess)
+    overlap = _overlap_angle(deviations, angles)
     return StationPattern(
         mean_force=sum(forces) / n,
         net_force=(net_x, net_y),
         ovalisation=abs(_harmonic(forces, angles, 2)) if geometry.resolves_ovalisation else None,
         overlap_angle=overlap,
+        deviations=deviations,
     )

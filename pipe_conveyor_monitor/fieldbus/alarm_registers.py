@@ -61,6 +61,16 @@ FIRST_GAUGE_ADDRESS = 32
 GAUGE_STRIDE = 16
 REGISTER_COUNT = FIRST_GAUGE_ADDRESS + GAUGE_SLOTS * GAUGE_STRIDE
 GAUGE_RULES = (Rule.ABSOLUTE_LIMIT, Rule.EXCEEDS_PREDICTION, Rule.STALE_MEASUREMENT)
+HEADER_RULES = (
+    Rule.ABSOLUTE_LIMIT,
+    Rule.EXCEEDS_PREDICTION,
+    Rule.OVERFEED,
+    Rule.OVERSIZE,
+    Rule.STALE_MEASUREMENT,
+    Rule.STALE_PREDICTION,
+)
+"""The rules with a level register of their own in the header (a station's rules show in
+``level`` and ``held_level``)."""
 WRAP_16, WRAP_32 = 1 << 16, 1 << 32
 FLOAT32_MAX = struct.unpack(">f", b"\x7f\x7f\xff\xff")[0]
 
@@ -169,9 +179,9 @@ HEADER_FIELDS: tuple[Field, ...] = (
     Field(6, "gauge_count", WordType.UINT16, "1", "gauge slots in use"),
     Field(7, "flags", WordType.UINT16, "1", "bit 0: a prediction has been received"),
     Field(8, "predicted_force", WordType.FLOAT32, "N", "latest predicted force (NaN: none yet)"),
-    *(_rule_level_field(10 + k, rule, "over its subjects") for k, rule in enumerate(Rule)),
+    *(_rule_level_field(10 + k, rule, "over its subjects") for k, rule in enumerate(HEADER_RULES)),
     _held_field(16),
-    *(_rule_level_field(17 + k, rule, "", held=True) for k, rule in enumerate(Rule)),
+    *(_rule_level_field(17 + k, rule, "", held=True) for k, rule in enumerate(HEADER_RULES)),
     Field(23, "health", WordType.UINT16, "1", HEALTH_BITS_TEXT),
     Field(
         24,
@@ -306,7 +316,7 @@ def encode(snapshot: AlarmSnapshot) -> list[int]:
         "health": sum(1 << bit for bit in snapshot.health),
         "hold_ms": min(round(snapshot.hold_s * 1000.0), WRAP_16 - 1),
     }
-    for rule in Rule:
+    for rule in HEADER_RULES:
         header[f"level_{rule.value}"] = int(snapshot.rule_levels.get(rule, Level.OK))
         header[f"held_level_{rule.value}"] = header[f"level_{rule.value}"]
     place(registers, 0, HEADER_FIELDS, header)

@@ -1,0 +1,146 @@
+"""A station watched as one: its settings, and its rollers' forces averaged over a window
+into the station pattern (station_pattern.py) that detection judges. Pure: times are
+handed in (s).
+
+Each roller's measured forces of the last ``window`` seconds are averaged (the pattern's
+overlap angle wants the noise averaged down) and its baseline taken off (0 N for a gauge
+tared with the belt running empty), and the pattern read from those forces over the
+baselines: what the material and the overlap put on each roller. It is judged only while
+every roller has been heard within the window and their mean is at least
+``min_mean_force`` (an empty belt has no overlap to see).
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import math
+
+from pipe_conveyor_monitor.core.settings import setting
+from pipe_conveyor_monitor.detection.station_pattern import (
+    StationGeometry,
+    StationPattern,
+    station_pattern,
+)
+
+__all__ = ["StationMonitor", "StationSettings"]
+
+TWO_PI = 2.0 * math.pi
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class StationSettings:
+    """Which gauges are a station's rollers, where they sit, and how its pattern is read."""
+
+    name: str = setting(
+        "", "the station the gauges below are the rollers of (empty: none)", read_only=True
+    )
+    gauges: tuple[str, ...] = setting(
+        (),
+        "the station's rollers' gauges, in order around the ring, counter-clockwise seen "
+        "along the belt's travel",
+        read_only=True,
+        min_items=0,
+        distinct=True,
+    )
+    angles: tuple[float, ...] = setting(
+        (),
+        "each roller's angle about the pipe axis (empty: evenly spaced from 0)",
+        "rad",
+        0.0,
+        TWO_PI,
+        read_only=True,
+        min_items=0,
+    )
+    overlap_angle: float = setting(
+        0.0, "the overlap's angle when the belt runs right", "rad", 0.0, TWO_PI, read_only=True
+    )
+    baselines: tuple[float, ...] = setting(
+        (),
+        "each roller's force with the belt running empty, if its gauge is not tared that "
+        "way (empty: tared, 0 N each)",
+        "N",
+        -1.0e6,
+        1.0e6,
+        read_only=True,
+        min_items=0,
+    )
+    window: float = setting(
+        2.0, "the rollers' forces are averaged over this for the pattern", "s", 0.1, 600.0
+    )
+    period: float = setting(0.5, "period of the station's pattern", "s", 0.05, 60.0, read_only=True)
+    min_mean_force: float = setting(
+        5.0,
+        "the rollers' mean force below which the pattern is not judged (the belt empty)",
+        "N",
+        0.0,
+        1.0e6,
+    )
+
+    def geometry(self) -> StationGeometry | None:
+        """The station's ring (None: no station).
+
+        Raises:
+            StationGeometryError: the gauges and angles are no ring (the reason).
+        """
+        if not self.name:
+            return None
+        if not self.angles:
+            return StationGeometry.evenly_spaced(self.name, self.gauges, self.overlap_angle)
+        return StationGeometry(self.name, self.gauges, self.angles, self.overlap_angle)
+
+
+class StationMonitor:
+    """The station's rollers' recent forces and the pattern they make."""
+
+    def __init__(self, settings: StationSettings, geometry: StationGeometry) -> None:
+        self.settings = settings
+        self.geometry = geometry
+        rollers = len(geometry.gauges)
+        if settings.baselines and len(settings.baselines) != rollers:
+            raise ValueError(
+                f"station {geometry.name!r}: {len(settings.baselines)} baselines for "
+                f"{rollers} rollers"
+            )
+        self.baselines: tuple[float, ...] = settings.baselines or (0.0,) * rollers
+        self._recent: dict[str, collections.deque[tuple[float, float]]] = {
+            gauge: collections.deque() for gauge in geometry.gauges
+        }
+
+    def take(self, gauge: str, force: float, stamp: float) -> None:
+        """A measured force (N) of ``gauge`` at ``stamp`` (s); other gauges are ignored."""
+        recent = self._recent.get(gauge)
+        if recent is None:
+            return
+        if recent and stamp < recent[-1][0]:  # its clock went back: start its window again
+            recent.clear()
+        recent.append((stamp, force))
+        while recent and recent[0][0] < stamp - self.settings.window:
+            recent.popleft()
+
+    def means(self, now: float) -> list[float] | None:
+        """Each roller's mean force over the window ending at ``now`` (N); None while some
+        roller has not been heard within it.
+        """
+        start = now - self.settings.window
+        means = []
+        for recent in self._recent.values():
+            forces = [force for stamp, force in recent if start <= stamp <= now]
+            if not forces:
+                return None
+            means.append(sum(forces) / len(forces))
+        return means
+
+    def pattern(self, now: float) -> StationPattern | None:
+        """The pattern of the forces over the baselines, over the window ending at ``now``;
+        None while some roller is unheard.
+        """
+        means = self.means(now)
+        if means is None:
+            return None
+        over = [m - b for m, b in zip(means, self.baselines, strict=True)]
+        return station_pattern(self.geometry, over, [0.0] * len(over))
+
+    def judged(self, pattern: StationPattern) -> bool:
+        """Whether the belt carries enough for detection to judge the pattern."""
+        return pattern.mean_force >= self.settings.min_mean_force

@@ -1,0 +1,130 @@
+"""A station's rules on its rollers' forces as the ring's physics gives them (forming forces
+tared away, noise on every reading): each fault raises exactly its rule on its station, the
+overlap turning past the limit raises belt_rotation within the debounce and the pattern's
+window, a misset roller or an eccentric fill raises station_imbalance naming the roller, and
+neither these nor a normal run nor a gauge's slow drift raise belt_rotation.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from pipe_conveyor_monitor.detection.overload import (
+    DetectionLimits,
+    Incident,
+    OverloadDetector,
+    Rule,
+)
+from pipe_conveyor_monitor.detection.station_monitor import StationMonitor, StationSettings
+from pipe_conveyor_monitor.physics.idler_ring import IdlerRing, ring_forces
+
+pytestmark = pytest.mark.unit
+
+GAUGES = tuple(f"station_3_roller_{k}" for k in range(1, 7))
+SETTINGS = StationSettings(name="station_3", gauges=GAUGES, window=2.0, period=0.5)
+GEOMETRY = SETTINGS.geometry()
+assert GEOMETRY is not None
+RING = IdlerRing.evenly_spaced((30.0, 25.0, 20.0, 22.0, 27.0, 31.0), 0.2, 0.0)
+MATERIAL = 45.0
+"""N on each roller from the material (300 t/h of 30 mm coal on the study rig)."""
+LIMITS = DetectionLimits()
+T0 = 1_000.0
+SAMPLE_S = 0.2
+NOISE_N = 0.2
+STATION_RULES = {Rule.BELT_ROTATION, Rule.STATION_IMBALANCE}
+
+Faults = Callable[[float], tuple[float, float, np.ndarray]]
+"""At time t (s from the start): the overlap's angle (rad), the eccentricity (1) and each
+roller's misset excess (N)."""
+
+
+def normal(_t: float) -> tuple[float, float, np.ndarray]:
+    return 0.0, 0.0, np.zeros(6)
+
+
+def run(seconds: float, faults: Faults = normal, *, drift: float = 0.0) -> list[Incident]:
+    """The station's incidents over ``seconds``; ``drift``: the third gauge's zero drifting
+    (N/s) from 60 s on.
+    """
+    rng = np.random.default_rng(7)
+    monitor = StationMonitor(SETTINGS, GEOMETRY)
+    detector = OverloadDetector(LIMITS, T0)
+    steps_per_pattern = round(SETTINGS.period / SAMPLE_S)
+    for step in range(round(seconds / SAMPLE_S)):
+        t = step * SAMPLE_S
+        overlap, eccentricity, misset = faults(t)
+        forces = ring_forces(
+            RING,
+            np.array([MATERIAL]),
+            np.array([overlap]),
+            eccentricity=np.array([eccentricity]),
+            eccentric_angle=math.pi,
+            misset=misset[np.newaxis, :],
+        )[0] - np.asarray(RING.forming_forces)  # tared with the belt running empty
+        forces[2] += drift * max(t - 60.0, 0.0)
+        forces += rng.normal(0.0, NOISE_N, size=6)
+        for gauge, force in zip(GAUGES, forces, strict=True):
+            monitor.take(gauge, float(force), T0 + t)
+        if step % steps_per_pattern == 0:
+            pattern = monitor.pattern(T0 + t)
+            if pattern is not None and monitor.judged(pattern):
+                detector.station(GEOMETRY, pattern, T0 + t)
+    return [i for i in detector.incidents if i.rule in STATION_RULES]
+
+
+ROTATION_RATE = math.radians(10.0) / 60.0
+"""10 degrees a minute, from 60 s on."""
+
+
+def rotating(t: float) -> tuple[float, float, np.ndarray]:
+    return ROTATION_RATE * max(t - 60.0, 0.0), 0.0, np.zeros(6)
+
+
+def misset_second_roller(t: float) -> tuple[float, float, np.ndarray]:
+    excess = np.zeros(6)
+    if t >= 60.0:
+        excess[1], excess[4] = 15.0, -15.0
+    return 0.0, 0.0, excess
+
+
+def eccentric(t: float) -> tuple[float, float, np.ndarray]:
+    return 0.0, 0.3 if t >= 60.0 else 0.0, np.zeros(6)
+
+
+def test_a_normal_station_raises_nothing_in_an_hour() -> None:
+    assert run(3600.0) == []
+
+
+def test_the_overlap_turning_past_the_limit_raises_belt_rotation_within_the_debounce() -> None:
+    (incident,) = run(600.0, rotating)
+    assert (incident.rule, incident.subject) == (Rule.BELT_ROTATION, "station_3")
+    passed = 60.0 + LIMITS.belt_rotation_limit / ROTATION_RATE  # 30 degrees: at 240 s
+    opened = incident.start + LIMITS.belt_rotation_debounce - T0
+    # the pattern's window lags the truth by half of it; one pattern period to see it
+    assert passed <= opened <= passed + LIMITS.belt_rotation_debounce + SETTINGS.window
+    assert incident.end is None  # still turning at 600 s: 90 degrees, between two rollers
+    assert math.degrees(incident.peak) == pytest.approx(90.0, abs=3.0)
+    assert "set at 0.0" in incident.detail
+
+
+@pytest.mark.parametrize(
+    ("faults", "roller"),
+    [(misset_second_roller, "station_3_roller_2"), (eccentric, "station_3_roller_4")],
+    ids=["misset roller", "eccentric fill"],
+)
+def test_an_imbalance_raises_station_imbalance_naming_the_roller_and_no_rotation(
+    faults: Faults, roller: str
+) -> None:
+    (incident,) = run(300.0, faults)
+    assert (incident.rule, incident.subject) == (Rule.STATION_IMBALANCE, "station_3")
+    assert 60.0 <= incident.start - T0 <= 60.0 + SETTINGS.window
+    assert incident.detail.startswith(f"{roller} pressing")
+
+
+def test_a_gauge_drifting_slowly_never_raises_belt_rotation_in_an_hour() -> None:
+    """2 mN/s on the third gauge (7 N an hour, under the overlap's 9 N) from 60 s on."""
+    assert [i for i in run(3600.0, drift=0.002) if i.rule is Rule.BELT_ROTATION] == []
