@@ -20,14 +20,14 @@ from pipe_conveyor_monitor.detection.overload import (
     Rule,
 )
 from pipe_conveyor_monitor.detection.station_monitor import StationMonitor, StationSettings
+from pipe_conveyor_monitor.detection.station_pattern import StationGeometry
 from pipe_conveyor_monitor.physics.idler_ring import IdlerRing, ring_forces
 
 pytestmark = pytest.mark.unit
 
 GAUGES = tuple(f"station_3_roller_{k}" for k in range(1, 7))
 SETTINGS = StationSettings(name="station_3", gauges=GAUGES, window=2.0, period=0.5)
-GEOMETRY = SETTINGS.geometry()
-assert GEOMETRY is not None
+GEOMETRY = StationGeometry.evenly_spaced("station_3", GAUGES)
 RING = IdlerRing.evenly_spaced((30.0, 25.0, 20.0, 22.0, 27.0, 31.0), 0.2, 0.0)
 MATERIAL = 45.0
 """N on each roller from the material (300 t/h of 30 mm coal on the study rig)."""
@@ -128,3 +128,8 @@ def test_an_imbalance_raises_station_imbalance_naming_the_roller_and_no_rotation
 def test_a_gauge_drifting_slowly_never_raises_belt_rotation_in_an_hour() -> None:
     """2 mN/s on the third gauge (7 N an hour, under the overlap's 9 N) from 60 s on."""
     assert [i for i in run(3600.0, drift=0.002) if i.rule is Rule.BELT_ROTATION] == []
+
+
+def test_the_settings_make_the_same_ring() -> None:
+    assert SETTINGS.geometry() == GEOMETRY
+    assert StationSettings().geometry() is None  # no station named: none watched
