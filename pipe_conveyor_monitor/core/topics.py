@@ -16,6 +16,8 @@ __all__ = [
     "OVERLOAD",
     "PARTICLE_SIZE",
     "PREDICTED_FORCE",
+    "STATION_NET_FORCE",
+    "STATION_PATTERN",
     "STRAIN",
     "SUITE_TOPICS",
     "Topic",
@@ -46,6 +48,8 @@ STRAIN = Topic("belt/strain", "geometry_msgs/msg/Vector3Stamped", "sensor")
 MEASURED_FORCE = Topic("belt/lateral_force", "geometry_msgs/msg/WrenchStamped", "sensor")
 DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "stream")
 OVERLOAD = Topic("supervisor/overload", "diagnostic_msgs/msg/DiagnosticStatus", "events")
+STATION_PATTERN = Topic("station/pattern", "diagnostic_msgs/msg/DiagnosticStatus", "stream")
+STATION_NET_FORCE = Topic("station/net_force", "geometry_msgs/msg/Vector3Stamped", "stream")
 SUITE_TOPICS = (
     PARTICLE_SIZE,
     MASS_FLOW,
@@ -56,4 +60,6 @@ SUITE_TOPICS = (
     MEASURED_FORCE,
     DIAGNOSTICS,
     OVERLOAD,
+    STATION_PATTERN,
+    STATION_NET_FORCE,
 )

@@ -16,14 +16,16 @@ import collections
 import dataclasses
 import math
 
+from pipe_conveyor_monitor.core.levels import HealthReport, Level
 from pipe_conveyor_monitor.core.settings import setting
 from pipe_conveyor_monitor.detection.station_pattern import (
     StationGeometry,
     StationPattern,
+    angle_difference,
     station_pattern,
 )
 
-__all__ = ["StationMonitor", "StationSettings"]
+__all__ = ["StationMonitor", "StationSettings", "station_report"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -144,3 +146,58 @@ class StationMonitor:
     def judged(self, pattern: StationPattern) -> bool:
         """Whether the belt carries enough for detection to judge the pattern."""
         return pattern.mean_force >= self.settings.min_mean_force
+
+
+def _text(value: float | None, digits: int = 6) -> str:
+    return "none" if value is None else f"{value:.{digits}g}"
+
+
+def station_report(
+    monitor: StationMonitor, pattern: StationPattern | None, level: Level
+) -> HealthReport:
+    """The station's status: ``level`` (its rules rolled up), the pattern in words and its
+    values (N, rad, 1; ``none`` where not known), or why there is none.
+    """
+    geometry = monitor.geometry
+    if pattern is None:
+        return HealthReport(
+            level=level,
+            message=f"no pattern: a roller not heard within {monitor.settings.window:g} s",
+            values={"judged": "false"},
+        )
+    imbalance = pattern.net_magnitude / pattern.mean_force if pattern.mean_force > 0 else None
+    offset = (
+        None
+        if pattern.overlap_angle is None
+        else angle_difference(pattern.overlap_angle, geometry.overlap_angle)
+    )
+    strongest = geometry.gauges[pattern.strongest]
+    judged = monitor.judged(pattern)
+    values = {
+        "judged": str(judged).lower(),
+        "mean_force_n": _text(pattern.mean_force),
+        "net_force_n": _text(pattern.net_magnitude),
+        "net_angle_rad": _text(pattern.net_angle),
+        "imbalance": _text(imbalance, 4),
+        "ovalisation_n": _text(pattern.ovalisation),
+        "overlap_angle_rad": _text(pattern.overlap_angle),
+        "overlap_offset_rad": _text(offset),
+        "strongest": strongest,
+    }
+    values |= {
+        f"{gauge}_n": _text(force)
+        for gauge, force in zip(geometry.gauges, pattern.forces, strict=True)
+    }
+    overlap = (
+        "no roller stands out"
+        if offset is None
+        else f"overlap {math.degrees(offset):+.1f} degrees from its set place"
+    )
+    shown = "" if judged else " (not judged: the belt nearly empty)"
+    return HealthReport(
+        level=level,
+        message=(
+            f"mean {pattern.mean_force:.1f} N, net {pattern.net_magnitude:.1f} N, {overlap}{shown}"
+        ),
+        values=values,
+    )

@@ -107,6 +107,8 @@ class StationGeometry:
 class StationPattern:
     """The pattern at one moment (forces in N, angles in rad, see the module's equations)."""
 
+    forces: tuple[float, ...]
+    """The rollers' forces it was read from (N)."""
     mean_force: float
     net_force: tuple[float, float]
     """The net radial force's x and y components (N)."""
@@ -178,6 +180,7 @@ def station_pattern(
     deviations = tuple(e - ring for e in excess)
     overlap = _overlap_angle(deviations, angles)
     return StationPattern(
+        forces=tuple(forces),
         mean_force=sum(forces) / n,
         net_force=(net_x, net_y),
         ovalisation=abs(_harmonic(forces, angles, 2)) if geometry.resolves_ovalisation else None,

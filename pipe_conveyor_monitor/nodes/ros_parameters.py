@@ -188,8 +188,9 @@ def _problem(name: str, value: Any, parameter: NodeParameter) -> str | None:  # 
         wrong = [v for v in items if isinstance(v, bool) or not isinstance(v, ENTRY_TYPES[kind])]
         if wrong:  # possible where the declaration takes any type (an empty list default)
             return f"holds {_shown(wrong[0])}: each entry must be {ENTRY_WORDS[kind]}"
+        named = [] if items == [""] == parameter.default else items  # an empty list of names
         unusable = [
-            v for v in items if isinstance(v, str) and (not v.strip() or not v.isprintable())
+            v for v in named if isinstance(v, str) and (not v.strip() or not v.isprintable())
         ]
         if spec.distinct and unusable:
             return f"holds {_shown(unusable[0])}: each entry must be printable text, not empty"

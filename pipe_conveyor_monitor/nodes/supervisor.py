@@ -28,7 +28,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rclpy.parameter import Parameter
 
-from pipe_conveyor_monitor.core.levels import Level
+from pipe_conveyor_monitor.core.levels import Level, rolled_up
 from pipe_conveyor_monitor.core.topics import (
     FILL_RATIO,
     MASS_FLOW,
@@ -36,6 +36,8 @@ from pipe_conveyor_monitor.core.topics import (
     OVERLOAD,
     PARTICLE_SIZE,
     PREDICTED_FORCE,
+    STATION_NET_FORCE,
+    STATION_PATTERN,
     STRAIN,
 )
 from pipe_conveyor_monitor.core.units import NS_PER_S
@@ -52,6 +54,8 @@ from pipe_conveyor_monitor.detection.overload_report import (
     overload_report,
     transition_report,
 )
+from pipe_conveyor_monitor.detection.station_monitor import StationMonitor, station_report
+from pipe_conveyor_monitor.detection.station_pattern import StationGeometry, StationGeometryError
 from pipe_conveyor_monitor.detection.suite_liveness import SuiteLiveness
 from pipe_conveyor_monitor.fieldbus.alarm_registers import (
     HealthBit,
@@ -69,7 +73,7 @@ from pipe_conveyor_monitor.nodes.messages import (
     stamped_value,
 )
 from pipe_conveyor_monitor.nodes.process import NodeCommand, run_command
-from pipe_conveyor_monitor.nodes.qos import EVENT_QOS
+from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.recorded_context import RecordedContext
 from pipe_conveyor_monitor.nodes.recording_bridge import RecordingBridge
 from pipe_conveyor_monitor.nodes.ros_parameters import (
@@ -100,8 +104,13 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
         super().__init__("supervisor", SupervisorSettings, **kwargs)
         try:
             settings = self.settings()
+            geometry = settings.station.geometry()
         except AlarmServerSettingsError as error:
             raise ParameterError(self.get_name(), f"alarm_server.address = {error}") from None
+        except StationGeometryError as error:
+            raise ParameterError(
+                self.get_name(), f"station.gauges, station.angles: {error}"
+            ) from None
         self._detector = OverloadDetector(
             settings.detection,
             self._now_s(),
@@ -130,6 +139,7 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
         self._lock = threading.RLock()
 
         self._overload_pub = self.create_publisher(DiagnosticStatus, OVERLOAD.name, EVENT_QOS)
+        self._station = self._station_monitor(settings, geometry)
         # its transitions are logged as incidents, not as its statuses' changes
         self._diagnostics = self.diagnostics_reporter(self._reports, log_changes=False)
         self._decoders: dict[str, Callable[[bytes, int, float], None]] = {
@@ -235,6 +245,8 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
         judged = self._detector.measure(gauge, force, stamp / NS_PER_S, arrival_ns / NS_PER_S, now)
         if judged.used:  # the viewer and the alarms show what detection used
             self._measured[gauge] = force
+            if self._station is not None:
+                self._station.take(gauge, force, stamp / NS_PER_S)
             self._judged_until_ns = max(stamp, self._judged_until_ns or stamp)
             self._rerun.measured_force(gauge, stamp, force)
         self._handle(judged)
@@ -311,6 +323,50 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
         if changed:
             with self._lock:
                 self._diagnostics.publish()
+
+    def _station_monitor(
+        self, settings: SupervisorSettings, geometry: StationGeometry | None
+    ) -> StationMonitor | None:
+        """The station's monitor, its publishers and its timer (None: no station)."""
+        if geometry is None:
+            return None
+        supervised = self._detector.screen.limits.gauges
+        foreign = [g for g in geometry.gauges if supervised and g not in supervised]
+        try:
+            if foreign:
+                raise ValueError(f"station {geometry.name!r}: {', '.join(foreign)} not in gauges")
+            monitor = StationMonitor(settings.station, geometry)
+        except ValueError as error:
+            raise ParameterError(self.get_name(), f"station: {error}") from None
+        self._pattern_pub = self.create_publisher(
+            DiagnosticStatus, STATION_PATTERN.name, STREAM_QOS
+        )
+        self._net_force_pub = self.create_publisher(
+            Vector3Stamped, STATION_NET_FORCE.name, STREAM_QOS
+        )
+        self.create_timer(settings.station.period, self._station_tick)
+        return monitor
+
+    def _station_tick(self) -> None:
+        """The station's pattern over its window: published, and judged with load on."""
+        monitor = self._station
+        now = self._now_s()
+        if monitor is None or now <= 0.0:
+            return
+        with self._lock:
+            pattern = monitor.pattern(now)
+            if pattern is not None and monitor.judged(pattern):
+                self._handle(self._detector.station(monitor.geometry, pattern, now))
+            name = monitor.geometry.name
+            level = rolled_up(i.level for i in self._detector.open_incidents() if i.subject == name)
+            report = station_report(monitor, pattern, level)
+        self._pattern_pub.publish(self._diagnostics.status(f"station {name}", report))
+        if pattern is not None:
+            stamp = self.get_clock().now().to_msg()
+            net = Vector3Stamped()
+            net.header.stamp, net.header.frame_id = stamp, name
+            net.vector.x, net.vector.y = pattern.net_force
+            self._net_force_pub.publish(net)
 
     def _tick(self) -> None:
         now = self._now_s()

@@ -12,6 +12,7 @@ from pathlib import Path
 from pipe_conveyor_monitor.core.settings import group, setting
 from pipe_conveyor_monitor.detection.input_screen import ScreenLimits
 from pipe_conveyor_monitor.detection.overload import DetectionLimits
+from pipe_conveyor_monitor.detection.station_monitor import StationSettings
 from pipe_conveyor_monitor.fieldbus.alarm_settings import AlarmParameters
 from pipe_conveyor_monitor.nodes.diagnostics import DiagnosticsSettings
 from pipe_conveyor_monitor.nodes.ros_parameters import NodeParameter, node_parameters
@@ -82,6 +83,7 @@ class SupervisorSettings:
     recording: RecordingParameters = group(RecordingParameters, "recording.")
     alarm_server: AlarmParameters = group(AlarmParameters, "alarm_server.")
     rerun: RerunSettings = group(RerunSettings, "rerun.")
+    station: StationSettings = group(StationSettings, "station.")
 
 
 SUPERVISOR_PARAMETERS: dict[str, NodeParameter] = node_parameters(SupervisorSettings())

@@ -38,6 +38,8 @@ SUPERVISOR_SUBSCRIPTIONS = {
     ("belt/speed", "std_msgs/msg/Float64"),
     ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
     ("supervisor/overload", "diagnostic_msgs/msg/DiagnosticStatus"),
+    ("station/pattern", "diagnostic_msgs/msg/DiagnosticStatus"),
+    ("station/net_force", "geometry_msgs/msg/Vector3Stamped"),
 }
 """What the supervisor must hear, written here: it builds its subscriptions from the
 contract file, so the file cannot be the test's expectation for it."""
@@ -105,7 +107,12 @@ def test_each_node_offers_exactly_what_the_contract_says(
 ) -> None:
     namespace = "/conveyor_7"
     overrides = {
-        "supervisor": [Parameter("recording.directory", value=str(tmp_path))],
+        "supervisor": [  # with a station: its pattern's topics too
+            Parameter("recording.directory", value=str(tmp_path)),
+            Parameter("gauges", value=["roller_1", "roller_2", "roller_3"]),
+            Parameter("station.name", value="station_7"),
+            Parameter("station.gauges", value=["roller_1", "roller_2", "roller_3"]),
+        ],
         "plant_feed": [  # every quantity published
             Parameter(f"{quantity}.{key}", value=value)
             for quantity in ("particle_size", "mass_flow", "belt_speed")

@@ -1,0 +1,107 @@
+"""The supervisor reading a six-roller station as one: its pattern published (and judged
+with load on the belt), its net radial force, and belt_rotation raised on
+supervisor/overload once the overlap turns past the limit, named in the event.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from rclpy.parameter import Parameter
+from ros_harness import RosHarness
+
+from pipe_conveyor_monitor.core.levels import Level
+from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, SENSOR_QOS, STREAM_QOS
+from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
+from pipe_conveyor_monitor.physics.idler_ring import IdlerRing, ring_forces
+
+pytestmark = pytest.mark.ros
+
+GAUGES = [f"station_3_roller_{k}" for k in range(1, 7)]
+RING = IdlerRing.evenly_spaced((0.0,) * 6, overlap_gain=0.2, overlap_angle=0.0)
+MATERIAL = 45.0
+
+
+def start(ros: RosHarness, tmp_path: Any, *overrides: Parameter[Any]) -> SupervisorNode:
+    parameters = [
+        Parameter("recording.directory", value=str(tmp_path)),
+        Parameter("gauges", value=GAUGES),
+        Parameter("station.name", value="station_3"),
+        Parameter("station.gauges", value=GAUGES),
+        Parameter("station.window", value=0.5),
+        Parameter("station.period", value=0.1),
+        Parameter("belt_rotation_debounce", value=0.5),
+        Parameter("stale_timeout", value=60.0),  # no prediction here: its staleness aside
+        *overrides,
+    ]
+    return ros.add(SupervisorNode(context=ros.context, parameter_overrides=parameters))
+
+
+def values(status: DiagnosticStatus) -> dict[str, str]:
+    return {pair.key: pair.value for pair in status.values}
+
+
+def test_the_stations_pattern_is_published_and_a_turned_overlap_raises_belt_rotation(
+    ros: RosHarness, tmp_path: Any
+) -> None:
+    supervisor = start(ros, tmp_path)
+    rig = ros.node("rollers")
+    forces = rig.create_publisher(WrenchStamped, "belt/lateral_force", SENSOR_QOS)
+    patterns: list[DiagnosticStatus] = []
+    nets: list[Vector3Stamped] = []
+    events: list[DiagnosticStatus] = []
+    listener = ros.node("listener")
+    listener.create_subscription(DiagnosticStatus, "station/pattern", patterns.append, STREAM_QOS)
+    listener.create_subscription(Vector3Stamped, "station/net_force", nets.append, STREAM_QOS)
+    listener.create_subscription(DiagnosticStatus, "supervisor/overload", events.append, EVENT_QOS)
+    overlap = [0.0]
+
+    def publish() -> None:
+        stamp = supervisor.get_clock().now().to_msg()
+        row = ring_forces(RING, np.array([MATERIAL]), np.array([overlap[0]]))[0]
+        for gauge, force in zip(GAUGES, row, strict=True):
+            message = WrenchStamped()
+            message.header.stamp, message.header.frame_id = stamp, gauge
+            message.wrench.force.x = float(force)
+            forces.publish(message)
+
+    rig.create_timer(0.02, publish)
+    ros.spin_until(
+        lambda: bool(patterns and nets) and values(patterns[-1]).get("judged") == "true",
+        awaiting="the station's pattern, judged, and its net force",
+    )
+    seen = values(patterns[-1])
+    assert float(seen["mean_force_n"]) == pytest.approx(MATERIAL * 1.2 / 6 * 1 + MATERIAL * 5 / 6)
+    assert float(seen["overlap_offset_rad"]) == pytest.approx(0.0, abs=1e-6)
+    assert seen["strongest"] == "station_3_roller_1"  # the overlap's roller
+    assert patterns[-1].level == bytes([Level.OK])
+    assert nets[-1].header.frame_id == "station_3"
+    assert nets[-1].vector.x == pytest.approx(0.2 * MATERIAL, rel=1e-6)  # the overlap's extra
+    assert [e for e in events if "belt_rotation" in e.name] == []
+
+    overlap[0] = math.radians(45.0)  # past the 30 degree limit
+    ros.spin_until(
+        lambda: any("belt_rotation on station_3" in e.name for e in events),
+        awaiting="belt_rotation on supervisor/overload",
+    )
+    (opened,) = [e for e in events if "belt_rotation" in e.name]
+    assert opened.level == bytes([Level.WARN])
+    event = values(opened)
+    assert (event["rule"], event["subject"], event["state"]) == (
+        "belt_rotation",
+        "station_3",
+        "opened",
+    )
+    assert 30.0 < math.degrees(float(event["peak"])) <= 46.6
+    assert "set at 0.0" in event["detail"]
+    ros.spin_until(
+        lambda: patterns[-1].level == bytes([Level.WARN]),
+        awaiting="the station's pattern status WARN with the rule open",
+    )
+    turned = math.degrees(float(values(patterns[-1])["overlap_offset_rad"]))
+    assert turned == pytest.approx(45.0, abs=1.6)  # the estimate's bound on a hexagon
