@@ -31,6 +31,9 @@
       zero_offset: 3.0e-5
       belt_speed: 2.0                 # m/s, until belt/speed arrives
       seed: 0
+      forming_forces: []              # N per roller: the gauges as a station (empty: none)
+      overlap_gain: 0.2               # 1, a station's overlap: its share of the material
+      overlap_angle: 0.0              # rad, a station's overlap when the belt runs right
     modbus:                           # read only with source: modbus
       host: 127.0.0.1
       port: 502

@@ -10,6 +10,10 @@
     max_lump_size: 0.05               # m; the largest calibrated particle size
     stale_timeout: 2.0                # s
     hysteresis: 0.05                  # 1, share of a threshold to fall below it to clear
+    belt_rotation_limit: 0.5235987755982988   # rad (30 degrees), overlap from its set place
+    belt_rotation_debounce: 10.0      # s
+    station_imbalance_limit: 0.35     # 1, net radial force over the rollers' mean force
+    station_imbalance_debounce: 5.0   # s
     gauges: [gauge_0]                 # frame ids supervised; [] learns them from traffic
     stamp_tolerance: 2.0              # s, stamp vs clock; beyond it a measurement is refused
     forget_gauge_after: 60.0          # s, a learnt gauge silent this long is let go
@@ -44,3 +48,12 @@
       path: recordings/monitor.rrd
       grpc_port: 9876
       web_port: 9090
+    station:                          # the gauges as one idler station's rollers
+      name: ""                        # empty: no station
+      gauges: [""]                    # in order around the ring ([""]: none)
+      angles: []                      # rad; empty: evenly spaced from 0
+      overlap_angle: 0.0              # rad, where the overlap sits when the belt runs right
+      baselines: []                   # N; empty: the gauges are tared with the belt empty
+      window: 2.0                     # s, the rollers' forces averaged over this
+      period: 0.5                     # s, of the pattern
+      min_mean_force: 5.0             # N, below it (the belt empty) nothing is judged
