@@ -1,0 +1,81 @@
+"""The demo as a station: the shipped simulated station (config/simulated_station.yaml) run
+by the monitor command on a scenario whose overlap turns past the limit. belt_rotation is
+the one incident, raised on station_3 once the overlap has been 30 degrees off for the
+debounce; the recording holds the station's pattern with the overlap turning, and review
+lists the incident.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from mcap_files import read_with_rosbags
+
+pytestmark = pytest.mark.process
+
+REPO = Path(__file__).parents[2]
+BIN = Path(sys.prefix) / "bin"
+RATE = math.radians(9.0)  # rad/s: 9 degrees a second, from 2 s for 8 s
+DEBOUNCE_S = 1.0
+
+
+def test_the_simulated_station_turning_raises_belt_rotation_and_review_shows_it(
+    tmp_path: Path,
+) -> None:
+    scenario = tmp_path / "turning.yaml"
+    scenario.write_text(
+        yaml.safe_dump(
+            {
+                "duration": 14.0,
+                "feed": [{"time": 0.0, "particle_size": 0.03, "mass_flow": 83.3}],
+                "events": [
+                    {"kind": "overlap_rotation", "start": 2.0, "duration": 8.0, "rate": RATE}
+                ],
+            }
+        ),
+        "utf-8",
+    )
+    parameters = yaml.safe_load((REPO / "config" / "simulated_station.yaml").read_text("utf-8"))
+    parameters["/**/supervisor"]["ros__parameters"]["belt_rotation_debounce"] = DEBOUNCE_S
+    station = tmp_path / "station.yaml"
+    station.write_text(yaml.safe_dump(parameters), "utf-8")
+    output = tmp_path / "out"
+    command = [str(BIN / "monitor"), "--scenario", scenario, "--params-file", station]
+    demo = subprocess.run(
+        [*map(str, command), "--output", str(output)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert demo.returncode == 0, demo.stdout + demo.stderr
+    assert "incidents (1), times from the start:" in demo.stdout, demo.stdout
+    assert "WARN   belt_rotation on station_3: the overlap" in demo.stdout
+
+    recordings = sorted(output.glob("*.mcap"))
+    report = tmp_path / "review.json"
+    reviewed = subprocess.run(
+        [str(BIN / "review"), *map(str, recordings), "--json", str(report)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert reviewed.returncode == 0, reviewed.stderr
+    (incident,) = json.loads(report.read_text("utf-8"))["incidents"]
+    assert (incident["rule"], incident["subject"]) == ("belt_rotation", "station_3")
+    patterns = [r.message for r in read_with_rosbags(recordings) if r.topic == "/station/pattern"]
+    offsets = [
+        math.degrees(float(kv.value))
+        for status in patterns
+        for kv in status.values
+        if kv.key == "overlap_offset_rad" and kv.value != "none"
+    ]
+    assert min(offsets) == pytest.approx(0.0, abs=2.0)  # on its roller before it turns
+    assert max(offsets) == pytest.approx(72.0, abs=3.0)  # 8 s at 9 degrees a second
