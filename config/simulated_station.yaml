@@ -13,7 +13,7 @@
     strain_offsets: [3.30e-4, 2.80e-4, 2.30e-4, 2.50e-4, 3.00e-4, 3.40e-4]
     sample_rate: 200.0                # Hz
     cutoff_frequency: 20.0            # Hz
-    publish_rate: 100.0               # Hz
+    publish_rate: 20.0                # Hz: what a station pattern needs, and light on a PC
     hardware_id: conveyor_3
     simulated:
       forming_forces: [30.0, 25.0, 20.0, 22.0, 27.0, 31.0]   # N, each roller's

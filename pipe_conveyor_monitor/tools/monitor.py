@@ -140,10 +140,13 @@ def build_nodes(
     *,
     plant_feed: bool = False,
     demo_joined_at: float | None = None,
+    offsets_given: bool = False,
 ) -> tuple[SupervisorNode, list[Node]]:
     """The suite's nodes in ``context``: the supervisor, and the others (plant_feed too if
     asked). For a demo, ``demo_joined_at`` (monotonic s) is when it joined the domain: before
-    its supervisor is built (the recording's start), other supervisors are looked for.
+    its supervisor is built (the recording's start), other supervisors are looked for. On a
+    scenario the simulated gauges are tared at their true zero unless ``offsets_given`` (the
+    parameters file's strain_offsets: a station's, each with its forming force).
 
     Raises:
         ParameterError: a node's parameters cannot be used.
@@ -159,16 +162,17 @@ def build_nodes(
             Parameter("rerun.path", value=str(fresh_path(output, "monitor", ".rrd"))),
         ]
     )
-    sensor_overrides = (
+    sensor_overrides: list[Parameter[Any]] = (
         []
         if scenario_path is None
         else [
             Parameter("simulated.scenario", value=_shown(scenario_path)),  # as recorded
-            # as if tared at commissioning: the simulated gauges' true zero
-            Parameter("strain_offsets", value=[SIMULATED_ZERO_OFFSET]),
             Parameter("state_directory", value=""),  # no kept tare of a plant for the demo
         ]
     )
+    if scenario_path is not None and not offsets_given:
+        # as if tared at commissioning: the simulated gauges' true zero
+        sensor_overrides.append(Parameter("strain_offsets", value=[SIMULATED_ZERO_OFFSET]))
     nodes: list[Node] = [
         StrainSensorNode(context=context, parameter_overrides=sensor_overrides),
         LateralForceModelNode(context=context),
@@ -210,6 +214,22 @@ def has_section(parameters_file: Path, node: str) -> bool:
     document = load_yaml(parameters_file)
     return isinstance(document, dict) and any(
         str(key).rsplit("/", 1)[-1] == node for key in document
+    )
+
+
+def sets_parameter(parameters_file: Path | None, node: str, name: str) -> bool:
+    """Whether a ROS parameters file sets ``name`` (top level) for ``node``."""
+    if parameters_file is None:
+        return False
+    document = load_yaml(parameters_file)
+    if not isinstance(document, dict):
+        return False
+    return any(
+        str(key).rsplit("/", 1)[-1] == node
+        and isinstance(section, dict)
+        and isinstance(section.get("ros__parameters"), dict)
+        and name in section["ros__parameters"]
+        for key, section in document.items()
     )
 
 
@@ -274,6 +294,7 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
             arguments.output,
             plant_feed=real_inputs and has_section(arguments.params_file, "plant_feed"),
             demo_joined_at=None if scenario is None else joined_at,
+            offsets_given=sets_parameter(arguments.params_file, "strain_sensor", "strain_offsets"),
         )
     except (ParameterError, SharedDomainError) as error:
         where = f"{error.node}: " if isinstance(error, ParameterError) else ""

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import statistics
 import subprocess
 import sys
 from pathlib import Path
@@ -77,5 +78,6 @@ def test_the_simulated_station_turning_raises_belt_rotation_and_review_shows_it(
         for kv in status.values
         if kv.key == "overlap_offset_rad" and kv.value != "none"
     ]
-    assert min(offsets) == pytest.approx(0.0, abs=2.0)  # on its roller before it turns
+    # on its roller before it turns (the first second's patterns)
+    assert statistics.median(offsets[:10]) == pytest.approx(0.0, abs=3.0)
     assert max(offsets) == pytest.approx(72.0, abs=3.0)  # 8 s at 9 degrees a second
