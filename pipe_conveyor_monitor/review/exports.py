@@ -17,6 +17,7 @@ import matplotlib as mpl
 mpl.use("Agg")  # files only, no screen
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.ticker import FuncFormatter
 
 from pipe_conveyor_monitor.core.units import NS_PER_S
@@ -102,6 +103,25 @@ def _log_sample(sink: RerunSink, sample: Sample, absolute_limit: float) -> None:
             pass
 
 
+def _plot_stations(
+    axis: Axes, stations: dict[str, _Envelope], rotation_limit: float | None
+) -> None:
+    """Each station's overlap offset (degrees) against the rotation limit, both ways."""
+    for station, envelope in sorted(stations.items()):
+        axis.plot(*envelope.line(), linewidth=1.0, label=f"overlap, {station}")
+    if rotation_limit is not None:
+        for sign in (1.0, -1.0):
+            axis.axhline(
+                sign * math.degrees(rotation_limit),
+                color="#f2c14e",
+                linestyle="--",
+                label="rotation limit" if sign > 0 else None,
+            )
+    axis.set_ylabel("overlap from its\nset place (degrees)")
+    axis.legend(loc="upper left", fontsize=8)
+    axis.grid(alpha=0.3)
+
+
 class _Envelope:
     """The smallest and largest value in each of PLOT_BINS time bins."""
 
@@ -135,13 +155,20 @@ def write_plot(
     absolute_limit: float | None,
     fill_ratio_limit: float | None,
     title: str,
+    rotation_limit: float | None = None,
 ) -> None:
-    """Measured force per gauge against the prediction and the limit, the fill ratio,
-    incidents shaded by level; time in s from the start.
+    """Measured force per gauge against the prediction and the limit, the fill ratio, a
+    station's overlap offset (degrees, against ``rotation_limit`` in rad) when the recording
+    has one, incidents shaded by level; time in s from the start.
     """
     gauges: dict[str, _Envelope] = {}
+    stations: dict[str, _Envelope] = {}
     predicted, fill = _Envelope(start_s, end_s), _Envelope(start_s, end_s)
     for sample in samples:
+        if sample.signal is Signal.OVERLAP_OFFSET:
+            stations.setdefault(sample.gauge, _Envelope(start_s, end_s)).add(
+                sample.time_s, math.degrees(sample.value)
+            )
         if sample.signal is Signal.MEASURED:
             gauges.setdefault(sample.gauge, _Envelope(start_s, end_s)).add(
                 sample.time_s, sample.value
@@ -150,9 +177,15 @@ def write_plot(
             predicted.add(sample.time_s, sample.value)
         elif sample.signal is Signal.FILL_RATIO:
             fill.add(sample.time_s, sample.value)
-    figure, (forces, feed) = plt.subplots(
-        2, 1, figsize=(11, 6.5), sharex=True, gridspec_kw={"height_ratios": [3, 1]}
+    rows = 3 if stations else 2
+    figure, axes = plt.subplots(
+        rows,
+        1,
+        figsize=(11, 6.5 + 2.0 * (rows - 2)),
+        sharex=True,
+        gridspec_kw={"height_ratios": [3, 1, 1.5][:rows]},
     )
+    forces, feed = axes[0], axes[1]
     for gauge, envelope in sorted(gauges.items()):
         forces.plot(*envelope.line(), linewidth=0.8, label=f"measured, {gauge}")
     forces.plot(*predicted.line(), color="black", linewidth=1.4, label="predicted")
@@ -161,17 +194,19 @@ def write_plot(
     feed.plot(*fill.line(), color="#00798c", linewidth=1.0, label="fill ratio")
     if fill_ratio_limit is not None:
         feed.axhline(fill_ratio_limit, color="#f2c14e", linestyle="--", label="fill ratio limit")
+    if stations:
+        _plot_stations(axes[2], stations, rotation_limit)
     for incident in incidents:
         end = incident.end_s if incident.end_s is not None else end_s
         colour = LEVEL_COLOURS.get(incident.level, "#7d7d7d")
-        for axis in (forces, feed):
+        for axis in axes:
             axis.axvspan(incident.start_s - start_s, end - start_s, color=colour, alpha=0.25)
     forces.set_ylabel("lateral force (N)")
     forces.set_title(title)
     forces.legend(loc="upper left", fontsize=8)
     forces.grid(alpha=0.3)
     feed.set_ylabel("fill ratio (1)")
-    feed.set_xlabel(
+    axes[-1].set_xlabel(
         "time from the start of the recording (s); shaded: incidents (yellow WARN, red ERROR)"
     )
     feed.legend(loc="upper left", fontsize=8)

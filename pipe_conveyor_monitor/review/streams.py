@@ -1,7 +1,7 @@
 """The suite's signals in a recording, decoded, in log-time order: measured force and strain
 per gauge and predicted force (at their stamps), fill ratio, particle size and mass flow (at their
 receipt: Float64 carries no stamp), belt speed when it was published, the overload events,
-the gauges' saturation reports.
+the gauges' saturation reports, and a station's overlap offset from its pattern.
 """
 
 from __future__ import annotations
@@ -35,12 +35,14 @@ class Signal(enum.Enum):
     SATURATION = "saturation"
     EVENT = "event"
     SETTING = "setting"
+    OVERLAP_OFFSET = "overlap_offset"
 
 
 @dataclasses.dataclass(frozen=True)
 class Sample:
     """One value: its signal, the gauge (measured, strain, saturation), its time and its
-    receipt (s), the value (N, 1, m, kg/s, m/s; 1.0 / 0.0 for saturation); an event's text, rule and
+    receipt (s), the value (N, 1, m, kg/s, m/s, rad; 1.0 / 0.0 for saturation; a station's
+    overlap offset with the station as the gauge); an event's text, rule and
     state (opened, cleared, ended), with its subject as the gauge; a setting's node as the
     gauge, its parameter as the rule, its new value as the text.
     """
@@ -77,7 +79,7 @@ def samples(
             recordings.skip_unreadable(message, error)
 
 
-def _samples_of(
+def _samples_of(  # noqa: PLR0911 (one return per kind of topic)
     message: RecordedMessage, suite: SuiteTopics, floats: dict[str, Signal], gauge_status: str
 ) -> list[Sample]:
     """The samples one message holds (none for a topic of no signal).
@@ -114,6 +116,8 @@ def _samples_of(
             ]
         except AttributeError:
             raise UnreadableMessageError(f"{topic}: not a diagnostic status") from None
+    if topic == suite.station_pattern:
+        return _overlap_offset(message, received)
     if topic == PARAMETER_EVENTS:
         return [
             Sample(Signal.SETTING, c.node, received, received, 0.0, c.value, c.name)
@@ -134,3 +138,21 @@ def _samples_of(
             raise UnreadableMessageError(f"{topic}: not a diagnostic array") from None
         return found
     return []
+
+
+STATION_PART = ": station "
+
+
+def _overlap_offset(message: RecordedMessage, received: float) -> list[Sample]:
+    """A station pattern's overlap offset (rad), where a roller stood out."""
+    status = message.decoded()
+    try:
+        values = {kv.key: kv.value for kv in status.values}
+        station = str(status.name).partition(STATION_PART)[2]
+    except AttributeError:
+        raise UnreadableMessageError(f"{message.topic}: not a diagnostic status") from None
+    try:
+        offset = float(values.get("overlap_offset_rad", "none"))
+    except ValueError:
+        return []
+    return [Sample(Signal.OVERLAP_OFFSET, station, received, received, offset)]

@@ -13,6 +13,7 @@ from pipe_conveyor_monitor.core.topics import (
     OVERLOAD,
     PARTICLE_SIZE,
     PREDICTED_FORCE,
+    STATION_PATTERN,
     STRAIN,
 )
 from pipe_conveyor_monitor.review.errors import ReviewError
@@ -80,3 +81,7 @@ class SuiteTopics:
     @property
     def belt_speed(self) -> str:
         return self.topic(BELT_SPEED.name)
+
+    @property
+    def station_pattern(self) -> str:
+        return self.topic(STATION_PATTERN.name)

@@ -180,6 +180,7 @@ def _outputs(
             absolute_limit=_float(supervisor.get("absolute_limit"), None),
             fill_ratio_limit=_float(supervisor.get("fill_ratio_limit"), None),
             title=f"{report.namespace or '/'}: recording from {report.as_json()['start']}",
+            rotation_limit=_float(supervisor.get("belt_rotation_limit"), None),
         )
         print(f"wrote {arguments.plot}")
     if arguments.redetect:

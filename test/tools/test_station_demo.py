@@ -14,6 +14,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import matplotlib.image
+import numpy as np
 import pytest
 import yaml
 from mcap_files import read_with_rosbags
@@ -60,9 +62,9 @@ def test_the_simulated_station_turning_raises_belt_rotation_and_review_shows_it(
     assert "WARN   belt_rotation on station_3: the overlap" in demo.stdout
 
     recordings = sorted(output.glob("*.mcap"))
-    report = tmp_path / "review.json"
+    report, plot = tmp_path / "review.json", tmp_path / "review.png"
     reviewed = subprocess.run(
-        [str(BIN / "review"), *map(str, recordings), "--json", str(report)],
+        [str(BIN / "review"), *map(str, recordings), "--json", str(report), "--plot", str(plot)],
         capture_output=True,
         text=True,
         timeout=120,
@@ -71,6 +73,8 @@ def test_the_simulated_station_turning_raises_belt_rotation_and_review_shows_it(
     assert reviewed.returncode == 0, reviewed.stderr
     (incident,) = json.loads(report.read_text("utf-8"))["incidents"]
     assert (incident["rule"], incident["subject"]) == ("belt_rotation", "station_3")
+    # the plot has the station's panel: taller than one of forces and feed alone (6.5 in)
+    assert np.asarray(matplotlib.image.imread(plot)).shape[0] >= 8 * 110
     patterns = [r.message for r in read_with_rosbags(recordings) if r.topic == "/station/pattern"]
     offsets = [
         math.degrees(float(kv.value))
