@@ -27,11 +27,15 @@
 #   traffic as they first appear; fixed until the supervisor restarts. The slot of each
 #   gauge is in the supervisor's diagnostics (status "/supervisor: alarm_server",
 #   values slot_0, slot_1, ...). Slot k starts at first_address + k * stride.
+# - The station block (after the gauge slots): with a station configured (station.name),
+#   its rules' levels (belt_rotation, station_imbalance) with their held twins and its
+#   pattern (the overlap's offset from its set place, the imbalance, the mean and net
+#   forces, the roller pressing most); all 0 without a station (flags bit 0 clear).
 #
 # Generated from pipe_conveyor_monitor/fieldbus/alarm_registers.py; a test holds the two
 # together.
-map_version: 2
-register_count: 544
+map_version: 3
+register_count: 560
 functions:
   '3': read holding registers
   '4': read input registers (same table)
@@ -46,7 +50,7 @@ header:
   type: uint16
   registers: 1
   unit: '1'
-  description: this map's version (2)
+  description: this map's version (3)
 - address: 1
   name: heartbeat
   type: uint16
@@ -249,3 +253,80 @@ gauges:
     registers: 1
     unit: '1'
     description: most severe level_stale_measurement of the last hold_ms
+station:
+  first_address: 544
+  fields:
+  - offset: 0
+    name: level
+    type: uint16
+    registers: 1
+    unit: '1'
+    description: the station's rules rolled up, as level
+  - offset: 1
+    name: held_level
+    type: uint16
+    registers: 1
+    unit: '1'
+    description: most severe level of the last hold_ms (ERROR over STALE over WARN over OK)
+  - offset: 2
+    name: level_belt_rotation
+    type: uint16
+    registers: 1
+    unit: '1'
+    description: level of the belt_rotation rule on the station (0 or 1)
+  - offset: 3
+    name: level_station_imbalance
+    type: uint16
+    registers: 1
+    unit: '1'
+    description: level of the station_imbalance rule on the station (0 or 1)
+  - offset: 4
+    name: held_level_belt_rotation
+    type: uint16
+    registers: 1
+    unit: '1'
+    description: most severe level_belt_rotation of the last hold_ms
+  - offset: 5
+    name: held_level_station_imbalance
+    type: uint16
+    registers: 1
+    unit: '1'
+    description: most severe level_station_imbalance of the last hold_ms
+  - offset: 6
+    name: flags
+    type: uint16
+    registers: 1
+    unit: '1'
+    description: 'bit 0: a station is configured; bit 1: its pattern is judged now (every roller heard,
+      the belt carrying at least station.min_mean_force)'
+  - offset: 7
+    name: strongest
+    type: uint16
+    registers: 1
+    unit: '1'
+    description: 'the roller pressing most above the ring''s median, its position in station.gauges from
+      1 (0: no pattern)'
+  - offset: 8
+    name: overlap_offset
+    type: float32
+    registers: 2
+    unit: rad
+    description: 'the overlap''s angle from its set place, signed (NaN: no roller stands out, or no pattern)'
+  - offset: 10
+    name: imbalance
+    type: float32
+    registers: 2
+    unit: '1'
+    description: 'the net radial force over the rollers'' mean force (NaN: no pattern)'
+  - offset: 12
+    name: mean_force
+    type: float32
+    registers: 2
+    unit: N
+    description: 'the rollers'' mean force (NaN: no pattern)'
+  - offset: 14
+    name: net_force
+    type: float32
+    registers: 2
+    unit: N
+    description: 'the net radial force (NaN: no pattern)'

@@ -37,11 +37,15 @@ def _table(fields: Sequence[Field], key: str) -> str:
 
 
 def supervisor_tables() -> str:
-    """The header's registers, then one gauge slot's (at its offsets)."""
+    """The header's registers, then one gauge slot's and the station block's (at their
+    offsets).
+    """
     return (
         _table(alarm.HEADER_FIELDS, "address")
         + f"\n\nGauge slot k{BLOCK_INTRO}{alarm.FIRST_GAUGE_ADDRESS} + {alarm.GAUGE_STRIDE} k:\n\n"
         + _table(alarm.GAUGE_FIELDS, "offset")
+        + f"\n\nThe station block{BLOCK_INTRO}{alarm.FIRST_STATION_ADDRESS}:\n\n"
+        + _table(alarm.STATION_FIELDS, "offset")
     )
 
 

@@ -6,7 +6,9 @@ addresses from 0. A header (:data:`HEADER_FIELDS`) holds the heartbeat, the leve
 detection's parts rolled up, the incident counters, the prediction, the level of each rule
 over every subject and the suite's health bits (:class:`HealthBit`); a block of
 :data:`GAUGE_STRIDE` registers per gauge slot (:data:`GAUGE_FIELDS`, from
-:data:`FIRST_GAUGE_ADDRESS`) holds that gauge's last measured force and its rules' levels.
+:data:`FIRST_GAUGE_ADDRESS`) holds that gauge's last measured force and its rules' levels;
+the station block (:data:`STATION_FIELDS`, from :data:`FIRST_STATION_ADDRESS`) the
+station's rules' levels and its pattern.
 Levels are DiagnosticStatus's numbers (0 OK, 1 WARN, 2 ERROR, 3 STALE), rolled up as
 ros/diagnostics' aggregator rolls them (:func:`~..core.levels.rolled_up`: a stale part
 never hides an ERROR). Every level register has a held twin (``held_...``): the most severe
@@ -35,17 +37,20 @@ from pipe_conveyor_monitor.detection.overload import Incident, Rule
 
 __all__ = [
     "FIRST_GAUGE_ADDRESS",
+    "FIRST_STATION_ADDRESS",
     "GAUGE_FIELDS",
     "GAUGE_SLOTS",
     "GAUGE_STRIDE",
     "HEADER_FIELDS",
     "MAP_VERSION",
     "REGISTER_COUNT",
+    "STATION_FIELDS",
     "AlarmSnapshot",
     "Field",
     "HealthBit",
     "LevelHold",
     "Slots",
+    "StationSnapshot",
     "WordType",
     "alarm_snapshot",
     "encode",
@@ -54,13 +59,16 @@ __all__ = [
     "register_map_document",
 ]
 
-MAP_VERSION = 2
+MAP_VERSION = 3
 """Raised whenever an address or a meaning changes, so a PLC program can check it."""
 GAUGE_SLOTS = 32
 FIRST_GAUGE_ADDRESS = 32
 GAUGE_STRIDE = 16
-REGISTER_COUNT = FIRST_GAUGE_ADDRESS + GAUGE_SLOTS * GAUGE_STRIDE
+FIRST_STATION_ADDRESS = FIRST_GAUGE_ADDRESS + GAUGE_SLOTS * GAUGE_STRIDE
+STATION_SIZE = 16
+REGISTER_COUNT = FIRST_STATION_ADDRESS + STATION_SIZE
 GAUGE_RULES = (Rule.ABSOLUTE_LIMIT, Rule.EXCEEDS_PREDICTION, Rule.STALE_MEASUREMENT)
+STATION_RULES = (Rule.BELT_ROTATION, Rule.STATION_IMBALANCE)
 HEADER_RULES = (
     Rule.ABSOLUTE_LIMIT,
     Rule.EXCEEDS_PREDICTION,
@@ -69,8 +77,8 @@ HEADER_RULES = (
     Rule.STALE_MEASUREMENT,
     Rule.STALE_PREDICTION,
 )
-"""The rules with a level register of their own in the header (a station's rules show in
-``level`` and ``held_level``)."""
+"""The rules with a level register of their own in the header (a station's are in the
+station block, and in ``level`` and ``held_level``)."""
 WRAP_16, WRAP_32 = 1 << 16, 1 << 32
 FLOAT32_MAX = struct.unpack(">f", b"\x7f\x7f\xff\xff")[0]
 
@@ -217,6 +225,61 @@ GAUGE_FIELDS: tuple[Field, ...] = (
 )
 
 
+STATION_FIELDS: tuple[Field, ...] = (
+    Field(0, "level", WordType.UINT16, "1", "the station's rules rolled up, as level"),
+    _held_field(1),
+    *(_rule_level_field(2 + k, rule, "on the station") for k, rule in enumerate(STATION_RULES)),
+    *(_rule_level_field(4 + k, rule, "", held=True) for k, rule in enumerate(STATION_RULES)),
+    Field(
+        6,
+        "flags",
+        WordType.UINT16,
+        "1",
+        "bit 0: a station is configured; bit 1: its pattern is judged now (every roller heard, "
+        "the belt carrying at least station.min_mean_force)",
+    ),
+    Field(
+        7,
+        "strongest",
+        WordType.UINT16,
+        "1",
+        "the roller pressing most above the ring's median, its position in station.gauges "
+        "from 1 (0: no pattern)",
+    ),
+    Field(
+        8,
+        "overlap_offset",
+        WordType.FLOAT32,
+        "rad",
+        "the overlap's angle from its set place, signed (NaN: no roller stands out, or no pattern)",
+    ),
+    Field(
+        10,
+        "imbalance",
+        WordType.FLOAT32,
+        "1",
+        "the net radial force over the rollers' mean force (NaN: no pattern)",
+    ),
+    Field(12, "mean_force", WordType.FLOAT32, "N", "the rollers' mean force (NaN: no pattern)"),
+    Field(14, "net_force", WordType.FLOAT32, "N", "the net radial force (NaN: no pattern)"),
+)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class StationSnapshot:
+    """What the station block holds: whether the pattern is judged, the roller pressing
+    most (its position from 1; 0: none), the overlap's offset (rad), the imbalance (1), the
+    mean and net forces (N); None where not known.
+    """
+
+    judged: bool
+    strongest: int
+    overlap_offset: float | None
+    imbalance: float | None
+    mean_force: float | None
+    net_force: float | None
+
+
 class Slots:
     """Name -> slot, fixed for the process: the configured names first, in their order, then
     names learnt from traffic as they first appear; beyond ``capacity`` a name has no slot
@@ -256,6 +319,8 @@ class AlarmSnapshot:
     saturated: Collection[str]
     health: Collection[HealthBit] = ()
     hold_s: float = 0.0
+    station: StationSnapshot | None = None
+    """The station's pattern (None: no station configured)."""
 
 
 def alarm_snapshot(
@@ -270,6 +335,7 @@ def alarm_snapshot(
     saturated: Collection[str],
     health: Collection[HealthBit] = (),
     hold_s: float = 0.0,
+    station: StationSnapshot | None = None,
 ) -> AlarmSnapshot:
     """Detection's state now, laid out for the map: ``level``, detection's parts rolled up;
     learnt gauges in ``measured`` get slots.
@@ -295,6 +361,7 @@ def alarm_snapshot(
         saturated=frozenset(saturated),
         health=frozenset(health),
         hold_s=hold_s,
+        station=station,
     )
 
 
@@ -336,7 +403,29 @@ def encode(snapshot: AlarmSnapshot) -> list[int]:
         for rule, rule_level in levels.items():
             values[f"level_{rule.value}"] = values[f"held_level_{rule.value}"] = int(rule_level)
         place(registers, FIRST_GAUGE_ADDRESS + slot * GAUGE_STRIDE, GAUGE_FIELDS, values)
+    if snapshot.station is not None:
+        place(registers, FIRST_STATION_ADDRESS, STATION_FIELDS, _station_values(snapshot))
     return registers
+
+
+def _station_values(snapshot: AlarmSnapshot) -> dict[str, float]:
+    """The station block's values (its rules' levels from the open incidents)."""
+    station = snapshot.station
+    assert station is not None
+    levels = {rule: snapshot.rule_levels.get(rule, Level.OK) for rule in STATION_RULES}
+    level = int(rolled_up(lv for lv in levels.values() if lv is not Level.OK))
+    values: dict[str, float] = {
+        "level": level,
+        "held_level": level,
+        "flags": 1 | int(station.judged) << 1,
+        "strongest": station.strongest,
+    }
+    for name in ("overlap_offset", "imbalance", "mean_force", "net_force"):
+        value = getattr(station, name)
+        values[name] = math.nan if value is None else value
+    for rule, rule_level in levels.items():
+        values[f"level_{rule.value}"] = values[f"held_level_{rule.value}"] = int(rule_level)
+    return values
 
 
 HeldPairs = tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]
@@ -363,6 +452,7 @@ ALARM_LEVELS = held_pairs(
     (
         (0, HEADER_FIELDS),
         *((FIRST_GAUGE_ADDRESS + k * GAUGE_STRIDE, GAUGE_FIELDS) for k in range(GAUGE_SLOTS)),
+        (FIRST_STATION_ADDRESS, STATION_FIELDS),
     )
 )
 _SEVERITY = np.zeros(WRAP_16, dtype=np.uint8)
@@ -456,5 +546,9 @@ def register_map_document() -> dict[str, Any]:
             "stride": GAUGE_STRIDE,
             "slots": GAUGE_SLOTS,
             "fields": rows(GAUGE_FIELDS, "offset"),
+        },
+        "station": {
+            "first_address": FIRST_STATION_ADDRESS,
+            "fields": rows(STATION_FIELDS, "offset"),
         },
     }

@@ -55,12 +55,18 @@ from pipe_conveyor_monitor.detection.overload_report import (
     transition_report,
 )
 from pipe_conveyor_monitor.detection.station_monitor import StationMonitor, station_report
-from pipe_conveyor_monitor.detection.station_pattern import StationGeometry, StationGeometryError
+from pipe_conveyor_monitor.detection.station_pattern import (
+    StationGeometry,
+    StationGeometryError,
+    StationPattern,
+    angle_difference,
+)
 from pipe_conveyor_monitor.detection.suite_liveness import SuiteLiveness
 from pipe_conveyor_monitor.fieldbus.alarm_registers import (
     HealthBit,
     LevelHold,
     Slots,
+    StationSnapshot,
     alarm_snapshot,
     encode,
 )
@@ -139,6 +145,7 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
         self._lock = threading.RLock()
 
         self._overload_pub = self.create_publisher(DiagnosticStatus, OVERLOAD.name, EVENT_QOS)
+        self._pattern: StationPattern | None = None
         self._station = self._station_monitor(settings, geometry)
         # its transitions are logged as incidents, not as its statuses' changes
         self._diagnostics = self.diagnostics_reporter(self._reports, log_changes=False)
@@ -354,7 +361,7 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
         if monitor is None or now <= 0.0:
             return
         with self._lock:
-            pattern = monitor.pattern(now)
+            pattern = self._pattern = monitor.pattern(now)
             if pattern is not None and monitor.judged(pattern):
                 self._handle(self._detector.station(monitor.geometry, pattern, now))
             name = monitor.geometry.name
@@ -414,8 +421,38 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
             saturated=self._detector.saturated_gauges,
             health=self._health(),
             hold_s=self._alarm_hold.hold_s,
+            station=self._station_snapshot(),
         )
         return self._alarm_hold.apply(encode(snapshot), self._now_s())
+
+    def _station_snapshot(self) -> StationSnapshot | None:
+        """The station's block of the registers (None: no station)."""
+        monitor = self._station
+        if monitor is None:
+            return None
+        pattern = self._pattern
+        if pattern is None:
+            return StationSnapshot(
+                judged=False,
+                strongest=0,
+                overlap_offset=None,
+                imbalance=None,
+                mean_force=None,
+                net_force=None,
+            )
+        offset = (
+            None
+            if pattern.overlap_angle is None
+            else angle_difference(pattern.overlap_angle, monitor.geometry.overlap_angle)
+        )
+        return StationSnapshot(
+            judged=monitor.judged(pattern),
+            strongest=pattern.strongest + 1,
+            overlap_offset=offset,
+            imbalance=pattern.net_magnitude / pattern.mean_force if pattern.mean_force else None,
+            mean_force=pattern.mean_force,
+            net_force=pattern.net_magnitude,
+        )
 
     def _health(self) -> list[HealthBit]:
         """What keeps the belt from being watched now."""

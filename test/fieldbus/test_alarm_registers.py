@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -14,12 +15,16 @@ from pipe_conveyor_monitor.core.levels import Level
 from pipe_conveyor_monitor.detection.overload import Incident, Rule
 from pipe_conveyor_monitor.fieldbus.alarm_registers import (
     FIRST_GAUGE_ADDRESS,
+    FIRST_STATION_ADDRESS,
     GAUGE_SLOTS,
     GAUGE_STRIDE,
+    MAP_VERSION,
     REGISTER_COUNT,
+    STATION_FIELDS,
     HealthBit,
     LevelHold,
     Slots,
+    StationSnapshot,
     alarm_snapshot,
     encode,
     register_map_document,
@@ -83,7 +88,7 @@ def incident(rule: Rule, subject: str) -> Incident:
 def test_a_quiet_belt_reads_ok_with_its_forces_and_the_prediction() -> None:
     registers = table()
     assert len(registers) == REGISTER_COUNT
-    assert registers[0:4] == [2, 7, 0, 0]  # version, heartbeat, level OK, none open
+    assert registers[0:4] == [MAP_VERSION, 7, 0, 0]  # version, heartbeat, level OK, none open
     assert uint32(registers, 4) == 0
     assert registers[6:8] == [2, 1]  # two gauges, a prediction received
     assert float32(registers, 8) == 27.5
@@ -221,3 +226,64 @@ def test_the_documented_map_is_the_map_the_code_encodes(section: str) -> None:
     used = [a for f in fields for a in range(f[key], f[key] + f["registers"])]
     assert len(used) == len(set(used))  # no two fields share a register
     assert max(used) < limit
+
+
+def test_the_station_block_holds_its_rules_levels_and_its_pattern() -> None:
+    rotation = incident(Rule.BELT_ROTATION, "station_3")
+    snapshot = alarm_snapshot(
+        heartbeat=1,
+        level=Level.WARN,
+        open_incidents=[rotation],
+        incident_count=1,
+        predicted=27.5,
+        measured={},
+        slots=Slots([]),
+        saturated=(),
+        station=StationSnapshot(
+            judged=True,
+            strongest=2,
+            overlap_offset=0.75,
+            imbalance=0.125,
+            mean_force=45.0,
+            net_force=5.625,
+        ),
+    )
+    registers = encode(snapshot)
+    block = {f.name: f for f in STATION_FIELDS}
+
+    def at(name: str) -> int:
+        return registers[FIRST_STATION_ADDRESS + block[name].address]
+
+    assert (at("level"), at("level_belt_rotation"), at("level_station_imbalance")) == (1, 1, 0)
+    assert (at("flags"), at("strongest")) == (0b11, 2)
+    assert float32(registers, FIRST_STATION_ADDRESS + 8) == 0.75
+    assert float32(registers, FIRST_STATION_ADDRESS + 10) == 0.125
+    assert float32(registers, FIRST_STATION_ADDRESS + 12) == 45.0
+    unknown = dataclasses.replace(snapshot, station=None)
+    assert encode(unknown)[FIRST_STATION_ADDRESS:] == [0] * 16  # no station: all 0
+
+
+def test_a_station_with_no_pattern_yet_shows_nan_and_flags_it() -> None:
+    registers = table()
+    assert registers[FIRST_STATION_ADDRESS:] == [0] * 16
+    snapshot = alarm_snapshot(
+        heartbeat=1,
+        level=Level.OK,
+        open_incidents=[],
+        incident_count=0,
+        predicted=None,
+        measured={},
+        slots=Slots([]),
+        saturated=(),
+        station=StationSnapshot(
+            judged=False,
+            strongest=0,
+            overlap_offset=None,
+            imbalance=None,
+            mean_force=None,
+            net_force=None,
+        ),
+    )
+    registers = encode(snapshot)
+    assert registers[FIRST_STATION_ADDRESS + 6] == 0b01
+    assert math.isnan(float32(registers, FIRST_STATION_ADDRESS + 8))

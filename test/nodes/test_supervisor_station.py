@@ -12,10 +12,13 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from loopback import HOST, free_port
+from pymodbus.client import ModbusTcpClient
 from rclpy.parameter import Parameter
 from ros_harness import RosHarness
 
 from pipe_conveyor_monitor.core.levels import Level
+from pipe_conveyor_monitor.fieldbus.alarm_registers import FIRST_STATION_ADDRESS
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, SENSOR_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 from pipe_conveyor_monitor.physics.idler_ring import IdlerRing, ring_forces
@@ -46,10 +49,30 @@ def values(status: DiagnosticStatus) -> dict[str, str]:
     return {pair.key: pair.value for pair in status.values}
 
 
+def station_block(port: int) -> list[int]:
+    """The station block of the alarm registers, as a PLC reads it."""
+    plc = ModbusTcpClient(HOST, port=port, timeout=2.0, retries=0)
+    assert plc.connect()
+    try:
+        answer = plc.read_input_registers(FIRST_STATION_ADDRESS, count=16, device_id=1)
+    finally:
+        plc.close()
+    assert not answer.isError(), answer
+    return list(answer.registers)
+
+
 def test_the_stations_pattern_is_published_and_a_turned_overlap_raises_belt_rotation(
     ros: RosHarness, tmp_path: Any
 ) -> None:
-    supervisor = start(ros, tmp_path)
+    port = free_port()
+    supervisor = start(
+        ros,
+        tmp_path,
+        Parameter("alarm_server.enabled", value=True),
+        Parameter("alarm_server.address", value=HOST),
+        Parameter("alarm_server.port", value=port),
+        Parameter("alarm_server.hold", value=0.0),
+    )
     rig = ros.node("rollers")
     forces = rig.create_publisher(WrenchStamped, "belt/lateral_force", SENSOR_QOS)
     patterns: list[DiagnosticStatus] = []
@@ -105,3 +128,9 @@ def test_the_stations_pattern_is_published_and_a_turned_overlap_raises_belt_rota
     )
     turned = math.degrees(float(values(patterns[-1])["overlap_offset_rad"]))
     assert turned == pytest.approx(45.0, abs=1.6)  # the estimate's bound on a hexagon
+    block = station_block(port)
+    assert block[:4] == [Level.WARN, Level.WARN, Level.WARN, Level.OK]  # belt_rotation open
+    assert (block[6], block[7]) == (0b11, 2)  # judged; the second roller the strongest
+    offset = ModbusTcpClient.convert_from_registers(block[8:10], ModbusTcpClient.DATATYPE.FLOAT32)
+    assert isinstance(offset, float)
+    assert math.degrees(offset) == pytest.approx(45.0, abs=1.6)
