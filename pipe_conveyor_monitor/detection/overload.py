@@ -55,7 +55,6 @@ from pipe_conveyor_monitor.detection.numbers import fixed
 from pipe_conveyor_monitor.detection.station_pattern import (
     StationGeometry,
     StationPattern,
-    angle_difference,
 )
 
 __all__ = ["DetectionLimits", "Incident", "Judgement", "OverloadDetector", "Rule", "Transition"]
@@ -360,15 +359,16 @@ class OverloadDetector:
         """
         transitions = self._advance(now)
         limits, name = self.limits, geometry.name
-        imbalance = pattern.net_magnitude / pattern.mean_force if pattern.mean_force > 0 else 0.0
+        imbalance = pattern.imbalance
+        offset = pattern.overlap_offset(geometry)
         # a station out of balance hides where its overlap is: rotation is judged on the rest
-        if pattern.overlap_angle is not None and imbalance <= limits.station_imbalance_limit:
-            offset = abs(angle_difference(pattern.overlap_angle, geometry.overlap_angle))
+        balanced = imbalance is None or imbalance <= limits.station_imbalance_limit
+        if offset is not None and balanced:
             transitions += self._step(
                 Rule.BELT_ROTATION,
                 name,
                 self._now,
-                offset,
+                abs(offset),
                 limits.belt_rotation_limit,
                 debounce=limits.belt_rotation_debounce,
                 detail=(
@@ -376,7 +376,7 @@ class OverloadDetector:
                     f"{fixed(math.degrees(geometry.overlap_angle), 1)}"
                 ),
             )
-        if pattern.mean_force > 0.0:
+        if imbalance is not None:
             strongest = pattern.strongest
             transitions += self._step(
                 Rule.STATION_IMBALANCE,

@@ -21,7 +21,6 @@ from pipe_conveyor_monitor.core.settings import setting
 from pipe_conveyor_monitor.detection.station_pattern import (
     StationGeometry,
     StationPattern,
-    angle_difference,
     station_pattern,
 )
 
@@ -165,12 +164,8 @@ def station_report(
             message=f"no pattern: a roller not heard within {monitor.settings.window:g} s",
             values={"judged": "false"},
         )
-    imbalance = pattern.net_magnitude / pattern.mean_force if pattern.mean_force > 0 else None
-    offset = (
-        None
-        if pattern.overlap_angle is None
-        else angle_difference(pattern.overlap_angle, geometry.overlap_angle)
-    )
+    imbalance = pattern.imbalance
+    offset = pattern.overlap_offset(geometry)
     strongest = geometry.gauges[pattern.strongest]
     judged = monitor.judged(pattern)
     values = {

@@ -120,6 +120,17 @@ class StationPattern:
     """Each roller's d_k: its excess over its baseline less the ring's median (N)."""
 
     @property
+    def imbalance(self) -> float | None:
+        """|N| over the mean force (1); None without a mean force above 0."""
+        return self.net_magnitude / self.mean_force if self.mean_force > 0.0 else None
+
+    def overlap_offset(self, geometry: StationGeometry) -> float | None:
+        """The overlap's angle from its set place, in (-pi, pi] (rad); None: not seen."""
+        if self.overlap_angle is None:
+            return None
+        return angle_difference(self.overlap_angle, geometry.overlap_angle)
+
+    @property
     def strongest(self) -> int:
         """The roller pressing most above the ring's median (its index)."""
         return max(range(len(self.deviations)), key=self.deviations.__getitem__)

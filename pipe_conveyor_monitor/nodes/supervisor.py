@@ -124,7 +124,9 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
             tick_period=settings.diagnostics.diagnostic_period,
         )
         self._input_fault_hold = settings.input_fault_hold
-        self._rerun = RerunSink(settings.rerun)
+        self._rerun = RerunSink(
+            settings.rerun, (settings.station.name,) * bool(settings.station.name)
+        )
         self._measured: dict[str, float] = {}
         self._judged_until_ns: int | None = None
         self._predicted: float | None = None
@@ -369,6 +371,18 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
             report = station_report(monitor, pattern, level)
         self._pattern_pub.publish(self._diagnostics.status(f"station {name}", report))
         if pattern is not None:
+            offset = None
+            if pattern.overlap_angle is not None:
+                offset = angle_difference(pattern.overlap_angle, monitor.geometry.overlap_angle)
+            self._rerun.station(
+                name,
+                int(now * NS_PER_S),
+                overlap_offset=offset,
+                imbalance=pattern.net_magnitude / pattern.mean_force
+                if pattern.mean_force
+                else None,
+                rollers=pattern.forces,
+            )
             stamp = self.get_clock().now().to_msg()
             net = Vector3Stamped()
             net.header.stamp, net.header.frame_id = stamp, name
@@ -440,16 +454,11 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
                 mean_force=None,
                 net_force=None,
             )
-        offset = (
-            None
-            if pattern.overlap_angle is None
-            else angle_difference(pattern.overlap_angle, monitor.geometry.overlap_angle)
-        )
         return StationSnapshot(
             judged=monitor.judged(pattern),
             strongest=pattern.strongest + 1,
-            overlap_offset=offset,
-            imbalance=pattern.net_magnitude / pattern.mean_force if pattern.mean_force else None,
+            overlap_offset=pattern.overlap_offset(monitor.geometry),
+            imbalance=pattern.imbalance,
             mean_force=pattern.mean_force,
             net_force=pattern.net_magnitude,
         )

@@ -4,11 +4,13 @@ Entities (all scalars SI): ``/conveyor/force/measured/<gauge>`` and
 ``/conveyor/force/predicted`` (N) with ``/conveyor/force/absolute_limit`` (N),
 ``/conveyor/strain/<gauge>`` (1), ``/conveyor/feed/fill_ratio`` (1),
 ``/conveyor/feed/particle_size`` (m), ``/conveyor/feed/mass_flow`` (kg/s), and the
-warnings as a text log ``/conveyor/warnings``. The timeline ``stamp`` carries the message
-stamps. Sinks: none, spawn (a local viewer), connect (a viewer's gRPC URL), save (an .rrd
-file), serve (a viewer with web server on 127.0.0.1 only). For spawn and serve the viewer is
-a child process bound to 127.0.0.1 that ends with the sink, and, where util-linux's setpriv
-exists, with this process whatever ends it.
+warnings as a text log ``/conveyor/warnings``; with a station, ``/conveyor/station/<name>/
+overlap_offset`` (rad) and ``.../imbalance`` (1) over time and ``.../rollers``, each roller's
+force over its baseline (N) as bars in ring order, beside the force plot. The timeline
+``stamp`` carries the message stamps. Sinks: none, spawn (a local viewer), connect (a
+viewer's gRPC URL), save (an .rrd file), serve (a viewer with web server on 127.0.0.1 only).
+For spawn and serve the viewer is a child process bound to 127.0.0.1 that ends with the
+sink, and, where util-linux's setpriv exists, with this process whatever ends it.
 
 Rerun is a view, never a dependency of monitoring: the first failure of any call is kept as
 :attr:`RerunSink.failure` and the sink stops logging; nothing is raised to the caller.
@@ -21,6 +23,7 @@ import enum
 import os
 import shutil
 import subprocess
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -75,15 +78,35 @@ class RerunSettings:
     application_id: str = "pipe_conveyor_monitor"
 
 
-def blueprint() -> rrb.Blueprint:
+def blueprint(stations: Sequence[str] = ()) -> rrb.Blueprint:
+    """Measured vs predicted force with the limit in one view (with each station's pattern
+    beside it); strain; feed; warnings.
+    """
     import rerun.blueprint as rrb  # noqa: PLC0415 (only where a sink is used)
 
-    """Measured vs predicted force with the limit in one view; strain; feed; warnings."""
+    forces = rrb.TimeSeriesView(
+        origin="/conveyor/force", name="lateral force: measured vs predicted (N)"
+    )
+    station_views = [
+        rrb.Vertical(
+            rrb.BarChartView(
+                origin=f"/conveyor/station/{name}/rollers", name=f"{name}: rollers (N)"
+            ),
+            rrb.TimeSeriesView(
+                origin=f"/conveyor/station/{name}",
+                name=f"{name}: overlap offset (rad), imbalance (1)",
+                contents=[
+                    f"/conveyor/station/{name}/overlap_offset",
+                    f"/conveyor/station/{name}/imbalance",
+                ],
+            ),
+        )
+        for name in stations
+    ]
+    top = rrb.Horizontal(forces, *station_views, column_shares=[2] + [1] * len(station_views))
     return rrb.Blueprint(
         rrb.Vertical(
-            rrb.TimeSeriesView(
-                origin="/conveyor/force", name="lateral force: measured vs predicted (N)"
-            ),
+            top if station_views else forces,
             rrb.Horizontal(
                 rrb.TimeSeriesView(origin="/conveyor/strain", name="strain"),
                 rrb.TimeSeriesView(
@@ -127,8 +150,9 @@ def _start_viewer(arguments: list[str]) -> subprocess.Popen[bytes]:
 class RerunSink:
     """Logs to one rerun recording stream; silent after its first failure."""
 
-    def __init__(self, settings: RerunSettings) -> None:
+    def __init__(self, settings: RerunSettings, stations: Sequence[str] = ()) -> None:
         self.settings = settings
+        self._blueprint_stations = tuple(stations)
         self.failure: str | None = None
         self._viewer: subprocess.Popen[bytes] | None = None
         self._stream: rr.RecordingStream | None = None
@@ -137,7 +161,7 @@ class RerunSink:
             return
         try:
             self._stream = self._open(settings)
-            self._stream.send_blueprint(blueprint())
+            self._stream.send_blueprint(blueprint(self._blueprint_stations))
         except (
             Exception
         ) as error:  # rerun's failures, whatever their type, must not stop monitoring
@@ -163,11 +187,11 @@ class RerunSink:
         stream = rr.RecordingStream(settings.application_id)
         if settings.mode is SinkMode.SAVE:
             settings.path.parent.mkdir(parents=True, exist_ok=True)
-            stream.save(settings.path, default_blueprint=blueprint())
+            stream.save(settings.path, default_blueprint=blueprint(self._blueprint_stations))
         elif settings.mode is SinkMode.BYTES:
             self._bytes = rr.binary_stream(recording=stream)
         elif settings.mode is SinkMode.CONNECT:
-            stream.connect_grpc(settings.url, default_blueprint=blueprint())
+            stream.connect_grpc(settings.url, default_blueprint=blueprint(self._blueprint_stations))
         else:  # SPAWN and SERVE: the viewer binary, bound to loopback (rerun's own server
             # binds every interface), started here so that it ends with this process
             serve = ["--serve-web", "--web-viewer-port", str(settings.web_port)]
@@ -181,7 +205,8 @@ class RerunSink:
                 ]
             )
             stream.connect_grpc(
-                f"rerun+http://127.0.0.1:{settings.grpc_port}/proxy", default_blueprint=blueprint()
+                f"rerun+http://127.0.0.1:{settings.grpc_port}/proxy",
+                default_blueprint=blueprint(self._blueprint_stations),
             )
         return stream
 
@@ -215,6 +240,27 @@ class RerunSink:
         """Predicted lateral force (N), with the absolute limit (N) drawn alongside."""
         self._scalar("/conveyor/force/predicted", stamp_ns, force)
         self._scalar("/conveyor/force/absolute_limit", stamp_ns, absolute_limit)
+
+    def station(
+        self,
+        name: str,
+        stamp_ns: int,
+        *,
+        overlap_offset: float | None,
+        imbalance: float | None,
+        rollers: Sequence[float],
+    ) -> None:
+        """A station's pattern: the overlap's offset from its set place (rad), the imbalance
+        (1), each roller's force over its baseline (N, in ring order); None: not known.
+        """
+        if overlap_offset is not None:
+            self._scalar(f"/conveyor/station/{name}/overlap_offset", stamp_ns, overlap_offset)
+        if imbalance is not None:
+            self._scalar(f"/conveyor/station/{name}/imbalance", stamp_ns, imbalance)
+        if self.active:
+            import rerun as rr  # noqa: PLC0415 (loaded by _open already)
+
+            self._log(f"/conveyor/station/{name}/rollers", stamp_ns, rr.BarChart(list(rollers)))
 
     def warning(self, stamp_ns: int, text: str, level: str) -> None:
         """A text log entry (level: rerun's names, e.g. WARN, ERROR, INFO)."""

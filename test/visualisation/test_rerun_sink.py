@@ -87,3 +87,25 @@ def test_serve_binds_the_viewer_to_loopback_only() -> None:
         sink.close()
     assert viewer is not None
     assert not Path(f"/proc/{viewer}").exists()  # the viewer ended with the sink
+
+
+def test_a_stations_pattern_is_saved_beside_the_forces(tmp_path: Path) -> None:
+    path = tmp_path / "station.rrd"
+    sink = RerunSink(RerunSettings(mode=SinkMode.SAVE, path=path), stations=("station_3",))
+    offsets = [0.01 * k for k in range(10)]
+    for k, offset in enumerate(offsets):
+        sink.station(
+            "station_3",
+            T0 + k * 100_000_000,
+            overlap_offset=offset,
+            imbalance=0.1,
+            rollers=[45.0 + k, 40.0, 40.0, 40.0, 40.0, 40.0],
+        )
+    sink.station("station_3", T0 + 10**9, overlap_offset=None, imbalance=None, rollers=[0.0] * 6)
+    sink.close()
+    assert sink.failure is None
+    table = read_rrd(path)
+    assert column_values(table, "/conveyor/station/station_3/overlap_offset") == offsets
+    (bars,) = [n for n in table.column_names if n.startswith("/conveyor/station/station_3/rollers")]
+    logged = [row for row in table.column(bars).to_pylist() if row is not None]
+    assert len(logged) == 11
