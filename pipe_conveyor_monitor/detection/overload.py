@@ -363,7 +363,7 @@ class OverloadDetector:
         offset = pattern.overlap_offset(geometry)
         # a station out of balance hides where its overlap is: rotation is judged on the rest
         balanced = imbalance is None or imbalance <= limits.station_imbalance_limit
-        if offset is not None and balanced:
+        if offset is not None and pattern.overlap_angle is not None and balanced:
             transitions += self._step(
                 Rule.BELT_ROTATION,
                 name,
