@@ -14,6 +14,8 @@
     belt_rotation_debounce: 10.0      # s
     station_imbalance_limit: 0.35     # 1, net radial force over the rollers' mean force
     station_imbalance_debounce: 5.0   # s
+    gauge_drift_limit: 3.0            # N, a station roller off its tare with the belt empty
+    gauge_drift_debounce: 60.0        # s
     gauges: [gauge_0]                 # frame ids supervised; [] learns them from traffic
     stamp_tolerance: 2.0              # s, stamp vs clock; beyond it a measurement is refused
     forget_gauge_after: 60.0          # s, a learnt gauge silent this long is let go

@@ -15,7 +15,11 @@ work). Each rule watches one value of one subject (a gauge, the feed, the predic
   ``belt_rotation_limit`` (rad) from its set place, judged while the station is in balance;
   ``station_imbalance`` (WARN, after
   ``station_imbalance_debounce``): the net radial force above ``station_imbalance_limit``
-  times the rollers' mean force.
+  times the rollers' mean force; these two with load on the belt. ``gauge_drift`` (WARN,
+  after ``gauge_drift_debounce``, on the gauge): with the belt empty, a roller's force
+  over its baseline further than ``gauge_drift_limit`` from 0: its zero has moved, whatever
+  the load (a belt or roller fault needs load to show); while one is open on a station's
+  roller its pattern is not trusted for ``belt_rotation``.
 
 A firing rule stays open until its value falls below the threshold less ``hysteresis`` (a
 fraction of the threshold; staleness clears on the next input). The force rules run on the
@@ -74,6 +78,7 @@ class Rule(enum.Enum):
     STALE_PREDICTION = "stale_prediction"
     BELT_ROTATION = "belt_rotation"
     STATION_IMBALANCE = "station_imbalance"
+    GAUGE_DRIFT = "gauge_drift"
 
     @property
     def level(self) -> Level:
@@ -142,6 +147,17 @@ class DetectionLimits:
     station_imbalance_debounce: float = setting(
         5.0, "time the imbalance must last before the WARN", "s", 0.0, 3600.0
     )
+    gauge_drift_limit: float = setting(
+        3.0,
+        "a station roller's force with the belt empty further than this from its tare is "
+        "its gauge's zero drifting (WARN)",
+        "N",
+        0.0,
+        1.0e6,
+    )
+    gauge_drift_debounce: float = setting(
+        60.0, "time the empty-belt reading must stay off before the WARN", "s", 0.0, 86400.0
+    )
 
 
 @dataclasses.dataclass
@@ -205,6 +221,11 @@ class Incident:
                 return (
                     f"net radial force {fixed(self.peak, 2)} x the rollers' mean "
                     f"(limit {self.limit:g}): {self.detail}"
+                )
+            case Rule.GAUGE_DRIFT:
+                return (
+                    f"{fixed(self.peak, 2)} N off its tare with the belt empty (limit "
+                    f"{self.limit:g} N): {self.detail}"
                 )
 
 
@@ -351,19 +372,44 @@ class OverloadDetector:
         transitions += self._step(Rule.OVERSIZE, "feed", self._now, value, threshold)
         return self._judged(True, transitions)
 
-    def station(self, geometry: StationGeometry, pattern: StationPattern, now: float) -> Judgement:
-        """A station's pattern at ``now`` (s; the rollers' forces over the pattern's window,
-        with load on the belt): its net radial force over its rollers' mean force, and,
-        while that is within its limit (an imbalance hides where the overlap is), its
-        overlap's distance from its set place (when a roller stands out).
+    def station(
+        self, geometry: StationGeometry, pattern: StationPattern, now: float, *, loaded: bool
+    ) -> Judgement:
+        """A station's pattern at ``now`` (s; the rollers' forces over their baselines,
+        averaged over the pattern's window). ``loaded``: the belt carries enough to judge
+        the belt rules: the net radial force over the rollers' mean force, and, while that
+        is within its limit (an imbalance hides where the overlap is) and no roller's gauge
+        is drifting, the overlap's distance from its set place. Empty: each roller's
+        reading, which should be its tare, for ``gauge_drift``.
         """
         transitions = self._advance(now)
+        if not loaded:
+            for gauge, force in zip(geometry.gauges, pattern.forces, strict=True):
+                transitions += self._step(
+                    Rule.GAUGE_DRIFT,
+                    gauge,
+                    self._now,
+                    abs(force),
+                    self.limits.gauge_drift_limit,
+                    debounce=self.limits.gauge_drift_debounce,
+                    detail=(
+                        f"reads {fixed(force, 2)} N with the belt empty, where its tare says 0: "
+                        "its zero has moved, not the load"
+                    ),
+                )
+            return self._judged(True, transitions)
         limits, name = self.limits, geometry.name
         imbalance = pattern.imbalance
         offset = pattern.overlap_offset(geometry)
-        # a station out of balance hides where its overlap is: rotation is judged on the rest
-        balanced = imbalance is None or imbalance <= limits.station_imbalance_limit
-        if offset is not None and pattern.overlap_angle is not None and balanced:
+        drifting = any(
+            i.rule is Rule.GAUGE_DRIFT and i.subject in geometry.gauges
+            for i in self.open_incidents()
+        )
+        # a station out of balance hides where its overlap is, and so does a drifting gauge
+        trusted = not drifting and (
+            imbalance is None or imbalance <= limits.station_imbalance_limit
+        )
+        if offset is not None and pattern.overlap_angle is not None and trusted:
             transitions += self._step(
                 Rule.BELT_ROTATION,
                 name,

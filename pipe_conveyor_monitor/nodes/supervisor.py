@@ -364,8 +364,9 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
             return
         with self._lock:
             pattern = self._pattern = monitor.pattern(now)
-            if pattern is not None and monitor.judged(pattern):
-                self._handle(self._detector.station(monitor.geometry, pattern, now))
+            if pattern is not None:
+                loaded = monitor.judged(pattern)
+                self._handle(self._detector.station(monitor.geometry, pattern, now, loaded=loaded))
             name = monitor.geometry.name
             level = rolled_up(i.level for i in self._detector.open_incidents() if i.subject == name)
             report = station_report(monitor, pattern, level)

@@ -35,7 +35,7 @@ LIMITS = DetectionLimits()
 T0 = 1_000.0
 SAMPLE_S = 0.2
 NOISE_N = 0.2
-STATION_RULES = {Rule.BELT_ROTATION, Rule.STATION_IMBALANCE}
+STATION_RULES = {Rule.BELT_ROTATION, Rule.STATION_IMBALANCE, Rule.GAUGE_DRIFT}
 
 Faults = Callable[[float], tuple[float, float, np.ndarray]]
 """At time t (s from the start): the overlap's angle (rad), the eccentricity (1) and each
@@ -46,9 +46,11 @@ def normal(_t: float) -> tuple[float, float, np.ndarray]:
     return 0.0, 0.0, np.zeros(6)
 
 
-def run(seconds: float, faults: Faults = normal, *, drift: float = 0.0) -> list[Incident]:
+def run(
+    seconds: float, faults: Faults = normal, *, drift: float = 0.0, material: float = 45.0
+) -> list[Incident]:
     """The station's incidents over ``seconds``; ``drift``: the third gauge's zero drifting
-    (N/s) from 60 s on.
+    (N/s) from 60 s on; ``material``: each roller's share (N; 0: the belt runs empty).
     """
     rng = np.random.default_rng(7)
     monitor = StationMonitor(SETTINGS, GEOMETRY)
@@ -59,7 +61,7 @@ def run(seconds: float, faults: Faults = normal, *, drift: float = 0.0) -> list[
         overlap, eccentricity, misset = faults(t)
         forces = ring_forces(
             RING,
-            np.array([MATERIAL]),
+            np.array([material]),
             np.array([overlap]),
             eccentricity=np.array([eccentricity]),
             eccentric_angle=math.pi,
@@ -71,8 +73,8 @@ def run(seconds: float, faults: Faults = normal, *, drift: float = 0.0) -> list[
             monitor.take(gauge, float(force), T0 + t)
         if step % steps_per_pattern == 0:
             pattern = monitor.pattern(T0 + t)
-            if pattern is not None and monitor.judged(pattern):
-                detector.station(GEOMETRY, pattern, T0 + t)
+            if pattern is not None:
+                detector.station(GEOMETRY, pattern, T0 + t, loaded=monitor.judged(pattern))
     return [i for i in detector.incidents if i.rule in STATION_RULES]
 
 
@@ -133,3 +135,22 @@ def test_a_gauge_drifting_slowly_never_raises_belt_rotation_in_an_hour() -> None
 def test_the_settings_make_the_same_ring() -> None:
     assert SETTINGS.geometry() == GEOMETRY
     assert StationSettings().geometry() is None  # no station named: none watched
+
+
+def test_a_gauge_reading_off_its_tare_with_the_belt_empty_is_gauge_drift_on_it_alone() -> None:
+    """The third gauge's zero drifting at 7 N an hour on an empty belt: past the 3 N limit
+    at 60 + 1500 s, then the 60 s debounce, which the noise restarts while the reading
+    hovers at the limit: within 3 standard deviations of the window's mean, in drift time.
+    """
+    (incident,) = run(1800.0, drift=0.002, material=0.0)
+    assert (incident.rule, incident.subject) == (Rule.GAUGE_DRIFT, "station_3_roller_3")
+    opened = incident.start + LIMITS.gauge_drift_debounce - T0
+    crossed = 60.0 + LIMITS.gauge_drift_limit / 0.002
+    hovering = 3.0 * NOISE_N / math.sqrt(SETTINGS.window / SAMPLE_S) / 0.002
+    assert crossed <= opened <= crossed + LIMITS.gauge_drift_debounce + hovering
+    assert "its zero has moved, not the load" in incident.detail
+
+
+def test_with_load_on_a_drifting_gauge_raises_no_drift_and_no_rotation() -> None:
+    """Without an empty belt there is no evidence of the zero: nothing is raised."""
+    assert run(1800.0, drift=0.002) == []
