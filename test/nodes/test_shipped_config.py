@@ -28,7 +28,10 @@ from pipe_conveyor_monitor.nodes.strain_sensor_parameters import (
     StrainSensorSettings,
 )
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
-from pipe_conveyor_monitor.nodes.supervisor_parameters import SUPERVISOR_PARAMETERS
+from pipe_conveyor_monitor.nodes.supervisor_parameters import (
+    SUPERVISOR_PARAMETERS,
+    SupervisorSettings,
+)
 
 pytestmark = pytest.mark.ros
 
@@ -86,8 +89,49 @@ def written(file_name: str) -> dict[str, Any]:
     return flattened(document[key]["ros__parameters"])
 
 
+SUITE_FILES = {"simulated_station.yaml": ("strain_sensor", "supervisor")}
+"""Files with a section for each of several nodes (the demo's, for monitor --params-file)."""
+
+
+def sections(file_name: str) -> dict[str, dict[str, Any]]:
+    """Each node's parameters in a file of several sections, by node."""
+    document = yaml.safe_load((CONFIG / file_name).read_text(encoding="utf-8"))
+    assert set(document) == {f"/**/{node}" for node in SUITE_FILES[file_name]}
+    return {
+        key.removeprefix("/**/"): flattened(section["ros__parameters"])
+        for key, section in document.items()
+    }
+
+
 def test_every_parameters_file_in_config_is_checked_here() -> None:
-    assert {p.name for p in CONFIG.glob("*.yaml")} == set(SHIPPED)
+    assert {p.name for p in CONFIG.glob("*.yaml")} == set(SHIPPED) | set(SUITE_FILES)
+
+
+@pytest.mark.parametrize("file_name", sorted(SUITE_FILES))
+def test_a_suite_file_names_only_parameters_its_nodes_declare(file_name: str) -> None:
+    for node, parameters in sections(file_name).items():
+        assert set(parameters) - set(DECLARED[node]) == set(), node
+        settings_from(
+            StrainSensorSettings if node == "strain_sensor" else SupervisorSettings,
+            DECLARED[node] | parameters,
+        )
+
+
+def test_the_simulated_station_is_tared_and_read_as_its_supervisors_station() -> None:
+    """Each gauge's strain offset is the simulated zero plus its forming force over its
+    gain (tared with the belt empty), and the supervisor reads the same six as a ring.
+    """
+    parameters = sections("simulated_station.yaml")
+    sensor, supervisor = parameters["strain_sensor"], parameters["supervisor"]
+    zero = DECLARED["strain_sensor"]["simulated.zero_offset"]
+    tared = [
+        zero + force / gain
+        for force, gain in zip(
+            sensor["simulated.forming_forces"], sensor["force_gains"], strict=True
+        )
+    ]
+    assert sensor["strain_offsets"] == pytest.approx(tared)
+    assert supervisor["station.gauges"] == supervisor["gauges"] == sensor["gauges"]
 
 
 @pytest.mark.parametrize("file_name", sorted(SHIPPED))
