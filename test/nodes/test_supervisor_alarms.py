@@ -29,6 +29,7 @@ from scenario_files import lump_scenario
 from suite_run import start_suite
 from waiting import wait_until
 
+from pipe_conveyor_monitor.fieldbus.alarm_registers import MAP_VERSION
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
 
@@ -148,7 +149,7 @@ def test_the_plc_reads_the_warning_as_it_opens_and_clears_and_cannot_write(
     assert all(r.gauge_level == r.gauge_exceeds_prediction == WARN for r in warned)
     assert all(r.incident_count == 1 for r in during)
     # the writes changed nothing
-    assert all(r.map_version == 2 for r in plc.reads)
+    assert all(r.map_version == MAP_VERSION for r in plc.reads)
     assert plc.after(wrote)[0].level == WARN
     after = plc.after(arrivals["cleared"])
     assert all(r.level == r.gauge_level == OK and r.incident_count == 1 for r in after)
@@ -258,7 +259,7 @@ def test_a_thousand_idle_connections_never_lock_the_plc_out(tmp_path: Path) -> N
         # the PLC's socket is the 1101st of this process: read by hand, not with select()
         with socket.create_connection((HOST, port), timeout=1.0) as plc:
             plc.sendall(request(UNIT, bytes([4, 0, 0, 0, 1])))
-            assert answer(plc) == request(UNIT, bytes([4, 2, 0, 2]))  # map version 2
+            assert answer(plc) == request(UNIT, bytes([4, 2, 0, MAP_VERSION]))  # the version
         grown = errors.stat().st_size - before
     assert grown < 4096, errors.read_text()[-4096:]
 
