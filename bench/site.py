@@ -56,7 +56,7 @@ from waiting import wait_until
 CONVEYOR = BENCH / "site_conveyor.py"
 SIZES = (2, 4, 8)
 WINDOW_S = 30.0
-SMOKE_WINDOW_S = 9.0
+SMOKE_WINDOW_S = 4.0
 TOGGLE_S = 2.0
 MATCH_TIMEOUT_S = 120.0
 WATCHED = "Site/conveyor_1/Level"

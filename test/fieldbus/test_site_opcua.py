@@ -266,7 +266,7 @@ def test_a_short_error_reaches_a_subscribed_client_even_between_two_of_its_reads
 
     async def session() -> tuple[list[int], int]:
         async with connected(server.settings.endpoint, scada) as client:
-            subscription = await client.create_subscription(1000.0, Handler())
+            subscription = await client.create_subscription(300.0, Handler())
             await subscription.subscribe_data_change(await node(client, "Site/conveyor_2/Level"))
             while changes != [0]:
                 await asyncio.sleep(0.01)

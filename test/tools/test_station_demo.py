@@ -24,7 +24,7 @@ pytestmark = pytest.mark.process
 
 REPO = Path(__file__).parents[2]
 BIN = Path(sys.prefix) / "bin"
-RATE = math.radians(9.0)  # rad/s: 9 degrees a second, from 2 s for 8 s
+RATE = math.radians(12.0)  # rad/s: 12 degrees a second, from 2 s for 6 s
 DEBOUNCE_S = 1.0
 
 
@@ -35,10 +35,10 @@ def test_the_simulated_station_turning_raises_belt_rotation_and_review_shows_it(
     scenario.write_text(
         yaml.safe_dump(
             {
-                "duration": 14.0,
+                "duration": 10.0,
                 "feed": [{"time": 0.0, "particle_size": 0.03, "mass_flow": 83.3}],
                 "events": [
-                    {"kind": "overlap_rotation", "start": 2.0, "duration": 8.0, "rate": RATE}
+                    {"kind": "overlap_rotation", "start": 2.0, "duration": 6.0, "rate": RATE}
                 ],
             }
         ),
@@ -84,4 +84,4 @@ def test_the_simulated_station_turning_raises_belt_rotation_and_review_shows_it(
     ]
     # on its roller before it turns (the first second's patterns)
     assert statistics.median(offsets[:10]) == pytest.approx(0.0, abs=3.0)
-    assert max(offsets) == pytest.approx(72.0, abs=3.0)  # 8 s at 9 degrees a second
+    assert max(offsets) == pytest.approx(72.0, abs=3.0)  # 6 s at 12 degrees a second
