@@ -80,7 +80,7 @@ def error_latencies(toggles: Path, scada: Path, after: float) -> list[float]:
     ]
     notified = [t for t, value in scada_values(scada).get(WATCHED, []) if value == str(ERROR)]
     latencies = []
-    for start, end in zip(turned, [*turned[1:], float("inf")], strict=True):
+    for start, end in zip(turned, [*turned[1:], float("inf")], strict=False):
         seen = [t for t in notified if start <= t < end]
         if seen:
             latencies.append(seen[0] - start)

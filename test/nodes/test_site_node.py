@@ -211,7 +211,11 @@ def test_scada_reads_over_opc_ua_what_the_site_publishes_and_a_silent_conveyor_g
         lambda: level(seen.get("/site: /conveyor_2")) == Level.STALE,
         awaiting="the site to publish conveyor_2 STALE",
     )
-    assert levels() == (Level.ERROR, Level.ERROR, Level.STALE)
+    # the OPC UA server applies each change on its own loop: it follows within moments
+    ros.spin_until(
+        lambda: levels() == (Level.ERROR, Level.ERROR, Level.STALE),
+        awaiting="SCADA to read conveyor_2 STALE",
+    )
 
 
 def test_a_plc_reads_each_conveyor_in_its_block_of_the_site_registers(ros: RosHarness) -> None:
