@@ -43,6 +43,7 @@ __all__ = [
     "GAUGE_STRIDE",
     "HEADER_FIELDS",
     "MAP_VERSION",
+    "READ_FUNCTIONS",
     "REGISTER_COUNT",
     "STATION_FIELDS",
     "AlarmSnapshot",
@@ -54,6 +55,7 @@ __all__ = [
     "WordType",
     "alarm_snapshot",
     "encode",
+    "field_rows",
     "held_pairs",
     "place",
     "register_map_document",
@@ -519,36 +521,43 @@ def _float32_words(value: float) -> tuple[int, int]:
     return high, low
 
 
+READ_FUNCTIONS = {"3": "read holding registers", "4": "read input registers (same table)"}
+"""The functions a map is read with, as the register documents list them."""
+
+
+def field_rows(fields: Sequence[Field], key: str) -> list[dict[str, Any]]:
+    """``fields`` as a register document lists them, the address under ``key`` (address,
+    or offset in a block).
+    """
+    return [
+        {
+            key: f.address,
+            "name": f.name,
+            "type": f.type.value,
+            "registers": f.type.registers,
+            "unit": f.unit,
+            "description": f.description,
+        }
+        for f in fields
+    ]
+
+
 def register_map_document() -> dict[str, Any]:
     """The map as ``msg_schemas/alarm_registers.yaml`` documents it."""
-
-    def rows(fields: Sequence[Field], key: str) -> list[dict[str, Any]]:
-        return [
-            {
-                key: f.address,
-                "name": f.name,
-                "type": f.type.value,
-                "registers": f.type.registers,
-                "unit": f.unit,
-                "description": f.description,
-            }
-            for f in fields
-        ]
-
     return {
         "map_version": MAP_VERSION,
         "register_count": REGISTER_COUNT,
-        "functions": {"3": "read holding registers", "4": "read input registers (same table)"},
+        "functions": READ_FUNCTIONS,
         "levels": {int(level): level.name for level in Level},
-        "header": rows(HEADER_FIELDS, "address"),
+        "header": field_rows(HEADER_FIELDS, "address"),
         "gauges": {
             "first_address": FIRST_GAUGE_ADDRESS,
             "stride": GAUGE_STRIDE,
             "slots": GAUGE_SLOTS,
-            "fields": rows(GAUGE_FIELDS, "offset"),
+            "fields": field_rows(GAUGE_FIELDS, "offset"),
         },
         "station": {
             "first_address": FIRST_STATION_ADDRESS,
-            "fields": rows(STATION_FIELDS, "offset"),
+            "fields": field_rows(STATION_FIELDS, "offset"),
         },
     }

@@ -24,12 +24,14 @@ from typing import Any
 from pipe_conveyor_monitor.core.levels import Level
 from pipe_conveyor_monitor.detection.site_state import ConveyorView, SiteSnapshot
 from pipe_conveyor_monitor.fieldbus.alarm_registers import (
+    READ_FUNCTIONS,
     WRAP_16,
     WRAP_32,
     Field,
     LevelHold,
     Slots,
     WordType,
+    field_rows,
     held_pairs,
     place,
 )
@@ -275,36 +277,22 @@ class SiteRegisters:
 
 def site_map_document() -> dict[str, Any]:
     """The map as ``msg_schemas/site_registers.yaml`` documents it."""
-
-    def rows(fields: Sequence[Field], key: str) -> list[dict[str, Any]]:
-        return [
-            {
-                key: f.address,
-                "name": f.name,
-                "type": f.type.value,
-                "registers": f.type.registers,
-                "unit": f.unit,
-                "description": f.description,
-            }
-            for f in fields
-        ]
-
     return {
         "map_version": SITE_MAP_VERSION,
         "register_count": SITE_REGISTER_COUNT,
-        "functions": {"3": "read holding registers", "4": "read input registers (same table)"},
+        "functions": READ_FUNCTIONS,
         "levels": {int(level): level.name for level in Level},
-        "header": rows(SITE_HEADER_FIELDS, "address"),
+        "header": field_rows(SITE_HEADER_FIELDS, "address"),
         "conveyors": {
             "first_address": FIRST_CONVEYOR_ADDRESS,
             "stride": CONVEYOR_STRIDE,
             "slots": CONVEYOR_SLOTS,
-            "fields": rows(CONVEYOR_FIELDS, "offset"),
+            "fields": field_rows(CONVEYOR_FIELDS, "offset"),
             "gauges": {
                 "first_offset": FIRST_GAUGE_OFFSET,
                 "stride": SITE_GAUGE_STRIDE,
                 "slots": GAUGES_PER_CONVEYOR,
-                "fields": rows(SITE_GAUGE_FIELDS, "offset"),
+                "fields": field_rows(SITE_GAUGE_FIELDS, "offset"),
             },
         },
     }
