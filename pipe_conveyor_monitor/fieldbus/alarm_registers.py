@@ -56,6 +56,7 @@ __all__ = [
     "alarm_snapshot",
     "encode",
     "field_rows",
+    "held_field",
     "held_pairs",
     "place",
     "register_map_document",
@@ -149,7 +150,8 @@ def _rule_level_field(address: int, rule: Rule, over: str, *, held: bool = False
     )
 
 
-def _held_field(address: int) -> Field:
+def held_field(address: int) -> Field:
+    """The held twin of a block's ``level`` register, at ``address``."""
     return Field(
         address,
         "held_level",
@@ -190,7 +192,7 @@ HEADER_FIELDS: tuple[Field, ...] = (
     Field(7, "flags", WordType.UINT16, "1", "bit 0: a prediction has been received"),
     Field(8, "predicted_force", WordType.FLOAT32, "N", "latest predicted force (NaN: none yet)"),
     *(_rule_level_field(10 + k, rule, "over its subjects") for k, rule in enumerate(HEADER_RULES)),
-    _held_field(16),
+    held_field(16),
     *(_rule_level_field(17 + k, rule, "", held=True) for k, rule in enumerate(HEADER_RULES)),
     Field(23, "health", WordType.UINT16, "1", HEALTH_BITS_TEXT),
     Field(
@@ -222,14 +224,14 @@ GAUGE_FIELDS: tuple[Field, ...] = (
         "gauge saturated (the force is the converter's full scale, not the load); bit 2: "
         "the measured force is stale",
     ),
-    _held_field(7),
+    held_field(7),
     *(_rule_level_field(8 + k, rule, "", held=True) for k, rule in enumerate(GAUGE_RULES)),
 )
 
 
 STATION_FIELDS: tuple[Field, ...] = (
     Field(0, "level", WordType.UINT16, "1", "the station's rules rolled up, as level"),
-    _held_field(1),
+    held_field(1),
     *(_rule_level_field(2 + k, rule, "on the station") for k, rule in enumerate(STATION_RULES)),
     *(_rule_level_field(4 + k, rule, "", held=True) for k, rule in enumerate(STATION_RULES)),
     Field(

@@ -32,6 +32,7 @@ from pipe_conveyor_monitor.fieldbus.alarm_registers import (
     Slots,
     WordType,
     field_rows,
+    held_field,
     held_pairs,
     place,
 )
@@ -66,16 +67,6 @@ def _level(address: int, what: str) -> Field:
     return Field(address, "level", WordType.UINT16, "1", what)
 
 
-def _held(address: int) -> Field:
-    return Field(
-        address,
-        "held_level",
-        WordType.UINT16,
-        "1",
-        "most severe level of the last hold_ms (ERROR over STALE over WARN over OK)",
-    )
-
-
 SITE_HEADER_FIELDS: tuple[Field, ...] = (
     Field(0, "map_version", WordType.UINT16, "1", f"this map's version ({SITE_MAP_VERSION})"),
     Field(
@@ -87,7 +78,7 @@ SITE_HEADER_FIELDS: tuple[Field, ...] = (
         "means a dead or hung site node",
     ),
     _level(2, "the conveyors rolled up (STALE: none found yet, or every one silent)"),
-    _held(3),
+    held_field(3),
     Field(4, "conveyor_count", WordType.UINT16, "1", "conveyor slots in use"),
     Field(
         5,
@@ -104,7 +95,7 @@ CONVEYOR_FIELDS: tuple[Field, ...] = (
         "the conveyor's statuses rolled up; STALE when silent for stale_after, except "
         "ERROR when last heard in ERROR",
     ),
-    _held(1),
+    held_field(1),
     Field(
         2,
         "flags",
@@ -152,7 +143,7 @@ SITE_GAUGE_FIELDS: tuple[Field, ...] = (
         "the gauge's strain sensor status and its supervisor's rules on it rolled up; "
         "stale with a silent conveyor (ERROR stays ERROR)",
     ),
-    _held(3),
+    held_field(3),
 )
 
 
