@@ -16,6 +16,7 @@
     station_imbalance_debounce: 5.0   # s
     gauge_drift_limit: 3.0            # N, a station roller off its tare with the belt empty
     gauge_drift_debounce: 60.0        # s
+    roller_band_debounce: 30.0        # s, a station roller outside its learned band
     gauges: [gauge_0]                 # frame ids supervised; [] learns them from traffic
     stamp_tolerance: 2.0              # s, stamp vs clock; beyond it a measurement is refused
     forget_gauge_after: 60.0          # s, a learnt gauge silent this long is let go
@@ -59,3 +60,12 @@
       window: 2.0                     # s, the rollers' forces averaged over this
       period: 0.5                     # s, of the pattern
       min_mean_force: 5.0             # N, below it (the belt empty) nothing is judged
+      band:                           # the rollers' learned band (calibrate --mcap --stations)
+        terms: [""]                   # [""]: no band learned, roller_out_of_band off
+        coefficients: []              # 1, per roller its coefficient on each term
+        scatter: []                   # 1, per roller
+        design: []                    # 1, (X^T X)^-1, terms x terms
+        dof: 0                        # samples less terms
+        fill_ratio_range: []          # 1, low and high learned on
+        belt_speed_range: []          # m/s, low and high learned on (empty: not heard)
+        confidence: 0.95              # 1, the band's coverage

@@ -19,7 +19,11 @@ work). Each rule watches one value of one subject (a gauge, the feed, the predic
   after ``gauge_drift_debounce``, on the gauge): with the belt empty, a roller's force
   over its baseline further than ``gauge_drift_limit`` from 0: its zero has moved, whatever
   the load (a belt or roller fault needs load to show); while one is open on a station's
-  roller its pattern is not trusted for ``belt_rotation``.
+  roller its pattern is not trusted for ``belt_rotation``. With a learned band
+  (roller_band.py) and the station otherwise normal, one roller alone further from its
+  band's centre than the band's edge for ``roller_band_debounce``: ``roller_out_of_band``
+  (WARN, on the gauge) when the departure came suddenly, as a belt or roller fault moves a
+  roller with the load, ``gauge_drift`` when it came slowly; the event says which.
 
 A firing rule stays open until its value falls below the threshold less ``hysteresis`` (a
 fraction of the threshold; staleness clears on the next input). The force rules run on the
@@ -50,18 +54,29 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import math
+from collections.abc import Callable
 
 from pipe_conveyor_monitor.core.levels import Level, rolled_up
 from pipe_conveyor_monitor.core.settings import setting
 from pipe_conveyor_monitor.detection.input_screen import InputScreen, ScreenLimits
 from pipe_conveyor_monitor.detection.numbers import fixed
+from pipe_conveyor_monitor.detection.roller_band import BandReading, DepartureOnset
 from pipe_conveyor_monitor.detection.station_pattern import (
     StationGeometry,
     StationPattern,
 )
 
-__all__ = ["DetectionLimits", "Incident", "Judgement", "OverloadDetector", "Rule", "Transition"]
+__all__ = [
+    "STATION_RULES",
+    "DetectionLimits",
+    "Incident",
+    "Judgement",
+    "OverloadDetector",
+    "Rule",
+    "Transition",
+]
 
 BEFORE_FIRST_MEASUREMENT = "measurement"
 """The subject of staleness while no gauge is known (gauges learnt from traffic)."""
@@ -79,6 +94,7 @@ class Rule(enum.Enum):
     BELT_ROTATION = "belt_rotation"
     STATION_IMBALANCE = "station_imbalance"
     GAUGE_DRIFT = "gauge_drift"
+    ROLLER_OUT_OF_BAND = "roller_out_of_band"
 
     @property
     def level(self) -> Level:
@@ -91,6 +107,15 @@ class Rule(enum.Enum):
 
 
 FORCE_RULES = (Rule.ABSOLUTE_LIMIT, Rule.EXCEEDS_PREDICTION)
+STATION_RULES = frozenset(
+    {Rule.BELT_ROTATION, Rule.STATION_IMBALANCE, Rule.GAUGE_DRIFT, Rule.ROLLER_OUT_OF_BAND}
+)
+"""The rules of a station (on it, or on its rollers' gauges)."""
+MIN_ONSET_SPAN = 10.0
+"""s: the shortest span a departure's onset is judged over (a debounce of 0 included)."""
+ALONE = 0.5
+"""A roller is out of its band alone while every other one out is at most this share as
+far out (in half-widths): two alike are the ring moving (the overlap), not a roller."""
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -158,6 +183,14 @@ class DetectionLimits:
     gauge_drift_debounce: float = setting(
         60.0, "time the empty-belt reading must stay off before the WARN", "s", 0.0, 86400.0
     )
+    roller_band_debounce: float = setting(
+        30.0,
+        "time a station roller must stay outside its learned band before the WARN; also "
+        "the span over which its departure's onset tells a roller fault from a drift",
+        "s",
+        0.0,
+        3600.0,
+    )
 
 
 @dataclasses.dataclass
@@ -222,10 +255,10 @@ class Incident:
                     f"net radial force {fixed(self.peak, 2)} x the rollers' mean "
                     f"(limit {self.limit:g}): {self.detail}"
                 )
-            case Rule.GAUGE_DRIFT:
+            case Rule.GAUGE_DRIFT | Rule.ROLLER_OUT_OF_BAND:
                 return (
-                    f"{fixed(self.peak, 2)} N off its tare with the belt empty (limit "
-                    f"{self.limit:g} N): {self.detail}"
+                    f"{fixed(self.peak, 2)} N off what it should read (limit "
+                    f"{fixed(self.limit, 2)} N): {self.detail}"
                 )
 
 
@@ -294,6 +327,7 @@ class OverloadDetector:
         self._last_prediction = now
         self._last_measurement = dict.fromkeys(self.screen.limits.gauges, now)
         self._no_gauge_since = now
+        self._onset = DepartureOnset(max(self.limits.roller_band_debounce, MIN_ONSET_SPAN))
 
     # --- inputs ------------------------------------------------------------------------
 
@@ -373,18 +407,28 @@ class OverloadDetector:
         return self._judged(True, transitions)
 
     def station(
-        self, geometry: StationGeometry, pattern: StationPattern, now: float, *, loaded: bool
+        self,
+        geometry: StationGeometry,
+        pattern: StationPattern,
+        now: float,
+        *,
+        loaded: bool,
+        band: BandReading | None = None,
     ) -> Judgement:
         """A station's pattern at ``now`` (s; the rollers' forces over their baselines,
         averaged over the pattern's window). ``loaded``: the belt carries enough to judge
         the belt rules: the net radial force over the rollers' mean force, and, while that
         is within its limit (an imbalance hides where the overlap is) and no roller's gauge
-        is drifting, the overlap's distance from its set place. Empty: each roller's
-        reading, which should be its tare, for ``gauge_drift``.
+        is drifting, the overlap's distance from its set place; with a learned ``band``
+        holding at the feed, while the station is otherwise normal, each roller alone out
+        of its band (:meth:`_band`). Empty: each roller's reading, which should be its tare,
+        for ``gauge_drift``.
         """
         transitions = self._advance(now)
         if not loaded:
             for gauge, force in zip(geometry.gauges, pattern.forces, strict=True):
+                if self._open_on(Rule.ROLLER_OUT_OF_BAND, gauge):
+                    continue  # its drift is known already, from the band
                 transitions += self._step(
                     Rule.GAUGE_DRIFT,
                     gauge,
@@ -436,7 +480,64 @@ class OverloadDetector:
                     f"{fixed(pattern.deviations[strongest], 1)} N over the ring's median"
                 ),
             )
+        if band is not None:
+            normal = (
+                trusted
+                and (offset is None or abs(offset) <= limits.belt_rotation_limit)
+                and not any(
+                    self._open_on(rule, name)
+                    for rule in (Rule.BELT_ROTATION, Rule.STATION_IMBALANCE)
+                )
+            )
+            transitions += self._band(geometry, band, normal=normal)
         return self._judged(True, transitions)
+
+    def _band(
+        self, geometry: StationGeometry, band: BandReading, *, normal: bool
+    ) -> list[Transition]:
+        """Each roller alone outside its band (its excess over the band's centre beyond the
+        band's edge, both N) for ``roller_band_debounce``: ``roller_out_of_band`` when the
+        departure came suddenly, ``gauge_drift`` when slowly (:class:`DepartureOnset`).
+        While the station is not ``normal`` (its belt rules firing or about to), or another
+        roller is about as far out, no roller's debounce runs.
+        """
+        now = self._now
+        for k, gauge in enumerate(geometry.gauges):
+            self._onset.take(gauge, band.excess(k), now)
+        departures = [band.departure(k) for k in range(len(geometry.gauges))]
+        transitions: list[Transition] = []
+        for k, gauge in enumerate(geometry.gauges):
+            others = max(d for j, d in enumerate(departures) if j != k)
+            alone = others <= 1.0 or others < ALONE * departures[k]
+            if not (normal and alone):
+                self._hold(Rule.ROLLER_OUT_OF_BAND, gauge)
+                continue
+            excess = band.excess(k)
+            transitions += self._step(
+                Rule.ROLLER_OUT_OF_BAND,
+                gauge,
+                now,
+                abs(excess),
+                band.edge(k),
+                debounce=self.limits.roller_band_debounce,
+                classify=functools.partial(self._onset_of, gauge),
+            )
+        return transitions
+
+    def _onset_of(self, gauge: str) -> tuple[Rule, str]:
+        sudden, evidence = self._onset.sudden(gauge, self._now)
+        return (Rule.ROLLER_OUT_OF_BAND if sudden else Rule.GAUGE_DRIFT), evidence
+
+    def _open_on(self, rule: Rule, subject: str) -> bool:
+        """Whether ``rule``'s watch on ``subject`` has an incident open."""
+        watch = self._watches.get((rule, subject))
+        return watch is not None and watch.incident is not None
+
+    def _hold(self, rule: Rule, subject: str) -> None:
+        """Stop ``rule``'s debounce on ``subject`` (an open incident stays as it is)."""
+        watch = self._watches.get((rule, subject))
+        if watch is not None and watch.incident is None:
+            watch.pending_since = None
 
     def malformed(self, topic: str, arrival: float, detail: str) -> Judgement:
         """A message on ``topic`` that could not be decoded: counted by the screen, and no
@@ -569,7 +670,11 @@ class OverloadDetector:
         measured: float | None = None,
         predicted: float | None = None,
         detail: str = "",
+        classify: Callable[[], tuple[Rule, str]] | None = None,
     ) -> list[Transition]:
+        """One value of ``rule``'s on ``subject`` at ``time``. ``classify``: the rule (of
+        the same level) and the detail an incident opens with, decided then and kept.
+        """
         watch = self._watches.setdefault((rule, subject), _Watch())
         watch.last_time = time
         incident = watch.incident
@@ -578,7 +683,8 @@ class OverloadDetector:
             if value > incident.peak:
                 incident.peak, incident.measured, incident.predicted = value, measured, predicted
                 incident.saturated |= saturated
-                incident.detail = detail
+                if classify is None:
+                    incident.detail = detail
             if value < threshold * (1.0 - self.limits.hysteresis):
                 return [self._close(watch, incident, time)]
             return []
@@ -589,6 +695,8 @@ class OverloadDetector:
             watch.pending_since = time
         if time - watch.pending_since < debounce:
             return []
+        if classify is not None:
+            rule, detail = classify()
         opened = Incident(
             rule=rule,
             subject=subject,

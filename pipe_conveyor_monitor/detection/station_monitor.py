@@ -15,9 +15,17 @@ from __future__ import annotations
 import collections
 import dataclasses
 import math
+import statistics
 
 from pipe_conveyor_monitor.core.levels import HealthReport, Level
-from pipe_conveyor_monitor.core.settings import setting
+from pipe_conveyor_monitor.core.settings import group, setting
+from pipe_conveyor_monitor.detection.roller_band import (
+    BandReading,
+    BandSettings,
+    FeedPoint,
+    RollerBand,
+    relative_forces,
+)
 from pipe_conveyor_monitor.detection.station_pattern import (
     StationGeometry,
     StationPattern,
@@ -77,6 +85,7 @@ class StationSettings:
         0.0,
         1.0e6,
     )
+    band: BandSettings = group(BandSettings, "band.")
 
     def geometry(self) -> StationGeometry | None:
         """The station's ring (None: no station).
@@ -104,6 +113,7 @@ class StationMonitor:
                 f"{rollers} rollers"
             )
         self.baselines: tuple[float, ...] = settings.baselines or (0.0,) * rollers
+        self.band = RollerBand.from_settings(settings.band, rollers)
         self._recent: dict[str, collections.deque[tuple[float, float]]] = {
             gauge: collections.deque() for gauge in geometry.gauges
         }
@@ -142,6 +152,26 @@ class StationMonitor:
         over = [m - b for m, b in zip(means, self.baselines, strict=True)]
         return station_pattern(self.geometry, over, [0.0] * len(over))
 
+    def band_reading(
+        self, pattern: StationPattern, feed: FeedPoint | None
+    ) -> tuple[BandReading | None, str]:
+        """The rollers against their learned band at ``feed``, or None and why the band
+        does not hold (the second: its state in words).
+        """
+        if self.band is None:
+            return None, "off: no band learned (calibrate --mcap --stations learns one)"
+        if feed is None:
+            return None, "off: no fill ratio heard"
+        outside = self.band.outside(feed)
+        if outside:
+            return None, f"off: {outside}"
+        relative = relative_forces(pattern.forces)
+        if relative is None:
+            return None, "off: the ring's median force is not above 0 N"
+        intervals = tuple(self.band.intervals(feed))
+        median = statistics.median(pattern.forces)
+        return BandReading(tuple(relative), intervals, median), "on"
+
     def judged(self, pattern: StationPattern) -> bool:
         """Whether the belt carries enough for detection to judge the pattern."""
         return pattern.mean_force >= self.settings.min_mean_force
@@ -152,17 +182,23 @@ def _text(value: float | None, digits: int = 6) -> str:
 
 
 def station_report(
-    monitor: StationMonitor, pattern: StationPattern | None, level: Level
+    monitor: StationMonitor,
+    pattern: StationPattern | None,
+    level: Level,
+    band: BandReading | None = None,
+    band_state: str = "",
 ) -> HealthReport:
     """The station's status: ``level`` (its rules rolled up), the pattern in words and its
-    values (N, rad, 1; ``none`` where not known), or why there is none.
+    values (N, rad, 1; ``none`` where not known), or why there is none; the learned band's
+    state (``band``: on, or off and why) and each roller's departure from it in half-widths
+    (``<gauge>_band``; above 1: outside).
     """
     geometry = monitor.geometry
     if pattern is None:
         return HealthReport(
             level=level,
             message=f"no pattern: a roller not heard within {monitor.settings.window:g} s",
-            values={"judged": "false"},
+            values={"judged": "false", "band": "off: no pattern"},
         )
     imbalance = pattern.imbalance
     offset = pattern.overlap_offset(geometry)
@@ -183,6 +219,11 @@ def station_report(
         f"{gauge}_n": _text(force)
         for gauge, force in zip(geometry.gauges, pattern.forces, strict=True)
     }
+    values["band"] = band_state
+    if band is not None:
+        values |= {
+            f"{gauge}_band": _text(band.departure(k), 3) for k, gauge in enumerate(geometry.gauges)
+        }
     overlap = (
         "no roller stands out"
         if offset is None
@@ -192,7 +233,8 @@ def station_report(
     return HealthReport(
         level=level,
         message=(
-            f"mean {pattern.mean_force:.1f} N, net {pattern.net_magnitude:.1f} N, {overlap}{shown}"
+            f"mean {pattern.mean_force:.1f} N, net {pattern.net_magnitude:.1f} N, {overlap}; "
+            f"band {band_state or 'off'}{shown}"
         ),
         values=values,
     )

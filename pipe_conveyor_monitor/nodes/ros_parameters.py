@@ -177,26 +177,33 @@ ENTRY_WORDS = {float: "a number", int: "a whole number", str: "text", bool: "tru
 
 def _problem(name: str, value: Any, parameter: NodeParameter) -> str | None:  # noqa: ANN401
     """Why ``value`` cannot be ``name``'s (None: it can), beyond what rclpy checks."""
-    spec = parameter.spec
-    if spec.choices and value not in spec.choices:
-        return f"must be one of {', '.join(spec.choices)}"
     if parameter.is_list:
-        items = [] if value is None else list(value)
-        if len(items) < parameter.min_items:
-            return f"must name at least {parameter.min_items} entry"
-        kind = parameter.item_kind
-        wrong = [v for v in items if isinstance(v, bool) or not isinstance(v, ENTRY_TYPES[kind])]
-        if wrong:  # possible where the declaration takes any type (an empty list default)
-            return f"holds {_shown(wrong[0])}: each entry must be {ENTRY_WORDS[kind]}"
-        named = [] if items == [""] == parameter.default else items  # an empty list of names
-        unusable = [
-            v for v in named if isinstance(v, str) and (not v.strip() or not v.isprintable())
-        ]
-        if spec.distinct and unusable:
-            return f"holds {_shown(unusable[0])}: each entry must be printable text, not empty"
-        repeated = sorted({str(v) for v in items if items.count(v) > 1})
-        if spec.distinct and repeated:
-            return f"repeats {', '.join(repeated)}: each entry must be distinct"
+        return _list_problem([] if value is None else list(value), parameter)
+    choices = parameter.spec.choices
+    if choices and value not in choices:
+        return f"must be one of {', '.join(choices)}"
+    return None
+
+
+def _list_problem(items: list[Any], parameter: NodeParameter) -> str | None:
+    """Why a list parameter cannot hold ``items`` (None: it can)."""
+    spec = parameter.spec
+    named = [] if items == [""] == parameter.default else items  # an empty list of names
+    outside = [v for v in named if spec.choices and v not in spec.choices]
+    if outside:
+        return f"holds {_shown(outside[0])}: each entry must be one of {', '.join(spec.choices)}"
+    if len(items) < parameter.min_items:
+        return f"must name at least {parameter.min_items} entry"
+    kind = parameter.item_kind
+    wrong = [v for v in items if isinstance(v, bool) or not isinstance(v, ENTRY_TYPES[kind])]
+    if wrong:  # possible where the declaration takes any type (an empty list default)
+        return f"holds {_shown(wrong[0])}: each entry must be {ENTRY_WORDS[kind]}"
+    unusable = [v for v in named if isinstance(v, str) and (not v.strip() or not v.isprintable())]
+    if spec.distinct and unusable:
+        return f"holds {_shown(unusable[0])}: each entry must be printable text, not empty"
+    repeated = sorted({str(v) for v in items if items.count(v) > 1})
+    if spec.distinct and repeated:
+        return f"repeats {', '.join(repeated)}: each entry must be distinct"
     return None
 
 

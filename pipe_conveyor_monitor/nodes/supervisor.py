@@ -30,6 +30,7 @@ from rclpy.parameter import Parameter
 
 from pipe_conveyor_monitor.core.levels import Level, rolled_up
 from pipe_conveyor_monitor.core.topics import (
+    BELT_SPEED,
     FILL_RATIO,
     MASS_FLOW,
     MEASURED_FORCE,
@@ -43,6 +44,7 @@ from pipe_conveyor_monitor.core.topics import (
 from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.detection.activity import Activity
 from pipe_conveyor_monitor.detection.overload import (
+    STATION_RULES,
     Incident,
     Judgement,
     OverloadDetector,
@@ -54,6 +56,7 @@ from pipe_conveyor_monitor.detection.overload_report import (
     overload_report,
     transition_report,
 )
+from pipe_conveyor_monitor.detection.roller_band import FeedPoint
 from pipe_conveyor_monitor.detection.station_monitor import StationMonitor, station_report
 from pipe_conveyor_monitor.detection.station_pattern import (
     StationGeometry,
@@ -148,6 +151,8 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
 
         self._overload_pub = self.create_publisher(DiagnosticStatus, OVERLOAD.name, EVENT_QOS)
         self._pattern: StationPattern | None = None
+        self._feed: dict[str, tuple[float, float]] = {}
+        """The latest fill ratio and belt speed detection took, with when (s)."""
         self._station = self._station_monitor(settings, geometry)
         # its transitions are logged as incidents, not as its statuses' changes
         self._diagnostics = self.diagnostics_reporter(self._reports, log_changes=False)
@@ -159,6 +164,7 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
                 (FILL_RATIO.name, self._on_fill_ratio),
                 (PARTICLE_SIZE.name, self._on_particle_size),
                 (MASS_FLOW.name, self._on_mass_flow),
+                (BELT_SPEED.name, self._on_belt_speed),
                 (STRAIN.name, self._on_strain),
                 ("/diagnostics", self._on_diagnostics),
             )
@@ -274,7 +280,13 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
         judged = self._detector.fill_ratio(value, now)
         self._handle(judged)
         if judged.used:
+            self._feed["fill_ratio"] = (value, now)
             self._rerun.feed("fill_ratio", arrival_ns, value)
+
+    def _on_belt_speed(self, data: bytes, arrival_ns: int, now: float) -> None:
+        value = float64_of(data)
+        if math.isfinite(value) and value > 0.0:  # the model counts what it drops
+            self._feed["belt_speed"] = (value, now)
 
     def _on_particle_size(self, data: bytes, arrival_ns: int, now: float) -> None:
         value = float64_of(data)
@@ -364,12 +376,22 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
             return
         with self._lock:
             pattern = self._pattern = monitor.pattern(now)
+            band, band_state = None, ""
             if pattern is not None:
                 loaded = monitor.judged(pattern)
-                self._handle(self._detector.station(monitor.geometry, pattern, now, loaded=loaded))
+                band, band_state = monitor.band_reading(pattern, self._feed_point(now))
+                judged = self._detector.station(
+                    monitor.geometry, pattern, now, loaded=loaded, band=band if loaded else None
+                )
+                self._handle(judged)
             name = monitor.geometry.name
-            level = rolled_up(i.level for i in self._detector.open_incidents() if i.subject == name)
-            report = station_report(monitor, pattern, level)
+            subjects = {name, *monitor.geometry.gauges}
+            level = rolled_up(
+                i.level
+                for i in self._detector.open_incidents()
+                if i.subject in subjects and i.rule in STATION_RULES
+            )
+            report = station_report(monitor, pattern, level, band, band_state)
         self._pattern_pub.publish(self._diagnostics.status(f"station {name}", report))
         if pattern is not None:
             offset = None
@@ -389,6 +411,16 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
             net.header.stamp, net.header.frame_id = stamp, name
             net.vector.x, net.vector.y = pattern.net_force
             self._net_force_pub.publish(net)
+
+    def _feed_point(self, now: float) -> FeedPoint | None:
+        """The feed the station's band is read at: the fill ratio and belt speed heard
+        within ``stale_timeout`` (None: no fill ratio).
+        """
+        timeout = self._detector.limits.stale_timeout
+        fresh = {k: v for k, (v, t) in self._feed.items() if now - t <= timeout}
+        if "fill_ratio" not in fresh:
+            return None
+        return FeedPoint(fresh["fill_ratio"], fresh.get("belt_speed"))
 
     def _tick(self) -> None:
         now = self._now_s()

@@ -7,20 +7,30 @@ neither these nor a normal run nor a gauge's slow drift raise belt_rotation.
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from collections.abc import Callable
+import statistics
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
 
 from pipe_conveyor_monitor.detection.overload import (
+    STATION_RULES,
     DetectionLimits,
     Incident,
     OverloadDetector,
     Rule,
 )
+from pipe_conveyor_monitor.detection.roller_band import (
+    BandReading,
+    FeedPoint,
+    RollerBand,
+    fit_band,
+    relative_forces,
+)
 from pipe_conveyor_monitor.detection.station_monitor import StationMonitor, StationSettings
-from pipe_conveyor_monitor.detection.station_pattern import StationGeometry
+from pipe_conveyor_monitor.detection.station_pattern import StationGeometry, StationPattern
 from pipe_conveyor_monitor.physics.idler_ring import IdlerRing, ring_forces
 
 pytestmark = pytest.mark.unit
@@ -35,7 +45,6 @@ LIMITS = DetectionLimits()
 T0 = 1_000.0
 SAMPLE_S = 0.2
 NOISE_N = 0.2
-STATION_RULES = {Rule.BELT_ROTATION, Rule.STATION_IMBALANCE, Rule.GAUGE_DRIFT}
 
 Faults = Callable[[float], tuple[float, float, np.ndarray]]
 """At time t (s from the start): the overlap's angle (rad), the eccentricity (1) and each
@@ -46,22 +55,32 @@ def normal(_t: float) -> tuple[float, float, np.ndarray]:
     return 0.0, 0.0, np.zeros(6)
 
 
-def run(
-    seconds: float, faults: Faults = normal, *, drift: float = 0.0, material: float = 45.0
-) -> list[Incident]:
-    """The station's incidents over ``seconds``; ``drift``: the third gauge's zero drifting
-    (N/s) from 60 s on; ``material``: each roller's share (N; 0: the belt runs empty).
+Pattern = tuple[float, StationPattern, FeedPoint]
+"""A pattern at its time (s) and the feed then."""
+
+
+def patterns(
+    seconds: float,
+    faults: Faults = normal,
+    *,
+    drift: float = 0.0,
+    material: Callable[[float], float] = lambda _t: MATERIAL,
+    seed: int = 7,
+) -> Iterator[Pattern]:
+    """The station's patterns over ``seconds``; ``drift``: the third gauge's zero drifting
+    (N/s) from 60 s on; ``material``: each roller's share at t (N; 0: the belt runs empty),
+    a fill ratio of 0.5 per 45 N.
     """
-    rng = np.random.default_rng(7)
+    rng = np.random.default_rng(seed)
     monitor = StationMonitor(SETTINGS, GEOMETRY)
-    detector = OverloadDetector(LIMITS, T0)
     steps_per_pattern = round(SETTINGS.period / SAMPLE_S)
     for step in range(round(seconds / SAMPLE_S)):
         t = step * SAMPLE_S
         overlap, eccentricity, misset = faults(t)
+        share = material(t)
         forces = ring_forces(
             RING,
-            np.array([material]),
+            np.array([share]),
             np.array([overlap]),
             eccentricity=np.array([eccentricity]),
             eccentric_angle=math.pi,
@@ -74,8 +93,72 @@ def run(
         if step % steps_per_pattern == 0:
             pattern = monitor.pattern(T0 + t)
             if pattern is not None:
-                detector.station(GEOMETRY, pattern, T0 + t, loaded=monitor.judged(pattern))
-    return [i for i in detector.incidents if i.rule in STATION_RULES]
+                yield T0 + t, pattern, FeedPoint(share / 90.0, 2.0)
+
+
+@dataclasses.dataclass
+class Judged:
+    """A run's station incidents and how many of its patterns its band judged."""
+
+    incidents: list[Incident]
+    banded: int = 0
+
+
+def judge(
+    seconds: float,
+    faults: Faults = normal,
+    *,
+    drift: float = 0.0,
+    material: Callable[[float], float] = lambda _t: MATERIAL,
+    band: RollerBand | None = None,
+) -> Judged:
+    """The station's incidents over ``seconds`` (see :func:`patterns`), judged with
+    ``band`` when given.
+    """
+    detector = OverloadDetector(LIMITS, T0)
+    monitor = StationMonitor(SETTINGS, GEOMETRY)
+    judged = Judged([])
+    for now, pattern, feed in patterns(seconds, faults, drift=drift, material=material):
+        loaded = monitor.judged(pattern)
+        reading = None
+        if band is not None and loaded and not band.outside(feed):
+            relative = relative_forces(pattern.forces)
+            assert relative is not None
+            median = statistics.median(pattern.forces)
+            reading = BandReading(tuple(relative), tuple(band.intervals(feed)), median)
+            judged.banded += 1
+        detector.station(GEOMETRY, pattern, now, loaded=loaded, band=reading)
+    judged.incidents = [i for i in detector.incidents if i.rule in STATION_RULES]
+    return judged
+
+
+def run(
+    seconds: float,
+    faults: Faults = normal,
+    *,
+    drift: float = 0.0,
+    material: float = MATERIAL,
+    band: RollerBand | None = None,
+) -> list[Incident]:
+    """The station's incidents over ``seconds`` at a steady ``material`` (N per roller)."""
+    return judge(seconds, faults, drift=drift, material=lambda _t: material, band=band).incidents
+
+
+def stepped_material(t: float) -> float:
+    """30, 45 and 60 N on each roller, 10 minutes each, over and over."""
+    return (30.0, 45.0, 60.0)[int(t // 600.0) % 3]
+
+
+def learned_band(seconds: float = 1800.0, seed: int = 11) -> RollerBand:
+    """The band of a normal run on stepped load (another seed than the runs judged)."""
+    learned = list(patterns(seconds, material=stepped_material, seed=seed))
+    relative = np.array([relative_forces(p.forces) for _, p, _ in learned])
+    return fit_band(relative, [feed for _, _, feed in learned])
+
+
+@pytest.fixture(scope="module")
+def band() -> RollerBand:
+    return learned_band()
 
 
 ROTATION_RATE = math.radians(10.0) / 60.0
@@ -154,3 +237,55 @@ def test_a_gauge_reading_off_its_tare_with_the_belt_empty_is_gauge_drift_on_it_a
 def test_with_load_on_a_drifting_gauge_raises_no_drift_and_no_rotation() -> None:
     """Without an empty belt there is no evidence of the zero: nothing is raised."""
     assert run(1800.0, drift=0.002) == []
+
+
+def one_roller_up(t: float) -> tuple[float, float, np.ndarray]:
+    """The second roller pressing 3 N more from 60 s on: far below the imbalance limit."""
+    excess = np.zeros(6)
+    excess[1] = 3.0 if t >= 60.0 else 0.0
+    return 0.0, 0.0, excess
+
+
+def test_with_its_learned_band_a_normal_station_raises_nothing_in_two_hours(
+    band: RollerBand,
+) -> None:
+    """Two hours on the stepped load, another seed than the band's, the band judging every
+    loaded pattern: no station rule fires (README: the false-alarm rate this bounds).
+    """
+    judged = judge(7200.0, material=stepped_material, band=band)
+    assert judged.incidents == []
+    assert judged.banded >= 0.99 * 7200.0 / SETTINGS.period
+
+
+def test_one_roller_alone_out_of_its_band_raises_roller_out_of_band_on_it(
+    band: RollerBand,
+) -> None:
+    (incident,) = run(300.0, one_roller_up, band=band)
+    assert (incident.rule, incident.subject) == (Rule.ROLLER_OUT_OF_BAND, "station_3_roller_2")
+    opened = incident.start + LIMITS.roller_band_debounce - T0
+    assert 60.0 <= opened <= 60.0 + LIMITS.roller_band_debounce + SETTINGS.window
+    assert incident.peak == pytest.approx(3.0, abs=0.3)  # N beyond its band's centre
+    assert "a change with the load, not a gauge's drift" in incident.detail
+
+
+def test_with_load_and_a_band_a_drifting_gauge_is_gauge_drift_never_a_belt_fault(
+    band: RollerBand,
+) -> None:
+    """2 mN/s on the third gauge from 60 s on: its band's edge is a fraction of a newton,
+    so it leaves its band within minutes, slowly: gauge_drift, on it alone.
+    """
+    (incident,) = run(1800.0, drift=0.002, band=band)
+    assert (incident.rule, incident.subject) == (Rule.GAUGE_DRIFT, "station_3_roller_3")
+    assert "slow, as a gauge's zero drifts" in incident.detail
+    assert incident.start - T0 < 60.0 + 600.0
+
+
+@pytest.mark.parametrize(
+    ("faults", "rule"),
+    [(rotating, Rule.BELT_ROTATION), (misset_second_roller, Rule.STATION_IMBALANCE)],
+    ids=["overlap turning", "misset roller"],
+)
+def test_with_a_band_a_belt_fault_raises_its_rule_alone_not_a_roller_out_of_band(
+    band: RollerBand, faults: Faults, rule: Rule
+) -> None:
+    assert [(i.rule, i.subject) for i in run(600.0, faults, band=band)] == [(rule, "station_3")]

@@ -102,6 +102,7 @@ def test_the_stations_pattern_is_published_and_a_turned_overlap_raises_belt_rota
     assert float(seen["mean_force_n"]) == pytest.approx(MATERIAL * 1.2 / 6 * 1 + MATERIAL * 5 / 6)
     assert float(seen["overlap_offset_rad"]) == pytest.approx(0.0, abs=1e-6)
     assert seen["strongest"] == "station_3_roller_1"  # the overlap's roller
+    assert seen["band"] == "off: no band learned (calibrate --mcap --stations learns one)"
     assert patterns[-1].level == bytes([Level.OK])
     assert nets[-1].header.frame_id == "station_3"
     assert nets[-1].vector.x == pytest.approx(0.2 * MATERIAL, rel=1e-6)  # the overlap's extra

@@ -1,0 +1,399 @@
+"""A station's learned normal band: each roller's force relative to the ring's median as a
+linear function of the feed, with its prediction interval. Pure.
+
+A roller's relative force is r_k = (F_k - B_k) / median_j (F_j - B_j) (1): its force over
+its baseline against the ring's, so that one roller changing moves only its own (the median
+of six hardly moves). On a sound station it depends on the feed alone, in the spirit of
+Molnar et al. (Measurement 94, 2016), as
+
+    r_k = x . beta_k + e_k,   x = (1, fill ratio, belt speed),   e_k ~ N(0, s_k^2)
+
+with only the terms that varied in the learning data. Least squares over n samples gives
+beta_k = (X^T X)^-1 X^T r_k and s_k^2 = |r_k - X beta_k|^2 / (n - p), and a new sample at
+x0 lies, with probability ``confidence``, within the prediction interval
+
+    x0 . beta_k +- t_{(1 + confidence) / 2, n - p} s_k sqrt(1 + x0^T (X^T X)^-1 x0).
+
+The samples are the station's patterns at its period, whose windows overlap: they estimate
+s_k without bias but understate the coefficients' uncertainty, which the s_k term dominates
+over thousands of them. The band holds only over the feed it was learned on
+(:meth:`RollerBand.outside`).
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import math
+import statistics
+from collections.abc import Sequence
+
+import numpy as np
+
+from pipe_conveyor_monitor.core.settings import setting
+
+__all__ = [
+    "BAND_TERMS",
+    "BandError",
+    "BandReading",
+    "BandSettings",
+    "DepartureOnset",
+    "FeedPoint",
+    "RollerBand",
+    "RollerInterval",
+    "fit_band",
+    "relative_forces",
+]
+
+BAND_TERMS = ("constant", "fill_ratio", "belt_speed")
+RANGE_MARGIN = 0.05
+"""Share of a learned feed range's bounds by which the live feed may lie beyond them."""
+VARIED = 1e-3
+"""Relative spread (over the mean) below which a feed term did not vary in the learning."""
+
+
+class BandError(ValueError):
+    """A band that cannot be fitted or read (the reason)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class FeedPoint:
+    """The feed a relative force was read at: fill ratio (1) and belt speed (m/s; None:
+    not heard).
+    """
+
+    fill_ratio: float
+    belt_speed: float | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class RollerInterval:
+    """A roller's expected relative force (1) and its prediction interval's half-width."""
+
+    centre: float
+    half_width: float
+
+    def departure(self, relative: float) -> float:
+        """How far ``relative`` lies from the centre in half-widths (1: on the band's edge)."""
+        return abs(relative - self.centre) / self.half_width
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class BandSettings:
+    """A station's learned band as parameters (``calibrate --mcap --stations`` writes them)."""
+
+    terms: tuple[str, ...] = setting(
+        (),
+        "the feed terms the band depends on (empty: no band learned, roller_out_of_band off)",
+        choices=BAND_TERMS,
+        min_items=0,
+        distinct=True,
+        read_only=True,
+    )
+    coefficients: tuple[float, ...] = setting(
+        (),
+        "each roller's coefficients of its relative force, one per term, roller by roller",
+        "1",
+        -1.0e6,
+        1.0e6,
+        min_items=0,
+        read_only=True,
+    )
+    scatter: tuple[float, ...] = setting(
+        (),
+        "each roller's standard deviation of its relative force about the fit",
+        "1",
+        0.0,
+        1.0e6,
+        min_items=0,
+        read_only=True,
+    )
+    design: tuple[float, ...] = setting(
+        (),
+        "the inverse of the learning data's X^T X, row by row (terms x terms)",
+        "1",
+        -1.0e12,
+        1.0e12,
+        min_items=0,
+        read_only=True,
+    )
+    dof: int = setting(
+        0, "the fit's degrees of freedom (samples less terms)", "1", 0, 10**9, read_only=True
+    )
+    fill_ratio_range: tuple[float, ...] = setting(
+        (),
+        "the fill ratios learned on (low, high)",
+        "1",
+        0.0,
+        5.0,
+        min_items=0,
+        read_only=True,
+    )
+    belt_speed_range: tuple[float, ...] = setting(
+        (),
+        "the belt speeds learned on (low, high; empty: not heard)",
+        "m/s",
+        0.0,
+        20.0,
+        min_items=0,
+        read_only=True,
+    )
+    confidence: float = setting(
+        0.95,
+        "the band's coverage: a roller outside this prediction interval is out of its band",
+        "1",
+        0.5,
+        0.999999,
+        read_only=True,
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class RollerBand:
+    """Each roller's fit: the terms, its coefficients and scatter, the shared inverse
+    design matrix, the degrees of freedom, the feed ranges learned on and the coverage.
+    """
+
+    terms: tuple[str, ...]
+    coefficients: tuple[tuple[float, ...], ...]
+    scatter: tuple[float, ...]
+    design: tuple[tuple[float, ...], ...]
+    dof: int
+    fill_ratio_range: tuple[float, float]
+    belt_speed_range: tuple[float, float] | None
+    confidence: float = 0.95
+    quantile: float = dataclasses.field(init=False, repr=False, compare=False)
+    """t_{(1 + confidence) / 2, dof}."""
+
+    def __post_init__(self) -> None:
+        p = len(self.terms)
+        if p == 0 or self.terms[0] != "constant" or not set(self.terms) <= set(BAND_TERMS):
+            raise BandError(f"terms {list(self.terms)}: constant first, then of {BAND_TERMS}")
+        if any(len(c) != p for c in self.coefficients) or len(self.scatter) != len(
+            self.coefficients
+        ):
+            raise BandError(f"{p} coefficients and one scatter per roller")
+        if len(self.design) != p or any(len(row) != p for row in self.design):
+            raise BandError(f"design: {p} x {p} numbers")
+        if self.dof < 1 or not all(s > 0.0 for s in self.scatter):
+            raise BandError("a band needs a degree of freedom and a scatter above 0 per roller")
+        if "belt_speed" in self.terms and self.belt_speed_range is None:
+            raise BandError("a band on the belt speed needs the speeds it was learned on")
+        from scipy import stats  # noqa: PLC0415 (a second to load: only with a band)
+
+        quantile = float(stats.t.ppf((1.0 + self.confidence) / 2.0, self.dof))
+        if not math.isfinite(quantile):
+            raise BandError(f"confidence {self.confidence}: no interval")
+        object.__setattr__(self, "quantile", quantile)
+
+    @property
+    def rollers(self) -> int:
+        return len(self.coefficients)
+
+    def outside(self, feed: FeedPoint) -> str:
+        """Why the band does not hold at ``feed`` (empty: it does)."""
+        low, high = self.fill_ratio_range
+        if not _within(feed.fill_ratio, low, high):
+            return f"fill ratio {feed.fill_ratio:.3g} outside the {low:.3g} to {high:.3g} learned"
+        if feed.belt_speed is None:
+            return "no belt speed heard" if "belt_speed" in self.terms else ""
+        if self.belt_speed_range is None:
+            return ""
+        low, high = self.belt_speed_range
+        if not _within(feed.belt_speed, low, high):
+            return (
+                f"belt speed {feed.belt_speed:.3g} m/s outside the {low:.3g} to {high:.3g} learned"
+            )
+        return ""
+
+    def intervals(self, feed: FeedPoint) -> list[RollerInterval]:
+        """Each roller's interval at ``feed`` (see the module's equation)."""
+        x = np.array(self._regressors(feed))
+        spread = math.sqrt(1.0 + float(x @ np.array(self.design) @ x))
+        return [
+            RollerInterval(float(x @ np.array(beta)), self.quantile * s * spread)
+            for beta, s in zip(self.coefficients, self.scatter, strict=True)
+        ]
+
+    def _regressors(self, feed: FeedPoint) -> list[float]:
+        values = {"constant": 1.0, "fill_ratio": feed.fill_ratio, "belt_speed": feed.belt_speed}
+        return [float(values[term] or 0.0) for term in self.terms]
+
+    def settings(self) -> BandSettings:
+        """As the supervisor's ``station.band.*`` parameters."""
+        return BandSettings(
+            terms=self.terms,
+            coefficients=tuple(c for row in self.coefficients for c in row),
+            scatter=self.scatter,
+            design=tuple(v for row in self.design for v in row),
+            dof=self.dof,
+            fill_ratio_range=self.fill_ratio_range,
+            belt_speed_range=self.belt_speed_range or (),
+            confidence=self.confidence,
+        )
+
+    @classmethod
+    def from_settings(cls, settings: BandSettings, rollers: int) -> RollerBand | None:
+        """The band the parameters hold for ``rollers`` rollers (None: no band learned).
+
+        Raises:
+            BandError: the parameters are no band for that station (the reason).
+        """
+        p = len(settings.terms)
+        if p == 0:
+            return None
+        if len(settings.coefficients) != p * rollers or len(settings.design) != p * p:
+            raise BandError(
+                f"{len(settings.coefficients)} coefficients and {len(settings.design)} design "
+                f"numbers for {rollers} rollers on {p} terms ({p * rollers} and {p * p})"
+            )
+        if len(settings.fill_ratio_range) != 2 or len(settings.belt_speed_range) not in (0, 2):
+            raise BandError("a range is two numbers, low and high")
+        speeds = settings.belt_speed_range
+        return cls(
+            terms=settings.terms,
+            coefficients=_rows(settings.coefficients, p),
+            scatter=settings.scatter,
+            design=_rows(settings.design, p),
+            dof=settings.dof,
+            fill_ratio_range=(settings.fill_ratio_range[0], settings.fill_ratio_range[1]),
+            belt_speed_range=(speeds[0], speeds[1]) if speeds else None,
+            confidence=settings.confidence,
+        )
+
+
+def _within(value: float, low: float, high: float) -> bool:
+    return low * (1.0 - RANGE_MARGIN) <= value <= high * (1.0 + RANGE_MARGIN)
+
+
+def _rows(values: Sequence[float], width: int) -> tuple[tuple[float, ...], ...]:
+    return tuple(tuple(values[i : i + width]) for i in range(0, len(values), width))
+
+
+def relative_forces(forces: Sequence[float]) -> list[float] | None:
+    """Each roller's force over the ring's median (1, equation 1 on forces over their
+    baselines); None when the median is not above 0 N.
+    """
+    median = statistics.median(forces)
+    if not median > 0.0:
+        return None
+    return [f / median for f in forces]
+
+
+def fit_band(
+    relative: np.ndarray, feeds: Sequence[FeedPoint], confidence: float = 0.95
+) -> RollerBand:
+    """The band of ``relative`` forces (samples x rollers) read at ``feeds`` (one per
+    sample), on the terms that varied among them.
+
+    Raises:
+        BandError: fewer samples than terms and one, or not one feed per sample.
+    """
+    if relative.ndim != 2 or relative.shape[0] != len(feeds):
+        raise BandError("one feed per sample of the rollers' relative forces")
+    fill = np.array([f.fill_ratio for f in feeds])
+    speeds = [f.belt_speed for f in feeds]
+    columns = {"constant": np.ones(len(feeds)), "fill_ratio": fill}
+    heard = bool(speeds) and all(s is not None for s in speeds)
+    speed = np.array([s or 0.0 for s in speeds])
+    if heard:
+        columns["belt_speed"] = speed
+    terms = ["constant"] + [
+        name for name in ("fill_ratio", "belt_speed") if name in columns and _varied(columns[name])
+    ]
+    x = np.column_stack([columns[name] for name in terms])
+    n, p = x.shape
+    if n <= p:
+        raise BandError(f"{n} samples for {p} terms: a band needs more")
+    design = np.linalg.inv(x.T @ x)
+    beta = design @ x.T @ relative
+    residual = relative - x @ beta
+    scatter = np.sqrt((residual**2).sum(axis=0) / (n - p))
+    return RollerBand(
+        terms=tuple(terms),
+        coefficients=tuple(tuple(float(v) for v in beta[:, k]) for k in range(relative.shape[1])),
+        scatter=tuple(float(s) for s in scatter),
+        design=tuple(tuple(float(v) for v in row) for row in design),
+        dof=n - p,
+        fill_ratio_range=(float(fill.min()), float(fill.max())),
+        belt_speed_range=(float(speed.min()), float(speed.max())) if heard else None,
+        confidence=confidence,
+    )
+
+
+def _varied(values: np.ndarray) -> bool:
+    mean = float(np.mean(np.abs(values)))
+    return mean > 0.0 and float(np.ptp(values)) > VARIED * mean
+
+
+@dataclasses.dataclass(frozen=True)
+class BandReading:
+    """The rollers against their band at one moment: each one's relative force (1), its
+    interval there, and the ring's median force (N), which turns either into newtons.
+    """
+
+    relative: tuple[float, ...]
+    intervals: tuple[RollerInterval, ...]
+    median_force: float
+
+    def excess(self, roller: int) -> float:
+        """The roller's force beyond its band's centre (N)."""
+        return (self.relative[roller] - self.intervals[roller].centre) * self.median_force
+
+    def edge(self, roller: int) -> float:
+        """The band's half-width there (N)."""
+        return self.intervals[roller].half_width * self.median_force
+
+    def departure(self, roller: int) -> float:
+        """How far the roller lies from its band's centre, in half-widths (1)."""
+        return self.intervals[roller].departure(self.relative[roller])
+
+
+SUDDEN = 0.5
+"""Share of a departure that, arrived within the last span, makes it sudden (the load's)."""
+
+
+class DepartureOnset:
+    """How each roller's departure from its band arrived: a belt or roller fault moves a
+    roller's force within seconds (a step with the load); a strain gauge's zero drifts a
+    few mN a second whatever the load. Over the last two ``span`` s (s) of each roller's
+    excess (N, :meth:`BandReading.excess`), a departure of which at least ``SUDDEN`` arrived
+    within the last span is sudden; less is slow, a drift.
+    """
+
+    def __init__(self, span: float) -> None:
+        self.span = span
+        self._excess: dict[str, collections.deque[tuple[float, float]]] = {}
+
+    def take(self, gauge: str, excess: float, now: float) -> None:
+        """The roller's excess (N) at ``now`` (s)."""
+        history = self._excess.setdefault(gauge, collections.deque())
+        if history and now < history[-1][0]:
+            history.clear()
+        history.append((now, excess))
+        while history[0][0] < now - 2.0 * self.span:
+            history.popleft()
+
+    def sudden(self, gauge: str, now: float) -> tuple[bool, str]:
+        """Whether the roller's departure at ``now`` is sudden, and the evidence in words.
+        Without two spans of history it is taken for sudden: too soon to call it a drift.
+        """
+        history = self._excess.get(gauge, collections.deque())
+        recent = [e for t, e in history if t > now - self.span]
+        before = [e for t, e in history if t <= now - self.span]
+        if not recent or not before or history[0][0] > now - 1.9 * self.span:
+            return True, (
+                f"out of its band within {2.0 * self.span:g} s of the band holding: too "
+                "soon to tell a drift"
+            )
+        now_excess, then = statistics.fmean(recent), statistics.fmean(before)
+        arrived = now_excess - then
+        if abs(arrived) >= SUDDEN * abs(now_excess):
+            return True, (
+                f"{now_excess:+.2f} N off its band, {arrived:+.2f} N of it within "
+                f"{self.span:g} s: a change with the load, not a gauge's drift"
+            )
+        return False, (
+            f"{now_excess:+.2f} N off its band under load, only {arrived:+.2f} N of it in "
+            f"the last {self.span:g} s: slow, as a gauge's zero drifts, not the belt"
+        )
