@@ -26,7 +26,7 @@ from pipe_conveyor_monitor.review.steady_windows import (
 from pipe_conveyor_monitor.review.streams import Sample, Signal, samples
 from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
 
-__all__ = ["recorded_model_parameters", "recorded_windows", "window_table"]
+__all__ = ["recorded_model_parameters", "recorded_value", "recorded_windows", "window_table"]
 
 MODEL_NODE = "lateral_force_model"
 
@@ -78,10 +78,15 @@ def recorded_model_parameters(
                 f"{earlier.get(name)} to {later.get(name)} before the window at "
                 f"{window.start_s:.2f} s: windows of different models cannot be fitted as one"
             )
-    return {k: _value(v) for k, v in in_force[0].items()}
+    return {k: recorded_value(v) for k, v in in_force[0].items()}
 
 
-def _value(text: str) -> object:
+def recorded_value(text: str) -> object:
+    """A parameter's value as a recording's metadata holds it (YAML text), as the value;
+    an empty text is an empty text (YAML would read it as no value).
+    """
+    if not text:
+        return text
     try:
         return yaml.safe_load(text)
     except yaml.YAMLError:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import os
 import re
 import stat
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +33,7 @@ __all__ = [
     "ConfigFileError",
     "StrictLoader",
     "check_regular",
+    "flattened",
     "load_yaml",
     "read_text",
 ]
@@ -175,3 +177,16 @@ def load_yaml(
         raise ConfigFileError(f"{path}: {place}{error.problem or error}") from None
     except yaml.YAMLError as error:
         raise ConfigFileError(f"{path}: not valid YAML: {error}") from None
+
+
+def flattened(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """ROS parameter names of a nested ros__parameters mapping (``modbus: {host: ..}`` is
+    ``modbus.host``).
+    """
+    names: dict[str, Any] = {}
+    for key, value in tree.items():
+        if isinstance(value, Mapping):
+            names |= flattened(value, f"{prefix}{key}.")
+        else:
+            names[f"{prefix}{key}"] = value
+    return names

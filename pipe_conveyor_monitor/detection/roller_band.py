@@ -1,23 +1,32 @@
 """A station's learned normal band: each roller's force relative to the ring's median as a
-linear function of the feed, with its prediction interval. Pure.
+linear function of the feed, with the band its normal readings stay in. Pure.
 
-A roller's relative force is r_k = (F_k - B_k) / median_j (F_j - B_j) (1): its force over
-its baseline against the ring's, so that one roller changing moves only its own (the median
-of six hardly moves). On a sound station it depends on the feed alone, in the spirit of
-Molnar et al. (Measurement 94, 2016), as
+A roller's relative force is r_k = (F_k - B_k) / m, m = median_j (F_j - B_j) (1): its force
+over its baseline against the ring's, so that one roller changing moves only its own (the
+median of six hardly moves). On a sound station it depends on the feed alone, in the spirit
+of Molnar et al. (Measurement 94, 2016), as
 
-    r_k = x . beta_k + e_k,   x = (1, fill ratio, belt speed),   e_k ~ N(0, s_k^2)
+    r_k = x . beta_k + e_k,   x = (1, fill ratio, belt speed),   Var e_k = a_k^2 + (b_k / m)^2
 
-with only the terms that varied in the learning data. Least squares over n samples gives
-beta_k = (X^T X)^-1 X^T r_k and s_k^2 = |r_k - X beta_k|^2 / (n - p), and a new sample at
-x0 lies, with probability ``confidence``, within the prediction interval
+with only the terms that varied in the learning data. The scatter has two parts: a share of
+the ring's force a_k (1: the material's own unsteadiness, the idler ripple a window does not
+average out) and a constant force b_k (N: the bridges' noise, a larger share of a light
+load). Least squares gives beta_k = (X^T X)^-1 X^T r_k, and a_k^2, b_k^2 from regressing the
+squared residuals on (1, 1 / m^2). The samples are the station's
+patterns at its period, whose windows overlap: the autocorrelations rho_l of the
+standardised residuals z_k = e_k / sqrt(a_k^2 + (b_k / m)^2), summed over the lags l while
+they stay above 0, make them worth n' = n / (1 + 2 sum_l rho_l) independent ones. The band
+at x0 and m is
 
-    x0 . beta_k +- t_{(1 + confidence) / 2, n - p} s_k sqrt(1 + x0^T (X^T X)^-1 x0).
+    x0 . beta_k +- q_k sqrt(a_k^2 + (b_k / m)^2) sqrt(1 + (n / n') x0^T (X^T X)^-1 x0)
 
-The samples are the station's patterns at its period, whose windows overlap: they estimate
-s_k without bias but understate the coefficients' uncertainty, which the s_k term dominates
-over thousands of them. The band holds only over the feed it was learned on
-(:meth:`RollerBand.outside`).
+with q_k the share P' of the learning's |z_k| below it, P' = P + 2.33 sqrt(P (1 - P) / n')
+for the band to hold the share P (``confidence``) of a roller's normal readings with 99 %
+confidence (Wilks' tolerance limits, in their normal approximation). An empirical q_k,
+not a normal quantile: the median the forces are taken over is the mean of the middle two,
+so a roller's relative force is narrower while it is one of them and wider while not, a
+mixture with heavier tails than a normal distribution's. The band holds only over the
+feed it was learned on (:meth:`RollerBand.outside`).
 """
 
 from __future__ import annotations
@@ -46,6 +55,11 @@ __all__ = [
 ]
 
 BAND_TERMS = ("constant", "fill_ratio", "belt_speed")
+TOLERANCE_Z = 2.3263
+"""The standard normal's 99 % quantile: the band holds its share of readings with 99 %
+confidence."""
+MAX_LAG = 50
+"""The most lags of the residuals' autocorrelation summed (25 s at a 0.5 s period)."""
 RANGE_MARGIN = 0.05
 """Share of a learned feed range's bounds by which the live feed may lie beyond them."""
 VARIED = 1e-3
@@ -101,8 +115,17 @@ class BandSettings:
     )
     scatter: tuple[float, ...] = setting(
         (),
-        "each roller's standard deviation of its relative force about the fit",
+        "each roller's scatter about the fit as a share of the ring's force (a_k)",
         "1",
+        0.0,
+        1.0e6,
+        min_items=0,
+        read_only=True,
+    )
+    scatter_force: tuple[float, ...] = setting(
+        (),
+        "each roller's scatter about the fit as a constant force (b_k)",
+        "N",
         0.0,
         1.0e6,
         min_items=0,
@@ -110,15 +133,29 @@ class BandSettings:
     )
     design: tuple[float, ...] = setting(
         (),
-        "the inverse of the learning data's X^T X, row by row (terms x terms)",
+        "the inverse of the learning data's X^T X times n / n', row by row (terms x terms)",
         "1",
         -1.0e12,
         1.0e12,
         min_items=0,
         read_only=True,
     )
-    dof: int = setting(
-        0, "the fit's degrees of freedom (samples less terms)", "1", 0, 10**9, read_only=True
+    quantiles: tuple[float, ...] = setting(
+        (),
+        "each roller's band half-width in its scatters (q_k)",
+        "1",
+        0.0,
+        1.0e6,
+        min_items=0,
+        read_only=True,
+    )
+    independent_samples: int = setting(
+        0,
+        "the learning's samples worth of independent ones (n')",
+        "1",
+        0,
+        10**9,
+        read_only=True,
     )
     fill_ratio_range: tuple[float, ...] = setting(
         (),
@@ -140,7 +177,7 @@ class BandSettings:
     )
     confidence: float = setting(
         0.95,
-        "the band's coverage: a roller outside this prediction interval is out of its band",
+        "the share of a roller's normal readings its band holds",
         "1",
         0.5,
         0.999999,
@@ -150,41 +187,41 @@ class BandSettings:
 
 @dataclasses.dataclass(frozen=True)
 class RollerBand:
-    """Each roller's fit: the terms, its coefficients and scatter, the shared inverse
-    design matrix, the degrees of freedom, the feed ranges learned on and the coverage.
+    """Each roller's fit: the terms, its coefficients and scatter (a share, 1, and a
+    force, N), the shared inverse design matrix (scaled by n / n'), each roller's q_k, the
+    independent samples n', the feed ranges learned on and the share of readings the band
+    holds.
     """
 
     terms: tuple[str, ...]
     coefficients: tuple[tuple[float, ...], ...]
     scatter: tuple[float, ...]
+    scatter_force: tuple[float, ...]
     design: tuple[tuple[float, ...], ...]
-    dof: int
+    quantiles: tuple[float, ...]
+    independent_samples: int
     fill_ratio_range: tuple[float, float]
     belt_speed_range: tuple[float, float] | None
     confidence: float = 0.95
-    quantile: float = dataclasses.field(init=False, repr=False, compare=False)
-    """t_{(1 + confidence) / 2, dof}."""
 
     def __post_init__(self) -> None:
         p = len(self.terms)
         if p == 0 or self.terms[0] != "constant" or not set(self.terms) <= set(BAND_TERMS):
             raise BandError(f"terms {list(self.terms)}: constant first, then of {BAND_TERMS}")
-        if any(len(c) != p for c in self.coefficients) or len(self.scatter) != len(
-            self.coefficients
+        rollers = len(self.coefficients)
+        if any(len(c) != p for c in self.coefficients) or not (
+            len(self.scatter) == len(self.scatter_force) == len(self.quantiles) == rollers
         ):
-            raise BandError(f"{p} coefficients and one scatter per roller")
+            raise BandError(f"{p} coefficients, two scatters and a quantile per roller")
         if len(self.design) != p or any(len(row) != p for row in self.design):
             raise BandError(f"design: {p} x {p} numbers")
-        if self.dof < 1 or not all(s > 0.0 for s in self.scatter):
-            raise BandError("a band needs a degree of freedom and a scatter above 0 per roller")
+        scatters = zip(self.scatter, self.scatter_force, strict=True)
+        if not all(a >= 0.0 and b >= 0.0 and a + b > 0.0 for a, b in scatters):
+            raise BandError("a band needs a scatter above 0 per roller")
+        if not all(q > 0.0 for q in self.quantiles):
+            raise BandError("a band needs a quantile above 0 per roller")
         if "belt_speed" in self.terms and self.belt_speed_range is None:
             raise BandError("a band on the belt speed needs the speeds it was learned on")
-        from scipy import stats  # noqa: PLC0415 (a second to load: only with a band)
-
-        quantile = float(stats.t.ppf((1.0 + self.confidence) / 2.0, self.dof))
-        if not math.isfinite(quantile):
-            raise BandError(f"confidence {self.confidence}: no interval")
-        object.__setattr__(self, "quantile", quantile)
 
     @property
     def rollers(self) -> int:
@@ -206,13 +243,17 @@ class RollerBand:
             )
         return ""
 
-    def intervals(self, feed: FeedPoint) -> list[RollerInterval]:
-        """Each roller's interval at ``feed`` (see the module's equation)."""
+    def intervals(self, feed: FeedPoint, median_force: float) -> list[RollerInterval]:
+        """Each roller's band at ``feed`` with the ring's median at ``median_force`` (N,
+        above 0; see the module's equation).
+        """
         x = np.array(self._regressors(feed))
         spread = math.sqrt(1.0 + float(x @ np.array(self.design) @ x))
         return [
-            RollerInterval(float(x @ np.array(beta)), self.quantile * s * spread)
-            for beta, s in zip(self.coefficients, self.scatter, strict=True)
+            RollerInterval(float(x @ np.array(beta)), q * math.hypot(a, b / median_force) * spread)
+            for beta, a, b, q in zip(
+                self.coefficients, self.scatter, self.scatter_force, self.quantiles, strict=True
+            )
         ]
 
     def _regressors(self, feed: FeedPoint) -> list[float]:
@@ -225,8 +266,10 @@ class RollerBand:
             terms=self.terms,
             coefficients=tuple(c for row in self.coefficients for c in row),
             scatter=self.scatter,
+            scatter_force=self.scatter_force,
             design=tuple(v for row in self.design for v in row),
-            dof=self.dof,
+            quantiles=self.quantiles,
+            independent_samples=self.independent_samples,
             fill_ratio_range=self.fill_ratio_range,
             belt_speed_range=self.belt_speed_range or (),
             confidence=self.confidence,
@@ -254,8 +297,10 @@ class RollerBand:
             terms=settings.terms,
             coefficients=_rows(settings.coefficients, p),
             scatter=settings.scatter,
+            scatter_force=settings.scatter_force,
             design=_rows(settings.design, p),
-            dof=settings.dof,
+            quantiles=settings.quantiles,
+            independent_samples=settings.independent_samples,
             fill_ratio_range=(settings.fill_ratio_range[0], settings.fill_ratio_range[1]),
             belt_speed_range=(speeds[0], speeds[1]) if speeds else None,
             confidence=settings.confidence,
@@ -281,19 +326,24 @@ def relative_forces(forces: Sequence[float]) -> list[float] | None:
 
 
 def fit_band(
-    relative: np.ndarray, feeds: Sequence[FeedPoint], confidence: float = 0.95
+    relative: np.ndarray,
+    feeds: Sequence[FeedPoint],
+    median_forces: Sequence[float],
+    confidence: float = 0.95,
 ) -> RollerBand:
-    """The band of ``relative`` forces (samples x rollers) read at ``feeds`` (one per
-    sample), on the terms that varied among them.
+    """The band of ``relative`` forces (samples x rollers, in time order) read at
+    ``feeds`` with the ring's median at ``median_forces`` (N), one of each per sample, on
+    the feed terms that varied among them (see the module's equations).
 
     Raises:
-        BandError: fewer samples than terms and one, or not one feed per sample.
+        BandError: too few samples for the terms, or not one feed and median per sample.
     """
-    if relative.ndim != 2 or relative.shape[0] != len(feeds):
-        raise BandError("one feed per sample of the rollers' relative forces")
+    n = len(feeds)
+    if relative.ndim != 2 or relative.shape[0] != n or len(median_forces) != n:
+        raise BandError("one feed and one median force per sample of the relative forces")
     fill = np.array([f.fill_ratio for f in feeds])
     speeds = [f.belt_speed for f in feeds]
-    columns = {"constant": np.ones(len(feeds)), "fill_ratio": fill}
+    columns = {"constant": np.ones(n), "fill_ratio": fill}
     heard = bool(speeds) and all(s is not None for s in speeds)
     speed = np.array([s or 0.0 for s in speeds])
     if heard:
@@ -302,23 +352,67 @@ def fit_band(
         name for name in ("fill_ratio", "belt_speed") if name in columns and _varied(columns[name])
     ]
     x = np.column_stack([columns[name] for name in terms])
-    n, p = x.shape
-    if n <= p:
+    p = x.shape[1]
+    if n <= p + MIN_DOF:
         raise BandError(f"{n} samples for {p} terms: a band needs more")
     design = np.linalg.inv(x.T @ x)
     beta = design @ x.T @ relative
     residual = relative - x @ beta
-    scatter = np.sqrt((residual**2).sum(axis=0) / (n - p))
+    inverse_square = 1.0 / np.square(np.asarray(median_forces, dtype=np.float64))
+    a2, b2 = _variance_parts(residual, inverse_square)
+    standardised = residual / np.sqrt(a2 + np.outer(inverse_square, b2))
+    independent = max(p + MIN_DOF, _independent(standardised))
+    share = confidence + TOLERANCE_Z * math.sqrt(confidence * (1.0 - confidence) / independent)
+    quantiles = np.quantile(np.abs(standardised), min(share, 1.0), axis=0, method="higher")
     return RollerBand(
         terms=tuple(terms),
         coefficients=tuple(tuple(float(v) for v in beta[:, k]) for k in range(relative.shape[1])),
-        scatter=tuple(float(s) for s in scatter),
-        design=tuple(tuple(float(v) for v in row) for row in design),
-        dof=n - p,
+        scatter=tuple(float(v) for v in np.sqrt(a2)),
+        scatter_force=tuple(float(v) for v in np.sqrt(b2)),
+        design=tuple(tuple(float(v) * n / independent for v in row) for row in design),
+        quantiles=tuple(float(q) for q in quantiles),
+        independent_samples=int(independent),
         fill_ratio_range=(float(fill.min()), float(fill.max())),
         belt_speed_range=(float(speed.min()), float(speed.max())) if heard else None,
         confidence=confidence,
     )
+
+
+MIN_DOF = 2
+
+
+def _independent(standardised: np.ndarray) -> float:
+    """The independent samples n' the residuals are worth (module docstring; in time
+    order, samples x rollers).
+    """
+    n = len(standardised)
+    variance = float(np.mean(standardised**2))
+    correlated = 0.0
+    for lag in range(1, min(MAX_LAG, n // 4) + 1):
+        rho = float(np.mean(standardised[lag:] * standardised[:-lag])) / variance
+        if rho <= 0.0:
+            break
+        correlated += rho
+    return n / (1.0 + 2.0 * correlated)
+
+
+def _variance_parts(
+    residual: np.ndarray, inverse_square: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each roller's a^2 (1) and b^2 (N^2): least squares of its squared residuals on
+    (1, 1 / m^2), neither below 0 (a part the data do not show is 0; the whole, the plain
+    variance).
+    """
+    squared = residual**2
+    z = np.column_stack([np.ones(len(inverse_square)), inverse_square])
+    parts, *_ = np.linalg.lstsq(z, squared, rcond=None)
+    a2, b2 = parts
+    plain = squared.mean(axis=0)
+    only_share = b2 < 0.0
+    only_force = a2 < 0.0
+    a2 = np.where(only_share, plain, np.where(only_force, 0.0, a2))
+    b2 = np.where(only_share, 0.0, np.where(only_force, plain / inverse_square.mean(), b2))
+    return a2, b2
 
 
 def _varied(values: np.ndarray) -> bool:
@@ -347,6 +441,17 @@ class BandReading:
     def departure(self, roller: int) -> float:
         """How far the roller lies from its band's centre, in half-widths (1)."""
         return self.intervals[roller].departure(self.relative[roller])
+
+    @classmethod
+    def of(cls, band: RollerBand, feed: FeedPoint, forces: Sequence[float]) -> BandReading | None:
+        """The rollers' ``forces`` (N, over their baselines) against ``band`` at ``feed``;
+        None when the ring's median is not above 0 N.
+        """
+        relative = relative_forces(forces)
+        if relative is None:
+            return None
+        median = statistics.median(forces)
+        return cls(tuple(relative), tuple(band.intervals(feed, median)), median)
 
 
 SUDDEN = 0.5

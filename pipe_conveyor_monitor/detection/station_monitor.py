@@ -15,7 +15,6 @@ from __future__ import annotations
 import collections
 import dataclasses
 import math
-import statistics
 
 from pipe_conveyor_monitor.core.levels import HealthReport, Level
 from pipe_conveyor_monitor.core.settings import group, setting
@@ -24,7 +23,6 @@ from pipe_conveyor_monitor.detection.roller_band import (
     BandSettings,
     FeedPoint,
     RollerBand,
-    relative_forces,
 )
 from pipe_conveyor_monitor.detection.station_pattern import (
     StationGeometry,
@@ -165,12 +163,10 @@ class StationMonitor:
         outside = self.band.outside(feed)
         if outside:
             return None, f"off: {outside}"
-        relative = relative_forces(pattern.forces)
-        if relative is None:
+        reading = BandReading.of(self.band, feed, pattern.forces)
+        if reading is None:
             return None, "off: the ring's median force is not above 0 N"
-        intervals = tuple(self.band.intervals(feed))
-        median = statistics.median(pattern.forces)
-        return BandReading(tuple(relative), intervals, median), "on"
+        return reading, "on"
 
     def judged(self, pattern: StationPattern) -> bool:
         """Whether the belt carries enough for detection to judge the pattern."""

@@ -24,7 +24,7 @@ from rclpy.task import Future
 
 import pipe_conveyor_monitor
 
-__all__ = ["RecordedContext"]
+__all__ = ["RecordedContext", "parameter_text"]
 
 PEERS = ("strain_sensor", "lateral_force_model")
 LOOK_PERIOD_S = 2.0
@@ -32,7 +32,8 @@ LOOK_PERIOD_S = 2.0
 SetMetadata = Callable[[str, dict[str, str]], None]
 
 
-def _shown(value: Any) -> str:  # noqa: ANN401 (any parameter value)
+def parameter_text(value: Any) -> str:  # noqa: ANN401 (any parameter value)
+    """A parameter's value as the ``parameters <node>`` metadata records hold it."""
     if isinstance(value, list | tuple) or hasattr(value, "tolist"):
         return repr(list(value))
     return str(value)
@@ -76,7 +77,7 @@ class RecordedContext:
         own = node.get_parameters_by_prefix("")
         set_metadata(
             f"parameters {node.get_fully_qualified_name()}",
-            {name: _shown(p.value) for name, p in sorted(own.items())},
+            {name: parameter_text(p.value) for name, p in sorted(own.items())},
         )
         node.create_timer(LOOK_PERIOD_S, self._look_for_peers)
 
@@ -110,5 +111,8 @@ class RecordedContext:
         values: list[ParameterValue] = list(result.values)
         self._set(
             f"parameters {peer}",
-            {n: _shown(parameter_value_to_python(v)) for n, v in zip(names, values, strict=True)},
+            {
+                n: parameter_text(parameter_value_to_python(v))
+                for n, v in zip(names, values, strict=True)
+            },
         )

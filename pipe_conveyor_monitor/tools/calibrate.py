@@ -5,6 +5,8 @@ the supervisor's recordings.
               [--evaluate OTHER.csv] [--rows] [--json]
     calibrate --mcap FILE.mcap... [--steady-for S] [--settle S] [--feed-tolerance R]
               [--ripple-period S] [...]
+    calibrate --mcap FILE.mcap... --stations [--params-file SUPERVISOR.yaml]
+              [--held-out OTHER.mcap...] [--confidence P] [--output BAND.yaml] [--json]
 
 The CSV header is ``particle_size_m,mass_flow_kg_s,lateral_force_n`` (m, kg/s, N), with an
 optional ``belt_speed_m_s`` (m/s) per row. The plant's other parameters (geometry, density,
@@ -20,6 +22,14 @@ measured force of one gauge after the first ``--settle`` s of its window, and it
 the window's number in the report; ``--ripple-period`` (idler spacing / belt speed, s)
 averages each over a whole number of idler passes, so that their ripple cancels. The plant's
 parameters default to the ones the recording holds for its lateral_force_model.
+
+With ``--stations``, it learns the supervisor's station's normal band instead: each roller's
+force over the ring's median as a linear function of the fill ratio and belt speed, with its
+``--confidence`` prediction interval (calibration/station_band.py), from the station's
+patterns in the steady windows. The station is the supervisor's in ``--params-file`` (else
+the one the recording holds); ``--held-out`` reports how much of other recordings the band
+covers; ``--output`` writes the parameters file back (every node's section) with the
+supervisor's ``station.band`` set: the supervisor's roller_out_of_band rule then runs.
 """
 
 from __future__ import annotations
@@ -28,9 +38,11 @@ import argparse
 import json
 import sys
 from collections.abc import Sequence
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+from pipe_conveyor_monitor.calibration.band_report import BandReport, band_report
 from pipe_conveyor_monitor.calibration.csv_table import read_calibration_csv
 from pipe_conveyor_monitor.calibration.recorded_windows import (
     recorded_model_parameters,
@@ -38,7 +50,15 @@ from pipe_conveyor_monitor.calibration.recorded_windows import (
     window_table,
 )
 from pipe_conveyor_monitor.calibration.report import CalibrationReport, calibration_report
+from pipe_conveyor_monitor.calibration.station_band import (
+    band_samples,
+    learned_band,
+    recorded_station,
+    station_settings,
+)
 from pipe_conveyor_monitor.detection.feed_health import FeedBounds
+from pipe_conveyor_monitor.detection.roller_band import RollerBand
+from pipe_conveyor_monitor.detection.station_monitor import StationSettings
 from pipe_conveyor_monitor.physics.calibration import evaluate, fit
 from pipe_conveyor_monitor.physics.parameters import (
     ModelParameters,
@@ -50,11 +70,19 @@ from pipe_conveyor_monitor.review.recordings import Recordings
 from pipe_conveyor_monitor.review.steady_windows import WindowSettings
 from pipe_conveyor_monitor.tools.cli import REFUSED, refuse
 from pipe_conveyor_monitor.tools.errors import ToolInputError
-from pipe_conveyor_monitor.tools.parameters_file import read_node_parameters, write_node_parameters
+from pipe_conveyor_monitor.tools.parameters_file import (
+    node_key,
+    read_node_parameters,
+    read_parameters_document,
+    section_key,
+    write_node_parameters,
+    write_parameters_document,
+)
 
 __all__ = ["main"]
 
 DEFAULT_BELT_SPEED = 2.0
+SUPERVISOR = "supervisor"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -100,6 +128,15 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--evaluate", type=Path, help="CSV of further points to predict")
     parser.add_argument("--rows", action="store_true", help="also report every row")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument(
+        "--stations", action="store_true", help="learn the station's rollers' band (--mcap)"
+    )
+    parser.add_argument(
+        "--held-out", type=Path, nargs="+", help="recordings the band is checked on (--stations)"
+    )
+    parser.add_argument(
+        "--confidence", type=float, default=0.95, help="the band's coverage (--stations)"
+    )
     return parser
 
 
@@ -107,9 +144,11 @@ def _bounds(base: ModelParameters) -> FeedBounds:
     return FeedBounds.of_tube(inner_diameter=base.inner_diameter, bulk_density=base.bulk_density)
 
 
-def _run(arguments: argparse.Namespace) -> CalibrationReport:
+def _run(arguments: argparse.Namespace) -> CalibrationReport | BandReport:
     if (arguments.data is None) == (arguments.mcap is None):
         raise ToolInputError("give either a CSV file or --mcap FILE...")
+    if arguments.stations or arguments.held_out:
+        return _learn_band(arguments)
     recordings = Recordings(arguments.mcap) if arguments.mcap else None
     recorded = recorded_windows(recordings, _window_settings(arguments)) if recordings else None
     node_parameters: dict[str, Any] = (
@@ -169,6 +208,69 @@ def _run(arguments: argparse.Namespace) -> CalibrationReport:
         rows=arguments.rows,
         windows=windows,
     )
+
+
+def _learn_band(arguments: argparse.Namespace) -> BandReport:
+    if not arguments.stations or arguments.mcap is None:
+        raise ToolInputError("--held-out goes with --stations, and --stations with --mcap")
+    if not 0.5 <= arguments.confidence < 1.0:
+        raise ToolInputError(f"--confidence must lie in [0.5, 1), got {arguments.confidence}")
+    windows = _window_settings(arguments)
+    document = None
+    if arguments.params_file:
+        document = read_parameters_document(arguments.params_file)
+        parameters = read_node_parameters(arguments.params_file, SUPERVISOR)
+        station = station_settings(parameters, str(arguments.params_file))
+    else:
+        station = recorded_station(Recordings(arguments.mcap))
+    learning = band_samples(Recordings(arguments.mcap), station, windows)
+    band = learned_band(learning, arguments.confidence)
+    held_out = (
+        band_samples(Recordings(arguments.held_out), station, windows)
+        if arguments.held_out
+        else None
+    )
+    if arguments.output:
+        _write_band(arguments, document, station, band)
+    return band_report(
+        band,
+        learning,
+        held_out,
+        data=_source(arguments),
+        held_out_data=None
+        if arguments.held_out is None
+        else " ".join(map(str, arguments.held_out)),
+        output=None if arguments.output is None else str(arguments.output),
+    )
+
+
+def _write_band(
+    arguments: argparse.Namespace,
+    document: dict[str, Any] | None,
+    station: StationSettings,
+    band: RollerBand,
+) -> None:
+    """The parameters file (every section of ``--params-file``, else the supervisor's with
+    the recording's station) with the supervisor's ``station.band`` set to ``band``.
+    """
+    learned = {name: _plain(value) for name, value in asdict(band.settings()).items()}
+    if document is None:
+        station_values = {k: _plain(v) for k, v in asdict(station).items() if k != "band"}
+        document = {node_key(SUPERVISOR): {"ros__parameters": {"station": station_values}}}
+    key = section_key(document, SUPERVISOR)
+    assert key is not None  # the station was read from it
+    parameters = document[key]["ros__parameters"]
+    parameters["station"] = {**parameters.get("station", {}), "band": learned}
+    write_parameters_document(
+        arguments.output,
+        document,
+        comment=f"supervisor parameters with the band learned by `calibrate {_source(arguments)} "
+        "--stations`",
+    )
+
+
+def _plain(value: object) -> object:
+    return list(value) if isinstance(value, tuple) else value
 
 
 def _source(arguments: argparse.Namespace) -> str:

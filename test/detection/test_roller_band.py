@@ -10,6 +10,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from scipy import stats
 
 from pipe_conveyor_monitor.detection.roller_band import (
     BandError,
@@ -25,69 +26,103 @@ pytestmark = pytest.mark.unit
 
 TRUE_BETA = np.array([[1.05, 0.95], [0.10, -0.05], [-0.02, 0.01]])
 """Two rollers' coefficients on (1, fill ratio, belt speed)."""
-SCATTER = np.array([0.010, 0.004])
+SHARE = np.array([0.004, 0.002])
+"""Each roller's scatter as a share of the ring's force (a_k, 1)."""
+FORCE = np.array([0.3, 0.2])
+"""Each roller's scatter as a constant force (b_k, N)."""
+
+Draws = tuple[np.ndarray, list[FeedPoint], np.ndarray]
 
 
-def draws(
-    rng: np.random.Generator, n: int, *, speeds: tuple[float, float] = (1.5, 3.0)
-) -> tuple[np.ndarray, list[FeedPoint]]:
+def draws(rng: np.random.Generator, n: int, *, speeds: tuple[float, float] = (1.5, 3.0)) -> Draws:
+    """``n`` independent samples: relative forces, feeds and the ring's median (N)."""
     fill = rng.uniform(0.3, 0.8, n)
     speed = rng.uniform(*speeds, n)
+    median = 20.0 + 60.0 * fill  # N: a fuller belt, a heavier ring
     x = np.column_stack([np.ones(n), fill, speed])
-    relative = x @ TRUE_BETA + rng.normal(0.0, SCATTER, (n, 2))
-    return relative, [FeedPoint(float(f), float(v)) for f, v in zip(fill, speed, strict=True)]
+    sd = np.sqrt(SHARE**2 + np.outer(1.0 / median**2, FORCE**2))
+    relative = x @ TRUE_BETA + rng.normal(0.0, 1.0, (n, 2)) * sd
+    feeds = [FeedPoint(float(f), float(v)) for f, v in zip(fill, speed, strict=True)]
+    return relative, feeds, median
 
 
-def test_the_fit_recovers_each_rollers_coefficients_and_scatter() -> None:
-    relative, feeds = draws(np.random.default_rng(1), 4000)
-    band = fit_band(relative, feeds)
+def fitted(found: Draws) -> RollerBand:
+    relative, feeds, median = found
+    return fit_band(relative, feeds, list(median))
+
+
+def test_the_fit_recovers_each_rollers_coefficients_and_both_parts_of_its_scatter() -> None:
+    found = draws(np.random.default_rng(1), 20000)
+    band = fitted(found)
     assert band.terms == ("constant", "fill_ratio", "belt_speed")
     for k in range(2):
-        standard_errors = SCATTER[k] * np.sqrt(np.diag(np.array(band.design)))
         error = np.abs(np.array(band.coefficients[k]) - TRUE_BETA[:, k])
-        assert (error < 4 * standard_errors).all()
-        assert band.scatter[k] == pytest.approx(SCATTER[k], rel=0.05)
-    assert band.dof == 4000 - 3
+        assert (error < 1e-3).all()
+        assert band.scatter[k] == pytest.approx(SHARE[k], rel=0.1)
+        assert band.scatter_force[k] == pytest.approx(FORCE[k], rel=0.1)
+    assert 19000 < band.independent_samples <= 20000  # independent draws: hardly correlated
     assert band.fill_ratio_range[0] >= 0.3
     assert band.fill_ratio_range[1] <= 0.8
 
 
-def test_the_95_percent_interval_covers_new_samples_95_percent_of_the_time() -> None:
-    """2,000 seeded fits of 12 samples each, one new sample per fit: the count inside
-    is binomial (n 2000, p 0.95), whose standard deviation is 0.5 %; the band is 3 of it.
+def held(band: RollerBand, rng: np.random.Generator, points: int = 200) -> float:
+    """The share of the first roller's normal readings ``band`` holds: at random feeds, the
+    normal distribution's probability between the band's edges, averaged.
+    """
+    _, feeds, median = draws(rng, points)
+    x = np.array([[1.0, f.fill_ratio, f.belt_speed or 0.0] for f in feeds])
+    mean = x @ TRUE_BETA[:, 0]
+    sd = np.sqrt(SHARE[0] ** 2 + (FORCE[0] / median) ** 2)
+    bands = [band.intervals(feed, float(m))[0] for feed, m in zip(feeds, median, strict=True)]
+    low = np.array([b.centre - b.half_width for b in bands])
+    high = np.array([b.centre + b.half_width for b in bands])
+    return float(np.mean(stats.norm.cdf((high - mean) / sd) - stats.norm.cdf((low - mean) / sd)))
+
+
+def test_the_band_holds_95_percent_of_normal_readings_with_99_percent_confidence() -> None:
+    """400 seeded fits of 200 samples each: the share of fits whose band holds at least
+    95 % of the readings is binomial (n 400, p 0.99) if the band is right, standard
+    deviation 0.5 %: at least 4 of them below it.
     """
     rng = np.random.default_rng(2)
-    inside = 0
-    trials = 2000
-    for _ in range(trials):
-        relative, feeds = draws(rng, 13)
-        band = fit_band(relative[:12], feeds[:12])
-        (first, _) = band.intervals(feeds[12])
-        inside += abs(relative[12, 0] - first.centre) <= first.half_width
-    assert 0.935 <= inside / trials <= 0.965
+    fits = 400
+    holding = sum(held(fitted(draws(rng, 200)), rng) >= 0.95 for _ in range(fits))
+    assert holding / fits >= 0.97
+
+
+def test_autocorrelated_samples_count_as_fewer_degrees_of_freedom() -> None:
+    """Each sample repeated four times (a 2 s window read every 0.5 s) is worth a
+    quarter: the band widens as for n / 4.
+    """
+    relative, feeds, median = draws(np.random.default_rng(3), 400)
+    once = fitted((relative, feeds, median))
+    repeated = fitted(
+        (np.repeat(relative, 4, axis=0), [f for f in feeds for _ in range(4)], np.repeat(median, 4))
+    )
+    assert repeated.independent_samples < 0.5 * 4 * once.independent_samples
 
 
 def test_a_feed_term_that_did_not_vary_is_not_fitted() -> None:
     rng = np.random.default_rng(3)
-    relative, feeds = draws(rng, 200, speeds=(2.0, 2.0))
-    assert fit_band(relative, feeds).terms == ("constant", "fill_ratio")
+    relative, feeds, median = draws(rng, 200, speeds=(2.0, 2.0))
+    assert fitted((relative, feeds, median)).terms == ("constant", "fill_ratio")
     unheard = [FeedPoint(f.fill_ratio) for f in feeds]
-    band = fit_band(relative, unheard)
+    band = fitted((relative, unheard, median))
     assert (band.terms, band.belt_speed_range) == (("constant", "fill_ratio"), None)
     steady = [FeedPoint(0.5, 2.0)] * 200
-    assert fit_band(relative, steady).terms == ("constant",)
+    assert fitted((relative, steady, median)).terms == ("constant",)
 
 
 def test_too_few_samples_or_feeds_are_refused() -> None:
-    relative, feeds = draws(np.random.default_rng(4), 3)
-    with pytest.raises(BandError, match="3 samples for 3 terms"):
-        fit_band(relative, feeds)
-    with pytest.raises(BandError, match="one feed per sample"):
-        fit_band(relative, feeds[:2])
+    relative, feeds, median = draws(np.random.default_rng(4), 5)
+    with pytest.raises(BandError, match="5 samples for 3 terms"):
+        fitted((relative, feeds, median))
+    with pytest.raises(BandError, match="one feed and one median force per sample"):
+        fitted((relative, feeds[:2], median))
 
 
 def test_the_band_is_the_supervisors_parameters_and_back() -> None:
-    band = fit_band(*draws(np.random.default_rng(5), 300))
+    band = fitted(draws(np.random.default_rng(5), 300))
     assert RollerBand.from_settings(band.settings(), 2) == band
     assert RollerBand.from_settings(BandSettings(), 6) is None  # no band learned
     with pytest.raises(BandError, match=r"6 coefficients .* for 3 rollers"):
@@ -98,7 +133,7 @@ def test_the_band_is_the_supervisors_parameters_and_back() -> None:
 
 
 def test_a_band_holds_only_over_the_feed_it_was_learned_on() -> None:
-    band = fit_band(*draws(np.random.default_rng(6), 300))
+    band = fitted(draws(np.random.default_rng(6), 300))
     low, high = band.fill_ratio_range
     assert band.outside(FeedPoint((low + high) / 2, 2.0)) == ""
     assert band.outside(FeedPoint(high * 1.04, 2.0)) == ""  # within the 5 % margin

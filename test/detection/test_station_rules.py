@@ -122,10 +122,8 @@ def judge(
         loaded = monitor.judged(pattern)
         reading = None
         if band is not None and loaded and not band.outside(feed):
-            relative = relative_forces(pattern.forces)
-            assert relative is not None
-            median = statistics.median(pattern.forces)
-            reading = BandReading(tuple(relative), tuple(band.intervals(feed)), median)
+            reading = BandReading.of(band, feed, pattern.forces)
+            assert reading is not None
             judged.banded += 1
         detector.station(GEOMETRY, pattern, now, loaded=loaded, band=reading)
     judged.incidents = [i for i in detector.incidents if i.rule in STATION_RULES]
@@ -153,7 +151,8 @@ def learned_band(seconds: float = 1800.0, seed: int = 11) -> RollerBand:
     """The band of a normal run on stepped load (another seed than the runs judged)."""
     learned = list(patterns(seconds, material=stepped_material, seed=seed))
     relative = np.array([relative_forces(p.forces) for _, p, _ in learned])
-    return fit_band(relative, [feed for _, _, feed in learned])
+    medians = [statistics.median(p.forces) for _, p, _ in learned]
+    return fit_band(relative, [feed for _, _, feed in learned], medians)
 
 
 @pytest.fixture(scope="module")

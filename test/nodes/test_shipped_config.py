@@ -13,6 +13,7 @@ import yaml
 from rclpy.node import Node
 from ros_harness import RosHarness
 
+from pipe_conveyor_monitor.core.config_files import flattened
 from pipe_conveyor_monitor.core.settings import settings_from
 from pipe_conveyor_monitor.fieldbus.alarm_registers import FIRST_GAUGE_ADDRESS, GAUGE_STRIDE
 from pipe_conveyor_monitor.nodes.lateral_force_model import PARAMETERS as MODEL_NODE_PARAMETERS
@@ -68,17 +69,6 @@ DEFAULTS_FILES = (
 )
 STARTS = sorted(set(SHIPPED) - {"plant_feed.yaml"})
 """The files a node starts with (plant_feed's defaults publish nothing: refused at start)."""
-
-
-def flattened(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    """ROS parameter names of a nested ros__parameters mapping (``modbus: {host: ..}``)."""
-    names: dict[str, Any] = {}
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            names |= flattened(value, f"{prefix}{key}.")
-        else:
-            names[f"{prefix}{key}"] = value
-    return names
 
 
 def written(file_name: str) -> dict[str, Any]:
