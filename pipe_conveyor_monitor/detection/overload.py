@@ -62,7 +62,11 @@ from pipe_conveyor_monitor.core.levels import Level, rolled_up
 from pipe_conveyor_monitor.core.settings import setting
 from pipe_conveyor_monitor.detection.input_screen import InputScreen, ScreenLimits
 from pipe_conveyor_monitor.detection.numbers import fixed
-from pipe_conveyor_monitor.detection.roller_band import BandReading, DepartureOnset
+from pipe_conveyor_monitor.detection.roller_band import (
+    BandReading,
+    DepartureOnset,
+    departed_roller,
+)
 from pipe_conveyor_monitor.detection.station_pattern import (
     StationGeometry,
     StationPattern,
@@ -113,9 +117,6 @@ STATION_RULES = frozenset(
 """The rules of a station (on it, or on its rollers' gauges)."""
 MIN_ONSET_SPAN = 10.0
 """s: the shortest span a departure's onset is judged over (a debounce of 0 included)."""
-ALONE = 0.5
-"""A roller is out of its band alone while every other one out is at most this share as
-far out (in half-widths): two alike are the ring moving (the overlap), not a roller."""
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -495,37 +496,47 @@ class OverloadDetector:
     def _band(
         self, geometry: StationGeometry, band: BandReading, *, normal: bool
     ) -> list[Transition]:
-        """Each roller alone outside its band (its excess over the band's centre beyond the
-        band's edge, both N) for ``roller_band_debounce``: ``roller_out_of_band`` when the
-        departure came suddenly, ``gauge_drift`` when slowly (:class:`DepartureOnset`).
-        While the station is not ``normal`` (its belt rules firing or about to), or another
-        roller is about as far out, no roller's debounce runs.
+        """The roller out of its band on its own (:func:`departed_roller`; its excess over
+        the band's centre beyond the band's edge, both N) for ``roller_band_debounce``:
+        ``roller_out_of_band`` when the opposite roller is out the other way (a misset
+        roller) or the departure came suddenly, ``gauge_drift`` when it came slowly
+        (:class:`DepartureOnset`). While the station is not ``normal`` (its belt rules
+        firing or about to) no roller's debounce runs; an open incident runs on until its
+        roller is back in its band.
         """
         now = self._now
         for k, gauge in enumerate(geometry.gauges):
             self._onset.take(gauge, band.excess(k), now)
-        departures = [band.departure(k) for k in range(len(geometry.gauges))]
+        found = departed_roller(band) if normal else None
         transitions: list[Transition] = []
         for k, gauge in enumerate(geometry.gauges):
-            others = max(d for j, d in enumerate(departures) if j != k)
-            alone = others <= 1.0 or others < ALONE * departures[k]
-            if not (normal and alone):
+            chosen = found is not None and found[0] == k
+            if not chosen and not self._open_on(Rule.ROLLER_OUT_OF_BAND, gauge):
                 self._hold(Rule.ROLLER_OUT_OF_BAND, gauge)
                 continue
-            excess = band.excess(k)
+            pair = found[1] if found is not None and chosen else None
             transitions += self._step(
                 Rule.ROLLER_OUT_OF_BAND,
                 gauge,
                 now,
-                abs(excess),
+                abs(band.excess(k)),
                 band.edge(k),
                 debounce=self.limits.roller_band_debounce,
-                classify=functools.partial(self._onset_of, gauge),
+                classify=functools.partial(self._evidence, geometry, band, k, pair),
             )
         return transitions
 
-    def _onset_of(self, gauge: str) -> tuple[Rule, str]:
-        sudden, evidence = self._onset.sudden(gauge, self._now)
+    def _evidence(
+        self, geometry: StationGeometry, band: BandReading, roller: int, pair: int | None
+    ) -> tuple[Rule, str]:
+        """The rule a roller's departure opens, and the evidence that decided it."""
+        if pair is not None:
+            return Rule.ROLLER_OUT_OF_BAND, (
+                f"{band.excess(roller):+.2f} N off its band and the opposite "
+                f"{geometry.gauges[pair]} {band.excess(pair):+.2f} N off its own: a misset "
+                "roller, not a gauge's drift"
+            )
+        sudden, evidence = self._onset.sudden(geometry.gauges[roller], self._now)
         return (Rule.ROLLER_OUT_OF_BAND if sudden else Rule.GAUGE_DRIFT), evidence
 
     def _open_on(self, rule: Rule, subject: str) -> bool:

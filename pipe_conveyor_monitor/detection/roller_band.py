@@ -50,6 +50,7 @@ __all__ = [
     "FeedPoint",
     "RollerBand",
     "RollerInterval",
+    "departed_roller",
     "fit_band",
     "relative_forces",
 ]
@@ -452,6 +453,40 @@ class BandReading:
             return None
         median = statistics.median(forces)
         return cls(tuple(relative), tuple(band.intervals(feed, median)), median)
+
+
+ALONE = 0.5
+"""A neighbour out of its band the other way at least this share as far (in half-widths)
+makes two rollers that moved together: the overlap moving, not a roller."""
+
+
+def departed_roller(reading: BandReading) -> tuple[int, int | None] | None:
+    """The roller out of its band on its own (index; of several, one pressing more before
+    one pressing less, then the furthest out), with the opposite roller when that one is
+    out the other way (a misset roller presses the belt off it: the pair's evidence).
+    None when no roller is out, or when each one out has a neighbour out the other way about
+    as far: the overlap moving between them, which is the belt's rules' to judge.
+    """
+    n = len(reading.relative)
+    departures = [reading.departure(k) for k in range(n)]
+    excess = [reading.excess(k) for k in range(n)]
+    out = {k for k in range(n) if departures[k] > 1.0}
+
+    def against(k: int, j: int) -> bool:
+        return j in out and excess[j] * excess[k] < 0.0
+
+    def with_neighbour(k: int) -> bool:
+        return any(
+            against(k, j) and departures[j] >= ALONE * departures[k]
+            for j in ((k - 1) % n, (k + 1) % n)
+        )
+
+    alone = [k for k in out if not with_neighbour(k)]
+    if not alone:
+        return None
+    roller = max(alone, key=lambda k: (excess[k] > 0.0, departures[k]))
+    opposite = (roller + n // 2) % n if n % 2 == 0 else None
+    return roller, opposite if opposite is not None and against(roller, opposite) else None
 
 
 SUDDEN = 0.5

@@ -14,10 +14,13 @@ from scipy import stats
 
 from pipe_conveyor_monitor.detection.roller_band import (
     BandError,
+    BandReading,
     BandSettings,
     DepartureOnset,
     FeedPoint,
     RollerBand,
+    RollerInterval,
+    departed_roller,
     fit_band,
     relative_forces,
 )
@@ -174,3 +177,21 @@ def test_without_two_spans_of_history_a_departure_is_not_called_a_drift() -> Non
     sudden, evidence = young.sudden("roller_3", 39.5)
     assert sudden
     assert "too soon to tell a drift" in evidence
+
+
+def reading(departures: list[float]) -> BandReading:
+    """Six rollers at ``departures`` half-widths off their centres (0.01 wide, 100 N ring)."""
+    intervals = tuple(RollerInterval(1.0, 0.01) for _ in departures)
+    return BandReading(tuple(1.0 + 0.01 * d for d in departures), intervals, 100.0)
+
+
+def test_the_roller_out_on_its_own_is_named_and_two_neighbours_moving_apart_are_the_overlap() -> (
+    None
+):
+    assert departed_roller(reading([0.2, -0.5, 0.9, 0.1, -0.3, 0.4])) is None  # all inside
+    assert departed_roller(reading([0.2, 0.0, 3.0, 0.1, -0.9, 0.4])) == (2, None)  # one alone
+    # the overlap turning from the first roller to the second: neighbours out, opposite ways
+    assert departed_roller(reading([-2.5, 2.4, 0.1, 0.0, 0.2, -0.1])) is None
+    # a misset second roller presses the belt off the fifth: named, its opposite the evidence
+    assert departed_roller(reading([0.1, 3.0, 0.2, -0.3, -2.9, 0.0])) == (1, 4)
+    assert departed_roller(reading([0.1, -3.0, 0.2, -0.3, 2.9, 0.0])) == (4, 1)  # pressing more

@@ -245,6 +245,16 @@ def one_roller_up(t: float) -> tuple[float, float, np.ndarray]:
     return 0.0, 0.0, excess
 
 
+def slightly_misset_second_roller(t: float) -> tuple[float, float, np.ndarray]:
+    """The second roller misset by 3 N from 60 s on, the fifth (opposite) pressed 3 N less:
+    a net force of 0.13 of the mean, far below the imbalance limit.
+    """
+    excess = np.zeros(6)
+    if t >= 60.0:
+        excess[1], excess[4] = 3.0, -3.0
+    return 0.0, 0.0, excess
+
+
 def test_with_its_learned_band_a_normal_station_raises_nothing_in_two_hours(
     band: RollerBand,
 ) -> None:
@@ -265,6 +275,15 @@ def test_one_roller_alone_out_of_its_band_raises_roller_out_of_band_on_it(
     assert 60.0 <= opened <= 60.0 + LIMITS.roller_band_debounce + SETTINGS.window
     assert incident.peak == pytest.approx(3.0, abs=0.3)  # N beyond its band's centre
     assert "a change with the load, not a gauge's drift" in incident.detail
+
+
+def test_a_slightly_misset_roller_is_out_of_its_band_with_its_opposite_as_the_evidence(
+    band: RollerBand,
+) -> None:
+    (incident,) = run(300.0, slightly_misset_second_roller, band=band)
+    assert (incident.rule, incident.subject) == (Rule.ROLLER_OUT_OF_BAND, "station_3_roller_2")
+    assert "the opposite station_3_roller_5" in incident.detail
+    assert "a misset roller, not a gauge's drift" in incident.detail
 
 
 def test_with_load_and_a_band_a_drifting_gauge_is_gauge_drift_never_a_belt_fault(
