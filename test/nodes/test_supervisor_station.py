@@ -1,10 +1,12 @@
 """The supervisor reading a six-roller station as one: its pattern published (and judged
-with load on the belt), its net radial force, and belt_rotation raised on
-supervisor/overload once the overlap turns past the limit, named in the event.
+with load on the belt), its net radial force, belt_rotation raised on supervisor/overload
+once the overlap turns past the limit, named in the event, and with a learned band, a
+roller alone out of it raised as roller_out_of_band on its gauge.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -16,8 +18,10 @@ from loopback import HOST, free_port
 from pymodbus.client import ModbusTcpClient
 from rclpy.parameter import Parameter
 from ros_harness import RosHarness
+from std_msgs.msg import Float64
 
 from pipe_conveyor_monitor.core.levels import Level
+from pipe_conveyor_monitor.detection.roller_band import RollerBand
 from pipe_conveyor_monitor.fieldbus.alarm_registers import FIRST_STATION_ADDRESS
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS, SENSOR_QOS, STREAM_QOS
 from pipe_conveyor_monitor.nodes.supervisor import SupervisorNode
@@ -135,3 +139,79 @@ def test_the_stations_pattern_is_published_and_a_turned_overlap_raises_belt_rota
     offset = ModbusTcpClient.convert_from_registers(block[8:10], ModbusTcpClient.DATATYPE.FLOAT32)
     assert isinstance(offset, float)
     assert math.degrees(offset) == pytest.approx(45.0, abs=1.6)
+
+
+def band_parameters(centres: list[float]) -> list[Parameter[Any]]:
+    """A band learned on one feed (constant terms only): each roller's relative force at
+    ``centres``, 0.01 of scatter, held between 2 scatters either side.
+    """
+    band = RollerBand(
+        terms=("constant",),
+        coefficients=tuple((c,) for c in centres),
+        scatter=(0.01,) * 6,
+        scatter_force=(0.0,) * 6,
+        design=((1e-4,),),
+        quantiles=(2.0,) * 6,
+        independent_samples=1000,
+        fill_ratio_range=(0.5, 0.8),
+        belt_speed_range=None,
+    )
+    return [
+        Parameter(f"station.band.{name}", value=list(value) if isinstance(value, tuple) else value)
+        for name, value in dataclasses.asdict(band.settings()).items()
+        if value != ()
+    ]
+
+
+def test_with_a_band_a_roller_alone_out_of_it_raises_roller_out_of_band_on_that_gauge(
+    ros: RosHarness, tmp_path: Any
+) -> None:
+    centres = [1.2, 1.0, 1.0, 1.0, 1.0, 1.0]  # the overlap's 20 % on the first roller
+    supervisor = start(
+        ros, tmp_path, Parameter("roller_band_debounce", value=0.5), *band_parameters(centres)
+    )
+    rig = ros.node("rollers")
+    forces = rig.create_publisher(WrenchStamped, "belt/lateral_force", SENSOR_QOS)
+    fill = rig.create_publisher(Float64, "model/fill_ratio", STREAM_QOS)
+    patterns: list[DiagnosticStatus] = []
+    events: list[DiagnosticStatus] = []
+    listener = ros.node("listener")
+    listener.create_subscription(DiagnosticStatus, "station/pattern", patterns.append, STREAM_QOS)
+    listener.create_subscription(DiagnosticStatus, "supervisor/overload", events.append, EVENT_QOS)
+    misset = [0.0]
+
+    def publish() -> None:
+        fill.publish(Float64(data=0.7))
+        stamp = supervisor.get_clock().now().to_msg()
+        row = ring_forces(RING, np.array([MATERIAL]), np.array([0.0]))[0]
+        row[3] += misset[0]
+        for gauge, force in zip(GAUGES, row, strict=True):
+            message = WrenchStamped()
+            message.header.stamp, message.header.frame_id = stamp, gauge
+            message.wrench.force.x = float(force)
+            forces.publish(message)
+
+    rig.create_timer(0.02, publish)
+    ros.spin_until(
+        lambda: bool(patterns) and values(patterns[-1]).get("band") == "on",
+        awaiting="the station's band on at the fill ratio",
+    )
+    assert float(values(patterns[-1])["station_3_roller_4_band"]) == pytest.approx(0.0, abs=1e-6)
+    misset[0] = 3.0  # N: 0.067 of its force, 3.3 half-widths out
+    ros.spin_until(
+        lambda: any("roller_out_of_band on station_3_roller_4" in e.name for e in events),
+        awaiting="roller_out_of_band on supervisor/overload",
+    )
+    (opened,) = [e for e in events if "roller_out_of_band" in e.name]
+    event = values(opened)
+    assert (event["rule"], event["subject"], opened.level) == (
+        "roller_out_of_band",
+        "station_3_roller_4",
+        bytes([Level.WARN]),
+    )
+    assert float(event["peak"]) == pytest.approx(3.0, rel=0.02)  # N off its band's centre
+    ros.spin_until(
+        lambda: patterns[-1].level == bytes([Level.WARN]),
+        awaiting="the station's status WARN with its roller's rule open",
+    )
+    assert [e for e in events if "belt_rotation" in e.name or "imbalance" in e.name] == []
