@@ -7,6 +7,8 @@
 #   make test     ruff, mypy (strict) and every test, on two workers; what CI runs
 #   make docs     the generated parts of docs/ (each node's parameter table)
 #   make bench    the benchmarks, printing a table of figures against their floors and targets
+#   make station-band  the simulated station's learned band (config/simulated_station_band.yaml)
+#                 from a 10-minute demo run of its normal running
 #   make install  a plant PC's runtime-only venv at PREFIX (/opt/pipe_conveyor_monitor): the
 #                 nodes, review, replay and calibrate (requirements/runtime.txt), the package
 #                 with its configuration examples; no viewer, DEM, test or build tools
@@ -25,7 +27,7 @@ run: export ROS_DOMAIN_ID := 42
 unexport ROS_LOCALHOST_ONLY
 export AMENT_PREFIX_PATH := $(CURDIR)/$(VENV)$(if $(AMENT_PREFIX_PATH),:$(AMENT_PREFIX_PATH))
 
-.PHONY: run lint check test bench docs install plant-network-tools
+.PHONY: run lint check test bench docs install plant-network-tools station-band
 
 PREFIX ?= /opt/pipe_conveyor_monitor
 
@@ -40,6 +42,16 @@ docs: $(READY)
 	PYTHONPATH=test $(PYTHON) test/parameter_tables.py
 	PYTHONPATH=test $(PYTHON) test/register_tables.py
 	$(PYTHON) test/doc_samples.py
+
+# the simulated station's band, learned as a plant learns its own: a recording of normal
+# running (the demo on config/scenarios/station_normal.yaml, 10 minutes), then calibrate
+STATION_RUN := recordings/station_normal
+station-band: $(READY)
+	rm -rf $(STATION_RUN)
+	$(VENV)/bin/monitor --scenario config/scenarios/station_normal.yaml \
+		--params-file config/simulated_station.yaml --output $(STATION_RUN)
+	$(VENV)/bin/calibrate --mcap $(STATION_RUN)/*.mcap --stations --steady-for 60 \
+		--params-file config/simulated_station.yaml --output config/simulated_station_band.yaml
 
 # every benchmark (about 20 minutes), then the table; figures in bench/results.json
 bench: $(READY)

@@ -9,7 +9,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from pipe_conveyor_monitor.calibration.csv_table import CalibrationTable, check_bounds
 from pipe_conveyor_monitor.calibration.errors import CalibrationInputError
@@ -17,7 +16,7 @@ from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.detection.feed_health import FeedBounds
 from pipe_conveyor_monitor.physics.calibration import CalibrationData
 from pipe_conveyor_monitor.review.recordings import Recordings
-from pipe_conveyor_monitor.review.setting_changes import SettingChange, settings_at
+from pipe_conveyor_monitor.review.setting_changes import SettingChange, recorded_value, settings_at
 from pipe_conveyor_monitor.review.steady_windows import (
     SteadyWindow,
     WindowSettings,
@@ -26,7 +25,7 @@ from pipe_conveyor_monitor.review.steady_windows import (
 from pipe_conveyor_monitor.review.streams import Sample, Signal, samples
 from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
 
-__all__ = ["recorded_model_parameters", "recorded_value", "recorded_windows", "window_table"]
+__all__ = ["recorded_model_parameters", "recorded_windows", "window_table"]
 
 MODEL_NODE = "lateral_force_model"
 
@@ -79,18 +78,6 @@ def recorded_model_parameters(
                 f"{window.start_s:.2f} s: windows of different models cannot be fitted as one"
             )
     return {k: recorded_value(v) for k, v in in_force[0].items()}
-
-
-def recorded_value(text: str) -> object:
-    """A parameter's value as a recording's metadata holds it (YAML text), as the value;
-    an empty text is an empty text (YAML would read it as no value).
-    """
-    if not text:
-        return text
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError:
-        return text
 
 
 def recorded_windows(

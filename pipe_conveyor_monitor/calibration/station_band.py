@@ -21,9 +21,7 @@ from typing import Any
 import numpy as np
 
 from pipe_conveyor_monitor.calibration.errors import CalibrationInputError
-from pipe_conveyor_monitor.calibration.recorded_windows import recorded_value, recorded_windows
-from pipe_conveyor_monitor.core.config_files import flattened
-from pipe_conveyor_monitor.core.settings import SettingValueError, settings_from
+from pipe_conveyor_monitor.calibration.recorded_windows import recorded_windows
 from pipe_conveyor_monitor.detection.roller_band import (
     BandError,
     FeedPoint,
@@ -32,7 +30,8 @@ from pipe_conveyor_monitor.detection.roller_band import (
     relative_forces,
 )
 from pipe_conveyor_monitor.detection.station_monitor import StationMonitor, StationSettings
-from pipe_conveyor_monitor.detection.station_pattern import StationGeometry, StationGeometryError
+from pipe_conveyor_monitor.detection.station_pattern import StationGeometry
+from pipe_conveyor_monitor.review.recorded_station import recorded_station, station_of
 from pipe_conveyor_monitor.review.recordings import Recordings
 from pipe_conveyor_monitor.review.steady_windows import WindowSettings
 from pipe_conveyor_monitor.review.streams import Signal, samples
@@ -45,7 +44,7 @@ __all__ = [
     "band_samples",
     "coverage",
     "learned_band",
-    "recorded_station",
+    "station_in_recording",
     "station_settings",
 ]
 
@@ -97,19 +96,16 @@ def station_settings(parameters: Mapping[str, Any], where: str) -> StationSettin
     """The station in a supervisor's parameters (nested as in a file, or by dotted name).
 
     Raises:
-        CalibrationInputError: no station named there, or one that is no ring.
+        CalibrationInputError: no station named there.
+        ReviewError: one that is no ring.
     """
-    flat = flattened(parameters)
-    try:
-        station = settings_from(StationSettings, flat, "station.")
-        if station.geometry() is None:
-            raise CalibrationInputError(f"{where}: the supervisor names no station (station.name)")
-    except (SettingValueError, StationGeometryError) as error:
-        raise CalibrationInputError(f"{where}: {error}") from None
+    station = station_of(parameters, where)
+    if station is None:
+        raise CalibrationInputError(f"{where}: the supervisor names no station (station.name)")
     return station
 
 
-def recorded_station(recordings: Recordings) -> StationSettings:
+def station_in_recording(recordings: Recordings) -> StationSettings:
     """The station of the supervisor whose parameters the recording holds.
 
     Raises:
@@ -127,7 +123,10 @@ def recorded_station(recordings: Recordings) -> StationSettings:
             f"{where}: no parameters of {node} in the recording: give the supervisor's "
             "parameters file (--params-file)"
         )
-    return station_settings({k: recorded_value(v) for k, v in held.items()}, where)
+    station = recorded_station(held, where)
+    if station is None:
+        raise CalibrationInputError(f"{where}: the supervisor names no station (station.name)")
+    return station
 
 
 def band_samples(

@@ -18,6 +18,7 @@ import math
 
 from pipe_conveyor_monitor.core.levels import HealthReport, Level
 from pipe_conveyor_monitor.core.settings import group, setting
+from pipe_conveyor_monitor.detection.overload import Judgement, OverloadDetector
 from pipe_conveyor_monitor.detection.roller_band import (
     BandReading,
     BandSettings,
@@ -30,7 +31,7 @@ from pipe_conveyor_monitor.detection.station_pattern import (
     station_pattern,
 )
 
-__all__ = ["StationMonitor", "StationSettings", "station_report"]
+__all__ = ["StationMonitor", "StationReading", "StationSettings", "station_report"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -96,6 +97,18 @@ class StationSettings:
         if not self.angles:
             return StationGeometry.evenly_spaced(self.name, self.gauges, self.overlap_angle)
         return StationGeometry(self.name, self.gauges, self.angles, self.overlap_angle)
+
+
+@dataclasses.dataclass(frozen=True)
+class StationReading:
+    """A station's pattern at one moment (None: a roller unheard), its rollers against the
+    band (None: off, ``band_state`` says why) and what detection made of it.
+    """
+
+    pattern: StationPattern | None
+    band: BandReading | None
+    band_state: str
+    judgement: Judgement | None
 
 
 class StationMonitor:
@@ -167,6 +180,23 @@ class StationMonitor:
         if reading is None:
             return None, "off: the ring's median force is not above 0 N"
         return reading, "on"
+
+    def judge(
+        self, detector: OverloadDetector, now: float, feed: FeedPoint | None
+    ) -> StationReading:
+        """The pattern over the window ending at ``now`` (s), judged by ``detector`` with
+        the band at ``feed`` while the belt carries enough (what the supervisor's station
+        timer does, and review's redetection).
+        """
+        pattern = self.pattern(now)
+        if pattern is None:
+            return StationReading(None, None, "", None)
+        loaded = self.judged(pattern)
+        band, band_state = self.band_reading(pattern, feed)
+        judgement = detector.station(
+            self.geometry, pattern, now, loaded=loaded, band=band if loaded else None
+        )
+        return StationReading(pattern, band, band_state, judgement)
 
     def judged(self, pattern: StationPattern) -> bool:
         """Whether the belt carries enough for detection to judge the pattern."""

@@ -375,15 +375,10 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
         if monitor is None or now <= 0.0:
             return
         with self._lock:
-            pattern = self._pattern = monitor.pattern(now)
-            band, band_state = None, ""
-            if pattern is not None:
-                loaded = monitor.judged(pattern)
-                band, band_state = monitor.band_reading(pattern, self._feed_point(now))
-                judged = self._detector.station(
-                    monitor.geometry, pattern, now, loaded=loaded, band=band if loaded else None
-                )
-                self._handle(judged)
+            reading = monitor.judge(self._detector, now, self._feed_point(now))
+            pattern = self._pattern = reading.pattern
+            if reading.judgement is not None:
+                self._handle(reading.judgement)
             name = monitor.geometry.name
             subjects = {name, *monitor.geometry.gauges}
             level = rolled_up(
@@ -391,7 +386,7 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
                 for i in self._detector.open_incidents()
                 if i.subject in subjects and i.rule in STATION_RULES
             )
-            report = station_report(monitor, pattern, level, band, band_state)
+            report = station_report(monitor, pattern, level, reading.band, reading.band_state)
         self._pattern_pub.publish(self._diagnostics.status(f"station {name}", report))
         if pattern is not None:
             offset = None

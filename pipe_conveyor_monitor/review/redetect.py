@@ -6,15 +6,21 @@ predictions, fill ratio and particle size at their receipt, the gauges' saturati
 the detector ticks every ``diagnostic_period`` of recorded time, as the supervisor's timer
 did. Start and end of arrival-based rules (feed, staleness) can differ from the recorded
 ones by the time between receipt by DDS (the recording's log time) and by the supervisor.
+A station's pattern is read every ``station.period`` of recorded time from the forces
+detection took, as the supervisor's station timer read it, and judged with its band at the
+fill ratio and belt speed heard within ``stale_timeout``.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Iterable, Mapping
 
 from pipe_conveyor_monitor.detection.input_screen import ScreenLimits
 from pipe_conveyor_monitor.detection.overload import DetectionLimits, Incident, OverloadDetector
+from pipe_conveyor_monitor.detection.roller_band import FeedPoint
+from pipe_conveyor_monitor.detection.station_monitor import StationMonitor, StationSettings
 from pipe_conveyor_monitor.review.errors import ReviewError
 from pipe_conveyor_monitor.review.streams import Sample, Signal
 
@@ -62,17 +68,19 @@ def redetect(
     *,
     supervisor: str = "/supervisor",
     fixed: frozenset[str] = frozenset(),
+    station: StationSettings | None = None,
 ) -> list[Incident]:
     """The incidents detection raises on ``samples`` with ``settings`` (every incident,
     closed or still open at the end), each change of a detection setting of ``supervisor``
     in the samples taking effect at its time, as it did live, unless it is ``fixed`` (a
-    ``--set``).
+    ``--set``); with ``station``, its pattern's rules too.
     """
     settings = dict(settings)
     limits = _limits(settings)
     detector: OverloadDetector | None = None
     period = settings["diagnostic_period"]
     next_tick = 0.0
+    ring = None if station is None else _Ring(station)
     for sample in samples:
         if sample.signal is Signal.SETTING:
             if _takes(sample, supervisor, fixed, settings):
@@ -93,11 +101,50 @@ def redetect(
                 tick_period=period,
             )
             next_tick = sample.received_s + period
+            if ring is not None:
+                ring.next_s = sample.received_s + ring.monitor.settings.period
         while sample.received_s >= next_tick:
             detector.tick(next_tick)
             next_tick += period
-        _feed(detector, sample)
+        if ring is not None:
+            ring.judge_until(detector, sample.received_s, settings["stale_timeout"])
+        used = _feed(detector, sample)
+        if ring is not None and used:
+            ring.take(sample)
     return [] if detector is None else list(detector.incidents)
+
+
+class _Ring:
+    """A station read as the supervisor reads it: its rollers' forces detection took, the
+    feed it heard (value, receipt s), and when its next pattern is due (s).
+    """
+
+    def __init__(self, station: StationSettings) -> None:
+        geometry = station.geometry()
+        assert geometry is not None
+        self.monitor = StationMonitor(station, geometry)
+        self.feed: dict[Signal, tuple[float, float]] = {}
+        self.next_s = 0.0
+
+    def take(self, sample: Sample) -> None:
+        if sample.signal is Signal.MEASURED:
+            self.monitor.take(sample.gauge, sample.value, sample.time_s)
+        elif sample.signal in (Signal.FILL_RATIO, Signal.BELT_SPEED):
+            self.feed[sample.signal] = (sample.value, sample.received_s)
+
+    def judge_until(self, detector: OverloadDetector, now: float, stale_timeout: float) -> None:
+        """Every pattern due up to ``now`` (s), judged."""
+        period = self.monitor.settings.period
+        while now >= self.next_s:
+            at = self.next_s
+            fresh = {k: v for k, (v, t) in self.feed.items() if at - t <= stale_timeout}
+            feed = (
+                FeedPoint(fresh[Signal.FILL_RATIO], fresh.get(Signal.BELT_SPEED))
+                if Signal.FILL_RATIO in fresh
+                else None
+            )
+            self.monitor.judge(detector, at, feed)
+            self.next_s += period
 
 
 def _limits(settings: Mapping[str, float]) -> DetectionLimits:
@@ -122,18 +169,25 @@ def _takes(
     return True
 
 
-def _feed(detector: OverloadDetector, sample: Sample) -> None:
-    """Hand one sample to ``detector`` as the supervisor hands the message it came in."""
+def _feed(detector: OverloadDetector, sample: Sample) -> bool:
+    """Hand one sample to ``detector`` as the supervisor hands the message it came in;
+    whether it was used (a belt speed is: the supervisor takes any finite one above 0).
+    """
     match sample.signal:
         case Signal.MEASURED:
-            detector.measure(sample.gauge, sample.value, sample.time_s, sample.received_s)
+            return detector.measure(
+                sample.gauge, sample.value, sample.time_s, sample.received_s
+            ).used
         case Signal.PREDICTED:
-            detector.predict(sample.value, sample.received_s)
+            return detector.predict(sample.value, sample.received_s).used
         case Signal.FILL_RATIO:
-            detector.fill_ratio(sample.value, sample.received_s)
+            return detector.fill_ratio(sample.value, sample.received_s).used
         case Signal.PARTICLE_SIZE:
-            detector.particle_size(sample.value, sample.received_s)
+            return detector.particle_size(sample.value, sample.received_s).used
         case Signal.SATURATION:
             detector.mark_saturated(sample.gauge, bool(sample.value))
+        case Signal.BELT_SPEED:
+            return math.isfinite(sample.value) and sample.value > 0.0
         case _:
             pass
+    return False

@@ -12,10 +12,12 @@ import dataclasses
 from collections.abc import Iterable, Mapping
 from types import SimpleNamespace
 
+import yaml
+
 from pipe_conveyor_monitor.core.units import nanoseconds, stamp_ns
 from pipe_conveyor_monitor.review.recordings import RecordedMessage, UnreadableMessageError
 
-__all__ = ["PARAMETER_EVENTS", "SettingChange", "changes_of", "settings_at"]
+__all__ = ["PARAMETER_EVENTS", "SettingChange", "changes_of", "recorded_value", "settings_at"]
 
 PARAMETER_EVENTS = "/parameter_events"
 MAX_EVENT_DELAY_S = 5.0
@@ -97,3 +99,15 @@ def settings_at(
         if change.node == node and change.time_ns <= time_ns:
             values[change.name] = change.value
     return values
+
+
+def recorded_value(text: str) -> object:
+    """A parameter's value as a recording's metadata holds it (YAML text), as the value;
+    an empty text is an empty text (YAML would read it as no value).
+    """
+    if not text:
+        return text
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text

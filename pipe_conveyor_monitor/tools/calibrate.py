@@ -53,7 +53,7 @@ from pipe_conveyor_monitor.calibration.report import CalibrationReport, calibrat
 from pipe_conveyor_monitor.calibration.station_band import (
     band_samples,
     learned_band,
-    recorded_station,
+    station_in_recording,
     station_settings,
 )
 from pipe_conveyor_monitor.detection.feed_health import FeedBounds
@@ -222,7 +222,7 @@ def _learn_band(arguments: argparse.Namespace) -> BandReport:
         parameters = read_node_parameters(arguments.params_file, SUPERVISOR)
         station = station_settings(parameters, str(arguments.params_file))
     else:
-        station = recorded_station(Recordings(arguments.mcap))
+        station = station_in_recording(Recordings(arguments.mcap))
     learning = band_samples(Recordings(arguments.mcap), station, windows)
     band = learned_band(learning, arguments.confidence)
     held_out = (

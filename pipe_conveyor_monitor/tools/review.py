@@ -35,6 +35,7 @@ from pipe_conveyor_monitor.detection.overload import Incident
 from pipe_conveyor_monitor.review.errors import ReviewError
 from pipe_conveyor_monitor.review.exports import write_csv, write_plot, write_rrd, write_site_plot
 from pipe_conveyor_monitor.review.incidents import RecordedIncident
+from pipe_conveyor_monitor.review.recorded_station import recorded_station
 from pipe_conveyor_monitor.review.recordings import Recordings
 from pipe_conveyor_monitor.review.redetect import detection_settings, redetect
 from pipe_conveyor_monitor.review.report import Review, review
@@ -203,6 +204,7 @@ def _outputs(
             gauges,
             supervisor=suite.topic("supervisor"),
             fixed=frozenset(overrides),
+            station=recorded_station(supervisor, ", ".join(map(str, arguments.files))),
         )
         base = "the recorded settings" if supervisor else "the default settings"
         print(

@@ -2,7 +2,9 @@
 by the monitor command on a scenario whose overlap turns past the limit. belt_rotation is
 the one incident, raised on station_3 once the overlap has been 30 degrees off for the
 debounce; the recording holds the station's pattern with the overlap turning, and review
-lists the incident.
+lists the incident; redetected with its recorded settings it is the same incident, with a
+rotation limit beyond the overlap's 72 degrees it is gone, and with one of 50 degrees it
+opens later, as the overlap passes 50 degrees.
 """
 
 from __future__ import annotations
@@ -85,3 +87,35 @@ def test_the_simulated_station_turning_raises_belt_rotation_and_review_shows_it(
     # on its roller before it turns (the first second's patterns)
     assert statistics.median(offsets[:10]) == pytest.approx(0.0, abs=3.0)
     assert max(offsets) == pytest.approx(72.0, abs=3.0)  # 6 s at 12 degrees a second
+
+    def redetected(*overrides: str) -> list[str]:
+        sets = [part for text in overrides for part in ("--set", text)]
+        done = subprocess.run(
+            [str(BIN / "review"), *map(str, recordings), "--redetect", *sets],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=False,
+        )
+        assert done.returncode == 0, done.stderr
+        heading = "redetected with the recorded settings"
+        lines = done.stdout.splitlines()
+        (start,) = [k for k, line in enumerate(lines) if line.startswith(heading)]
+        return lines[start:]
+
+    recorded = redetected()
+    assert recorded[0].endswith(": 1 incidents (1 recorded)"), recorded
+    assert "as recorded" in recorded[1]
+    assert "belt_rotation on station_3" in recorded[1]
+    beyond = redetected(f"belt_rotation_limit={math.radians(80.0)}")
+    assert beyond[0].endswith(": 0 incidents (1 recorded)"), beyond
+    assert "GONE" in beyond[1]
+    later = redetected(f"belt_rotation_limit={math.radians(50.0)}")
+    assert later[0].endswith(": 1 incidents (1 recorded)"), later
+    (moved,) = [
+        line for line in later[1:] if "belt_rotation on station_3" in line and "NEW" in line
+    ]
+    moved_start = float(moved.split()[0])
+    (was,) = [line for line in later[1:] if "GONE" in line]
+    # 20 degrees more of turning at 12 degrees a second: 1.7 s later
+    assert float(was.split()[0]) + 1.2 <= moved_start <= float(was.split()[0]) + 2.4
