@@ -12,6 +12,8 @@
     hysteresis: 0.05                  # 1, share of a threshold to fall below it to clear
     belt_rotation_limit: 0.5235987755982988   # rad (30 degrees), overlap from its set place
     belt_rotation_debounce: 10.0      # s
+    belt_rotation_rate_limit: 0.001454441043328608   # rad/s (5 degrees a minute), turning
+    belt_rotation_rate_window: 120.0  # s, the turning rate is the offset's slope over this
     station_imbalance_limit: 0.35     # 1, net radial force over the rollers' mean force
     station_imbalance_debounce: 5.0   # s
     gauge_drift_limit: 3.0            # N, a station roller off its tare with the belt empty
@@ -63,9 +65,11 @@
       band:                           # the rollers' learned band (calibrate --mcap --stations)
         terms: [""]                   # [""]: no band learned, roller_out_of_band off
         coefficients: []              # 1, per roller its coefficient on each term
-        scatter: []                   # 1, per roller
-        design: []                    # 1, (X^T X)^-1, terms x terms
-        dof: 0                        # samples less terms
+        scatter: []                   # 1, per roller: a share of the ring's force
+        scatter_force: []             # N, per roller: a constant force
+        design: []                    # 1, (X^T X)^-1 n / n', terms x terms
+        quantiles: []                 # 1, per roller: its band's half-width in scatters
+        independent_samples: 0        # n', the learning's samples worth of independent ones
         fill_ratio_range: []          # 1, low and high learned on
         belt_speed_range: []          # m/s, low and high learned on (empty: not heard)
-        confidence: 0.95              # 1, the band's coverage
+        confidence: 0.95              # 1, the share of normal readings the band holds

@@ -203,7 +203,7 @@ gauges:
     type: uint16
     registers: 1
     unit: '1'
-    description: the gauge's rules rolled up, as level
+    description: every rule's incidents on the gauge rolled up (a station roller's gauge_drift and roller_out_of_band too), as level
   - offset: 3
     name: level_absolute_limit
     type: uint16
@@ -261,7 +261,7 @@ station:
     type: uint16
     registers: 1
     unit: '1'
-    description: the station's rules rolled up, as level
+    description: the station's rules rolled up, its rollers' gauge_drift and roller_out_of_band with them, as level
   - offset: 1
     name: held_level
     type: uint16
@@ -273,7 +273,7 @@ station:
     type: uint16
     registers: 1
     unit: '1'
-    description: level of the belt_rotation rule on the station (0 or 1)
+    description: level of the belt_rotation rule (and belt_rotation_rate) on the station (0 or 1)
   - offset: 3
     name: level_station_imbalance
     type: uint16

@@ -108,7 +108,7 @@ topics:
     units: ""
     fields:
       level: the rule's level when an incident opens (1 WARN, 2 ERROR, 3 STALE); 0 OK when it closes
-      name: "<supervisor's fully qualified name>: <rule> on <subject> (rule absolute_limit, exceeds_prediction, overfeed, oversize, stale_measurement, stale_prediction, belt_rotation, station_imbalance, gauge_drift, roller_out_of_band; subject a gauge frame, feed, prediction, measurement or a station)"
+      name: "<supervisor's fully qualified name>: <rule> on <subject> (rule absolute_limit, exceeds_prediction, overfeed, oversize, stale_measurement, stale_prediction, belt_rotation, belt_rotation_rate, station_imbalance, gauge_drift, roller_out_of_band; subject a gauge frame, feed, prediction, measurement or a station)"
       message: "the incident in words, e.g. 'exceeds_prediction on gauge_0: measured 92.1 N is 1.91 x the predicted 48.2 N (limit 1.20 x)'"
       hardware_id: parameter hardware_id (the conveyor)
       values: "rule, subject, state (opened | cleared | ended: closed by detection, the cause in the message: the clock went back, a learnt gauge let go), time_s, start_s, end_s (ROS time, s to the microsecond; stamps of the measurement for the force rules), peak, limit, measured_force_n, predicted_force_n, saturated (true when a reading at the opening or the peak was at the converter's full scale), ratio, detail (a station rule's: the overlap's angle, or the roller that stands out), run (the id of the publishing supervisor's run, as in the recording's conveyor record)"

@@ -13,6 +13,9 @@ work). Each rule watches one value of one subject (a gauge, the feed, the predic
 - a station's (:meth:`OverloadDetector.station`, from its pattern: station_pattern.py):
   ``belt_rotation`` (WARN, after ``belt_rotation_debounce``): the overlap further than
   ``belt_rotation_limit`` (rad) from its set place, judged while the station is in balance;
+  ``belt_rotation_rate`` (WARN, after ``belt_rotation_debounce``): the overlap turning
+  faster than ``belt_rotation_rate_limit`` (rad/s, its offset's slope over
+  ``belt_rotation_rate_window``: overlap_trend.py), judged while it is;
   ``station_imbalance`` (WARN, after
   ``station_imbalance_debounce``): the net radial force above ``station_imbalance_limit``
   times the rollers' mean force; these two with load on the belt. ``gauge_drift`` (WARN,
@@ -62,6 +65,7 @@ from pipe_conveyor_monitor.core.levels import Level, rolled_up
 from pipe_conveyor_monitor.core.settings import setting
 from pipe_conveyor_monitor.detection.input_screen import InputScreen, ScreenLimits
 from pipe_conveyor_monitor.detection.numbers import fixed
+from pipe_conveyor_monitor.detection.overlap_trend import OverlapTrend
 from pipe_conveyor_monitor.detection.roller_band import (
     BandReading,
     DepartureOnset,
@@ -96,6 +100,7 @@ class Rule(enum.Enum):
     STALE_MEASUREMENT = "stale_measurement"
     STALE_PREDICTION = "stale_prediction"
     BELT_ROTATION = "belt_rotation"
+    BELT_ROTATION_RATE = "belt_rotation_rate"
     STATION_IMBALANCE = "station_imbalance"
     GAUGE_DRIFT = "gauge_drift"
     ROLLER_OUT_OF_BAND = "roller_out_of_band"
@@ -112,7 +117,13 @@ class Rule(enum.Enum):
 
 FORCE_RULES = (Rule.ABSOLUTE_LIMIT, Rule.EXCEEDS_PREDICTION)
 STATION_RULES = frozenset(
-    {Rule.BELT_ROTATION, Rule.STATION_IMBALANCE, Rule.GAUGE_DRIFT, Rule.ROLLER_OUT_OF_BAND}
+    {
+        Rule.BELT_ROTATION,
+        Rule.BELT_ROTATION_RATE,
+        Rule.STATION_IMBALANCE,
+        Rule.GAUGE_DRIFT,
+        Rule.ROLLER_OUT_OF_BAND,
+    }
 )
 """The rules of a station (on it, or on its rollers' gauges)."""
 MIN_ONSET_SPAN = 10.0
@@ -160,7 +171,23 @@ class DetectionLimits:
         math.pi,
     )
     belt_rotation_debounce: float = setting(
-        10.0, "time the overlap must stay beyond the limit before the WARN", "s", 0.0, 3600.0
+        10.0,
+        "time the overlap must stay beyond the limit, or turn faster than the rate limit, "
+        "before the WARN",
+        "s",
+        0.0,
+        3600.0,
+    )
+    belt_rotation_rate_limit: float = setting(
+        math.radians(5.0) / 60.0,
+        "a station's overlap turning faster than this is belt rotation under way (WARN), "
+        "before it is off by the limit; 5 degrees a minute by default",
+        "rad/s",
+        0.0,
+        1.0,
+    )
+    belt_rotation_rate_window: float = setting(
+        120.0, "the overlap's turning rate is its offset's slope over this", "s", 1.0, 3600.0
     )
     station_imbalance_limit: float = setting(
         0.35,
@@ -246,6 +273,11 @@ class Incident:
                 return f"no measured force for {fixed(self.peak)} s"
             case Rule.STALE_PREDICTION:
                 return f"no prediction for {fixed(self.peak)} s"
+            case Rule.BELT_ROTATION_RATE:
+                return (
+                    f"the overlap turning {fixed(math.degrees(self.peak) * 60.0, 1)} degrees a "
+                    f"minute (limit {fixed(math.degrees(self.limit) * 60.0, 1)}): {self.detail}"
+                )
             case Rule.BELT_ROTATION:
                 return (
                     f"the overlap {fixed(math.degrees(self.peak), 1)} degrees from its set "
@@ -329,6 +361,7 @@ class OverloadDetector:
         self._last_measurement = dict.fromkeys(self.screen.limits.gauges, now)
         self._no_gauge_since = now
         self._onset = DepartureOnset(max(self.limits.roller_band_debounce, MIN_ONSET_SPAN))
+        self._trends: dict[str, OverlapTrend] = {}
 
     # --- inputs ------------------------------------------------------------------------
 
@@ -454,6 +487,25 @@ class OverloadDetector:
         trusted = not drifting and (
             imbalance is None or imbalance <= limits.station_imbalance_limit
         )
+        trend = self._trends.setdefault(name, OverlapTrend(limits.belt_rotation_rate_window))
+        if offset is None or not trusted:
+            trend.forget()
+        else:
+            trend.take(offset, self._now)
+        rate = trend.rate()
+        if rate is not None:
+            transitions += self._step(
+                Rule.BELT_ROTATION_RATE,
+                name,
+                self._now,
+                abs(rate),
+                limits.belt_rotation_rate_limit,
+                debounce=limits.belt_rotation_debounce,
+                detail=(
+                    f"its offset {fixed(math.degrees(offset or 0.0), 1)} degrees now, over the "
+                    f"last {limits.belt_rotation_rate_window:g} s"
+                ),
+            )
         if offset is not None and pattern.overlap_angle is not None and trusted:
             transitions += self._step(
                 Rule.BELT_ROTATION,

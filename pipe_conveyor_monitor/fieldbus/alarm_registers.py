@@ -72,6 +72,8 @@ STATION_SIZE = 16
 REGISTER_COUNT = FIRST_STATION_ADDRESS + STATION_SIZE
 GAUGE_RULES = (Rule.ABSOLUTE_LIMIT, Rule.EXCEEDS_PREDICTION, Rule.STALE_MEASUREMENT)
 STATION_RULES = (Rule.BELT_ROTATION, Rule.STATION_IMBALANCE)
+ALSO = {Rule.BELT_ROTATION: " (and belt_rotation_rate)"}
+"""Rules whose level register also shows another rule's."""
 HEADER_RULES = (
     Rule.ABSOLUTE_LIMIT,
     Rule.EXCEEDS_PREDICTION,
@@ -146,7 +148,7 @@ def _rule_level_field(address: int, rule: Rule, over: str, *, held: bool = False
         f"level_{rule.value}",
         WordType.UINT16,
         "1",
-        f"level of the {rule.value} rule {over} (0 or {int(rule.level)})",
+        f"level of the {rule.value} rule{ALSO.get(rule, '')} {over} (0 or {int(rule.level)})",
     )
 
 
@@ -213,7 +215,14 @@ GAUGE_FIELDS: tuple[Field, ...] = (
         "the gauge's latest measured force used by detection (NaN: none yet); whether it is "
         "current is its level_stale_measurement",
     ),
-    Field(2, "level", WordType.UINT16, "1", "the gauge's rules rolled up, as level"),
+    Field(
+        2,
+        "level",
+        WordType.UINT16,
+        "1",
+        "every rule's incidents on the gauge rolled up (a station roller's gauge_drift and "
+        "roller_out_of_band too), as level",
+    ),
     *(_rule_level_field(3 + k, rule, "on this gauge") for k, rule in enumerate(GAUGE_RULES)),
     Field(
         6,
@@ -230,7 +239,14 @@ GAUGE_FIELDS: tuple[Field, ...] = (
 
 
 STATION_FIELDS: tuple[Field, ...] = (
-    Field(0, "level", WordType.UINT16, "1", "the station's rules rolled up, as level"),
+    Field(
+        0,
+        "level",
+        WordType.UINT16,
+        "1",
+        "the station's rules rolled up, its rollers' gauge_drift and roller_out_of_band "
+        "with them, as level",
+    ),
     held_field(1),
     *(_rule_level_field(2 + k, rule, "on the station") for k, rule in enumerate(STATION_RULES)),
     *(_rule_level_field(4 + k, rule, "", held=True) for k, rule in enumerate(STATION_RULES)),
@@ -282,6 +298,8 @@ class StationSnapshot:
     imbalance: float | None
     mean_force: float | None
     net_force: float | None
+    level: Level = Level.OK
+    """Every station rule's incidents on the station and on its rollers, rolled up."""
 
 
 class Slots:
@@ -320,6 +338,7 @@ class AlarmSnapshot:
     gauges: Sequence[str]
     measured: Mapping[str, float]
     gauge_levels: Mapping[tuple[str, Rule], Level]
+    """Each subject's level per rule open on it."""
     saturated: Collection[str]
     health: Collection[HealthBit] = ()
     hold_s: float = 0.0
@@ -350,8 +369,7 @@ def alarm_snapshot(
     for incident in open_incidents:
         rule = incident.rule
         rule_levels[rule] = max(rule_levels.get(rule, Level.OK), incident.level)
-        if rule in GAUGE_RULES:
-            gauge_levels[(incident.subject, rule)] = incident.level
+        gauge_levels[(incident.subject, rule)] = incident.level
     return AlarmSnapshot(
         heartbeat=heartbeat,
         level=level,
@@ -395,7 +413,8 @@ def encode(snapshot: AlarmSnapshot) -> list[int]:
         force = snapshot.measured.get(gauge)
         levels = {rule: snapshot.gauge_levels.get((gauge, rule), Level.OK) for rule in GAUGE_RULES}
         stale = levels[Rule.STALE_MEASUREMENT] is not Level.OK
-        level = int(rolled_up(lv for lv in levels.values() if lv is not Level.OK))
+        on_gauge = [lv for (subject, _), lv in snapshot.gauge_levels.items() if subject == gauge]
+        level = int(rolled_up(lv for lv in on_gauge if lv is not Level.OK))
         values: dict[str, float] = {
             "measured_force": math.nan if force is None else force,
             "level": level,
@@ -417,7 +436,11 @@ def _station_values(snapshot: AlarmSnapshot) -> dict[str, float]:
     station = snapshot.station
     assert station is not None
     levels = {rule: snapshot.rule_levels.get(rule, Level.OK) for rule in STATION_RULES}
-    level = int(rolled_up(lv for lv in levels.values() if lv is not Level.OK))
+    turning = snapshot.rule_levels.get(Rule.BELT_ROTATION_RATE, Level.OK)
+    levels[Rule.BELT_ROTATION] = rolled_up(
+        lv for lv in (levels[Rule.BELT_ROTATION], turning) if lv is not Level.OK
+    )
+    level = int(rolled_up(lv for lv in (*levels.values(), station.level) if lv is not Level.OK))
     values: dict[str, float] = {
         "level": level,
         "held_level": level,

@@ -380,12 +380,7 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
             if reading.judgement is not None:
                 self._handle(reading.judgement)
             name = monitor.geometry.name
-            subjects = {name, *monitor.geometry.gauges}
-            level = rolled_up(
-                i.level
-                for i in self._detector.open_incidents()
-                if i.subject in subjects and i.rule in STATION_RULES
-            )
+            level = self._station_level(monitor)
             report = station_report(monitor, pattern, level, reading.band, reading.band_state)
         self._pattern_pub.publish(self._diagnostics.status(f"station {name}", report))
         if pattern is not None:
@@ -473,6 +468,7 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
         if monitor is None:
             return None
         pattern = self._pattern
+        level = self._station_level(monitor)
         if pattern is None:
             return StationSnapshot(
                 judged=False,
@@ -481,6 +477,7 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
                 imbalance=None,
                 mean_force=None,
                 net_force=None,
+                level=level,
             )
         return StationSnapshot(
             judged=monitor.judged(pattern),
@@ -489,6 +486,16 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
             imbalance=pattern.imbalance,
             mean_force=pattern.mean_force,
             net_force=pattern.net_magnitude,
+            level=level,
+        )
+
+    def _station_level(self, monitor: StationMonitor) -> Level:
+        """The station rules' incidents on the station and its rollers, rolled up."""
+        subjects = {monitor.geometry.name, *monitor.geometry.gauges}
+        return rolled_up(
+            i.level
+            for i in self._detector.open_incidents()
+            if i.subject in subjects and i.rule in STATION_RULES
         )
 
     def _health(self) -> list[HealthBit]:

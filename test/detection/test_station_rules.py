@@ -15,6 +15,7 @@ from collections.abc import Callable, Iterator
 import numpy as np
 import pytest
 
+from pipe_conveyor_monitor.detection.overlap_trend import OverlapTrend
 from pipe_conveyor_monitor.detection.overload import (
     STATION_RULES,
     DetectionLimits,
@@ -184,15 +185,38 @@ def test_a_normal_station_raises_nothing_in_an_hour() -> None:
 
 
 def test_the_overlap_turning_past_the_limit_raises_belt_rotation_within_the_debounce() -> None:
-    (incident,) = run(600.0, rotating)
-    assert (incident.rule, incident.subject) == (Rule.BELT_ROTATION, "station_3")
+    turning, rotation = run(600.0, rotating)
+    assert (rotation.rule, rotation.subject) == (Rule.BELT_ROTATION, "station_3")
     passed = 60.0 + LIMITS.belt_rotation_limit / ROTATION_RATE  # 30 degrees: at 240 s
-    opened = incident.start + LIMITS.belt_rotation_debounce - T0
+    opened = rotation.start + LIMITS.belt_rotation_debounce - T0
     # the pattern's window lags the truth by half of it; one pattern period to see it
     assert passed <= opened <= passed + LIMITS.belt_rotation_debounce + SETTINGS.window
-    assert incident.end is None  # still turning at 600 s: 90 degrees, between two rollers
-    assert math.degrees(incident.peak) == pytest.approx(90.0, abs=3.0)
-    assert "set at 0.0" in incident.detail
+    assert rotation.end is None  # still turning at 600 s: 90 degrees, between two rollers
+    assert math.degrees(rotation.peak) == pytest.approx(90.0, abs=3.0)
+    assert "set at 0.0" in rotation.detail
+    # and its turning, before: within a rate window (both its halves turning) and the debounce
+    assert (turning.rule, turning.subject) == (Rule.BELT_ROTATION_RATE, "station_3")
+    window = LIMITS.belt_rotation_rate_window
+    warned = turning.start + LIMITS.belt_rotation_debounce - T0
+    assert 60.0 + window / 2 <= warned <= 60.0 + window + LIMITS.belt_rotation_debounce
+    assert warned < passed
+    # degrees a minute; the estimate, within 2 degrees of the truth, turns unevenly between
+    # rollers: its fastest is the peak
+    assert 10.0 <= math.degrees(turning.peak) * 60.0 <= 15.0
+    assert "the overlap turning 1" in turning.describe()
+    assert "degrees a minute (limit 5.0)" in turning.describe()
+
+
+def test_a_step_of_the_overlaps_reading_is_no_turning() -> None:
+    """The overlap's reading jumps 20 degrees at once (a roller next to it pressing more
+    moves the estimate): beyond no limit, and no rate either, however it sits in the window.
+    """
+    trend = OverlapTrend(120.0)
+    rates = []
+    for k in range(600):
+        trend.take(math.radians(20.0) if k >= 300 else 0.0, 0.5 * k)
+        rates.append(trend.rate())
+    assert {r for r in rates if r is not None} == {0.0}
 
 
 @pytest.mark.parametrize(
@@ -299,11 +323,16 @@ def test_with_load_and_a_band_a_drifting_gauge_is_gauge_drift_never_a_belt_fault
 
 
 @pytest.mark.parametrize(
-    ("faults", "rule"),
-    [(rotating, Rule.BELT_ROTATION), (misset_second_roller, Rule.STATION_IMBALANCE)],
+    ("faults", "rules"),
+    [
+        (rotating, [Rule.BELT_ROTATION_RATE, Rule.BELT_ROTATION]),
+        (misset_second_roller, [Rule.STATION_IMBALANCE]),
+    ],
     ids=["overlap turning", "misset roller"],
 )
-def test_with_a_band_a_belt_fault_raises_its_rule_alone_not_a_roller_out_of_band(
-    band: RollerBand, faults: Faults, rule: Rule
+def test_with_a_band_a_belt_fault_raises_its_rules_alone_not_a_roller_out_of_band(
+    band: RollerBand, faults: Faults, rules: list[Rule]
 ) -> None:
-    assert [(i.rule, i.subject) for i in run(600.0, faults, band=band)] == [(rule, "station_3")]
+    assert [(i.rule, i.subject) for i in run(600.0, faults, band=band)] == [
+        (rule, "station_3") for rule in rules
+    ]

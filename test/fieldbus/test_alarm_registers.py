@@ -287,3 +287,40 @@ def test_a_station_with_no_pattern_yet_shows_nan_and_flags_it() -> None:
     registers = encode(snapshot)
     assert registers[FIRST_STATION_ADDRESS + 6] == 0b01
     assert math.isnan(float32(registers, FIRST_STATION_ADDRESS + 8))
+
+
+def test_a_rollers_station_rules_show_in_its_gauges_level_and_the_stations() -> None:
+    """gauge_drift or roller_out_of_band on a roller has no register of its own: its gauge's
+    level and the station's carry it, and the belt turning shows in belt_rotation's.
+    """
+    drifting = incident(Rule.GAUGE_DRIFT, "gauge_1")
+    registers = table([drifting])
+    assert gauge(registers, 1)[2] == Level.WARN  # level
+    assert gauge(registers, 0)[2] == Level.OK
+    turning = incident(Rule.BELT_ROTATION_RATE, "station_3")
+    snapshot = alarm_snapshot(
+        heartbeat=1,
+        level=Level.WARN,
+        open_incidents=[turning],
+        incident_count=1,
+        predicted=27.5,
+        measured={},
+        slots=Slots([]),
+        saturated=(),
+        station=StationSnapshot(
+            judged=True,
+            strongest=1,
+            overlap_offset=0.2,
+            imbalance=0.1,
+            mean_force=45.0,
+            net_force=4.5,
+        ),
+    )
+    block = encode(snapshot)[FIRST_STATION_ADDRESS:]
+    assert (block[0], block[2], block[3]) == (Level.WARN, Level.WARN, Level.OK)
+    out_of_band = dataclasses.replace(
+        snapshot,
+        rule_levels={},
+        station=dataclasses.replace(snapshot.station, level=Level.WARN),  # type: ignore[type-var]
+    )
+    assert encode(out_of_band)[FIRST_STATION_ADDRESS] == Level.WARN
