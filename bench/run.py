@@ -29,6 +29,7 @@ BENCHMARKS = (
     "signal_chain",
     "node_cpu",
     "station",
+    "station_false_alarms",
     "latency",
     "review",
     "soak",

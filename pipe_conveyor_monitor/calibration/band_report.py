@@ -17,12 +17,15 @@ __all__ = ["BandReport", "RollerFit", "band_report"]
 @dataclasses.dataclass(frozen=True)
 class RollerFit:
     """A roller's band: coefficients by term (1 per unit of the term), the scatter of its
-    relative force about them (1), and the share of samples inside its interval.
+    relative force about them (a share, 1, and a force, N), its half-width in scatters, and
+    the share of samples inside it.
     """
 
     gauge: str
     coefficients: dict[str, float]
     scatter: float
+    scatter_force_n: float
+    quantile: float
     inside_learning: float
     inside_held_out: float | None
 
@@ -32,7 +35,8 @@ class RollerFit:
             "" if self.inside_held_out is None else f", {100 * self.inside_held_out:.1f} % held out"
         )
         return (
-            f"  {self.gauge}: {terms}; scatter {self.scatter:.5f}; inside "
+            f"  {self.gauge}: {terms}; scatter {self.scatter:.5f} and {self.scatter_force_n:.4f} N"
+            f" / median, band +-{self.quantile:.2f} of it; inside "
             f"{100 * self.inside_learning:.1f} % of the learning{held_out}"
         )
 
@@ -47,6 +51,7 @@ class BandReport:
     confidence: float
     terms: list[str]
     samples: int
+    independent_samples: int
     held_out_samples: int | None
     fill_ratio_range: list[float]
     belt_speed_range: list[float] | None
@@ -70,9 +75,10 @@ class BandReport:
         )
         lines = [
             f"station {self.station}: band learned on {self.data} ({self.samples} samples in "
-            f"{len(self.windows)} steady windows){held_out}",
-            f"  {100 * self.confidence:g} % prediction interval of each roller's force over the "
-            f"ring's median, on {', '.join(self.terms)}",
+            f"{len(self.windows)} steady windows, worth {self.independent_samples} independent "
+            f"ones){held_out}",
+            f"  each roller's force over the ring's median on {', '.join(self.terms)}: a band "
+            f"holding {100 * self.confidence:g} % of its normal readings, with 99 % confidence",
             "  fill ratio {:.3g} to {:.3g}, ".format(*self.fill_ratio_range) + speeds,
             *(roller.text() for roller in self.rollers),
             f"steady windows ({len(self.windows)}):",
@@ -107,6 +113,8 @@ def band_report(
             gauge=found.gauge,
             coefficients=dict(zip(band.terms, band.coefficients[k], strict=True)),
             scatter=band.scatter[k],
+            scatter_force_n=band.scatter_force[k],
+            quantile=band.quantiles[k],
             inside_learning=found.share,
             inside_held_out=None if outside is None else outside[k].share,
         )
@@ -119,6 +127,7 @@ def band_report(
         confidence=band.confidence,
         terms=list(band.terms),
         samples=len(learning.feeds),
+        independent_samples=band.independent_samples,
         held_out_samples=None if outside is None else outside[0].samples,
         fill_ratio_range=list(band.fill_ratio_range),
         belt_speed_range=None if band.belt_speed_range is None else list(band.belt_speed_range),
