@@ -14,7 +14,7 @@ from __future__ import annotations
 import collections
 import math
 
-__all__ = ["OverlapTrend"]
+__all__ = ["OverlapContinuity", "OverlapTrend"]
 
 TWO_PI = 2.0 * math.pi
 MIN_READINGS = 10
@@ -66,3 +66,31 @@ def _slope(readings: list[tuple[float, float]]) -> float:
     phi_mean = sum(phi for _, phi in readings) / len(readings)
     spread = sum((t - t_mean) ** 2 for t, _ in readings)
     return sum((t - t_mean) * (phi - phi_mean) for t, phi in readings) / spread
+
+
+MAX_STEP = math.pi / 6.0
+"""rad between two readings of the pattern beyond which the overlap's reading jumped."""
+
+
+class OverlapContinuity:
+    """Whether the overlap's reading got where it is by turning. A belt turns by degrees a
+    minute; the reading jumping by more than ``MAX_STEP`` between two patterns is a roller
+    elsewhere on the ring standing out more than the overlap (a misset roller opposite it
+    reads as the overlap half a turn away), not the belt. The reading is taken for the
+    overlap's again once it is back within ``limit`` (rad) of its set place.
+    """
+
+    def __init__(self) -> None:
+        self._last: float | None = None
+        self.jumped = False
+
+    def follow(self, offset: float | None, limit: float) -> bool:
+        """Whether ``offset`` (rad; None: not seen) is the overlap's, reached by turning."""
+        if offset is None:
+            return False
+        if self._last is not None and abs(math.remainder(offset - self._last, TWO_PI)) > MAX_STEP:
+            self.jumped = True
+        elif self.jumped and abs(offset) <= limit:
+            self.jumped = False
+        self._last = offset
+        return not self.jumped

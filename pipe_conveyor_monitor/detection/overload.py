@@ -15,7 +15,9 @@ work). Each rule watches one value of one subject (a gauge, the feed, the predic
   ``belt_rotation_limit`` (rad) from its set place, judged while the station is in balance;
   ``belt_rotation_rate`` (WARN, after ``belt_rotation_debounce``): the overlap turning
   faster than ``belt_rotation_rate_limit`` (rad/s, its offset's slope over
-  ``belt_rotation_rate_window``: overlap_trend.py), judged while it is;
+  ``belt_rotation_rate_window``: overlap_trend.py), judged while it is; both only while the
+  overlap's reading got where it is by turning (a jump is a roller elsewhere standing out,
+  a misset roller opposite the overlap reading as the overlap half a turn away);
   ``station_imbalance`` (WARN, after
   ``station_imbalance_debounce``): the net radial force above ``station_imbalance_limit``
   times the rollers' mean force; these two with load on the belt. ``gauge_drift`` (WARN,
@@ -65,7 +67,7 @@ from pipe_conveyor_monitor.core.levels import Level, rolled_up
 from pipe_conveyor_monitor.core.settings import setting
 from pipe_conveyor_monitor.detection.input_screen import InputScreen, ScreenLimits
 from pipe_conveyor_monitor.detection.numbers import fixed
-from pipe_conveyor_monitor.detection.overlap_trend import OverlapTrend
+from pipe_conveyor_monitor.detection.overlap_trend import OverlapContinuity, OverlapTrend
 from pipe_conveyor_monitor.detection.roller_band import (
     BandReading,
     DepartureOnset,
@@ -362,6 +364,7 @@ class OverloadDetector:
         self._no_gauge_since = now
         self._onset = DepartureOnset(max(self.limits.roller_band_debounce, MIN_ONSET_SPAN))
         self._trends: dict[str, OverlapTrend] = {}
+        self._continuity: dict[str, OverlapContinuity] = {}
 
     # --- inputs ------------------------------------------------------------------------
 
@@ -487,8 +490,11 @@ class OverloadDetector:
         trusted = not drifting and (
             imbalance is None or imbalance <= limits.station_imbalance_limit
         )
+        turned = self._continuity.setdefault(name, OverlapContinuity()).follow(
+            offset, limits.belt_rotation_limit
+        )
         trend = self._trends.setdefault(name, OverlapTrend(limits.belt_rotation_rate_window))
-        if offset is None or not trusted:
+        if offset is None or not trusted or not turned:
             trend.forget()
         else:
             trend.take(offset, self._now)
@@ -506,7 +512,7 @@ class OverloadDetector:
                     f"last {limits.belt_rotation_rate_window:g} s"
                 ),
             )
-        if offset is not None and pattern.overlap_angle is not None and trusted:
+        if offset is not None and pattern.overlap_angle is not None and trusted and turned:
             transitions += self._step(
                 Rule.BELT_ROTATION,
                 name,
@@ -536,7 +542,7 @@ class OverloadDetector:
         if band is not None:
             normal = (
                 trusted
-                and (offset is None or abs(offset) <= limits.belt_rotation_limit)
+                and (offset is None or not turned or abs(offset) <= limits.belt_rotation_limit)
                 and not any(
                     self._open_on(rule, name)
                     for rule in (Rule.BELT_ROTATION, Rule.STATION_IMBALANCE)

@@ -264,8 +264,10 @@ def _write_band(
     write_parameters_document(
         arguments.output,
         document,
-        comment=f"supervisor parameters with the band learned by `calibrate {_source(arguments)} "
-        "--stations`",
+        comment="the station's parameters"
+        + ("" if arguments.params_file is None else f" of {arguments.params_file}")
+        + f" with its rollers' band, learned by `calibrate {_source(arguments)} --stations "
+        f"--steady-for {arguments.steady_for:g}`",
     )
 
 

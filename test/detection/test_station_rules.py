@@ -25,7 +25,7 @@ from station_ring import (
     stepped_material,
 )
 
-from pipe_conveyor_monitor.detection.overlap_trend import OverlapTrend
+from pipe_conveyor_monitor.detection.overlap_trend import OverlapContinuity, OverlapTrend
 from pipe_conveyor_monitor.detection.overload import Rule
 from pipe_conveyor_monitor.detection.roller_band import RollerBand
 from pipe_conveyor_monitor.detection.station_monitor import StationSettings
@@ -156,6 +156,32 @@ def slightly_misset_second_roller(t: float) -> tuple[float, float, np.ndarray]:
     return 0.0, 0.0, excess
 
 
+def misset_opposite_the_overlap(t: float) -> tuple[float, float, np.ndarray]:
+    """The fourth roller misset by 6 N from 60 s on, pressing the belt off the first, which
+    the overlap's 9 N press: the fourth now stands out most, half a turn from the overlap.
+    """
+    excess = np.zeros(6)
+    if t >= 60.0:
+        excess[3], excess[0] = 6.0, -6.0
+    return 0.0, 0.0, excess
+
+
+def test_a_roller_misset_opposite_the_overlap_is_no_belt_rotation() -> None:
+    """Its reading of the overlap jumps half a turn at once: no belt turns so, and no
+    belt_rotation is raised; the net force (0.27 of the mean) stays under its limit.
+    """
+    assert run(300.0, misset_opposite_the_overlap) == []
+
+
+def test_the_overlaps_reading_jumping_is_not_followed_until_it_is_back_in_place() -> None:
+    continuity = OverlapContinuity()
+    limit = math.radians(30.0)
+    readings = [0.0, 0.05, -0.04, math.pi, math.pi - 0.1, 0.3, 0.02, math.radians(25.0)]
+    followed = [continuity.follow(offset, limit) for offset in readings]
+    assert followed == [True, True, True, False, False, False, True, True]
+    assert continuity.follow(None, limit) is False  # not seen: nothing to follow
+
+
 def test_with_its_learned_band_a_normal_station_raises_nothing_in_two_hours(
     band: RollerBand,
 ) -> None:
@@ -185,6 +211,14 @@ def test_a_slightly_misset_roller_is_out_of_its_band_with_its_opposite_as_the_ev
     assert (incident.rule, incident.subject) == (Rule.ROLLER_OUT_OF_BAND, "station_3_roller_2")
     assert "the opposite station_3_roller_5" in incident.detail
     assert "a misset roller, not a gauge's drift" in incident.detail
+
+
+def test_with_a_band_a_roller_misset_opposite_the_overlap_is_out_of_its_band_with_its_pair(
+    band: RollerBand,
+) -> None:
+    (incident,) = run(300.0, misset_opposite_the_overlap, band=band)
+    assert (incident.rule, incident.subject) == (Rule.ROLLER_OUT_OF_BAND, "station_3_roller_4")
+    assert "the opposite station_3_roller_1" in incident.detail
 
 
 def test_with_load_and_a_band_a_drifting_gauge_is_gauge_drift_never_a_belt_fault(

@@ -15,6 +15,7 @@ from ros_harness import RosHarness
 
 from pipe_conveyor_monitor.core.config_files import flattened
 from pipe_conveyor_monitor.core.settings import settings_from
+from pipe_conveyor_monitor.detection.roller_band import FeedPoint, RollerBand
 from pipe_conveyor_monitor.fieldbus.alarm_registers import FIRST_GAUGE_ADDRESS, GAUGE_STRIDE
 from pipe_conveyor_monitor.nodes.lateral_force_model import PARAMETERS as MODEL_NODE_PARAMETERS
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
@@ -79,7 +80,10 @@ def written(file_name: str) -> dict[str, Any]:
     return flattened(document[key]["ros__parameters"])
 
 
-SUITE_FILES = {"simulated_station.yaml": ("strain_sensor", "supervisor")}
+SUITE_FILES = {
+    "simulated_station.yaml": ("strain_sensor", "supervisor"),
+    "simulated_station_band.yaml": ("strain_sensor", "supervisor"),
+}
 """Files with a section for each of several nodes (the demo's, for monitor --params-file)."""
 
 
@@ -122,6 +126,22 @@ def test_the_simulated_station_is_tared_and_read_as_its_supervisors_station() ->
     ]
     assert sensor["strain_offsets"] == pytest.approx(tared)
     assert supervisor["station.gauges"] == supervisor["gauges"] == sensor["gauges"]
+
+
+def test_the_station_band_file_is_the_simulated_station_with_its_learned_band() -> None:
+    """What `make station-band` writes: the station's file, every value kept, with a band
+    for its six rollers that holds at the demo's feed (300 t/h at 2 m/s: fill ratio 0.707).
+    """
+    station, learned = sections("simulated_station.yaml"), sections("simulated_station_band.yaml")
+    assert learned["strain_sensor"] == station["strain_sensor"]
+    band_names = {n for n in learned["supervisor"] if n.startswith("station.band.")}
+    unbanded = {n: v for n, v in learned["supervisor"].items() if n not in band_names}
+    assert unbanded == {n: v for n, v in station["supervisor"].items() if n in unbanded}
+    assert set(station["supervisor"]) <= set(unbanded)  # nothing of the station's lost
+    settings = settings_from(SupervisorSettings, DECLARED["supervisor"] | learned["supervisor"])
+    band = RollerBand.from_settings(settings.station.band, 6)
+    assert band is not None
+    assert band.outside(FeedPoint(0.707)) == ""
 
 
 @pytest.mark.parametrize("file_name", sorted(SHIPPED))
