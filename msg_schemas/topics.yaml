@@ -124,7 +124,7 @@ topics:
       name: "<supervisor's fully qualified name>: station <station.name>"
       message: "the pattern in words, or why there is none (a roller unheard within station.window)"
       hardware_id: parameter hardware_id (the conveyor)
-      values: "judged (true while the rollers' mean force is at least station.min_mean_force), mean_force_n, net_force_n, net_angle_rad, imbalance (net over mean, 1), ovalisation_n (none with fewer than 5 rollers), overlap_angle_rad, overlap_offset_rad (from station.overlap_angle, signed), strongest (the roller pressing most above the ring's median), <gauge>_n (each roller's mean force over its baseline in the window), band (on, or off and why: no band learned, the feed outside the one learned on, no fill ratio heard), <gauge>_band (while the band is on: each roller's distance from its band's centre in half-widths of its prediction interval; above 1 outside); none where a value is not known"
+      values: "judged (true while the rollers' mean force is at least station.min_mean_force), mean_force_n, net_force_n, net_angle_rad, imbalance (net over mean, 1), ovalisation_n (none with fewer than 5 rollers), overlap_angle_rad, overlap_offset_rad (from station.overlap_angle, signed), strongest (the roller pressing most above the ring's median), <gauge>_n (each roller's mean force over its baseline in the window), band (on, or off and why: no band learned, the feed outside the one learned on, no fill ratio heard), <gauge>_band (while the band is on: each roller's distance from its band's centre in half-widths of the band; above 1 outside); none where a value is not known"
 
   - name: station/net_force
     type: geometry_msgs/msg/Vector3Stamped

@@ -70,6 +70,9 @@ def _slope(readings: list[tuple[float, float]]) -> float:
 
 MAX_STEP = math.pi / 6.0
 """rad between two readings of the pattern beyond which the overlap's reading jumped."""
+MAX_GAP_S = 5.0
+"""s between two readings beyond which the second is no step from the first: the belt may
+have turned meanwhile, and a jump across a gap is followed."""
 
 
 class OverlapContinuity:
@@ -77,20 +80,28 @@ class OverlapContinuity:
     minute; the reading jumping by more than ``MAX_STEP`` between two patterns is a roller
     elsewhere on the ring standing out more than the overlap (a misset roller opposite it
     reads as the overlap half a turn away), not the belt. The reading is taken for the
-    overlap's again once it is back within ``limit`` (rad) of its set place.
+    overlap's again once it is back within ``limit`` (rad) of its set place, or after it was
+    not seen (no roller standing out, no pattern for ``MAX_GAP_S``): nothing then says how
+    it got there, and a silenced warning is worse than a wrong one.
     """
 
     def __init__(self) -> None:
-        self._last: float | None = None
+        self._last: tuple[float, float] | None = None
         self.jumped = False
 
-    def follow(self, offset: float | None, limit: float) -> bool:
-        """Whether ``offset`` (rad; None: not seen) is the overlap's, reached by turning."""
+    def follow(self, offset: float | None, limit: float, now: float) -> bool:
+        """Whether ``offset`` (rad; None: not seen) read at ``now`` (s) is the overlap's,
+        reached by turning.
+        """
         if offset is None:
+            self._last, self.jumped = None, False
             return False
-        if self._last is not None and abs(math.remainder(offset - self._last, TWO_PI)) > MAX_STEP:
+        last = self._last
+        if last is None or not 0.0 <= now - last[0] <= MAX_GAP_S:
+            self.jumped = False
+        elif abs(math.remainder(offset - last[1], TWO_PI)) > MAX_STEP:
             self.jumped = True
         elif self.jumped and abs(offset) <= limit:
             self.jumped = False
-        self._last = offset
+        self._last = (now, offset)
         return not self.jumped

@@ -491,7 +491,7 @@ class OverloadDetector:
             imbalance is None or imbalance <= limits.station_imbalance_limit
         )
         turned = self._continuity.setdefault(name, OverlapContinuity()).follow(
-            offset, limits.belt_rotation_limit
+            offset, limits.belt_rotation_limit, self._now
         )
         trend = self._trends.setdefault(name, OverlapTrend(limits.belt_rotation_rate_window))
         if offset is None or not trusted or not turned:

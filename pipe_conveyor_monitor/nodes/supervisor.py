@@ -79,6 +79,7 @@ from pipe_conveyor_monitor.nodes.messages import (
     MalformedMessageError,
     decoded,
     float64_of,
+    stamp_from_ns,
     stamped_value,
 )
 from pipe_conveyor_monitor.nodes.process import NodeCommand, run_command
@@ -396,7 +397,7 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
                 else None,
                 rollers=pattern.forces,
             )
-            stamp = self.get_clock().now().to_msg()
+            stamp = stamp_from_ns(round(now * NS_PER_S))  # the moment the pattern is of
             net = Vector3Stamped()
             net.header.stamp, net.header.frame_id = stamp, name
             net.vector.x, net.vector.y = pattern.net_force

@@ -6,13 +6,15 @@ predictions, fill ratio and particle size at their receipt, the gauges' saturati
 the detector ticks every ``diagnostic_period`` of recorded time, as the supervisor's timer
 did. Start and end of arrival-based rules (feed, staleness) can differ from the recorded
 ones by the time between receipt by DDS (the recording's log time) and by the supervisor.
-A station's pattern is read every ``station.period`` of recorded time from the forces
-detection took, as the supervisor's station timer read it, and judged with its band at the
-fill ratio and belt speed heard within ``stale_timeout``.
+A station's pattern is read when the supervisor read it (the stamps of the recording's
+station/net_force messages), or every ``station.period`` of recorded time in a recording
+without them, from the forces detection took that had been received by then, and judged
+with its band at the fill ratio and belt speed heard within ``stale_timeout``.
 """
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 from collections.abc import Iterable, Mapping
@@ -107,7 +109,7 @@ def redetect(
             detector.tick(next_tick)
             next_tick += period
         if ring is not None:
-            ring.judge_until(detector, sample.received_s, settings["stale_timeout"])
+            ring.judge_until(detector, sample, settings["stale_timeout"])
         used = _feed(detector, sample)
         if ring is not None and used:
             ring.take(sample)
@@ -125,26 +127,41 @@ class _Ring:
         self.monitor = StationMonitor(station, geometry)
         self.feed: dict[Signal, tuple[float, float]] = {}
         self.next_s = 0.0
+        self.published = False
+        """Whether the recording holds the station's published patterns: then their
+        stamps are when the supervisor read them, and no grid is kept."""
+        self._forces: collections.deque[Sample] = collections.deque()
+        """Forces detection took, not yet in the monitor (received after the pattern due)."""
 
     def take(self, sample: Sample) -> None:
         if sample.signal is Signal.MEASURED:
-            self.monitor.take(sample.gauge, sample.value, sample.time_s)
+            self._forces.append(sample)
         elif sample.signal in (Signal.FILL_RATIO, Signal.BELT_SPEED):
             self.feed[sample.signal] = (sample.value, sample.received_s)
 
-    def judge_until(self, detector: OverloadDetector, now: float, stale_timeout: float) -> None:
-        """Every pattern due up to ``now`` (s), judged."""
+    def judge_until(self, detector: OverloadDetector, sample: Sample, stale_timeout: float) -> None:
+        """Every pattern due by ``sample`` (a published pattern, or the grid's), judged."""
+        if sample.signal is Signal.STATION_PATTERN and sample.gauge == self.monitor.geometry.name:
+            self.published = True
+            self._judge(detector, sample.time_s, stale_timeout)
+            return
         period = self.monitor.settings.period
-        while now >= self.next_s:
-            at = self.next_s
-            fresh = {k: v for k, (v, t) in self.feed.items() if at - t <= stale_timeout}
-            feed = (
-                FeedPoint(fresh[Signal.FILL_RATIO], fresh.get(Signal.BELT_SPEED))
-                if Signal.FILL_RATIO in fresh
-                else None
-            )
-            self.monitor.judge(detector, at, feed)
+        while not self.published and sample.received_s >= self.next_s:
+            self._judge(detector, self.next_s, stale_timeout)
             self.next_s += period
+
+    def _judge(self, detector: OverloadDetector, at: float, stale_timeout: float) -> None:
+        forces = self._forces
+        while forces and forces[0].received_s <= at:
+            force = forces.popleft()
+            self.monitor.take(force.gauge, force.value, force.time_s)
+        fresh = {k: v for k, (v, t) in self.feed.items() if at - t <= stale_timeout}
+        feed = (
+            FeedPoint(fresh[Signal.FILL_RATIO], fresh.get(Signal.BELT_SPEED))
+            if Signal.FILL_RATIO in fresh
+            else None
+        )
+        self.monitor.judge(detector, at, feed)
 
 
 def _limits(settings: Mapping[str, float]) -> DetectionLimits:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import math
 from collections.abc import Iterator
 
 from pipe_conveyor_monitor.core.units import NS_PER_S
@@ -36,13 +37,16 @@ class Signal(enum.Enum):
     EVENT = "event"
     SETTING = "setting"
     OVERLAP_OFFSET = "overlap_offset"
+    STATION_PATTERN = "station_pattern"
 
 
 @dataclasses.dataclass(frozen=True)
 class Sample:
     """One value: its signal, the gauge (measured, strain, saturation), its time and its
     receipt (s), the value (N, 1, m, kg/s, m/s, rad; 1.0 / 0.0 for saturation; a station's
-    overlap offset with the station as the gauge); an event's text, rule and
+    overlap offset with the station as the gauge; a station's pattern judged, at the
+    stamp of its net force, with the station as the gauge and no value); an event's text,
+    rule and
     state (opened, cleared, ended), with its subject as the gauge; a setting's node as the
     gauge, its parameter as the rule, its new value as the text.
     """
@@ -98,6 +102,9 @@ def _samples_of(  # noqa: PLR0911 (one return per kind of topic)
         return [Sample(signal, frame_id, sec + nanosec / NS_PER_S, received, value)]
     if topic in floats:
         return [Sample(floats[topic], "", received, received, message.float_value())]
+    if topic == suite.station_net_force:
+        stamp_ns, station, _ = message.stamped_value()
+        return [Sample(Signal.STATION_PATTERN, station, stamp_ns / NS_PER_S, received, math.nan)]
     if topic == suite.overload:
         status = message.decoded()
         try:

@@ -177,9 +177,13 @@ def test_the_overlaps_reading_jumping_is_not_followed_until_it_is_back_in_place(
     continuity = OverlapContinuity()
     limit = math.radians(30.0)
     readings = [0.0, 0.05, -0.04, math.pi, math.pi - 0.1, 0.3, 0.02, math.radians(25.0)]
-    followed = [continuity.follow(offset, limit) for offset in readings]
+    followed = [continuity.follow(offset, limit, 0.5 * k) for k, offset in enumerate(readings)]
     assert followed == [True, True, True, False, False, False, True, True]
-    assert continuity.follow(None, limit) is False  # not seen: nothing to follow
+    assert continuity.follow(math.pi, limit, 4.5) is False  # jumped again
+    assert continuity.follow(None, limit, 5.0) is False  # not seen: nothing to follow
+    assert continuity.follow(math.pi, limit, 5.5) is True  # how it got there: unknown
+    assert continuity.follow(0.0, limit, 6.0) is False  # a jump back is a jump
+    assert continuity.follow(math.pi, limit, 60.0) is True  # after a gap: followed
 
 
 def test_with_its_learned_band_a_normal_station_raises_nothing_in_two_hours(

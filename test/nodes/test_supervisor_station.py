@@ -87,9 +87,12 @@ def test_the_stations_pattern_is_published_and_a_turned_overlap_raises_belt_rota
     listener.create_subscription(Vector3Stamped, "station/net_force", nets.append, STREAM_QOS)
     listener.create_subscription(DiagnosticStatus, "supervisor/overload", events.append, EVENT_QOS)
     overlap = [0.0]
+    turned_to = [0.0]
 
     def publish() -> None:
         stamp = supervisor.get_clock().now().to_msg()
+        # the belt turns 1 degree a publication (50 degrees a second) towards where it goes
+        overlap[0] = min(turned_to[0], overlap[0] + math.radians(1.0))
         row = ring_forces(RING, np.array([MATERIAL]), np.array([overlap[0]]))[0]
         for gauge, force in zip(GAUGES, row, strict=True):
             message = WrenchStamped()
@@ -112,7 +115,7 @@ def test_the_stations_pattern_is_published_and_a_turned_overlap_raises_belt_rota
     assert nets[-1].vector.x == pytest.approx(0.2 * MATERIAL, rel=1e-6)  # the overlap's extra
     assert [e for e in events if "belt_rotation" in e.name] == []
 
-    overlap[0] = math.radians(45.0)  # past the 30 degree limit
+    turned_to[0] = math.radians(45.0)  # past the 30 degree limit
     ros.spin_until(
         lambda: any("belt_rotation on station_3" in e.name for e in events),
         awaiting="belt_rotation on supervisor/overload",
