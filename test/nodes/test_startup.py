@@ -86,6 +86,23 @@ def refusal(capsys: pytest.CaptureFixture[str], node: str, *ros_args: str) -> st
             {"simulated": {"forming_forces": ["heavy"]}},
             "simulated.forming_forces = ['heavy']: holds 'heavy': each entry must be a number",
         ),
+        (
+            "supervisor",
+            {
+                "gauges": ["a", "b", "c"],
+                "station": {
+                    "name": "s",
+                    "gauges": ["a", "b", "c"],
+                    "band": {"terms": ["constant"], "coefficients": [1.0, 1.0]},
+                },
+            },
+            "station: 2 coefficients and 0 design numbers for 3 rollers on 1 terms (3 and 1)",
+        ),
+        (
+            "supervisor",
+            {"station": {"band": {"terms": ["speed"]}}},
+            "station.band.terms = ['speed']: holds 'speed': each entry must be one of constant,",
+        ),
         ("strain_sensor", {"gauges": []}, "gauges = []: must name at least 1 entry"),
         ("strain_sensor", {"gauges": ["g", "g"]}, "gauges = ['g', 'g']: repeats g"),
         ("strain_sensor", {"filter_order": 4.5}, "filter_order = 4.5: expects a whole number"),
