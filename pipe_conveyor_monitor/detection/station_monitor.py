@@ -188,7 +188,16 @@ class StationMonitor:
         the band at ``feed`` while the belt carries enough (what the supervisor's station
         timer does, and review's redetection).
         """
-        pattern = self.pattern(now)
+        return self.judge_pattern(detector, self.pattern(now), now, feed)
+
+    def judge_pattern(
+        self,
+        detector: OverloadDetector,
+        pattern: StationPattern | None,
+        now: float,
+        feed: FeedPoint | None,
+    ) -> StationReading:
+        """``pattern`` (None: a roller unheard) judged as :meth:`judge` judges its own."""
         if pattern is None:
             return StationReading(None, None, "", None)
         loaded = self.judged(pattern)

@@ -6,16 +6,18 @@ predictions, fill ratio and particle size at their receipt, the gauges' saturati
 the detector ticks every ``diagnostic_period`` of recorded time, as the supervisor's timer
 did. Start and end of arrival-based rules (feed, staleness) can differ from the recorded
 ones by the time between receipt by DDS (the recording's log time) and by the supervisor.
-A station's pattern is read when the supervisor read it (the stamps of the recording's
-station/net_force messages), or every ``station.period`` of recorded time in a recording
-without them, from the forces detection took that had been received by then, and judged
-with its band at the fill ratio and belt speed heard within ``stale_timeout``.
+A station's patterns are the ones the supervisor published (its station/pattern statuses:
+each roller's mean force over its window, as it had them), judged at their receipt with
+the band at the fill ratio and belt speed heard within ``stale_timeout``. (The forces
+alone cannot give the live patterns exactly: the recording's times are the forces'
+receipts, and the supervisor took some a few milliseconds later, after a pattern; with a
+10 % idler ripple, one force more or less in a window moves a roller's mean by 0.06 N.)
 """
 
 from __future__ import annotations
 
-import collections
 import dataclasses
+import json
 import math
 from collections.abc import Iterable, Mapping
 
@@ -23,6 +25,7 @@ from pipe_conveyor_monitor.detection.input_screen import ScreenLimits
 from pipe_conveyor_monitor.detection.overload import DetectionLimits, Incident, OverloadDetector
 from pipe_conveyor_monitor.detection.roller_band import FeedPoint
 from pipe_conveyor_monitor.detection.station_monitor import StationMonitor, StationSettings
+from pipe_conveyor_monitor.detection.station_pattern import station_pattern
 from pipe_conveyor_monitor.review.errors import ReviewError
 from pipe_conveyor_monitor.review.streams import Sample, Signal
 
@@ -103,22 +106,18 @@ def redetect(
                 tick_period=period,
             )
             next_tick = sample.received_s + period
-            if ring is not None:
-                ring.next_s = sample.received_s + ring.monitor.settings.period
         while sample.received_s >= next_tick:
             detector.tick(next_tick)
             next_tick += period
-        if ring is not None:
-            ring.judge_until(detector, sample, settings["stale_timeout"])
         used = _feed(detector, sample)
-        if ring is not None and used:
-            ring.take(sample)
+        if ring is not None and (used or sample.signal is Signal.STATION_PATTERN):
+            ring.take(sample, detector, settings["stale_timeout"])
     return [] if detector is None else list(detector.incidents)
 
 
 class _Ring:
-    """A station read as the supervisor reads it: its rollers' forces detection took, the
-    feed it heard (value, receipt s), and when its next pattern is due (s).
+    """A station as the supervisor read it: its published patterns, and the feed it heard
+    (value, receipt s).
     """
 
     def __init__(self, station: StationSettings) -> None:
@@ -126,42 +125,37 @@ class _Ring:
         assert geometry is not None
         self.monitor = StationMonitor(station, geometry)
         self.feed: dict[Signal, tuple[float, float]] = {}
-        self.next_s = 0.0
-        self.published = False
-        """Whether the recording holds the station's published patterns: then their
-        stamps are when the supervisor read them, and no grid is kept."""
-        self._forces: collections.deque[Sample] = collections.deque()
-        """Forces detection took, not yet in the monitor (received after the pattern due)."""
 
-    def take(self, sample: Sample) -> None:
-        if sample.signal is Signal.MEASURED:
-            self._forces.append(sample)
-        elif sample.signal in (Signal.FILL_RATIO, Signal.BELT_SPEED):
+    def take(self, sample: Sample, detector: OverloadDetector, stale_timeout: float) -> None:
+        """The feed the band is read at, and each published pattern, judged."""
+        if sample.signal in (Signal.FILL_RATIO, Signal.BELT_SPEED):
             self.feed[sample.signal] = (sample.value, sample.received_s)
-
-    def judge_until(self, detector: OverloadDetector, sample: Sample, stale_timeout: float) -> None:
-        """Every pattern due by ``sample`` (a published pattern, or the grid's), judged."""
-        if sample.signal is Signal.STATION_PATTERN and sample.gauge == self.monitor.geometry.name:
-            self.published = True
-            self._judge(detector, sample.time_s, stale_timeout)
             return
-        period = self.monitor.settings.period
-        while not self.published and sample.received_s >= self.next_s:
-            self._judge(detector, self.next_s, stale_timeout)
-            self.next_s += period
-
-    def _judge(self, detector: OverloadDetector, at: float, stale_timeout: float) -> None:
-        forces = self._forces
-        while forces and forces[0].received_s <= at:
-            force = forces.popleft()
-            self.monitor.take(force.gauge, force.value, force.time_s)
+        geometry = self.monitor.geometry
+        if sample.signal is not Signal.STATION_PATTERN or sample.gauge != geometry.name:
+            return
+        forces = _published_forces(sample.text, geometry.gauges)
+        pattern = None if forces is None else station_pattern(geometry, forces, [0.0] * len(forces))
+        at = sample.received_s
         fresh = {k: v for k, (v, t) in self.feed.items() if at - t <= stale_timeout}
         feed = (
             FeedPoint(fresh[Signal.FILL_RATIO], fresh.get(Signal.BELT_SPEED))
             if Signal.FILL_RATIO in fresh
             else None
         )
-        self.monitor.judge(detector, at, feed)
+        self.monitor.judge_pattern(detector, pattern, at, feed)
+
+
+def _published_forces(text: str, gauges: tuple[str, ...]) -> list[float] | None:
+    """Each roller's mean force over its baseline in a published pattern (N; None: none,
+    a roller unheard, or values that are no forces).
+    """
+    try:
+        values = json.loads(text)
+        forces = [float(values[f"{gauge}_n"]) for gauge in gauges]
+    except (ValueError, KeyError, TypeError):
+        return None
+    return forces if all(math.isfinite(f) for f in forces) else None
 
 
 def _limits(settings: Mapping[str, float]) -> DetectionLimits:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import json
 import math
 from collections.abc import Iterator
 
@@ -44,9 +45,9 @@ class Signal(enum.Enum):
 class Sample:
     """One value: its signal, the gauge (measured, strain, saturation), its time and its
     receipt (s), the value (N, 1, m, kg/s, m/s, rad; 1.0 / 0.0 for saturation; a station's
-    overlap offset with the station as the gauge; a station's pattern judged, at the
-    stamp of its net force, with the station as the gauge and no value); an event's text,
-    rule and
+    overlap offset with the station as the gauge; a station's pattern as the supervisor
+    published it, with the station as the gauge and its status's values as JSON in the
+    text); an event's text, rule and
     state (opened, cleared, ended), with its subject as the gauge; a setting's node as the
     gauge, its parameter as the rule, its new value as the text.
     """
@@ -102,9 +103,6 @@ def _samples_of(  # noqa: PLR0911 (one return per kind of topic)
         return [Sample(signal, frame_id, sec + nanosec / NS_PER_S, received, value)]
     if topic in floats:
         return [Sample(floats[topic], "", received, received, message.float_value())]
-    if topic == suite.station_net_force:
-        stamp_ns, station, _ = message.stamped_value()
-        return [Sample(Signal.STATION_PATTERN, station, stamp_ns / NS_PER_S, received, math.nan)]
     if topic == suite.overload:
         status = message.decoded()
         try:
@@ -124,7 +122,7 @@ def _samples_of(  # noqa: PLR0911 (one return per kind of topic)
         except AttributeError:
             raise UnreadableMessageError(f"{topic}: not a diagnostic status") from None
     if topic == suite.station_pattern:
-        return _overlap_offset(message, received)
+        return _station_pattern(message, received)
     if topic == PARAMETER_EVENTS:
         return [
             Sample(Signal.SETTING, c.node, received, received, 0.0, c.value, c.name)
@@ -150,16 +148,21 @@ def _samples_of(  # noqa: PLR0911 (one return per kind of topic)
 STATION_PART = ": station "
 
 
-def _overlap_offset(message: RecordedMessage, received: float) -> list[Sample]:
-    """A station pattern's overlap offset (rad), where a roller stood out."""
+def _station_pattern(message: RecordedMessage, received: float) -> list[Sample]:
+    """A station's pattern as published, and its overlap offset (rad) where a roller stood
+    out.
+    """
     status = message.decoded()
     try:
         values = {kv.key: kv.value for kv in status.values}
         station = str(status.name).partition(STATION_PART)[2]
     except AttributeError:
         raise UnreadableMessageError(f"{message.topic}: not a diagnostic status") from None
+    published = Sample(
+        Signal.STATION_PATTERN, station, received, received, math.nan, json.dumps(values)
+    )
     try:
         offset = float(values.get("overlap_offset_rad", "none"))
     except ValueError:
-        return []
-    return [Sample(Signal.OVERLAP_OFFSET, station, received, received, offset)]
+        return [published]
+    return [published, Sample(Signal.OVERLAP_OFFSET, station, received, received, offset)]

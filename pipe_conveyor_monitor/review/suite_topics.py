@@ -13,7 +13,6 @@ from pipe_conveyor_monitor.core.topics import (
     OVERLOAD,
     PARTICLE_SIZE,
     PREDICTED_FORCE,
-    STATION_NET_FORCE,
     STATION_PATTERN,
     STRAIN,
 )
@@ -82,10 +81,6 @@ class SuiteTopics:
     @property
     def belt_speed(self) -> str:
         return self.topic(BELT_SPEED.name)
-
-    @property
-    def station_net_force(self) -> str:
-        return self.topic(STATION_NET_FORCE.name)
 
     @property
     def station_pattern(self) -> str:
