@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import statistics
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from typing import Any
 
 import numpy as np
@@ -34,7 +34,7 @@ from pipe_conveyor_monitor.detection.station_pattern import StationGeometry
 from pipe_conveyor_monitor.review.recorded_station import recorded_station, station_of
 from pipe_conveyor_monitor.review.recordings import Recordings
 from pipe_conveyor_monitor.review.steady_windows import WindowSettings
-from pipe_conveyor_monitor.review.streams import Signal, samples
+from pipe_conveyor_monitor.review.streams import Sample, Signal, samples
 from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
 
 __all__ = [
@@ -179,8 +179,8 @@ def band_samples(
 
 
 def _patterns(
-    found: Iterable[Any], monitor: StationMonitor
-) -> Iterable[tuple[float, FeedPoint | None, tuple[float, ...]]]:
+    found: Iterable[Sample], monitor: StationMonitor
+) -> Iterator[tuple[float, FeedPoint | None, tuple[float, ...]]]:
     """Each judged pattern's time (s), the feed then and its forces (N), every period."""
     period = monitor.settings.period
     feed: dict[Signal, float] = {}

@@ -11,7 +11,7 @@ import pytest
 import yaml
 from pymodbus.client import ModbusTcpClient
 
-from pipe_conveyor_monitor.core.levels import Level
+from pipe_conveyor_monitor.core.levels import Level, rolled_up
 from pipe_conveyor_monitor.detection.overload import Incident, Rule
 from pipe_conveyor_monitor.fieldbus.alarm_registers import (
     FIRST_GAUGE_ADDRESS,
@@ -21,6 +21,7 @@ from pipe_conveyor_monitor.fieldbus.alarm_registers import (
     MAP_VERSION,
     REGISTER_COUNT,
     STATION_FIELDS,
+    AlarmSnapshot,
     HealthBit,
     LevelHold,
     Slots,
@@ -228,18 +229,26 @@ def test_the_documented_map_is_the_map_the_code_encodes(section: str) -> None:
     assert max(used) < limit
 
 
-def test_the_station_block_holds_its_rules_levels_and_its_pattern() -> None:
-    rotation = incident(Rule.BELT_ROTATION, "station_3")
-    snapshot = alarm_snapshot(
+def station_snapshot(incidents: Sequence[Incident], station: StationSnapshot) -> AlarmSnapshot:
+    """A supervisor with no gauges yet, ``incidents`` open, and ``station``'s block."""
+    return alarm_snapshot(
         heartbeat=1,
-        level=Level.WARN,
-        open_incidents=[rotation],
-        incident_count=1,
+        level=rolled_up(i.level for i in incidents),
+        open_incidents=incidents,
+        incident_count=len(incidents),
         predicted=27.5,
         measured={},
         slots=Slots([]),
         saturated=(),
-        station=StationSnapshot(
+        station=station,
+    )
+
+
+def test_the_station_block_holds_its_rules_levels_and_its_pattern() -> None:
+    rotation = incident(Rule.BELT_ROTATION, "station_3")
+    snapshot = station_snapshot(
+        [rotation],
+        StationSnapshot(
             judged=True,
             strongest=2,
             overlap_offset=0.75,
@@ -298,16 +307,9 @@ def test_a_rollers_station_rules_show_in_its_gauges_level_and_the_stations() -> 
     assert gauge(registers, 1)[2] == Level.WARN  # level
     assert gauge(registers, 0)[2] == Level.OK
     turning = incident(Rule.BELT_ROTATION_RATE, "station_3")
-    snapshot = alarm_snapshot(
-        heartbeat=1,
-        level=Level.WARN,
-        open_incidents=[turning],
-        incident_count=1,
-        predicted=27.5,
-        measured={},
-        slots=Slots([]),
-        saturated=(),
-        station=StationSnapshot(
+    snapshot = station_snapshot(
+        [turning],
+        StationSnapshot(
             judged=True,
             strongest=1,
             overlap_offset=0.2,

@@ -17,6 +17,7 @@ from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from loopback import HOST, free_port
 from pymodbus.client import ModbusTcpClient
 from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
 from ros_harness import RosHarness
 from std_msgs.msg import Float64
 
@@ -47,6 +48,18 @@ def start(ros: RosHarness, tmp_path: Any, *overrides: Parameter[Any]) -> Supervi
         *overrides,
     ]
     return ros.add(SupervisorNode(context=ros.context, parameter_overrides=parameters))
+
+
+def publish_rollers(
+    supervisor: SupervisorNode, forces: Publisher[WrenchStamped], row: np.ndarray
+) -> None:
+    """Each roller's force in ``row`` (N), stamped now, as the strain_sensor publishes."""
+    stamp = supervisor.get_clock().now().to_msg()
+    for gauge, force in zip(GAUGES, row, strict=True):
+        message = WrenchStamped()
+        message.header.stamp, message.header.frame_id = stamp, gauge
+        message.wrench.force.x = float(force)
+        forces.publish(message)
 
 
 def values(status: DiagnosticStatus) -> dict[str, str]:
@@ -90,15 +103,10 @@ def test_the_stations_pattern_is_published_and_a_turned_overlap_raises_belt_rota
     turned_to = [0.0]
 
     def publish() -> None:
-        stamp = supervisor.get_clock().now().to_msg()
         # the belt turns 1 degree a publication (50 degrees a second) towards where it goes
         overlap[0] = min(turned_to[0], overlap[0] + math.radians(1.0))
         row = ring_forces(RING, np.array([MATERIAL]), np.array([overlap[0]]))[0]
-        for gauge, force in zip(GAUGES, row, strict=True):
-            message = WrenchStamped()
-            message.header.stamp, message.header.frame_id = stamp, gauge
-            message.wrench.force.x = float(force)
-            forces.publish(message)
+        publish_rollers(supervisor, forces, row)
 
     rig.create_timer(0.02, publish)
     ros.spin_until(
@@ -185,14 +193,9 @@ def test_with_a_band_a_roller_alone_out_of_it_raises_roller_out_of_band_on_that_
 
     def publish() -> None:
         fill.publish(Float64(data=0.7))
-        stamp = supervisor.get_clock().now().to_msg()
         row = ring_forces(RING, np.array([MATERIAL]), np.array([0.0]))[0]
         row[3] += misset[0]
-        for gauge, force in zip(GAUGES, row, strict=True):
-            message = WrenchStamped()
-            message.header.stamp, message.header.frame_id = stamp, gauge
-            message.wrench.force.x = float(force)
-            forces.publish(message)
+        publish_rollers(supervisor, forces, row)
 
     rig.create_timer(0.02, publish)
     ros.spin_until(
