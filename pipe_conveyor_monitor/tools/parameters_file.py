@@ -5,6 +5,8 @@ A file written here is keyed ``/**/<node>`` so that it applies in any namespace.
 
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -87,14 +89,26 @@ def write_node_parameters(
 
 
 def write_parameters_document(path: Path, document: dict[str, Any], comment: str) -> None:
-    """Write ``document`` (node sections by key) as a parameters file, ``comment`` on top.
+    """Write ``document`` (node sections by key) as a parameters file, ``comment`` on top,
+    whole or not at all: into a file beside it, renamed over it once on disk, so that an
+    interrupted or failed write never leaves a plant's file cut short.
 
     Raises:
         ToolInputError: the file cannot be written (a directory, under a file, no room).
     """
     header = "".join(f"# {line}\n" for line in comment.splitlines())
     body = yaml.safe_dump(document, sort_keys=False)
+    partial: Path | None = None
     try:
-        path.write_text(header + body, encoding="utf-8")
+        with tempfile.NamedTemporaryFile(
+            "w", encoding="utf-8", dir=path.parent, prefix=f".{path.name}.", delete=False
+        ) as stream:
+            partial = Path(stream.name)
+            stream.write(header + body)
+            stream.flush()
+            os.fsync(stream.fileno())
+        partial.replace(path)
     except OSError as error:
+        if partial is not None:
+            partial.unlink(missing_ok=True)
         raise ToolInputError(f"{path}: cannot write: {error.strerror}") from error

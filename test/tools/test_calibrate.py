@@ -257,6 +257,9 @@ def test_an_output_that_cannot_be_written_is_refused(
     blocker.write_text("", encoding="utf-8")
     for output in (tmp_path, blocker / "fit.yaml"):
         assert f"{output}: cannot write" in refusal(capsys, str(STUDY_CSV), "--output", str(output))
+    # written whole or not at all: no part of a file left beside the one asked for
+    assert [p.name for p in tmp_path.parent.glob(f".{tmp_path.name}.*")] == []
+    assert [p.name for p in tmp_path.iterdir()] == ["a_file"]
 
 
 def test_missing_or_unreadable_inputs_are_refused(
