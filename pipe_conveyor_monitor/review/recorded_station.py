@@ -9,7 +9,7 @@ from typing import Any
 
 from pipe_conveyor_monitor.core.config_files import flattened
 from pipe_conveyor_monitor.core.settings import SettingValueError, settings_from
-from pipe_conveyor_monitor.detection.station_monitor import StationSettings
+from pipe_conveyor_monitor.detection.station_monitor import StationMonitor, StationSettings
 from pipe_conveyor_monitor.detection.station_pattern import StationGeometryError
 from pipe_conveyor_monitor.review.errors import ReviewError
 from pipe_conveyor_monitor.review.setting_changes import recorded_value
@@ -22,13 +22,20 @@ def station_of(parameters: Mapping[str, Any], where: str) -> StationSettings | N
     None when they name none.
 
     Raises:
-        ReviewError: a station that is no ring, or a value its setting cannot take.
+        ReviewError: a station that is no ring, a band that is none for it, or a value its
+            setting cannot take.
     """
     try:
         station = settings_from(StationSettings, flattened(parameters), "station.")
-        return station if station.geometry() is not None else None
+        geometry = station.geometry()
+        if geometry is None:
+            return None
+        StationMonitor(station, geometry)  # its baselines and band fit its rollers
     except (SettingValueError, StationGeometryError) as error:
         raise ReviewError(f"{where}: {error}") from None
+    except ValueError as error:  # a BandError among them
+        raise ReviewError(f"{where}: station {station.name!r}: {error}") from None
+    return station
 
 
 def recorded_station(recorded: Mapping[str, str], where: str) -> StationSettings | None:
