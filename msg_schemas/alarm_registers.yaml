@@ -298,7 +298,8 @@ station:
     registers: 1
     unit: '1'
     description: 'bit 0: a station is configured; bit 1: its pattern is judged now (every roller heard,
-      the belt carrying at least station.min_mean_force)'
+      the belt carrying at least station.min_mean_force); bit 2: its rollers'' learned band holds now
+      (roller_out_of_band is on)'
   - offset: 7
     name: strongest
     type: uint16

@@ -256,7 +256,8 @@ STATION_FIELDS: tuple[Field, ...] = (
         WordType.UINT16,
         "1",
         "bit 0: a station is configured; bit 1: its pattern is judged now (every roller heard, "
-        "the belt carrying at least station.min_mean_force)",
+        "the belt carrying at least station.min_mean_force); bit 2: its rollers' learned band "
+        "holds now (roller_out_of_band is on)",
     ),
     Field(
         7,
@@ -300,6 +301,8 @@ class StationSnapshot:
     net_force: float | None
     level: Level = Level.OK
     """Every station rule's incidents on the station and on its rollers, rolled up."""
+    band_on: bool = False
+    """Its rollers' learned band holds at the feed now."""
 
 
 class Slots:
@@ -444,7 +447,7 @@ def _station_values(snapshot: AlarmSnapshot) -> dict[str, float]:
     values: dict[str, float] = {
         "level": level,
         "held_level": level,
-        "flags": 1 | int(station.judged) << 1,
+        "flags": 1 | int(station.judged) << 1 | int(station.band_on) << 2,
         "strongest": station.strongest,
     }
     for name in ("overlap_offset", "imbalance", "mean_force", "net_force"):

@@ -152,6 +152,7 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
 
         self._overload_pub = self.create_publisher(DiagnosticStatus, OVERLOAD.name, EVENT_QOS)
         self._pattern: StationPattern | None = None
+        self._band_on = False
         self._feed: dict[str, tuple[float, float]] = {}
         """The latest fill ratio and belt speed detection took, with when (s)."""
         self._station = self._station_monitor(settings, geometry)
@@ -378,6 +379,7 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
         with self._lock:
             reading = monitor.judge(self._detector, now, self._feed_point(now))
             pattern = self._pattern = reading.pattern
+            self._band_on = reading.band is not None
             if reading.judgement is not None:
                 self._handle(reading.judgement)
             name = monitor.geometry.name
@@ -488,6 +490,7 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
             mean_force=pattern.mean_force,
             net_force=pattern.net_magnitude,
             level=level,
+            band_on=self._band_on,
         )
 
     def _station_level(self, monitor: StationMonitor) -> Level:

@@ -265,6 +265,9 @@ def test_the_station_block_holds_its_rules_levels_and_its_pattern() -> None:
 
     assert (at("level"), at("level_belt_rotation"), at("level_station_imbalance")) == (1, 1, 0)
     assert (at("flags"), at("strongest")) == (0b11, 2)
+    banded = dataclasses.replace(snapshot.station, band_on=True)  # type: ignore[type-var]
+    flags = encode(dataclasses.replace(snapshot, station=banded))[FIRST_STATION_ADDRESS + 6]
+    assert flags == 0b111  # the band holds: roller_out_of_band is on
     assert float32(registers, FIRST_STATION_ADDRESS + 8) == 0.75
     assert float32(registers, FIRST_STATION_ADDRESS + 10) == 0.125
     assert float32(registers, FIRST_STATION_ADDRESS + 12) == 45.0

@@ -178,8 +178,15 @@ def test_with_a_band_a_roller_alone_out_of_it_raises_roller_out_of_band_on_that_
     ros: RosHarness, tmp_path: Any
 ) -> None:
     centres = [1.2, 1.0, 1.0, 1.0, 1.0, 1.0]  # the overlap's 20 % on the first roller
+    port = free_port()
     supervisor = start(
-        ros, tmp_path, Parameter("roller_band_debounce", value=0.5), *band_parameters(centres)
+        ros,
+        tmp_path,
+        Parameter("roller_band_debounce", value=0.5),
+        Parameter("alarm_server.enabled", value=True),
+        Parameter("alarm_server.address", value=HOST),
+        Parameter("alarm_server.port", value=port),
+        *band_parameters(centres),
     )
     rig = ros.node("rollers")
     forces = rig.create_publisher(WrenchStamped, "belt/lateral_force", SENSOR_QOS)
@@ -203,6 +210,10 @@ def test_with_a_band_a_roller_alone_out_of_it_raises_roller_out_of_band_on_that_
         awaiting="the station's band on at the fill ratio",
     )
     assert float(values(patterns[-1])["station_3_roller_4_band"]) == pytest.approx(0.0, abs=1e-6)
+    ros.spin_until(
+        lambda: station_block(port)[6] == 0b111,
+        awaiting="the station block's flags: configured, judged, the band on",
+    )
     misset[0] = 3.0  # N: 0.067 of its force, 3.3 half-widths out
     ros.spin_until(
         lambda: any("roller_out_of_band on station_3_roller_4" in e.name for e in events),
