@@ -494,6 +494,7 @@ class OverloadDetector:
             offset, limits.belt_rotation_limit, self._now
         )
         trend = self._trends.setdefault(name, OverlapTrend(limits.belt_rotation_rate_window))
+        trend.window = limits.belt_rotation_rate_window  # a setting changed live takes effect
         if offset is None or not trusted or not turned:
             trend.forget()
         else:
@@ -563,6 +564,7 @@ class OverloadDetector:
         roller is back in its band.
         """
         now = self._now
+        self._onset.span = max(self.limits.roller_band_debounce, MIN_ONSET_SPAN)  # set live
         for k, gauge in enumerate(geometry.gauges):
             self._onset.take(gauge, band.excess(k), now)
         found = departed_roller(band) if normal else None
