@@ -278,9 +278,9 @@ def test_each_conveyor_reaches_the_site_at_its_level_and_a_pulled_cable_is_stale
         # the site, then conveyor_1 and conveyor_2 in their blocks (named in that order)
         assert plc_levels(network.hosts["scada"], site.address, tmp_path) == [ERROR, ERROR, OK]
 
-        pull_the_cable(network.hosts["conveyor_2"], seen, scada)
         graph = super_client_graph(site, common, tmp_path)
         assert {f"/{c}/{n}" for c in ("conveyor_1", "conveyor_2") for n in NODES} <= graph
+        pull_the_cable(network.hosts["conveyor_2"], seen, scada)
         restarted = time.monotonic()
         site_unit.terminate()
         assert site_unit.wait(timeout=30) == 0
