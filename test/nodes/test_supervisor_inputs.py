@@ -29,6 +29,9 @@ pytestmark = pytest.mark.ros
 
 PREDICTED_N, OVERLOAD_N = 19.9, 40.0
 DEBOUNCE_S = 0.5
+TIME_S_RESOLUTION = 1e-6
+"""An event's time_s is to the microsecond: a WARN at the debounce may read a fraction
+of a microsecond before it."""
 STEP_S = 0.01
 
 
@@ -127,7 +130,7 @@ class Plant:
         # exactly that reading's stamp (time_s is to the microsecond), however the test's own
         # publisher was paced
         due = min(t / NS_PER_S for t in self.live_stamps if t / NS_PER_S - first >= DEBOUNCE_S)
-        assert opened_at == pytest.approx(due, abs=1e-6)
+        assert opened_at == pytest.approx(due, abs=TIME_S_RESOLUTION)
         return opened_at - first
 
     def inputs_status(self) -> DiagnosticStatus:
@@ -176,7 +179,7 @@ def test_after_each_bad_measurement_a_live_overload_is_warned_within_the_debounc
             awaiting=f"{case} refused",
         )
         assert plant.inputs_status().level == b"\x01", case
-        assert plant.overload_latency() >= DEBOUNCE_S, case
+        assert plant.overload_latency() >= DEBOUNCE_S - TIME_S_RESOLUTION, case
     # nothing but the live overloads opened: no absolute limit, no staleness of gauge_99
     assert {values(e)["rule"] for e in plant.events} == {"exceeds_prediction"}
     assert len(plant.opened("exceeds_prediction")) == len(BAD)
@@ -191,7 +194,9 @@ def test_an_infinite_prediction_is_refused_and_the_one_before_still_holds(
         lambda: values(plant.inputs_status()).get("refused.prediction.not_finite") == "1",
         awaiting="the infinite prediction refused",
     )
-    assert plant.overload_latency() >= DEBOUNCE_S  # 40 N against the 19.9 N held
+    assert (
+        plant.overload_latency() >= DEBOUNCE_S - TIME_S_RESOLUTION
+    )  # 40 N against the 19.9 N held
 
 
 def test_an_open_error_survives_a_zero_stamped_reading(ros: RosHarness, plant: Plant) -> None:
@@ -248,7 +253,7 @@ def test_malformed_bytes_on_every_topic_it_decodes_are_refused_and_counted(
     for topic, kind in MALFORMED_TOPICS.items():
         assert f"{plant.node.resolve_topic_name(topic)}: " in inputs.message
         assert f"bytes are no {kind.__name__}" in inputs.message
-    assert plant.overload_latency() >= DEBOUNCE_S
+    assert plant.overload_latency() >= DEBOUNCE_S - TIME_S_RESOLUTION
 
 
 def test_a_daq_clock_stepping_back_is_followed_and_an_overload_after_it_is_an_error_at_once(

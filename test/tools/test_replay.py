@@ -28,6 +28,8 @@ pytestmark = pytest.mark.process
 REPLAY = Path(sys.prefix) / "bin" / "replay"  # the command the set-up installs
 ONE_SAMPLE_S = 0.01  # forces are published at 100 Hz
 NOT_REPLAYED = ("/supervisor/overload", "/rosout", "/parameter_events")
+LAST_SECOND_NS = 500_000_000
+"""The end of the recording the replay's last incident is clear of (it ends 0.95 s before)."""
 
 
 def test_a_replayed_recording_raises_the_same_incidents_at_the_recorded_times(
@@ -67,9 +69,10 @@ def test_a_replayed_recording_raises_the_same_incidents_at_the_recorded_times(
         for r in read_with_rosbags(feed_steps_recording)
         if r.topic == "/belt/lateral_force"
     )
-    ros.spin_until(  # the last messages on their way
-        lambda: (supervisor.judged_until_ns or 0) >= last_force_ns,
-        awaiting="the recording's last force judged",
+    ros.spin_until(  # the last messages on their way; forces are best effort: the very last
+        # may be lost on a loaded machine, and the last incident ends a second before them
+        lambda: (supervisor.judged_until_ns or 0) >= last_force_ns - LAST_SECOND_NS,
+        awaiting="the recording's last forces judged",
     )
     ros.executor.remove_node(supervisor)
     supervisor.destroy_node()
