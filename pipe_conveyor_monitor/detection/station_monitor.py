@@ -186,7 +186,7 @@ class StationMonitor:
     ) -> StationReading:
         """The pattern over the window ending at ``now`` (s), judged by ``detector`` with
         the band at ``feed`` while the belt carries enough (what the supervisor's station
-        timer does, and review's redetection).
+        timer does).
         """
         return self.judge_pattern(detector, self.pattern(now), now, feed)
 
@@ -197,7 +197,9 @@ class StationMonitor:
         now: float,
         feed: FeedPoint | None,
     ) -> StationReading:
-        """``pattern`` (None: a roller unheard) judged as :meth:`judge` judges its own."""
+        """``pattern`` (None: a roller unheard) judged as :meth:`judge` judges its own (review's
+        redetection, on the patterns the supervisor published).
+        """
         if pattern is None:
             return StationReading(None, None, "", None)
         loaded = self.judged(pattern)
