@@ -10,9 +10,10 @@ reaches the size, written by the suite's own recorder (its chunk size and compre
 each copy's log times, header stamps and incident times shifted by whole seconds, so that it
 reads as one long run with an incident in every copy. Each reader runs as its own process;
 peak resident memory comes from getrusage. rosbags is timed iterating the raw messages (the
-floor: reading, no decoding) and deserialising every one. Targets: review >= 100 MB/s, peak
-memory <= 300 MB, not slower than rosbags' raw read. Also: how late ``replay`` publishes the
-source's messages against their due time (no subscriber).
+floor: reading, no decoding) and deserialising every one; the ceiling is reading the file
+and decompressing its chunks, nothing else. Targets: review >= 100 MB/s and >= 0.5 x the
+ceiling, peak memory <= 300 MB, not slower than rosbags' raw read. Also: how late
+``replay`` publishes the source's messages against their due time (no subscriber).
 """
 
 from __future__ import annotations
@@ -56,6 +57,35 @@ with AnyReader([Path(sys.argv[1])]) as reader:
     n = sum(1 for _ in reader.messages())
 print(n)
 """
+DECOMPRESS_ONLY = """
+import os, sys
+import numpy as np
+import zstandard
+from pipe_conveyor_monitor.review.mcap_reading import read_index
+path = sys.argv[1]
+size = os.path.getsize(path)
+with open(path, "rb") as stream:
+    chunks = read_index(stream, size).chunks
+    rows = chunks.in_file_order()
+    offsets = chunks.offset[rows].astype(np.int64)
+    lengths = chunks.length[rows].astype(np.int64)
+    decompressor = zstandard.ZstdDecompressor()
+    head = 53  # a zstd chunk record's head: opcode, length, times, sizes, CRC, name, length
+    first, total = 0, 0
+    while first < len(rows):
+        last = int(np.searchsorted(offsets, offsets[first] + 16 * 2**20, "left"))
+        last = max(last - 1, first + 1)
+        base = int(offsets[first])
+        span = int(offsets[last - 1] + lengths[last - 1]) - base
+        block = memoryview(os.pread(stream.fileno(), span, base))
+        for k in range(first, last):
+            at = int(offsets[k]) - base
+            total += len(decompressor.decompress(block[at + head : at + int(lengths[k])]))
+        first = last
+print(total)
+"""
+"""The ceiling: the file read in 16 MiB blocks and every chunk decompressed, nothing else
+(the summary read as review reads it)."""
 ROSBAGS_DECODED = """
 import sys
 from pathlib import Path
@@ -177,9 +207,10 @@ def rows_for(large: Path, copies: int) -> list[Result]:
     review_s, review_mib = measured(
         [python, "-m", "pipe_conveyor_monitor.tools.review", str(large)]
     )
+    ceiling_s, _ = measured([python, "-c", DECOMPRESS_ONLY, str(large)])
     raw_s, raw_mib = measured([python, "-c", ROSBAGS_RAW, str(large)])
     decoded_s, decoded_mib = measured([python, "-c", ROSBAGS_DECODED, str(large)])
-    speed, floor = size_mb / review_s, size_mb / raw_s
+    speed, ceiling, raw = size_mb / review_s, size_mb / ceiling_s, size_mb / raw_s
     label = f"{size_mb:.0f} MB ({copies} copies)"
     return [
         Result(
@@ -187,12 +218,20 @@ def rows_for(large: Path, copies: int) -> list[Result]:
             figure=f"review, {label}",
             value=speed,
             unit="MB/s",
-            floor=floor,
-            target=f">= {TARGET_MB_S:g} MB/s and >= floor",
-            met=speed >= TARGET_MB_S and speed >= floor,
-            note=f"{review_s:.1f} s; floor: rosbags AnyReader raw ({raw_s:.1f} s, "
+            floor=ceiling,
+            target=f">= {TARGET_MB_S:g} MB/s, >= 0.5 x the ceiling, >= rosbags raw",
+            met=speed >= TARGET_MB_S and speed >= 0.5 * ceiling and speed >= raw,
+            note=f"{review_s:.1f} s; floor: reading and decompressing only "
+            f"({ceiling_s:.1f} s); rosbags AnyReader raw {raw:.1f} MB/s ({raw_s:.1f} s, "
             f"{raw_mib:.0f} MiB); rosbags deserialising each: "
             f"{size_mb / decoded_s:.1f} MB/s, {decoded_mib:.0f} MiB",
+        ),
+        Result(
+            benchmark="review",
+            figure=f"rosbags AnyReader raw, {label}",
+            value=raw,
+            unit="MB/s",
+            floor=ceiling,
         ),
         Result(
             benchmark="review",

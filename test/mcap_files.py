@@ -21,8 +21,8 @@ import pytest
 from geometry_msgs.msg import WrenchStamped
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from mcap.records import Channel, Message
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Chunk, Message
+from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
@@ -212,3 +212,31 @@ def small_recording(
             writer.add_message(channel, (1000 + k) * 10**9, data, (1000 + k) * 10**9)
         writer.finish()  # type: ignore[no-untyped-call]
     return path
+
+
+def chunk_offsets(path: Path) -> list[int]:
+    """Where the file's chunks start, as mcap's own reader finds them in its summary."""
+    with path.open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None
+    return sorted(c.chunk_start_offset for c in summary.chunk_indexes)
+
+
+def flipped_chunk(recording: Path, tmp_path: Path) -> tuple[Path, Chunk, int, int]:
+    """A copy of ``recording`` with 8 bytes flipped inside the compressed data of its middle
+    chunk: the copy, the intact chunk, its offset and its messages (mcap's own reader on the
+    intact file).
+    """
+    offset = chunk_offsets(recording)[len(chunk_offsets(recording)) // 2]
+    with recording.open("rb") as stream:
+        stream.seek(offset)
+        reader = StreamReader(stream, skip_magic=True, emit_chunks=True)
+        chunk = next(r for r in reader.records if isinstance(r, Chunk))
+    held = sum(isinstance(r, Message) for r in breakup_chunk(chunk))
+    data = bytearray(recording.read_bytes())
+    middle = offset + 9 + 8 * 3 + 4 + 4 + len(chunk.compression) + 8 + len(chunk.data) // 2
+    for k in range(8):
+        data[middle + k] ^= 0xFF
+    damaged = tmp_path / "flipped.mcap"
+    damaged.write_bytes(bytes(data))
+    return damaged, chunk, offset, held

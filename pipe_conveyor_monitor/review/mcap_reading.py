@@ -22,7 +22,7 @@ the next one; damage to the records between chunks ends a linear read there
 
 from __future__ import annotations
 
-import bisect
+import array
 import dataclasses
 import heapq
 import io
@@ -32,6 +32,7 @@ from collections.abc import Callable, Iterable, Iterator
 from typing import BinaryIO, TypeVar
 
 import lz4.frame  # type: ignore[import-untyped]  # mcap depends on it
+import numpy as np
 import zstandard
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
@@ -53,8 +54,6 @@ __all__ = [
 MAX_CHUNK_BYTES = 64 * 1024 * 1024
 """The largest chunk (decompressed) and metadata record this reader takes; the recorder
 writes 1 MiB chunks, rosbag2 about as much. A larger one is damage, never an allocation."""
-MAX_SUMMARY_BYTES = 256 * 1024 * 1024
-"""The largest summary section read (a year of half-second chunks is under 200 MB)."""
 REORDER_NS = 500_000_000
 """How far out of log-time order the recorder can write a message (threads racing)."""
 
@@ -111,9 +110,46 @@ class DamageLog:
 
 
 @dataclasses.dataclass(frozen=True)
+class ChunkTable:
+    """A file's chunks as its summary lists them, in columns sorted by their first log time
+    (stable): first and last log time (ns), where the chunk record starts and its length
+    (bytes), the length of the message index records after it (bytes), and where its chunk
+    index record starts (bytes; read again only for a damaged chunk). Eight bytes a column
+    per chunk, however many there are: a year of half-second chunks is a few hundred MB of
+    summary, never held as objects.
+    """
+
+    start_ns: np.ndarray
+    end_ns: np.ndarray
+    offset: np.ndarray
+    length: np.ndarray
+    index_length: np.ndarray
+    index_at: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.offset)
+
+    @property
+    def longest_ns(self) -> int:
+        """The longest span of log times of one chunk (ns)."""
+        return int((self.end_ns - self.start_ns).max()) if len(self) else 0
+
+    def within(self, low: int, high: int) -> np.ndarray:
+        """The rows (in start order) of the chunks whose log times meet [low, high)."""
+        first = int(np.searchsorted(self.start_ns, max(low - self.longest_ns, 0), "left"))
+        last = int(np.searchsorted(self.start_ns, min(max(high, 0), 2**64 - 1), "left"))
+        rows = np.arange(first, last)
+        return rows[self.end_ns[first:last] >= max(low, 0)]
+
+    def in_file_order(self) -> np.ndarray:
+        """Every row, in the order the chunks lie in the file."""
+        return np.argsort(self.offset, kind="stable")
+
+
+@dataclasses.dataclass(frozen=True)
 class FileIndex:
     """A finished file's summary: channels, schemas, metadata records, the span of log times
-    (None: no messages), the number of messages, and its chunks sorted by start time.
+    (None: no messages), the number of messages, and its chunks.
     """
 
     channels: dict[int, Channel]
@@ -121,9 +157,7 @@ class FileIndex:
     metadata: dict[str, dict[str, str]]
     span_ns: tuple[int, int] | None
     message_count: int
-    chunks: list[ChunkIndex]
-    starts: list[int]
-    longest_chunk_ns: int
+    chunks: ChunkTable
 
 
 def _parsed(kind: Callable[[ReadDataStream], R], body: bytes, offset: int, name: str) -> R:
@@ -134,7 +168,7 @@ def _parsed(kind: Callable[[ReadDataStream], R], body: bytes, offset: int, name:
         raise DamagedRecordError(offset, f"{name} record unreadable: {error!r}") from None
 
 
-def _read_at(stream: BinaryIO, size: int, offset: int, length: int, what: str) -> bytes:
+def read_at(stream: BinaryIO, size: int, offset: int, length: int, what: str) -> bytes:
     """``length`` bytes at ``offset``, checked against the file's ``size`` first."""
     if offset < 0 or length < 0 or offset > size or length > size - offset:
         raise DamagedRecordError(
@@ -154,6 +188,9 @@ def _read_at(stream: BinaryIO, size: int, offset: int, length: int, what: str) -
 def read_index(stream: BinaryIO, size: int) -> FileIndex | None:
     """The summary of a file of ``size`` bytes; None if it has none (never finished).
 
+    The summary section is read in blocks (its CRC first, then its records), so that its
+    size costs no memory beyond the chunk table's columns.
+
     Raises:
         DamagedRecordError: a footer or summary that cannot be used (the file is then read
             linearly).
@@ -161,21 +198,21 @@ def read_index(stream: BinaryIO, size: int) -> FileIndex | None:
     section = _summary_section(stream, size)
     if section is None:
         return None
-    summary_start, summary = section
+    summary_start, summary_length = section
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
-    chunks: list[ChunkIndex] = []
+    chunks = _ChunkColumns()
     metadata_indexes: list[MetadataIndex] = []
     statistics: Statistics | None = None
-    for opcode, at, body in _framed(summary, summary_start):
-        if opcode == Opcode.SCHEMA:
+    for opcode, at, body in _section_records(stream, size, summary_start, summary_length):
+        if opcode == Opcode.CHUNK_INDEX:
+            chunks.add(body, at)
+        elif opcode == Opcode.SCHEMA:
             schema = _parsed(Schema.read, body, at, "schema")
             schemas[schema.id] = schema
         elif opcode == Opcode.CHANNEL:
             channel = _parsed(Channel.read, body, at, "channel")
             channels[channel.id] = channel
-        elif opcode == Opcode.CHUNK_INDEX:
-            chunks.append(_parsed(ChunkIndex.read, body, at, "chunk index"))
         elif opcode == Opcode.METADATA_INDEX:
             metadata_indexes.append(_parsed(MetadataIndex.read, body, at, "metadata index"))
         elif opcode == Opcode.STATISTICS:
@@ -184,7 +221,6 @@ def read_index(stream: BinaryIO, size: int) -> FileIndex | None:
     for index in metadata_indexes:
         record = _metadata_at(stream, size, index.offset)
         metadata[record.name] = record.metadata
-    chunks.sort(key=lambda c: c.message_start_time)
     count = statistics.message_count if statistics is not None else 0
     return FileIndex(
         channels=channels,
@@ -194,20 +230,56 @@ def read_index(stream: BinaryIO, size: int) -> FileIndex | None:
         if statistics is not None and count
         else None,
         message_count=count,
-        chunks=chunks,
-        starts=[c.message_start_time for c in chunks],
-        longest_chunk_ns=max(
-            (c.message_end_time - c.message_start_time for c in chunks), default=0
-        ),
+        chunks=chunks.table(),
     )
 
 
-def _summary_section(stream: BinaryIO, size: int) -> tuple[int, bytes] | None:
-    """Where the summary section starts and its bytes, its CRC checked; None without."""
+CHUNK_INDEX_HEAD = struct.Struct("<QQQQI")  # start, end, chunk offset, chunk length, map bytes
+MAP_ENTRY_BYTES = 10  # channel id (u16), message index offset (u64)
+
+
+class _ChunkColumns:
+    """The chunk index records of a summary, gathered into a :class:`ChunkTable`."""
+
+    def __init__(self) -> None:
+        self._columns = tuple(array.array("Q") for _ in range(6))
+
+    def add(self, body: bytes, at: int) -> None:
+        """The chunk index record at byte ``at`` with content ``body``, read as mcap's
+        reader reads it (its message index map to the entry that crosses its stated end,
+        then the rest), or damage.
+        """
+        try:
+            start, end, offset, length, map_bytes = CHUNK_INDEX_HEAD.unpack_from(body)
+            after_map = CHUNK_INDEX_HEAD.size + -(-map_bytes // MAP_ENTRY_BYTES) * MAP_ENTRY_BYTES
+            index_length, name_length = struct.unpack_from("<QI", body, after_map)
+            name_at = after_map + 12
+            if name_at + name_length + 16 > len(body):
+                raise struct.error("the record ends before its fields do")
+            body[name_at : name_at + name_length].decode("utf-8")
+        except (struct.error, UnicodeDecodeError) as error:
+            raise DamagedRecordError(at, f"chunk index record unreadable: {error!r}") from None
+        values = (start, end, offset, length, index_length, at)
+        for column, value in zip(self._columns, values, strict=True):
+            column.append(value)
+
+    def table(self) -> ChunkTable:
+        columns = [
+            np.frombuffer(c, dtype=np.uint64) if len(c) else np.zeros(0, np.uint64)
+            for c in self._columns
+        ]
+        order = np.argsort(columns[0], kind="stable")
+        return ChunkTable(*(column[order] for column in columns))
+
+
+def _summary_section(stream: BinaryIO, size: int) -> tuple[int, int] | None:
+    """Where the summary section starts and its length (bytes), its CRC checked; None
+    without one.
+    """
     if size < 2 * len(MAGIC) + FOOTER.size:
         return None
     footer_at = size - len(MAGIC) - FOOTER.size
-    tail = _read_at(stream, size, footer_at, FOOTER.size + len(MAGIC), "footer")
+    tail = read_at(stream, size, footer_at, FOOTER.size + len(MAGIC), "footer")
     if tail[FOOTER.size :] != MAGIC:
         return None
     opcode, length, summary_start, _, summary_crc = FOOTER.unpack_from(tail)
@@ -219,20 +291,57 @@ def _summary_section(stream: BinaryIO, size: int) -> tuple[int, bytes] | None:
         raise DamagedRecordError(
             footer_at, f"the footer's summary offset {summary_start} is outside the file"
         )
-    if footer_at - summary_start > MAX_SUMMARY_BYTES:
-        raise DamagedRecordError(summary_start, "a summary section over 256 MiB")
-    summary = _read_at(stream, size, summary_start, footer_at - summary_start, "summary section")
-    if summary_crc and zlib.crc32(tail[: FOOTER.size - 4], zlib.crc32(summary)) != summary_crc:
-        raise DamagedRecordError(summary_start, "the summary section's CRC does not match")
-    return summary_start, summary
+    summary_length = footer_at - summary_start
+    if summary_crc:
+        crc = 0
+        for block in _blocks(stream, size, summary_start, summary_length, "summary section"):
+            crc = zlib.crc32(block, crc)
+        if zlib.crc32(tail[: FOOTER.size - 4], crc) != summary_crc:
+            raise DamagedRecordError(summary_start, "the summary section's CRC does not match")
+    return summary_start, summary_length
+
+
+SECTION_BLOCK_BYTES = 8 * 1024 * 1024
+
+
+def _blocks(stream: BinaryIO, size: int, start: int, length: int, what: str) -> Iterator[bytes]:
+    """The ``length`` bytes from ``start``, in blocks of SECTION_BLOCK_BYTES."""
+    for at in range(start, start + length, SECTION_BLOCK_BYTES):
+        yield read_at(stream, size, at, min(SECTION_BLOCK_BYTES, start + length - at), what)
+
+
+def _section_records(
+    stream: BinaryIO, size: int, start: int, length: int
+) -> Iterator[tuple[int, int, bytes]]:
+    """The records of the ``length`` bytes from ``start``: opcode, offset, content; read in
+    blocks, a record that crosses a block's end carried into the next.
+    """
+    carried, base = b"", start
+    for block in _blocks(stream, size, start, length, "summary section"):
+        data = carried + block
+        at, end = 0, len(data)
+        while end - at >= RECORD_HEAD.size:
+            opcode, record_length = RECORD_HEAD.unpack_from(data, at)
+            body = at + RECORD_HEAD.size
+            if record_length > start + length - (base + body):
+                raise DamagedRecordError(
+                    base + at, f"a record of {record_length} bytes past its section"
+                )
+            if record_length > end - body:
+                break  # it ends in the next block
+            yield opcode, base + at, data[body : body + record_length]
+            at = body + record_length
+        carried, base = data[at:], base + at
+    if carried:
+        raise DamagedRecordError(base, "a record head cut short")
 
 
 def _metadata_at(stream: BinaryIO, size: int, offset: int) -> Metadata:
-    head = _read_at(stream, size, offset, RECORD_HEAD.size, "metadata record")
+    head = read_at(stream, size, offset, RECORD_HEAD.size, "metadata record")
     opcode, length = RECORD_HEAD.unpack(head)
     if opcode != Opcode.METADATA or length > MAX_CHUNK_BYTES:
         raise DamagedRecordError(offset, "the metadata index points at no metadata record")
-    body = _read_at(stream, size, offset + RECORD_HEAD.size, length, "metadata record")
+    body = read_at(stream, size, offset + RECORD_HEAD.size, length, "metadata record")
     return _metadata(body, offset)
 
 
@@ -240,22 +349,6 @@ def _metadata(body: bytes, offset: int) -> Metadata:
     record: Metadata = _parsed(Metadata.read, body, offset, "metadata")
     record.metadata = {str(k): str(v) for k, v in record.metadata.items()}
     return record
-
-
-def _framed(data: bytes, base: int) -> Iterator[tuple[int, int, bytes]]:
-    """The records in ``data`` (which starts at byte ``base`` of the file): opcode, offset,
-    content.
-    """
-    at, end = 0, len(data)
-    while at < end:
-        if end - at < RECORD_HEAD.size:
-            raise DamagedRecordError(base + at, "a record head cut short")
-        opcode, length = RECORD_HEAD.unpack_from(data, at)
-        body = at + RECORD_HEAD.size
-        if length > end - body:
-            raise DamagedRecordError(base + at, f"a record of {length} bytes past its section")
-        yield opcode, base + at, data[body : body + length]
-        at = body + length
 
 
 def linear_messages(stream: BinaryIO, size: int, damage: DamageLog) -> Iterator[Found]:
@@ -270,7 +363,7 @@ def linear_messages(stream: BinaryIO, size: int, damage: DamageLog) -> Iterator[
     while True:
         if at == size:
             raise DamagedRecordError(at, "the file ends before its data end record", truncated=True)
-        head = _read_at(stream, size, at, RECORD_HEAD.size, "record head")
+        head = read_at(stream, size, at, RECORD_HEAD.size, "record head")
         opcode, length = RECORD_HEAD.unpack(head)
         if opcode not in KNOWN_OPCODES and opcode < 0x80:  # 0x80 and up: user records
             raise DamagedRecordError(at, f"no MCAP record (opcode {opcode:#04x})")
@@ -292,12 +385,12 @@ def linear_messages(stream: BinaryIO, size: int, damage: DamageLog) -> Iterator[
         elif opcode == Opcode.METADATA:
             if length > MAX_CHUNK_BYTES:
                 raise DamagedRecordError(at, f"a metadata record claiming {length} bytes")
-            record = _metadata(_read_at(stream, size, body_at, length, "metadata"), at)
+            record = _metadata(read_at(stream, size, body_at, length, "metadata"), at)
             damage.metadata[record.name] = record.metadata
         elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE):
             if length > MAX_CHUNK_BYTES:
                 raise DamagedRecordError(at, f"a record claiming {length} bytes")
-            content = _read_at(stream, size, body_at, length, "record")
+            content = read_at(stream, size, body_at, length, "record")
             yield from _records(head + content, at, schemas, channels)
         at = body_at + length
     skipped.close()
@@ -319,7 +412,7 @@ class _SkippedChunk:
 
     def count_index(self, stream: BinaryIO, size: int, body_at: int, length: int) -> None:
         if self._chunk is not None and length >= MESSAGE_INDEX_HEAD.size:
-            head = _read_at(stream, size, body_at, MESSAGE_INDEX_HEAD.size, "message index")
+            head = read_at(stream, size, body_at, MESSAGE_INDEX_HEAD.size, "message index")
             self._messages += MESSAGE_INDEX_HEAD.unpack(head)[1] // MESSAGE_INDEX_ENTRY_BYTES
 
     def close(self) -> None:
@@ -341,16 +434,16 @@ def _linear_chunk(
     """The messages of the chunk record at byte ``at``; a damaged one skipped."""
     body_at = at + RECORD_HEAD.size
     if length > MAX_CHUNK_BYTES + 1024:
-        head = _read_at(stream, size, body_at, min(length, CHUNK_HEAD.size), "chunk")
+        head = read_at(stream, size, body_at, min(length, CHUNK_HEAD.size), "chunk")
         skipped.skip(_lost(head, at, f"a chunk of {length} bytes, over the reader's 64 MiB"))
         return
-    content = _read_at(stream, size, body_at, length, "chunk")
+    content = read_at(stream, size, body_at, length, "chunk")
     try:
-        records = _chunk_records(content, at)
+        records = chunk_records(content, at)
     except DamagedRecordError as error:
         skipped.skip(_lost(content, at, error.reason))
         return
-    yield from _chunk_messages(records, at, schemas, channels, skipped.damage)
+    yield from chunk_messages(records, at, schemas, channels, skipped.damage)
 
 
 def _lost(content: bytes, at: int, reason: str) -> LostChunk:
@@ -372,48 +465,79 @@ def indexed_messages(
     all of them in file order otherwise); damaged chunks skipped into ``damage``.
     """
     schemas, channels = dict(index.schemas), dict(index.channels)
-    if start_ns is None and end_ns is None:
-        chunks = sorted(index.chunks, key=lambda c: c.chunk_start_offset)
-        low, high = -1, 2**64
-    else:
-        low = start_ns if start_ns is not None else -1
-        high = end_ns if end_ns is not None else 2**64
-        first = bisect.bisect_left(index.starts, low - index.longest_chunk_ns)
-        last = bisect.bisect_left(index.starts, high)
-        chunks = [c for c in index.chunks[first:last] if c.message_end_time >= low]
-    for chunk in chunks:
+    low, high, rows = chunk_rows(index.chunks, start_ns, end_ns)
+    for row in rows:
+        offset, length = int(index.chunks.offset[row]), int(index.chunks.length[row])
         try:
-            if chunk.chunk_length > MAX_CHUNK_BYTES + 1024:
-                raise DamagedRecordError(
-                    chunk.chunk_start_offset, f"a chunk of {chunk.chunk_length} bytes"
-                )
-            record = _read_at(stream, size, chunk.chunk_start_offset, chunk.chunk_length, "chunk")
-            opcode, length = RECORD_HEAD.unpack_from(record)
-            if opcode != Opcode.CHUNK or length != chunk.chunk_length - RECORD_HEAD.size:
-                raise DamagedRecordError(chunk.chunk_start_offset, "the index points at no chunk")
-            records = _chunk_records(record[RECORD_HEAD.size :], chunk.chunk_start_offset)
+            records = indexed_chunk_records(stream, size, offset, length)
         except DamagedRecordError as error:
-            damage.lose(
-                LostChunk(
-                    chunk.chunk_start_offset,
-                    chunk.message_start_time,
-                    chunk.message_end_time,
-                    _indexed_count(stream, size, chunk),
-                    error.reason,
-                )
-            )
+            damage.lose(lost_indexed_chunk(stream, size, index.chunks, row, error.reason))
             continue
-        for found in _chunk_messages(records, chunk.chunk_start_offset, schemas, channels, damage):
+        for found in chunk_messages(records, offset, schemas, channels, damage):
             if low <= found[2] < high:
                 yield found
 
 
-def _indexed_count(stream: BinaryIO, size: int, chunk: ChunkIndex) -> int | None:
-    """The messages a chunk held, from its message index records (None: unreadable)."""
+def chunk_rows(
+    chunks: ChunkTable, start_ns: int | None, end_ns: int | None
+) -> tuple[int, int, np.ndarray]:
+    """The window [low, high) of log times and the rows of the chunks to read for it: all
+    in file order without a window, else those meeting it in start order.
+    """
+    if start_ns is None and end_ns is None:
+        return -1, 2**64, chunks.in_file_order()
+    low = start_ns if start_ns is not None else -1
+    high = end_ns if end_ns is not None else 2**64
+    return low, high, chunks.within(low, high)
+
+
+def indexed_chunk_records(stream: BinaryIO, size: int, offset: int, length: int) -> bytes:
+    """The decompressed records of the chunk record the summary puts at ``offset``.
+
+    Raises:
+        DamagedRecordError: no such chunk there, or one that cannot be read.
+    """
+    if length > MAX_CHUNK_BYTES + 1024:
+        raise DamagedRecordError(offset, f"a chunk of {length} bytes")
+    record = read_at(stream, size, offset, length, "chunk")
+    check_chunk_head(record, offset, length)
+    return chunk_records(record[RECORD_HEAD.size :], offset)
+
+
+def check_chunk_head(record: bytes, offset: int, length: int) -> None:
+    """Raises DamagedRecordError unless ``record`` starts a chunk record of ``length``."""
+    opcode, content_length = RECORD_HEAD.unpack_from(record)
+    if opcode != Opcode.CHUNK or content_length != length - RECORD_HEAD.size:
+        raise DamagedRecordError(offset, "the index points at no chunk")
+
+
+def lost_indexed_chunk(
+    stream: BinaryIO, size: int, chunks: ChunkTable, row: int, reason: str
+) -> LostChunk:
+    """The chunk of ``row`` in the table, skipped for ``reason``: with its span and the
+    messages its message indexes say it held.
+    """
+    return LostChunk(
+        int(chunks.offset[row]),
+        int(chunks.start_ns[row]),
+        int(chunks.end_ns[row]),
+        _indexed_count(stream, size, int(chunks.index_at[row])),
+        reason,
+    )
+
+
+def _indexed_count(stream: BinaryIO, size: int, index_at: int) -> int | None:
+    """The messages a chunk held, from the message index records its chunk index record
+    (at byte ``index_at``) names (None: unreadable).
+    """
+    head = read_at(stream, size, index_at, RECORD_HEAD.size, "chunk index")
+    _, length = RECORD_HEAD.unpack(head)
+    body = read_at(stream, size, index_at + RECORD_HEAD.size, length, "chunk index")
+    chunk = _parsed(ChunkIndex.read, body, index_at, "chunk index")
     count = 0
     try:
         for offset in chunk.message_index_offsets.values():
-            head = _read_at(
+            head = read_at(
                 stream, size, offset, RECORD_HEAD.size + MESSAGE_INDEX_HEAD.size, "message index"
             )
             opcode, _ = RECORD_HEAD.unpack_from(head)
@@ -426,7 +550,7 @@ def _indexed_count(stream: BinaryIO, size: int, chunk: ChunkIndex) -> int | None
     return count
 
 
-def _chunk_records(content: bytes, at: int) -> bytes:
+def chunk_records(content: bytes, at: int) -> bytes:
     """The records inside a chunk record's content (the chunk at byte ``at``), decompressed
     within the declared size and :data:`MAX_CHUNK_BYTES`, their CRC checked.
     """
@@ -481,7 +605,7 @@ def _decompressed(compression: bytes, data: bytes, limit: int) -> bytes:
     raise ValueError(f"compressed with {compression[:32]!r}, unknown here")
 
 
-def _chunk_messages(
+def chunk_messages(
     records: bytes,
     at: int,
     schemas: dict[int, Schema],

@@ -21,7 +21,7 @@ import stat
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from types import SimpleNamespace
-from typing import BinaryIO
+from typing import BinaryIO, TypeVar
 
 from mcap.records import Channel, Schema
 from mcap_ros2.decoder import DecoderFactory
@@ -33,6 +33,7 @@ from pipe_conveyor_monitor.core.cdr_fields import (
     stamped_first_float64,
 )
 from pipe_conveyor_monitor.core.units import NS_PER_S
+from pipe_conveyor_monitor.review.chunk_batches import MessageBatch, batches_of, indexed_batches
 from pipe_conveyor_monitor.review.errors import ReviewError
 from pipe_conveyor_monitor.review.mcap_reading import (
     DamagedRecordError,
@@ -47,6 +48,7 @@ from pipe_conveyor_monitor.review.mcap_reading import (
 )
 
 __all__ = [
+    "FileBatch",
     "FileSummary",
     "RecordedChannel",
     "RecordedMessage",
@@ -55,6 +57,7 @@ __all__ = [
 ]
 
 MAGIC = b"\x89MCAP0\r\n"
+T = TypeVar("T")
 
 
 class UnreadableMessageError(ReviewError):
@@ -138,6 +141,18 @@ class RecordedChannel:
     offered_qos_profiles: str
 
 
+@dataclasses.dataclass(frozen=True)
+class FileBatch:
+    """A batch of one file's messages (its number in :attr:`Recordings.paths`), with the
+    channels and schemas its channel ids refer to.
+    """
+
+    file: int
+    messages: MessageBatch
+    channels: dict[int, Channel]
+    schemas: dict[int, Schema]
+
+
 @dataclasses.dataclass
 class FileSummary:
     """What was read of one file: messages, whether it was finished, where reading stopped
@@ -169,6 +184,7 @@ class Recordings:
         self._unreadable_seen: set[tuple[str, int]] = set()
         self._mistyped: set[str] = set()
         self._decoders = DecoderFactory()
+        self._batch_decoders: dict[tuple[int, int], Callable[[bytes], SimpleNamespace] | None] = {}
         self._indexes: dict[int, FileIndex | None] = {}
         self._catalogues: dict[int, _Catalogue] = {}
 
@@ -268,7 +284,7 @@ class Recordings:
         with summary.path.open("rb") as stream:
             index = self._index(number, stream)
             found: Iterable[Found]
-            if index is not None and (index.chunks or not index.message_count):
+            if index is not None and (len(index.chunks) or not index.message_count):
                 found = indexed_messages(
                     stream, size, index, damage, start_ns=start_ns, end_ns=end_ns
                 )
@@ -277,6 +293,71 @@ class Recordings:
             yield from self._decoded(
                 summary, in_log_time_order(_up_to_damage(summary, found, damage, size))
             )
+
+    def batches(
+        self,
+        *,
+        start_ns: int | None = None,
+        end_ns: int | None = None,
+        windows: list[tuple[int, int]] | None = None,
+    ) -> Iterator[FileBatch]:
+        """Every message of every file within [``start_ns``, ``end_ns``) if given, in
+        columns, file by file, each in file order (not log-time order): what
+        :meth:`messages` reads, with the same damage noted, a block of chunks at a time.
+        With ``windows`` ([start, end) log times, ns), the messages of the chunks that meet
+        them instead (a file without a summary: all of them), in the order
+        :meth:`messages` reads a window's.
+        """
+        for number, summary in enumerate(self.files):
+            summary.messages = 0
+            size, damage = self._sizes[number], self._damage[number]
+            with summary.path.open("rb") as stream:
+                index = self._index(number, stream)
+                channels: dict[int, Channel] = {}
+                schemas: dict[int, Schema] = {}
+                found: Iterable[MessageBatch]
+                if index is not None and (len(index.chunks) or not index.message_count):
+                    channels |= index.channels
+                    schemas |= index.schemas
+                    found = indexed_batches(
+                        stream,
+                        size,
+                        index,
+                        damage,
+                        start_ns=start_ns,
+                        end_ns=end_ns,
+                        windows=windows,
+                        channels=channels,
+                        schemas=schemas,
+                    )
+                else:
+                    found = batches_of(
+                        _within(linear_messages(stream, size, damage), start_ns, end_ns),
+                        channels=channels,
+                        schemas=schemas,
+                    )
+                for batch in _up_to_damage(summary, found, damage, size):
+                    summary.messages += len(batch)
+                    yield FileBatch(number, batch, channels, schemas)
+
+    def message_of(self, batch: FileBatch, row: int) -> RecordedMessage:
+        """The message in ``row`` of ``batch``, with its decoder."""
+        channel = batch.channels[int(batch.messages.channel[row])]
+        schema = batch.schemas.get(channel.schema_id)
+        key = (batch.file, channel.id)
+        if key not in self._batch_decoders:
+            try:
+                decoder = self._decoders.decoder_for(channel.message_encoding, schema)
+            except Exception:  # a definition its parser cannot take
+                decoder = None
+            self._batch_decoders[key] = decoder
+        return RecordedMessage(
+            channel.topic,
+            schema.name if schema else "",
+            int(batch.messages.log_time[row]),
+            batch.messages.data(row),
+            self._batch_decoders[key],
+        )
 
     def _decoded(self, summary: FileSummary, found: Iterable[Found]) -> Iterator[RecordedMessage]:
         cache: dict[int, Callable[[bytes], SimpleNamespace] | None] = {}
@@ -301,8 +382,8 @@ def _within(found: Iterable[Found], start_ns: int | None, end_ns: int | None) ->
 
 
 def _up_to_damage(
-    summary: FileSummary, found: Iterable[Found], damage: DamageLog, size: int
-) -> Iterator[Found]:
+    summary: FileSummary, found: Iterable[T], damage: DamageLog, size: int
+) -> Iterator[T]:
     """``found`` until the file's damage, noted in ``summary.stopped``; the chunks skipped
     on the way in ``summary.lost``.
     """

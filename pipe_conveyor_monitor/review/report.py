@@ -12,19 +12,17 @@ from __future__ import annotations
 
 import dataclasses
 import datetime
-import random
-import statistics
 import textwrap
 from collections.abc import Callable
 from typing import Any
 
 from pipe_conveyor_monitor.core.topics import DIAGNOSTICS, OVERLOAD, SUITE_TOPICS
 from pipe_conveyor_monitor.core.units import NS_PER_S
+from pipe_conveyor_monitor.review.cross_checks import cross_check_all
 from pipe_conveyor_monitor.review.errors import ReviewError
 from pipe_conveyor_monitor.review.incidents import (
     INCIDENTS_RECORD,
     RecordedIncident,
-    cross_check,
     incidents_from_events,
     incidents_from_records,
     merged,
@@ -42,60 +40,11 @@ from pipe_conveyor_monitor.review.setting_changes import (
     changes_of,
 )
 from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
+from pipe_conveyor_monitor.review.topic_census import TopicStats, take_census
 
 __all__ = ["Review", "TopicStats", "file_lines", "review"]
 
-GAP_FACTOR = 10.0
-"""A stream's gap: more than this many times its usual interval (the 90th percentile of its
-intervals: streams come in bursts, two feed values at once, a row per gauge)..."""
-MIN_GAP_S = 0.05
-"""...and longer than this."""
-MIN_MESSAGES_FOR_GAPS = 50
-INTERVAL_SAMPLE = 2000
-MAX_GAPS_KEPT = 1000
 TEXT_WIDTH = 100
-
-
-@dataclasses.dataclass
-class TopicStats:
-    """One topic: its type, how many messages, when the first and last came, its gaps."""
-
-    name: str
-    type_name: str
-    count: int = 0
-    first_ns: int = 0
-    last_ns: int = 0
-    gaps: list[tuple[int, float]] = dataclasses.field(default_factory=list)
-    """(start, ns; length, s) of each gap longer than expected."""
-    _intervals: list[float] = dataclasses.field(default_factory=list, repr=False)
-    _candidates: list[tuple[int, float]] = dataclasses.field(default_factory=list, repr=False)
-
-    def rate_hz(self) -> float:
-        span = (self.last_ns - self.first_ns) / NS_PER_S
-        return (self.count - 1) / span if self.count > 1 and span > 0 else 0.0
-
-    def take(self, log_time_ns: int, rng: random.Random) -> None:
-        if self.count:
-            interval = (log_time_ns - self.last_ns) / NS_PER_S
-            # a reservoir sample of the intervals gives the median in bounded memory
-            if len(self._intervals) < INTERVAL_SAMPLE:
-                self._intervals.append(interval)
-            elif (k := rng.randrange(self.count)) < INTERVAL_SAMPLE:
-                self._intervals[k] = interval
-            if interval > MIN_GAP_S and len(self._candidates) < MAX_GAPS_KEPT:
-                self._candidates.append((self.last_ns, interval))
-        else:
-            self.first_ns = log_time_ns
-        self.count += 1
-        self.last_ns = log_time_ns
-
-    def settle(self) -> None:
-        """Keep the gaps longer than GAP_FACTOR x the usual interval."""
-        if self.count < MIN_MESSAGES_FOR_GAPS or len(self._intervals) < 2:
-            return
-        usual = statistics.quantiles(self._intervals, n=10)[-1]
-        expected = GAP_FACTOR * usual
-        self.gaps = [(start, length) for start, length in self._candidates if length > expected]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -327,39 +276,24 @@ def review(
     Raises:
         ReviewError: nothing of this suite in the window.
     """
-    topics: dict[str, TopicStats] = {}
     events: list[dict[str, str]] = []
-    rng = random.Random(0)
-
     changes: list[SettingChange] = []
-
-    def take_event(message: RecordedMessage) -> None:
-        events.append(_event(message))
-
-    def take_changes(message: RecordedMessage) -> None:
-        changes.extend(changes_of(message))
-
-    readers: dict[str, Callable[[RecordedMessage], object] | None] = {}
-    for k, message in enumerate(recordings.messages(start_ns=start_ns, end_ns=end_ns)):
-        stats = topics.get(message.topic)
-        if stats is None:
-            stats = topics[message.topic] = TopicStats(message.topic, message.type_name)
-            readers[message.topic] = (
-                take_event
-                if message.topic.endswith(OVERLOAD.under("/"))
-                else take_changes
-                if message.topic == PARAMETER_EVENTS
-                else None
-            )
-        stats.take(message.log_time_ns, rng)
-        reader = readers[message.topic]
-        if reader is not None:
-            try:
-                reader(message)
-            except UnreadableMessageError as error:
-                recordings.skip_unreadable(message, error)
-        if k % 100_000 == 0:
-            progress(k)
+    census = take_census(
+        recordings,
+        lambda topic: topic.endswith(OVERLOAD.under("/")) or topic == PARAMETER_EVENTS,
+        start_ns=start_ns,
+        end_ns=end_ns,
+        progress=progress,
+    )
+    for message in census.read_whole:
+        try:
+            if message.topic == PARAMETER_EVENTS:
+                changes.extend(changes_of(message))
+            else:
+                events.append(_event(message))
+        except UnreadableMessageError as error:
+            recordings.skip_unreadable(message, error)
+    topics = census.topics
     counted = [f.messages for f in recordings.files]  # the window passes below count again
     if not topics:
         raise ReviewError(
@@ -387,8 +321,7 @@ def review(
         for incident in merged(records.incidents, announced)
         if _began_within(incident, start_ns, end_ns)
     ]
-    for incident in incidents:
-        cross_check(recordings, suite, incident)
+    cross_check_all(recordings, suite, incidents)
     for summary, count in zip(recordings.files, counted, strict=True):
         summary.messages = count
     return Review(

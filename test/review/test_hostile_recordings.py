@@ -22,10 +22,7 @@ import lz4.frame  # type: ignore[import-untyped]
 import pytest
 import zstandard
 from mcap.opcode import Opcode
-from mcap.reader import make_reader
-from mcap.records import Chunk, Message
-from mcap.stream_reader import StreamReader, breakup_chunk
-from mcap_files import force, small_recording, without_topic
+from mcap_files import chunk_offsets, flipped_chunk, force, small_recording, without_topic
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
@@ -54,14 +51,6 @@ def run(command: str, *arguments: str, tmp_path: Path) -> tuple[int, str, str, i
         timeout=COMMAND_TIMEOUT_S,
     )
     return result.returncode, result.stdout, result.stderr, int(peak.read_text(encoding="utf-8"))
-
-
-def chunk_offsets(path: Path) -> list[int]:
-    """Where the file's chunks start, as mcap's own reader finds them in its summary."""
-    with path.open("rb") as stream:
-        summary = make_reader(stream).get_summary()
-    assert summary is not None
-    return sorted(c.chunk_start_offset for c in summary.chunk_indexes)
 
 
 def patched(path: Path, at: int, data: bytes) -> Path:
@@ -216,26 +205,6 @@ def test_messages_that_are_not_of_their_type_are_skipped_and_counted(tmp_path: P
     assert status == 0, err
     assert "UNREADABLE: 3 messages on /belt/lateral_force skipped" in out
     assert "Traceback" not in err
-
-
-def flipped_chunk(recording: Path, tmp_path: Path) -> tuple[Path, Chunk, int, int]:
-    """A copy of ``recording`` with 8 bytes flipped inside the compressed data of its middle
-    chunk: the copy, the intact chunk, its offset and its messages (mcap's own reader on the
-    intact file).
-    """
-    offset = chunk_offsets(recording)[len(chunk_offsets(recording)) // 2]
-    with recording.open("rb") as stream:
-        stream.seek(offset)
-        reader = StreamReader(stream, skip_magic=True, emit_chunks=True)
-        chunk = next(r for r in reader.records if isinstance(r, Chunk))
-    held = sum(isinstance(r, Message) for r in breakup_chunk(chunk))
-    data = bytearray(recording.read_bytes())
-    middle = offset + 9 + 8 * 3 + 4 + 4 + len(chunk.compression) + 8 + len(chunk.data) // 2
-    for k in range(8):
-        data[middle + k] ^= 0xFF
-    damaged = tmp_path / "flipped.mcap"
-    damaged.write_bytes(bytes(data))
-    return damaged, chunk, offset, held
 
 
 def test_a_chunk_with_flipped_bytes_is_named_and_the_chunks_after_it_are_read(

@@ -1,0 +1,588 @@
+"""A finished MCAP file's messages in columns, a block of chunks at a time: what the review
+reads a year of recordings with.
+
+A block is up to :data:`BLOCK_BYTES` of consecutive chunks, read from the file in one call
+and decompressed chunk by chunk on a thread of its own (zstd lets go of the interpreter
+while it works, so reading the next block overlaps taking this one apart). Its records are
+then framed all at once, in lockstep: one numpy step per record of the longest chunk, each
+step reading the next record head of every chunk. A message becomes a row of
+:class:`MessageBatch`: its channel id, log time and where its bytes lie in the block.
+
+Only chunks that read cleanly take this path: zstd with the layout checked, the size and
+CRC as declared, message records only, on channels the summary defines. Any other chunk
+(damaged, another compression, schema or channel records inside) goes through
+:mod:`mcap_reading`'s record-by-record path, so it is skipped, named and counted exactly
+as it is there, and its messages join the batch in their place.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import os
+import queue
+import threading
+import zlib
+from collections.abc import Iterable, Iterator
+from typing import BinaryIO
+
+import numpy as np
+import zstandard
+from mcap.records import Channel, Schema
+
+from pipe_conveyor_monitor.review.mcap_reading import (
+    MAX_CHUNK_BYTES,
+    DamagedRecordError,
+    DamageLog,
+    FileIndex,
+    Found,
+    chunk_messages,
+    chunk_rows,
+    indexed_chunk_records,
+    lost_indexed_chunk,
+)
+
+__all__ = ["BLOCK_BYTES", "MessageBatch", "batches_of", "indexed_batches"]
+
+BLOCK_BYTES = 16 * 1024 * 1024
+"""The most of the file read in one call (several hundred of the suite's chunks)."""
+QUEUED_BLOCKS = 2
+"""Blocks decompressed ahead of the one being taken apart (memory: 2 x 16 MiB x ~2.5)."""
+CHUNK_OPCODE, MESSAGE_OPCODE = 0x06, 0x05
+RECORD_HEAD_BYTES = 9  # opcode, u64 length
+MESSAGE_HEAD_BYTES = 22  # channel id u16, sequence u32, log time u64, publish time u64
+ZSTD_CHUNK_HEAD_BYTES = 53  # record head, start, end, size, crc, "zstd" named, records length
+
+
+@dataclasses.dataclass(frozen=True)
+class MessageBatch:
+    """Messages in file order as columns: channel id, log time (ns), and the span of each
+    one's bytes in ``buffer``.
+    """
+
+    buffer: bytes
+    channel: np.ndarray
+    log_time: np.ndarray
+    data_start: np.ndarray
+    data_end: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.channel)
+
+    def data(self, row: int) -> bytes:
+        """The bytes of the message in ``row``."""
+        return self.buffer[int(self.data_start[row]) : int(self.data_end[row])]
+
+    def rows(self, selected: np.ndarray | slice) -> MessageBatch:
+        """The batch of the ``selected`` rows (a mask or indices), over the same buffer."""
+        return MessageBatch(
+            self.buffer,
+            self.channel[selected],
+            self.log_time[selected],
+            self.data_start[selected],
+            self.data_end[selected],
+        )
+
+    @classmethod
+    def joined(cls, parts: list[MessageBatch]) -> MessageBatch:
+        """``parts`` one after the other, over one buffer."""
+        if len(parts) == 1:
+            return parts[0]
+        buffers: dict[int, tuple[int, bytes]] = {}  # parts of one block share its buffer
+        for part in parts:
+            if id(part.buffer) not in buffers:
+                shift = sum(len(b) for _, b in buffers.values())
+                buffers[id(part.buffer)] = (shift, part.buffer)
+        shifts = [buffers[id(p.buffer)][0] for p in parts]
+        return cls(
+            b"".join(b for _, b in buffers.values()),
+            np.concatenate([p.channel for p in parts]),
+            np.concatenate([p.log_time for p in parts]),
+            np.concatenate([p.data_start + s for p, s in zip(parts, shifts, strict=True)]),
+            np.concatenate([p.data_end + s for p, s in zip(parts, shifts, strict=True)]),
+        )
+
+
+EMPTY = MessageBatch(
+    b"",
+    np.zeros(0, np.uint16),
+    np.zeros(0, np.uint64),
+    np.zeros(0, np.int64),
+    np.zeros(0, np.int64),
+)
+
+
+def batches_of(
+    found: Iterable[Found],
+    size: int = 100_000,
+    *,
+    channels: dict[int, Channel] | None = None,
+    schemas: dict[int, Schema] | None = None,
+) -> Iterator[MessageBatch]:
+    """Messages one at a time (the record-by-record path) as batches of ``size``; the
+    channels and schemas they are on put into ``channels`` and ``schemas``.
+    """
+    channel: list[int] = []
+    log_time: list[int] = []
+    datas: list[bytes] = []
+    try:
+        for item in found:
+            if channels is not None:
+                channels[item[0].id] = item[0]
+            if schemas is not None and item[1] is not None:
+                schemas[item[1].id] = item[1]
+            channel.append(item[0].id)
+            log_time.append(item[2])
+            datas.append(item[3])
+            if len(datas) == size:
+                yield _batch(channel, log_time, datas)
+                channel, log_time, datas = [], [], []
+    finally:  # damage ends ``found``: what came before it is still read
+        if datas:
+            yield _batch(channel, log_time, datas)
+
+
+def _batch(channel: list[int], log_time: list[int], datas: list[bytes]) -> MessageBatch:
+    ends = np.cumsum(np.array([len(d) for d in datas], dtype=np.int64))
+    return MessageBatch(
+        b"".join(datas),
+        np.array(channel, dtype=np.uint16),
+        np.array(log_time, dtype=np.uint64),
+        ends - np.array([len(d) for d in datas], dtype=np.int64),
+        ends,
+    )
+
+
+@dataclasses.dataclass
+class _Block:
+    """One block as read and decompressed: per chunk either its records (``records``
+    holds them all, chunk ``k`` from ``starts[k]`` to ``ends[k]``) or None (``slow``: read
+    it record by record).
+    """
+
+    rows: np.ndarray
+    records: bytes
+    starts: np.ndarray
+    ends: np.ndarray
+    fast: np.ndarray
+    raw: bytes = b""
+    """The block as read from the file: the chunks and the message indexes after them."""
+    index_at: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, np.int64))
+    index_end: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, np.int64))
+    """Where each chunk's message indexes start and end in ``raw``."""
+
+
+@dataclasses.dataclass(frozen=True)
+class _Source:
+    """The file being read: its stream and size, its summary, the channels and schemas met
+    so far, the damage noted, and which channel ids the summary defines.
+    """
+
+    stream: BinaryIO
+    size: int
+    index: FileIndex
+    damage: DamageLog
+    channels: dict[int, Channel]
+    schemas: dict[int, Schema]
+    known: np.ndarray
+
+
+def indexed_batches(
+    stream: BinaryIO,
+    size: int,
+    index: FileIndex,
+    damage: DamageLog,
+    *,
+    start_ns: int | None = None,
+    end_ns: int | None = None,
+    windows: list[tuple[int, int]] | None = None,
+    channels: dict[int, Channel] | None = None,
+    schemas: dict[int, Schema] | None = None,
+) -> Iterator[MessageBatch]:
+    """The messages of the chunks the summary lists, a block at a time, as
+    :func:`mcap_reading.indexed_messages` gives them (same order, same window, same
+    damage), in columns; ``channels`` and ``schemas`` (the summary's if not given) learn
+    what chunks define. With ``windows`` ([start, end) log times, ns), every message of the
+    chunks that meet one of them, in start order.
+    """
+    low, high, rows = chunk_rows(index.chunks, start_ns, end_ns)
+    if windows is not None:
+        low, high = -1, 2**64
+        met = [index.chunks.within(a, b) for a, b in windows]
+        rows = np.unique(np.concatenate(met)) if met else np.zeros(0, np.int64)
+    known = np.zeros(65536, dtype=bool)
+    known[list(index.channels)] = True
+    source = _Source(
+        stream,
+        size,
+        index,
+        damage,
+        channels if channels is not None else dict(index.channels),
+        schemas if schemas is not None else dict(index.schemas),
+        known,
+    )
+    blocks: queue.Queue[_Block | BaseException | None] = queue.Queue(QUEUED_BLOCKS)
+    stop = threading.Event()
+    reader = threading.Thread(
+        target=_read_blocks, args=(source, rows, blocks, stop), name="mcap-blocks", daemon=True
+    )
+    reader.start()
+    try:
+        while (block := blocks.get()) is not None:
+            if isinstance(block, BaseException):
+                raise block
+            batch = _block_messages(source, block)
+            if low > 0 or high < 2**64:
+                inside = (batch.log_time >= max(low, 0)) & (batch.log_time < min(high, 2**64 - 1))
+                batch = batch.rows(inside)
+            if len(batch):
+                yield batch
+    finally:
+        stop.set()
+        while reader.is_alive():
+            with contextlib.suppress(queue.Empty):
+                blocks.get(timeout=0.1)
+        reader.join()
+
+
+def _read_blocks(
+    source: _Source,
+    rows: np.ndarray,
+    out: queue.Queue[_Block | BaseException | None],
+    stop: threading.Event,
+) -> None:
+    """Read and decompress ``rows``' chunks a block at a time into ``out`` (then None)."""
+    index, size = source.index, source.size
+    try:
+        offsets = index.chunks.offset[rows].astype(np.int64)
+        lengths = index.chunks.length[rows].astype(np.int64)
+        index_lengths = np.minimum(index.chunks.index_length[rows], size).astype(np.int64)
+        first = 0
+        while first < len(rows) and not stop.is_set():
+            last = _block_end(offsets, lengths + index_lengths, first)
+            part = slice(first, last)
+            out.put(
+                _decompressed_block(
+                    source, rows[part], offsets[part], lengths[part], index_lengths[part]
+                )
+            )
+            first = last
+        out.put(None)
+    except BaseException as error:  # handed to the consumer, raised there
+        out.put(error)
+
+
+def _block_end(offsets: np.ndarray, lengths: np.ndarray, first: int) -> int:
+    """The end (exclusive) of the block of chunks from ``first``: consecutive in the file,
+    at most BLOCK_BYTES from the first's start (one chunk at least).
+    """
+    base = offsets[first]
+    limit = min(len(offsets), first + 65536)
+    ends = offsets[first:limit] + lengths[first:limit]
+    fits = (ends - base <= BLOCK_BYTES) & (offsets[first:limit] >= base)
+    increasing = np.concatenate([[True], offsets[first + 1 : limit] > offsets[first : limit - 1]])
+    good = fits & np.logical_and.accumulate(increasing)
+    return first + max(1, int(np.argmin(good)) if not good.all() else len(good))
+
+
+def _decompressed_block(
+    source: _Source,
+    rows: np.ndarray,
+    offsets: np.ndarray,
+    lengths: np.ndarray,
+    index_lengths: np.ndarray,
+) -> _Block:
+    """The chunks of one block decompressed where their heads are as the suite's (and
+    rosbag2's) writer lays them out and their size and CRC check; the rest marked slow.
+    """
+    fast = np.zeros(len(rows), dtype=bool)
+    starts = np.zeros(len(rows), dtype=np.int64)
+    ends = np.zeros(len(rows), dtype=np.int64)
+    base = int(offsets[0])
+    span = min(int((offsets + lengths + index_lengths).max()), source.size) - base
+    block = os.pread(source.stream.fileno(), span, base)  # positional: the consumer reads too
+    if len(block) < int((offsets + lengths).max()) - base:
+        return _Block(rows, b"", starts, ends, fast)
+    view = np.frombuffer(block, dtype=np.uint8)
+    at = offsets - base
+    fits = (lengths >= ZSTD_CHUNK_HEAD_BYTES) & (lengths <= MAX_CHUNK_BYTES + 1024)
+    head = np.zeros((len(rows), ZSTD_CHUNK_HEAD_BYTES), dtype=np.uint8)
+    head[fits] = view[at[fits, None] + np.arange(ZSTD_CHUNK_HEAD_BYTES)]
+    content_length = _u64(head, 1)
+    uncompressed = _u64(head, 25)
+    crc = _u32(head, 33)
+    fast = (
+        fits
+        & (head[:, 0] == CHUNK_OPCODE)
+        & (content_length == lengths - RECORD_HEAD_BYTES)
+        & (_u32(head, 37) == 4)
+        & (head[:, 41:45] == np.frombuffer(b"zstd", np.uint8)).all(axis=1)
+        & (_u64(head, 45) == lengths - ZSTD_CHUNK_HEAD_BYTES)
+        & (uncompressed <= MAX_CHUNK_BYTES)
+    )
+    decompressor = zstandard.ZstdDecompressor()
+    memory = memoryview(block)
+    parts: list[bytes] = []
+    filled = 0
+    for k in np.flatnonzero(fast):
+        start = int(at[k]) + ZSTD_CHUNK_HEAD_BYTES
+        declared = int(uncompressed[k])
+        try:
+            records = decompressor.decompress(
+                memory[start : int(at[k] + lengths[k])], max_output_size=declared + 1
+            )
+        except zstandard.ZstdError:
+            fast[k] = False
+            continue
+        if len(records) != declared or (crc[k] and zlib.crc32(records) != crc[k]):
+            fast[k] = False
+            continue
+        parts.append(records)
+        starts[k], ends[k] = filled, filled + declared
+        filled += declared
+    index_at = at + lengths
+    return _Block(
+        rows,
+        b"".join(parts),
+        starts,
+        ends,
+        fast,
+        block,
+        index_at,
+        np.minimum(index_at + index_lengths, len(block)),
+    )
+
+
+def _u64(head: np.ndarray, at: int) -> np.ndarray:
+    return np.ascontiguousarray(head[:, at : at + 8]).view("<u8").ravel().astype(np.int64)
+
+
+def _u32(head: np.ndarray, at: int) -> np.ndarray:
+    return np.ascontiguousarray(head[:, at : at + 4]).view("<u4").ravel().astype(np.int64)
+
+
+def _block_messages(source: _Source, block: _Block) -> MessageBatch:
+    """The messages of a decompressed block in chunk order: framed in lockstep where the
+    chunk read cleanly, record by record where it did not.
+    """
+    framed = _framed_by_index(block)
+    if framed is not None:
+        chunk_of, batch = framed
+        clean = np.ones(len(block.rows), dtype=bool)
+        clean[chunk_of[~source.known[batch.channel]]] = False
+        block.fast &= clean
+        batch = batch.rows(block.fast[chunk_of])
+        chunk_of = chunk_of[block.fast[chunk_of]]
+    if block.fast.all() and framed is not None:
+        return batch
+    parts: list[MessageBatch] = []
+    if framed is not None:
+        bounds = np.searchsorted(chunk_of, np.arange(len(block.rows) + 1))
+    for k in range(len(block.rows)):
+        if block.fast[k] and framed is not None:
+            parts.append(batch.rows(slice(bounds[k], bounds[k + 1])))
+        else:
+            parts.extend(_slow_chunk(source, int(block.rows[k])))
+    parts = [p for p in parts if len(p)]
+    return MessageBatch.joined(parts) if parts else EMPTY
+
+
+def _slow_chunk(source: _Source, row: int) -> Iterator[MessageBatch]:
+    """One chunk record by record, as :func:`mcap_reading.indexed_messages` reads it."""
+    chunks = source.index.chunks
+    offset, length = int(chunks.offset[row]), int(chunks.length[row])
+    try:
+        records = indexed_chunk_records(source.stream, source.size, offset, length)
+    except DamagedRecordError as error:
+        lost = lost_indexed_chunk(source.stream, source.size, chunks, row, error.reason)
+        source.damage.lose(lost)
+        return
+    yield from batches_of(
+        chunk_messages(records, offset, source.schemas, source.channels, source.damage)
+    )
+
+
+def _framed(block: _Block) -> tuple[np.ndarray, MessageBatch] | None:
+    """Every record of the block's clean chunks, framed in lockstep: the chunk of each
+    message and the messages; chunks whose records do not frame (a length past the
+    chunk's end, a record other than a message) marked slow in ``block.fast``.
+    """
+    chunks = np.flatnonzero(block.fast)
+    if not len(chunks) or len(block.records) < RECORD_HEAD_BYTES + MESSAGE_HEAD_BYTES:
+        return None
+    view = np.frombuffer(block.records, dtype=np.uint8)
+    lengths = _unaligned(block.records, "<u8", 1)  # a record's length, by where it starts
+    last_head = len(lengths) - 1
+    cursor = block.starts[chunks].copy()
+    end = block.ends[chunks]
+    found_chunk: list[np.ndarray] = []
+    found_at: list[np.ndarray] = []
+    active = np.flatnonzero(cursor < end)
+    bad = np.zeros(len(chunks), dtype=bool)
+    while len(active):
+        at = cursor[active]
+        length = np.minimum(lengths[np.minimum(at, last_head)], MAX_CHUNK_BYTES).astype(np.int64)
+        following = at + RECORD_HEAD_BYTES + length
+        ok = (view[at] == MESSAGE_OPCODE) & (length >= MESSAGE_HEAD_BYTES)
+        ok &= following <= end[active]
+        if not ok.all():
+            bad[active[~ok]] = True
+            active, at, following = active[ok], at[ok], following[ok]
+        found_chunk.append(active)
+        found_at.append(at)
+        cursor[active] = following
+        active = active[following < end[active]]
+    block.fast[chunks[bad]] = False
+    chunk_index = np.concatenate(found_chunk)
+    at = np.concatenate(found_at)
+    order = np.lexsort((at, chunk_index))
+    chunk_index, at = chunk_index[order], at[order]
+    body = at + RECORD_HEAD_BYTES
+    batch = MessageBatch(
+        block.records,
+        _unaligned(block.records, "<u2", 0)[body],
+        _unaligned(block.records, "<u8", 6)[body],
+        body + MESSAGE_HEAD_BYTES,
+        body + lengths[at].astype(np.int64),
+    )
+    return chunks[chunk_index], batch
+
+
+def _unaligned(buffer: bytes, dtype: str, shift: int) -> np.ndarray:
+    """The ``dtype`` value that starts ``shift`` bytes after every byte of ``buffer``."""
+    width = np.dtype(dtype).itemsize
+    count = len(buffer) - shift - width + 1
+    return np.ndarray((max(count, 0),), dtype, buffer, shift, (1,))
+
+
+MESSAGE_INDEX_OPCODE = 0x07
+MESSAGE_INDEX_HEAD_BYTES = 15  # record head, channel id u16, pairs length u32
+INDEX_ENTRY_BYTES = 16  # log time u64, offset u64
+
+
+def _framed_by_index(block: _Block) -> tuple[np.ndarray, MessageBatch] | None:
+    """The messages of the block's clean chunks where their message index records (after
+    each chunk in the file) frame them: every record a message the indexes name, each
+    starting where the one before it ends, from the chunk's start to its end, on the
+    channel its index says. Chunks whose indexes do not (none written, schema or channel
+    records inside, damage) are framed in lockstep (:func:`_framed`).
+    """
+    chunks = np.flatnonzero(block.fast)
+    if not len(chunks):
+        return None
+    failed = np.zeros(len(chunks), dtype=bool)
+    entry_chunk, entry_channel, offset = _index_entries(block, chunks, failed)
+    size = (block.ends - block.starts)[chunks][entry_chunk]
+    failed[entry_chunk[offset >= size.astype(np.uint64)]] = True
+    position = block.starts[chunks][entry_chunk] + np.minimum(offset, size).astype(np.int64)
+    order = np.argsort(position, kind="stable")
+    position, entry_chunk, entry_channel = position[order], entry_chunk[order], entry_channel[order]
+    following = _verify_chain(block, chunks, position, entry_chunk, entry_channel, failed)
+    keep = ~failed[entry_chunk]
+    body = position[keep] + RECORD_HEAD_BYTES
+    batch = MessageBatch(
+        block.records,
+        entry_channel[keep],
+        _unaligned(block.records, "<u8", 6)[body],
+        body + MESSAGE_HEAD_BYTES,
+        following[keep],
+    )
+    chunk_of = chunks[entry_chunk[keep]]
+    if not failed.any():
+        return chunk_of, batch
+    return _with_lockstep(block, chunks[failed], chunk_of, batch)
+
+
+def _index_entries(
+    block: _Block, chunks: np.ndarray, failed: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The entries of the message index records after each of ``chunks`` (framed in
+    lockstep, a record per step): the chunk (its place in ``chunks``), channel and offset
+    of each message they name; chunks whose indexes do not frame marked in ``failed``.
+    """
+    raw = np.frombuffer(block.raw, dtype=np.uint8)
+    raw_u64 = _unaligned(block.raw, "<u8", 1)
+    raw_u32 = _unaligned(block.raw, "<u4", 11)
+    raw_u16 = _unaligned(block.raw, "<u2", 9)
+    last = max(len(block.raw) - MESSAGE_INDEX_HEAD_BYTES, 0)
+    cursor = block.index_at[chunks].copy()
+    end = block.index_end[chunks]
+    found: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+    active = np.flatnonzero(cursor < end)
+    while len(active):
+        at = cursor[active]
+        safe = np.minimum(at, last)
+        length = np.minimum(raw_u64[safe], MAX_CHUNK_BYTES).astype(np.int64)
+        pairs = raw_u32[safe].astype(np.int64)
+        ok = (at <= last) & (raw[safe] == MESSAGE_INDEX_OPCODE)
+        ok &= (length == pairs + 6) & (pairs % INDEX_ENTRY_BYTES == 0)
+        ok &= at + RECORD_HEAD_BYTES + length <= end[active]
+        if not ok.all():
+            failed[active[~ok]] = True
+            active, at, length, pairs, safe = (x[ok] for x in (active, at, length, pairs, safe))
+        found.append((active, at + MESSAGE_INDEX_HEAD_BYTES, pairs // INDEX_ENTRY_BYTES, safe))
+        cursor[active] = at + RECORD_HEAD_BYTES + length
+        active = active[cursor[active] < end[active]]
+    if not found:
+        empty = np.zeros(0, np.int64)
+        return empty, empty.astype(np.uint16), empty.astype(np.uint64)
+    counts = np.concatenate([f[2] for f in found])
+    within = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
+    entry_at = np.repeat(np.concatenate([f[1] for f in found]), counts)
+    entry_at += INDEX_ENTRY_BYTES * within
+    return (
+        np.repeat(np.concatenate([f[0] for f in found]), counts),
+        np.repeat(raw_u16[np.concatenate([f[3] for f in found])], counts),
+        _unaligned(block.raw, "<u8", 8)[entry_at],
+    )
+
+
+def _verify_chain(  # noqa: PLR0917 (the columns of the entries, sorted together)
+    block: _Block,
+    chunks: np.ndarray,
+    position: np.ndarray,
+    entry_chunk: np.ndarray,
+    entry_channel: np.ndarray,
+    failed: np.ndarray,
+) -> np.ndarray:
+    """Where each named message record ends (``position`` sorted); chunks whose records
+    the entries do not frame from start to end, each a message on its entry's channel,
+    marked in ``failed``.
+    """
+    records = np.frombuffer(block.records, dtype=np.uint8)
+    head = np.minimum(position, max(len(records) - RECORD_HEAD_BYTES - MESSAGE_HEAD_BYTES, 0))
+    lengths = np.minimum(_unaligned(block.records, "<u8", 1)[head], MAX_CHUNK_BYTES)
+    following = position + RECORD_HEAD_BYTES + lengths.astype(np.int64)
+    good = (records[head] == MESSAGE_OPCODE) & (lengths >= MESSAGE_HEAD_BYTES)
+    good &= (head == position) & (_unaligned(block.records, "<u2", 9)[head] == entry_channel)
+    same_chunk = entry_chunk[1:] == entry_chunk[:-1]
+    good[:-1] &= np.where(same_chunk, following[:-1] == position[1:], True)
+    first_of_chunk = np.concatenate([[True], ~same_chunk])
+    last_of_chunk = np.concatenate([~same_chunk, [True]])
+    good &= ~first_of_chunk | (position == block.starts[chunks][entry_chunk])
+    good &= ~last_of_chunk | (following == block.ends[chunks][entry_chunk])
+    failed[entry_chunk[~good]] = True
+    named = np.zeros(len(chunks), dtype=bool)
+    named[entry_chunk] = True
+    failed |= ~named & (block.ends[chunks] > block.starts[chunks])
+    return np.asarray(following, dtype=np.int64)
+
+
+def _with_lockstep(
+    block: _Block, retried: np.ndarray, chunk_of: np.ndarray, batch: MessageBatch
+) -> tuple[np.ndarray, MessageBatch]:
+    """The ``retried`` chunks framed in lockstep, their messages put among ``batch``'s in
+    chunk order.
+    """
+    block.fast[retried] = False
+    retry = _Block(block.rows, block.records, block.starts, block.ends, np.zeros_like(block.fast))
+    retry.fast[retried] = True
+    framed = _framed(retry)
+    block.fast[retried] = retry.fast[retried]
+    if framed is None:
+        return chunk_of, batch
+    again_of, again = framed
+    joined = MessageBatch.joined([batch, again])
+    together = np.concatenate([chunk_of, again_of])
+    order = np.argsort(together, kind="stable")
+    return together[order], joined.rows(order)

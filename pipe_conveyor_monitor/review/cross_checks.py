@@ -1,0 +1,328 @@
+"""Every incident cross-checked against the streams in one pass over the chunks their
+windows meet: what :func:`incidents.cross_check` finds for each one (its largest measured
+force, whether the announced peak is one of the measurements and when, the feed at the
+peak), read in columns.
+
+Per incident, the measured forces logged in [start - 1 s, end + 1 s) (end: an hour after
+the start while open) whose gauge is the incident's subject and whose stamp lies in
+[start, end]; then the fill ratio and particle size last logged before the peak
+(+ RECEIPT_SLACK_S), from the last second, else from the last FEED_LOOKBACK_S. The feed is
+kept from FEED_LOOKBACK_S before the earliest incident not yet settled, so memory follows
+the longest incident, not the file. A message whose bytes are not of the layout read here
+goes through :class:`RecordedMessage` (decoded, or counted unreadable) as it does there.
+Files the columns cannot put in order are cross-checked one incident at a time instead.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from pipe_conveyor_monitor.core.units import NS_PER_S
+from pipe_conveyor_monitor.detection.overload import FORCE_RULES
+from pipe_conveyor_monitor.review.batch_order import OutOfOrderError, in_log_time_order
+from pipe_conveyor_monitor.review.incidents import (
+    FEED_LOOKBACK_S,
+    RECEIPT_SLACK_S,
+    RecordedIncident,
+    cross_check,
+)
+from pipe_conveyor_monitor.review.recordings import FileBatch, Recordings, UnreadableMessageError
+from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
+
+__all__ = ["cross_check_all"]
+
+FORCE_RULE_NAMES = frozenset(rule.value for rule in FORCE_RULES)
+OPEN_INCIDENT_S = 3600.0
+CDR_LE = np.frombuffer(b"\x00\x01", np.uint8)
+WRENCH = "geometry_msgs/msg/WrenchStamped"
+WRENCH_BODY_BYTES = 48
+FRAME_KEY_BYTES = 32
+"""Frame ids up to this long are told apart in columns; longer ones one at a time."""
+
+
+def cross_check_all(
+    recordings: Recordings, suite: SuiteTopics, incidents: list[RecordedIncident]
+) -> None:
+    """Cross-check ``incidents`` against the streams of ``recordings``."""
+    if not incidents:
+        return
+    try:
+        _Sweep(recordings, suite, incidents).run()
+    except OutOfOrderError:
+        for incident in incidents:
+            cross_check(recordings, suite, incident)
+
+
+@dataclasses.dataclass
+class _Check:
+    """One incident while the sweep passes it."""
+
+    incident: RecordedIncident
+    force_window: tuple[int, int] | None
+    """The log times (ns) of the forces read for it; None: not a force incident."""
+    end_s: float
+    settle_ns: int
+    """Once the sweep is past this log time (ns), all it needs has been read."""
+    largest: float | None = None
+    agrees: bool = False
+    peak_s: float | None = None
+
+
+@dataclasses.dataclass
+class _Feed:
+    """The feed kept: log time (ns), topic (0 fill ratio, 1 particle size), value, and
+    whether the value was read (False: not a Float64; its row in ``messages``).
+    """
+
+    log_time: np.ndarray
+    topic: np.ndarray
+    value: np.ndarray
+    readable: np.ndarray
+
+
+class _Sweep:
+    def __init__(
+        self, recordings: Recordings, suite: SuiteTopics, incidents: list[RecordedIncident]
+    ) -> None:
+        self.recordings = recordings
+        self.suite = suite
+        self.checks = [_check(i) for i in sorted(incidents, key=lambda i: i.start_s)]
+        self.feed = _Feed(*(np.zeros(0, t) for t in (np.int64, np.int8, np.float64, bool)))
+        self.unreadable_feed: dict[int, tuple[FileBatch, int]] = {}
+        """The feed rows that were not Float64, by log time: counted if a lookup reads them."""
+        self.next_settled = 0
+        self.force_lows = np.array(
+            [int((c.incident.start_s - 1.0) * NS_PER_S) for c in self.checks], np.int64
+        )
+
+    def windows(self) -> list[tuple[int, int]]:
+        return [
+            (int((c.incident.start_s - FEED_LOOKBACK_S) * NS_PER_S) - 1, c.settle_ns)
+            for c in self.checks
+        ]
+
+    def run(self) -> None:
+        batches = self.recordings.batches(windows=self.windows())
+        for batch in in_log_time_order(batches):
+            self._take(batch)
+            self._settle(int(batch.messages.log_time[-1]))
+        self._settle(2**63)
+        for check in self.checks:
+            incident = check.incident
+            if check.force_window is not None:
+                incident.stream_peak_n = check.largest
+                incident.agrees = check.agrees
+
+    def _take(self, batch: FileBatch) -> None:
+        channel_topic = {
+            c: batch.channels[c].topic for c in np.unique(batch.messages.channel).tolist()
+        }
+        feed_topics = (self.suite.fill_ratio, self.suite.particle_size)
+        for k, topic in enumerate(feed_topics):
+            wanted = [c for c, t in channel_topic.items() if t == topic]
+            if wanted:
+                self._keep_feed(batch, np.flatnonzero(np.isin(batch.messages.channel, wanted)), k)
+        measured = [c for c, t in channel_topic.items() if t == self.suite.measured]
+        if measured:
+            rows = np.flatnonzero(np.isin(batch.messages.channel, measured))
+            self._forces(batch, rows)
+
+    def _keep_feed(self, batch: FileBatch, rows: np.ndarray, topic: int) -> None:
+        messages = batch.messages
+        start, end = messages.data_start[rows], messages.data_end[rows]
+        data = np.frombuffer(messages.buffer, np.uint8)
+        laid_out = (end - start >= 12) & _is_cdr_le(data, start, end)
+        value = np.full(len(rows), math.nan)
+        value[laid_out] = _float64_at(messages.buffer, start[laid_out] + 4)
+        readable = laid_out.copy()
+        for k in np.flatnonzero(~laid_out).tolist():
+            message = self.recordings.message_of(batch, int(rows[k]))
+            try:
+                value[k], readable[k] = message.float_value(), True
+            except UnreadableMessageError:
+                self.unreadable_feed[message.log_time_ns] = (batch, int(rows[k]))
+        times = messages.log_time[rows].astype(np.int64)
+        self.feed = _Feed(
+            np.concatenate([self.feed.log_time, times]),
+            np.concatenate([self.feed.topic, np.full(len(rows), topic, np.int8)]),
+            np.concatenate([self.feed.value, value]),
+            np.concatenate([self.feed.readable, readable]),
+        )
+
+    def _forces(self, batch: FileBatch, rows: np.ndarray) -> None:
+        messages = batch.messages
+        times = messages.log_time[rows].astype(np.int64)
+        begun = int(np.searchsorted(self.force_lows, int(times[-1]), "right"))
+        active = [
+            c
+            for c in self.checks[self.next_settled : begun]
+            if c.force_window is not None and c.force_window[1] > int(times[0])
+        ]
+        if not active:
+            return
+        forces = _stamped(batch, rows)
+        for check in active:
+            low, high = check.force_window  # type: ignore[misc]
+            first, last = np.searchsorted(times, [low, high], "left")
+            if first < last:
+                self._force_rows(check, batch, rows, np.arange(first, last), forces)
+
+    def _force_rows(
+        self,
+        check: _Check,
+        batch: FileBatch,
+        rows: np.ndarray,
+        window: np.ndarray,
+        forces: _Forces,
+    ) -> None:
+        """The forces of ``window`` (rows of ``rows``) read for ``check``."""
+        incident = check.incident
+        subject = [k for k, f in enumerate(forces.frames) if f == incident.subject]
+        in_window = window[forces.laid_out[window]]
+        matching = in_window[np.isin(forces.codes[in_window], subject)]
+        stamps = forces.stamps[matching]
+        matching = matching[(stamps >= incident.start_s) & (stamps <= check.end_s)]
+        found = [(k, float(forces.stamps[k]), float(forces.values[k])) for k in matching.tolist()]
+        for k in window[~forces.laid_out[window]].tolist():
+            message = self.recordings.message_of(batch, int(rows[k]))
+            try:
+                stamp_ns, frame_id, value = message.stamped_value()
+            except UnreadableMessageError as error:
+                self.recordings.skip_unreadable(message, error)
+                continue
+            sec, nanosec = divmod(stamp_ns, NS_PER_S)
+            stamp = sec + nanosec / NS_PER_S
+            if frame_id == incident.subject and incident.start_s <= stamp <= check.end_s:
+                found.append((k, stamp, value))
+        announced = incident.measured_force_n
+        for _, stamp, value in sorted(found):
+            check.largest = value if check.largest is None else max(check.largest, value)
+            if announced is not None and abs(value - announced) <= 1e-5 * max(1.0, abs(value)):
+                check.agrees, check.peak_s = True, stamp
+
+    def _settle(self, passed_ns: int) -> None:
+        """Settle the incidents whose windows end before ``passed_ns``; drop the feed no
+        incident still to settle can need.
+        """
+        while self.next_settled < len(self.checks):
+            check = self.checks[self.next_settled]
+            if check.settle_ns > passed_ns:
+                break
+            incident = check.incident
+            peak = check.peak_s if check.peak_s is not None else incident.start_s
+            incident.peak_time_s = peak
+            incident.fill_ratio_at_peak, incident.particle_size_at_peak_m = self._feed_at(peak)
+            self.next_settled += 1
+        if self.next_settled < len(self.checks):
+            earliest = self.checks[self.next_settled].incident.start_s
+            keep = self.feed.log_time >= int((earliest - FEED_LOOKBACK_S) * NS_PER_S) - 1
+            if not keep.all():
+                feed = self.feed
+                self.feed = _Feed(
+                    feed.log_time[keep], feed.topic[keep], feed.value[keep], feed.readable[keep]
+                )
+
+    def _feed_at(self, at_s: float) -> tuple[float | None, float | None]:
+        end = int((at_s + RECEIPT_SLACK_S) * NS_PER_S) + 1
+        found: list[float | None] = [None, None]
+        for lookback in (1.0, FEED_LOOKBACK_S):
+            start = int((at_s - lookback) * NS_PER_S)
+            inside = (self.feed.log_time >= start) & (self.feed.log_time < end)
+            for time_ns in self.feed.log_time[inside & ~self.feed.readable].tolist():
+                batch, row = self.unreadable_feed[time_ns]
+                message = self.recordings.message_of(batch, row)
+                try:
+                    message.float_value()
+                except UnreadableMessageError as error:
+                    self.recordings.skip_unreadable(message, error)
+            for topic in (0, 1):
+                (rows,) = np.nonzero(inside & self.feed.readable & (self.feed.topic == topic))
+                if len(rows):
+                    found[topic] = float(self.feed.value[rows[-1]])
+            if found[0] is not None and found[1] is not None:
+                break
+        return found[0], found[1]
+
+
+def _check(incident: RecordedIncident) -> _Check:
+    start = incident.start_s
+    end = incident.end_s if incident.end_s is not None else start + OPEN_INCIDENT_S
+    feed_end = int((end + RECEIPT_SLACK_S) * NS_PER_S) + 2
+    if incident.rule in FORCE_RULE_NAMES:
+        window = (int((start - 1.0) * NS_PER_S), int((end + 1.0) * NS_PER_S))
+        return _Check(incident, window, end, max(window[1], feed_end))
+    return _Check(incident, None, end, int((start + RECEIPT_SLACK_S) * NS_PER_S) + 2)
+
+
+def _is_cdr_le(data: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    safe = np.minimum(start, max(len(data) - 2, 0))
+    laid_out = (end - start >= 2) & (data[safe] == CDR_LE[0]) & (data[safe + 1] == CDR_LE[1])
+    return np.asarray(laid_out, dtype=bool)
+
+
+def _float64_at(buffer: bytes, at: np.ndarray) -> np.ndarray:
+    view = np.ndarray((max(len(buffer) - 7, 0),), "<f8", buffer, 0, (1,))
+    return view[at] if len(at) else np.zeros(0)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Forces:
+    """Per row of a WrenchStamped topic: stamp (s, as the header's sec + nanosec / 1e9),
+    frame id (an index into ``frames``), ``force.x``, and whether the row is of the layout
+    read here (the rest are read one at a time).
+    """
+
+    stamps: np.ndarray
+    codes: np.ndarray
+    frames: list[str | None]
+    values: np.ndarray
+    laid_out: np.ndarray
+
+
+def _stamped(batch: FileBatch, rows: np.ndarray) -> _Forces:
+    """The forces of ``rows`` of ``batch``."""
+    messages = batch.messages
+    buffer = messages.buffer
+    data = np.frombuffer(buffer, np.uint8)
+    start, end = messages.data_start[rows], messages.data_end[rows]
+    channel = batch.channels[int(messages.channel[rows[0]])]
+    schema = batch.schemas.get(channel.schema_id)
+    laid_out = (end - start >= 16 + 1 + WRENCH_BODY_BYTES) & _is_cdr_le(data, start, end)
+    laid_out &= schema is not None and schema.name == WRENCH
+    safe = np.where(laid_out, start, 0)
+    u32 = np.ndarray((max(len(buffer) - 3, 0),), "<u4", buffer, 0, (1,))
+    i32 = np.ndarray((max(len(buffer) - 3, 0),), "<i4", buffer, 0, (1,))
+    sec = i32[safe + 4].astype(np.int64)
+    nanosec = u32[safe + 8].astype(np.int64)
+    frame_length = u32[safe + 12].astype(np.int64)
+    frame_end = start + 16 + frame_length
+    laid_out &= (frame_length >= 1) & (frame_length <= FRAME_KEY_BYTES) & (frame_end <= end)
+    laid_out &= data[np.where(laid_out, frame_end - 1, 0)] == 0
+    body = start + 4 + ((frame_end - start - 4 + 7) & ~7)
+    laid_out &= body + WRENCH_BODY_BYTES <= end
+    stamp_ns = sec * NS_PER_S + nanosec
+    whole, part = np.divmod(stamp_ns, NS_PER_S)
+    stamps = whole.astype(np.float64) + part / NS_PER_S
+    values = np.full(len(rows), math.nan)
+    values[laid_out] = _float64_at(buffer, body[laid_out])
+    keys = np.zeros((len(rows), FRAME_KEY_BYTES + 1), np.uint8)
+    offsets = np.arange(FRAME_KEY_BYTES)
+    chosen = np.flatnonzero(laid_out)
+    gathered = data[np.minimum(start[chosen, None] + 16 + offsets, len(data) - 1)]
+    gathered[offsets[None, :] >= (frame_length[chosen, None] - 1)] = 0
+    keys[chosen, :FRAME_KEY_BYTES] = gathered
+    keys[chosen, FRAME_KEY_BYTES] = frame_length[chosen]
+    unique, codes = np.unique(keys.view(f"V{FRAME_KEY_BYTES + 1}").ravel(), return_inverse=True)
+    frames: list[str | None] = []
+    for key in unique:
+        raw = bytes(key)
+        try:
+            frames.append(raw[: raw[FRAME_KEY_BYTES] - 1].decode("utf-8"))
+        except UnicodeDecodeError:
+            frames.append(None)
+    valid_text = np.array([f is not None for f in frames])
+    laid_out &= valid_text[codes]
+    return _Forces(stamps, codes, frames, values, laid_out)
