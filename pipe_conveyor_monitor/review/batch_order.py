@@ -80,7 +80,8 @@ class _FileOrder:
         joined = batch if self._pending is None else _joined(self._pending, batch)
         ordered = _rows(joined, np.argsort(joined.messages.log_time, kind="stable"))
         cut = int(np.searchsorted(ordered.messages.log_time, self._latest - REORDER_NS, "left"))
-        self._pending = _rows(ordered, slice(cut, None))
+        waiting = _rows(ordered, slice(cut, None))
+        self._pending = dataclasses.replace(waiting, messages=waiting.messages.compacted())
         if cut:
             yield self._let_out(_rows(ordered, slice(0, cut)))
 

@@ -44,10 +44,10 @@ from pipe_conveyor_monitor.review.mcap_reading import (
 
 __all__ = ["BLOCK_BYTES", "MessageBatch", "batches_of", "indexed_batches"]
 
-BLOCK_BYTES = 16 * 1024 * 1024
-"""The most of the file read in one call (several hundred of the suite's chunks)."""
-QUEUED_BLOCKS = 2
-"""Blocks decompressed ahead of the one being taken apart (memory: 2 x 16 MiB x ~2.5)."""
+BLOCK_BYTES = 8 * 1024 * 1024
+"""The most of the file read in one call (over a thousand of the suite's chunks)."""
+QUEUED_BLOCKS = 1
+"""Blocks decompressed ahead of the one being taken apart (memory: 8 MiB and its records)."""
 CHUNK_OPCODE, MESSAGE_OPCODE = 0x06, 0x05
 RECORD_HEAD_BYTES = 9  # opcode, u64 length
 MESSAGE_HEAD_BYTES = 22  # channel id u16, sequence u32, log time u64, publish time u64
@@ -81,6 +81,16 @@ class MessageBatch:
             self.log_time[selected],
             self.data_start[selected],
             self.data_end[selected],
+        )
+
+    def compacted(self) -> MessageBatch:
+        """The batch over a buffer of its own rows' bytes only (a few rows kept from a
+        large block then no longer hold the block).
+        """
+        return _batch(
+            self.channel.tolist(),
+            self.log_time.tolist(),
+            [self.data(row) for row in range(len(self))],
         )
 
     @classmethod

@@ -41,6 +41,8 @@ WRENCH = "geometry_msgs/msg/WrenchStamped"
 WRENCH_BODY_BYTES = 48
 FRAME_KEY_BYTES = 32
 """Frame ids up to this long are told apart in columns; longer ones one at a time."""
+GATHER_ROWS = 16384
+"""Frame ids gathered this many rows at a time (the index is 256 bytes a row)."""
 
 
 def cross_check_all(
@@ -310,11 +312,11 @@ def _stamped(batch: FileBatch, rows: np.ndarray) -> _Forces:
     values[laid_out] = _float64_at(buffer, body[laid_out])
     keys = np.zeros((len(rows), FRAME_KEY_BYTES + 1), np.uint8)
     offsets = np.arange(FRAME_KEY_BYTES)
-    chosen = np.flatnonzero(laid_out)
-    gathered = data[np.minimum(start[chosen, None] + 16 + offsets, len(data) - 1)]
-    gathered[offsets[None, :] >= (frame_length[chosen, None] - 1)] = 0
-    keys[chosen, :FRAME_KEY_BYTES] = gathered
-    keys[chosen, FRAME_KEY_BYTES] = frame_length[chosen]
+    for part in np.array_split(np.flatnonzero(laid_out), max(1, len(rows) // GATHER_ROWS)):
+        gathered = data[np.minimum(start[part, None] + 16 + offsets, len(data) - 1)]
+        gathered[offsets[None, :] >= (frame_length[part, None] - 1)] = 0
+        keys[part, :FRAME_KEY_BYTES] = gathered
+        keys[part, FRAME_KEY_BYTES] = frame_length[part]
     unique, codes = np.unique(keys.view(f"V{FRAME_KEY_BYTES + 1}").ravel(), return_inverse=True)
     frames: list[str | None] = []
     for key in unique:
