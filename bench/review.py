@@ -8,17 +8,21 @@ The source is a recording of ``monitor`` on its default scenario (made first, un
 ``--source`` names one); each large recording is the source repeated end to end until it
 reaches the size, written by the suite's own recorder (its chunk size and compression),
 each copy's log times, header stamps and incident times shifted by whole seconds, so that it
-reads as one long run with an incident in every copy. Each reader runs as its own process;
+reads as one long run with an incident in every copy, and the source's metadata records
+written as the supervisor writes them (its settings at the start, at the finish every
+incident of every copy in the incidents record). Each reader runs as its own process;
 peak resident memory comes from getrusage. rosbags is timed iterating the raw messages (the
-floor: reading, no decoding) and deserialising every one; the ceiling is reading the file
-and decompressing its chunks, nothing else. Targets: review >= 100 MB/s and >= 0.5 x the
-ceiling, peak memory <= 300 MB, not slower than rosbags' raw read. Also: how late
-``replay`` publishes the source's messages against their due time (no subscriber).
+floor: reading, no decoding) and deserialising every one; small-mcap's ``read_message``
+likewise (CRCs checked); the ceiling is reading the file and decompressing its chunks,
+nothing else. Targets: review >= 100 MB/s and >= 0.5 x the ceiling, peak memory <= 300 MB,
+not slower than either peer. Also: how late ``replay`` publishes the source's messages
+against their due time (no subscriber).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import struct
 import subprocess
@@ -86,6 +90,14 @@ print(total)
 """
 """The ceiling: the file read in 16 MiB blocks and every chunk decompressed, nothing else
 (the summary read as review reads it)."""
+SMALL_MCAP_RAW = """
+import sys
+from small_mcap import read_message
+with open(sys.argv[1], "rb") as stream:
+    n = sum(1 for _ in read_message(stream, validate_crc=True))
+print(n)
+"""
+"""small-mcap, a peer reader: every message raw, CRCs checked (as review checks them)."""
 ROSBAGS_DECODED = """
 import sys
 from pathlib import Path
@@ -128,11 +140,20 @@ def write_large(source: Path, target: Path, size_bytes: int) -> tuple[int, int]:
             (channels[m.channel_id].topic, schemas[channels[m.channel_id].schema_id].name, m)
             for _, _, m in reader.iter_messages(log_time_order=True)
         ]
+        records = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
     now = [messages[0][2].log_time]
     settings = RecordingSettings(
-        directory=target.parent, prefix=target.stem, split_bytes=4 * GIB, split_seconds=1e9
+        directory=target.parent, prefix=target.stem, split_bytes=64 * GIB, split_seconds=1e9
     )
-    recorder = McapRecorder(settings, lambda: now[0])
+    recorded = [json.loads(text) for _, text in sorted(records.pop("incidents", {}).items())]
+    incidents: dict[str, str] = {}
+
+    def closing() -> dict[str, dict[str, str]]:
+        return {"incidents": incidents}
+
+    recorder = McapRecorder(settings, lambda: now[0], closing_metadata=closing)
+    for name, record in records.items():
+        recorder.set_metadata(name, record)
     for channel in channels.values():
         schema = schemas[channel.schema_id]
         recorder.add_channel(
@@ -150,6 +171,11 @@ def write_large(source: Path, target: Path, size_bytes: int) -> tuple[int, int]:
             now[0] = message.log_time + shift_s * NS_PER_S
             recorder.write(topic, shifted(type_name, message.data, shift_s), now[0], now[0])
             written += 1
+        for incident in recorded:
+            shifted_incident = incident | {
+                key: incident[key] + shift_s for key in TIME_KEYS if incident.get(key)
+            }
+            incidents[f"{len(incidents):07d}"] = json.dumps(shifted_incident)
         copies += 1
         recorder.flush()
         (path,) = recorder.status.files or (None,)
@@ -209,6 +235,7 @@ def rows_for(large: Path, copies: int) -> list[Result]:
     )
     ceiling_s, _ = measured([python, "-c", DECOMPRESS_ONLY, str(large)])
     raw_s, raw_mib = measured([python, "-c", ROSBAGS_RAW, str(large)])
+    small_s, small_mib = measured([python, "-c", SMALL_MCAP_RAW, str(large)])
     decoded_s, decoded_mib = measured([python, "-c", ROSBAGS_DECODED, str(large)])
     speed, ceiling, raw = size_mb / review_s, size_mb / ceiling_s, size_mb / raw_s
     label = f"{size_mb:.0f} MB ({copies} copies)"
@@ -219,8 +246,11 @@ def rows_for(large: Path, copies: int) -> list[Result]:
             value=speed,
             unit="MB/s",
             floor=ceiling,
-            target=f">= {TARGET_MB_S:g} MB/s, >= 0.5 x the ceiling, >= rosbags raw",
-            met=speed >= TARGET_MB_S and speed >= 0.5 * ceiling and speed >= raw,
+            target=f">= {TARGET_MB_S:g} MB/s, >= 0.5 x the ceiling, >= the peers",
+            met=speed >= TARGET_MB_S
+            and speed >= 0.5 * ceiling
+            and speed >= raw
+            and speed >= size_mb / small_s,
             note=f"{review_s:.1f} s; floor: reading and decompressing only "
             f"({ceiling_s:.1f} s); rosbags AnyReader raw {raw:.1f} MB/s ({raw_s:.1f} s, "
             f"{raw_mib:.0f} MiB); rosbags deserialising each: "
@@ -232,6 +262,21 @@ def rows_for(large: Path, copies: int) -> list[Result]:
             value=raw,
             unit="MB/s",
             floor=ceiling,
+            note=f"peak {raw_mib:.0f} MiB",
+        ),
+        Result(
+            benchmark="review",
+            figure=f"small-mcap read_message raw, CRCs checked, {label}",
+            value=size_mb / small_s,
+            unit="MB/s",
+            floor=ceiling,
+            note=f"peak {small_mib:.0f} MiB",
+        ),
+        Result(
+            benchmark="review",
+            figure=f"reading and decompressing only (the ceiling), {label}",
+            value=ceiling,
+            unit="MB/s",
         ),
         Result(
             benchmark="review",

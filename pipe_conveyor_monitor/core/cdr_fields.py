@@ -15,15 +15,24 @@ full way.
 
 from __future__ import annotations
 
+import dataclasses
 import struct
 
 from pipe_conveyor_monitor.core.units import stamp_ns
 
-__all__ = ["STAMPED_BODY_BYTES", "CdrLayoutError", "first_float64", "stamped_first_float64"]
+__all__ = [
+    "STAMPED_BODY_BYTES",
+    "CdrLayoutError",
+    "StatusFields",
+    "diagnostic_status",
+    "first_float64",
+    "stamped_first_float64",
+]
 
 CDR_LE = b"\x00\x01"
 HEADER = struct.Struct("<iII")  # stamp.sec, stamp.nanosec, frame_id length
 FLOAT64 = struct.Struct("<d")
+UINT32 = struct.Struct("<I")
 ORIGIN = 4  # CDR alignment counts from the end of the encapsulation header
 STAMPED_BODY_BYTES = {
     "geometry_msgs/msg/WrenchStamped": 48,  # force and torque, 3 float64 each
@@ -66,3 +75,64 @@ def first_float64(data: bytes) -> float:
     except struct.error as error:
         raise CdrLayoutError(str(error)) from None
     return float(value)
+
+
+@dataclasses.dataclass(frozen=True)
+class StatusFields:
+    """The fields of a diagnostic_msgs/DiagnosticStatus: level, name, message, hardware
+    id, and its values as (key, value) pairs in order.
+    """
+
+    level: int
+    name: str
+    message: str
+    hardware_id: str
+    values: list[tuple[str, str]]
+
+
+def diagnostic_status(data: bytes) -> StatusFields:
+    """A DiagnosticStatus read from its little-endian CDR: ``level`` (a byte at 4), then
+    ``name``, ``message`` and ``hardware_id`` (strings: a uint32 length counting the NUL,
+    aligned to 4 from byte 4, then the bytes), then ``values`` (a uint32 count, then each
+    KeyValue's ``key`` and ``value`` strings). Nothing may follow.
+    """
+    if data[:2] != CDR_LE or len(data) < 5:
+        raise CdrLayoutError(f"encapsulation {data[:4].hex()}, not little-endian CDR")
+    reader = _CdrReader(data, ORIGIN + 1)
+    level = data[ORIGIN]
+    name, message, hardware_id = reader.string(), reader.string(), reader.string()
+    count = reader.uint32()
+    if count > len(data) // 8:
+        raise CdrLayoutError(f"{count} values in {len(data)} bytes")
+    values = [(reader.string(), reader.string()) for _ in range(count)]
+    if reader.at != len(data):
+        raise CdrLayoutError(f"{len(data) - reader.at} bytes after the last value")
+    return StatusFields(level, name, message, hardware_id, values)
+
+
+class _CdrReader:
+    """Strings and uint32s from ``data``, from byte ``at`` on, aligned from ORIGIN."""
+
+    def __init__(self, data: bytes, at: int) -> None:
+        self.data = data
+        self.at = at
+
+    def uint32(self) -> int:
+        self.at = ORIGIN + ((self.at - ORIGIN + 3) & ~3)
+        if self.at + 4 > len(self.data):
+            raise CdrLayoutError("a length past the message's end")
+        (value,) = UINT32.unpack_from(self.data, self.at)
+        self.at += 4
+        return int(value)
+
+    def string(self) -> str:
+        length = self.uint32()
+        end = self.at + length
+        if length == 0 or end > len(self.data) or self.data[end - 1] != 0:
+            raise CdrLayoutError("a string past the message's end or without its NUL")
+        try:
+            text = self.data[self.at : end - 1].decode("utf-8")
+        except UnicodeDecodeError as error:
+            raise CdrLayoutError(str(error)) from None
+        self.at = end
+        return text

@@ -32,7 +32,7 @@ from pipe_conveyor_monitor.review.incidents import (
 from pipe_conveyor_monitor.review.recordings import FileBatch, Recordings, UnreadableMessageError
 from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
 
-__all__ = ["cross_check_all"]
+__all__ = ["IncidentSweep", "cross_check_all"]
 
 FORCE_RULE_NAMES = frozenset(rule.value for rule in FORCE_RULES)
 OPEN_INCIDENT_S = 3600.0
@@ -41,8 +41,6 @@ WRENCH = "geometry_msgs/msg/WrenchStamped"
 WRENCH_BODY_BYTES = 48
 FRAME_KEY_BYTES = 32
 """Frame ids up to this long are told apart in columns; longer ones one at a time."""
-GATHER_ROWS = 16384
-"""Frame ids gathered this many rows at a time (the index is 256 bytes a row)."""
 
 
 def cross_check_all(
@@ -51,8 +49,11 @@ def cross_check_all(
     """Cross-check ``incidents`` against the streams of ``recordings``."""
     if not incidents:
         return
+    sweep = IncidentSweep(recordings, suite, incidents)
     try:
-        _Sweep(recordings, suite, incidents).run()
+        for batch in in_log_time_order(recordings.batches(windows=sweep.windows())):
+            sweep.take(batch)
+        sweep.finish()
     except OutOfOrderError:
         for incident in incidents:
             cross_check(recordings, suite, incident)
@@ -85,12 +86,17 @@ class _Feed:
     readable: np.ndarray
 
 
-class _Sweep:
+class IncidentSweep:
+    """The cross-checks of some incidents, taking the files' batches in log-time order
+    (:meth:`take`, then :meth:`finish`): those of its windows (:meth:`windows`), or all.
+    """
+
     def __init__(
         self, recordings: Recordings, suite: SuiteTopics, incidents: list[RecordedIncident]
     ) -> None:
         self.recordings = recordings
         self.suite = suite
+        self.incidents = incidents
         self.checks = [_check(i) for i in sorted(incidents, key=lambda i: i.start_s)]
         self.feed = _Feed(*(np.zeros(0, t) for t in (np.int64, np.int8, np.float64, bool)))
         self.unreadable_feed: dict[int, tuple[FileBatch, int]] = {}
@@ -101,16 +107,19 @@ class _Sweep:
         )
 
     def windows(self) -> list[tuple[int, int]]:
+        """The log times (ns, [start, end)) the cross-checks read."""
         return [
             (int((c.incident.start_s - FEED_LOOKBACK_S) * NS_PER_S) - 1, c.settle_ns)
             for c in self.checks
         ]
 
-    def run(self) -> None:
-        batches = self.recordings.batches(windows=self.windows())
-        for batch in in_log_time_order(batches):
-            self._take(batch)
-            self._settle(int(batch.messages.log_time[-1]))
+    def take(self, batch: FileBatch) -> None:
+        """The next batch, in log-time order."""
+        self._take(batch)
+        self._settle(int(batch.messages.log_time[-1]))
+
+    def finish(self) -> None:
+        """Every incident settled: the files have no more."""
         self._settle(2**63)
         for check in self.checks:
             incident = check.incident
@@ -182,13 +191,17 @@ class _Sweep:
     ) -> None:
         """The forces of ``window`` (rows of ``rows``) read for ``check``."""
         incident = check.incident
-        subject = [k for k, f in enumerate(forces.frames) if f == incident.subject]
         in_window = window[forces.laid_out[window]]
-        matching = in_window[np.isin(forces.codes[in_window], subject)]
+        matching = in_window[forces.frame_is(in_window, incident.subject)]
         stamps = forces.stamps[matching]
-        matching = matching[(stamps >= incident.start_s) & (stamps <= check.end_s)]
+        inside = (stamps >= incident.start_s) & (stamps <= check.end_s)
+        matching = matching[inside]
+        others = window[~forces.laid_out[window]].tolist()
+        if not others:
+            self._found(check, forces.stamps[matching], forces.values[matching])
+            return
         found = [(k, float(forces.stamps[k]), float(forces.values[k])) for k in matching.tolist()]
-        for k in window[~forces.laid_out[window]].tolist():
+        for k in others:
             message = self.recordings.message_of(batch, int(rows[k]))
             try:
                 stamp_ns, frame_id, value = message.stamped_value()
@@ -199,11 +212,30 @@ class _Sweep:
             stamp = sec + nanosec / NS_PER_S
             if frame_id == incident.subject and incident.start_s <= stamp <= check.end_s:
                 found.append((k, stamp, value))
-        announced = incident.measured_force_n
-        for _, stamp, value in sorted(found):
-            check.largest = value if check.largest is None else max(check.largest, value)
-            if announced is not None and abs(value - announced) <= 1e-5 * max(1.0, abs(value)):
-                check.agrees, check.peak_s = True, stamp
+        found.sort()
+        self._found(
+            check, np.array([f[1] for f in found], float), np.array([f[2] for f in found], float)
+        )
+
+    @staticmethod
+    def _found(check: _Check, stamps: np.ndarray, values: np.ndarray) -> None:
+        """The incident's next forces (in order): the largest, as ``max`` one at a time
+        finds it, and the stamp of the last one that is the announced peak.
+        """
+        if not len(values):
+            return
+        if check.largest is None:
+            check.largest, rest = float(values[0]), values[1:]
+        else:
+            rest = values
+        if len(rest) and not math.isnan(check.largest) and not np.isnan(rest).all():
+            check.largest = max(check.largest, float(np.nanmax(rest)))
+        announced = check.incident.measured_force_n
+        if announced is None:
+            return
+        agree = np.abs(values - announced) <= 1e-5 * np.maximum(1.0, np.abs(values))
+        if agree.any():
+            check.agrees, check.peak_s = True, float(stamps[np.flatnonzero(agree)[-1]])
 
     def _settle(self, passed_ns: int) -> None:
         """Settle the incidents whose windows end before ``passed_ns``; drop the feed no
@@ -273,15 +305,40 @@ def _float64_at(buffer: bytes, at: np.ndarray) -> np.ndarray:
 @dataclasses.dataclass(frozen=True)
 class _Forces:
     """Per row of a WrenchStamped topic: stamp (s, as the header's sec + nanosec / 1e9),
-    frame id (an index into ``frames``), ``force.x``, and whether the row is of the layout
-    read here (the rest are read one at a time).
+    ``force.x``, where its frame id's bytes start in ``buffer`` and their length (the NUL
+    counted), and whether the row is of the layout read here (the rest are read one at a
+    time: another encapsulation, a frame id over FRAME_KEY_BYTES or not ASCII, ...).
     """
 
     stamps: np.ndarray
-    codes: np.ndarray
-    frames: list[str | None]
     values: np.ndarray
+    frame_start: np.ndarray
+    frame_length: np.ndarray
     laid_out: np.ndarray
+    buffer: bytes
+
+    def frame_is(self, rows: np.ndarray, frame_id: str) -> np.ndarray:
+        """Which of ``rows`` have ``frame_id`` as theirs."""
+        wanted = frame_id.encode("utf-8")
+        if len(wanted) >= FRAME_KEY_BYTES:
+            return np.zeros(len(rows), dtype=bool)
+        match = self.frame_length[rows] == len(wanted) + 1
+        padded = wanted.ljust(FRAME_KEY_BYTES, b"\0")
+        for word in range(-(-len(wanted) // 8)):
+            expected = int.from_bytes(padded[8 * word : 8 * word + 8], "little")
+            mask = WORD_MASKS[min(8, len(wanted) - 8 * word)]
+            words = _u64_at(self.buffer, self.frame_start[rows] + 8 * word)
+            match &= (words & mask) == np.uint64(expected)
+        return np.asarray(match, dtype=bool)
+
+
+WORD_MASKS = [np.uint64((1 << (8 * n)) - 1) for n in range(9)]
+NOT_ASCII = np.uint64(0x8080808080808080)
+
+
+def _u64_at(buffer: bytes, at: np.ndarray) -> np.ndarray:
+    view = np.ndarray((max(len(buffer) - 7, 0),), "<u8", buffer, 0, (1,))
+    return np.asarray(view[np.minimum(at, max(len(view) - 1, 0))], dtype=np.uint64)
 
 
 def _stamped(batch: FileBatch, rows: np.ndarray) -> _Forces:
@@ -303,6 +360,11 @@ def _stamped(batch: FileBatch, rows: np.ndarray) -> _Forces:
     frame_end = start + 16 + frame_length
     laid_out &= (frame_length >= 1) & (frame_length <= FRAME_KEY_BYTES) & (frame_end <= end)
     laid_out &= data[np.where(laid_out, frame_end - 1, 0)] == 0
+    for word in range(FRAME_KEY_BYTES // 8):
+        length = np.clip(frame_length - 1 - 8 * word, 0, 8)
+        words = _u64_at(buffer, start + 16 + 8 * word)
+        masks = np.array(WORD_MASKS, dtype=np.uint64)[length]
+        laid_out &= (words & masks & NOT_ASCII) == 0
     body = start + 4 + ((frame_end - start - 4 + 7) & ~7)
     laid_out &= body + WRENCH_BODY_BYTES <= end
     stamp_ns = sec * NS_PER_S + nanosec
@@ -310,21 +372,4 @@ def _stamped(batch: FileBatch, rows: np.ndarray) -> _Forces:
     stamps = whole.astype(np.float64) + part / NS_PER_S
     values = np.full(len(rows), math.nan)
     values[laid_out] = _float64_at(buffer, body[laid_out])
-    keys = np.zeros((len(rows), FRAME_KEY_BYTES + 1), np.uint8)
-    offsets = np.arange(FRAME_KEY_BYTES)
-    for part in np.array_split(np.flatnonzero(laid_out), max(1, len(rows) // GATHER_ROWS)):
-        gathered = data[np.minimum(start[part, None] + 16 + offsets, len(data) - 1)]
-        gathered[offsets[None, :] >= (frame_length[part, None] - 1)] = 0
-        keys[part, :FRAME_KEY_BYTES] = gathered
-        keys[part, FRAME_KEY_BYTES] = frame_length[part]
-    unique, codes = np.unique(keys.view(f"V{FRAME_KEY_BYTES + 1}").ravel(), return_inverse=True)
-    frames: list[str | None] = []
-    for key in unique:
-        raw = bytes(key)
-        try:
-            frames.append(raw[: raw[FRAME_KEY_BYTES] - 1].decode("utf-8"))
-        except UnicodeDecodeError:
-            frames.append(None)
-    valid_text = np.array([f is not None for f in frames])
-    laid_out &= valid_text[codes]
-    return _Forces(stamps, codes, frames, values, laid_out)
+    return _Forces(stamps, values, start + 16, frame_length, laid_out, buffer)

@@ -6,11 +6,11 @@ a site's incidents as a timeline, a row per conveyor.
 from __future__ import annotations
 
 import csv
-import dataclasses
 import datetime
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib as mpl
 
@@ -29,7 +29,10 @@ from pipe_conveyor_monitor.visualisation.rerun_sink import (
     SinkMode,
 )
 
-__all__ = ["TimelineIncident", "write_csv", "write_plot", "write_rrd", "write_site_plot"]
+if TYPE_CHECKING:
+    from pipe_conveyor_monitor.review.site_review import TimelineIncident
+
+__all__ = ["write_csv", "write_plot", "write_rrd", "write_site_plot"]
 
 RRD_BLOCK = 10_000
 """Samples logged between two writes of the encoded .rrd stream."""
@@ -218,18 +221,6 @@ def write_plot(
 
 def _utc(seconds: float) -> datetime.datetime:
     return datetime.datetime.fromtimestamp(seconds, datetime.UTC)
-
-
-@dataclasses.dataclass(frozen=True)
-class TimelineIncident:
-    """One bar of a site's timeline: its conveyor, start and end (s since the epoch; None:
-    still open when the recording ends) and level (DiagnosticStatus's number).
-    """
-
-    conveyor: str
-    start_s: float
-    end_s: float | None
-    level: int
 
 
 def write_site_plot(

@@ -29,6 +29,8 @@ from mcap_ros2.decoder import DecoderFactory
 from pipe_conveyor_monitor.core.cdr_fields import (
     STAMPED_BODY_BYTES,
     CdrLayoutError,
+    StatusFields,
+    diagnostic_status,
     first_float64,
     stamped_first_float64,
 )
@@ -57,6 +59,7 @@ __all__ = [
 ]
 
 MAGIC = b"\x89MCAP0\r\n"
+DIAGNOSTIC_STATUS = "diagnostic_msgs/msg/DiagnosticStatus"
 T = TypeVar("T")
 
 
@@ -124,6 +127,29 @@ class RecordedMessage:
             return float(self.decoded().data)
         except (AttributeError, TypeError, ValueError):
             raise UnreadableMessageError(self._unreadable("not a std_msgs/msg/Float64")) from None
+
+    def status_fields(self) -> StatusFields:
+        """The fields of a diagnostic_msgs/DiagnosticStatus (read from the bytes, or
+        decoded).
+
+        Raises:
+            UnreadableMessageError: bytes that are not a DiagnosticStatus.
+        """
+        if self.type_name == DIAGNOSTIC_STATUS:
+            with contextlib.suppress(CdrLayoutError):
+                return diagnostic_status(self.data)
+        status = self.decoded()
+        try:
+            level = status.level[0] if isinstance(status.level, bytes) else status.level
+            return StatusFields(
+                level,
+                str(getattr(status, "name", "")),
+                str(status.message),
+                str(status.hardware_id),
+                [(str(kv.key), str(kv.value)) for kv in status.values],
+            )
+        except (AttributeError, TypeError, IndexError):
+            raise UnreadableMessageError(f"{self.topic}: not a diagnostic status") from None
 
     def _unreadable(self, reason: str) -> str:
         return (

@@ -18,7 +18,7 @@ from typing import Any
 
 from pipe_conveyor_monitor.core.topics import DIAGNOSTICS, OVERLOAD, SUITE_TOPICS
 from pipe_conveyor_monitor.core.units import NS_PER_S
-from pipe_conveyor_monitor.review.cross_checks import cross_check_all
+from pipe_conveyor_monitor.review.cross_checks import IncidentSweep, cross_check_all
 from pipe_conveyor_monitor.review.errors import ReviewError
 from pipe_conveyor_monitor.review.incidents import (
     INCIDENTS_RECORD,
@@ -278,12 +278,15 @@ def review(
     """
     events: list[dict[str, str]] = []
     changes: list[SettingChange] = []
+    records = incidents_from_records(summary.metadata for summary in _indexed(recordings))
+    sweep = _early_sweep(recordings, records.incidents, start_ns, end_ns)
     census = take_census(
         recordings,
         lambda topic: topic.endswith(OVERLOAD.under("/")) or topic == PARAMETER_EVENTS,
         start_ns=start_ns,
         end_ns=end_ns,
         progress=progress,
+        also=sweep.take if sweep is not None else lambda _: None,
     )
     for message in census.read_whole:
         try:
@@ -314,14 +317,17 @@ def review(
         settings |= summary.metadata
     own_run = settings.get("conveyor", {}).get("run")
     foreign = [e for e in events if own_run is not None and e.get("run", own_run) != own_run]
-    records = incidents_from_records(summary.metadata for summary in recordings.files)
     announced = incidents_from_events(e for e in events if e not in foreign)
     incidents = [
         incident
         for incident in merged(records.incidents, announced)
         if _began_within(incident, start_ns, end_ns)
     ]
-    cross_check_all(recordings, suite, incidents)
+    unchecked = incidents
+    if sweep is not None and census.in_columns and sweep.suite == suite:
+        sweep.finish()
+        unchecked = [i for i in incidents if all(i is not c for c in sweep.incidents)]
+    cross_check_all(recordings, suite, unchecked)
     for summary, count in zip(recordings.files, counted, strict=True):
         summary.messages = count
     return Review(
@@ -369,22 +375,48 @@ def _expected_type(topic: str) -> str | None:
     return next((t for end, t in EXPECTED_TYPES.items() if topic.endswith(end)), None)
 
 
+def _indexed(recordings: Recordings) -> list[FileSummary]:
+    """The files' summaries with their metadata records: a finished file's from its
+    summary, an unfinished one's as a linear read meets them.
+    """
+    recordings.channels()  # reads each file's summary (or the file, without one)
+    return recordings.files
+
+
+def _early_sweep(
+    recordings: Recordings,
+    recorded: list[RecordedIncident],
+    start_ns: int | None,
+    end_ns: int | None,
+) -> IncidentSweep | None:
+    """The cross-checks of the incidents the files' records hold, to take in the pass that
+    counts the topics (one pass over the files, not two) when the whole of every file is
+    read and every file is finished (its records and its topics known before its messages).
+    """
+    if start_ns is not None or end_ns is not None or not recorded:
+        return None
+    if not all(f.finished for f in recordings.files):
+        return None
+    try:
+        suite = SuiteTopics.of(recordings.channels())
+    except ReviewError:
+        return None
+    return IncidentSweep(recordings, suite, recorded)
+
+
 def _event(message: RecordedMessage) -> dict[str, str]:
     """An overload event's values, message and level.
 
     Raises:
         UnreadableMessageError: the message is no diagnostic status.
     """
-    status = message.decoded()
-    try:
-        return {str(kv.key): str(kv.value) for kv in status.values} | {
-            "message": str(status.message),
-            "hardware_id": str(status.hardware_id),
-            "log_time_ns": str(message.log_time_ns),
-            "level": str(status.level[0] if isinstance(status.level, bytes) else status.level),
-        }
-    except (AttributeError, TypeError, IndexError):
-        raise UnreadableMessageError(f"{message.topic}: not a diagnostic status") from None
+    status = message.status_fields()
+    return dict(status.values) | {
+        "message": status.message,
+        "hardware_id": status.hardware_id,
+        "log_time_ns": str(message.log_time_ns),
+        "level": str(status.level),
+    }
 
 
 def _began_within(incident: RecordedIncident, start_ns: int | None, end_ns: int | None) -> bool:

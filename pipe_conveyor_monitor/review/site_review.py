@@ -16,14 +16,25 @@ from pathlib import Path
 from typing import Any
 
 from pipe_conveyor_monitor.review.errors import ReviewError
-from pipe_conveyor_monitor.review.exports import TimelineIncident
 from pipe_conveyor_monitor.review.recordings import Recordings
 from pipe_conveyor_monitor.review.report import review
 
-__all__ = ["SiteIncident", "SiteReview", "conveyor_recordings", "site_review"]
+__all__ = ["SiteIncident", "SiteReview", "TimelineIncident", "conveyor_recordings", "site_review"]
 
 INCIDENT_FIELDS = ("subject", "rule", "level", "start_s", "end_s", "state", "peak", "limit")
 LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
+
+
+@dataclasses.dataclass(frozen=True)
+class TimelineIncident:
+    """One bar of a site's timeline: its conveyor, start and end (s since the epoch; None:
+    still open when the recording ends) and level (DiagnosticStatus's number).
+    """
+
+    conveyor: str
+    start_s: float
+    end_s: float | None
+    level: int
 
 
 @dataclasses.dataclass(frozen=True)

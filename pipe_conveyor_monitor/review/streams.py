@@ -104,23 +104,20 @@ def _samples_of(  # noqa: PLR0911 (one return per kind of topic)
     if topic in floats:
         return [Sample(floats[topic], "", received, received, message.float_value())]
     if topic == suite.overload:
-        status = message.decoded()
-        try:
-            values = {kv.key: kv.value for kv in status.values}
-            return [
-                Sample(
-                    Signal.EVENT,
-                    values.get("subject", ""),
-                    received,
-                    received,
-                    0.0,
-                    status.message,
-                    values.get("rule", ""),
-                    values.get("state", ""),
-                )
-            ]
-        except AttributeError:
-            raise UnreadableMessageError(f"{topic}: not a diagnostic status") from None
+        status = message.status_fields()
+        values = dict(status.values)
+        return [
+            Sample(
+                Signal.EVENT,
+                values.get("subject", ""),
+                received,
+                received,
+                0.0,
+                status.message,
+                values.get("rule", ""),
+                values.get("state", ""),
+            )
+        ]
     if topic == suite.station_pattern:
         return _station_pattern(message, received)
     if topic == PARAMETER_EVENTS:
@@ -152,12 +149,9 @@ def _station_pattern(message: RecordedMessage, received: float) -> list[Sample]:
     """A station's pattern as published, and its overlap offset (rad) where a roller stood
     out.
     """
-    status = message.decoded()
-    try:
-        values = {kv.key: kv.value for kv in status.values}
-        station = str(status.name).partition(STATION_PART)[2]
-    except AttributeError:
-        raise UnreadableMessageError(f"{message.topic}: not a diagnostic status") from None
+    status = message.status_fields()
+    values = dict(status.values)
+    station = status.name.partition(STATION_PART)[2]
     published = Sample(
         Signal.STATION_PATTERN, station, received, received, math.nan, json.dumps(values)
     )

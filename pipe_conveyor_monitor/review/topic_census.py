@@ -41,6 +41,8 @@ MAX_GAPS_KEPT = 1000
 HISTOGRAM_SHIFT = 40
 """Bins of the intervals' float64 bit patterns without their low 40 bits: 12 bits of
 mantissa, bins 2^-12 of the value wide."""
+DENSE_BINS = 1 << 16
+"""Intervals whose bins span fewer than this are counted with one bincount."""
 
 
 @dataclasses.dataclass
@@ -88,10 +90,15 @@ class TopicStats:
         self.last_ns = int(log_times_ns[-1])
 
     def _count_into_bins(self, intervals: np.ndarray) -> None:
-        bins, counts = np.unique(
-            intervals.view(np.uint64) >> np.uint64(HISTOGRAM_SHIFT), return_counts=True
-        )
-        for key, count in zip(bins.tolist(), counts.tolist(), strict=True):
+        keys = (intervals.view(np.uint64) >> np.uint64(HISTOGRAM_SHIFT)).astype(np.int64)
+        low = int(keys.min())
+        if int(keys.max()) - low < DENSE_BINS:  # a few octaves of 4096 bins each
+            counts = np.bincount(keys - low)
+            (present,) = np.nonzero(counts)
+            found, counted = present + low, counts[present]
+        else:  # intervals of 0 beside intervals of seconds
+            found, counted = np.unique(keys, return_counts=True)
+        for key, count in zip(found.tolist(), counted.tolist(), strict=True):
             self._bins[key] = self._bins.get(key, 0) + count
 
     def usual_interval_s(self) -> float:
@@ -122,6 +129,8 @@ class Census:
 
     topics: dict[str, TopicStats]
     read_whole: list[RecordedMessage]
+    in_columns: bool
+    """Whether the files were read in columns (each batch handed on), or by message."""
 
 
 def take_census(
@@ -131,12 +140,14 @@ def take_census(
     start_ns: int | None = None,
     end_ns: int | None = None,
     progress: Callable[[int], None] = lambda _: None,
+    also: Callable[[FileBatch], None] = lambda _: None,
 ) -> Census:
     """Every topic of ``recordings`` counted in [``start_ns``, ``end_ns``), and the
-    messages of the topics ``whole`` names, in log-time order.
+    messages of the topics ``whole`` names, in log-time order; each batch handed to
+    ``also`` too, in log-time order, when the files are read in columns.
     """
     try:
-        return _census_of_columns(recordings, whole, start_ns, end_ns, progress)
+        return _census_of_columns(recordings, whole, start_ns, end_ns, progress, also)
     except OutOfOrderError:
         return _census_of_messages(recordings, whole, start_ns, end_ns, progress)
 
@@ -162,24 +173,26 @@ def _census_of_messages(
             progress(k)
     for topic, times in pending.items():
         topics[topic].take(np.array(times, dtype=np.int64))
-    return Census(topics, read_whole)
+    return Census(topics, read_whole, in_columns=False)
 
 
-def _census_of_columns(
+def _census_of_columns(  # noqa: PLR0917 (take_census's arguments)
     recordings: Recordings,
     whole: Callable[[str], bool],
     start_ns: int | None,
     end_ns: int | None,
     progress: Callable[[int], None],
+    also: Callable[[FileBatch], None],
 ) -> Census:
     topics: dict[str, TopicStats] = {}
     read_whole: list[RecordedMessage] = []
     seen = 0
     for batch in in_log_time_order(recordings.batches(start_ns=start_ns, end_ns=end_ns)):
         _count(recordings, batch, topics, whole, read_whole)
+        also(batch)
         seen += len(batch.messages)
         progress(seen)
-    return Census(topics, read_whole)
+    return Census(topics, read_whole, in_columns=True)
 
 
 def _count(

@@ -29,11 +29,11 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from types import ModuleType
 
 from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.detection.overload import Incident
 from pipe_conveyor_monitor.review.errors import ReviewError
-from pipe_conveyor_monitor.review.exports import write_csv, write_plot, write_rrd, write_site_plot
 from pipe_conveyor_monitor.review.incidents import RecordedIncident
 from pipe_conveyor_monitor.review.recorded_station import recorded_station
 from pipe_conveyor_monitor.review.recordings import Recordings
@@ -118,8 +118,17 @@ def _site(arguments: argparse.Namespace) -> int:
     if arguments.plot:
         spans, bars = report.timeline()
         title = f"site: {len(spans)} conveyors, {len(bars)} incidents"
-        write_site_plot(arguments.plot, spans, bars, title)
+        _exports().write_site_plot(arguments.plot, spans, bars, title)
     return 1 if report.failed else 0
+
+
+def _exports() -> ModuleType:
+    """The exporters, imported when a file is asked for: matplotlib and rerun take a second
+    and 75 MB to import, which a report alone does not need.
+    """
+    from pipe_conveyor_monitor.review import exports  # noqa: PLC0415
+
+    return exports
 
 
 def _run(arguments: argparse.Namespace) -> int:
@@ -161,18 +170,20 @@ def _outputs(
     if arguments.json:
         arguments.json.write_text(json.dumps(report.as_json(), indent=2), encoding="utf-8")
     if arguments.csv:
-        rows = write_csv(arguments.csv, samples(recordings, suite, start_ns=start, end_ns=end))
+        rows = _exports().write_csv(
+            arguments.csv, samples(recordings, suite, start_ns=start, end_ns=end)
+        )
         print(f"wrote {rows} rows to {arguments.csv}")
     if arguments.rrd:
         limit = _float(supervisor.get("absolute_limit"), None) or 150.0
-        failure = write_rrd(
+        failure = _exports().write_rrd(
             arguments.rrd, samples(recordings, suite, start_ns=start, end_ns=end), limit
         )
         if failure:
             raise ToolInputError(f"{arguments.rrd}: {failure}")
         print(f"wrote {arguments.rrd}")
     if arguments.plot:
-        write_plot(
+        _exports().write_plot(
             arguments.plot,
             samples(recordings, suite, start_ns=start, end_ns=end),
             start_s=report.first_ns / NS_PER_S,
