@@ -1,16 +1,17 @@
 """Throughput (MB/s) and peak memory of ``review`` summarising large recordings, beside
 rosbags' ``AnyReader`` reading the same file in the same run.
 
-    PYTHONPATH=test:bench .venv/bin/python bench/review.py [--sizes-mb 100 1000]
+    PYTHONPATH=test:bench .venv/bin/python bench/review.py [--sizes-mb 100 1000 10000]
         [--source FILE.mcap] [--smoke] [--json FILE]
 
 The source is a recording of ``monitor`` on its default scenario (made first, unless
-``--source`` names one); each large recording is the source repeated end to end until it
-reaches the size, written by the suite's own recorder (its chunk size and compression),
+``--source`` names one); the smallest recording is the source repeated end to end until it
+reaches its size, written by the suite's own recorder (its chunk size and compression),
 each copy's log times, header stamps and incident times shifted by whole seconds, so that it
 reads as one long run with an incident in every copy, and the source's metadata records
 written as the supervisor writes them (its settings at the start, at the finish every
-incident of every copy in the incidents record). Each reader runs as its own process;
+incident of every copy in the incidents record); the larger ones are that file repeated
+chunk by chunk (``large_recordings``). Each reader runs as its own process;
 peak resident memory comes from getrusage. rosbags is timed iterating the raw messages (the
 floor: reading, no decoding) and deserialising every one; small-mcap's ``read_message``
 likewise (CRCs checked); the ceiling is reading the file and decompressing its chunks,
@@ -32,6 +33,7 @@ from pathlib import Path
 
 from common import REPO, Result, arguments, report
 from diagnostic_msgs.msg import DiagnosticStatus
+from large_recordings import repeated
 from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message, serialize_message
 
@@ -319,17 +321,19 @@ def replay_row(source: Path, seconds: float) -> Result:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--sizes-mb", type=float, nargs="+", default=[100.0, 1000.0])
+    parser.add_argument("--sizes-mb", type=float, nargs="+", default=[100.0, 1000.0, 10000.0])
     parser.add_argument("--source", type=Path, help="a recording of the monitor")
     options = arguments(__doc__, parser)
-    sizes = [2.0] if options.smoke else options.sizes_mb
+    sizes = [2.0, 5.0] if options.smoke else sorted(options.sizes_mb)
     rows = []
     with tempfile.TemporaryDirectory() as scratch:
         source = options.source or source_recording(Path(scratch), options.smoke)
+        base = Path(scratch) / "base.mcap"
+        source_copies, _ = write_large(source, base, int(sizes[0] * 1e6))
         for size_mb in sizes:
             large = Path(scratch) / f"large_{size_mb:g}.mcap"
-            copies, _ = write_large(source, large, int(size_mb * 1e6))
-            rows += rows_for(large, copies)
+            repetitions = repeated(base, large, int(size_mb * 1e6))
+            rows += rows_for(large, source_copies * repetitions)
             large.unlink()
         rows.append(replay_row(source, 2.0 if options.smoke else 30.0))
     report(rows, options.json)

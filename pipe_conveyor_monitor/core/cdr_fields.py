@@ -98,41 +98,29 @@ def diagnostic_status(data: bytes) -> StatusFields:
     """
     if data[:2] != CDR_LE or len(data) < 5:
         raise CdrLayoutError(f"encapsulation {data[:4].hex()}, not little-endian CDR")
-    reader = _CdrReader(data, ORIGIN + 1)
-    level = data[ORIGIN]
-    name, message, hardware_id = reader.string(), reader.string(), reader.string()
-    count = reader.uint32()
-    if count > len(data) // 8:
-        raise CdrLayoutError(f"{count} values in {len(data)} bytes")
-    values = [(reader.string(), reader.string()) for _ in range(count)]
-    if reader.at != len(data):
-        raise CdrLayoutError(f"{len(data) - reader.at} bytes after the last value")
-    return StatusFields(level, name, message, hardware_id, values)
-
-
-class _CdrReader:
-    """Strings and uint32s from ``data``, from byte ``at`` on, aligned from ORIGIN."""
-
-    def __init__(self, data: bytes, at: int) -> None:
-        self.data = data
-        self.at = at
-
-    def uint32(self) -> int:
-        self.at = ORIGIN + ((self.at - ORIGIN + 3) & ~3)
-        if self.at + 4 > len(self.data):
-            raise CdrLayoutError("a length past the message's end")
-        (value,) = UINT32.unpack_from(self.data, self.at)
-        self.at += 4
-        return int(value)
-
-    def string(self) -> str:
-        length = self.uint32()
-        end = self.at + length
-        if length == 0 or end > len(self.data) or self.data[end - 1] != 0:
-            raise CdrLayoutError("a string past the message's end or without its NUL")
-        try:
-            text = self.data[self.at : end - 1].decode("utf-8")
-        except UnicodeDecodeError as error:
-            raise CdrLayoutError(str(error)) from None
-        self.at = end
-        return text
+    at, end = ORIGIN + 1, len(data)
+    texts: list[str] = []
+    count = -1
+    try:
+        while count < 0 or len(texts) < 3 + 2 * count:
+            at = ORIGIN + ((at - ORIGIN + 3) & ~3)
+            (length,) = UINT32.unpack_from(data, at)
+            at += 4
+            if len(texts) == 3 and count < 0:  # the values' count, after the three strings
+                count = length
+                if count > end // 8:
+                    raise CdrLayoutError(f"{count} values in {end} bytes")
+                continue
+            stop = at + length
+            if length == 0 or stop > end or data[stop - 1] != 0:
+                raise CdrLayoutError("a string past the message's end or without its NUL")
+            texts.append(data[at : stop - 1].decode("utf-8"))
+            at = stop
+    except (struct.error, UnicodeDecodeError) as error:
+        raise CdrLayoutError(str(error)) from None
+    if at != end:
+        raise CdrLayoutError(f"{end - at} bytes after the last value")
+    pairs = texts[3:]
+    return StatusFields(
+        data[ORIGIN], texts[0], texts[1], texts[2], list(zip(pairs[::2], pairs[1::2], strict=True))
+    )

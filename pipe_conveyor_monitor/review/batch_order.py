@@ -13,15 +13,16 @@ overlap) is :class:`OutOfOrderError`: the caller reads message by message instea
 from __future__ import annotations
 
 import dataclasses
+import itertools
 from collections.abc import Iterable, Iterator
 
 import numpy as np
 
 from pipe_conveyor_monitor.review.chunk_batches import MessageBatch
 from pipe_conveyor_monitor.review.mcap_reading import REORDER_NS
-from pipe_conveyor_monitor.review.recordings import FileBatch
+from pipe_conveyor_monitor.review.recordings import FileBatch, RecordedMessage, Recordings
 
-__all__ = ["OutOfOrderError", "in_log_time_order"]
+__all__ = ["OutOfOrderError", "in_log_time_order", "messages_in_order"]
 
 
 class OutOfOrderError(Exception):
@@ -45,6 +46,24 @@ def in_log_time_order(batches: Iterable[FileBatch]) -> Iterator[FileBatch]:
             file_order, current = _FileOrder(), batch.file
         yield from _after(file_order.take(batch), latest)
     yield from _after(file_order.rest(), latest)
+
+
+def messages_in_order(
+    recordings: Recordings, *, start_ns: int | None = None, end_ns: int | None = None
+) -> Iterator[RecordedMessage]:
+    """What :meth:`Recordings.messages` gives, read through the columns: where they cannot
+    order the files, the rest from :meth:`Recordings.messages` (whose messages up to that
+    point are the same).
+    """
+    given = 0
+    try:
+        for batch in in_log_time_order(recordings.batches(start_ns=start_ns, end_ns=end_ns)):
+            for row in range(len(batch.messages)):
+                given += 1
+                yield recordings.message_of(batch, row)
+    except OutOfOrderError:
+        messages = recordings.messages(start_ns=start_ns, end_ns=end_ns)
+        yield from itertools.islice(messages, given, None)
 
 
 def _after(batches: Iterable[FileBatch], latest: int) -> Iterator[FileBatch]:

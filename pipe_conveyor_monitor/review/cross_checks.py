@@ -174,12 +174,16 @@ class IncidentSweep:
         ]
         if not active:
             return
+        spans = [np.searchsorted(times, _window(check), "left") for check in active]
+        begin = int(min(span[0] for span in spans))
+        rows = rows[begin : int(max(span[1] for span in spans))]  # only what a window holds
+        if not len(rows):
+            return
         forces = _stamped(batch, rows)
-        for check in active:
-            low, high = check.force_window  # type: ignore[misc]
-            first, last = np.searchsorted(times, [low, high], "left")
+        for check, (first, last) in zip(active, spans, strict=True):
             if first < last:
-                self._force_rows(check, batch, rows, np.arange(first, last), forces)
+                window = np.arange(first - begin, last - begin)
+                self._force_rows(check, batch, rows, window, forces)
 
     def _force_rows(
         self,
@@ -279,6 +283,12 @@ class IncidentSweep:
             if found[0] is not None and found[1] is not None:
                 break
         return found[0], found[1]
+
+
+def _window(check: _Check) -> list[int]:
+    """The force window of a force incident's check."""
+    assert check.force_window is not None
+    return list(check.force_window)
 
 
 def _check(incident: RecordedIncident) -> _Check:

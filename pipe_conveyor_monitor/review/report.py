@@ -326,7 +326,8 @@ def review(
     unchecked = incidents
     if sweep is not None and census.in_columns and sweep.suite == suite:
         sweep.finish()
-        unchecked = [i for i in incidents if all(i is not c for c in sweep.incidents)]
+        checked = {id(c) for c in sweep.incidents}
+        unchecked = [i for i in incidents if id(i) not in checked]
     cross_check_all(recordings, suite, unchecked)
     for summary, count in zip(recordings.files, counted, strict=True):
         summary.messages = count

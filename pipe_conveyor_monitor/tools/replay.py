@@ -37,6 +37,7 @@ from pipe_conveyor_monitor.nodes.process import (
     StopSignal,
     init_context,
 )
+from pipe_conveyor_monitor.review.batch_order import messages_in_order
 from pipe_conveyor_monitor.review.playback import Pace, TopicChoice, recorded_qos
 from pipe_conveyor_monitor.review.recordings import Recordings
 from pipe_conveyor_monitor.review.report import file_lines
@@ -112,7 +113,7 @@ class _Player:
         """One pass over the window (ns), each message at its due time, until a stop."""
         start_ns, end_ns = window
         progress = _Progress(start_ns, end_ns)
-        for message in self.recordings.messages(start_ns=start_ns, end_ns=end_ns):
+        for message in messages_in_order(self.recordings, start_ns=start_ns, end_ns=end_ns):
             publisher = self.publishers.get(message.topic)
             if publisher is None:
                 continue
