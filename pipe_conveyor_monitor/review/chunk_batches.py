@@ -4,8 +4,9 @@ reads a year of recordings with.
 A block is up to :data:`BLOCK_BYTES` of consecutive chunks, read from the file in one call
 and decompressed chunk by chunk on a thread of its own (zstd lets go of the interpreter
 while it works, so reading the next block overlaps taking this one apart). Its records are
-then framed all at once, in lockstep: one numpy step per record of the longest chunk, each
-step reading the next record head of every chunk. A message becomes a row of
+then framed all at once from the message index records after each chunk, checked against
+the records themselves; a chunk whose indexes do not frame it is framed in lockstep (one
+numpy step per record of its longest chunk). A message becomes a row of
 :class:`MessageBatch`: its channel id, log time and where its bytes lie in the block.
 
 Only chunks that read cleanly take this path: zstd with the layout checked, the size and
@@ -165,9 +166,9 @@ def _batch(channel: list[int], log_time: list[int], datas: list[bytes]) -> Messa
 
 @dataclasses.dataclass
 class _Block:
-    """One block as read and decompressed: per chunk either its records (``records``
-    holds them all, chunk ``k`` from ``starts[k]`` to ``ends[k]``) or None (``slow``: read
-    it record by record).
+    """One block as read and decompressed: ``records`` holds the records of every chunk
+    that read cleanly (``fast[k]``), chunk ``k`` from ``starts[k]`` to ``ends[k]``; the
+    others are read record by record.
     """
 
     rows: np.ndarray
