@@ -43,7 +43,7 @@ from suite_run import start_suite
 from pipe_conveyor_monitor.acquisition.low_pass import LowPassDesign
 from pipe_conveyor_monitor.core.units import seconds
 from pipe_conveyor_monitor.detection.overload import DetectionLimits
-from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
+from pipe_conveyor_monitor.nodes.executors import node_executor
 from pipe_conveyor_monitor.nodes.process import share_the_interpreter
 from pipe_conveyor_monitor.nodes.qos import EVENT_QOS
 
@@ -99,7 +99,7 @@ def latencies(
         if (values(status)["state"], values(status)["rule"]) == ("opened", "exceeds_prediction"):
             arrivals.append((status, time.time_ns()))
 
-    with RosHarness(MonitorExecutor) as ros:
+    with RosHarness(node_executor) as ros:
         path = scenario(directory.parent / f"{directory.name}.yaml", trials)
         ros.node("events").create_subscription(
             DiagnosticStatus, "/supervisor/overload", arrived, EVENT_QOS

@@ -1,6 +1,5 @@
 """Test session set-up: DDS confined to loopback in a domain of this run, before any rclpy
-initialisation; and the ``ros`` and ``suite_ros`` fixtures (context, executor, nodes, clean
-shutdown).
+initialisation; and the ``ros`` fixture (context, executor, nodes, clean shutdown).
 """
 
 from __future__ import annotations
@@ -25,7 +24,6 @@ import rerun_cli
 from ros_harness import RosHarness
 from scenario_files import FEED_STEPS_SCENARIO
 
-from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
 from pipe_conveyor_monitor.tools.monitor import main as monitor
 
 pin_worker_to_its_cores()  # before any test starts a thread or a program
@@ -71,15 +69,10 @@ def in_a_directory_of_its_own(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -
 
 @pytest.fixture
 def ros() -> Iterator[RosHarness]:
-    """A fresh rclpy context with its own executor; everything is shut down afterwards."""
+    """A fresh rclpy context with its own executor (the EventsExecutor, as every process of
+    the suite spins); everything is shut down afterwards.
+    """
     with RosHarness() as harness:
-        yield harness
-
-
-@pytest.fixture
-def suite_ros() -> Iterator[RosHarness]:
-    """As ``ros``, on the monitor's executor: for the whole suite in this process."""
-    with RosHarness(executor=MonitorExecutor) as harness:
         yield harness
 
 

@@ -16,7 +16,6 @@ import time
 from pathlib import Path
 
 from asyncua import ua
-from asyncua.ua.uaerrors._base import UaError
 from opcua_clients import ClientIdentity, connected
 
 from pipe_conveyor_monitor.fieldbus.site_opcua import NAMESPACE_URI
@@ -50,7 +49,7 @@ async def watch(url: str, identity: ClientIdentity, paths: list[str]) -> None:
                 while True:
                     await asyncio.sleep(1.0)
                     await client.get_namespace_index(NAMESPACE_URI)  # the session is alive
-        except (TimeoutError, OSError, UaError) as error:
+        except Exception as error:  # as SCADA does: whatever ended the session, again
             print(f"{time.monotonic():.3f} no session: {error!r}", flush=True)
             await asyncio.sleep(RETRY_S)
 

@@ -10,9 +10,10 @@ from typing import Any, TypeVar
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.executors import Executor
 from rclpy.node import Node
 
+from pipe_conveyor_monitor.nodes.executors import node_executor
 from pipe_conveyor_monitor.nodes.spinning import spin_until
 
 N = TypeVar("N", bound=Node)
@@ -23,7 +24,7 @@ DEFAULT_TIMEOUT_S = 10.0
 class RosHarness:
     """Context manager owning an rclpy context, its executor and the nodes added to it."""
 
-    def __init__(self, executor: Callable[..., Executor] = SingleThreadedExecutor) -> None:
+    def __init__(self, executor: Callable[..., Executor] = node_executor) -> None:
         self.context = Context()
         rclpy.init(context=self.context)
         self.executor = executor(context=self.context)

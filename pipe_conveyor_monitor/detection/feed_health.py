@@ -153,9 +153,11 @@ class FeedTracker:
 
     def stale(self, now: float, timeout: float) -> list[FeedQuantity]:
         """The inputs in use (the belt speed once measured) not refreshed for longer than
-        ``timeout`` (s) at ``now``: nothing may be predicted from them.
+        ``timeout`` (s) at ``now``: nothing may be predicted from them. In the order the
+        quantities are declared, whatever order they first arrived in.
         """
-        return [s for s, r in self._readings.items() if now - r.time > timeout]
+        readings = self._readings
+        return [s for s in FeedQuantity if s in readings and now - readings[s].time > timeout]
 
 
 class FeedHealth:

@@ -27,17 +27,25 @@ def spin_until(
     awaiting: str,
     step_s: float = 0.05,
 ) -> None:
-    """Spin ``executor`` until ``predicate()`` is true.
+    """Spin ``executor`` until ``predicate()`` is true, asking it every ``step_s`` seconds
+    and running callbacks in between: a predicate that costs (a scan of what arrived, a
+    Modbus read) is not asked after every callback, which would starve them on a slow
+    machine.
 
     Raises:
         SpinTimeoutError: after ``timeout_s`` seconds of wall time, naming ``awaiting``.
     """
     deadline = time.monotonic() + timeout_s
     while not predicate():
-        remaining = deadline - time.monotonic()
-        if remaining <= 0.0:
+        now = time.monotonic()
+        if now >= deadline:
             raise SpinTimeoutError(f"timed out after {timeout_s:g} s awaiting {awaiting}")
-        executor.spin_once(timeout_sec=min(step_s, remaining))
+        ask_again = min(now + step_s, deadline)
+        while time.monotonic() < ask_again:
+            # always the same timeout: rclpy's executors keep the ready callbacks of one
+            # wait across spin_once calls only while its arguments stay the same; new ones
+            # wait afresh, and the first ready entity would starve the others
+            executor.spin_once(timeout_sec=step_s)
 
 
 class TurnWatch:

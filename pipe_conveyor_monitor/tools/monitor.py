@@ -3,9 +3,9 @@
     monitor [--scenario FILE] [--output DIR] [--until-interrupted] [--params-file FILE]
 
 On a scenario (default: config/scenarios/oversize_lumps.yaml) it runs strain_sensor on the
-simulated rig, lateral_force_model, the scenario's feed and supervisor on one multi-threaded
-executor, records to DIR (default recordings/: MCAP files and monitor_<UTC start>.rrd), stops
-once the supervisor has judged the rig's readings to the scenario's end (or at Ctrl-C with
+simulated rig, lateral_force_model, the scenario's feed and supervisor on one executor (rclpy's
+EventsExecutor), records to DIR (default recordings/: MCAP files and monitor_<UTC start>.rrd),
+stops once the supervisor has judged the rig's readings to the scenario's end (or at Ctrl-C with
 --until-interrupted) and prints the incidents detected. A demo publishes a made-up feed: it
 refuses to start (status 2) when it sees another supervisor in its ROS domain, a plant's or
 another demo's.
@@ -32,20 +32,20 @@ from typing import Any
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.task import Future
 
 from pipe_conveyor_monitor.acquisition.sources.scenario import Scenario, load_scenario
 from pipe_conveyor_monitor.core.config_files import load_yaml
 from pipe_conveyor_monitor.core.exit_status import FAILED, UNUSABLE
 from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.detection.overload import Incident
-from pipe_conveyor_monitor.nodes.executors import MonitorExecutor
+from pipe_conveyor_monitor.nodes.executors import node_executor
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
 from pipe_conveyor_monitor.nodes.plant_feed import PlantFeedNode
 from pipe_conveyor_monitor.nodes.process import (
+    SPIN_STEP_S,
     StopSignal,
     init_context,
     share_the_interpreter,
@@ -76,21 +76,27 @@ SIMULATED_ZERO_OFFSET = StrainSensorSettings().simulated.zero_offset
 
 
 class Spinner:
-    """Spins ``executor`` on a thread of its own until ``stop`` is done or the context shuts
+    """Spins ``executor`` on a thread of its own until :meth:`stop` or the context shuts
     down; :attr:`failure` is what ended it otherwise.
     """
 
-    def __init__(self, executor: MonitorExecutor, stop: Future[bool]) -> None:
+    def __init__(self, executor: Executor) -> None:
         self.failure: str | None = None
         self._executor = executor
-        self._stop = stop
+        self._stop = threading.Event()
         self.thread = threading.Thread(target=self._spin, name="spin", daemon=True)
         self.thread.start()
 
+    def stop(self) -> None:
+        """End the spinning (within one step)."""
+        self._stop.set()
+
     def _spin(self) -> None:
+        executor = self._executor
         try:
             with contextlib.suppress(ExternalShutdownException):
-                self._executor.spin_until_future_complete(self._stop)
+                while not self._stop.is_set() and executor.context.ok():
+                    executor.spin_once(timeout_sec=SPIN_STEP_S)
         except Exception as error:  # reported by the main thread, which ends the monitor
             self.failure = f"{type(error).__name__}: {error}"
 
@@ -301,15 +307,14 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
         print(f"monitor: error: {where}{error}", file=sys.stderr)
         rclpy.try_shutdown(context=context)  # destroys whatever nodes were built
         return UNUSABLE
-    executor = MonitorExecutor(context=context)
+    executor = node_executor(context)
     for node in (supervisor, *others):
         executor.add_node(node)
     origin = supervisor.get_clock().now().nanoseconds / NS_PER_S
     inputs = "the plant's inputs" if scenario_path is None else _shown(scenario_path)
     print(f"monitor: {inputs}, recording to {arguments.output}/", flush=True)
-    done: Future[bool] = Future(executor=executor)
     turns = TurnWatch(supervisor)
-    spinner = Spinner(executor, done)
+    spinner = Spinner(executor)
     played = (
         None
         if scenario is None or arguments.until_interrupted
@@ -320,7 +325,7 @@ def _run(argv: Sequence[str] | None, stop: StopSignal) -> int:
     finally:
         # the spinning thread leaves first: shutting the executor down under it would destroy
         # the guard conditions its wait set is using
-        done.set_result(True)
+        spinner.stop()
         spinner.thread.join(timeout=10.0)
         executor.shutdown(timeout_sec=10.0)
         for node in others:

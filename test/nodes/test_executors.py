@@ -1,6 +1,6 @@
 """A raw subscription that takes the message info gets message and info on every executor
-the suite runs on: rclpy's single-threaded one (the tests), the EventsExecutor (each node's
-own process) and the monitor's multi-threaded one.
+here: the EventsExecutor (every node's process, the monitor's, the tests' harness) and rclpy's
+single-threaded one (the DDS probes and the site benchmark).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.subscription import MessageInfo
 from ros_harness import RosHarness
 
-from pipe_conveyor_monitor.nodes.executors import MonitorExecutor, node_executor, with_message_info
+from pipe_conveyor_monitor.nodes.executors import node_executor, with_message_info
 from pipe_conveyor_monitor.nodes.qos import SENSOR_QOS
 
 pytestmark = pytest.mark.ros
@@ -22,7 +22,6 @@ pytestmark = pytest.mark.ros
 EXECUTORS: dict[str, Callable[..., Executor]] = {
     "single-threaded": SingleThreadedExecutor,
     "events": node_executor,
-    "monitor": MonitorExecutor,
 }
 
 

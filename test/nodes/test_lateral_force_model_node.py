@@ -196,10 +196,12 @@ def test_a_silent_feed_goes_stale_on_ros_time(ros: RosHarness) -> None:
         message.clock.sec, message.clock.nanosec = divmod(now_ns, 10**9)
         clock.publish(message)
 
-    tick(0.0)
     ros.spin_until(
         lambda: clock.get_subscription_count() > 0, awaiting="the node to subscribe to /clock"
     )
+    model = next(n for n in ros.executor.get_nodes() if isinstance(n, LateralForceModelNode))
+    tick(0.0)
+    ros.spin_until(lambda: model.get_clock().now().nanoseconds == now_ns, awaiting="its clock")
     probe.feed(flow=40.0, size=0.03)
     force = probe.wait_for_forces(1)
     assert force.header.stamp.sec == 100

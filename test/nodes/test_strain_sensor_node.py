@@ -149,7 +149,9 @@ def test_a_cut_off_at_nyquist_is_refused_and_a_new_one_redesigns_the_filter(
     probe.start(feed=(SIZE, FLOW))
     client = AsyncParameterClient(probe.node, "/strain_sensor")
     ros.spin_until(client.services_are_ready, awaiting="the parameter services")
-    probe.wait_for_force_stamps(1.0)
+    # the last of 2 s: clear of the start, where the feed may reach the rig after its first
+    # rows on a loaded machine (a step there would read as ripple)
+    probe.wait_for_force_stamps(2.0)
 
     def set_cutoff(hz: float) -> Any:
         future = client.set_parameters([Parameter("cutoff_frequency", value=hz)])

@@ -96,14 +96,14 @@ class Plc:
 
 
 def test_the_plc_reads_the_warning_as_it_opens_and_clears_and_cannot_write(
-    suite_ros: RosHarness, tmp_path: Path
+    ros: RosHarness, tmp_path: Path
 ) -> None:
     port = free_port()
     scenario = lump_scenario(
         tmp_path / "lump.yaml", duration=7.0, lump_start=2.5, lump_duration=2.0
     )
     run = start_suite(
-        suite_ros,
+        ros,
         scenario,
         tmp_path / "recordings",
         [
@@ -119,13 +119,13 @@ def test_the_plc_reads_the_warning_as_it_opens_and_clears_and_cannot_write(
         if values(status)["rule"] == "exceeds_prediction":
             arrivals.setdefault(values(status)["state"], time.monotonic())
 
-    suite_ros.node("events").create_subscription(
+    ros.node("events").create_subscription(
         DiagnosticStatus, "/supervisor/overload", arrived, EVENT_QOS
     )
     plc = Plc(port)
     try:
-        suite_ros.spin_until(lambda: "opened" in arrivals, awaiting="the overload", timeout_s=15.0)
-        suite_ros.spin_until(lambda: len(plc.after(arrivals["opened"])) >= 3, awaiting="reads")
+        ros.spin_until(lambda: "opened" in arrivals, awaiting="the overload", timeout_s=15.0)
+        ros.spin_until(lambda: len(plc.after(arrivals["opened"])) >= 3, awaiting="reads")
         writer = ModbusTcpClient(HOST, port=port, timeout=2.0, retries=0)
         assert writer.connect()
         for address, value in ((0, 99), (2, OK)):  # map version; the warning itself
@@ -134,8 +134,8 @@ def test_the_plc_reads_the_warning_as_it_opens_and_clears_and_cannot_write(
             assert refused.exception_code == ILLEGAL_FUNCTION
         wrote = time.monotonic()
         writer.close()
-        suite_ros.spin_until(lambda: "cleared" in arrivals, awaiting="the clearing", timeout_s=15.0)
-        suite_ros.spin_until(lambda: len(plc.after(arrivals["cleared"])) >= 3, awaiting="reads")
+        ros.spin_until(lambda: "cleared" in arrivals, awaiting="the clearing", timeout_s=15.0)
+        ros.spin_until(lambda: len(plc.after(arrivals["cleared"])) >= 3, awaiting="reads")
     finally:
         plc.close()
 

@@ -100,7 +100,8 @@ def test_two_conveyors_supervisors_in_one_directory_keep_apart_files(
         assert path.name.startswith(f"pipe_conveyor_{ns[1:]}_supervisor_")
         topics = counts(read_with_rosbags([path]))
         assert all(
-            t.startswith(f"{ns}/") or t in ("/diagnostics", "/parameter_events") for t in topics
+            t.startswith(f"{ns}/") or t in ("/diagnostics", "/parameter_events", "/rosout")
+            for t in topics
         ), topics
         assert topics[f"{ns}/belt/lateral_force"] == 50
 

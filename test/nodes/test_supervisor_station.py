@@ -33,6 +33,9 @@ pytestmark = pytest.mark.ros
 GAUGES = [f"station_3_roller_{k}" for k in range(1, 7)]
 RING = IdlerRing.evenly_spaced((0.0,) * 6, overlap_gain=0.2, overlap_angle=0.0)
 MATERIAL = 45.0
+PUBLISH_PERIOD_S = 0.1
+"""Each roller's force ten times a second: five in the station's half-second window, few
+enough for a loaded machine's executor to take at once (a stale window is no pattern)."""
 
 
 def start(ros: RosHarness, tmp_path: Any, *overrides: Parameter[Any]) -> SupervisorNode:
@@ -103,12 +106,12 @@ def test_the_stations_pattern_is_published_and_a_turned_overlap_raises_belt_rota
     turned_to = [0.0]
 
     def publish() -> None:
-        # the belt turns 1 degree a publication (50 degrees a second) towards where it goes
-        overlap[0] = min(turned_to[0], overlap[0] + math.radians(1.0))
+        # the belt turns 5 degrees a publication (50 degrees a second) towards where it goes
+        overlap[0] = min(turned_to[0], overlap[0] + math.radians(5.0))
         row = ring_forces(RING, np.array([MATERIAL]), np.array([overlap[0]]))[0]
         publish_rollers(supervisor, forces, row)
 
-    rig.create_timer(0.02, publish)
+    rig.create_timer(PUBLISH_PERIOD_S, publish)
     ros.spin_until(
         lambda: bool(patterns and nets) and values(patterns[-1]).get("judged") == "true",
         awaiting="the station's pattern, judged, and its net force",
@@ -204,7 +207,7 @@ def test_with_a_band_a_roller_alone_out_of_it_raises_roller_out_of_band_on_that_
         row[3] += misset[0]
         publish_rollers(supervisor, forces, row)
 
-    rig.create_timer(0.02, publish)
+    rig.create_timer(PUBLISH_PERIOD_S, publish)
     ros.spin_until(
         lambda: bool(patterns) and values(patterns[-1]).get("band") == "on",
         awaiting="the station's band on at the fill ratio",

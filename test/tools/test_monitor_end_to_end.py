@@ -27,27 +27,25 @@ FILTER_DELAY_S = 0.05  # group delay of the 4th-order 20 Hz Butterworth is about
 
 
 def test_the_injected_overload_is_warned_within_debounce_and_every_message_is_recorded(
-    suite_ros: RosHarness, tmp_path: Path
+    ros: RosHarness, tmp_path: Path
 ) -> None:
     scenario_path = lump_scenario(
         tmp_path / "lump.yaml", duration=5.0, lump_start=LUMP_START_S, lump_duration=2.0
     )
     output = tmp_path / "recordings"
     run = start_suite(
-        suite_ros,
+        ros,
         scenario_path,
         output,
         # transitions only, and no staleness while the suite is being stopped
         [Parameter("diagnostic_period", value=60.0), Parameter("stale_timeout", value=60.0)],
     )
-    suite_ros.spin_until(
+    ros.spin_until(
         lambda: bool(run.events(state="opened", rule="exceeds_prediction")),
         awaiting="the overload event",
         timeout_s=15.0,
     )
-    suite_ros.spin_until(
-        lambda: run.feed.finished, awaiting="the end of the scenario", timeout_s=15.0
-    )
+    ros.spin_until(lambda: run.feed.finished, awaiting="the end of the scenario", timeout_s=15.0)
 
     # the latency from the stamps: the rig's clock starts at its first sample
     (event,) = run.events(state="opened", rule="exceeds_prediction")
@@ -77,11 +75,11 @@ def test_the_injected_overload_is_warned_within_debounce_and_every_message_is_re
             losses.get(topic, NO_LOSSES).taken for topic in GRAPH_INFRASTRUCTURE
         )
 
-    suite_ros.spin_until(
+    ros.spin_until(
         lambda: recorded_besides_the_log() == sum(run.observer.counts().values()),
         awaiting="the recorder to have written what the observer received",
     )
-    suite_ros.executor.remove_node(supervisor)
+    ros.executor.remove_node(supervisor)
     supervisor.destroy_node()
 
     recorded = read_with_rosbags(sorted(output.glob("*.mcap")))

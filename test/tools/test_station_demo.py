@@ -22,6 +22,8 @@ import pytest
 import yaml
 from mcap_files import read_with_rosbags
 
+from pipe_conveyor_monitor.core.units import NS_PER_S
+
 pytestmark = pytest.mark.process
 
 REPO = Path(__file__).parents[2]
@@ -77,16 +79,19 @@ def test_the_simulated_station_turning_raises_belt_rotation_and_review_shows_it(
     assert (incident["rule"], incident["subject"]) == ("belt_rotation", "station_3")
     # the plot has the station's panel: taller than one of forces and feed alone (6.5 in)
     assert np.asarray(matplotlib.image.imread(plot)).shape[0] >= 8 * 110
-    patterns = [r.message for r in read_with_rosbags(recordings) if r.topic == "/station/pattern"]
+    patterns = [r for r in read_with_rosbags(recordings) if r.topic == "/station/pattern"]
     offsets = [
-        math.degrees(float(kv.value))
-        for status in patterns
-        for kv in status.values
+        (r.log_time_ns, math.degrees(float(kv.value)))
+        for r in patterns
+        for kv in r.message.values
         if kv.key == "overlap_offset_rad" and kv.value != "none"
     ]
-    # on its roller before it turns (the first second's patterns)
-    assert statistics.median(offsets[:10]) == pytest.approx(0.0, abs=3.0)
-    assert max(offsets) == pytest.approx(72.0, abs=3.0)  # 6 s at 12 degrees a second
+    # on its roller before it turns (the first second's patterns), and where the turn ended
+    # (6 s at 12 degrees a second) over the last second's: a window a loaded machine took
+    # only part of a roller's forces in may read a few degrees off while the belt turns
+    assert statistics.median(d for _, d in offsets[:10]) == pytest.approx(0.0, abs=3.0)
+    last_second = [d for t, d in offsets if t >= offsets[-1][0] - NS_PER_S]
+    assert statistics.median(last_second) == pytest.approx(72.0, abs=3.0)
 
     def redetected(*overrides: str) -> list[str]:
         sets = [part for text in overrides for part in ("--set", text)]
