@@ -16,7 +16,8 @@ peak resident memory comes from getrusage. rosbags is timed iterating the raw me
 floor: reading, no decoding) and deserialising every one; small-mcap's ``read_message``
 likewise (CRCs checked); the ceiling is reading the file and decompressing its chunks,
 nothing else. Targets: review >= 100 MB/s and >= 0.5 x the ceiling, peak memory <= 300 MB,
-not slower than either peer. Also: how late ``replay`` publishes the source's messages
+not slower than either peer. Also: ``review --rrd`` of the smallest file (the report and
+every signal written for rerun), and how late ``replay`` publishes the source's messages
 against their due time (no subscriber).
 """
 
@@ -292,6 +293,24 @@ def rows_for(large: Path, copies: int) -> list[Result]:
     ]
 
 
+def rrd_row(large: Path, copies: int, review_s: float) -> Result:
+    """``review --rrd`` of ``large``: the signals written as an .rrd, the report beside it."""
+    size_mb = large.stat().st_size / 1e6
+    with tempfile.TemporaryDirectory() as scratch:
+        rrd = Path(scratch) / "review.rrd"
+        command = [sys.executable, "-m", "pipe_conveyor_monitor.tools.review", str(large)]
+        wall_s, peak_mib = measured([*command, "--rrd", str(rrd)])
+        rrd_mb = rrd.stat().st_size / 1e6
+    return Result(
+        benchmark="review",
+        figure=f"review --rrd, {size_mb:.0f} MB ({copies} copies)",
+        value=wall_s,
+        unit="s",
+        floor=review_s,
+        note=f"the report alone {review_s:.1f} s; {rrd_mb:.0f} MB of .rrd; peak {peak_mib:.0f} MiB",
+    )
+
+
 def replay_row(source: Path, seconds: float) -> Result:
     """How late ``replay`` publishes the first ``seconds`` of ``source`` (no subscriber)."""
     result = subprocess.run(
@@ -332,8 +351,12 @@ def main() -> None:
         source_copies, _ = write_large(source, base, int(sizes[0] * 1e6))
         for size_mb in sizes:
             large = Path(scratch) / f"large_{size_mb:g}.mcap"
-            repetitions = repeated(base, large, int(size_mb * 1e6))
-            rows += rows_for(large, source_copies * repetitions)
+            copies = source_copies * repeated(base, large, int(size_mb * 1e6))
+            these = rows_for(large, copies)
+            rows += these
+            if size_mb == sizes[0]:  # the signals of the smallest file to rerun
+                review_s = large.stat().st_size / 1e6 / these[0].value
+                rows.append(rrd_row(large, copies, review_s))
             large.unlink()
         rows.append(replay_row(source, 2.0 if options.smoke else 30.0))
     report(rows, options.json)

@@ -24,9 +24,15 @@ from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.review.incidents import RecordedIncident
 from pipe_conveyor_monitor.review.streams import Sample, Signal
 from pipe_conveyor_monitor.visualisation.rerun_sink import (
+    ABSOLUTE_LIMIT,
+    FEED,
+    MEASURED_FORCE,
+    PREDICTED_FORCE,
+    STRAIN,
     RerunSettings,
     RerunSink,
     SinkMode,
+    join_rrd_pieces,
 )
 
 if TYPE_CHECKING:
@@ -34,8 +40,8 @@ if TYPE_CHECKING:
 
 __all__ = ["write_csv", "write_plot", "write_rrd", "write_site_plot"]
 
-RRD_BLOCK = 10_000
-"""Samples logged between two writes of the encoded .rrd stream."""
+RRD_BLOCK = 100_000
+"""Samples sent to rerun (and the encoded stream written) at a time: some 10 MB of lists."""
 PLOT_BINS = 1500
 """Time bins of the plot; each keeps its smallest and largest force (bounded memory)."""
 LEVEL_COLOURS = {1: "#f2c14e", 2: "#d1495b", 3: "#7d7d7d"}
@@ -71,39 +77,81 @@ def write_csv(path: Path, samples: Iterable[Sample]) -> int:
 
 def write_rrd(path: Path, samples: Iterable[Sample], absolute_limit: float) -> str | None:
     """The signals as the live supervisor streams them to rerun, written to ``path``;
-    None, or the sink's failure. The encoded stream is written here, a block every
-    ``RRD_BLOCK`` samples, so that a full disk is an OSError like any other write's.
+    None, or the sink's failure. They go to rerun in columns, an entity's values of
+    ``RRD_BLOCK`` samples at a time, and the encoded stream is written beside ``path``
+    after each block (a full disk is an OSError like any other write's), then made one
+    stream at ``path`` (:func:`join_rrd_pieces`).
 
     Raises:
         OSError: ``path`` cannot be written.
     """
     sink = RerunSink(RerunSettings(mode=SinkMode.BYTES))
-    with path.open("wb") as stream:
-        for index, sample in enumerate(samples):
-            _log_sample(sink, sample, absolute_limit)
-            if index % RRD_BLOCK == RRD_BLOCK - 1:
-                stream.write(sink.take())
-        sink.close()
-        stream.write(sink.take())
+    block = _RrdBlock(absolute_limit)
+    pieces = path.with_name(f".{path.name}.parts")
+    try:
+        with pieces.open("wb") as stream:
+            for sample in samples:
+                if block.add(sample) >= RRD_BLOCK:
+                    block.send(sink)
+                    stream.write(sink.take())
+            block.send(sink)
+            sink.close()
+            stream.write(sink.take())
+        if sink.failure is None:
+            join_rrd_pieces(pieces, path)
+    finally:
+        pieces.unlink(missing_ok=True)
     return sink.failure
 
 
-def _log_sample(sink: RerunSink, sample: Sample, absolute_limit: float) -> None:
-    """One sample as the supervisor logs it."""
-    stamp = round(sample.time_s * NS_PER_S)
-    match sample.signal:
-        case Signal.MEASURED:
-            sink.measured_force(sample.gauge, stamp, sample.value)
-        case Signal.PREDICTED:
-            sink.predicted_force(stamp, sample.value, absolute_limit)
-        case Signal.STRAIN:
-            sink.strain(sample.gauge, stamp, sample.value)
-        case Signal.FILL_RATIO | Signal.PARTICLE_SIZE | Signal.MASS_FLOW:
-            sink.feed(sample.signal.value, stamp, sample.value)
-        case Signal.EVENT:
-            sink.warning(stamp, sample.text, "WARN")
-        case _:
-            pass
+class _RrdBlock:
+    """Samples gathered per entity as the supervisor logs them (the predicted force with
+    the absolute limit beside it, an event as a warning), sent as rerun's columns.
+    """
+
+    def __init__(self, absolute_limit: float) -> None:
+        self._limit = absolute_limit
+        self._scalars: dict[str, tuple[list[int], list[float]]] = {}
+        self._warnings: tuple[list[int], list[str]] = ([], [])
+        self._count = 0
+
+    def _clear(self) -> None:
+        self._scalars, self._warnings, self._count = {}, ([], []), 0
+
+    def add(self, sample: Sample) -> int:
+        """Take ``sample`` if rerun shows its signal; the samples taken since the last send."""
+        stamp = round(sample.time_s * NS_PER_S)
+        match sample.signal:
+            case Signal.MEASURED:
+                self._scalar(MEASURED_FORCE.format(sample.gauge), stamp, sample.value)
+            case Signal.PREDICTED:
+                self._scalar(PREDICTED_FORCE, stamp, sample.value)
+                self._scalar(ABSOLUTE_LIMIT, stamp, self._limit)
+            case Signal.STRAIN:
+                self._scalar(STRAIN.format(sample.gauge), stamp, sample.value)
+            case Signal.FILL_RATIO | Signal.PARTICLE_SIZE | Signal.MASS_FLOW:
+                self._scalar(FEED.format(sample.signal.value), stamp, sample.value)
+            case Signal.EVENT:
+                self._warnings[0].append(stamp)
+                self._warnings[1].append(sample.text)
+            case _:
+                return self._count
+        self._count += 1
+        return self._count
+
+    def _scalar(self, entity: str, stamp_ns: int, value: float) -> None:
+        stamps, values = self._scalars.setdefault(entity, ([], []))
+        stamps.append(stamp_ns)
+        values.append(value)
+
+    def send(self, sink: RerunSink) -> None:
+        """Everything taken, to ``sink``, and start afresh."""
+        for entity, (stamps, values) in self._scalars.items():
+            sink.send_scalars(entity, np.array(stamps, dtype=np.int64), np.array(values))
+        stamps, texts = self._warnings
+        if stamps:
+            sink.send_warnings(np.array(stamps, dtype=np.int64), texts, ["WARN"] * len(texts))
+        self._clear()
 
 
 def _plot_stations(

@@ -23,11 +23,12 @@ import enum
 import os
 import shutil
 import subprocess
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 if TYPE_CHECKING:  # rerun is imported where it is used: a node without a sink never loads it
     import rerun as rr
@@ -36,9 +37,31 @@ if TYPE_CHECKING:  # rerun is imported where it is used: a node without a sink n
 from pipe_conveyor_monitor.core.levels import HealthReport, Level
 from pipe_conveyor_monitor.core.settings import setting
 
-__all__ = ["RerunSettings", "RerunSink", "SinkMode", "blueprint"]
+__all__ = [
+    "ABSOLUTE_LIMIT",
+    "FEED",
+    "MEASURED_FORCE",
+    "PREDICTED_FORCE",
+    "STRAIN",
+    "WARNINGS",
+    "RerunSettings",
+    "RerunSink",
+    "SinkMode",
+    "blueprint",
+    "join_rrd_pieces",
+    "rerun_binary",
+]
 
 TIMELINE = "stamp"
+MEASURED_FORCE = "/conveyor/force/measured/{}"
+"""A gauge's measured force (N); ``.format(gauge)``."""
+STRAIN = "/conveyor/strain/{}"
+"""A gauge's filtered strain (1); ``.format(gauge)``."""
+FEED = "/conveyor/feed/{}"
+"""A feed value; ``.format(name)``: fill_ratio (1), particle_size (m), mass_flow (kg/s)."""
+PREDICTED_FORCE = "/conveyor/force/predicted"
+ABSOLUTE_LIMIT = "/conveyor/force/absolute_limit"
+WARNINGS = "/conveyor/warnings"
 
 
 class SinkMode(enum.Enum):
@@ -122,20 +145,44 @@ def blueprint(stations: Sequence[str] = ()) -> rrb.Blueprint:
     )
 
 
-def _viewer_binary() -> str:
-    """The rerun viewer itself: rerun-sdk's ``rerun`` command is a Python script that runs
-    it as a child (which a signal to the script would not reach), so take the binary.
+def rerun_binary() -> str:
+    """The rerun binary (the viewer, and the ``rrd`` tools): rerun-sdk's ``rerun`` command
+    is a Python script that runs it as a child (which a signal to the script would not
+    reach), so take the binary.
     """
     import rerun_cli  # noqa: PLC0415 (only where a viewer is started)
 
     return str(Path(rerun_cli.__file__).parent / "rerun")
 
 
+def join_rrd_pieces(pieces: Path, path: Path) -> None:
+    """The BYTES stream written to ``pieces`` as it was taken, part by part, made one .rrd
+    at ``path`` by ``rerun rrd merge`` (a process of its own: it holds the recording while
+    it writes it again, 158 MB for a 39 MB file). Each read of rerun's binary stream ends a
+    part whose manifest counts its offsets from that part's start (rerun-sdk 0.41): the
+    parts joined as they are, rerun's own ``rrd verify`` and its catalog server refuse the
+    file ("Corrupt RRD manifest"), and ``rerun rrd route`` panics on them.
+
+    Raises:
+        OSError: the joined file could not be written, with rerun's reason.
+    """
+    done = subprocess.run(
+        [rerun_binary(), "rrd", "merge", str(pieces), "--output", str(path)],
+        env=os.environ | {"CI": "1"},  # keeps rerun's analytics off
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    if done.returncode != 0:
+        reason = (done.stderr.strip().splitlines() or ["no reason given"])[-1]
+        raise OSError(f"cannot write {path}: rerun rrd merge: {reason}")
+
+
 def _start_viewer(arguments: list[str]) -> subprocess.Popen[bytes]:
     """The rerun viewer binary of this environment, with analytics off; under setpriv
     (util-linux) it gets SIGTERM when this process dies, however it dies.
     """
-    command = [_viewer_binary(), *arguments]
+    command = [rerun_binary(), *arguments]
     setpriv = shutil.which("setpriv")
     if setpriv is not None:
         command = [setpriv, "--pdeathsig", "TERM", *command]
@@ -226,20 +273,20 @@ class RerunSink:
 
     def measured_force(self, gauge: str, stamp_ns: int, force: float) -> None:
         """Measured lateral force (N) of a gauge."""
-        self._scalar(f"/conveyor/force/measured/{gauge}", stamp_ns, force)
+        self._scalar(MEASURED_FORCE.format(gauge), stamp_ns, force)
 
     def strain(self, gauge: str, stamp_ns: int, strain: float) -> None:
         """Filtered strain (1) of a gauge."""
-        self._scalar(f"/conveyor/strain/{gauge}", stamp_ns, strain)
+        self._scalar(STRAIN.format(gauge), stamp_ns, strain)
 
     def feed(self, name: str, stamp_ns: int, value: float) -> None:
         """A feed value: fill_ratio (1), particle_size (m) or mass_flow (kg/s)."""
-        self._scalar(f"/conveyor/feed/{name}", stamp_ns, value)
+        self._scalar(FEED.format(name), stamp_ns, value)
 
     def predicted_force(self, stamp_ns: int, force: float, absolute_limit: float) -> None:
         """Predicted lateral force (N), with the absolute limit (N) drawn alongside."""
-        self._scalar("/conveyor/force/predicted", stamp_ns, force)
-        self._scalar("/conveyor/force/absolute_limit", stamp_ns, absolute_limit)
+        self._scalar(PREDICTED_FORCE, stamp_ns, force)
+        self._scalar(ABSOLUTE_LIMIT, stamp_ns, absolute_limit)
 
     def station(
         self,
@@ -267,7 +314,27 @@ class RerunSink:
         if self.active:
             import rerun as rr  # noqa: PLC0415 (loaded by _open already)
 
-            self._log("/conveyor/warnings", stamp_ns, rr.TextLog(text, level=level))
+            self._log(WARNINGS, stamp_ns, rr.TextLog(text, level=level))
+
+    def send_scalars(
+        self, entity: str, stamps_ns: npt.NDArray[np.int64], values: npt.NDArray[np.float64]
+    ) -> None:
+        """A time series of ``entity`` at once (rerun's columns: one call, not one a value),
+        as :meth:`_scalar` logs it value by value.
+        """
+        if self.active:
+            import rerun as rr  # noqa: PLC0415 (loaded by _open already)
+
+            self._send(entity, stamps_ns, rr.Scalars.columns(scalars=values))
+
+    def send_warnings(
+        self, stamps_ns: npt.NDArray[np.int64], texts: Sequence[str], levels: Sequence[str]
+    ) -> None:
+        """Text log entries at once, as :meth:`warning` logs them one by one."""
+        if self.active:
+            import rerun as rr  # noqa: PLC0415 (loaded by _open already)
+
+            self._send(WARNINGS, stamps_ns, rr.TextLog.columns(text=texts, level=levels))
 
     def close(self) -> None:
         """Flush and end the stream (and a served viewer)."""
@@ -305,6 +372,17 @@ class RerunSink:
         try:
             self._stream.set_time(TIMELINE, timestamp=np.datetime64(stamp_ns, "ns"))
             self._stream.log(entity, archetype)
+        except Exception as error:  # as above
+            self._fail(error)
+
+    def _send(self, entity: str, stamps_ns: npt.NDArray[np.int64], columns: Iterable[Any]) -> None:
+        if not self.active or self._stream is None:
+            return
+        import rerun as rr  # noqa: PLC0415 (loaded by _open already)
+
+        try:
+            times = rr.TimeColumn(TIMELINE, timestamp=stamps_ns.astype("datetime64[ns]"))
+            rr.send_columns(entity, indexes=[times], columns=columns, recording=self._stream)
         except Exception as error:  # as above
             self._fail(error)
 

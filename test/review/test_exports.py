@@ -6,6 +6,7 @@ picture of the recording.
 from __future__ import annotations
 
 import csv
+import subprocess
 from pathlib import Path
 
 import matplotlib.image
@@ -14,7 +15,10 @@ import pytest
 from mcap_files import read_with_rosbags
 from rrd_files import column_values, read_rrd
 
+from pipe_conveyor_monitor.review import exports
+from pipe_conveyor_monitor.review.streams import Sample, Signal
 from pipe_conveyor_monitor.tools.review import main as review
+from pipe_conveyor_monitor.visualisation.rerun_sink import rerun_binary
 
 pytestmark = pytest.mark.ros
 
@@ -59,6 +63,28 @@ def test_the_rrd_has_the_live_entity_paths_and_the_recorded_forces(
     assert column_values(offline, entity) == pytest.approx(
         recorded_forces(feed_steps_recording), rel=1e-9
     )
+
+
+def test_an_rrd_sent_in_many_blocks_is_one_stream_that_rerun_verifies_and_reads(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(exports, "RRD_BLOCK", 100)
+    forces = [float(k) for k in range(1000)]
+    samples = [
+        Sample(Signal.MEASURED, "gauge_0", 1.0 + k / 100, 0.0, f) for k, f in enumerate(forces)
+    ]
+    samples.insert(500, Sample(Signal.EVENT, "gauge_0", 6.0, 0.0, 0.0, text="opened: a lump"))
+    path = tmp_path / "blocks.rrd"
+    assert exports.write_rrd(path, samples, absolute_limit=150.0) is None
+    assert list(tmp_path.iterdir()) == [path]  # its parts are gone
+    verified = subprocess.run(
+        [rerun_binary(), "rrd", "verify", str(path)], capture_output=True, text=True, check=False
+    )
+    assert verified.returncode == 0, verified.stderr
+    table = read_rrd(path)
+    assert column_values(table, "/conveyor/force/measured/gauge_0") == forces
+    (text,) = [n for n in table.column_names if n.startswith("/conveyor/warnings:TextLog:text")]
+    assert [t for t in table.column(text).to_pylist() if t] == [["opened: a lump"]]
 
 
 def test_the_plot_is_a_picture_of_the_recording(
