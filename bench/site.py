@@ -37,7 +37,7 @@ from tempfile import TemporaryDirectory
 from common import BENCH, Result, arguments, report
 from deployment import NODES
 from opcua_clients import client_identity
-from plant_network import PlantNetwork, plant_network
+from plant_network import PlantNetwork, namespaces_unavailable, plant_network
 from process_cpu import cpu_seconds
 from site_hosts import (
     OPCUA_PORT,
@@ -196,6 +196,10 @@ def main() -> None:
     sizes = [2] if options.smoke else options.sizes
     window = SMOKE_WINDOW_S if options.smoke else options.window
     ways = ["server"] if options.smoke else ["server", "default"]
+    if (why_not := namespaces_unavailable()) is not None:
+        print(f"site: no rows: no network namespaces here: {why_not}", file=sys.stderr)
+        report([], options.json)
+        return
     rows = [row for count in sizes for way in ways for row in measure(count, way, window)]
     report(rows, options.json)
 

@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from plant_network import namespaces_unavailable
 
 pytestmark = [pytest.mark.process, pytest.mark.slow]
 
@@ -31,6 +32,7 @@ BENCHMARKS = {
     "site",
     "virtual_rig",
 }
+"""The benchmarks that give rows; ``site`` only where network namespaces can be made."""
 
 
 def test_every_benchmark_runs_and_the_table_lists_its_rows(tmp_path: Path) -> None:
@@ -54,7 +56,8 @@ def test_every_benchmark_runs_and_the_table_lists_its_rows(tmp_path: Path) -> No
     assert done.returncode == 0, done.stderr[-3000:]
     document = json.loads(results.read_text("utf-8"))
     rows = document["rows"]
-    assert {row["benchmark"] for row in rows} == BENCHMARKS
+    expected = BENCHMARKS - ({"site"} if namespaces_unavailable() else set())
+    assert {row["benchmark"] for row in rows} == expected
     assert all(math.isfinite(row["value"]) for row in rows)
     assert document["machine"]["cores"].isdigit()
     table = done.stdout[done.stdout.index("| benchmark |") :]
