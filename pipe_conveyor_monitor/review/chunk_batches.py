@@ -18,13 +18,12 @@ as it is there, and its messages join the batch in their place.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import os
 import queue
 import threading
 import zlib
-from collections.abc import Iterable, Iterator
+from collections.abc import Generator, Iterable, Iterator
 from typing import BinaryIO
 
 import numpy as np
@@ -45,10 +44,15 @@ from pipe_conveyor_monitor.review.mcap_reading import (
 
 __all__ = ["BLOCK_BYTES", "MessageBatch", "batches_of", "indexed_batches"]
 
-BLOCK_BYTES = 8 * 1024 * 1024
-"""The most of the file read in one call (over a thousand of the suite's chunks)."""
-QUEUED_BLOCKS = 1
-"""Blocks decompressed ahead of the one being taken apart (memory: 8 MiB and its records)."""
+BLOCK_BYTES = 4 * 1024 * 1024
+"""The most of the file read in one call (some eight hundred of the suite's half-second
+chunks with their message indexes)."""
+BLOCK_ROWS = 4096
+"""The most chunks in one block (a block of the suite's holds some eight hundred)."""
+BLOCKS_IN_FLIGHT = 2
+"""Blocks alive at once: the one whose batch the caller holds and the next, read and
+decompressed meanwhile (memory: twice a block and its records, whatever the file's size).
+"""
 CHUNK_OPCODE, MESSAGE_OPCODE = 0x06, 0x05
 RECORD_HEAD_BYTES = 9  # opcode, u64 length
 MESSAGE_HEAD_BYTES = 22  # channel id u16, sequence u32, log time u64, publish time u64
@@ -209,12 +213,12 @@ def indexed_batches(
     windows: list[tuple[int, int]] | None = None,
     channels: dict[int, Channel] | None = None,
     schemas: dict[int, Schema] | None = None,
-) -> Iterator[MessageBatch]:
+) -> Generator[MessageBatch, None, None]:
     """The messages of the chunks the summary lists, a block at a time, as
     :func:`mcap_reading.indexed_messages` gives them (same order, same window, same
     damage), in columns; ``channels`` and ``schemas`` (the summary's if not given) learn
     what chunks define. With ``windows`` ([start, end) log times, ns), every message of the
-    chunks that meet one of them, in start order.
+    chunks that meet one of them, in start order. Closed early, it ends its reader.
     """
     low, high, rows = chunk_rows(index.chunks, start_ns, end_ns)
     if windows is not None:
@@ -232,10 +236,10 @@ def indexed_batches(
         schemas if schemas is not None else dict(index.schemas),
         known,
     )
-    blocks: queue.Queue[_Block | BaseException | None] = queue.Queue(QUEUED_BLOCKS)
-    stop = threading.Event()
+    blocks: queue.Queue[_Block | BaseException | None] = queue.Queue()
+    hand_off = _HandOff(threading.Semaphore(BLOCKS_IN_FLIGHT), threading.Event())
     reader = threading.Thread(
-        target=_read_blocks, args=(source, rows, blocks, stop), name="mcap-blocks", daemon=True
+        target=_read_blocks, args=(source, rows, blocks, hand_off), name="mcap-blocks", daemon=True
     )
     reader.start()
     try:
@@ -243,57 +247,71 @@ def indexed_batches(
             if isinstance(block, BaseException):
                 raise block
             batch = _block_messages(source, block)
+            del block
             if low > 0 or high < 2**64:
                 inside = (batch.log_time >= max(low, 0)) & (batch.log_time < min(high, 2**64 - 1))
                 batch = batch.rows(inside)
             if len(batch):
                 yield batch
+            del batch  # the caller is done with it: the reader may start another block
+            hand_off.free.release()
     finally:
-        stop.set()
-        while reader.is_alive():
-            with contextlib.suppress(queue.Empty):
-                blocks.get(timeout=0.1)
+        hand_off.stop.set()
+        hand_off.free.release()
         reader.join()
+
+
+@dataclasses.dataclass(frozen=True)
+class _HandOff:
+    """Between the reader and the caller: ``free`` counts the blocks the reader may start
+    (BLOCKS_IN_FLIGHT less those the caller has not finished with); ``stop`` ends it.
+    """
+
+    free: threading.Semaphore
+    stop: threading.Event
+
+    def may_start(self) -> bool:
+        """Wait until a block may be started; False once stopped."""
+        while not self.free.acquire(timeout=0.1):
+            if self.stop.is_set():
+                return False
+        return not self.stop.is_set()
 
 
 def _read_blocks(
     source: _Source,
     rows: np.ndarray,
     out: queue.Queue[_Block | BaseException | None],
-    stop: threading.Event,
+    hand_off: _HandOff,
 ) -> None:
     """Read and decompress ``rows``' chunks a block at a time into ``out`` (then None)."""
-    index, size = source.index, source.size
+    chunks, size = source.index.chunks, source.size
     try:
-        offsets = index.chunks.offset[rows].astype(np.int64)
-        lengths = index.chunks.length[rows].astype(np.int64)
-        index_lengths = np.minimum(index.chunks.index_length[rows], size).astype(np.int64)
         first = 0
-        while first < len(rows) and not stop.is_set():
-            last = _block_end(offsets, lengths + index_lengths, first)
-            part = slice(first, last)
+        while first < len(rows) and hand_off.may_start():
+            window = rows[first : first + BLOCK_ROWS]  # a year of chunks is never copied
+            offsets = chunks.offset[window].astype(np.int64)
+            lengths = chunks.length[window].astype(np.int64)
+            index_lengths = np.minimum(chunks.index_length[window], size).astype(np.int64)
+            n = _block_end(offsets, lengths + index_lengths)
             out.put(
-                _decompressed_block(
-                    source, rows[part], offsets[part], lengths[part], index_lengths[part]
-                )
+                _decompressed_block(source, window[:n], offsets[:n], lengths[:n], index_lengths[:n])
             )
-            first = last
+            first += n
         out.put(None)
     except BaseException as error:  # handed to the consumer, raised there
         out.put(error)
 
 
-def _block_end(offsets: np.ndarray, lengths: np.ndarray, first: int) -> int:
-    """The end (exclusive) of the block of chunks from ``first``: consecutive in the file,
+def _block_end(offsets: np.ndarray, lengths: np.ndarray) -> int:
+    """How many of the chunks at ``offsets`` make the next block: consecutive in the file,
     at most BLOCK_BYTES from the first's start (one chunk at least).
     """
-    base = offsets[first]
-    limit = min(len(offsets), first + 65536)
-    ends = offsets[first:limit] + lengths[first:limit]
-    fits = (ends - base <= BLOCK_BYTES) & (offsets[first:limit] >= base)
-    increasing = np.concatenate([[True], offsets[first + 1 : limit] > offsets[first : limit - 1]])
+    base = offsets[0]
+    fits = (offsets + lengths - base <= BLOCK_BYTES) & (offsets >= base)
+    increasing = np.concatenate([[True], offsets[1:] > offsets[:-1]])
     good = fits & np.logical_and.accumulate(increasing)
-    return first + max(1, int(np.argmin(good)) if not good.all() else len(good))
+    return max(1, int(np.argmin(good)) if not good.all() else len(good))
 
 
 def _decompressed_block(

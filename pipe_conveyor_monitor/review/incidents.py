@@ -27,6 +27,7 @@ from pipe_conveyor_monitor.review.suite_topics import SuiteTopics
 
 __all__ = [
     "INCIDENTS_RECORD",
+    "EventIncidents",
     "RecordedIncident",
     "cross_check",
     "incidents_from_events",
@@ -99,14 +100,28 @@ def incidents_from_events(events: Iterable[dict[str, str]]) -> list[RecordedInci
     """The incidents the overload events tell: each opening paired with its closing (same
     rule, subject and start), in opening order.
     """
-    found: dict[tuple[str, str, str], RecordedIncident] = {}
+    told = EventIncidents()
     for event in events:
+        told.take(event)
+    return told.incidents()
+
+
+class EventIncidents:
+    """:func:`incidents_from_events` an event at a time, as a recording is read: what it
+    holds is the incidents, not the events.
+    """
+
+    def __init__(self) -> None:
+        self._found: dict[tuple[str, str, str], RecordedIncident] = {}
+
+    def take(self, event: dict[str, str]) -> None:
+        """The next overload event (its values, message and level, as text)."""
         key = (event.get("rule", ""), event.get("subject", ""), event.get("start_s", ""))
         start = _number(event.get("start_s", ""))
         if start is None:
-            continue
+            return
         if event.get("state") == "opened":
-            found[key] = RecordedIncident(
+            self._found[key] = RecordedIncident(
                 rule=key[0],
                 subject=key[1],
                 level=int(event.get("level", "0") or 0),
@@ -121,8 +136,8 @@ def incidents_from_events(events: Iterable[dict[str, str]]) -> list[RecordedInci
                 description=event["message"].removeprefix("opened: "),
                 source="events",
             )
-        elif key in found:
-            incident = found[key]
+        elif key in self._found:
+            incident = self._found[key]
             incident.end_s = _number(event.get("end_s", ""))
             incident.state = event.get("state", "cleared")
             incident.peak = _number(event.get("peak", "")) or incident.peak
@@ -133,7 +148,10 @@ def incidents_from_events(events: Iterable[dict[str, str]]) -> list[RecordedInci
             incident.description = (
                 text[text.find("(peak: ") + 7 : -1] if "(peak: " in text else text
             )
-    return sorted(found.values(), key=lambda i: i.start_s)
+
+    def incidents(self) -> list[RecordedIncident]:
+        """The incidents told so far, in opening order."""
+        return sorted(self._found.values(), key=lambda i: i.start_s)
 
 
 def _field(record: Mapping[str, Any], name: str, kind: type | tuple[type, ...]) -> Any:  # noqa: ANN401

@@ -143,6 +143,8 @@ class ChunkTable:
 
     def in_file_order(self) -> np.ndarray:
         """Every row, in the order the chunks lie in the file."""
+        if (self.offset[1:] > self.offset[:-1]).all():
+            return np.arange(len(self))
         return np.argsort(self.offset, kind="stable")
 
 
@@ -268,7 +270,10 @@ class _ChunkColumns:
             np.frombuffer(c, dtype=np.uint64) if len(c) else np.zeros(0, np.uint64)
             for c in self._columns
         ]
-        order = np.argsort(columns[0], kind="stable")
+        starts = columns[0]
+        if (starts[1:] >= starts[:-1]).all():  # as a writer lays them out: no copy
+            return ChunkTable(*columns)
+        order = np.argsort(starts, kind="stable")
         return ChunkTable(*(column[order] for column in columns))
 
 

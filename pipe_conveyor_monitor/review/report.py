@@ -22,6 +22,7 @@ from pipe_conveyor_monitor.review.cross_checks import IncidentSweep, cross_check
 from pipe_conveyor_monitor.review.errors import ReviewError
 from pipe_conveyor_monitor.review.incidents import (
     INCIDENTS_RECORD,
+    EventIncidents,
     RecordedIncident,
     incidents_from_events,
     incidents_from_records,
@@ -276,26 +277,19 @@ def review(
     Raises:
         ReviewError: nothing of this suite in the window.
     """
-    events: list[dict[str, str]] = []
-    changes: list[SettingChange] = []
     records = incidents_from_records(summary.metadata for summary in _indexed(recordings))
     sweep = _early_sweep(recordings, records.incidents, start_ns, end_ns)
+    finished = all(f.finished for f in recordings.files)
+    whole = _WholeMessages(recordings, _own_run(recordings) if finished else None, finished)
     census = take_census(
         recordings,
         lambda topic: topic.endswith(OVERLOAD.under("/")) or topic == PARAMETER_EVENTS,
+        whole,
         start_ns=start_ns,
         end_ns=end_ns,
         progress=progress,
         also=sweep.take if sweep is not None else lambda _: None,
     )
-    for message in census.read_whole:
-        try:
-            if message.topic == PARAMETER_EVENTS:
-                changes.extend(changes_of(message))
-            else:
-                events.append(_event(message))
-        except UnreadableMessageError as error:
-            recordings.skip_unreadable(message, error)
     topics = census.topics
     counted = [f.messages for f in recordings.files]  # the window passes below count again
     if not topics:
@@ -312,12 +306,8 @@ def review(
             recordings.mistyped(
                 stats.name, stats.count, f"recorded as {stats.type_name}, not {expected}"
             )
-    settings: dict[str, dict[str, str]] = {}
-    for summary in recordings.files:
-        settings |= summary.metadata
-    own_run = settings.get("conveyor", {}).get("run")
-    foreign = [e for e in events if own_run is not None and e.get("run", own_run) != own_run]
-    announced = incidents_from_events(e for e in events if e not in foreign)
+    settings = _settings(recordings)
+    foreign, announced = whole.foreign_and_announced(_own_run(recordings))
     incidents = [
         incident
         for incident in merged(records.incidents, announced)
@@ -345,7 +335,7 @@ def review(
             if records.unreadable
             else {}
         ),
-        setting_changes=[c for c in changes if c.node in _suite_nodes(suite)],
+        setting_changes=[c for c in whole.changes if c.node in _suite_nodes(suite)],
         foreign_events=[
             ForeignEvent(
                 time_ns=int(e["log_time_ns"]),
@@ -403,6 +393,74 @@ def _early_sweep(
     except ReviewError:
         return None
     return IncidentSweep(recordings, suite, recorded)
+
+
+def _settings(recordings: Recordings) -> dict[str, dict[str, str]]:
+    """The files' metadata records by name, a later file's over an earlier one's."""
+    settings: dict[str, dict[str, str]] = {}
+    for summary in recordings.files:
+        settings |= summary.metadata
+    return settings
+
+
+def _own_run(recordings: Recordings) -> str | None:
+    """The run id of the conveyor's supervisor, as its settings record gives it."""
+    return _settings(recordings).get("conveyor", {}).get("run")
+
+
+def _is_foreign(event: dict[str, str], own_run: str | None) -> bool:
+    """Whether ``event`` is another supervisor's (another run id than ``own_run``)."""
+    return own_run is not None and event.get("run", own_run) != own_run
+
+
+class _WholeMessages:
+    """The messages the report reads whole, taken in log-time order as the first pass meets
+    them: the parameter changes, and the overload events. With the own run known before
+    the pass, an event is kept only as the incident it tells or, another run's, as itself:
+    a year of events is never held. Without it, the events are kept and sorted after.
+    """
+
+    def __init__(self, recordings: Recordings, own_run: str | None, known: bool) -> None:
+        """``own_run``, if ``known`` before the pass (every file finished: an unfinished
+        one's records are met as it is read).
+        """
+        self._recordings, self._own_run, self._known = recordings, own_run, known
+        self.start_over()
+
+    def start_over(self) -> None:
+        """Forget what was taken (the files are read again)."""
+        self.changes: list[SettingChange] = []
+        self._events: list[dict[str, str]] = []
+        self._foreign: list[dict[str, str]] = []
+        self._told = EventIncidents()
+
+    def take(self, message: RecordedMessage) -> None:
+        """One overload event or parameter event."""
+        try:
+            if message.topic == PARAMETER_EVENTS:
+                self.changes.extend(changes_of(message))
+                return
+            event = _event(message)
+        except UnreadableMessageError as error:
+            self._recordings.skip_unreadable(message, error)
+            return
+        if not self._known:
+            self._events.append(event)
+        elif _is_foreign(event, self._own_run):
+            self._foreign.append(event)
+        else:
+            self._told.take(event)
+
+    def foreign_and_announced(
+        self, own_run: str | None
+    ) -> tuple[list[dict[str, str]], list[RecordedIncident]]:
+        """The other runs' events, and the incidents this run's tell (``own_run``: as the
+        files' settings give it after the pass).
+        """
+        if self._known:
+            return self._foreign, self._told.incidents()
+        foreign = [e for e in self._events if _is_foreign(e, own_run)]
+        return foreign, incidents_from_events(e for e in self._events if e not in foreign)
 
 
 def _event(message: RecordedMessage) -> dict[str, str]:

@@ -1,6 +1,6 @@
 """The first pass of the incident report: every topic counted (how many, first and last,
 rate, gaps), and the few messages the report reads whole (the overload events and the
-parameter changes) handed over in log-time order.
+parameter changes) handed over in log-time order as they are met, never gathered.
 
 Read in columns, in log-time order (:meth:`Recordings.batches`, :mod:`batch_order`); files
 whose messages the columns cannot order as :meth:`Recordings.messages` does are read
@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import statistics
 from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 
@@ -28,7 +29,7 @@ from pipe_conveyor_monitor.review.recordings import (
     Recordings,
 )
 
-__all__ = ["Census", "TopicStats", "take_census"]
+__all__ = ["Census", "TopicStats", "WholeMessages", "take_census"]
 
 GAP_FACTOR = 10.0
 """A stream's gap: more than this many times its usual interval (the 90th percentile of its
@@ -123,12 +124,21 @@ class TopicStats:
         self.gaps = [(start, length) for start, length in self._candidates if length > expected]
 
 
+class WholeMessages(Protocol):
+    """What takes the messages the census reads whole, in log-time order."""
+
+    def take(self, message: RecordedMessage) -> None:
+        """The next message read whole."""
+
+    def start_over(self) -> None:
+        """Forget every message taken: the files are read again from their start."""
+
+
 @dataclasses.dataclass
 class Census:
-    """Every topic's figures (by topic, in the order first met) and the messages read whole."""
+    """Every topic's figures (by topic, in the order first met)."""
 
     topics: dict[str, TopicStats]
-    read_whole: list[RecordedMessage]
     in_columns: bool
     """Whether the files were read in columns (each batch handed on), or by message."""
 
@@ -136,6 +146,7 @@ class Census:
 def take_census(
     recordings: Recordings,
     whole: Callable[[str], bool],
+    read: WholeMessages,
     *,
     start_ns: int | None = None,
     end_ns: int | None = None,
@@ -143,56 +154,57 @@ def take_census(
     also: Callable[[FileBatch], None] = lambda _: None,
 ) -> Census:
     """Every topic of ``recordings`` counted in [``start_ns``, ``end_ns``), and the
-    messages of the topics ``whole`` names, in log-time order; each batch handed to
-    ``also`` too, in log-time order, when the files are read in columns.
+    messages of the topics ``whole`` names handed to ``read``, in log-time order; each
+    batch handed to ``also`` too, in log-time order, when the files are read in columns.
     """
     try:
-        return _census_of_columns(recordings, whole, start_ns, end_ns, progress, also)
+        return _census_of_columns(recordings, whole, read, start_ns, end_ns, progress, also)
     except OutOfOrderError:
-        return _census_of_messages(recordings, whole, start_ns, end_ns, progress)
+        read.start_over()
+        return _census_of_messages(recordings, whole, read, start_ns, end_ns, progress)
 
 
-def _census_of_messages(
+def _census_of_messages(  # noqa: PLR0917 (take_census's arguments)
     recordings: Recordings,
     whole: Callable[[str], bool],
+    read: WholeMessages,
     start_ns: int | None,
     end_ns: int | None,
     progress: Callable[[int], None],
 ) -> Census:
     topics: dict[str, TopicStats] = {}
     pending: dict[str, list[int]] = {}
-    read_whole = []
     for k, message in enumerate(recordings.messages(start_ns=start_ns, end_ns=end_ns)):
         if message.topic not in topics:
             topics[message.topic] = TopicStats(message.topic, message.type_name)
             pending[message.topic] = []
         pending[message.topic].append(message.log_time_ns)
         if whole(message.topic):
-            read_whole.append(message)
+            read.take(message)
         if k % 100_000 == 0:
             progress(k)
     for topic, times in pending.items():
         topics[topic].take(np.array(times, dtype=np.int64))
-    return Census(topics, read_whole, in_columns=False)
+    return Census(topics, in_columns=False)
 
 
 def _census_of_columns(  # noqa: PLR0917 (take_census's arguments)
     recordings: Recordings,
     whole: Callable[[str], bool],
+    read: WholeMessages,
     start_ns: int | None,
     end_ns: int | None,
     progress: Callable[[int], None],
     also: Callable[[FileBatch], None],
 ) -> Census:
     topics: dict[str, TopicStats] = {}
-    read_whole: list[RecordedMessage] = []
     seen = 0
     for batch in in_log_time_order(recordings.batches(start_ns=start_ns, end_ns=end_ns)):
-        _count(recordings, batch, topics, whole, read_whole)
+        _count(recordings, batch, topics, whole, read)
         also(batch)
         seen += len(batch.messages)
         progress(seen)
-    return Census(topics, read_whole, in_columns=True)
+    return Census(topics, in_columns=True)
 
 
 def _count(
@@ -200,9 +212,9 @@ def _count(
     batch: FileBatch,
     topics: dict[str, TopicStats],
     whole: Callable[[str], bool],
-    read_whole: list[RecordedMessage],
+    read: WholeMessages,
 ) -> None:
-    """One batch in log-time order: each topic's times counted, whole messages kept."""
+    """One batch in log-time order: each topic's times counted, whole messages handed on."""
     messages = batch.messages
     ids = messages.channel.astype(np.int64)
     times = messages.log_time.astype(np.int64)
@@ -221,4 +233,4 @@ def _count(
             wanted.append(channel_id)
     if wanted:
         for row in np.flatnonzero(np.isin(ids, wanted)).tolist():
-            read_whole.append(recordings.message_of(batch, row))
+            read.take(recordings.message_of(batch, row))
