@@ -2,7 +2,7 @@
 rosbags' ``AnyReader`` reading the same file in the same run.
 
     PYTHONPATH=test:bench .venv/bin/python bench/review.py [--sizes-mb 100 1000 10000]
-        [--source FILE.mcap] [--smoke] [--json FILE]
+        [--source FILE.mcap] [--peers-up-to-mb 1000] [--smoke] [--json FILE]
 
 The source is a recording of ``monitor`` on its default scenario (made first, unless
 ``--source`` names one); the smallest recording is the source repeated end to end until it
@@ -11,7 +11,8 @@ each copy's log times, header stamps and incident times shifted by whole seconds
 reads as one long run with an incident in every copy, and the source's metadata records
 written as the supervisor writes them (its settings at the start, at the finish every
 incident of every copy in the incidents record); the larger ones are that file repeated
-chunk by chunk (``large_recordings``). Each reader runs as its own process;
+chunk by chunk (``large_recordings``). Each reader runs as its own process (the peers
+on the files up to ``--peers-up-to-mb``: at 10 GB they take over an hour);
 peak resident memory comes from getrusage. rosbags is timed iterating the raw messages (the
 floor: reading, no decoding) and deserialising every one; small-mcap's ``read_message``
 likewise (CRCs checked); the ceiling is reading the file and decompressing its chunks,
@@ -230,51 +231,17 @@ def source_recording(directory: Path, smoke: bool) -> Path:
     return path
 
 
-def rows_for(large: Path, copies: int) -> list[Result]:
+def rows_for(large: Path, copies: int, peers: bool) -> list[Result]:
+    """review, the ceiling and (``peers``) rosbags and small-mcap on ``large``."""
     size_mb = large.stat().st_size / 1e6
     python = sys.executable
     review_s, review_mib = measured(
         [python, "-m", "pipe_conveyor_monitor.tools.review", str(large)]
     )
     ceiling_s, _ = measured([python, "-c", DECOMPRESS_ONLY, str(large)])
-    raw_s, raw_mib = measured([python, "-c", ROSBAGS_RAW, str(large)])
-    small_s, small_mib = measured([python, "-c", SMALL_MCAP_RAW, str(large)])
-    decoded_s, decoded_mib = measured([python, "-c", ROSBAGS_DECODED, str(large)])
-    speed, ceiling, raw = size_mb / review_s, size_mb / ceiling_s, size_mb / raw_s
+    speed, ceiling = size_mb / review_s, size_mb / ceiling_s
     label = f"{size_mb:.0f} MB ({copies} copies)"
-    return [
-        Result(
-            benchmark="review",
-            figure=f"review, {label}",
-            value=speed,
-            unit="MB/s",
-            floor=ceiling,
-            target=f">= {TARGET_MB_S:g} MB/s, >= 0.5 x the ceiling, >= the peers",
-            met=speed >= TARGET_MB_S
-            and speed >= 0.5 * ceiling
-            and speed >= raw
-            and speed >= size_mb / small_s,
-            note=f"{review_s:.1f} s; floor: reading and decompressing only "
-            f"({ceiling_s:.1f} s); rosbags AnyReader raw {raw:.1f} MB/s ({raw_s:.1f} s, "
-            f"{raw_mib:.0f} MiB); rosbags deserialising each: "
-            f"{size_mb / decoded_s:.1f} MB/s, {decoded_mib:.0f} MiB",
-        ),
-        Result(
-            benchmark="review",
-            figure=f"rosbags AnyReader raw, {label}",
-            value=raw,
-            unit="MB/s",
-            floor=ceiling,
-            note=f"peak {raw_mib:.0f} MiB",
-        ),
-        Result(
-            benchmark="review",
-            figure=f"small-mcap read_message raw, CRCs checked, {label}",
-            value=size_mb / small_s,
-            unit="MB/s",
-            floor=ceiling,
-            note=f"peak {small_mib:.0f} MiB",
-        ),
+    rows = [
         Result(
             benchmark="review",
             figure=f"reading and decompressing only (the ceiling), {label}",
@@ -286,11 +253,50 @@ def rows_for(large: Path, copies: int) -> list[Result]:
             figure=f"review peak memory, {label}",
             value=review_mib,
             unit="MiB",
-            floor=raw_mib,
             target=f"<= {TARGET_PEAK_MIB:g} MiB",
             met=review_mib <= TARGET_PEAK_MIB,
         ),
     ]
+    met = speed >= TARGET_MB_S and speed >= 0.5 * ceiling
+    note = f"{review_s:.1f} s; floor: reading and decompressing only ({ceiling_s:.1f} s)"
+    if peers:
+        raw_s, raw_mib = measured([python, "-c", ROSBAGS_RAW, str(large)])
+        small_s, small_mib = measured([python, "-c", SMALL_MCAP_RAW, str(large)])
+        decoded_s, decoded_mib = measured([python, "-c", ROSBAGS_DECODED, str(large)])
+        met = met and speed >= size_mb / raw_s and speed >= size_mb / small_s
+        note += (
+            f"; rosbags deserialising each: {size_mb / decoded_s:.1f} MB/s, {decoded_mib:.0f} MiB"
+        )
+        rows += [
+            Result(
+                benchmark="review",
+                figure=f"rosbags AnyReader raw, {label}",
+                value=size_mb / raw_s,
+                unit="MB/s",
+                floor=ceiling,
+                note=f"peak {raw_mib:.0f} MiB",
+            ),
+            Result(
+                benchmark="review",
+                figure=f"small-mcap read_message raw, CRCs checked, {label}",
+                value=size_mb / small_s,
+                unit="MB/s",
+                floor=ceiling,
+                note=f"peak {small_mib:.0f} MiB",
+            ),
+        ]
+    target = f">= {TARGET_MB_S:g} MB/s, >= 0.5 x the ceiling" + (", >= the peers" if peers else "")
+    review_row = Result(
+        benchmark="review",
+        figure=f"review, {label}",
+        value=speed,
+        unit="MB/s",
+        floor=ceiling,
+        target=target,
+        met=met,
+        note=note,
+    )
+    return [review_row, *rows]
 
 
 def rrd_row(large: Path, copies: int, review_s: float) -> Result:
@@ -342,6 +348,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--sizes-mb", type=float, nargs="+", default=[100.0, 1000.0, 10000.0])
     parser.add_argument("--source", type=Path, help="a recording of the monitor")
+    parser.add_argument(
+        "--peers-up-to-mb",
+        type=float,
+        default=1000.0,
+        help="time rosbags and small-mcap on the files up to this size (MB; at 10 GB they "
+        "take over an hour)",
+    )
     options = arguments(__doc__, parser)
     sizes = [2.0, 5.0] if options.smoke else sorted(options.sizes_mb)
     rows = []
@@ -352,7 +365,7 @@ def main() -> None:
         for size_mb in sizes:
             large = Path(scratch) / f"large_{size_mb:g}.mcap"
             copies = source_copies * repeated(base, large, int(size_mb * 1e6))
-            these = rows_for(large, copies)
+            these = rows_for(large, copies, peers=size_mb <= options.peers_up_to_mb)
             rows += these
             if size_mb == sizes[0]:  # the signals of the smallest file to rerun
                 review_s = large.stat().st_size / 1e6 / these[0].value
