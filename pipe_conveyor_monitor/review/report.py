@@ -1,8 +1,9 @@
 """The incident report of a recording: what it holds, what stopped, what it was set to, and
 every incident with the feed at its peak, cross-checked against the force streams.
 
-Two passes over the files, memory bounded whatever their size: the first counts every topic
-(gaps found from a sample of its intervals) and decodes the overload events; the incidents
+Two passes over the files, memory growing with the incidents, not the messages: the first
+counts every topic (gaps found from a sample of its intervals) and decodes the overload
+events as it meets them; the incidents
 are then the files' incident records, with the events where a file holds none
 (:mod:`incidents`); the second pass reads, for each force incident, only its window of the
 measured forces and the feed before its peak.
