@@ -260,31 +260,26 @@ def rows_for(large: Path, copies: int, peers: bool) -> list[Result]:
     met = speed >= TARGET_MB_S and speed >= 0.5 * ceiling
     note = f"{review_s:.1f} s; floor: reading and decompressing only ({ceiling_s:.1f} s)"
     if peers:
-        raw_s, raw_mib = measured([python, "-c", ROSBAGS_RAW, str(large)])
-        small_s, small_mib = measured([python, "-c", SMALL_MCAP_RAW, str(large)])
+        for name, script in (
+            ("rosbags AnyReader raw", ROSBAGS_RAW),
+            ("small-mcap read_message raw, CRCs checked", SMALL_MCAP_RAW),
+        ):
+            peer_s, peer_mib = measured([python, "-c", script, str(large)])
+            met = met and speed >= size_mb / peer_s
+            rows.append(
+                Result(
+                    benchmark="review",
+                    figure=f"{name}, {label}",
+                    value=size_mb / peer_s,
+                    unit="MB/s",
+                    floor=ceiling,
+                    note=f"peak {peer_mib:.0f} MiB",
+                )
+            )
         decoded_s, decoded_mib = measured([python, "-c", ROSBAGS_DECODED, str(large)])
-        met = met and speed >= size_mb / raw_s and speed >= size_mb / small_s
         note += (
             f"; rosbags deserialising each: {size_mb / decoded_s:.1f} MB/s, {decoded_mib:.0f} MiB"
         )
-        rows += [
-            Result(
-                benchmark="review",
-                figure=f"rosbags AnyReader raw, {label}",
-                value=size_mb / raw_s,
-                unit="MB/s",
-                floor=ceiling,
-                note=f"peak {raw_mib:.0f} MiB",
-            ),
-            Result(
-                benchmark="review",
-                figure=f"small-mcap read_message raw, CRCs checked, {label}",
-                value=size_mb / small_s,
-                unit="MB/s",
-                floor=ceiling,
-                note=f"peak {small_mib:.0f} MiB",
-            ),
-        ]
     target = f">= {TARGET_MB_S:g} MB/s, >= 0.5 x the ceiling" + (", >= the peers" if peers else "")
     review_row = Result(
         benchmark="review",

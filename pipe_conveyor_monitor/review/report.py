@@ -3,10 +3,9 @@ every incident with the feed at its peak, cross-checked against the force stream
 
 Two passes over the files, memory growing with the incidents, not the messages: the first
 counts every topic (gaps found from a sample of its intervals) and decodes the overload
-events as it meets them; the incidents
-are then the files' incident records, with the events where a file holds none
-(:mod:`incidents`); the second pass reads, for each force incident, only its window of the
-measured forces and the feed before its peak.
+events as it meets them; the incidents are then the files' incident records, with the
+events where a file holds none (:mod:`incidents`); the second pass reads, for each force
+incident, only its window of the measured forces and the feed before its peak.
 """
 
 from __future__ import annotations
@@ -281,7 +280,7 @@ def review(
     records = incidents_from_records(summary.metadata for summary in _indexed(recordings))
     sweep = _early_sweep(recordings, records.incidents, start_ns, end_ns)
     finished = all(f.finished for f in recordings.files)
-    whole = _WholeMessages(recordings, _own_run(recordings) if finished else None, finished)
+    whole = _WholeMessages(recordings, _own_run(_settings(recordings)), finished)
     census = take_census(
         recordings,
         lambda topic: topic.endswith(OVERLOAD.under("/")) or topic == PARAMETER_EVENTS,
@@ -308,7 +307,7 @@ def review(
                 stats.name, stats.count, f"recorded as {stats.type_name}, not {expected}"
             )
     settings = _settings(recordings)
-    foreign, announced = whole.foreign_and_announced(_own_run(recordings))
+    foreign, announced = whole.foreign_and_announced(_own_run(settings))
     incidents = [
         incident
         for incident in merged(records.incidents, announced)
@@ -404,9 +403,9 @@ def _settings(recordings: Recordings) -> dict[str, dict[str, str]]:
     return settings
 
 
-def _own_run(recordings: Recordings) -> str | None:
+def _own_run(settings: dict[str, dict[str, str]]) -> str | None:
     """The run id of the conveyor's supervisor, as its settings record gives it."""
-    return _settings(recordings).get("conveyor", {}).get("run")
+    return settings.get("conveyor", {}).get("run")
 
 
 def _is_foreign(event: dict[str, str], own_run: str | None) -> bool:
@@ -461,7 +460,8 @@ class _WholeMessages:
         if self._known:
             return self._foreign, self._told.incidents()
         foreign = [e for e in self._events if _is_foreign(e, own_run)]
-        return foreign, incidents_from_events(e for e in self._events if e not in foreign)
+        own = (e for e in self._events if not _is_foreign(e, own_run))
+        return foreign, incidents_from_events(own)
 
 
 def _event(message: RecordedMessage) -> dict[str, str]:
