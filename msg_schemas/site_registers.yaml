@@ -80,8 +80,8 @@ conveyors:
     type: uint16
     registers: 1
     unit: '1'
-    description: the conveyor's statuses rolled up; STALE when silent for stale_after, except ERROR when
-      last heard in ERROR
+    description: the conveyor's statuses rolled up; STALE when silent for stale_after or its supervisor
+      is (never heard, or silent), except ERROR when last heard in ERROR
   - offset: 1
     name: held_level
     type: uint16
@@ -142,7 +142,7 @@ conveyors:
       registers: 1
       unit: '1'
       description: the gauge's strain sensor status and its supervisor's rules on it rolled up; stale
-        with a silent conveyor (ERROR stays ERROR)
+        with a silent conveyor or supervisor (ERROR stays ERROR)
     - offset: 3
       name: held_level
       type: uint16

@@ -1,8 +1,10 @@
 """A site's conveyors as its control room sees them: per conveyor, the statuses its nodes
 publish on ``/diagnostics``, rolled up as the aggregator rolls them up, with its
 supervisor's overload counts; STALE once the conveyor has been silent for
-``stale_after_s``, except that a conveyor last heard in ERROR stays ERROR (an error that
-stops reporting has not gone away); the site is every conveyor rolled up.
+``stale_after_s``, or its supervisor has (never heard, or silent while its other nodes
+still talk: nothing judges its overloads then), except that a conveyor last heard in ERROR
+stays ERROR (an error that stops reporting has not gone away); the site is every conveyor
+rolled up.
 
 A conveyor is a namespace (``/conveyor_1``): a status belongs to the conveyor of the node
 that published it, whose name the status carries (``/conveyor_1/supervisor: overload``).
@@ -92,6 +94,7 @@ class _Conveyor:
     statuses: dict[str, HealthReport] = dataclasses.field(default_factory=dict)
     heartbeat: int = 0
     last_heard_s: float | None = None
+    supervisor_heard_s: float | None = None
     events: int = 0
     last_event: str = ""
 
@@ -121,6 +124,8 @@ class SiteState:
             state.statuses[status_name] = report
         state.heartbeat += 1
         state.last_heard_s = now_s
+        if status_name == f"{conveyor}/{OVERLOAD_PART}":
+            state.supervisor_heard_s = now_s
         return True
 
     def take_event(self, conveyor: str, message: str) -> None:
@@ -147,12 +152,16 @@ class SiteState:
             if report.level is live and live is not Level.OK
         ]
         silent = state.last_heard_s is None or now_s - state.last_heard_s > self.stale_after_s
+        unjudged = "" if silent else _unjudged(state, now_s, self.stale_after_s)
         if state.last_heard_s is None:
             level, message = Level.STALE, "never heard"
         elif silent:
             silence = f"silent for {fixed(now_s - state.last_heard_s, 1)} s"
             level = Level.ERROR if live is Level.ERROR else Level.STALE
             message = f"{silence}; last heard in {live.name}" + (f": {worst[0]}" if worst else "")
+        elif unjudged:
+            level = Level.ERROR if live is Level.ERROR else Level.STALE
+            message = "; ".join([unjudged, *worst])
         else:
             level, message = live, "; ".join(worst) or "every status OK"
         overload = state.statuses.get(f"{name}/{OVERLOAD_PART}")
@@ -169,7 +178,7 @@ class SiteState:
             last_heard_s=state.last_heard_s,
             events=state.events,
             last_event=state.last_event,
-            gauges=_gauges(name, state.statuses, values, silent=silent),
+            gauges=_gauges(name, state.statuses, values, silent=silent or bool(unjudged)),
         )
 
 
@@ -206,6 +215,18 @@ def _gauges(
             force = _number(report.values.get("latest_force_n"))
         gauges[gauge] = GaugeView(force_n=force, level=level)
     return gauges
+
+
+def _unjudged(state: _Conveyor, now_s: float, stale_after_s: float) -> str:
+    """Why nothing judges the overloads of a conveyor heard (its supervisor never heard, or
+    silent for longer than ``stale_after_s``), or "" if its supervisor is live.
+    """
+    if state.supervisor_heard_s is None:
+        return "its supervisor never heard: nothing judges its overloads"
+    silence = now_s - state.supervisor_heard_s
+    if silence > stale_after_s:
+        return f"its supervisor silent for {fixed(silence, 1)} s: nothing judges its overloads"
+    return ""
 
 
 def _whole(text: str | None) -> int | None:

@@ -92,8 +92,8 @@ SITE_HEADER_FIELDS: tuple[Field, ...] = (
 CONVEYOR_FIELDS: tuple[Field, ...] = (
     _level(
         0,
-        "the conveyor's statuses rolled up; STALE when silent for stale_after, except "
-        "ERROR when last heard in ERROR",
+        "the conveyor's statuses rolled up; STALE when silent for stale_after or its "
+        "supervisor is (never heard, or silent), except ERROR when last heard in ERROR",
     ),
     held_field(1),
     Field(
@@ -141,7 +141,7 @@ SITE_GAUGE_FIELDS: tuple[Field, ...] = (
     _level(
         2,
         "the gauge's strain sensor status and its supervisor's rules on it rolled up; "
-        "stale with a silent conveyor (ERROR stays ERROR)",
+        "stale with a silent conveyor or supervisor (ERROR stays ERROR)",
     ),
     held_field(3),
 )

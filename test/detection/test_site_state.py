@@ -74,6 +74,32 @@ def test_a_silent_conveyor_goes_stale_and_one_last_heard_in_error_stays_in_error
     assert site.site_level(T0 + 4.0) is Level.ERROR
 
 
+def test_a_conveyor_whose_supervisor_is_unheard_while_its_other_nodes_talk_is_never_ok() -> None:
+    site = SiteState(stale_after_s=3.0)
+    site.take("/conveyor_1/strain_sensor: gauge gauge_0", report(Level.OK), T0)
+    (unheard,) = site.views(T0)
+    assert (unheard.level, unheard.message) == (
+        Level.STALE,
+        "its supervisor never heard: nothing judges its overloads",
+    )
+    assert unheard.gauges["gauge_0"].level is Level.STALE
+    site.take("/conveyor_1/supervisor: overload", report(Level.OK, "no overload"), T0)
+    assert site.views(T0)[0].level is Level.OK
+    for later in (2.0, 4.0):  # the strain sensor talks on, the supervisor has stopped
+        site.take("/conveyor_1/strain_sensor: gauge gauge_0", report(Level.OK), T0 + later)
+    (silent,) = site.views(T0 + 4.0)
+    assert (silent.level, silent.message) == (
+        Level.STALE,
+        "its supervisor silent for 4.0 s: nothing judges its overloads",
+    )
+    site.take(
+        "/conveyor_1/strain_sensor: gauge gauge_0", report(Level.ERROR, "saturated"), T0 + 4.0
+    )
+    (failing,) = site.views(T0 + 4.0)
+    assert failing.level is Level.ERROR  # never shown milder for its silent supervisor
+    assert failing.message.startswith("its supervisor silent for 4.0 s")
+
+
 def test_a_conveyor_that_comes_back_is_live_again() -> None:
     site = SiteState(stale_after_s=3.0)
     site.take("/conveyor_1/supervisor: overload", report(Level.OK), T0)
