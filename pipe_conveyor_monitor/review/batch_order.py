@@ -96,6 +96,10 @@ class _FileOrder:
         if (times < before - REORDER_NS).any():
             raise OutOfOrderError("a message after one more than REORDER_NS later")
         self._latest = max(self._latest, int(times.max()))
+        due = self._latest - REORDER_NS
+        if self._follows_all_due(times, due):
+            yield from self._in_order(batch, times, due)
+            return
         joined = batch if self._pending is None else _joined(self._pending, batch)
         ordered = _rows(joined, np.argsort(joined.messages.log_time, kind="stable"))
         cut = int(np.searchsorted(ordered.messages.log_time, self._latest - REORDER_NS, "left"))
@@ -103,6 +107,26 @@ class _FileOrder:
         self._pending = dataclasses.replace(waiting, messages=waiting.messages.compacted())
         if cut:
             yield self._let_out(_rows(ordered, slice(0, cut)))
+
+    def _follows_all_due(self, times: np.ndarray, due: int) -> bool:
+        """Whether the batch is in order and after what waits, all of which is due: then
+        the order is what waits, then the batch, with no sort and no copy of the batch.
+        """
+        if len(times) > 1 and bool((times[1:] < times[:-1]).any()):
+            return False
+        if self._pending is None or not len(self._pending.messages):
+            return True
+        last = int(self._pending.messages.log_time[-1])
+        return last <= int(times[0]) and last < due
+
+    def _in_order(self, batch: FileBatch, times: np.ndarray, due: int) -> Iterator[FileBatch]:
+        if self._pending is not None and len(self._pending.messages):
+            yield self._let_out(self._pending)
+        cut = int(np.searchsorted(times, due, "left"))
+        waiting = _rows(batch, slice(cut, None))
+        self._pending = dataclasses.replace(waiting, messages=waiting.messages.compacted())
+        if cut:
+            yield self._let_out(_rows(batch, slice(0, cut)))
 
     def rest(self) -> Iterator[FileBatch]:
         """What waits, at the file's end."""

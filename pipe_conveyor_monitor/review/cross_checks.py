@@ -128,18 +128,17 @@ class IncidentSweep:
                 incident.agrees = check.agrees
 
     def _take(self, batch: FileBatch) -> None:
-        channel_topic = {
-            c: batch.channels[c].topic for c in np.unique(batch.messages.channel).tolist()
-        }
-        feed_topics = (self.suite.fill_ratio, self.suite.particle_size)
-        for k, topic in enumerate(feed_topics):
-            wanted = [c for c, t in channel_topic.items() if t == topic]
-            if wanted:
-                self._keep_feed(batch, np.flatnonzero(np.isin(batch.messages.channel, wanted)), k)
-        measured = [c for c, t in channel_topic.items() if t == self.suite.measured]
-        if measured:
-            rows = np.flatnonzero(np.isin(batch.messages.channel, measured))
-            self._forces(batch, rows)
+        channel = batch.messages.channel
+        topics = (self.suite.fill_ratio, self.suite.particle_size, self.suite.measured)
+        found: dict[str, list[int]] = {topic: [] for topic in topics}
+        for c in np.flatnonzero(np.bincount(channel)).tolist():
+            found.get(batch.channels[c].topic, []).append(c)
+        rows = {topic: _rows_of(channel, wanted) for topic, wanted in found.items() if wanted}
+        for k, topic in enumerate(topics[:2]):
+            if topic in rows:
+                self._keep_feed(batch, rows[topic], k)
+        if self.suite.measured in rows:
+            self._forces(batch, rows[self.suite.measured])
 
     def _keep_feed(self, batch: FileBatch, rows: np.ndarray, topic: int) -> None:
         messages = batch.messages
@@ -174,15 +173,15 @@ class IncidentSweep:
         ]
         if not active:
             return
-        spans = [np.searchsorted(times, _window(check), "left") for check in active]
-        begin = int(min(span[0] for span in spans))
-        rows = rows[begin : int(max(span[1] for span in spans))]  # only what a window holds
-        if not len(rows):
+        spans = [np.searchsorted(times, _window(check), "left").tolist() for check in active]
+        held = _union(spans)  # only what a window holds
+        if not len(held):
             return
+        rows = rows[held]
         forces = _stamped(batch, rows)
         for check, (first, last) in zip(active, spans, strict=True):
             if first < last:
-                window = np.arange(first - begin, last - begin)
+                window = np.arange(*np.searchsorted(held, [first, last], "left"))
                 self._force_rows(check, batch, rows, window, forces)
 
     def _force_rows(
@@ -285,6 +284,24 @@ class IncidentSweep:
         return found[0], found[1]
 
 
+def _union(spans: list[list[int]]) -> np.ndarray:
+    """The indices in any of ``spans`` ([first, last) each), in order."""
+    merged: list[list[int]] = []
+    for first, last in sorted(spans):
+        if merged and first <= merged[-1][1]:
+            merged[-1][1] = max(merged[-1][1], last)
+        elif first < last:
+            merged.append([first, last])
+    if not merged:
+        return np.zeros(0, np.int64)
+    return np.concatenate([np.arange(first, last) for first, last in merged])
+
+
+def _rows_of(channel: np.ndarray, wanted: list[int]) -> np.ndarray:
+    """The rows on the ``wanted`` channels."""
+    return np.flatnonzero(channel == wanted[0] if len(wanted) == 1 else np.isin(channel, wanted))
+
+
 def _window(check: _Check) -> list[int]:
     """The force window of a force incident's check."""
     assert check.force_window is not None
@@ -370,7 +387,8 @@ def _stamped(batch: FileBatch, rows: np.ndarray) -> _Forces:
     frame_end = start + 16 + frame_length
     laid_out &= (frame_length >= 1) & (frame_length <= FRAME_KEY_BYTES) & (frame_end <= end)
     laid_out &= data[np.where(laid_out, frame_end - 1, 0)] == 0
-    for word in range(FRAME_KEY_BYTES // 8):
+    longest = int(np.where(laid_out, frame_length, 0).max(initial=0))
+    for word in range(-(-(longest - 1) // 8)):  # the words the longest frame id covers
         length = np.clip(frame_length - 1 - 8 * word, 0, 8)
         words = _u64_at(buffer, start + 16 + 8 * word)
         masks = np.array(WORD_MASKS, dtype=np.uint64)[length]

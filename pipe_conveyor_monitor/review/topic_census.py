@@ -44,6 +44,8 @@ HISTOGRAM_SHIFT = 40
 mantissa, bins 2^-12 of the value wide."""
 DENSE_BINS = 1 << 16
 """Intervals whose bins span fewer than this are counted with one bincount."""
+BINNED_TOGETHER = 1 << 16
+"""Intervals are binned this many at a time (a bincount costs its span whatever it counts)."""
 
 
 @dataclasses.dataclass
@@ -59,6 +61,11 @@ class TopicStats:
     """(start, ns; length, s) of each gap longer than expected."""
     _intervals: list[float] = dataclasses.field(default_factory=list, repr=False)
     _bins: dict[int, int] = dataclasses.field(default_factory=dict, repr=False)
+    _binned: bool = dataclasses.field(default=False, repr=False)
+    """Past INTERVAL_SAMPLE intervals: all of them go to the bins."""
+    _to_bin: list[np.ndarray] = dataclasses.field(default_factory=list, repr=False)
+    """The bin keys not counted yet."""
+    _to_bin_count: int = dataclasses.field(default=0, repr=False)
     _candidates: list[tuple[int, float]] = dataclasses.field(default_factory=list, repr=False)
 
     def rate_hz(self) -> float:
@@ -76,12 +83,13 @@ class TopicStats:
             times = log_times_ns
         intervals = np.diff(times).astype(np.float64) / NS_PER_S
         room = INTERVAL_SAMPLE - len(self._intervals)
-        if room > 0 and not self._bins:
+        if room > 0 and not self._binned:
             self._intervals.extend(intervals[:room].tolist())
         if len(self._intervals) == INTERVAL_SAMPLE and len(intervals) > room:
-            if not self._bins:
-                self._count_into_bins(np.array(self._intervals))
-            self._count_into_bins(intervals[max(room, 0) :])
+            if not self._binned:
+                self._binned = True
+                self._bin(np.array(self._intervals))
+            self._bin(intervals[max(room, 0) :])
         room = MAX_GAPS_KEPT - len(self._candidates)
         if room > 0:
             (long,) = np.nonzero(intervals > MIN_GAP_S)
@@ -90,8 +98,20 @@ class TopicStats:
         self.count += len(log_times_ns)
         self.last_ns = int(log_times_ns[-1])
 
-    def _count_into_bins(self, intervals: np.ndarray) -> None:
-        keys = (intervals.view(np.uint64) >> np.uint64(HISTOGRAM_SHIFT)).astype(np.int64)
+    def _bin(self, intervals: np.ndarray) -> None:
+        """``intervals`` (s) into the bins, counted once BINNED_TOGETHER wait."""
+        self._to_bin.append(
+            (intervals.view(np.uint64) >> np.uint64(HISTOGRAM_SHIFT)).astype(np.int32)
+        )
+        self._to_bin_count += len(intervals)
+        if self._to_bin_count >= BINNED_TOGETHER:
+            self._count_into_bins()
+
+    def _count_into_bins(self) -> None:
+        if not self._to_bin:
+            return
+        keys = np.concatenate(self._to_bin)
+        self._to_bin, self._to_bin_count = [], 0
         low = int(keys.min())
         if int(keys.max()) - low < DENSE_BINS:  # a few octaves of 4096 bins each
             counts = np.bincount(keys - low)
@@ -106,8 +126,9 @@ class TopicStats:
         """The 90th percentile of the intervals (s): exact up to INTERVAL_SAMPLE of them,
         else the middle of its histogram bin.
         """
-        if not self._bins:
+        if not self._binned:
             return statistics.quantiles(self._intervals, n=10)[-1]
+        self._count_into_bins()
         keys = sorted(self._bins)
         counts = np.cumsum([self._bins[k] for k in keys])
         rank = 0.9 * (int(counts[-1]) + 1)  # the "exclusive" method's position, from 1
@@ -216,11 +237,11 @@ def _count(
 ) -> None:
     """One batch in log-time order: each topic's times counted, whole messages handed on."""
     messages = batch.messages
-    ids = messages.channel.astype(np.int64)
     times = messages.log_time.astype(np.int64)
-    order = np.argsort(ids, kind="stable")
-    present, starts = np.unique(ids[order], return_index=True)
-    bounds = [*starts.tolist(), len(order)]
+    order = np.argsort(messages.channel, kind="stable")  # u16: a radix sort
+    counts = np.bincount(messages.channel)
+    (present,) = np.nonzero(counts)
+    bounds = [0, *np.cumsum(counts[present]).tolist()]
     wanted = []
     for k, channel_id in enumerate(present.tolist()):
         channel = batch.channels[channel_id]
@@ -232,5 +253,5 @@ def _count(
         if whole(channel.topic):
             wanted.append(channel_id)
     if wanted:
-        for row in np.flatnonzero(np.isin(ids, wanted)).tolist():
+        for row in np.flatnonzero(np.isin(messages.channel, wanted)).tolist():
             read.take(recordings.message_of(batch, row))
