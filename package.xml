@@ -23,7 +23,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-jsonschema</exec_depend>
   <!-- pymodbus (3.16: its server's SimDevice API; the distributions' python3-pymodbus is
-       older), npTDMS, mcap, zstandard, asyncua and rerun-sdk come from pip (requirements.txt pins
+       older), npTDMS, mcap, zstandard, zlib-ng, asyncua and rerun-sdk come from pip (requirements.txt pins
        them; the README's colcon route installs them), not rosdep -->
 
   <test_depend>python3-pytest</test_depend>

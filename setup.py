@@ -95,6 +95,7 @@ setup(
         "npTDMS",
         "mcap",
         "zstandard",
+        "zlib-ng",
         "mcap-ros2-support",
         "matplotlib",
         "jsonschema",

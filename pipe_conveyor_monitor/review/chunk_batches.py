@@ -22,13 +22,13 @@ import dataclasses
 import os
 import queue
 import threading
-import zlib
 from collections.abc import Generator, Iterable, Iterator
 from typing import BinaryIO
 
 import numpy as np
 import zstandard
 from mcap.records import Channel, Schema
+from zlib_ng import zlib_ng
 
 from pipe_conveyor_monitor.review.mcap_reading import (
     MAX_CHUNK_BYTES,
@@ -363,7 +363,7 @@ def _decompressed_block(
         except zstandard.ZstdError:
             fast[k] = False
             continue
-        if len(records) != declared or (crc[k] and zlib.crc32(records) != crc[k]):
+        if len(records) != declared or (crc[k] and zlib_ng.crc32(records) != crc[k]):
             fast[k] = False
             continue
         parts.append(records)
@@ -500,39 +500,47 @@ def _framed_by_index(block: _Block) -> tuple[np.ndarray, MessageBatch] | None:
     if not len(chunks):
         return None
     failed = np.zeros(len(chunks), dtype=bool)
-    entry_chunk, entry_channel, offset = _index_entries(block, chunks, failed)
-    size = (block.ends - block.starts)[chunks][entry_chunk]
-    failed[entry_chunk[offset >= size.astype(np.uint64)]] = True
-    position = block.starts[chunks][entry_chunk] + np.minimum(offset, size).astype(np.int64)
-    order = np.argsort(position, kind="stable")
-    position, entry_chunk, entry_channel = position[order], entry_chunk[order], entry_channel[order]
-    following = _verify_chain(block, chunks, position, entry_chunk, entry_channel, failed)
-    keep = ~failed[entry_chunk]
-    body = position[keep] + RECORD_HEAD_BYTES
+    entries = _index_entries(block, chunks, failed)
+    order = np.argsort(entries.position, kind="stable")
+    position, chunk, channel = (
+        x[order] for x in (entries.position, entries.chunk, entries.channel)
+    )
+    following = _verify_chain(block, chunks, position, chunk, channel, failed)
+    body = position + RECORD_HEAD_BYTES
+    if failed.any():
+        keep = ~failed[chunk]
+        body, chunk, channel, following = (x[keep] for x in (body, chunk, channel, following))
     batch = MessageBatch(
         block.records,
-        entry_channel[keep],
+        channel,
         _unaligned(block.records, "<u8", 6)[body],
         body + MESSAGE_HEAD_BYTES,
-        following[keep],
+        following,
     )
-    chunk_of = chunks[entry_chunk[keep]]
     if not failed.any():
-        return chunk_of, batch
-    return _with_lockstep(block, chunks[failed], chunk_of, batch)
+        return chunks[chunk], batch
+    return _with_lockstep(block, chunks[failed], chunks[chunk], batch)
 
 
-def _index_entries(
-    block: _Block, chunks: np.ndarray, failed: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The entries of the message index records after each of ``chunks`` (framed in
-    lockstep, a record per step): the chunk (its place in ``chunks``), channel and offset
-    of each message they name; chunks whose indexes do not frame marked in ``failed``.
+@dataclasses.dataclass(frozen=True)
+class _IndexEntries:
+    """Per message the indexes name: its chunk (its place in the chunks framed), channel
+    and where its record starts in the block's records.
+    """
+
+    chunk: np.ndarray
+    channel: np.ndarray
+    position: np.ndarray
+
+
+def _index_entries(block: _Block, chunks: np.ndarray, failed: np.ndarray) -> _IndexEntries:
+    """The entries of the message index records after each of ``chunks`` (read in
+    lockstep, a record per step); chunks whose indexes do not frame, or name an offset
+    past their chunk's end, marked in ``failed``.
     """
     raw = np.frombuffer(block.raw, dtype=np.uint8)
     raw_u64 = _unaligned(block.raw, "<u8", 1)
     raw_u32 = _unaligned(block.raw, "<u4", 11)
-    raw_u16 = _unaligned(block.raw, "<u2", 9)
     last = max(len(block.raw) - MESSAGE_INDEX_HEAD_BYTES, 0)
     cursor = block.index_at[chunks].copy()
     end = block.index_end[chunks]
@@ -554,15 +562,24 @@ def _index_entries(
         active = active[cursor[active] < end[active]]
     if not found:
         empty = np.zeros(0, np.int64)
-        return empty, empty.astype(np.uint16), empty.astype(np.uint64)
-    counts = np.concatenate([f[2] for f in found])
-    within = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
-    entry_at = np.repeat(np.concatenate([f[1] for f in found]), counts)
-    entry_at += INDEX_ENTRY_BYTES * within
-    return (
-        np.repeat(np.concatenate([f[0] for f in found]), counts),
-        np.repeat(raw_u16[np.concatenate([f[3] for f in found])], counts),
-        _unaligned(block.raw, "<u8", 8)[entry_at],
+        return _IndexEntries(empty, empty.astype(np.uint16), empty)
+    columns = zip(*found, strict=True)
+    record_chunk, entries_at, counts, record_at = (np.concatenate(x) for x in columns)
+    before = np.cumsum(counts) - counts
+    entry_at = np.repeat(entries_at - INDEX_ENTRY_BYTES * before, counts)
+    entry_at += INDEX_ENTRY_BYTES * np.arange(len(entry_at))
+    offset = _unaligned(block.raw, "<u8", 8)[entry_at]
+    chunk = np.repeat(record_chunk, counts)
+    start, size = block.starts[chunks], (block.ends - block.starts)[chunks]
+    entry_size = np.repeat(size[record_chunk], counts)
+    beyond = offset >= entry_size.astype(np.uint64)
+    if beyond.any():
+        failed[chunk[beyond]] = True
+        offset = np.minimum(offset, entry_size.astype(np.uint64))
+    return _IndexEntries(
+        chunk,
+        np.repeat(_unaligned(block.raw, "<u2", 9)[record_at], counts),
+        np.repeat(start[record_chunk], counts) + offset.astype(np.int64),
     )
 
 
@@ -578,6 +595,9 @@ def _verify_chain(  # noqa: PLR0917 (the columns of the entries, sorted together
     the entries do not frame from start to end, each a message on its entry's channel,
     marked in ``failed``.
     """
+    if not len(position):
+        failed |= block.ends[chunks] > block.starts[chunks]
+        return np.zeros(0, np.int64)
     records = np.frombuffer(block.records, dtype=np.uint8)
     head = np.minimum(position, max(len(records) - RECORD_HEAD_BYTES - MESSAGE_HEAD_BYTES, 0))
     lengths = np.minimum(_unaligned(block.records, "<u8", 1)[head], MAX_CHUNK_BYTES)
@@ -585,11 +605,11 @@ def _verify_chain(  # noqa: PLR0917 (the columns of the entries, sorted together
     good = (records[head] == MESSAGE_OPCODE) & (lengths >= MESSAGE_HEAD_BYTES)
     good &= (head == position) & (_unaligned(block.records, "<u2", 9)[head] == entry_channel)
     same_chunk = entry_chunk[1:] == entry_chunk[:-1]
-    good[:-1] &= np.where(same_chunk, following[:-1] == position[1:], True)
-    first_of_chunk = np.concatenate([[True], ~same_chunk])
-    last_of_chunk = np.concatenate([~same_chunk, [True]])
-    good &= ~first_of_chunk | (position == block.starts[chunks][entry_chunk])
-    good &= ~last_of_chunk | (following == block.ends[chunks][entry_chunk])
+    good[:-1] &= (following[:-1] == position[1:]) | ~same_chunk
+    first = np.flatnonzero(np.concatenate([[True], ~same_chunk]))  # of each chunk's run
+    last = np.concatenate([first[1:] - 1, [len(position) - 1]])
+    good[first] &= position[first] == block.starts[chunks][entry_chunk[first]]
+    good[last] &= following[last] == block.ends[chunks][entry_chunk[last]]
     failed[entry_chunk[~good]] = True
     named = np.zeros(len(chunks), dtype=bool)
     named[entry_chunk] = True

@@ -75,15 +75,34 @@ class _Check:
 
 
 @dataclasses.dataclass
-class _Feed:
-    """The feed kept: log time (ns), topic (0 fill ratio, 1 particle size), value, and
-    whether the value was read (False: not a Float64; its row in ``messages``).
+class _FeedTopic:
+    """One feed topic as kept: log times (ns, in order), values, whether each value was
+    read (False: not a Float64), and where each row came in the feed as met (both topics
+    counted: the unreadable are looked at in that order).
     """
 
-    log_time: np.ndarray
-    topic: np.ndarray
-    value: np.ndarray
-    readable: np.ndarray
+    log_time: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, np.int64))
+    value: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    readable: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, bool))
+    met: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, np.int64))
+
+    def add(self, log_time: np.ndarray, value: np.ndarray, readable: np.ndarray, met: int) -> None:
+        """Rows logged at ``log_time`` (after those kept), the first met ``met``-th."""
+        self.log_time = np.concatenate([self.log_time, log_time])
+        self.value = np.concatenate([self.value, value])
+        self.readable = np.concatenate([self.readable, readable])
+        self.met = np.concatenate([self.met, np.arange(met, met + len(log_time))])
+
+    def drop_before(self, log_time_ns: int) -> None:
+        """Forget the rows logged before ``log_time_ns``."""
+        cut = int(np.searchsorted(self.log_time, log_time_ns, "left"))
+        if cut:
+            self.log_time, self.value = self.log_time[cut:], self.value[cut:]
+            self.readable, self.met = self.readable[cut:], self.met[cut:]
+
+    def between(self, start_ns: int, end_ns: int) -> slice:
+        """The rows logged in [start_ns, end_ns)."""
+        return slice(*np.searchsorted(self.log_time, [start_ns, end_ns], "left").tolist())
 
 
 class IncidentSweep:
@@ -98,9 +117,10 @@ class IncidentSweep:
         self.suite = suite
         self.incidents = incidents
         self.checks = [_check(i) for i in sorted(incidents, key=lambda i: i.start_s)]
-        self.feed = _Feed(*(np.zeros(0, t) for t in (np.int64, np.int8, np.float64, bool)))
+        self.feed = (_FeedTopic(), _FeedTopic())  # fill ratio, particle size
+        self.feed_met = 0
         self.unreadable_feed: dict[int, tuple[FileBatch, int]] = {}
-        """The feed rows that were not Float64, by log time: counted if a lookup reads them."""
+        """The feed rows that were not Float64, by when met: counted if a lookup reads them."""
         self.next_settled = 0
         self.force_lows = np.array(
             [int((c.incident.start_s - 1.0) * NS_PER_S) for c in self.checks], np.int64
@@ -153,14 +173,11 @@ class IncidentSweep:
             try:
                 value[k], readable[k] = message.float_value(), True
             except UnreadableMessageError:
-                self.unreadable_feed[message.log_time_ns] = (batch, int(rows[k]))
-        times = messages.log_time[rows].astype(np.int64)
-        self.feed = _Feed(
-            np.concatenate([self.feed.log_time, times]),
-            np.concatenate([self.feed.topic, np.full(len(rows), topic, np.int8)]),
-            np.concatenate([self.feed.value, value]),
-            np.concatenate([self.feed.readable, readable]),
+                self.unreadable_feed[self.feed_met + k] = (batch, int(rows[k]))
+        self.feed[topic].add(
+            messages.log_time[rows].astype(np.int64), value, readable, self.feed_met
         )
+        self.feed_met += len(rows)
 
     def _forces(self, batch: FileBatch, rows: np.ndarray) -> None:
         messages = batch.messages
@@ -255,30 +272,30 @@ class IncidentSweep:
             self.next_settled += 1
         if self.next_settled < len(self.checks):
             earliest = self.checks[self.next_settled].incident.start_s
-            keep = self.feed.log_time >= int((earliest - FEED_LOOKBACK_S) * NS_PER_S) - 1
-            if not keep.all():
-                feed = self.feed
-                self.feed = _Feed(
-                    feed.log_time[keep], feed.topic[keep], feed.value[keep], feed.readable[keep]
-                )
+            for topic in self.feed:
+                topic.drop_before(int((earliest - FEED_LOOKBACK_S) * NS_PER_S) - 1)
 
     def _feed_at(self, at_s: float) -> tuple[float | None, float | None]:
         end = int((at_s + RECEIPT_SLACK_S) * NS_PER_S) + 1
         found: list[float | None] = [None, None]
         for lookback in (1.0, FEED_LOOKBACK_S):
             start = int((at_s - lookback) * NS_PER_S)
-            inside = (self.feed.log_time >= start) & (self.feed.log_time < end)
-            for time_ns in self.feed.log_time[inside & ~self.feed.readable].tolist():
-                batch, row = self.unreadable_feed[time_ns]
+            inside = [topic.between(start, end) for topic in self.feed]
+            unread = [
+                topic.met[rows][~topic.readable[rows]]
+                for topic, rows in zip(self.feed, inside, strict=True)
+            ]
+            for met in sorted(np.concatenate(unread).tolist()):
+                batch, row = self.unreadable_feed[met]
                 message = self.recordings.message_of(batch, row)
                 try:
                     message.float_value()
                 except UnreadableMessageError as error:
                     self.recordings.skip_unreadable(message, error)
-            for topic in (0, 1):
-                (rows,) = np.nonzero(inside & self.feed.readable & (self.feed.topic == topic))
-                if len(rows):
-                    found[topic] = float(self.feed.value[rows[-1]])
+            for k, (topic, rows) in enumerate(zip(self.feed, inside, strict=True)):
+                (readable,) = np.nonzero(topic.readable[rows])
+                if len(readable):
+                    found[k] = float(topic.value[rows][readable[-1]])
             if found[0] is not None and found[1] is not None:
                 break
         return found[0], found[1]

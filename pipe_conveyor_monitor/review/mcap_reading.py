@@ -27,7 +27,6 @@ import dataclasses
 import heapq
 import io
 import struct
-import zlib
 from collections.abc import Callable, Iterable, Iterator
 from typing import BinaryIO, TypeVar
 
@@ -37,6 +36,7 @@ import zstandard
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.records import Channel, ChunkIndex, Metadata, MetadataIndex, Schema, Statistics
+from zlib_ng import zlib_ng
 
 __all__ = [
     "MAX_CHUNK_BYTES",
@@ -300,8 +300,8 @@ def _summary_section(stream: BinaryIO, size: int) -> tuple[int, int] | None:
     if summary_crc:
         crc = 0
         for block in _blocks(stream, size, summary_start, summary_length, "summary section"):
-            crc = zlib.crc32(block, crc)
-        if zlib.crc32(tail[: FOOTER.size - 4], crc) != summary_crc:
+            crc = zlib_ng.crc32(block, crc)
+        if zlib_ng.crc32(tail[: FOOTER.size - 4], crc) != summary_crc:
             raise DamagedRecordError(summary_start, "the summary section's CRC does not match")
     return summary_start, summary_length
 
@@ -584,7 +584,7 @@ def chunk_records(content: bytes, at: int) -> bytes:
             at,
             f"the chunk decompresses to more or less than its declared {uncompressed_size} bytes",
         )
-    if crc and zlib.crc32(records) != crc:
+    if crc and zlib_ng.crc32(records) != crc:
         raise DamagedRecordError(at, "the chunk's CRC does not match")
     return records
 
