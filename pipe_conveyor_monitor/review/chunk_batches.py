@@ -324,14 +324,12 @@ def _decompressed_block(
     """The chunks of one block decompressed where their heads are as the suite's (and
     rosbag2's) writer lays them out and their size and CRC check; the rest marked slow.
     """
-    fast = np.zeros(len(rows), dtype=bool)
-    starts = np.zeros(len(rows), dtype=np.int64)
-    ends = np.zeros(len(rows), dtype=np.int64)
     base = int(offsets[0])
     span = min(int((offsets + lengths + index_lengths).max()), source.size) - base
     block = os.pread(source.stream.fileno(), span, base)  # positional: the consumer reads too
     if len(block) < int((offsets + lengths).max()) - base:
-        return _Block(rows, b"", starts, ends, fast)
+        nothing = np.zeros(len(rows), dtype=np.int64)
+        return _Block(rows, b"", nothing, nothing, np.zeros(len(rows), dtype=bool))
     view = np.frombuffer(block, dtype=np.uint8)
     at = offsets - base
     fits = (lengths >= ZSTD_CHUNK_HEAD_BYTES) & (lengths <= MAX_CHUNK_BYTES + 1024)
@@ -349,30 +347,17 @@ def _decompressed_block(
         & (_u64(head, 45) == lengths - ZSTD_CHUNK_HEAD_BYTES)
         & (uncompressed <= MAX_CHUNK_BYTES)
     )
-    decompressor = zstandard.ZstdDecompressor()
-    memory = memoryview(block)
-    parts: list[bytes] = []
-    filled = 0
-    for k in np.flatnonzero(fast):
-        start = int(at[k]) + ZSTD_CHUNK_HEAD_BYTES
-        declared = int(uncompressed[k])
-        try:
-            records = decompressor.decompress(
-                memory[start : int(at[k] + lengths[k])], max_output_size=declared + 1
-            )
-        except zstandard.ZstdError:
+    parts = _chunk_records(block, at, lengths, uncompressed, fast)
+    for k in np.flatnonzero(fast).tolist():  # the records of those whose CRC checks
+        if crc[k] and zlib_ng.crc32(parts[k]) != crc[k]:
             fast[k] = False
-            continue
-        if len(records) != declared or (crc[k] and zlib_ng.crc32(records) != crc[k]):
-            fast[k] = False
-            continue
-        parts.append(records)
-        starts[k], ends[k] = filled, filled + declared
-        filled += declared
+    declared = np.where(fast, uncompressed, 0)
+    ends = np.cumsum(declared)
+    starts = ends - declared
     index_at = at + lengths
     return _Block(
         rows,
-        b"".join(parts),
+        b"".join(parts[k] for k in np.flatnonzero(fast).tolist()),
         starts,
         ends,
         fast,
@@ -380,6 +365,48 @@ def _decompressed_block(
         index_at,
         np.minimum(index_at + index_lengths, len(block)),
     )
+
+
+def _chunk_records(
+    block: bytes, at: np.ndarray, lengths: np.ndarray, uncompressed: np.ndarray, fast: np.ndarray
+) -> dict[int, memoryview | bytes]:
+    """The records of the ``fast`` chunks of ``block`` (at ``at``, ``lengths`` bytes
+    each), decompressed: all at once, and one by one if any does not decompress to its
+    declared size (those marked slow in ``fast``).
+    """
+    decompressor = zstandard.ZstdDecompressor()
+    chunks = np.flatnonzero(fast)
+    if not len(chunks):
+        return {}
+    frames = np.stack([at[chunks] + ZSTD_CHUNK_HEAD_BYTES, lengths[chunks] - ZSTD_CHUNK_HEAD_BYTES])
+    try:
+        together = decompressor.multi_decompress_to_buffer(
+            zstandard.BufferWithSegments(block, frames.T.astype("<u8").tobytes()),
+            decompressed_sizes=uncompressed[chunks].astype("<u8").tobytes(),
+            threads=0,
+        )
+    except zstandard.ZstdError:
+        pass
+    else:
+        # a BufferSegment has the buffer protocol, though its stub does not say so
+        return {k: memoryview(together[j]) for j, k in enumerate(chunks.tolist())}  # type: ignore[arg-type]
+    memory = memoryview(block)
+    parts: dict[int, memoryview | bytes] = {}
+    for k in chunks.tolist():
+        declared = int(uncompressed[k])
+        try:
+            records = decompressor.decompress(
+                memory[int(at[k]) + ZSTD_CHUNK_HEAD_BYTES : int(at[k] + lengths[k])],
+                max_output_size=declared + 1,
+            )
+        except zstandard.ZstdError:
+            fast[k] = False
+            continue
+        if len(records) != declared:
+            fast[k] = False
+            continue
+        parts[k] = records
+    return parts
 
 
 def _u64(head: np.ndarray, at: int) -> np.ndarray:
