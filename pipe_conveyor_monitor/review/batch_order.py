@@ -89,15 +89,20 @@ class _FileOrder:
         times = batch.messages.log_time
         if not len(times):
             return
-        if int(times.max()) >= 2**63:
+        in_order = len(times) == 1 or not bool((times[1:] < times[:-1]).any())
+        if int(times[-1] if in_order else times.max()) >= 2**63:
             raise OutOfOrderError("a log time past 2^63 ns")
         times = times.astype(np.int64)
-        before = np.maximum.accumulate(np.concatenate([[self._latest], times]))[:-1]
-        if (times < before - REORDER_NS).any():
+        if in_order:
+            late = int(times[0]) < self._latest - REORDER_NS
+        else:
+            before = np.maximum.accumulate(np.concatenate([[self._latest], times]))[:-1]
+            late = bool((times < before - REORDER_NS).any())
+        if late:
             raise OutOfOrderError("a message after one more than REORDER_NS later")
-        self._latest = max(self._latest, int(times.max()))
+        self._latest = max(self._latest, int(times[-1] if in_order else times.max()))
         due = self._latest - REORDER_NS
-        if self._follows_all_due(times, due):
+        if in_order and self._follows_all_due(times, due):
             yield from self._in_order(batch, times, due)
             return
         joined = batch if self._pending is None else _joined(self._pending, batch)
@@ -109,11 +114,9 @@ class _FileOrder:
             yield self._let_out(_rows(ordered, slice(0, cut)))
 
     def _follows_all_due(self, times: np.ndarray, due: int) -> bool:
-        """Whether the batch is in order and after what waits, all of which is due: then
+        """Whether the batch (in order) comes after what waits, all of which is due: then
         the order is what waits, then the batch, with no sort and no copy of the batch.
         """
-        if len(times) > 1 and bool((times[1:] < times[:-1]).any()):
-            return False
         if self._pending is None or not len(self._pending.messages):
             return True
         last = int(self._pending.messages.log_time[-1])

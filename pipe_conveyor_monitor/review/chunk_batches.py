@@ -626,11 +626,14 @@ def _verify_chain(  # noqa: PLR0917 (the columns of the entries, sorted together
         failed |= block.ends[chunks] > block.starts[chunks]
         return np.zeros(0, np.int64)
     records = np.frombuffer(block.records, dtype=np.uint8)
-    head = np.minimum(position, max(len(records) - RECORD_HEAD_BYTES - MESSAGE_HEAD_BYTES, 0))
+    room = len(records) - RECORD_HEAD_BYTES - MESSAGE_HEAD_BYTES  # the last head that fits
+    head = position if int(position[-1]) <= room else np.minimum(position, max(room, 0))
     lengths = np.minimum(_unaligned(block.records, "<u8", 1)[head], MAX_CHUNK_BYTES)
     following = position + RECORD_HEAD_BYTES + lengths.astype(np.int64)
     good = (records[head] == MESSAGE_OPCODE) & (lengths >= MESSAGE_HEAD_BYTES)
-    good &= (head == position) & (_unaligned(block.records, "<u2", 9)[head] == entry_channel)
+    good &= _unaligned(block.records, "<u2", 9)[head] == entry_channel
+    if head is not position:
+        good &= head == position
     same_chunk = entry_chunk[1:] == entry_chunk[:-1]
     good[:-1] &= (following[:-1] == position[1:]) | ~same_chunk
     first = np.flatnonzero(np.concatenate([[True], ~same_chunk]))  # of each chunk's run

@@ -81,7 +81,7 @@ class TopicStats:
         else:
             self.first_ns = int(log_times_ns[0])
             times = log_times_ns
-        intervals = np.diff(times).astype(np.float64) / NS_PER_S
+        intervals = np.diff(times) / NS_PER_S
         room = INTERVAL_SAMPLE - len(self._intervals)
         if room > 0 and not self._binned:
             self._intervals.extend(intervals[:room].tolist())
