@@ -36,7 +36,8 @@ __all__ = ["IncidentSweep", "cross_check_all"]
 
 FORCE_RULE_NAMES = frozenset(rule.value for rule in FORCE_RULES)
 OPEN_INCIDENT_S = 3600.0
-CDR_LE = np.frombuffer(b"\x00\x01", np.uint8)
+CDR_LE_WORD = 0x0100
+"""Little-endian CDR's encapsulation, 00 01, read as a little-endian uint16."""
 WRENCH = "geometry_msgs/msg/WrenchStamped"
 WRENCH_BODY_BYTES = 48
 FRAME_KEY_BYTES = 32
@@ -163,8 +164,7 @@ class IncidentSweep:
     def _keep_feed(self, batch: FileBatch, rows: np.ndarray, topic: int) -> None:
         messages = batch.messages
         start, end = messages.data_start[rows], messages.data_end[rows]
-        data = np.frombuffer(messages.buffer, np.uint8)
-        laid_out = (end - start >= 12) & _is_cdr_le(data, start, end)
+        laid_out = _is_cdr_le(messages.buffer, start, end, 12)
         value = np.full(len(rows), math.nan)
         value[laid_out] = _float64_at(messages.buffer, start[laid_out] + 4)
         readable = laid_out.copy()
@@ -335,10 +335,15 @@ def _check(incident: RecordedIncident) -> _Check:
     return _Check(incident, None, end, int((start + RECEIPT_SLACK_S) * NS_PER_S) + 2)
 
 
-def _is_cdr_le(data: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
-    safe = np.minimum(start, max(len(data) - 2, 0))
-    laid_out = (end - start >= 2) & (data[safe] == CDR_LE[0]) & (data[safe + 1] == CDR_LE[1])
-    return np.asarray(laid_out, dtype=bool)
+def _is_cdr_le(buffer: bytes, start: np.ndarray, end: np.ndarray, least: int) -> np.ndarray:
+    """Which of the messages [start, end) of ``buffer`` hold ``least`` bytes (2 or more)
+    and begin with little-endian CDR's encapsulation.
+    """
+    heads = np.ndarray((max(len(buffer) - 1, 0),), "<u2", buffer, 0, (1,))
+    if not len(heads):
+        return np.zeros(len(start), dtype=bool)
+    at = start if int(start.max(initial=0)) < len(heads) else np.minimum(start, len(heads) - 1)
+    return np.asarray((end - start >= least) & (heads[at] == CDR_LE_WORD), dtype=bool)
 
 
 def _float64_at(buffer: bytes, at: np.ndarray) -> np.ndarray:
@@ -349,30 +354,29 @@ def _float64_at(buffer: bytes, at: np.ndarray) -> np.ndarray:
 @dataclasses.dataclass(frozen=True)
 class _Forces:
     """Per row of a WrenchStamped topic: stamp (s, as the header's sec + nanosec / 1e9),
-    ``force.x``, where its frame id's bytes start in ``buffer`` and their length (the NUL
-    counted), and whether the row is of the layout read here (the rest are read one at a
-    time: another encapsulation, a frame id over FRAME_KEY_BYTES or not ASCII, ...).
+    ``force.x``, its frame id's length (the NUL counted) and bytes (8 a word, little-endian,
+    zero past its end: the words up to the longest frame id's), and whether the row is of
+    the layout read here (the rest are read one at a time: another encapsulation, a frame
+    id over FRAME_KEY_BYTES or not ASCII, ...).
     """
 
     stamps: np.ndarray
     values: np.ndarray
-    frame_start: np.ndarray
     frame_length: np.ndarray
+    frame_words: list[np.ndarray]
     laid_out: np.ndarray
-    buffer: bytes
 
     def frame_is(self, rows: np.ndarray, frame_id: str) -> np.ndarray:
         """Which of ``rows`` have ``frame_id`` as theirs."""
         wanted = frame_id.encode("utf-8")
-        if len(wanted) >= FRAME_KEY_BYTES:
-            return np.zeros(len(rows), dtype=bool)
+        words = -(-len(wanted) // 8)
+        if len(wanted) >= FRAME_KEY_BYTES or words > len(self.frame_words):
+            return np.zeros(len(rows), dtype=bool)  # no frame id here is that long
         match = self.frame_length[rows] == len(wanted) + 1
         padded = wanted.ljust(FRAME_KEY_BYTES, b"\0")
-        for word in range(-(-len(wanted) // 8)):
+        for word in range(words):
             expected = int.from_bytes(padded[8 * word : 8 * word + 8], "little")
-            mask = WORD_MASKS[min(8, len(wanted) - 8 * word)]
-            words = _u64_at(self.buffer, self.frame_start[rows] + 8 * word)
-            match &= (words & mask) == np.uint64(expected)
+            match &= self.frame_words[word][rows] == np.uint64(expected)
         return np.asarray(match, dtype=bool)
 
 
@@ -393,7 +397,7 @@ def _stamped(batch: FileBatch, rows: np.ndarray) -> _Forces:
     start, end = messages.data_start[rows], messages.data_end[rows]
     channel = batch.channels[int(messages.channel[rows[0]])]
     schema = batch.schemas.get(channel.schema_id)
-    laid_out = (end - start >= 16 + 1 + WRENCH_BODY_BYTES) & _is_cdr_le(data, start, end)
+    laid_out = _is_cdr_le(buffer, start, end, 16 + 1 + WRENCH_BODY_BYTES)
     laid_out &= schema is not None and schema.name == WRENCH
     safe = np.where(laid_out, start, 0)
     u32 = np.ndarray((max(len(buffer) - 3, 0),), "<u4", buffer, 0, (1,))
@@ -405,11 +409,12 @@ def _stamped(batch: FileBatch, rows: np.ndarray) -> _Forces:
     laid_out &= (frame_length >= 1) & (frame_length <= FRAME_KEY_BYTES) & (frame_end <= end)
     laid_out &= data[np.where(laid_out, frame_end - 1, 0)] == 0
     longest = int(np.where(laid_out, frame_length, 0).max(initial=0))
+    frame_words = []
     for word in range(-(-(longest - 1) // 8)):  # the words the longest frame id covers
         length = np.clip(frame_length - 1 - 8 * word, 0, 8)
-        words = _u64_at(buffer, start + 16 + 8 * word)
-        masks = np.array(WORD_MASKS, dtype=np.uint64)[length]
-        laid_out &= (words & masks & NOT_ASCII) == 0
+        words = _u64_at(buffer, start + 16 + 8 * word) & np.array(WORD_MASKS, np.uint64)[length]
+        laid_out &= (words & NOT_ASCII) == 0
+        frame_words.append(words)
     body = start + 4 + ((frame_end - start - 4 + 7) & ~7)
     laid_out &= body + WRENCH_BODY_BYTES <= end
     stamp_ns = sec * NS_PER_S + nanosec
@@ -417,4 +422,4 @@ def _stamped(batch: FileBatch, rows: np.ndarray) -> _Forces:
     stamps = whole.astype(np.float64) + part / NS_PER_S
     values = np.full(len(rows), math.nan)
     values[laid_out] = _float64_at(buffer, body[laid_out])
-    return _Forces(stamps, values, start + 16, frame_length, laid_out, buffer)
+    return _Forces(stamps, values, frame_length, frame_words, laid_out)
