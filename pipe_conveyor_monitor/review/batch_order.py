@@ -92,7 +92,7 @@ class _FileOrder:
         in_order = len(times) == 1 or not bool((times[1:] < times[:-1]).any())
         if int(times[-1] if in_order else times.max()) >= 2**63:
             raise OutOfOrderError("a log time past 2^63 ns")
-        times = times.astype(np.int64)
+        times = times.view(np.int64)  # below 2^63, as just checked
         if in_order:
             late = int(times[0]) < self._latest - REORDER_NS
         else:

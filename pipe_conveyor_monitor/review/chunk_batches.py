@@ -424,11 +424,13 @@ def _block_messages(source: _Source, block: _Block) -> MessageBatch:
     framed = _framed_by_index(block)
     if framed is not None:
         chunk_of, batch = framed
-        clean = np.ones(len(block.rows), dtype=bool)
-        clean[chunk_of[~source.known[batch.channel]]] = False
-        block.fast &= clean
-        batch = batch.rows(block.fast[chunk_of])
-        chunk_of = chunk_of[block.fast[chunk_of]]
+        unknown = ~source.known[batch.channel]
+        if unknown.any() or not block.fast.all():  # else every message is kept
+            clean = np.ones(len(block.rows), dtype=bool)
+            clean[chunk_of[unknown]] = False
+            block.fast &= clean
+            batch = batch.rows(block.fast[chunk_of])
+            chunk_of = chunk_of[block.fast[chunk_of]]
     if block.fast.all() and framed is not None:
         return batch
     parts: list[MessageBatch] = []

@@ -175,13 +175,13 @@ class IncidentSweep:
             except UnreadableMessageError:
                 self.unreadable_feed[self.feed_met + k] = (batch, int(rows[k]))
         self.feed[topic].add(
-            messages.log_time[rows].astype(np.int64), value, readable, self.feed_met
+            messages.log_time[rows].view(np.int64), value, readable, self.feed_met
         )
         self.feed_met += len(rows)
 
     def _forces(self, batch: FileBatch, rows: np.ndarray) -> None:
         messages = batch.messages
-        times = messages.log_time[rows].astype(np.int64)
+        times = messages.log_time[rows].view(np.int64)  # in order: below 2^63
         begun = int(np.searchsorted(self.force_lows, int(times[-1]), "right"))
         active = [
             c

@@ -237,7 +237,7 @@ def _count(
 ) -> None:
     """One batch in log-time order: each topic's times counted, whole messages handed on."""
     messages = batch.messages
-    times = messages.log_time.astype(np.int64)
+    times = messages.log_time.view(np.int64)  # in log-time order: below 2^63
     order = np.argsort(messages.channel, kind="stable")  # u16: a radix sort
     counts = np.bincount(messages.channel)
     (present,) = np.nonzero(counts)
