@@ -529,7 +529,13 @@ def _framed_by_index(block: _Block) -> tuple[np.ndarray, MessageBatch] | None:
     if not len(chunks):
         return None
     failed = np.zeros(len(chunks), dtype=bool)
-    entries = _index_entries(block, chunks, failed)
+    index = _index_records(block, chunks, failed)
+    if not failed.any():
+        position = np.sort(index.positions(block.starts[chunks]), kind="stable")
+        whole = _framed_whole(block, chunks, position)
+        if whole is not None:
+            return whole
+    entries = index.entries(block, chunks, failed)
     order = np.argsort(entries.position, kind="stable")
     position, chunk, channel = (
         x[order] for x in (entries.position, entries.chunk, entries.channel)
@@ -551,6 +557,43 @@ def _framed_by_index(block: _Block) -> tuple[np.ndarray, MessageBatch] | None:
     return _with_lockstep(block, chunks[failed], chunks[chunk], batch)
 
 
+def _framed_whole(
+    block: _Block, chunks: np.ndarray, position: np.ndarray
+) -> tuple[np.ndarray, MessageBatch] | None:
+    """The block's messages where the records at ``position`` (sorted) tile its records
+    exactly: the first at 0, each starting where the one before ends, the last ending at
+    the end, every one a message, every chunk beginning with one; then they are what
+    lockstep framing finds, whatever else the indexes say. None where they do not (the
+    chunks are then checked one by one).
+    """
+    records = block.records
+    room = len(records) - RECORD_HEAD_BYTES - MESSAGE_HEAD_BYTES  # the last head that fits
+    if not len(position) or int(position[0]) != 0 or int(position[-1]) > room:
+        return None
+    lengths = np.minimum(_unaligned(records, "<u8", 1)[position], MAX_CHUNK_BYTES)
+    following = position + RECORD_HEAD_BYTES + lengths.astype(np.int64)
+    if int(following[-1]) != len(records) or not (following[:-1] == position[1:]).all():
+        return None
+    if int(lengths.min()) < MESSAGE_HEAD_BYTES:
+        return None
+    if not (np.frombuffer(records, np.uint8)[position] == MESSAGE_OPCODE).all():
+        return None
+    starts, ends = block.starts[chunks], block.ends[chunks]
+    first, last = np.searchsorted(position, starts), np.searchsorted(position, ends)
+    filled = ends > starts
+    if not (position[np.minimum(first[filled], len(position) - 1)] == starts[filled]).all():
+        return None
+    body = position + RECORD_HEAD_BYTES
+    batch = MessageBatch(
+        records,
+        _unaligned(records, "<u2", 9)[position],
+        _unaligned(records, "<u8", 6)[body],
+        body + MESSAGE_HEAD_BYTES,
+        np.asarray(following, dtype=np.int64),
+    )
+    return np.repeat(chunks, last - first), batch
+
+
 @dataclasses.dataclass(frozen=True)
 class _IndexEntries:
     """Per message the indexes name: its chunk (its place in the chunks framed), channel
@@ -562,10 +605,45 @@ class _IndexEntries:
     position: np.ndarray
 
 
-def _index_entries(block: _Block, chunks: np.ndarray, failed: np.ndarray) -> _IndexEntries:
-    """The entries of the message index records after each of ``chunks`` (read in
-    lockstep, a record per step); chunks whose indexes do not frame, or name an offset
-    past their chunk's end, marked in ``failed``.
+@dataclasses.dataclass(frozen=True)
+class _IndexRecords:
+    """The message index records after the chunks framed: per record, its chunk (its place
+    among them), channel and number of entries; per entry, the offset it names.
+    """
+
+    chunk: np.ndarray
+    channel: np.ndarray
+    counts: np.ndarray
+    offset: np.ndarray
+
+    def positions(self, starts: np.ndarray) -> np.ndarray:
+        """Where each entry's record starts in the block's records (chunk ``k`` from
+        ``starts[k]``), as named: any value, for the caller to check.
+        """
+        return np.repeat(starts[self.chunk], self.counts) + self.offset.view(np.int64)
+
+    def entries(self, block: _Block, chunks: np.ndarray, failed: np.ndarray) -> _IndexEntries:
+        """Each entry's chunk, channel and position; an offset past its chunk's end taken as
+        the end, its chunk marked in ``failed``.
+        """
+        chunk = np.repeat(self.chunk, self.counts)
+        start, size = block.starts[chunks], (block.ends - block.starts)[chunks]
+        entry_size = np.repeat(size[self.chunk], self.counts).astype(np.uint64)
+        offset = self.offset
+        beyond = offset >= entry_size
+        if beyond.any():
+            failed[chunk[beyond]] = True
+            offset = np.minimum(offset, entry_size)
+        return _IndexEntries(
+            chunk,
+            np.repeat(self.channel, self.counts),
+            np.repeat(start[self.chunk], self.counts) + offset.astype(np.int64),
+        )
+
+
+def _index_records(block: _Block, chunks: np.ndarray, failed: np.ndarray) -> _IndexRecords:
+    """The message index records after each of ``chunks`` (read in lockstep, a record per
+    step); chunks whose indexes do not frame marked in ``failed``.
     """
     raw = np.frombuffer(block.raw, dtype=np.uint8)
     raw_u64 = _unaligned(block.raw, "<u8", 1)
@@ -591,24 +669,17 @@ def _index_entries(block: _Block, chunks: np.ndarray, failed: np.ndarray) -> _In
         active = active[cursor[active] < end[active]]
     if not found:
         empty = np.zeros(0, np.int64)
-        return _IndexEntries(empty, empty.astype(np.uint16), empty)
+        return _IndexRecords(empty, empty.astype(np.uint16), empty, empty.astype(np.uint64))
     columns = zip(*found, strict=True)
     record_chunk, entries_at, counts, record_at = (np.concatenate(x) for x in columns)
     before = np.cumsum(counts) - counts
     entry_at = np.repeat(entries_at - INDEX_ENTRY_BYTES * before, counts)
     entry_at += INDEX_ENTRY_BYTES * np.arange(len(entry_at))
-    offset = _unaligned(block.raw, "<u8", 8)[entry_at]
-    chunk = np.repeat(record_chunk, counts)
-    start, size = block.starts[chunks], (block.ends - block.starts)[chunks]
-    entry_size = np.repeat(size[record_chunk], counts)
-    beyond = offset >= entry_size.astype(np.uint64)
-    if beyond.any():
-        failed[chunk[beyond]] = True
-        offset = np.minimum(offset, entry_size.astype(np.uint64))
-    return _IndexEntries(
-        chunk,
-        np.repeat(_unaligned(block.raw, "<u2", 9)[record_at], counts),
-        np.repeat(start[record_chunk], counts) + offset.astype(np.int64),
+    return _IndexRecords(
+        record_chunk,
+        _unaligned(block.raw, "<u2", 9)[record_at],
+        counts,
+        _unaligned(block.raw, "<u8", 8)[entry_at],
     )
 
 

@@ -174,9 +174,7 @@ class IncidentSweep:
                 value[k], readable[k] = message.float_value(), True
             except UnreadableMessageError:
                 self.unreadable_feed[self.feed_met + k] = (batch, int(rows[k]))
-        self.feed[topic].add(
-            messages.log_time[rows].view(np.int64), value, readable, self.feed_met
-        )
+        self.feed[topic].add(messages.log_time[rows].view(np.int64), value, readable, self.feed_met)
         self.feed_met += len(rows)
 
     def _forces(self, batch: FileBatch, rows: np.ndarray) -> None:

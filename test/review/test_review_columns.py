@@ -8,13 +8,16 @@ from __future__ import annotations
 
 import json
 import struct
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
 from mcap_files import chunk_offsets, flipped_chunk, split_at
 
-from pipe_conveyor_monitor.review.batch_order import OutOfOrderError
+from pipe_conveyor_monitor.review import chunk_batches
+from pipe_conveyor_monitor.review.batch_order import OutOfOrderError, messages_in_order
 from pipe_conveyor_monitor.review.recordings import Recordings
 from pipe_conveyor_monitor.review.report import review
 from pipe_conveyor_monitor.review.topic_census import TopicStats
@@ -94,6 +97,60 @@ def test_a_chunk_whose_crc_does_not_match_is_named_by_its_offset(
     assert f"DAMAGED chunk at byte {offset} skipped (" in in_columns
     assert "the chunk's CRC does not match" in in_columns
     assert in_columns == by_message
+
+
+def index_entries_at(recording: Path, chunk: int) -> tuple[int, int]:
+    """Where the first two entries' offsets lie in the first message index record after
+    the ``chunk``-th chunk (the CRCs cover chunks, not their indexes).
+    """
+    with recording.open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None
+    index = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)[chunk]
+    record = min(index.message_index_offsets.values())
+    first = record + 9 + 2 + 4 + 8  # record head, channel id, entries' length, log time
+    return first, first + 16
+
+
+@pytest.mark.parametrize(
+    ("how", "named"),
+    [
+        ("the byte after a record's start", lambda first, second: second + 1),
+        ("a place past its chunk's end", lambda first, second: second + 2**40),
+        ("an offset past 2^63", lambda first, second: second + 2**63),
+        ("one record twice", lambda first, second: first),
+    ],
+)
+def test_a_message_index_that_misleads_is_not_believed(
+    feed_steps_recording: list[Path],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    how: str,
+    named: Callable[[int, int], int],
+) -> None:
+    (recording,) = feed_steps_recording
+    monkeypatch.setattr(chunk_batches, "BLOCK_BYTES", 1)  # a chunk a block: the first holds
+    data = bytearray(recording.read_bytes())  # the channels, the one misled only messages
+    first_at, second_at = index_entries_at(recording, 3)
+    (first,), (second,) = (
+        struct.unpack_from("<Q", data, first_at),
+        struct.unpack_from("<Q", data, second_at),
+    )
+    struct.pack_into("<Q", data, second_at, named(first, second) % 2**64)
+    misled = tmp_path / "misled.mcap"
+    misled.write_bytes(bytes(data))
+    in_columns = [
+        (m.topic, m.log_time_ns, bytes(m.data)) for m in messages_in_order(Recordings([misled]))
+    ]
+    assert in_columns == messages_read_one_by_one(misled), how
+    assert in_columns == messages_read_one_by_one(recording), how
+
+
+def messages_read_one_by_one(recording: Path) -> list[tuple[str, int, bytes]]:
+    """Every message of ``recording`` (topic, log time, bytes) as the reader that takes
+    them one at a time from each chunk's records gives them.
+    """
+    return [(m.topic, m.log_time_ns, bytes(m.data)) for m in Recordings([recording]).messages()]
 
 
 @pytest.mark.parametrize("count", [1500, 50_000])
