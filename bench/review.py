@@ -2,7 +2,7 @@
 rosbags' ``AnyReader`` reading the same file in the same run.
 
     PYTHONPATH=test:bench .venv/bin/python bench/review.py [--sizes-mb 100 1000 10000]
-        [--source FILE.mcap] [--peers-up-to-mb 1000] [--smoke] [--json FILE]
+        [--source FILE.mcap] [--peers-up-to-mb 1000] [--repeats 3] [--smoke] [--json FILE]
 
 The source is a recording of ``monitor`` on its default scenario (made first, unless
 ``--source`` names one); the smallest recording is the source repeated end to end until it
@@ -13,7 +13,9 @@ written as the supervisor writes them (its settings at the start, at the finish 
 incident of every copy in the incidents record); the larger ones are that file repeated
 chunk by chunk (``large_recordings``). Each reader runs as its own process (the peers
 on the files up to ``--peers-up-to-mb``: at 10 GB they take over an hour);
-peak resident memory comes from getrusage. rosbags is timed iterating the raw messages (the
+peak resident memory comes from getrusage. Review and the ceiling run ``--repeats`` times
+on each file, one after the other (this machine's speed wanders by 1.5 x within minutes):
+the shortest time of each, the largest peak. rosbags is timed iterating the raw messages (the
 floor: reading, no decoding) and deserialising every one; small-mcap's ``read_message``
 likewise (CRCs checked); the ceiling is reading the file and decompressing its chunks,
 nothing else. Targets: review >= 100 MB/s and >= 0.5 x the ceiling, peak memory <= 300 MB,
@@ -231,14 +233,30 @@ def source_recording(directory: Path, smoke: bool) -> Path:
     return path
 
 
-def rows_for(large: Path, copies: int, peers: bool) -> list[Result]:
-    """review, the ceiling and (``peers``) rosbags and small-mcap on ``large``."""
+def best_of(repeats: int, commands: list[list[str]]) -> list[tuple[float, float]]:
+    """Each command run ``repeats`` times, in turn with the others: its shortest wall time
+    (s) and its largest peak memory (MiB).
+    """
+    runs = [[measured(command) for command in commands] for _ in range(repeats)]
+    return [
+        (min(run[k][0] for run in runs), max(run[k][1] for run in runs))
+        for k in range(len(commands))
+    ]
+
+
+def rows_for(large: Path, copies: int, peers: bool, repeats: int) -> list[Result]:
+    """The rows of review and the ceiling (best of ``repeats``, in turn) and (``peers``) of
+    rosbags and small-mcap on ``large``.
+    """
     size_mb = large.stat().st_size / 1e6
     python = sys.executable
-    review_s, review_mib = measured(
-        [python, "-m", "pipe_conveyor_monitor.tools.review", str(large)]
+    (review_s, review_mib), (ceiling_s, _) = best_of(
+        repeats,
+        [
+            [python, "-m", "pipe_conveyor_monitor.tools.review", str(large)],
+            [python, "-c", DECOMPRESS_ONLY, str(large)],
+        ],
     )
-    ceiling_s, _ = measured([python, "-c", DECOMPRESS_ONLY, str(large)])
     speed, ceiling = size_mb / review_s, size_mb / ceiling_s
     label = f"{size_mb:.0f} MB ({copies} copies)"
     rows = [
@@ -350,6 +368,12 @@ def main() -> None:
         help="time rosbags and small-mcap on the files up to this size (MB; at 10 GB they "
         "take over an hour)",
     )
+    parser.add_argument(
+        "--repeats",
+        type=int,
+        default=3,
+        help="runs of review and of the ceiling on each file, in turn: the best of them",
+    )
     options = arguments(__doc__, parser)
     sizes = [2.0, 5.0] if options.smoke else sorted(options.sizes_mb)
     rows = []
@@ -360,7 +384,12 @@ def main() -> None:
         for size_mb in sizes:
             large = Path(scratch) / f"large_{size_mb:g}.mcap"
             copies = source_copies * repeated(base, large, int(size_mb * 1e6))
-            these = rows_for(large, copies, peers=size_mb <= options.peers_up_to_mb)
+            these = rows_for(
+                large,
+                copies,
+                peers=size_mb <= options.peers_up_to_mb,
+                repeats=1 if options.smoke else options.repeats,
+            )
             rows += these
             if size_mb == sizes[0]:  # the signals of the smallest file to rerun
                 review_s = large.stat().st_size / 1e6 / these[0].value
