@@ -541,17 +541,12 @@ def _framed_by_index(block: _Block) -> tuple[np.ndarray, MessageBatch] | None:
         x[order] for x in (entries.position, entries.chunk, entries.channel)
     )
     following = _verify_chain(block, chunks, position, chunk, channel, failed)
-    body = position + RECORD_HEAD_BYTES
     if failed.any():
         keep = ~failed[chunk]
-        body, chunk, channel, following = (x[keep] for x in (body, chunk, channel, following))
-    batch = MessageBatch(
-        block.records,
-        channel,
-        _unaligned(block.records, "<u8", 6)[body],
-        body + MESSAGE_HEAD_BYTES,
-        following,
-    )
+        position, chunk, channel, following = (
+            x[keep] for x in (position, chunk, channel, following)
+        )
+    batch = _messages_at(block.records, position, channel, following)
     if not failed.any():
         return chunks[chunk], batch
     return _with_lockstep(block, chunks[failed], chunks[chunk], batch)
@@ -567,31 +562,53 @@ def _framed_whole(
     chunks are then checked one by one).
     """
     records = block.records
-    room = len(records) - RECORD_HEAD_BYTES - MESSAGE_HEAD_BYTES  # the last head that fits
-    if not len(position) or int(position[0]) != 0 or int(position[-1]) > room:
+    if not len(position) or int(position[0]) != 0:
         return None
-    lengths = np.minimum(_unaligned(records, "<u8", 1)[position], MAX_CHUNK_BYTES)
-    following = position + RECORD_HEAD_BYTES + lengths.astype(np.int64)
-    if int(following[-1]) != len(records) or not (following[:-1] == position[1:]).all():
+    following, message, channel = _message_heads(records, position)
+    if not message.all() or int(following[-1]) != len(records):
         return None
-    if int(lengths.min()) < MESSAGE_HEAD_BYTES:
-        return None
-    if not (np.frombuffer(records, np.uint8)[position] == MESSAGE_OPCODE).all():
+    if not (following[:-1] == position[1:]).all():
         return None
     starts, ends = block.starts[chunks], block.ends[chunks]
     first, last = np.searchsorted(position, starts), np.searchsorted(position, ends)
     filled = ends > starts
     if not (position[np.minimum(first[filled], len(position) - 1)] == starts[filled]).all():
         return None
+    return np.repeat(chunks, last - first), _messages_at(records, position, channel, following)
+
+
+def _message_heads(
+    records: bytes, position: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For the records at ``position`` (sorted) in ``records``: where each ends, whether it
+    is a message record (its opcode, a length that holds a message's head, room for that
+    head before the end), and its channel id.
+    """
+    room = len(records) - RECORD_HEAD_BYTES - MESSAGE_HEAD_BYTES  # the last head that fits
+    if room < 0:
+        return position, np.zeros(len(position), dtype=bool), np.zeros(len(position), np.uint16)
+    head = position if int(position[-1]) <= room else np.minimum(position, room)
+    lengths = np.minimum(_unaligned(records, "<u8", 1)[head], MAX_CHUNK_BYTES)
+    following = position + RECORD_HEAD_BYTES + lengths.astype(np.int64)
+    message = np.frombuffer(records, np.uint8)[head] == MESSAGE_OPCODE
+    message &= lengths >= MESSAGE_HEAD_BYTES
+    if head is not position:
+        message &= head == position
+    return following, message, _unaligned(records, "<u2", 9)[head]
+
+
+def _messages_at(
+    records: bytes, position: np.ndarray, channel: np.ndarray, following: np.ndarray
+) -> MessageBatch:
+    """The message records at ``position`` in ``records``, ending at ``following``."""
     body = position + RECORD_HEAD_BYTES
-    batch = MessageBatch(
+    return MessageBatch(
         records,
-        _unaligned(records, "<u2", 9)[position],
+        channel,
         _unaligned(records, "<u8", 6)[body],
         body + MESSAGE_HEAD_BYTES,
         np.asarray(following, dtype=np.int64),
     )
-    return np.repeat(chunks, last - first), batch
 
 
 @dataclasses.dataclass(frozen=True)
@@ -698,15 +715,8 @@ def _verify_chain(  # noqa: PLR0917 (the columns of the entries, sorted together
     if not len(position):
         failed |= block.ends[chunks] > block.starts[chunks]
         return np.zeros(0, np.int64)
-    records = np.frombuffer(block.records, dtype=np.uint8)
-    room = len(records) - RECORD_HEAD_BYTES - MESSAGE_HEAD_BYTES  # the last head that fits
-    head = position if int(position[-1]) <= room else np.minimum(position, max(room, 0))
-    lengths = np.minimum(_unaligned(block.records, "<u8", 1)[head], MAX_CHUNK_BYTES)
-    following = position + RECORD_HEAD_BYTES + lengths.astype(np.int64)
-    good = (records[head] == MESSAGE_OPCODE) & (lengths >= MESSAGE_HEAD_BYTES)
-    good &= _unaligned(block.records, "<u2", 9)[head] == entry_channel
-    if head is not position:
-        good &= head == position
+    following, good, channel = _message_heads(block.records, position)
+    good &= channel == entry_channel
     same_chunk = entry_chunk[1:] == entry_chunk[:-1]
     good[:-1] &= (following[:-1] == position[1:]) | ~same_chunk
     first = np.flatnonzero(np.concatenate([[True], ~same_chunk]))  # of each chunk's run

@@ -153,7 +153,8 @@ class IncidentSweep:
         topics = (self.suite.fill_ratio, self.suite.particle_size, self.suite.measured)
         found: dict[str, list[int]] = {topic: [] for topic in topics}
         for c in np.flatnonzero(np.bincount(channel)).tolist():
-            found.get(batch.channels[c].topic, []).append(c)
+            if batch.channels[c].topic in found:
+                found[batch.channels[c].topic].append(c)
         rows = {topic: _rows_of(channel, wanted) for topic, wanted in found.items() if wanted}
         for k, topic in enumerate(topics[:2]):
             if topic in rows:
