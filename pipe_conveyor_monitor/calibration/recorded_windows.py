@@ -4,7 +4,7 @@ holds for its lateral_force_model, and a row per gauge and steady window.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -59,14 +59,14 @@ def recorded_model_parameters(
     """
     suite = _suite(recordings)
     node = f"{suite.namespace}/{MODEL_NODE}"
-    start: dict[str, str] = {}
+    start: Mapping[str, str] = {}
     for summary in recordings.files:
         start = summary.metadata.get(f"parameters {node}", start)
     if not start:
         return {}
     in_force = [
         settings_at(start, changes, node, int(window.start_s * NS_PER_S)) for window in windows
-    ] or [start]
+    ] or [dict(start)]
     for earlier, later, window in zip(in_force, in_force[1:], windows[1:], strict=False):
         names = (set(earlier) | set(later)) - FITTED
         differ = sorted(n for n in names if earlier.get(n) != later.get(n))

@@ -114,7 +114,7 @@ def station_in_recording(recordings: Recordings) -> StationSettings:
     recordings.span_ns()
     suite = SuiteTopics.of(recordings.channels())
     node = f"{suite.namespace}/{SUPERVISOR}"
-    held: dict[str, str] = {}
+    held: Mapping[str, str] = {}
     for summary in recordings.files:
         held = summary.metadata.get(f"parameters {node}", held)
     where = ", ".join(map(str, recordings.paths))

@@ -44,11 +44,11 @@ from pipe_conveyor_monitor.review.mcap_reading import (
 
 __all__ = ["BLOCK_BYTES", "MessageBatch", "batches_of", "indexed_batches"]
 
-BLOCK_BYTES = 4 * 1024 * 1024
-"""The most of the file read in one call (some eight hundred of the suite's half-second
-chunks with their message indexes)."""
+BLOCK_BYTES = 2 * 1024 * 1024
+"""The most of the file read in one call (some four hundred of the suite's half-second
+chunks with their message indexes): as fast here as twice as much, at half the memory."""
 BLOCK_ROWS = 4096
-"""The most chunks in one block (a block of the suite's holds some eight hundred)."""
+"""The most chunks in one block (a block of the suite's holds some four hundred)."""
 BLOCKS_IN_FLIGHT = 2
 """Blocks alive at once: the one whose batch the caller holds and the next, read and
 decompressed meanwhile (memory: twice a block and its records, whatever the file's size).
@@ -292,7 +292,7 @@ def _read_blocks(
             window = rows[first : first + BLOCK_ROWS]  # a year of chunks is never copied
             offsets = chunks.offset[window].astype(np.int64)
             lengths = chunks.length[window].astype(np.int64)
-            index_lengths = np.minimum(chunks.index_length[window], size).astype(np.int64)
+            index_lengths = np.minimum(chunks.index_length[window].astype(np.int64), size)
             n = _block_end(offsets, lengths + index_lengths)
             out.put(
                 _decompressed_block(source, window[:n], offsets[:n], lengths[:n], index_lengths[:n])

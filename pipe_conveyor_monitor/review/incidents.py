@@ -16,7 +16,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from collections.abc import Iterable, Mapping
+import sys
+from collections.abc import Collection, Iterable, Mapping
 from typing import Any
 
 from pipe_conveyor_monitor.core.levels import Level
@@ -33,6 +34,7 @@ __all__ = [
     "incidents_from_events",
     "incidents_from_records",
     "merged",
+    "settled",
 ]
 
 INCIDENTS_RECORD = "incidents"
@@ -47,7 +49,7 @@ CLOSED = "closed"
 RULES = frozenset(rule.value for rule in Rule)
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(slots=True)  # a year holds tens of thousands
 class RecordedIncident:
     """An incident as the supervisor recorded it, with what the streams say about it."""
 
@@ -108,11 +110,14 @@ def incidents_from_events(events: Iterable[dict[str, str]]) -> list[RecordedInci
 
 class EventIncidents:
     """:func:`incidents_from_events` an event at a time, as a recording is read: what it
-    holds is the incidents, not the events.
+    holds is the incidents, not the events, and of those not the ones already ``settled``
+    (the keys of incidents the records tell as cleared or ended: :func:`merged` keeps the
+    record's account of those whatever the events say).
     """
 
-    def __init__(self) -> None:
+    def __init__(self, settled: Collection[tuple[str, str, float]] = frozenset()) -> None:
         self._found: dict[tuple[str, str, str], RecordedIncident] = {}
+        self._settled = settled
 
     def take(self, event: dict[str, str]) -> None:
         """The next overload event (its values, message and level, as text)."""
@@ -121,6 +126,8 @@ class EventIncidents:
         if start is None:
             return
         if event.get("state") == "opened":
+            if (key[0], key[1], round(start, 6)) in self._settled:
+                return
             self._found[key] = RecordedIncident(
                 rule=key[0],
                 subject=key[1],
@@ -191,12 +198,12 @@ def incident_from_record(text: str) -> RecordedIncident:
     if (end is None) != (state == "open"):
         raise UnreadableRecordError(f"state {state} with end_s {end}")
     return RecordedIncident(
-        rule=rule,
-        subject=_field(record, "subject", str),
+        rule=sys.intern(rule),  # one string for each of the few rules, subjects and states
+        subject=sys.intern(_field(record, "subject", str)),
         level=Level[level].value,
         start_s=float(_field(record, "start_s", (int, float))),
         end_s=end,
-        state=state,
+        state=sys.intern(state),
         peak=float(_field(record, "peak", (int, float))),
         limit=float(_field(record, "limit", (int, float))),
         measured_force_n=_optional(record, "measured_force_n"),
@@ -225,14 +232,18 @@ def incidents_from_records(metadata: Iterable[Mapping[str, Mapping[str, str]]]) 
     found: dict[tuple[str, str, float], RecordedIncident] = {}
     unreadable, first_reason = 0, ""
     for records in metadata:
-        for number, text in sorted(records.get(INCIDENTS_RECORD, {}).items()):
+        read: list[tuple[str, RecordedIncident]] = []
+        failed: list[tuple[str, str]] = []
+        for number, text in records.get(INCIDENTS_RECORD, {}).items():  # each text let go
             try:
-                incident = incident_from_record(text)
+                read.append((number, incident_from_record(text)))
             except UnreadableRecordError as error:
-                unreadable += 1
-                first_reason = first_reason or f"{INCIDENTS_RECORD}[{number}]: {error}"
-                continue
+                failed.append((number, f"{INCIDENTS_RECORD}[{number}]: {error}"))
+        read.sort(key=lambda numbered: numbered[0])
+        for _, incident in read:
             found[incident.key] = incident
+        unreadable += len(failed)
+        first_reason = first_reason or min(failed, default=("", ""))[1]
     return RecordsRead(sorted(found.values(), key=lambda i: i.start_s), unreadable, first_reason)
 
 
@@ -251,9 +262,19 @@ def merged(
     return sorted(chosen.values(), key=lambda i: i.start_s)
 
 
+def settled(incidents: Iterable[RecordedIncident]) -> frozenset[tuple[str, str, float]]:
+    """The keys of those of ``incidents`` that say how they closed (cleared or ended): an
+    account from the events can tell nothing more of them.
+    """
+    return frozenset(i.key for i in incidents if _knowledge(i) == SETTLED)
+
+
+SETTLED = 2
+
+
 def _knowledge(incident: RecordedIncident) -> int:
     """How much an account says of how the incident went: open, closed, cleared or ended."""
-    return {"open": 0, CLOSED: 1}.get(incident.state, 2)
+    return {"open": 0, CLOSED: 1}.get(incident.state, SETTLED)
 
 
 def _last_values(

@@ -24,10 +24,12 @@ from __future__ import annotations
 
 import array
 import dataclasses
+import functools
 import heapq
 import io
 import struct
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from pathlib import Path
 from typing import BinaryIO, TypeVar
 
 import lz4.frame  # type: ignore[import-untyped]  # mcap depends on it
@@ -112,39 +114,47 @@ class DamageLog:
 @dataclasses.dataclass(frozen=True)
 class ChunkTable:
     """A file's chunks as its summary lists them, in columns sorted by their first log time
-    (stable): first and last log time (ns), where the chunk record starts and its length
-    (bytes), the length of the message index records after it (bytes), and where its chunk
-    index record starts (bytes; read again only for a damaged chunk). Eight bytes a column
-    per chunk, however many there are: a year of half-second chunks is a few hundred MB of
-    summary, never held as objects.
+    (stable): first log time and the span to the last (ns, modulo 2^64 as the summary's
+    u64 fields), where the chunk record starts and its length (bytes), the length of the
+    message index records after it (bytes), and where its chunk index record starts (bytes
+    from ``summary_at``; read again only for a damaged chunk). Eight bytes a column per
+    chunk, four for the span, the lengths and the index record's place where every one
+    fits, however many chunks there are: a year of half-second chunks is a few hundred MB
+    of summary, never held as objects.
     """
 
     start_ns: np.ndarray
-    end_ns: np.ndarray
+    span_ns: np.ndarray
     offset: np.ndarray
     length: np.ndarray
     index_length: np.ndarray
     index_at: np.ndarray
+    summary_at: int = 0
 
     def __len__(self) -> int:
         return len(self.offset)
 
-    @property
+    @functools.cached_property
     def longest_ns(self) -> int:
         """The longest span of log times of one chunk (ns)."""
-        return int((self.end_ns - self.start_ns).max()) if len(self) else 0
+        return int(self.span_ns.max()) if len(self) else 0
+
+    def end_ns(self, rows: slice) -> np.ndarray:
+        """The last log times of the chunks of ``rows`` (ns)."""
+        ends: np.ndarray = self.start_ns[rows] + self.span_ns[rows]
+        return ends
 
     def within(self, low: int, high: int) -> np.ndarray:
         """The rows (in start order) of the chunks whose log times meet [low, high)."""
         first = int(np.searchsorted(self.start_ns, max(low - self.longest_ns, 0), "left"))
         last = int(np.searchsorted(self.start_ns, min(max(high, 0), 2**64 - 1), "left"))
         rows = np.arange(first, last)
-        return rows[self.end_ns[first:last] >= max(low, 0)]
+        return rows[self.end_ns(slice(first, last)) >= max(low, 0)]
 
     def in_file_order(self) -> np.ndarray:
         """Every row, in the order the chunks lie in the file."""
         if (self.offset[1:] > self.offset[:-1]).all():
-            return np.arange(len(self))
+            return np.arange(len(self), dtype=np.uint32 if len(self) < 2**32 else np.int64)
         return np.argsort(self.offset, kind="stable")
 
 
@@ -156,7 +166,7 @@ class FileIndex:
 
     channels: dict[int, Channel]
     schemas: dict[int, Schema]
-    metadata: dict[str, dict[str, str]]
+    metadata: dict[str, Mapping[str, str]]
     span_ns: tuple[int, int] | None
     message_count: int
     chunks: ChunkTable
@@ -187,11 +197,13 @@ def read_at(stream: BinaryIO, size: int, offset: int, length: int, what: str) ->
     return data
 
 
-def read_index(stream: BinaryIO, size: int) -> FileIndex | None:
+def read_index(stream: BinaryIO, size: int, path: Path | None = None) -> FileIndex | None:
     """The summary of a file of ``size`` bytes; None if it has none (never finished).
 
     The summary section is read in blocks (its CRC first, then its records), so that its
-    size costs no memory beyond the chunk table's columns.
+    size costs no memory beyond the chunk table's columns. A metadata record larger than
+    :data:`HELD_METADATA_BYTES` is checked and, the file's ``path`` given, left there
+    (:class:`StoredMetadata`).
 
     Raises:
         DamagedRecordError: a footer or summary that cannot be used (the file is then read
@@ -203,13 +215,11 @@ def read_index(stream: BinaryIO, size: int) -> FileIndex | None:
     summary_start, summary_length = section
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
-    chunks = _ChunkColumns()
+    chunks = _ChunkColumns(summary_start)
     metadata_indexes: list[MetadataIndex] = []
     statistics: Statistics | None = None
-    for opcode, at, body in _section_records(stream, size, summary_start, summary_length):
-        if opcode == Opcode.CHUNK_INDEX:
-            chunks.add(body, at)
-        elif opcode == Opcode.SCHEMA:
+    for opcode, at, body in _section_records(stream, size, summary_start, summary_length, chunks):
+        if opcode == Opcode.SCHEMA:
             schema = _parsed(Schema.read, body, at, "schema")
             schemas[schema.id] = schema
         elif opcode == Opcode.CHANNEL:
@@ -219,10 +229,17 @@ def read_index(stream: BinaryIO, size: int) -> FileIndex | None:
             metadata_indexes.append(_parsed(MetadataIndex.read, body, at, "metadata index"))
         elif opcode == Opcode.STATISTICS:
             statistics = _parsed(Statistics.read, body, at, "statistics")
-    metadata = {}
+    table = chunks.table()  # before the metadata: its parts' memory goes first
+    metadata: dict[str, Mapping[str, str]] = {}
     for index in metadata_indexes:
-        record = _metadata_at(stream, size, index.offset)
-        metadata[record.name] = record.metadata
+        body = _metadata_body(stream, size, index.offset)
+        name = _stored_name(body) if path is not None and len(body) > HELD_METADATA_BYTES else None
+        if path is not None and name is not None:
+            metadata[name] = StoredMetadata(path, size, index.offset)
+        else:
+            record = _metadata(body, index.offset)
+            metadata[record.name] = record.metadata
+        del body
     count = statistics.message_count if statistics is not None else 0
     return FileIndex(
         channels=channels,
@@ -232,7 +249,7 @@ def read_index(stream: BinaryIO, size: int) -> FileIndex | None:
         if statistics is not None and count
         else None,
         message_count=count,
-        chunks=chunks.table(),
+        chunks=table,
     )
 
 
@@ -241,40 +258,100 @@ MAP_ENTRY_BYTES = 10  # channel id (u16), message index offset (u64)
 
 
 class _ChunkColumns:
-    """The chunk index records of a summary, gathered into a :class:`ChunkTable`."""
+    """The chunk index records of a summary, gathered into a :class:`ChunkTable` a block of
+    the section at a time: every field of every record at once, the few records that do not
+    read that way (an unusual compression name, damage) one by one.
+    """
 
-    def __init__(self) -> None:
-        self._columns = tuple(array.array("Q") for _ in range(6))
+    def __init__(self, summary_at: int) -> None:
+        self._summary_at = summary_at
+        self._parts: list[list[np.ndarray]] = [[] for _ in range(6)]
 
-    def add(self, body: bytes, at: int) -> None:
-        """The chunk index record at byte ``at`` with content ``body``, read as mcap's
-        reader reads it (its message index map to the entry that crosses its stated end,
-        then the rest), or damage.
+    def add(self, data: bytes, base: int, positions: array.array[int]) -> None:
+        """The chunk index records at ``positions`` of ``data`` (which starts at byte
+        ``base`` of the file), each read as mcap's reader reads it (its message index map
+        to the entry that crosses its stated end, then the rest), or damage.
         """
-        try:
-            start, end, offset, length, map_bytes = CHUNK_INDEX_HEAD.unpack_from(body)
-            after_map = CHUNK_INDEX_HEAD.size + -(-map_bytes // MAP_ENTRY_BYTES) * MAP_ENTRY_BYTES
-            index_length, name_length = struct.unpack_from("<QI", body, after_map)
-            name_at = after_map + 12
-            if name_at + name_length + 16 > len(body):
-                raise struct.error("the record ends before its fields do")
-            body[name_at : name_at + name_length].decode("utf-8")
-        except (struct.error, UnicodeDecodeError) as error:
-            raise DamagedRecordError(at, f"chunk index record unreadable: {error!r}") from None
-        values = (start, end, offset, length, index_length, at)
-        for column, value in zip(self._columns, values, strict=True):
-            column.append(value)
+        view = np.frombuffer(data, dtype=np.uint8)
+        body = np.frombuffer(positions, dtype=np.uint64).astype(np.int64) + RECORD_HEAD.size
+
+        def gathered(at: np.ndarray, width: int) -> np.ndarray:
+            return view[np.minimum(at[:, None] + np.arange(width), len(view) - 1)]
+
+        def unsigned(at: np.ndarray, width: int) -> np.ndarray:
+            return gathered(at, width).view(f"<u{width}").ravel().astype(np.int64)
+
+        length = unsigned(body - 8, 8)
+        head = gathered(body, CHUNK_INDEX_HEAD.size)
+        map_bytes = head[:, 32:36].copy().view("<u4").ravel().astype(np.int64)
+        after_map = CHUNK_INDEX_HEAD.size + -(-map_bytes // MAP_ENTRY_BYTES) * MAP_ENTRY_BYTES
+        name_length = unsigned(body + after_map + 8, 4)
+        name = gathered(body + after_map + 12, NAME_BYTES_AT_ONCE)
+        fast = (
+            (length >= CHUNK_INDEX_HEAD.size)
+            & (after_map + 12 + name_length + CHUNK_INDEX_TAIL_BYTES <= length)
+            & (name_length <= NAME_BYTES_AT_ONCE)
+            & ((name < 0x80) | (np.arange(NAME_BYTES_AT_ONCE) >= name_length[:, None])).all(axis=1)
+        )
+        columns = [head[:, 8 * k : 8 * k + 8].copy().view("<u8").ravel() for k in range(4)]
+        columns.append(unsigned(body + after_map, 8).astype(np.uint64))
+        columns.append((body - RECORD_HEAD.size + base - self._summary_at).astype(np.uint64))
+        for row in np.flatnonzero(~fast).tolist():
+            at = int(body[row]) - RECORD_HEAD.size
+            values = _chunk_index(
+                data[at + RECORD_HEAD.size : at + RECORD_HEAD.size + int(length[row])], base + at
+            )
+            values = (*values[:5], values[5] - self._summary_at)
+            for column, value in zip(columns, values, strict=True):
+                column[row] = value
+        columns[1] -= columns[0]  # the span, modulo 2^64
+        for k, (part, column) in enumerate(zip(self._parts, columns, strict=True)):
+            part.append(_narrowed(column) if k in NARROWED else column)
 
     def table(self) -> ChunkTable:
-        columns = [
-            np.frombuffer(c, dtype=np.uint64) if len(c) else np.zeros(0, np.uint64)
-            for c in self._columns
-        ]
+        columns = []
+        for k in range(6):  # a column at a time: its parts' memory goes as it is joined
+            parts, self._parts[k] = self._parts[k], []
+            column = np.concatenate(parts) if parts else np.zeros(0, np.uint64)
+            del parts
+            columns.append(column)
         starts = columns[0]
-        if (starts[1:] >= starts[:-1]).all():  # as a writer lays them out: no copy
-            return ChunkTable(*columns)
-        order = np.argsort(starts, kind="stable")
-        return ChunkTable(*(column[order] for column in columns))
+        if not (starts[1:] >= starts[:-1]).all():  # as a writer lays them out: no copy
+            order = np.argsort(starts, kind="stable")
+            columns = [column[order] for column in columns]
+        start_ns, span_ns, offset, length, index_length, index_at = columns
+        return ChunkTable(
+            start_ns, span_ns, offset, length, index_length, index_at, self._summary_at
+        )
+
+
+NARROWED = (1, 3, 4, 5)
+"""The columns kept as u32 where they fit: the span, the lengths, the index record's place."""
+NAME_BYTES_AT_ONCE = 8
+"""Compression names read with the other fields (ASCII, up to eight bytes: zstd, lz4)."""
+CHUNK_INDEX_TAIL_BYTES = 16  # compressed size, uncompressed size (after the compression name)
+
+
+def _chunk_index(body: bytes, at: int) -> tuple[int, ...]:
+    """The columns of the chunk index record at byte ``at`` with content ``body``: start,
+    end, chunk offset and length, message index length and ``at``; or damage.
+    """
+    try:
+        start, end, offset, length, map_bytes = CHUNK_INDEX_HEAD.unpack_from(body)
+        after_map = CHUNK_INDEX_HEAD.size + -(-map_bytes // MAP_ENTRY_BYTES) * MAP_ENTRY_BYTES
+        index_length, name_length = struct.unpack_from("<QI", body, after_map)
+        name_at = after_map + 12
+        if name_at + name_length + CHUNK_INDEX_TAIL_BYTES > len(body):
+            raise struct.error("the record ends before its fields do")
+        body[name_at : name_at + name_length].decode("utf-8")
+    except (struct.error, UnicodeDecodeError) as error:
+        raise DamagedRecordError(at, f"chunk index record unreadable: {error!r}") from None
+    return start, end, offset, length, index_length, at
+
+
+def _narrowed(column: np.ndarray) -> np.ndarray:
+    """``column`` as u32 where every value fits (half the memory), else as it is."""
+    return column.astype(np.uint32) if not len(column) or column.max() < 2**32 else column
 
 
 def _summary_section(stream: BinaryIO, size: int) -> tuple[int, int] | None:
@@ -316,15 +393,17 @@ def _blocks(stream: BinaryIO, size: int, start: int, length: int, what: str) -> 
 
 
 def _section_records(
-    stream: BinaryIO, size: int, start: int, length: int
+    stream: BinaryIO, size: int, start: int, length: int, chunk_indexes: _ChunkColumns
 ) -> Iterator[tuple[int, int, bytes]]:
     """The records of the ``length`` bytes from ``start``: opcode, offset, content; read in
-    blocks, a record that crosses a block's end carried into the next.
+    blocks, a record that crosses a block's end carried into the next. Chunk index records
+    (a year of them is millions) go to ``chunk_indexes`` a block at a time instead.
     """
     carried, base = b"", start
     for block in _blocks(stream, size, start, length, "summary section"):
         data = carried + block
         at, end = 0, len(data)
+        positions = array.array("Q")
         while end - at >= RECORD_HEAD.size:
             opcode, record_length = RECORD_HEAD.unpack_from(data, at)
             body = at + RECORD_HEAD.size
@@ -334,20 +413,107 @@ def _section_records(
                 )
             if record_length > end - body:
                 break  # it ends in the next block
-            yield opcode, base + at, data[body : body + record_length]
+            if opcode == Opcode.CHUNK_INDEX:
+                positions.append(at)
+            else:
+                yield opcode, base + at, data[body : body + record_length]
             at = body + record_length
+        if positions:
+            chunk_indexes.add(data, base, positions)
         carried, base = data[at:], base + at
     if carried:
         raise DamagedRecordError(base, "a record head cut short")
 
 
 def _metadata_at(stream: BinaryIO, size: int, offset: int) -> Metadata:
+    return _metadata(_metadata_body(stream, size, offset), offset)
+
+
+def _metadata_body(stream: BinaryIO, size: int, offset: int) -> bytes:
     head = read_at(stream, size, offset, RECORD_HEAD.size, "metadata record")
     opcode, length = RECORD_HEAD.unpack(head)
     if opcode != Opcode.METADATA or length > MAX_CHUNK_BYTES:
         raise DamagedRecordError(offset, "the metadata index points at no metadata record")
-    body = read_at(stream, size, offset + RECORD_HEAD.size, length, "metadata record")
-    return _metadata(body, offset)
+    return read_at(stream, size, offset + RECORD_HEAD.size, length, "metadata record")
+
+
+HELD_METADATA_BYTES = 1024 * 1024
+"""The largest metadata record held with a file's summary (the supervisor's settings are
+a few kB; a year of its incidents tens of MB, read from the file when asked for)."""
+
+
+class StoredMetadata(Mapping[str, str]):
+    """A metadata record's map, read from its file each time it is asked for (found
+    readable when the summary was read): its entries one at a time, never all held.
+    """
+
+    def __init__(self, path: Path, size: int, offset: int) -> None:
+        self._path, self._size, self._offset = path, size, offset
+
+    def items(self) -> Iterator[tuple[str, str]]:  # type: ignore[override]
+        """Its entries in file order (as a dict of them would give them)."""
+        with self._path.open("rb") as stream:
+            body = _metadata_body(stream, self._size, self._offset)
+        keys = [key for key, _ in _metadata_entries(body, values=False)]
+        if len(set(keys)) < len(keys):  # a key twice: the later value in the first place
+            yield from _metadata(body, self._offset).metadata.items()
+            return
+        del keys
+        yield from _metadata_entries(body, values=True)
+
+    def __getitem__(self, key: str) -> str:
+        return dict(self.items())[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return (key for key, _ in self.items())
+
+    def __len__(self) -> int:
+        return sum(1 for _ in self.items())
+
+
+def _stored_name(body: bytes) -> str | None:
+    """The name of the metadata record whose content is ``body`` if all of it reads as
+    mcap's reader reads it, else None (it is then read by mcap's reader, which says why).
+    """
+    try:
+        for _ in _metadata_entries(body, values=True):
+            pass
+        return _string(body, 0)[0]
+    except ValueError:
+        return None
+
+
+def _string(body: bytes, at: int) -> tuple[str, int]:
+    """The length-prefixed UTF-8 string at byte ``at`` of ``body``, and where it ends.
+
+    Raises:
+        ValueError: it runs past ``body`` or is not UTF-8.
+    """
+    end = at + 4 + int.from_bytes(body[at : at + 4], "little")
+    if at + 4 > len(body) or end > len(body):
+        raise ValueError(f"a string at byte {at} runs past its record")
+    return body[at + 4 : end].decode("utf-8"), end
+
+
+def _metadata_entries(body: bytes, *, values: bool) -> Iterator[tuple[str, str]]:
+    """The key and value (with ``values``, else "") of each entry of a metadata record's
+    content, in file order, read as mcap's reader reads them.
+
+    Raises:
+        ValueError: a length that runs past the record, or text that is not UTF-8.
+    """
+    _, at = _string(body, 0)  # the record's name
+    if at + 4 > len(body):
+        raise ValueError("the record ends before its map")
+    end = at + 4 + int.from_bytes(body[at : at + 4], "little")
+    at += 4
+    while at < end:
+        key, at = _string(body, at)
+        if values:
+            value, at = _string(body, at)
+        else:
+            value, at = "", at + 4 + int.from_bytes(body[at : at + 4], "little")
+        yield key, value
 
 
 def _metadata(body: bytes, offset: int) -> Metadata:
@@ -525,8 +691,8 @@ def lost_indexed_chunk(
     return LostChunk(
         int(chunks.offset[row]),
         int(chunks.start_ns[row]),
-        int(chunks.end_ns[row]),
-        _indexed_count(stream, size, int(chunks.index_at[row])),
+        int(chunks.end_ns(slice(row, row + 1))[0]),
+        _indexed_count(stream, size, chunks.summary_at + int(chunks.index_at[row])),
         reason,
     )
 

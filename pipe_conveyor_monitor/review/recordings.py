@@ -18,7 +18,7 @@ import dataclasses
 import heapq
 import os
 import stat
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
 from types import SimpleNamespace
 from typing import BinaryIO, TypeVar
@@ -192,7 +192,7 @@ class FileSummary:
     stopped: str | None = None
     lost: list[LostChunk] = dataclasses.field(default_factory=list)
     summary_damage: str | None = None
-    metadata: dict[str, dict[str, str]] = dataclasses.field(default_factory=dict)
+    metadata: Mapping[str, Mapping[str, str]] = dataclasses.field(default_factory=dict)
 
 
 class Recordings:
@@ -278,7 +278,7 @@ class Recordings:
         if number not in self._indexes:
             summary = self.files[number]
             try:
-                self._indexes[number] = read_index(stream, self._sizes[number])
+                self._indexes[number] = read_index(stream, self._sizes[number], self.paths[number])
             except DamagedRecordError as error:
                 summary.summary_damage = str(error)
                 self._indexes[number] = None

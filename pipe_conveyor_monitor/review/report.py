@@ -13,9 +13,10 @@ from __future__ import annotations
 import dataclasses
 import datetime
 import textwrap
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping
 from typing import Any
 
+from pipe_conveyor_monitor.core.free_memory import release_free_memory
 from pipe_conveyor_monitor.core.topics import DIAGNOSTICS, OVERLOAD, SUITE_TOPICS
 from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.review.cross_checks import IncidentSweep, cross_check_all
@@ -27,6 +28,7 @@ from pipe_conveyor_monitor.review.incidents import (
     incidents_from_events,
     incidents_from_records,
     merged,
+    settled,
 )
 from pipe_conveyor_monitor.review.mcap_reading import LostChunk
 from pipe_conveyor_monitor.review.recordings import (
@@ -69,7 +71,7 @@ class Review:
     first_ns: int
     last_ns: int
     topics: list[TopicStats]
-    settings: dict[str, dict[str, str]]
+    settings: dict[str, Mapping[str, str]]
     incidents: list[RecordedIncident]
     unreadable: dict[str, tuple[int, str]] = dataclasses.field(default_factory=dict)
     """Per topic, messages skipped as not of their type: how many, the first's reason."""
@@ -117,7 +119,7 @@ class Review:
                 }
                 for t in self.topics
             ],
-            "settings": self.settings,
+            "settings": {name: dict(record.items()) for name, record in self.settings.items()},
             "incidents": [dataclasses.asdict(i) for i in self.incidents],
             "setting_changes": [
                 dataclasses.asdict(c) | {"time": _iso(c.time_ns)} for c in self.setting_changes
@@ -137,44 +139,48 @@ class Review:
 
     def as_text(self) -> str:
         """The report for a person."""
+        return "\n".join(self.text_lines())
+
+    def text_lines(self) -> Iterator[str]:
+        """The report for a person, a line at a time (a year's incidents never held as
+        one text).
+        """
         local = datetime.datetime.fromtimestamp(self.first_ns / NS_PER_S).astimezone()
         duration = (self.last_ns - self.first_ns) / NS_PER_S
-        lines = [
+        yield (
             f"recording of {self.namespace or '/'}: {_iso(self.first_ns)} to "
-            f"{_iso(self.last_ns)} ({duration:.1f} s; local start {local:%Y-%m-%d %H:%M:%S %Z})",
-        ]
+            f"{_iso(self.last_ns)} ({duration:.1f} s; local start {local:%Y-%m-%d %H:%M:%S %Z})"
+        )
         for f in self.files:
-            lines.extend(file_lines(f, self.first_ns))
-        lines.extend(self._unreadable_lines())
-        lines.append("topics:")
+            yield from file_lines(f, self.first_ns)
+        yield from self._unreadable_lines()
+        yield "topics:"
         for t in self.topics:
-            lines.append(f"  {t.name:40} {t.type_name:38} {t.count:9d}  {t.rate_hz():8.2f} Hz")
+            yield f"  {t.name:40} {t.type_name:38} {t.count:9d}  {t.rate_hz():8.2f} Hz"
             for start, length in t.gaps[:5]:
-                lines.append(f"      gap of {length:.3f} s from {_iso(start)}")
+                yield f"      gap of {length:.3f} s from {_iso(start)}"
             if len(t.gaps) > 5:
-                lines.append(f"      and {len(t.gaps) - 5} more gaps")
-        lines.append("settings:")
+                yield f"      and {len(t.gaps) - 5} more gaps"
+        yield "settings:"
         for name, record in sorted(self.settings.items()):
             if name == "incidents":
                 continue
             shown = ", ".join(f"{k}={v}" for k, v in sorted(record.items()))
-            lines.append(
-                textwrap.fill(
-                    shown,
-                    width=TEXT_WIDTH,
-                    initial_indent=f"  {name}: ",
-                    subsequent_indent="      ",
-                    break_on_hyphens=False,
-                )
+            yield textwrap.fill(
+                shown,
+                width=TEXT_WIDTH,
+                initial_indent=f"  {name}: ",
+                subsequent_indent="      ",
+                break_on_hyphens=False,
             )
-        lines.extend(self._change_lines())
-        lines.append(f"incidents ({len(self.incidents)}):")
+        yield from self._change_lines()
+        yield f"incidents ({len(self.incidents)}):"
         origin = self.first_ns / NS_PER_S
         for i in self.incidents:
             end = "open" if i.end_s is None else f"{i.end_s - origin:8.2f} s"
             lasted = "" if i.end_s is None else f"{i.end_s - i.start_s:6.2f} s"
-            lines.append(
-                f"  {i.start_s - origin:8.2f} s .. {end} {lasted:>8}  {i.state:7}  {i.description}"
+            yield (
+                f"  {i.start_s - origin:8.2f} s .. {end} {lasted:>8}  {i.state:7}  " + i.description
             )
             extras = []
             if i.fill_ratio_at_peak is not None:
@@ -185,8 +191,8 @@ class Review:
                 check = "agrees" if i.agrees else "DISAGREES"
                 extras.append(f"largest measured {i.stream_peak_n:.1f} N ({check} with the event)")
             if extras:
-                lines.append("             " + "; ".join(extras))
-        return "\n".join(lines + self._foreign_lines())
+                yield "             " + "; ".join(extras)
+        yield from self._foreign_lines()
 
     def _unreadable_lines(self) -> list[str]:
         return [
@@ -280,7 +286,10 @@ def review(
     records = incidents_from_records(summary.metadata for summary in _indexed(recordings))
     sweep = _early_sweep(recordings, records.incidents, start_ns, end_ns)
     finished = all(f.finished for f in recordings.files)
-    whole = _WholeMessages(recordings, _own_run(_settings(recordings)), finished)
+    whole = _WholeMessages(
+        recordings, _own_run(_settings(recordings)), finished, settled(records.incidents)
+    )
+    release_free_memory()  # what reading the summaries and records took and let go
     census = take_census(
         recordings,
         lambda topic: topic.endswith(OVERLOAD.under("/")) or topic == PARAMETER_EVENTS,
@@ -395,15 +404,15 @@ def _early_sweep(
     return IncidentSweep(recordings, suite, recorded)
 
 
-def _settings(recordings: Recordings) -> dict[str, dict[str, str]]:
+def _settings(recordings: Recordings) -> dict[str, Mapping[str, str]]:
     """The files' metadata records by name, a later file's over an earlier one's."""
-    settings: dict[str, dict[str, str]] = {}
+    settings: dict[str, Mapping[str, str]] = {}
     for summary in recordings.files:
         settings |= summary.metadata
     return settings
 
 
-def _own_run(settings: dict[str, dict[str, str]]) -> str | None:
+def _own_run(settings: Mapping[str, Mapping[str, str]]) -> str | None:
     """The run id of the conveyor's supervisor, as its settings record gives it."""
     return settings.get("conveyor", {}).get("run")
 
@@ -420,11 +429,19 @@ class _WholeMessages:
     a year of events is never held. Without it, the events are kept and sorted after.
     """
 
-    def __init__(self, recordings: Recordings, own_run: str | None, known: bool) -> None:
+    def __init__(
+        self,
+        recordings: Recordings,
+        own_run: str | None,
+        known: bool,
+        recorded: frozenset[tuple[str, str, float]],
+    ) -> None:
         """``own_run``, if ``known`` before the pass (every file finished: an unfinished
-        one's records are met as it is read).
+        one's records are met as it is read); ``recorded``: the keys of the incidents the
+        records settle (their events are not kept).
         """
         self._recordings, self._own_run, self._known = recordings, own_run, known
+        self._recorded = recorded
         self.start_over()
 
     def start_over(self) -> None:
@@ -432,7 +449,7 @@ class _WholeMessages:
         self.changes: list[SettingChange] = []
         self._events: list[dict[str, str]] = []
         self._foreign: list[dict[str, str]] = []
-        self._told = EventIncidents()
+        self._told = EventIncidents(self._recorded)
 
     def take(self, message: RecordedMessage) -> None:
         """One overload event or parameter event."""

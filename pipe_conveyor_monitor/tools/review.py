@@ -142,7 +142,8 @@ def _run(arguments: argparse.Namespace) -> int:
     report = review(recordings, start_ns=start, end_ns=end, progress=_progress())
     if sys.stderr.isatty():
         print(file=sys.stderr)
-    print(report.as_text())
+    for line in report.text_lines():
+        print(line)
     said = dict(recordings.unreadable)
     try:
         _outputs(arguments, recordings, report, (start, end), (overrides, gauges))

@@ -17,9 +17,11 @@ from pipe_conveyor_monitor.detection.overload import (
 from pipe_conveyor_monitor.detection.overload_report import incident_record, transition_report
 from pipe_conveyor_monitor.review.incidents import (
     INCIDENTS_RECORD,
+    EventIncidents,
     incidents_from_events,
     incidents_from_records,
     merged,
+    settled,
 )
 
 pytestmark = pytest.mark.unit
@@ -148,3 +150,15 @@ def test_a_record_that_is_not_one_is_counted_and_named_and_the_others_are_read(
     assert read.unreadable == 1
     assert read.first_reason.startswith(f"incidents[0000]: {reason}")
     assert [i.start_s for i in read.incidents] == [detector.incidents[1].start]
+
+
+def test_the_events_of_incidents_the_records_settle_are_not_kept() -> None:
+    detector, transitions = lump_then_restart()
+    from_records = incidents_from_records([records(detector)]).incidents
+    told = EventIncidents(settled(from_records))
+    for t in transitions:
+        told.take(event(t))
+    assert told.incidents() == []  # both closed in the records: the events add nothing
+    assert merged(from_records, told.incidents()) == merged(
+        from_records, incidents_from_events(event(t) for t in transitions)
+    )
