@@ -100,22 +100,26 @@ def diagnostic_status(data: bytes) -> StatusFields:
         raise CdrLayoutError(f"encapsulation {data[:4].hex()}, not little-endian CDR")
     at, end = ORIGIN + 1, len(data)
     texts: list[str] = []
-    count = -1
+    append, unpack = texts.append, UINT32.unpack_from
     try:
-        while count < 0 or len(texts) < 3 + 2 * count:
-            at = ORIGIN + ((at - ORIGIN + 3) & ~3)
-            (length,) = UINT32.unpack_from(data, at)
-            at += 4
-            if len(texts) == 3 and count < 0:  # the values' count, after the three strings
-                count = length
+        for part in ("names", "values"):
+            count = 3
+            if part == "values":  # their count, after the three strings
+                at = (at + 3) & ~3  # aligned to 4 from ORIGIN, itself a multiple of 4
+                (count,) = unpack(data, at)
+                at += 4
                 if count > end // 8:
                     raise CdrLayoutError(f"{count} values in {end} bytes")
-                continue
-            stop = at + length
-            if length == 0 or stop > end or data[stop - 1] != 0:
-                raise CdrLayoutError("a string past the message's end or without its NUL")
-            texts.append(data[at : stop - 1].decode("utf-8"))
-            at = stop
+                count *= 2  # a key and a value each
+            for _ in range(count):  # the hot loop of a year's overload events
+                at = (at + 3) & ~3
+                (length,) = unpack(data, at)
+                at += 4
+                stop = at + length
+                if length == 0 or stop > end or data[stop - 1]:
+                    raise CdrLayoutError("a string past the message's end or without its NUL")
+                append(data[at : stop - 1].decode())
+                at = stop
     except (struct.error, UnicodeDecodeError) as error:
         raise CdrLayoutError(str(error)) from None
     if at != end:

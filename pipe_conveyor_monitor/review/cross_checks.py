@@ -16,6 +16,7 @@ Files the columns cannot put in order are cross-checked one incident at a time i
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -86,9 +87,12 @@ class _FeedTopic:
     value: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
     readable: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, bool))
     met: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, np.int64))
+    all_read: bool = True
+    """Whether every row ever added was read (then a lookup needs no unreadable row)."""
 
     def add(self, log_time: np.ndarray, value: np.ndarray, readable: np.ndarray, met: int) -> None:
         """Rows logged at ``log_time`` (after those kept), the first met ``met``-th."""
+        self.all_read = self.all_read and bool(readable.all())
         self.log_time = np.concatenate([self.log_time, log_time])
         self.value = np.concatenate([self.value, value])
         self.readable = np.concatenate([self.readable, readable])
@@ -100,6 +104,13 @@ class _FeedTopic:
         if cut:
             self.log_time, self.value = self.log_time[cut:], self.value[cut:]
             self.readable, self.met = self.readable[cut:], self.met[cut:]
+
+    def last_read(self, rows: slice) -> float | None:
+        """The value of the last of ``rows`` that was read (None: none was)."""
+        if self.all_read:
+            return float(self.value[rows.stop - 1]) if rows.stop > rows.start else None
+        (readable,) = np.nonzero(self.readable[rows])
+        return float(self.value[rows][readable[-1]]) if len(readable) else None
 
     def between(self, start_ns: int, end_ns: int) -> slice:
         """The rows logged in [start_ns, end_ns)."""
@@ -149,13 +160,12 @@ class IncidentSweep:
                 incident.agrees = check.agrees
 
     def _take(self, batch: FileBatch) -> None:
-        channel = batch.messages.channel
         topics = (self.suite.fill_ratio, self.suite.particle_size, self.suite.measured)
         found: dict[str, list[int]] = {topic: [] for topic in topics}
-        for c in np.flatnonzero(np.bincount(channel)).tolist():
+        for c in batch.channel_rows:
             if batch.channels[c].topic in found:
                 found[batch.channels[c].topic].append(c)
-        rows = {topic: _rows_of(channel, wanted) for topic, wanted in found.items() if wanted}
+        rows = {topic: batch.rows_on(wanted) for topic, wanted in found.items() if wanted}
         for k, topic in enumerate(topics[:2]):
             if topic in rows:
                 self._keep_feed(batch, rows[topic], k)
@@ -197,7 +207,7 @@ class IncidentSweep:
         forces = _stamped(batch, rows)
         for check, (first, last) in zip(active, spans, strict=True):
             if first < last:
-                window = np.arange(*np.searchsorted(held, [first, last], "left"))
+                window = slice(*np.searchsorted(held, [first, last], "left").tolist())
                 self._force_rows(check, batch, rows, window, forces)
 
     def _force_rows(
@@ -205,20 +215,19 @@ class IncidentSweep:
         check: _Check,
         batch: FileBatch,
         rows: np.ndarray,
-        window: np.ndarray,
+        window: slice,
         forces: _Forces,
     ) -> None:
         """The forces of ``window`` (rows of ``rows``) read for ``check``."""
         incident = check.incident
-        in_window = window[forces.laid_out[window]]
-        matching = in_window[forces.frame_is(in_window, incident.subject)]
-        stamps = forces.stamps[matching]
-        inside = (stamps >= incident.start_s) & (stamps <= check.end_s)
-        matching = matching[inside]
-        others = window[~forces.laid_out[window]].tolist()
-        if not others:
-            self._found(check, forces.stamps[matching], forces.values[matching])
+        stamps = forces.stamps[window]
+        inside = forces.of_frame(incident.subject)[window]
+        inside = inside & (stamps >= incident.start_s) & (stamps <= check.end_s)
+        if forces.all_laid_out:
+            self._found(check, stamps[inside], forces.values[window][inside])
             return
+        matching = np.flatnonzero(inside) + window.start
+        others = (np.flatnonzero(~forces.laid_out[window]) + window.start).tolist()
         found = [(k, float(forces.stamps[k]), float(forces.values[k])) for k in matching.tolist()]
         for k in others:
             message = self.recordings.message_of(batch, int(rows[k]))
@@ -280,24 +289,31 @@ class IncidentSweep:
         for lookback in (1.0, FEED_LOOKBACK_S):
             start = int((at_s - lookback) * NS_PER_S)
             inside = [topic.between(start, end) for topic in self.feed]
-            unread = [
-                topic.met[rows][~topic.readable[rows]]
-                for topic, rows in zip(self.feed, inside, strict=True)
-            ]
-            for met in sorted(np.concatenate(unread).tolist()):
-                batch, row = self.unreadable_feed[met]
-                message = self.recordings.message_of(batch, row)
-                try:
-                    message.float_value()
-                except UnreadableMessageError as error:
-                    self.recordings.skip_unreadable(message, error)
+            if not all(topic.all_read for topic in self.feed):
+                self._count_unreadable(inside)
             for k, (topic, rows) in enumerate(zip(self.feed, inside, strict=True)):
-                (readable,) = np.nonzero(topic.readable[rows])
-                if len(readable):
-                    found[k] = float(topic.value[rows][readable[-1]])
+                value = topic.last_read(rows)
+                if value is not None:
+                    found[k] = value
             if found[0] is not None and found[1] is not None:
                 break
         return found[0], found[1]
+
+    def _count_unreadable(self, inside: list[slice]) -> None:
+        """Count the unreadable feed rows of ``inside`` (rows of each topic), in the order
+        they were met.
+        """
+        unread = [
+            topic.met[rows][~topic.readable[rows]]
+            for topic, rows in zip(self.feed, inside, strict=True)
+        ]
+        for met in sorted(np.concatenate(unread).tolist()):
+            batch, row = self.unreadable_feed[met]
+            message = self.recordings.message_of(batch, row)
+            try:
+                message.float_value()
+            except UnreadableMessageError as error:
+                self.recordings.skip_unreadable(message, error)
 
 
 def _union(spans: list[list[int]]) -> np.ndarray:
@@ -311,11 +327,6 @@ def _union(spans: list[list[int]]) -> np.ndarray:
     if not merged:
         return np.zeros(0, np.int64)
     return np.concatenate([np.arange(first, last) for first, last in merged])
-
-
-def _rows_of(channel: np.ndarray, wanted: list[int]) -> np.ndarray:
-    """The rows on the ``wanted`` channels."""
-    return np.flatnonzero(channel == wanted[0] if len(wanted) == 1 else np.isin(channel, wanted))
 
 
 def _window(check: _Check) -> list[int]:
@@ -364,22 +375,36 @@ class _Forces:
     frame_length: np.ndarray
     frame_words: list[np.ndarray]
     laid_out: np.ndarray
+    frames: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
+    """Per frame id asked for, which rows are laid out and have it (:meth:`of_frame`)."""
 
-    def frame_is(self, rows: np.ndarray, frame_id: str) -> np.ndarray:
-        """Which of ``rows`` have ``frame_id`` as theirs."""
+    @functools.cached_property
+    def all_laid_out(self) -> bool:
+        """Whether every row is of the layout read here (none is read one at a time)."""
+        return bool(self.laid_out.all())
+
+    def of_frame(self, frame_id: str) -> np.ndarray:
+        """Which rows are laid out and have ``frame_id`` as theirs (kept: not to be
+        changed).
+        """
+        if frame_id not in self.frames:
+            self.frames[frame_id] = self._frame_is(frame_id) & self.laid_out
+        return self.frames[frame_id]
+
+    def _frame_is(self, frame_id: str) -> np.ndarray:
         wanted = frame_id.encode("utf-8")
         words = -(-len(wanted) // 8)
         if len(wanted) >= FRAME_KEY_BYTES or words > len(self.frame_words):
-            return np.zeros(len(rows), dtype=bool)  # no frame id here is that long
-        match = self.frame_length[rows] == len(wanted) + 1
+            return np.zeros(len(self.laid_out), dtype=bool)  # no frame id here is that long
+        match = self.frame_length == len(wanted) + 1
         padded = wanted.ljust(FRAME_KEY_BYTES, b"\0")
         for word in range(words):
             expected = int.from_bytes(padded[8 * word : 8 * word + 8], "little")
-            match &= self.frame_words[word][rows] == np.uint64(expected)
+            match &= self.frame_words[word] == np.uint64(expected)
         return np.asarray(match, dtype=bool)
 
 
-WORD_MASKS = [np.uint64((1 << (8 * n)) - 1) for n in range(9)]
+WORD_MASKS = np.array([(1 << (8 * n)) - 1 for n in range(9)], np.uint64)
 NOT_ASCII = np.uint64(0x8080808080808080)
 
 
@@ -411,14 +436,19 @@ def _stamped(batch: FileBatch, rows: np.ndarray) -> _Forces:
     frame_words = []
     for word in range(-(-(longest - 1) // 8)):  # the words the longest frame id covers
         length = np.clip(frame_length - 1 - 8 * word, 0, 8)
-        words = _u64_at(buffer, start + 16 + 8 * word) & np.array(WORD_MASKS, np.uint64)[length]
+        words = _u64_at(buffer, start + 16 + 8 * word) & WORD_MASKS[length]
         laid_out &= (words & NOT_ASCII) == 0
         frame_words.append(words)
     body = start + 4 + ((frame_end - start - 4 + 7) & ~7)
     laid_out &= body + WRENCH_BODY_BYTES <= end
-    stamp_ns = sec * NS_PER_S + nanosec
-    whole, part = np.divmod(stamp_ns, NS_PER_S)
-    stamps = whole.astype(np.float64) + part / NS_PER_S
-    values = np.full(len(rows), math.nan)
-    values[laid_out] = _float64_at(buffer, body[laid_out])
+    if (nanosec < NS_PER_S).all():  # as a stamp should be: sec and nanosec are the parts
+        stamps = sec.astype(np.float64) + nanosec / NS_PER_S
+    else:
+        whole, part = np.divmod(sec * NS_PER_S + nanosec, NS_PER_S)
+        stamps = whole.astype(np.float64) + part / NS_PER_S
+    if laid_out.all():
+        values = _float64_at(buffer, body)
+    else:
+        values = np.full(len(rows), math.nan)
+        values[laid_out] = _float64_at(buffer, body[laid_out])
     return _Forces(stamps, values, frame_length, frame_words, laid_out)

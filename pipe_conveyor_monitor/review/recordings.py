@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import heapq
 import os
 import stat
@@ -23,6 +24,7 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import BinaryIO, TypeVar
 
+import numpy as np
 from mcap.records import Channel, Schema
 from mcap_ros2.decoder import DecoderFactory
 
@@ -177,6 +179,26 @@ class FileBatch:
     messages: MessageBatch
     channels: dict[int, Channel]
     schemas: dict[int, Schema]
+
+    @functools.cached_property
+    def channel_rows(self) -> dict[int, np.ndarray]:
+        """The rows of each channel id in the batch, in order: one radix sort of the ids
+        for every reader of the batch.
+        """
+        channel = self.messages.channel
+        order = np.argsort(channel, kind="stable")
+        counts = np.bincount(channel)
+        (present,) = np.nonzero(counts)
+        ends = np.cumsum(counts[present]).tolist()
+        starts = [0, *ends[:-1]]
+        return {c: order[a:b] for c, a, b in zip(present.tolist(), starts, ends, strict=True)}
+
+    def rows_on(self, channel_ids: Iterable[int]) -> np.ndarray:
+        """The rows on any of ``channel_ids``, in order."""
+        parts = [self.channel_rows[c] for c in channel_ids if c in self.channel_rows]
+        if len(parts) > 1:
+            return np.sort(np.concatenate(parts))
+        return parts[0] if parts else np.zeros(0, np.int64)
 
 
 @dataclasses.dataclass

@@ -236,22 +236,17 @@ def _count(
     read: WholeMessages,
 ) -> None:
     """One batch in log-time order: each topic's times counted, whole messages handed on."""
-    messages = batch.messages
-    times = messages.log_time.view(np.int64)  # in log-time order: below 2^63
-    order = np.argsort(messages.channel, kind="stable")  # u16: a radix sort
-    counts = np.bincount(messages.channel)
-    (present,) = np.nonzero(counts)
-    bounds = [0, *np.cumsum(counts[present]).tolist()]
+    times = batch.messages.log_time.view(np.int64)  # in log-time order: below 2^63
     wanted = []
-    for k, channel_id in enumerate(present.tolist()):
+    for channel_id, rows in batch.channel_rows.items():
         channel = batch.channels[channel_id]
         stats = topics.get(channel.topic)
         if stats is None:
             schema = batch.schemas.get(channel.schema_id)
             stats = topics[channel.topic] = TopicStats(channel.topic, schema.name if schema else "")
-        stats.take(times[order[bounds[k] : bounds[k + 1]]])
+        stats.take(times[rows])
         if whole(channel.topic):
             wanted.append(channel_id)
     if wanted:
-        for row in np.flatnonzero(np.isin(messages.channel, wanted)).tolist():
+        for row in batch.rows_on(wanted).tolist():
             read.take(recordings.message_of(batch, row))
