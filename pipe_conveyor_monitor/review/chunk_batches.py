@@ -30,6 +30,7 @@ import zstandard
 from mcap.records import Channel, Schema
 from zlib_ng import zlib_ng
 
+from pipe_conveyor_monitor.core.free_memory import release_free_memory
 from pipe_conveyor_monitor.review.mcap_reading import (
     MAX_CHUNK_BYTES,
     DamagedRecordError,
@@ -53,6 +54,10 @@ BLOCKS_IN_FLIGHT = 2
 """Blocks alive at once: the one whose batch the caller holds and the next, read and
 decompressed meanwhile (memory: twice a block and its records, whatever the file's size).
 """
+TRIM_EVERY_BLOCKS = 16
+"""How often (32 MiB of the file) the free memory that blocks of many sizes leave in the C
+heap goes back to the system: without it, a review's resident memory creeps up as it reads
+(226 to 242 MiB for a 1 GB file, none of it in use; 135 to 142 with it, no slower)."""
 CHUNK_OPCODE, MESSAGE_OPCODE = 0x06, 0x05
 RECORD_HEAD_BYTES = 9  # opcode, u64 length
 MESSAGE_HEAD_BYTES = 22  # channel id u16, sequence u32, log time u64, publish time u64
@@ -242,10 +247,14 @@ def indexed_batches(
         target=_read_blocks, args=(source, rows, blocks, hand_off), name="mcap-blocks", daemon=True
     )
     reader.start()
+    taken = 0
     try:
         while (block := blocks.get()) is not None:
             if isinstance(block, BaseException):
                 raise block
+            taken += 1
+            if taken % TRIM_EVERY_BLOCKS == 0:
+                release_free_memory()
             batch = _block_messages(source, block)
             del block
             if low > 0 or high < 2**64:
