@@ -46,6 +46,8 @@ stamps receipt on the same clock, a moment later)."""
 STATES = ("open", "cleared", "ended")
 CLOSED = "closed"
 """The state of a closed incident an older record gives without saying cleared or ended."""
+SETTLED = 2
+"""How much a cleared or ended account knows (open 0, an older record's closed 1): the most."""
 RULES = frozenset(rule.value for rule in Rule)
 
 
@@ -267,9 +269,6 @@ def settled(incidents: Iterable[RecordedIncident]) -> frozenset[tuple[str, str, 
     account from the events can tell nothing more of them.
     """
     return frozenset(i.key for i in incidents if _knowledge(i) == SETTLED)
-
-
-SETTLED = 2
 
 
 def _knowledge(incident: RecordedIncident) -> int:

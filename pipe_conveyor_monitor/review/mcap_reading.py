@@ -425,10 +425,6 @@ def _section_records(
         raise DamagedRecordError(base, "a record head cut short")
 
 
-def _metadata_at(stream: BinaryIO, size: int, offset: int) -> Metadata:
-    return _metadata(_metadata_body(stream, size, offset), offset)
-
-
 def _metadata_body(stream: BinaryIO, size: int, offset: int) -> bytes:
     head = read_at(stream, size, offset, RECORD_HEAD.size, "metadata record")
     opcode, length = RECORD_HEAD.unpack(head)

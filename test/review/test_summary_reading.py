@@ -125,3 +125,29 @@ def test_a_stored_record_gives_what_mcap_reads(
     assert list(metadata["big"].items()) == list(entries.items())
     assert metadata["big"]["00017"] == entries["00017"]
     assert len(metadata["big"]) == 2000
+
+
+def test_a_damaged_large_record_is_named_as_mcap_names_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = tmp_path / "metadata.mcap"
+    entries = {f"{k:05d}": "x" * 40 for k in range(100)}
+    with path.open("wb") as stream:
+        writer = Writer(stream)
+        writer.start()
+        writer.add_metadata("big", entries)
+        writer.finish()  # type: ignore[no-untyped-call]
+    data = bytearray(path.read_bytes())
+    at = data.index(b"00042") - 4  # the key's length: past the record's end
+    data[at : at + 4] = (10**6).to_bytes(4, "little")
+    path.write_bytes(bytes(data))
+
+    def damage() -> str:
+        with path.open("rb") as stream, pytest.raises(mcap_reading.DamagedRecordError) as caught:
+            read_index(stream, path.stat().st_size, path)
+        return str(caught.value)
+
+    held = damage()
+    monkeypatch.setattr(mcap_reading, "HELD_METADATA_BYTES", 1000)
+    assert damage() == held
+    assert "metadata record unreadable" in held
