@@ -549,16 +549,12 @@ def _framed_by_index(block: _Block) -> tuple[np.ndarray, MessageBatch] | None:
     position, chunk, channel = (
         x[order] for x in (entries.position, entries.chunk, entries.channel)
     )
-    following = _verify_chain(block, chunks, position, chunk, channel, failed)
-    if failed.any():
-        keep = ~failed[chunk]
-        position, chunk, channel, following = (
-            x[keep] for x in (position, chunk, channel, following)
-        )
-    batch = _messages_at(block.records, position, channel, following)
+    heads = _verify_chain(block, chunks, position, chunk, channel, failed)
+    batch = _messages_at(block.records, position, heads)
     if not failed.any():
         return chunks[chunk], batch
-    return _with_lockstep(block, chunks[failed], chunks[chunk], batch)
+    keep = ~failed[chunk]
+    return _with_lockstep(block, chunks[failed], chunks[chunk[keep]], batch.rows(keep))
 
 
 def _framed_whole(
@@ -573,50 +569,72 @@ def _framed_whole(
     records = block.records
     if not len(position) or int(position[0]) != 0:
         return None
-    following, message, channel = _message_heads(records, position)
-    if not message.all() or int(following[-1]) != len(records):
+    heads = _message_heads(records, position)
+    if not heads.message.all() or int(heads.following[-1]) != len(records):
         return None
-    if not (following[:-1] == position[1:]).all():
+    if not (heads.following[:-1] == position[1:]).all():
         return None
     starts, ends = block.starts[chunks], block.ends[chunks]
     first, last = np.searchsorted(position, starts), np.searchsorted(position, ends)
     filled = ends > starts
     if not (position[np.minimum(first[filled], len(position) - 1)] == starts[filled]).all():
         return None
-    return np.repeat(chunks, last - first), _messages_at(records, position, channel, following)
+    return np.repeat(chunks, last - first), _messages_at(records, position, heads)
 
 
-def _message_heads(
-    records: bytes, position: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """For the records at ``position`` (sorted) in ``records``: where each ends, whether it
-    is a message record (its opcode, a length that holds a message's head, room for that
-    head before the end), and its channel id.
+@dataclasses.dataclass(frozen=True)
+class _Heads:
+    """The heads of the records at some places: where each ends, whether it is a message
+    record (its opcode, a length that holds a message's head, room for that head before
+    the end), and its channel id and log time (ns) as a message's.
+    """
+
+    following: np.ndarray
+    message: np.ndarray
+    channel: np.ndarray
+    log_time: np.ndarray
+
+
+HEAD_FIELDS_BYTES = RECORD_HEAD_BYTES + MESSAGE_HEAD_BYTES - 8
+"""What is read of a message record's head: opcode, length, channel id, sequence, log time
+(not the publish time)."""
+
+
+def _message_heads(records: bytes, position: np.ndarray) -> _Heads:
+    """The heads of the records at ``position`` (sorted) in ``records``, each gathered as
+    one value of its bytes: a third of the time of a gather per field (numpy's gathers of
+    unaligned values cost the same whatever their width).
     """
     room = len(records) - RECORD_HEAD_BYTES - MESSAGE_HEAD_BYTES  # the last head that fits
-    if room < 0:
-        return position, np.zeros(len(position), dtype=bool), np.zeros(len(position), np.uint16)
+    if room < 0 or not len(position):
+        nothing = np.zeros(len(position), np.uint16)
+        return _Heads(position, nothing.astype(bool), nothing, nothing.astype(np.uint64))
     head = position if int(position[-1]) <= room else np.minimum(position, room)
-    lengths = np.minimum(_unaligned(records, "<u8", 1)[head], MAX_CHUNK_BYTES)
-    following = position + RECORD_HEAD_BYTES + lengths.astype(np.int64)
-    message = np.frombuffer(records, np.uint8)[head] == MESSAGE_OPCODE
-    message &= lengths >= MESSAGE_HEAD_BYTES
+    gathered = _unaligned(records, f"V{HEAD_FIELDS_BYTES}", 0)[head]
+
+    def field(dtype: str, at: int) -> np.ndarray:
+        return np.ndarray((len(head),), dtype, gathered, at, (HEAD_FIELDS_BYTES,))
+
+    lengths = np.minimum(field("<u8", 1), MAX_CHUNK_BYTES)
+    message = (field("u1", 0) == MESSAGE_OPCODE) & (lengths >= MESSAGE_HEAD_BYTES)
     if head is not position:
         message &= head == position
-    return following, message, _unaligned(records, "<u2", 9)[head]
+    return _Heads(
+        position + RECORD_HEAD_BYTES + lengths.astype(np.int64),
+        message,
+        field("<u2", RECORD_HEAD_BYTES).copy(),
+        field("<u8", RECORD_HEAD_BYTES + 6).copy(),
+    )
 
 
-def _messages_at(
-    records: bytes, position: np.ndarray, channel: np.ndarray, following: np.ndarray
-) -> MessageBatch:
-    """The message records at ``position`` in ``records``, ending at ``following``."""
-    body = position + RECORD_HEAD_BYTES
+def _messages_at(records: bytes, position: np.ndarray, heads: _Heads) -> MessageBatch:
+    """The message records at ``position`` in ``records``, with their ``heads``."""
     return MessageBatch(
         records,
-        channel,
-        _unaligned(records, "<u8", 6)[body],
-        body + MESSAGE_HEAD_BYTES,
-        np.asarray(following, dtype=np.int64),
+        heads.channel,
+        heads.log_time,
+        position + RECORD_HEAD_BYTES + MESSAGE_HEAD_BYTES,
+        heads.following,
     )
 
 
@@ -716,16 +734,17 @@ def _verify_chain(  # noqa: PLR0917 (the columns of the entries, sorted together
     entry_chunk: np.ndarray,
     entry_channel: np.ndarray,
     failed: np.ndarray,
-) -> np.ndarray:
-    """Where each named message record ends (``position`` sorted); chunks whose records
+) -> _Heads:
+    """The heads of the named message records (``position`` sorted); chunks whose records
     the entries do not frame from start to end, each a message on its entry's channel,
     marked in ``failed``.
     """
+    heads = _message_heads(block.records, position)
     if not len(position):
         failed |= block.ends[chunks] > block.starts[chunks]
-        return np.zeros(0, np.int64)
-    following, good, channel = _message_heads(block.records, position)
-    good &= channel == entry_channel
+        return heads
+    following = heads.following
+    good = heads.message & (heads.channel == entry_channel)
     same_chunk = entry_chunk[1:] == entry_chunk[:-1]
     good[:-1] &= (following[:-1] == position[1:]) | ~same_chunk
     first = np.flatnonzero(np.concatenate([[True], ~same_chunk]))  # of each chunk's run
@@ -736,7 +755,7 @@ def _verify_chain(  # noqa: PLR0917 (the columns of the entries, sorted together
     named = np.zeros(len(chunks), dtype=bool)
     named[entry_chunk] = True
     failed |= ~named & (block.ends[chunks] > block.starts[chunks])
-    return np.asarray(following, dtype=np.int64)
+    return heads
 
 
 def _with_lockstep(
