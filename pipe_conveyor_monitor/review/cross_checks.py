@@ -43,6 +43,11 @@ WRENCH = "geometry_msgs/msg/WrenchStamped"
 WRENCH_BODY_BYTES = 48
 FRAME_KEY_BYTES = 32
 """Frame ids up to this long are told apart in columns; longer ones one at a time."""
+FLOAT64_BYTES = 12
+"""A std_msgs/Float64 in CDR: the encapsulation, then the value."""
+STAMPED_LEAD_BYTES = 16
+"""A stamped message's CDR up to its frame id: the encapsulation, the stamp's sec and
+nanosec, the frame id's length."""
 
 
 def cross_check_all(
@@ -175,9 +180,9 @@ class IncidentSweep:
     def _keep_feed(self, batch: FileBatch, rows: np.ndarray, topic: int) -> None:
         messages = batch.messages
         start, end = messages.data_start[rows], messages.data_end[rows]
-        laid_out = _is_cdr_le(messages.buffer, start, end, 12)
-        value = np.full(len(rows), math.nan)
-        value[laid_out] = _float64_at(messages.buffer, start[laid_out] + 4)
+        lead = _leading(messages.buffer, start, FLOAT64_BYTES)
+        laid_out = (end - start >= FLOAT64_BYTES) & (_field(lead, "<u2", 0) == CDR_LE_WORD)
+        value = np.where(laid_out, _field(lead, "<f8", 4), math.nan)
         readable = laid_out.copy()
         for k in np.flatnonzero(~laid_out).tolist():
             message = self.recordings.message_of(batch, int(rows[k]))
@@ -345,15 +350,26 @@ def _check(incident: RecordedIncident) -> _Check:
     return _Check(incident, None, end, int((start + RECEIPT_SLACK_S) * NS_PER_S) + 2)
 
 
-def _is_cdr_le(buffer: bytes, start: np.ndarray, end: np.ndarray, least: int) -> np.ndarray:
-    """Which of the messages [start, end) of ``buffer`` hold ``least`` bytes (2 or more)
-    and begin with little-endian CDR's encapsulation.
+def _leading(buffer: bytes, start: np.ndarray, width: int) -> np.ndarray:
+    """The first ``width`` bytes of each message starting at ``start`` in ``buffer``, as
+    one value each (read its fields with :func:`_field`): one gather, where a gather per
+    field would cost as much each and the messages lie apart in the block. A message
+    that starts within ``width`` bytes of the buffer's end gets the buffer's last
+    ``width`` bytes: the callers read only messages at least ``width`` long.
     """
-    heads = np.ndarray((max(len(buffer) - 1, 0),), "<u2", buffer, 0, (1,))
-    if not len(heads):
-        return np.zeros(len(start), dtype=bool)
-    at = start if int(start.max(initial=0)) < len(heads) else np.minimum(start, len(heads) - 1)
-    return np.asarray((end - start >= least) & (heads[at] == CDR_LE_WORD), dtype=bool)
+    count = len(buffer) - width + 1
+    if count <= 0:
+        return np.zeros(len(start), f"V{width}")
+    at = start if int(start.max(initial=0)) < count else np.minimum(start, count - 1)
+    lead: np.ndarray = np.ndarray((count,), f"V{width}", buffer, 0, (1,))[at]
+    return lead
+
+
+def _field(lead: np.ndarray, dtype: str, at: int) -> np.ndarray:
+    """The ``dtype`` value ``at`` bytes into each of ``lead`` (from :func:`_leading`)."""
+    if not len(lead):
+        return np.zeros(0, dtype)
+    return np.ndarray((len(lead),), dtype, lead, at, (lead.itemsize,))
 
 
 def _float64_at(buffer: bytes, at: np.ndarray) -> np.ndarray:
@@ -421,22 +437,21 @@ def _stamped(batch: FileBatch, rows: np.ndarray) -> _Forces:
     start, end = messages.data_start[rows], messages.data_end[rows]
     channel = batch.channels[int(messages.channel[rows[0]])]
     schema = batch.schemas.get(channel.schema_id)
-    laid_out = _is_cdr_le(buffer, start, end, 16 + 1 + WRENCH_BODY_BYTES)
+    lead = _leading(buffer, start, STAMPED_LEAD_BYTES)
+    laid_out = end - start >= STAMPED_LEAD_BYTES + 1 + WRENCH_BODY_BYTES
+    laid_out &= _field(lead, "<u2", 0) == CDR_LE_WORD
     laid_out &= schema is not None and schema.name == WRENCH
-    safe = np.where(laid_out, start, 0)
-    u32 = np.ndarray((max(len(buffer) - 3, 0),), "<u4", buffer, 0, (1,))
-    i32 = np.ndarray((max(len(buffer) - 3, 0),), "<i4", buffer, 0, (1,))
-    sec = i32[safe + 4].astype(np.int64)
-    nanosec = u32[safe + 8].astype(np.int64)
-    frame_length = u32[safe + 12].astype(np.int64)
-    frame_end = start + 16 + frame_length
+    sec = _field(lead, "<i4", 4).astype(np.int64)
+    nanosec = _field(lead, "<u4", 8).astype(np.int64)
+    frame_length = _field(lead, "<u4", 12).astype(np.int64)
+    frame_end = start + STAMPED_LEAD_BYTES + frame_length
     laid_out &= (frame_length >= 1) & (frame_length <= FRAME_KEY_BYTES) & (frame_end <= end)
     laid_out &= data[np.where(laid_out, frame_end - 1, 0)] == 0
     longest = int(np.where(laid_out, frame_length, 0).max(initial=0))
     frame_words = []
     for word in range(-(-(longest - 1) // 8)):  # the words the longest frame id covers
         length = np.clip(frame_length - 1 - 8 * word, 0, 8)
-        words = _u64_at(buffer, start + 16 + 8 * word) & WORD_MASKS[length]
+        words = _u64_at(buffer, start + STAMPED_LEAD_BYTES + 8 * word) & WORD_MASKS[length]
         laid_out &= (words & NOT_ASCII) == 0
         frame_words.append(words)
     body = start + 4 + ((frame_end - start - 4 + 7) & ~7)
