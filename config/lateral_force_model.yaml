@@ -1,5 +1,5 @@
 # lateral_force_model parameters for the study's test rig (README, "The model"), SI units.
-# fractal_dimension and scale were fitted with
+# fractal_dimension, scale and uncertainty were fitted with
 #   calibrate config/calibration/study_rig_dem.csv --params-file config/lateral_force_model.yaml
 # (test/tools/test_calibrate.py checks that this file still matches that fit).
 /**/lateral_force_model:
@@ -7,6 +7,14 @@
     # calibration (fitted)
     fractal_dimension: 2.49406    # Q, 1
     scale: 0.460476               # C, 1
+    uncertainty:                  # the fit's covariance of (Q, ln C): the prediction's interval
+      q_variance: 3.33399e-4              # 1
+      q_log_scale_covariance: -7.53968e-4 # 1
+      log_scale_variance: 1.81495e-3      # 1
+      residual_scatter: 0.0234359         # s, relative, 1
+      degrees_of_freedom: 3               # 5 rows less 2; 0: no interval published
+      fractal_dimension: 2.49406          # the Q and C of that fit (another: no interval)
+      scale: 0.460476
     # plant
     inner_diameter: 0.25          # D1, m
     belt_thickness: 0.012         # m (not stated by the study; 8-16 mm is usual)

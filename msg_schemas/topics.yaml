@@ -50,6 +50,20 @@ topics:
       wrench.force.z: unused, 0
       wrench.torque: unused, 0
 
+  - name: model/lateral_force_interval
+    type: geometry_msgs/msg/WrenchStamped
+    publishers: [lateral_force_model]
+    subscribers: [supervisor]   # recorded
+    qos: stream
+    units: N
+    fields:
+      header.stamp: that of the prediction it belongs to (model/lateral_force, published just before it)
+      header.frame_id: that of the prediction
+      wrench.force.x: half-width of the prediction's 95 % interval, N, from the calibration's covariance of Q and ln C (parameters uncertainty.*); published only with a prediction and only when the calibration had degrees of freedom (uncertainty.degrees_of_freedom > 0)
+      wrench.force.y: unused, 0
+      wrench.force.z: unused, 0
+      wrench.torque: unused, 0
+
   - name: model/fill_ratio
     type: std_msgs/msg/Float64
     publishers: [lateral_force_model]

@@ -25,6 +25,7 @@ class ModelProbe:
         prefix = namespace.rstrip("/")
         self.status_name = f"{prefix}/lateral_force_model: lateral force prediction"
         self.forces: list[WrenchStamped] = []
+        self.intervals: list[WrenchStamped] = []
         self.fill_ratios: list[float] = []
         self.statuses: list[DiagnosticStatus] = []
         self._size = self.node.create_publisher(Float64, "feed/particle_size", STREAM_QOS)
@@ -33,6 +34,9 @@ class ModelProbe:
         self._subscriptions = [
             self.node.create_subscription(
                 WrenchStamped, "model/lateral_force", self.forces.append, STREAM_QOS
+            ),
+            self.node.create_subscription(
+                WrenchStamped, "model/lateral_force_interval", self.intervals.append, STREAM_QOS
             ),
             self.node.create_subscription(
                 Float64, "model/fill_ratio", lambda m: self.fill_ratios.append(m.data), STREAM_QOS

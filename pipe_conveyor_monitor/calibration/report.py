@@ -1,6 +1,9 @@
-"""What a calibration found, as typed records: the fitted Q and C with their standard errors,
-the relative errors (s, N, 1 throughout), the warnings with the lines they point at, the
-rows and windows when asked for; as JSON (``calibrate --json``) or as text.
+"""What a calibration found, as typed records: the fitted Q and C with their standard errors
+and covariance, how wide a prediction's 95 % interval is (and a measurement's), the
+scatter replicate rows or windows measured, the relative errors (s, N, 1 throughout), the
+warnings with the lines they point at, the rows (each with its intervals, and whether its
+measurement lies inside) and windows when asked for; as JSON (``calibrate --json``) or as
+text.
 """
 
 from __future__ import annotations
@@ -14,6 +17,12 @@ import numpy.typing as npt
 
 from pipe_conveyor_monitor.calibration.csv_table import CalibrationTable
 from pipe_conveyor_monitor.physics.calibration import CalibrationResult
+from pipe_conveyor_monitor.physics.prediction_interval import (
+    INTERVAL_CONFIDENCE,
+    FitUncertainty,
+    MeasuredScatter,
+    student_quantile,
+)
 from pipe_conveyor_monitor.review.steady_windows import SteadyWindow
 
 __all__ = [
@@ -23,6 +32,7 @@ __all__ = [
     "FitRow",
     "FitSummary",
     "FitWarning",
+    "Intervals",
     "WindowEntry",
     "calibration_report",
 ]
@@ -52,21 +62,61 @@ class FitSummary:
     max_abs_relative_error: float
     worst_line: int
     rms_relative_error: float
+    inside_interval: int | None
+    """How many rows' measurements lie inside their measurement interval (None: no
+    interval, the fit had no degrees of freedom)."""
 
     @classmethod
-    def of(cls, table: CalibrationTable, relative: FloatArray) -> FitSummary:
+    def of(
+        cls, table: CalibrationTable, relative: FloatArray, inside: npt.NDArray[np.bool_] | None
+    ) -> FitSummary:
         worst = int(np.argmax(np.abs(relative)))
         return cls(
             rows=int(relative.size),
             max_abs_relative_error=float(abs(relative[worst])),
             worst_line=int(table.lines[worst]),
             rms_relative_error=float(np.sqrt(np.mean(relative**2))),
+            inside_interval=None if inside is None else int(inside.sum()),
         )
 
     def text(self) -> str:
+        inside = (
+            ""
+            if self.inside_interval is None
+            else f"; {self.inside_interval} of {self.rows} inside their "
+            f"{100 * INTERVAL_CONFIDENCE:g} % measurement interval"
+        )
         return (
             f"{self.rows} rows, relative error RMS {100 * self.rms_relative_error:.2f} %, "
-            f"largest {100 * self.max_abs_relative_error:.2f} % (line {self.worst_line})"
+            f"largest {100 * self.max_abs_relative_error:.2f} % (line {self.worst_line})" + inside
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class Intervals:
+    """How wide the 95 % intervals are, relative to the prediction, over the rows of the
+    fit: the prediction's (where the model's value lies, from the covariance of Q and ln C)
+    and a measurement's (the prediction's widened by the fit's residual scatter); the
+    Student quantile they use and its degrees of freedom; the covariance itself.
+    """
+
+    confidence: float
+    student_t: float
+    degrees_of_freedom: int
+    prediction_relative: tuple[float, float]
+    """(narrowest, widest) half-width over the prediction, 1."""
+    measurement_relative: tuple[float, float]
+    covariance: FitUncertainty
+
+    def text(self) -> str:
+        low, high = self.prediction_relative
+        m_low, m_high = self.measurement_relative
+        return (
+            f"{100 * self.confidence:g} % interval of a prediction: +-{100 * low:.2f} % to "
+            f"+-{100 * high:.2f} % over the rows (t = {self.student_t:.3g}, "
+            f"{self.degrees_of_freedom} degrees of freedom); of a measurement: "
+            f"+-{100 * m_low:.2f} % to +-{100 * m_high:.2f} % (the fit's residual scatter "
+            f"{100 * self.covariance.residual_scatter:.2f} % added)"
         )
 
 
@@ -85,7 +135,11 @@ class FitWarning:
 
 @dataclasses.dataclass(frozen=True)
 class FitRow:
-    """One row of a table: its file line, the feed, measured and predicted force (N)."""
+    """One row of a table: its file line, the feed, measured and predicted force (N), the
+    half-widths (N) of the prediction's and a measurement's 95 % intervals, and whether the
+    measured force lies inside the measurement's (the intervals None without degrees of
+    freedom).
+    """
 
     line: int
     particle_size_m: float
@@ -94,17 +148,26 @@ class FitRow:
     measured_n: float
     predicted_n: float
     relative_error: float
+    interval_n: float | None
+    measurement_interval_n: float | None
+    inside: bool | None
 
     HEADER = (
         "  line  particle_size_m  mass_flow_kg_s  belt_speed_m_s  measured_n"
-        "  predicted_n  relative_error"
+        "  predicted_n  relative_error  +-prediction_n  +-measurement_n  inside"
     )
 
     def text(self) -> str:
+        intervals = (
+            f"  {'-':>14}  {'-':>15}  {'-':>6}"
+            if self.interval_n is None or self.measurement_interval_n is None
+            else f"  {self.interval_n:14.3g}  {self.measurement_interval_n:15.3g}"
+            f"  {'yes' if self.inside else 'NO':>6}"
+        )
         return (
             f"  {self.line:4d}  {self.particle_size_m:15.4g}  {self.mass_flow_kg_s:14.5g}"
             f"  {self.belt_speed_m_s:14.4g}  {self.measured_n:10.4g}"
-            f"  {self.predicted_n:11.4g}  {100 * self.relative_error:+13.2f} %"
+            f"  {self.predicted_n:11.4g}  {100 * self.relative_error:+13.2f} %" + intervals
         )
 
 
@@ -122,6 +185,8 @@ class WindowEntry:
     belt_speed_m_s: float | None
     """None: no belt/speed in the recording (the fit took its default)."""
     mean_force_n: float
+    scatter_n: float
+    """The standard deviation of its samples."""
 
     @classmethod
     def of(cls, number: int, window: SteadyWindow) -> WindowEntry:
@@ -136,6 +201,7 @@ class WindowEntry:
             mass_flow_kg_s=point.mass_flow,
             belt_speed_m_s=point.belt_speed,
             mean_force_n=point.lateral_force,
+            scatter_n=window.scatter_n,
         )
 
     def text(self, origin: float) -> str:
@@ -143,6 +209,7 @@ class WindowEntry:
             f"  {self.window:4d}  {self.start - origin:8.2f} s .. {self.end - origin:8.2f} s"
             f"  {self.gauge}  {1e3 * self.particle_size_m:.1f} mm  {self.mass_flow_kg_s:.4g} kg/s"
             f"  mean {self.mean_force_n:.4g} N of {self.samples} samples"
+            f" (sd {self.scatter_n:.3g} N)"
         )
 
 
@@ -154,6 +221,10 @@ class CalibrationReport:
 
     fractal_dimension: Estimate
     scale: Estimate
+    intervals: Intervals | None
+    """None: the fit has no degrees of freedom."""
+    measurement_scatter: MeasuredScatter | None
+    """What replicate rows or the recording's windows measured (None: neither)."""
     summary: FitSummary
     warnings: list[FitWarning]
     evaluation_summary: FitSummary | None
@@ -180,6 +251,21 @@ class CalibrationReport:
             f"  scale C             = {self.scale.text()}",
             f"fit: {self.summary.text()}",
         ]
+        if self.intervals is not None:
+            lines.append(self.intervals.text())
+        if self.measurement_scatter is not None:
+            scatter = self.measurement_scatter
+            plural = "" if scatter.groups == 1 else "s"
+            source = (
+                f"steady window{plural}"
+                if self.windows is not None
+                else f"group{plural} of replicate rows"
+            )
+            lines.append(
+                f"measurement scatter: {100 * scatter.relative:.2f} % (relative standard "
+                f"deviation, pooled over {scatter.groups} {source}, "
+                f"{scatter.degrees_of_freedom} degrees of freedom)"
+            )
         if self.evaluation_summary is not None:
             lines.append(f"evaluation: {self.evaluation_summary.text()}")
         if self.windows is not None:
@@ -205,6 +291,7 @@ def calibration_report(
     output: str | None,
     rows: bool,
     windows: Sequence[SteadyWindow] | None,
+    measurement_scatter: MeasuredScatter | None,
 ) -> CalibrationReport:
     """The report of ``result`` fitted to ``table`` (and, if given, its model's prediction
     of another table: ``evaluation``, as (table, predicted, relative error)).
@@ -221,30 +308,80 @@ def calibration_report(
         ignored = ", ".join(map(repr, table.ignored_columns))
         warnings.append(FitWarning("ignored_columns", f"column(s) {ignored} ignored", []))
     fitted = result.parameters
+    uncertainty = result.uncertainty
+    diameter = fitted.inner_diameter
+    fit_rows = _rows(table, result.predicted, result.relative_error, uncertainty, diameter)
+    evaluation_rows = None if evaluation is None else _rows(*evaluation, uncertainty, diameter)
     return CalibrationReport(
         fractal_dimension=Estimate(fitted.fractal_dimension, result.fractal_dimension_stderr),
         scale=Estimate(fitted.scale, result.scale_stderr),
-        summary=FitSummary.of(table, result.relative_error),
+        intervals=None if uncertainty is None else _intervals(uncertainty, table, diameter),
+        measurement_scatter=measurement_scatter,
+        summary=FitSummary.of(table, result.relative_error, _inside(fit_rows)),
         warnings=warnings,
         evaluation_summary=None
-        if evaluation is None
-        else FitSummary.of(evaluation[0], evaluation[2]),
+        if evaluation is None or evaluation_rows is None
+        else FitSummary.of(evaluation[0], evaluation[2], _inside(evaluation_rows)),
         data=data,
         belt_speed_m_s=belt_speed,
         output=output,
-        fit=_rows(table, result.predicted, result.relative_error) if rows else None,
-        evaluation=(([] if evaluation is None else _rows(*evaluation)) if rows else None),
+        fit=fit_rows if rows else None,
+        evaluation=(([] if evaluation_rows is None else evaluation_rows) if rows else None),
         windows=None
         if windows is None
         else [WindowEntry.of(n, w) for n, w in enumerate(windows, start=1)],
     )
 
 
-def _rows(table: CalibrationTable, predicted: FloatArray, relative: FloatArray) -> list[FitRow]:
+def _intervals(uncertainty: FitUncertainty, table: CalibrationTable, diameter: float) -> Intervals:
+    sizes = table.data.particle_size
+    prediction = uncertainty.relative_half_width(sizes, diameter)
+    measurement = uncertainty.relative_half_width(
+        sizes, diameter, scatter=uncertainty.residual_scatter
+    )
+    return Intervals(
+        confidence=INTERVAL_CONFIDENCE,
+        student_t=student_quantile(INTERVAL_CONFIDENCE, uncertainty.degrees_of_freedom),
+        degrees_of_freedom=uncertainty.degrees_of_freedom,
+        prediction_relative=(float(prediction.min()), float(prediction.max())),
+        measurement_relative=(float(measurement.min()), float(measurement.max())),
+        covariance=uncertainty,
+    )
+
+
+def _inside(rows: list[FitRow]) -> npt.NDArray[np.bool_] | None:
+    if any(row.inside is None for row in rows):
+        return None
+    return np.array([row.inside for row in rows], dtype=bool)
+
+
+def _rows(
+    table: CalibrationTable,
+    predicted: FloatArray,
+    relative: FloatArray,
+    uncertainty: FitUncertainty | None,
+    diameter: float,
+) -> list[FitRow]:
+    """Each row with its prediction's and a measurement's intervals (``uncertainty`` None:
+    none), the measured force inside the latter or not.
+    """
     data = table.data
+    if uncertainty is None:
+        nothing = [None] * len(data)
+        interval: list[float | None] = list(nothing)
+        measurement: list[float | None] = list(nothing)
+        inside: list[bool | None] = list(nothing)
+    else:
+        sizes = data.particle_size
+        interval = (predicted * uncertainty.relative_half_width(sizes, diameter)).tolist()
+        half = predicted * uncertainty.relative_half_width(
+            sizes, diameter, scatter=uncertainty.residual_scatter
+        )
+        measurement = half.tolist()
+        inside = (np.abs(data.lateral_force - predicted) <= half).tolist()
     return [
-        FitRow(int(line), float(d), float(m), float(v), float(f), float(p), float(r))
-        for line, d, m, v, f, p, r in zip(
+        FitRow(int(line), float(d), float(m), float(v), float(f), float(p), float(r), i, w, k)
+        for line, d, m, v, f, p, r, i, w, k in zip(
             table.lines,
             data.particle_size,
             data.mass_flow,
@@ -252,6 +389,9 @@ def _rows(table: CalibrationTable, predicted: FloatArray, relative: FloatArray) 
             data.lateral_force,
             predicted,
             relative,
+            interval,
+            measurement,
+            inside,
             strict=True,
         )
     ]

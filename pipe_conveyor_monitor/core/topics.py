@@ -16,6 +16,7 @@ __all__ = [
     "OVERLOAD",
     "PARTICLE_SIZE",
     "PREDICTED_FORCE",
+    "PREDICTION_INTERVAL",
     "STATION_NET_FORCE",
     "STATION_PATTERN",
     "STRAIN",
@@ -43,6 +44,9 @@ PARTICLE_SIZE = Topic("feed/particle_size", "std_msgs/msg/Float64", "stream")
 MASS_FLOW = Topic("feed/mass_flow", "std_msgs/msg/Float64", "stream")
 BELT_SPEED = Topic("belt/speed", "std_msgs/msg/Float64", "stream")
 PREDICTED_FORCE = Topic("model/lateral_force", "geometry_msgs/msg/WrenchStamped", "stream")
+PREDICTION_INTERVAL = Topic(
+    "model/lateral_force_interval", "geometry_msgs/msg/WrenchStamped", "stream"
+)
 FILL_RATIO = Topic("model/fill_ratio", "std_msgs/msg/Float64", "stream")
 STRAIN = Topic("belt/strain", "geometry_msgs/msg/Vector3Stamped", "sensor")
 MEASURED_FORCE = Topic("belt/lateral_force", "geometry_msgs/msg/WrenchStamped", "sensor")
@@ -55,6 +59,7 @@ SUITE_TOPICS = (
     MASS_FLOW,
     BELT_SPEED,
     PREDICTED_FORCE,
+    PREDICTION_INTERVAL,
     FILL_RATIO,
     STRAIN,
     MEASURED_FORCE,

@@ -3,7 +3,11 @@
 Subscribes (relative names): ``feed/particle_size`` and ``feed/mass_flow`` (std_msgs/Float64,
 m and kg/s), optionally ``belt/speed`` (std_msgs/Float64, m/s; parameter ``belt_speed`` until
 one arrives). Publishes ``model/lateral_force`` (geometry_msgs/WrenchStamped, force.x in N,
-stamped with the receipt time of the newest feed input), ``model/fill_ratio``
+stamped with the receipt time of the newest feed input), after it, where the calibration's
+covariance is known (parameters ``uncertainty.*``, which ``calibrate --output`` writes, of
+the fit that gave ``fractal_dimension`` and ``scale``),
+``model/lateral_force_interval`` (geometry_msgs/WrenchStamped, the same stamp and frame,
+force.x the half-width of the prediction's 95 % interval in N), ``model/fill_ratio``
 (std_msgs/Float64) and its health on ``/diagnostics``, on each feed input, and only while
 every input it uses is younger than ``feed_timeout``: a PLC that stops answering leaves no
 prediction made from its last value (the supervisor's stale_prediction then opens). See
@@ -24,7 +28,7 @@ from std_msgs.msg import Float64
 from pipe_conveyor_monitor.core.feed import BELT_SPEED_RANGE, FeedQuantity
 from pipe_conveyor_monitor.core.levels import HealthReport
 from pipe_conveyor_monitor.core.settings import group, setting
-from pipe_conveyor_monitor.core.topics import FILL_RATIO, PREDICTED_FORCE
+from pipe_conveyor_monitor.core.topics import FILL_RATIO, PREDICTED_FORCE, PREDICTION_INTERVAL
 from pipe_conveyor_monitor.core.units import seconds
 from pipe_conveyor_monitor.detection.activity import Activity
 from pipe_conveyor_monitor.detection.feed_health import (
@@ -41,6 +45,7 @@ from pipe_conveyor_monitor.nodes.suite_node import SuiteNode
 from pipe_conveyor_monitor.physics.errors import ModelDomainError
 from pipe_conveyor_monitor.physics.fill import fill_ratio
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
+from pipe_conveyor_monitor.physics.prediction_interval import FitUncertainty
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 
 __all__ = ["COMMAND", "LateralForceModelNode", "main"]
@@ -51,6 +56,7 @@ class ModelNodeSettings:
     """The model's plant parameters (the study rig's defaults), then the node's own."""
 
     model: ModelParameters = group(ModelParameters)
+    uncertainty: FitUncertainty = group(FitUncertainty, "uncertainty.")
     belt_speed: float = setting(
         2.0, "belt speed used until belt/speed arrives", "m/s", *BELT_SPEED_RANGE
     )
@@ -87,11 +93,16 @@ class LateralForceModelNode(SuiteNode[ModelNodeSettings]):
         self._apply_model(settings.model)
         self._fill_ratio: float | None = None
         self._force: float | None = None
+        self._interval: float | None = None
+        self._uncertainty = settings.uncertainty
         self._feed_failure: ModelDomainError | None = None
         self._newest_stamp: Time | None = None
         self._activity = Activity()
 
         self._force_pub = self.create_publisher(WrenchStamped, PREDICTED_FORCE.name, STREAM_QOS)
+        self._interval_pub = self.create_publisher(
+            WrenchStamped, PREDICTION_INTERVAL.name, STREAM_QOS
+        )
         self._fill_pub = self.create_publisher(Float64, FILL_RATIO.name, STREAM_QOS)
         self._diagnostics = self.diagnostics_reporter(self._reports)
         subscribe_feed(
@@ -105,7 +116,7 @@ class LateralForceModelNode(SuiteNode[ModelNodeSettings]):
 
     def validate_parameters(self, parameters: list[Parameter[Any]]) -> SetParametersResult:
         try:
-            LateralForceModel(self.settings(parameters).model)
+            LateralForceModel(self.settings(parameters).model)  # the uncertainty checked too
         except ModelDomainError as error:
             return SetParametersResult(successful=False, reason=f"{type(error).__name__}: {error}")
         return SetParametersResult(successful=True)
@@ -115,6 +126,7 @@ class LateralForceModelNode(SuiteNode[ModelNodeSettings]):
         self._feed.default_belt_speed = settings.belt_speed
         self._feed.bounds = settings.feed_bounds
         self._health.feed_timeout = settings.feed_timeout
+        self._uncertainty = settings.uncertainty
         self._apply_model(settings.model)
         self._predict()
 
@@ -149,7 +161,7 @@ class LateralForceModelNode(SuiteNode[ModelNodeSettings]):
         ):
             self._diagnostics.publish_if_changed(self._reports())
             return
-        self._fill_ratio = self._force = None
+        self._fill_ratio = self._force = self._interval = None
         try:
             # the fill ratio is a fact of the feed, published even when the model cannot predict
             self._fill_ratio = float(
@@ -162,6 +174,7 @@ class LateralForceModelNode(SuiteNode[ModelNodeSettings]):
             )
             if self._model is not None:
                 self._force = float(self._model.predict(size, flow, self._feed.belt_speed))
+                self._interval = self._half_width(size, self._force)
             self._feed_failure = None
         except ModelDomainError as error:  # nothing non-finite goes out
             self._feed_failure = error
@@ -172,13 +185,30 @@ class LateralForceModelNode(SuiteNode[ModelNodeSettings]):
         if self._fill_ratio is not None:
             self._fill_pub.publish(Float64(data=self._fill_ratio))
         if self._force is not None:
-            force = WrenchStamped()
-            force.header.stamp = self._newest_stamp.to_msg()
-            force.header.frame_id = str(self.get_parameter("frame_id").value)
-            force.wrench.force.x = self._force
-            self._force_pub.publish(force)
+            self._force_pub.publish(self._stamped(self._force))
+            if self._interval is not None:
+                self._interval_pub.publish(self._stamped(self._interval))
             self._activity.gave(now_s)
         self._diagnostics.publish_if_changed(self._reports())
+
+    def _half_width(self, particle_size: float, force: float) -> float | None:
+        """The prediction's 95 % interval's half-width (N); None where the calibration's
+        covariance is not known.
+        """
+        model = self._model_parameters
+        if model is None or not self._uncertainty.belongs_to(model.fractal_dimension, model.scale):
+            return None
+        diameter = model.inner_diameter
+        return float(force * self._uncertainty.relative_half_width(particle_size, diameter))
+
+    def _stamped(self, value: float) -> WrenchStamped:
+        """``value`` (N) as force.x, stamped with the newest feed input's receipt time."""
+        assert self._newest_stamp is not None  # as _predict checked
+        message = WrenchStamped()
+        message.header.stamp = self._newest_stamp.to_msg()
+        message.header.frame_id = str(self.get_parameter("frame_id").value)
+        message.wrench.force.x = value
+        return message
 
     # --- diagnostics --------------------------------------------------------------------
 
@@ -188,12 +218,13 @@ class LateralForceModelNode(SuiteNode[ModelNodeSettings]):
             self._feed, now, fill_ratio=self._fill_ratio, defect=self._defect or self._feed_failure
         )
         predicted = "none" if self._force is None else f"{self._force:.6g}"
+        interval = "none" if self._interval is None else f"{self._interval:.6g}"
         return {
             STATUS_PART: HealthReport(
                 level=report.level,
                 message=report.message,
                 values=report.values
-                | {"predicted_force_n": predicted}
+                | {"predicted_force_n": predicted, "interval_half_width_n": interval}
                 | self._feed_origins()
                 | self._activity.values(now),
             )

@@ -6,7 +6,8 @@ minimises the squared *relative* residuals (F_pred - F_meas) / F_meas with scipy
 least_squares, started from the log-linear least-squares solution, with Q bounded to (2, 3).
 Standard errors come from the Jacobian at the optimum, s^2 (J^T J)^-1 with
 s^2 = sum r^2 / (N - 2); they are not available (None) when fewer than three distinct
-operating points remain, since repeating a row adds no information.
+operating points remain, since repeating a row adds no information. That covariance also
+gives each prediction its interval (``prediction_interval.py``).
 
 The fit also says when its result deserves doubt, each doubt a :class:`CalibrationWarning`:
 Q close to a bound, outlying rows (modified z-score of the residuals above 3.5, Iglewicz
@@ -28,6 +29,11 @@ from scipy.optimize import least_squares
 
 from pipe_conveyor_monitor.physics.errors import ModelDomainError
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
+from pipe_conveyor_monitor.physics.prediction_interval import (
+    FitUncertainty,
+    MeasuredScatter,
+    pooled_scatter,
+)
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 from pipe_conveyor_monitor.physics.validation import require_finite, require_positive
 
@@ -40,6 +46,7 @@ __all__ = [
     "Doubt",
     "evaluate",
     "fit",
+    "replicate_scatter",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -120,14 +127,15 @@ class CalibrationData:
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class CalibrationResult:
-    """Fitted parameters, their standard errors (None without degrees of freedom), each
-    row's prediction (N) and relative error (predicted - measured) / measured, and the
-    doubts about the fit.
+    """Fitted parameters, their standard errors and covariance (None without degrees of
+    freedom), each row's prediction (N) and relative error (predicted - measured) /
+    measured, and the doubts about the fit.
     """
 
     parameters: ModelParameters
     fractal_dimension_stderr: float | None
     scale_stderr: float | None
+    uncertainty: FitUncertainty | None
     predicted: FloatArray
     relative_error: FloatArray
     warnings: tuple[CalibrationWarning, ...]
@@ -193,19 +201,25 @@ def fit(data: CalibrationData, base: ModelParameters) -> CalibrationResult:
             "the data do not follow d^(3-Q) with 2 < Q < 3"
         )
     rows = np.column_stack([sizes, data.mass_flow, data.belt_speed, forces])
-    q_stderr, log_c_stderr = _standard_errors(
-        np.asarray(solution.jac, dtype=np.float64),
-        np.asarray(solution.fun, dtype=np.float64),
-        enough_points=_has_distinct(rows[:, :3], FITTED_PARAMETER_COUNT + 1),
-    )
     scale = float(np.exp(log_c))
+    uncertainty = (
+        _uncertainty(
+            np.asarray(solution.jac, dtype=np.float64),
+            np.asarray(solution.fun, dtype=np.float64),
+            q,
+            scale,
+        )
+        if _has_distinct(rows[:, :3], FITTED_PARAMETER_COUNT + 1)
+        else None
+    )
     fitted = dataclasses.replace(base, fractal_dimension=q, scale=scale)
     predicted, relative = evaluate(LateralForceModel(fitted), data)
     return CalibrationResult(
         parameters=fitted,
-        fractal_dimension_stderr=q_stderr,
+        fractal_dimension_stderr=None if uncertainty is None else uncertainty.q_variance**0.5,
         # delta method: se(C) = C se(ln C)
-        scale_stderr=None if log_c_stderr is None else scale * log_c_stderr,
+        scale_stderr=None if uncertainty is None else scale * uncertainty.log_scale_variance**0.5,
+        uncertainty=uncertainty,
         predicted=predicted,
         relative_error=relative,
         warnings=_doubts(q, relative, _repeated_rows(rows), distinct_sizes),
@@ -218,15 +232,38 @@ def evaluate(model: LateralForceModel, data: CalibrationData) -> tuple[FloatArra
     return predicted, np.asarray(predicted / data.lateral_force - 1.0, dtype=np.float64)
 
 
-def _standard_errors(
-    jacobian: FloatArray, residuals: FloatArray, *, enough_points: bool
-) -> tuple[float | None, float | None]:
-    if not enough_points:
-        return None, None
-    variance = float(residuals @ residuals) / (residuals.size - FITTED_PARAMETER_COUNT)
+def replicate_scatter(data: CalibrationData) -> MeasuredScatter | None:
+    """How far the forces of rows at the same feed (size, flow, speed) scatter, pooled over
+    every such group (:func:`prediction_interval.pooled_scatter`); None without replicates.
+    """
+    feed = np.column_stack([data.particle_size, data.mass_flow, data.belt_speed])
+    _, group = np.unique(feed, axis=0, return_inverse=True)
+    group = group.ravel()
+    counts = np.bincount(group)
+    means = np.bincount(group, data.lateral_force) / counts
+    squares = np.bincount(group, (data.lateral_force - means[group]) ** 2)
+    deviations = np.sqrt(squares / np.maximum(counts - 1, 1))
+    return pooled_scatter(means, deviations, counts)
+
+
+def _uncertainty(
+    jacobian: FloatArray, residuals: FloatArray, fractal_dimension: float, scale: float
+) -> FitUncertainty:
+    """The covariance s^2 (J^T J)^-1 of (Q, ln C), s^2 = sum r^2 / (N - 2), of the fit
+    that gave ``fractal_dimension`` and ``scale``.
+    """
+    degrees_of_freedom = residuals.size - FITTED_PARAMETER_COUNT
+    variance = float(residuals @ residuals) / degrees_of_freedom
     covariance = variance * np.linalg.pinv(jacobian.T @ jacobian)
-    q_se, log_c_se = np.sqrt(np.diag(covariance))
-    return float(q_se), float(log_c_se)
+    return FitUncertainty(
+        q_variance=float(covariance[0, 0]),
+        q_log_scale_covariance=float(covariance[0, 1]),
+        log_scale_variance=float(covariance[1, 1]),
+        residual_scatter=variance**0.5,
+        degrees_of_freedom=degrees_of_freedom,
+        fractal_dimension=fractal_dimension,
+        scale=scale,
+    )
 
 
 def _has_distinct(points: FloatArray, count: int) -> bool:

@@ -40,8 +40,9 @@ class WindowSettings:
 
 @dataclasses.dataclass(frozen=True)
 class SteadyWindow:
-    """One steady window: from, to (s), the gauge, the feed, the mean force and how many
-    measurements it averages.
+    """One steady window: from, to (s), the gauge, the feed, the mean force, how many
+    measurements it averages and their standard deviation (N; what one measurement
+    scatters by at a steady feed).
     """
 
     start_s: float
@@ -49,6 +50,7 @@ class SteadyWindow:
     gauge: str
     point: CalibrationPoint
     samples: int
+    scatter_n: float
 
 
 FEED_SIGNALS = (Signal.PARTICLE_SIZE, Signal.MASS_FLOW, Signal.BELT_SPEED)
@@ -87,7 +89,9 @@ class _Window:
                 lateral_force=statistics.fmean(kept),
                 belt_speed=self.feed.get(Signal.BELT_SPEED),
             )
-            found.append(SteadyWindow(self.start_s, end_s, gauge, point, len(kept)))
+            found.append(
+                SteadyWindow(self.start_s, end_s, gauge, point, len(kept), statistics.stdev(kept))
+            )
         return found
 
 

@@ -56,15 +56,22 @@ from pipe_conveyor_monitor.calibration.station_band import (
     station_in_recording,
     station_settings,
 )
+from pipe_conveyor_monitor.core.settings import declared_settings
 from pipe_conveyor_monitor.detection.feed_health import FeedBounds
 from pipe_conveyor_monitor.detection.roller_band import RollerBand
 from pipe_conveyor_monitor.detection.station_monitor import StationSettings
-from pipe_conveyor_monitor.physics.calibration import evaluate, fit
+from pipe_conveyor_monitor.physics.calibration import (
+    CalibrationResult,
+    evaluate,
+    fit,
+    replicate_scatter,
+)
 from pipe_conveyor_monitor.physics.parameters import (
     ModelParameters,
     model_parameters_from,
     model_parameters_to_mapping,
 )
+from pipe_conveyor_monitor.physics.prediction_interval import FitUncertainty, pooled_scatter
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 from pipe_conveyor_monitor.review.recordings import Recordings
 from pipe_conveyor_monitor.review.steady_windows import WindowSettings
@@ -194,7 +201,7 @@ def _run(arguments: argparse.Namespace) -> CalibrationReport | BandReport:
             arguments.output,
             node_parameters
             | model_parameters_to_mapping(result.parameters)
-            | {"belt_speed": belt_speed},
+            | {"belt_speed": belt_speed, "uncertainty": _uncertainty_mapping(result)},
             comment="lateral_force_model parameters calibrated by "
             f"`calibrate {_source(arguments)}`",
         )
@@ -207,7 +214,31 @@ def _run(arguments: argparse.Namespace) -> CalibrationReport | BandReport:
         output=None if arguments.output is None else str(arguments.output),
         rows=arguments.rows,
         windows=windows,
+        measurement_scatter=replicate_scatter(table.data)
+        if windows is None
+        else pooled_scatter(
+            [w.point.lateral_force for w in windows],
+            [w.scatter_n for w in windows],
+            [w.samples for w in windows],
+        ),
     )
+
+
+def _uncertainty_mapping(result: CalibrationResult) -> dict[str, float | int]:
+    """The fit's covariance as the node's ``uncertainty.*`` parameters (without degrees of
+    freedom: 0 of them, and the node publishes no interval).
+    """
+    fitted = result.parameters
+    known = result.uncertainty or FitUncertainty(
+        q_variance=0.0,
+        q_log_scale_covariance=0.0,
+        log_scale_variance=0.0,
+        residual_scatter=0.0,
+        degrees_of_freedom=0,
+        fractal_dimension=fitted.fractal_dimension,
+        scale=fitted.scale,
+    )
+    return {setting.name: setting.default for setting in declared_settings(known)}
 
 
 def _learn_band(arguments: argparse.Namespace) -> BandReport:

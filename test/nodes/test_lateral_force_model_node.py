@@ -20,6 +20,7 @@ from pipe_conveyor_monitor.core.units import nanoseconds
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
 from pipe_conveyor_monitor.nodes.qos import STREAM_QOS
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
+from pipe_conveyor_monitor.physics.prediction_interval import FitUncertainty
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 
 pytestmark = pytest.mark.ros
@@ -63,6 +64,64 @@ def test_it_fails_closed_then_predicts_the_model_value_stamped_at_the_feed(ros: 
     assert float(values(status)["predicted_force_n"]) == pytest.approx(
         force.wrench.force.x, rel=1e-5
     )
+
+
+def test_with_the_calibrations_covariance_it_publishes_the_predictions_interval(
+    ros: RosHarness,
+) -> None:
+    probe = start(ros)  # the defaults: the study table's fit, with its covariance
+    probe.feed(flow=40.0, size=0.03)
+    force = probe.wait_for_forces(1)
+    ros.spin_until(lambda: bool(probe.intervals), awaiting="the prediction's interval")
+    interval = probe.intervals[0]
+    assert interval.header == force.header  # the prediction it belongs to
+    relative = float(FitUncertainty().relative_half_width(0.03, ModelParameters().inner_diameter))
+    assert interval.wrench.force.x == pytest.approx(force.wrench.force.x * relative, rel=1e-12)
+    assert 0.02 < relative < 0.1  # the study's five rows: +-3.4 % to +-6.5 % at 10-50 mm
+    status = probe.wait_for_status(Level.OK, "predicting")
+    assert float(values(status)["interval_half_width_n"]) == pytest.approx(
+        interval.wrench.force.x, rel=1e-5
+    )
+
+
+def test_a_scale_set_without_its_covariance_gets_no_interval(ros: RosHarness) -> None:
+    probe = start(ros, Parameter("scale", value=0.5))  # not the C the covariance is of
+    probe.feed(flow=40.0, size=0.03)
+    probe.wait_for_forces(1)
+    status = probe.wait_for_status(Level.OK, "predicting")
+    assert values(status)["interval_half_width_n"] == "none"
+    probe.feed(flow=41.0)
+    probe.wait_for_forces(2)
+    assert probe.intervals == []
+
+
+def test_no_degrees_of_freedom_no_interval(ros: RosHarness) -> None:
+    probe = start(ros, Parameter("uncertainty.degrees_of_freedom", value=0))
+    probe.feed(flow=40.0, size=0.03)
+    probe.wait_for_forces(1)
+    probe.feed(flow=41.0)
+    probe.wait_for_forces(2)
+    assert probe.intervals == []
+
+
+def test_a_covariance_that_is_no_covariance_is_refused_naming_it(ros: RosHarness) -> None:
+    probe = start(ros)
+    client = AsyncParameterClient(probe.node, "/lateral_force_model")
+    ros.spin_until(client.services_are_ready, awaiting="the parameter services")
+    future = client.set_parameters(
+        [
+            Parameter("uncertainty.q_variance", value=1e-4),
+            Parameter("uncertainty.log_scale_variance", value=1e-4),
+            Parameter("uncertainty.q_log_scale_covariance", value=5e-4),
+        ]
+    )
+    ros.spin_until(future.done, awaiting="the answer")
+    result = future.result()
+    assert result is not None
+    refused = [r for r in result.results if not r.successful]
+    assert refused
+    assert "uncertainty.q_log_scale_covariance" in refused[-1].reason
+    assert "not a covariance" in refused[-1].reason
 
 
 def test_a_feed_inside_the_limits_is_ok_and_a_measured_belt_speed_is_used(ros: RosHarness) -> None:

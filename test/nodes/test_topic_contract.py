@@ -35,6 +35,7 @@ SUPERVISOR_SUBSCRIPTIONS = {
     ("feed/mass_flow", "std_msgs/msg/Float64"),
     ("belt/strain", "geometry_msgs/msg/Vector3Stamped"),
     # recorded only
+    ("model/lateral_force_interval", "geometry_msgs/msg/WrenchStamped"),
     ("belt/speed", "std_msgs/msg/Float64"),
     ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
     ("supervisor/overload", "diagnostic_msgs/msg/DiagnosticStatus"),

@@ -87,8 +87,39 @@ def test_rows_adds_every_row_with_its_file_line(capsys: pytest.CaptureFixture[st
         "measured_n",
         "predicted_n",
         "relative_error",
+        "interval_n",
+        "measurement_interval_n",
+        "inside",
     }
     assert report["evaluation"] == []
+
+
+def test_each_row_has_its_predictions_interval_and_a_measurements_wider_one(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    report = run_json(capsys, str(STUDY_CSV), "--rows")
+    intervals = report["intervals"]
+    assert intervals["degrees_of_freedom"] == 3
+    assert intervals["student_t"] == pytest.approx(3.182, abs=1e-3)
+    for row in report["fit"]:
+        assert 0 < row["interval_n"] < row["measurement_interval_n"] < 0.15 * row["predicted_n"]
+        assert row["inside"] is True
+    # narrowest amid the sizes fitted (30 mm), widest at the end furthest in ln d (10 mm)
+    widths = [row["interval_n"] / row["predicted_n"] for row in report["fit"]]
+    assert min(widths) == widths[2]
+    assert max(widths) == widths[0]
+    assert report["summary"]["inside_interval"] == 5
+    assert report["measurement_scatter"] is None  # five distinct feeds: no replicates
+
+
+def test_the_text_rows_print_each_predictions_interval_beside_it(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main([str(STUDY_CSV), "--rows"]) == 0
+    text = capsys.readouterr().out
+    assert "95 % interval of a prediction: +-3.44 % to +-6.49 % over the rows" in text
+    row_10mm = next(line for line in text.splitlines() if line.startswith("     2 "))
+    assert row_10mm.split()[-3:] == ["2.06", "3.14", "yes"]
 
 
 def test_the_shipped_parameters_file_is_the_fit_of_the_shipped_table(
@@ -102,6 +133,8 @@ def test_the_shipped_parameters_file_is_the_fit_of_the_shipped_table(
     assert shipped["scale"] == pytest.approx(report["scale"]["value"], rel=1e-5)
     assert shipped["fractal_dimension"] == ModelParameters().fractal_dimension
     assert shipped["scale"] == ModelParameters().scale
+    covariance = report["intervals"]["covariance"]
+    assert shipped["uncertainty"] == pytest.approx(covariance, rel=1e-5)
 
 
 def test_evaluate_predicts_a_second_csv_with_the_fitted_model(
@@ -120,6 +153,18 @@ def test_evaluate_predicts_a_second_csv_with_the_fitted_model(
     # half the feed of the 50 mm point: half its force
     assert evaluation[1]["predicted_n"] == pytest.approx(fitted[4]["predicted_n"] / 2, rel=1e-12)
     assert report["evaluation_summary"]["rows"] == 2
+
+
+def test_evaluate_marks_each_held_out_row_inside_or_outside_its_interval(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    other = tmp_path / "rig_measured.csv"
+    # the 30 mm prediction is 55.36 N +- 4.55 N for a measurement
+    other.write_text(HEADER + "0.03,166.6667,52.0\n0.03,166.6667,61.0\n", encoding="utf-8")
+    report = run_json(capsys, str(STUDY_CSV), "--evaluate", str(other), "--rows")
+    assert [row["inside"] for row in report["evaluation"]] == [True, False]
+    assert report["evaluation_summary"]["inside_interval"] == 1
+    assert report["measurement_scatter"] is None  # the scatter is the fitted table's
 
 
 def test_a_belt_speed_column_is_used_row_by_row(
@@ -176,7 +221,7 @@ def test_the_text_report_shows_the_fit_and_with_rows_each_rows_error_in_percent(
     assert text[3].startswith("fit: 5 rows, relative error RMS ")
     rows = [line.split() for line in text[text.index("fit rows:") + 2 :]]
     assert [int(row[0]) for row in rows] == [2, 3, 4, 5, 6]
-    for _, size, _, _, measured, predicted, percent, _ in rows:
+    for _, size, _, _, measured, predicted, percent, _, _, _, _ in rows:
         assert float(measured) == STUDY_DEM_FORCES[round(float(size) * 100) - 1]
         # forces printed to 0.01 N and errors to 0.01 %: recomputed, they agree to 0.03 %
         assert float(percent) == pytest.approx(
