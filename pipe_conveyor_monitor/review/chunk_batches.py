@@ -392,7 +392,7 @@ def _chunk_records(
         together = decompressor.multi_decompress_to_buffer(
             zstandard.BufferWithSegments(block, frames.T.astype("<u8").tobytes()),
             decompressed_sizes=uncompressed[chunks].astype("<u8").tobytes(),
-            threads=0,
+            threads=1,  # on this thread, the GIL let go: more would take the caller's core
         )
     except zstandard.ZstdError:
         pass
