@@ -7,6 +7,8 @@ A new import that points upwards, or rclpy in a plain-Python layer, fails here b
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -92,3 +94,24 @@ def test_a_test_module_shares_nothing_with_another_but_through_a_helper(path: Pa
     """
     imported = [f"line {line}: {m}" for line, m in _imports(path) if m.startswith("test_")]
     assert not imported, imported
+
+
+@pytest.mark.parametrize("tool", ["review", "calibrate"])
+def test_the_tools_that_read_files_start_without_ros(tool: str) -> None:
+    """Review and calibrate import no ROS: rclpy would cost them 20 MiB of memory and a
+    tenth of a second at every start (what review's memory and its speed on a small file
+    are measured with).
+    """
+    loaded = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            f"import sys, pipe_conveyor_monitor.tools.{tool}; "
+            "print(sorted({m.split('.')[0] for m in sys.modules}))",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    ros = [m for m in ast.literal_eval(loaded) if m in ROS_MODULES or m.endswith("_msgs")]
+    assert not ros, f"{tool} imports {ros}"

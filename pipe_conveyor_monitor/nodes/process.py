@@ -33,7 +33,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import RCLError
 
 from pipe_conveyor_monitor.core.config_files import ConfigFileError, load_yaml
-from pipe_conveyor_monitor.core.exit_status import UNUSABLE
+from pipe_conveyor_monitor.core.exit_status import UNUSABLE, StartupError
 from pipe_conveyor_monitor.core.stop_signal import StopSignal
 from pipe_conveyor_monitor.nodes.executors import node_executor
 from pipe_conveyor_monitor.nodes.ros_parameters import (
@@ -45,7 +45,6 @@ from pipe_conveyor_monitor.nodes.systemd_notify import SystemdNotifier
 
 __all__ = [
     "NodeCommand",
-    "StartupError",
     "StopSignal",
     "check_parameters_files",
     "init_context",
@@ -72,10 +71,6 @@ def share_the_interpreter() -> None:
     Performance section has the warning latency both ways).
     """
     sys.setswitchinterval(THREAD_SWITCH_INTERVAL_S)
-
-
-class StartupError(ValueError):
-    """The process cannot start from its arguments; the message says why."""
 
 
 def check_parameters_files(arguments: Sequence[str]) -> None:

@@ -10,8 +10,7 @@ import sys
 from pipe_conveyor_monitor.acquisition.errors import AcquisitionError
 from pipe_conveyor_monitor.calibration.errors import CalibrationInputError
 from pipe_conveyor_monitor.core.config_files import ConfigFileError
-from pipe_conveyor_monitor.core.exit_status import UNUSABLE
-from pipe_conveyor_monitor.nodes.process import StartupError
+from pipe_conveyor_monitor.core.exit_status import UNUSABLE, StartupError
 from pipe_conveyor_monitor.physics.errors import ModelDomainError
 from pipe_conveyor_monitor.review.errors import ReviewError
 from pipe_conveyor_monitor.tools.errors import ToolError

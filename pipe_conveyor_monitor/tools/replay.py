@@ -30,13 +30,10 @@ from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from pipe_conveyor_monitor.core.exit_status import StartupError
 from pipe_conveyor_monitor.core.units import NS_PER_S
 from pipe_conveyor_monitor.nodes.messages import message_class, stamp_from_ns
-from pipe_conveyor_monitor.nodes.process import (
-    StartupError,
-    StopSignal,
-    init_context,
-)
+from pipe_conveyor_monitor.nodes.process import StopSignal, init_context
 from pipe_conveyor_monitor.review.batch_order import messages_in_order
 from pipe_conveyor_monitor.review.playback import Pace, TopicChoice, recorded_qos
 from pipe_conveyor_monitor.review.recordings import Recordings
