@@ -23,12 +23,14 @@ from pipe_conveyor_monitor.physics.prediction_interval import (
     MeasuredScatter,
     student_quantile,
 )
+from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 from pipe_conveyor_monitor.review.steady_windows import SteadyWindow
 
 __all__ = [
     "WARNING_ROWS_SHOWN",
     "CalibrationReport",
     "Estimate",
+    "FeedPrediction",
     "FitRow",
     "FitSummary",
     "FitWarning",
@@ -172,6 +174,71 @@ class FitRow:
 
 
 @dataclasses.dataclass(frozen=True)
+class FeedPrediction:
+    """The fitted model's prediction (N) for a feed asked for (``--predict``), with the
+    half-widths (N) of its 95 % interval and of a measurement's (None without degrees of
+    freedom).
+    """
+
+    particle_size_m: float
+    mass_flow_kg_s: float
+    belt_speed_m_s: float
+    predicted_n: float
+    interval_n: float | None
+    measurement_interval_n: float | None
+
+    def text(self) -> str:
+        feed = (
+            f"{1e3 * self.particle_size_m:.4g} mm, {self.mass_flow_kg_s:.5g} kg/s, "
+            f"{self.belt_speed_m_s:.4g} m/s"
+        )
+        if self.interval_n is None or self.measurement_interval_n is None:
+            sure = " (no interval: the fit has no degrees of freedom)"
+        else:
+            sure = (
+                f" +- {self.interval_n:.3g} N ({100 * INTERVAL_CONFIDENCE:g} %, the model's value),"
+                f" +- {self.measurement_interval_n:.3g} N (a measurement)"
+            )
+        return f"prediction at {feed}: {self.predicted_n:.4g} N{sure}"
+
+
+def feed_predictions(
+    result: CalibrationResult, feeds: list[tuple[float, float, float]]
+) -> list[FeedPrediction]:
+    """The fitted model's prediction for each of ``feeds`` (particle size m, mass flow
+    kg/s, belt speed m/s), with its intervals.
+    """
+    fitted = result.parameters
+    sizes, flows, speeds = (
+        np.array(column, dtype=np.float64) for column in zip(*feeds, strict=True)
+    )
+    predicted = LateralForceModel(fitted).predict(sizes, flows, speeds)
+    uncertainty = result.uncertainty
+    found = []
+    for k, force in enumerate(predicted.tolist()):
+        size = float(sizes[k])
+        interval = measurement = None
+        if uncertainty is not None:
+            interval = force * float(uncertainty.relative_half_width(size, fitted.inner_diameter))
+            measurement = force * float(
+                uncertainty.relative_half_width(
+                    size, fitted.inner_diameter, scatter=uncertainty.residual_scatter
+                )
+            )
+        found.append(
+            FeedPrediction(
+                size,
+                float(flows[k]),
+                float(speeds[k]),
+                force,
+                interval,
+                measurement,
+            )
+        )
+    return found
+
+
+@dataclasses.dataclass(frozen=True)
 class WindowEntry:
     """A recording's steady window that became a row: its span (s), gauge and mean."""
 
@@ -234,11 +301,12 @@ class CalibrationReport:
     fit: list[FitRow] | None = None
     evaluation: list[FitRow] | None = None
     windows: list[WindowEntry] | None = None
+    predictions: list[FeedPrediction] | None = None
 
     def json(self) -> dict[str, Any]:
         """The report as JSON values (the parts not asked for left out)."""
         document = dataclasses.asdict(self)
-        for optional in ("fit", "evaluation", "windows"):
+        for optional in ("fit", "evaluation", "windows", "predictions"):
             if document[optional] is None:
                 del document[optional]
         return document
@@ -273,6 +341,7 @@ class CalibrationReport:
             origin = min((w.start for w in self.windows), default=0.0)
             lines.extend(w.text(origin) for w in self.windows)
         lines.extend(warning.text() for warning in self.warnings)
+        lines.extend(prediction.text() for prediction in self.predictions or ())
         for title, rows in (("fit", self.fit), ("evaluation", self.evaluation)):
             if rows:
                 lines += [f"{title} rows:", FitRow.HEADER, *(row.text() for row in rows)]

@@ -2,7 +2,7 @@
 the supervisor's recordings.
 
     calibrate DATA.csv [--params-file BASE.yaml] [--belt-speed V] [--output FIT.yaml]
-              [--evaluate OTHER.csv] [--rows] [--json]
+              [--evaluate OTHER.csv] [--predict SIZE FLOW [SPEED]]... [--rows] [--json]
     calibrate --mcap FILE.mcap... [--steady-for S] [--settle S] [--feed-tolerance R]
               [--ripple-period S] [...]
     calibrate --mcap FILE.mcap... --stations [--params-file SUPERVISOR.yaml]
@@ -35,6 +35,7 @@ supervisor's ``station.band`` set: the supervisor's roller_out_of_band rule then
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from collections.abc import Sequence
@@ -49,7 +50,11 @@ from pipe_conveyor_monitor.calibration.recorded_windows import (
     recorded_windows,
     window_table,
 )
-from pipe_conveyor_monitor.calibration.report import CalibrationReport, calibration_report
+from pipe_conveyor_monitor.calibration.report import (
+    CalibrationReport,
+    calibration_report,
+    feed_predictions,
+)
 from pipe_conveyor_monitor.calibration.station_band import (
     band_samples,
     learned_band,
@@ -133,6 +138,15 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--output", type=Path, help="write the fitted parameters file here")
     parser.add_argument("--evaluate", type=Path, help="CSV of further points to predict")
+    parser.add_argument(
+        "--predict",
+        type=float,
+        nargs="+",
+        action="append",
+        metavar="VALUE",
+        help="SIZE_M MASS_FLOW_KG_S [BELT_SPEED_M_S]: also the fitted model's prediction for "
+        "this feed, with its intervals (may be given again)",
+    )
     parser.add_argument("--rows", action="store_true", help="also report every row")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument(
@@ -205,7 +219,8 @@ def _run(arguments: argparse.Namespace) -> CalibrationReport | BandReport:
             comment="lateral_force_model parameters calibrated by "
             f"`calibrate {_source(arguments)}`",
         )
-    return calibration_report(
+    feeds = _feeds(arguments.predict or [], belt_speed, bounds)
+    report = calibration_report(
         result,
         table,
         evaluation,
@@ -222,6 +237,53 @@ def _run(arguments: argparse.Namespace) -> CalibrationReport | BandReport:
             [w.samples for w in windows],
         ),
     )
+    if feeds is None:
+        return report
+    return dataclasses.replace(report, predictions=feed_predictions(result, feeds))
+
+
+def _feeds(
+    asked: list[list[float]], belt_speed: float, bounds: FeedBounds
+) -> list[tuple[float, float, float]] | None:
+    """The feeds of ``--predict`` (size m, flow kg/s, speed m/s or ``belt_speed``), each
+    value inside the model's bounds; None when none was asked for.
+
+    Raises:
+        ToolInputError: a feed of other than two or three values, or a value outside.
+    """
+    if not asked:
+        return None
+    rows = []
+    for values in asked:
+        if len(values) not in (2, 3):
+            raise ToolInputError(
+                f"--predict takes SIZE_M MASS_FLOW_KG_S [BELT_SPEED_M_S], got {len(values)} values"
+            )
+        size, flow, speed = (*values, belt_speed)[:3]
+        for name, value, good, allowed in (
+            (
+                "particle size",
+                size,
+                0 < size < bounds.max_particle_size,
+                f"(0, {bounds.max_particle_size:g}) m",
+            ),
+            (
+                "mass flow",
+                flow,
+                0 < flow <= bounds.max_mass_flow,
+                f"(0, {bounds.max_mass_flow:g}] kg/s",
+            ),
+            (
+                "belt speed",
+                speed,
+                bounds.min_belt_speed <= speed <= bounds.max_belt_speed,
+                f"[{bounds.min_belt_speed:g}, {bounds.max_belt_speed:g}] m/s",
+            ),
+        ):
+            if not good:  # NaN too
+                raise ToolInputError(f"--predict: {name} must lie in {allowed}, got {value:g}")
+        rows.append((size, flow, speed))
+    return rows
 
 
 def _uncertainty_mapping(result: CalibrationResult) -> dict[str, float | int]:

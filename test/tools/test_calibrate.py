@@ -23,6 +23,7 @@ from pipe_conveyor_monitor.calibration.recorded_windows import (
 from pipe_conveyor_monitor.core.units import nanoseconds
 from pipe_conveyor_monitor.nodes.lateral_force_model import LateralForceModelNode
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
+from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 from pipe_conveyor_monitor.review.recordings import Recordings
 from pipe_conveyor_monitor.review.setting_changes import SettingChange
 from pipe_conveyor_monitor.review.steady_windows import WindowSettings
@@ -427,3 +428,36 @@ def test_the_model_parameters_in_force_over_the_windows_are_used_and_a_change_be
     assert "/lateral_force_model's bulk_density changed from 1200.0 to 900.0 before the window" in (
         str(refused.value)
     )
+
+
+def test_predict_gives_any_feeds_prediction_with_its_intervals(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    report = run_json(
+        capsys, str(STUDY_CSV), "--predict", "0.03", "166.6667", "--predict", "0.06", "80", "3"
+    )
+    at_30mm, at_60mm = report["predictions"]
+    fitted = LateralForceModel(ModelParameters())
+    # the 30 mm row's feed: the row's prediction and intervals (3.44 % is the narrowest)
+    assert at_30mm["predicted_n"] == pytest.approx(55.36, abs=0.01)
+    assert at_30mm["interval_n"] / at_30mm["predicted_n"] == pytest.approx(0.0344, abs=1e-4)
+    assert at_60mm["belt_speed_m_s"] == 3.0
+    assert at_60mm["predicted_n"] == pytest.approx(float(fitted.predict(0.06, 80.0, 3.0)), rel=1e-5)
+    # beyond the largest size fitted the model is less sure than at it (50 mm: +-5.05 %)
+    assert at_60mm["interval_n"] / at_60mm["predicted_n"] > 0.0505
+    assert at_60mm["measurement_interval_n"] > at_60mm["interval_n"]
+
+
+@pytest.mark.parametrize(
+    ("values", "named"),
+    [
+        (["0.3", "100"], "--predict: particle size must lie in (0, 0.25) m, got 0.3"),
+        (["0.03", "nan"], "--predict: mass flow must lie in (0, 11781] kg/s, got nan"),
+        (["0.03", "100", "50"], "--predict: belt speed must lie in [0.01, 20] m/s, got 50"),
+        (["0.03"], "--predict takes SIZE_M MASS_FLOW_KG_S [BELT_SPEED_M_S], got 1 values"),
+    ],
+)
+def test_a_feed_to_predict_outside_the_models_bounds_is_refused_naming_it(
+    capsys: pytest.CaptureFixture[str], values: list[str], named: str
+) -> None:
+    assert refusal(capsys, str(STUDY_CSV), "--predict", *values) == f"calibrate: error: {named}"
