@@ -45,7 +45,11 @@ from pipe_conveyor_monitor.nodes.suite_node import SuiteNode
 from pipe_conveyor_monitor.physics.errors import ModelDomainError
 from pipe_conveyor_monitor.physics.fill import fill_ratio
 from pipe_conveyor_monitor.physics.parameters import ModelParameters
-from pipe_conveyor_monitor.physics.prediction_interval import FitUncertainty
+from pipe_conveyor_monitor.physics.prediction_interval import (
+    INTERVAL_CONFIDENCE,
+    FitUncertainty,
+    student_quantile,
+)
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 
 __all__ = ["COMMAND", "LateralForceModelNode", "main"]
@@ -94,7 +98,7 @@ class LateralForceModelNode(SuiteNode[ModelNodeSettings]):
         self._fill_ratio: float | None = None
         self._force: float | None = None
         self._interval: float | None = None
-        self._uncertainty = settings.uncertainty
+        self._uncertainty = self._loaded(settings.uncertainty)
         self._feed_failure: ModelDomainError | None = None
         self._newest_stamp: Time | None = None
         self._activity = Activity()
@@ -126,7 +130,7 @@ class LateralForceModelNode(SuiteNode[ModelNodeSettings]):
         self._feed.default_belt_speed = settings.belt_speed
         self._feed.bounds = settings.feed_bounds
         self._health.feed_timeout = settings.feed_timeout
-        self._uncertainty = settings.uncertainty
+        self._uncertainty = self._loaded(settings.uncertainty)
         self._apply_model(settings.model)
         self._predict()
 
@@ -190,6 +194,15 @@ class LateralForceModelNode(SuiteNode[ModelNodeSettings]):
                 self._interval_pub.publish(self._stamped(self._interval))
             self._activity.gave(now_s)
         self._diagnostics.publish_if_changed(self._reports())
+
+    @staticmethod
+    def _loaded(uncertainty: FitUncertainty) -> FitUncertainty:
+        """``uncertainty``, its Student quantile worked out now (scipy loaded on a
+        parameter change, not in the first feed callback after it).
+        """
+        if uncertainty.degrees_of_freedom > 0:
+            student_quantile(INTERVAL_CONFIDENCE, uncertainty.degrees_of_freedom)
+        return uncertainty
 
     def _half_width(self, particle_size: float, force: float) -> float | None:
         """The prediction's 95 % interval's half-width (N); None where the calibration's

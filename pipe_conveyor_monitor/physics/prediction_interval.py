@@ -46,9 +46,10 @@ def student_quantile(confidence: float, degrees_of_freedom: int) -> float:
     """The two-sided Student t quantile t: P(|T| <= t) = ``confidence`` for a T with
     ``degrees_of_freedom``.
     """
-    from scipy import stats  # noqa: PLC0415 (half a second to load: only once an interval is asked)
+    # scipy.special, not scipy.stats: the same inverse, a third of a second to load, not 1.4
+    from scipy.special import stdtrit  # noqa: PLC0415 (only once an interval is asked)
 
-    return float(stats.t.ppf(0.5 + confidence / 2.0, degrees_of_freedom))
+    return float(stdtrit(degrees_of_freedom, 0.5 + confidence / 2.0))
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
