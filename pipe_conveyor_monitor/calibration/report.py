@@ -213,29 +213,16 @@ def feed_predictions(
         np.array(column, dtype=np.float64) for column in zip(*feeds, strict=True)
     )
     predicted = LateralForceModel(fitted).predict(sizes, flows, speeds)
-    uncertainty = result.uncertainty
-    found = []
-    for k, force in enumerate(predicted.tolist()):
-        size = float(sizes[k])
-        interval = measurement = None
-        if uncertainty is not None:
-            interval = force * float(uncertainty.relative_half_width(size, fitted.inner_diameter))
-            measurement = force * float(
-                uncertainty.relative_half_width(
-                    size, fitted.inner_diameter, scatter=uncertainty.residual_scatter
-                )
-            )
-        found.append(
-            FeedPrediction(
-                size,
-                float(flows[k]),
-                float(speeds[k]),
-                force,
-                interval,
-                measurement,
-            )
-        )
-    return found
+    nothing = [None] * len(feeds)
+    interval: list[float | None] = list(nothing)
+    measurement: list[float | None] = list(nothing)
+    if result.uncertainty is not None:
+        prediction, single = _relative_half_widths(result.uncertainty, sizes, fitted.inner_diameter)
+        interval, measurement = (predicted * prediction).tolist(), (predicted * single).tolist()
+    return [
+        FeedPrediction(*feed, force, i, w)
+        for feed, force, i, w in zip(feeds, predicted.tolist(), interval, measurement, strict=True)
+    ]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -403,11 +390,7 @@ def calibration_report(
 
 
 def _intervals(uncertainty: FitUncertainty, table: CalibrationTable, diameter: float) -> Intervals:
-    sizes = table.data.particle_size
-    prediction = uncertainty.relative_half_width(sizes, diameter)
-    measurement = uncertainty.relative_half_width(
-        sizes, diameter, scatter=uncertainty.residual_scatter
-    )
+    prediction, measurement = _relative_half_widths(uncertainty, table.data.particle_size, diameter)
     return Intervals(
         confidence=INTERVAL_CONFIDENCE,
         student_t=student_quantile(INTERVAL_CONFIDENCE, uncertainty.degrees_of_freedom),
@@ -415,6 +398,18 @@ def _intervals(uncertainty: FitUncertainty, table: CalibrationTable, diameter: f
         prediction_relative=(float(prediction.min()), float(prediction.max())),
         measurement_relative=(float(measurement.min()), float(measurement.max())),
         covariance=uncertainty,
+    )
+
+
+def _relative_half_widths(
+    uncertainty: FitUncertainty, sizes: FloatArray, diameter: float
+) -> tuple[FloatArray, FloatArray]:
+    """Over the prediction (1), at ``sizes`` (m): the half-widths of its 95 % interval and of
+    a measurement's (the fit's residual scatter added).
+    """
+    return (
+        uncertainty.relative_half_width(sizes, diameter),
+        uncertainty.relative_half_width(sizes, diameter, scatter=uncertainty.residual_scatter),
     )
 
 
@@ -441,11 +436,8 @@ def _rows(
         measurement: list[float | None] = list(nothing)
         inside: list[bool | None] = list(nothing)
     else:
-        sizes = data.particle_size
-        interval = (predicted * uncertainty.relative_half_width(sizes, diameter)).tolist()
-        half = predicted * uncertainty.relative_half_width(
-            sizes, diameter, scatter=uncertainty.residual_scatter
-        )
+        prediction, single = _relative_half_widths(uncertainty, data.particle_size, diameter)
+        interval, half = (predicted * prediction).tolist(), predicted * single
         measurement = half.tolist()
         inside = (np.abs(data.lateral_force - predicted) <= half).tolist()
     return [
