@@ -75,23 +75,24 @@ from pipe_conveyor_monitor.review.mcap_reading import read_index
 path = sys.argv[1]
 size = os.path.getsize(path)
 with open(path, "rb") as stream:
-    chunks = read_index(stream, size).chunks
-    rows = chunks.in_file_order()
-    offsets = chunks.offset[rows].astype(np.int64)
-    lengths = chunks.length[rows].astype(np.int64)
     decompressor = zstandard.ZstdDecompressor()
     head = 53  # a zstd chunk record's head: opcode, length, times, sizes, CRC, name, length
-    first, total = 0, 0
-    while first < len(rows):
-        last = int(np.searchsorted(offsets, offsets[first] + 16 * 2**20, "left"))
-        last = max(last - 1, first + 1)
-        base = int(offsets[first])
-        span = int(offsets[last - 1] + lengths[last - 1]) - base
-        block = memoryview(os.pread(stream.fileno(), span, base))
-        for k in range(first, last):
-            at = int(offsets[k]) - base
-            total += len(decompressor.decompress(block[at + head : at + int(lengths[k])]))
-        first = last
+    total = 0
+    for chunks in read_index(stream, size).chunks.tables(stream, size):
+        rows = chunks.in_file_order()
+        offsets = chunks.offset[rows].astype(np.int64)
+        lengths = chunks.length[rows].astype(np.int64)
+        first = 0
+        while first < len(rows):
+            last = int(np.searchsorted(offsets, offsets[first] + 16 * 2**20, "left"))
+            last = max(last - 1, first + 1)
+            base = int(offsets[first])
+            span = int(offsets[last - 1] + lengths[last - 1]) - base
+            block = memoryview(os.pread(stream.fileno(), span, base))
+            for k in range(first, last):
+                at = int(offsets[k]) - base
+                total += len(decompressor.decompress(block[at + head : at + int(lengths[k])]))
+            first = last
 print(total)
 """
 """The ceiling: the file read in 16 MiB blocks and every chunk decompressed, nothing else

@@ -33,13 +33,15 @@ from zlib_ng import zlib_ng
 from pipe_conveyor_monitor.core.free_memory import release_free_memory
 from pipe_conveyor_monitor.review.mcap_reading import (
     MAX_CHUNK_BYTES,
+    ChunkTable,
+    ChunkWindows,
     DamagedRecordError,
     DamageLog,
     FileIndex,
     Found,
     chunk_messages,
-    chunk_rows,
     indexed_chunk_records,
+    log_time_bounds,
     lost_indexed_chunk,
 )
 
@@ -175,11 +177,12 @@ def _batch(channel: list[int], log_time: list[int], datas: list[bytes]) -> Messa
 
 @dataclasses.dataclass
 class _Block:
-    """One block as read and decompressed: ``records`` holds the records of every chunk
-    that read cleanly (``fast[k]``), chunk ``k`` from ``starts[k]`` to ``ends[k]``; the
-    others are read record by record.
+    """One block as read and decompressed: the rows of ``chunks`` it holds; ``records``
+    holds the records of every chunk that read cleanly (``fast[k]``), chunk ``k`` from
+    ``starts[k]`` to ``ends[k]``; the others are read record by record.
     """
 
+    chunks: ChunkTable
     rows: np.ndarray
     records: bytes
     starts: np.ndarray
@@ -194,13 +197,12 @@ class _Block:
 
 @dataclasses.dataclass(frozen=True)
 class _Source:
-    """The file being read: its stream and size, its summary, the channels and schemas met
-    so far, the damage noted, and which channel ids the summary defines.
+    """The file being read: its stream and size, the channels and schemas met so far, the
+    damage noted, and which channel ids the summary defines.
     """
 
     stream: BinaryIO
     size: int
-    index: FileIndex
     damage: DamageLog
     channels: dict[int, Channel]
     schemas: dict[int, Schema]
@@ -225,17 +227,17 @@ def indexed_batches(
     what chunks define. With ``windows`` ([start, end) log times, ns), every message of the
     chunks that meet one of them, in start order. Closed early, it ends its reader.
     """
-    low, high, rows = chunk_rows(index.chunks, start_ns, end_ns)
     if windows is not None:
         low, high = -1, 2**64
-        met = [index.chunks.within(a, b) for a, b in windows]
-        rows = np.unique(np.concatenate(met)) if met else np.zeros(0, np.int64)
+        tables = index.chunks.tables(stream, size, windows=ChunkWindows(windows))
+    else:
+        low, high = log_time_bounds(start_ns, end_ns)
+        tables = index.chunks.tables(stream, size, start_ns, end_ns)
     known = np.zeros(65536, dtype=bool)
     known[list(index.channels)] = True
     source = _Source(
         stream,
         size,
-        index,
         damage,
         channels if channels is not None else dict(index.channels),
         schemas if schemas is not None else dict(index.schemas),
@@ -244,7 +246,10 @@ def indexed_batches(
     blocks: queue.Queue[_Block | BaseException | None] = queue.Queue()
     hand_off = _HandOff(threading.Semaphore(BLOCKS_IN_FLIGHT), threading.Event())
     reader = threading.Thread(
-        target=_read_blocks, args=(source, rows, blocks, hand_off), name="mcap-blocks", daemon=True
+        target=_read_blocks,
+        args=(source, tables, blocks, hand_off),
+        name="mcap-blocks",
+        daemon=True,
     )
     reader.start()
     taken = 0
@@ -289,24 +294,31 @@ class _HandOff:
 
 def _read_blocks(
     source: _Source,
-    rows: np.ndarray,
+    tables: Iterator[ChunkTable],
     out: queue.Queue[_Block | BaseException | None],
     hand_off: _HandOff,
 ) -> None:
-    """Read and decompress ``rows``' chunks a block at a time into ``out`` (then None)."""
-    chunks, size = source.index.chunks, source.size
+    """Read and decompress the chunks of ``tables`` a block at a time into ``out`` (then
+    None).
+    """
+    size = source.size
     try:
-        first = 0
-        while first < len(rows) and hand_off.may_start():
-            window = rows[first : first + BLOCK_ROWS]  # a year of chunks is never copied
-            offsets = chunks.offset[window].astype(np.int64)
-            lengths = chunks.length[window].astype(np.int64)
-            index_lengths = np.minimum(chunks.index_length[window].astype(np.int64), size)
-            n = _block_end(offsets, lengths + index_lengths)
-            out.put(
-                _decompressed_block(source, window[:n], offsets[:n], lengths[:n], index_lengths[:n])
-            )
-            first += n
+        for chunks in tables:
+            first = 0
+            while first < len(chunks) and hand_off.may_start():
+                rows = np.arange(first, min(first + BLOCK_ROWS, len(chunks)))
+                offsets = chunks.offset[rows].astype(np.int64)
+                lengths = chunks.length[rows].astype(np.int64)
+                index_lengths = np.minimum(chunks.index_length[rows].astype(np.int64), size)
+                n = _block_end(offsets, lengths + index_lengths)
+                out.put(
+                    _decompressed_block(
+                        source, chunks, rows[:n], offsets[:n], lengths[:n], index_lengths[:n]
+                    )
+                )
+                first += n
+            if hand_off.stop.is_set():
+                return
         out.put(None)
     except BaseException as error:  # handed to the consumer, raised there
         out.put(error)
@@ -323,8 +335,9 @@ def _block_end(offsets: np.ndarray, lengths: np.ndarray) -> int:
     return max(1, int(np.argmin(good)) if not good.all() else len(good))
 
 
-def _decompressed_block(
+def _decompressed_block(  # noqa: PLR0917 (a block's columns, taken together)
     source: _Source,
+    chunks: ChunkTable,
     rows: np.ndarray,
     offsets: np.ndarray,
     lengths: np.ndarray,
@@ -338,7 +351,7 @@ def _decompressed_block(
     block = os.pread(source.stream.fileno(), span, base)  # positional: the consumer reads too
     if len(block) < int((offsets + lengths).max()) - base:
         nothing = np.zeros(len(rows), dtype=np.int64)
-        return _Block(rows, b"", nothing, nothing, np.zeros(len(rows), dtype=bool))
+        return _Block(chunks, rows, b"", nothing, nothing, np.zeros(len(rows), dtype=bool))
     view = np.frombuffer(block, dtype=np.uint8)
     at = offsets - base
     fits = (lengths >= ZSTD_CHUNK_HEAD_BYTES) & (lengths <= MAX_CHUNK_BYTES + 1024)
@@ -365,6 +378,7 @@ def _decompressed_block(
     starts = ends - declared
     index_at = at + lengths
     return _Block(
+        chunks,
         rows,
         b"".join(parts[k] for k in np.flatnonzero(fast).tolist()),
         starts,
@@ -449,14 +463,13 @@ def _block_messages(source: _Source, block: _Block) -> MessageBatch:
         if block.fast[k] and framed is not None:
             parts.append(batch.rows(slice(bounds[k], bounds[k + 1])))
         else:
-            parts.extend(_slow_chunk(source, int(block.rows[k])))
+            parts.extend(_slow_chunk(source, block.chunks, int(block.rows[k])))
     parts = [p for p in parts if len(p)]
     return MessageBatch.joined(parts) if parts else EMPTY
 
 
-def _slow_chunk(source: _Source, row: int) -> Iterator[MessageBatch]:
+def _slow_chunk(source: _Source, chunks: ChunkTable, row: int) -> Iterator[MessageBatch]:
     """One chunk record by record, as :func:`mcap_reading.indexed_messages` reads it."""
-    chunks = source.index.chunks
     offset, length = int(chunks.offset[row]), int(chunks.length[row])
     try:
         records = indexed_chunk_records(source.stream, source.size, offset, length)
@@ -765,7 +778,9 @@ def _with_lockstep(
     chunk order.
     """
     block.fast[retried] = False
-    retry = _Block(block.rows, block.records, block.starts, block.ends, np.zeros_like(block.fast))
+    retry = _Block(
+        block.chunks, block.rows, block.records, block.starts, block.ends, np.zeros_like(block.fast)
+    )
     retry.fast[retried] = True
     framed = _framed(retry)
     block.fast[retried] = retry.fast[retried]
