@@ -66,7 +66,7 @@ def cross_check_all(
             cross_check(recordings, suite, incident)
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(slots=True)  # one for each of a year's incidents
 class _Check:
     """One incident while the sweep passes it."""
 
