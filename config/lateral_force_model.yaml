@@ -12,6 +12,7 @@
       q_log_scale_covariance: -7.53968e-4 # 1
       log_scale_variance: 1.81495e-3      # 1
       residual_scatter: 0.0234359         # s, relative, 1
+      measurement_scatter: 0.0234359      # sigma, one measurement about the model (no replicates: s)
       degrees_of_freedom: 3               # 5 rows less 2; 0: no interval published
       fractal_dimension: 2.49406          # the Q and C of that fit (another: no interval)
       scale: 0.460476

@@ -4,7 +4,9 @@
 /**/supervisor:
   ros__parameters:
     absolute_limit: 150.0             # N, measured force above which the belt is at risk (ERROR)
-    prediction_tolerance: 0.2         # 1, measured may exceed predicted by this share (WARN)
+    prediction_tolerance: 0.2         # 1, measured may exceed predicted by this share (WARN);
+                                      # auto: a measurement's 95 % interval from the model
+    prediction_tolerance_floor: 0.05  # 1, the least tolerance auto takes
     debounce: 0.5                     # s, for how long before the WARN
     fill_ratio_limit: 0.75            # 1; design practice runs pipe conveyors at 71-77 % fill
     max_lump_size: 0.05               # m; the largest calibrated particle size

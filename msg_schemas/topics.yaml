@@ -53,14 +53,14 @@ topics:
   - name: model/lateral_force_interval
     type: geometry_msgs/msg/WrenchStamped
     publishers: [lateral_force_model]
-    subscribers: [supervisor]   # recorded
+    subscribers: [supervisor]   # recorded; prediction_tolerance auto takes force.y
     qos: stream
     units: N
     fields:
       header.stamp: that of the prediction it belongs to (model/lateral_force, published just before it)
       header.frame_id: that of the prediction
       wrench.force.x: half-width of the prediction's 95 % interval, N, from the calibration's covariance of Q and ln C (parameters uncertainty.*); published only with a prediction and only when the calibration had degrees of freedom (uncertainty.degrees_of_freedom > 0)
-      wrench.force.y: unused, 0
+      wrench.force.y: half-width of a measurement's 95 % interval about the prediction, N, t sqrt(u^2 + sigma^2) times the prediction (sigma = uncertainty.measurement_scatter); the supervisor's prediction_tolerance auto is force.y over the prediction of the same stamp
       wrench.force.z: unused, 0
       wrench.torque: unused, 0
 

@@ -37,12 +37,13 @@ def _value(value: object) -> str:
 
 def _row(name: str, parameter: NodeParameter) -> str:
     spec = parameter.spec
-    if spec.choices:
-        allowed = ", ".join(f"`{c}`" for c in spec.choices)
-    elif math.isfinite(spec.low) and math.isfinite(spec.high):
-        allowed = f"[{_number(spec.low)}, {_number(spec.high)}]"
-    else:
-        allowed = ""
+    words = ", ".join(f"`{c}`" for c in spec.choices)
+    span = (
+        f"[{_number(spec.low)}, {_number(spec.high)}]"
+        if math.isfinite(spec.low) and math.isfinite(spec.high)
+        else ""
+    )
+    allowed = f"{span} or {words}" if parameter.is_number_or_word else words or span
     meaning = spec.description + (" (read-only)" if spec.read_only else "")
     return f"| `{name}` | {_value(parameter.default)} | {spec.unit} | {allowed} | {meaning} |"
 

@@ -279,6 +279,10 @@ class CalibrationReport:
     """None: the fit has no degrees of freedom."""
     measurement_scatter: MeasuredScatter | None
     """What replicate rows or the recording's windows measured (None: neither)."""
+    sample_interval: tuple[float, float] | None
+    """(narrowest, widest) half-width over the prediction (1) of one sample's 95 % interval
+    over the rows, with the measured scatter: the tolerance ``prediction_tolerance: auto``
+    takes with the parameters written (None: no scatter measured, or no interval)."""
     summary: FitSummary
     warnings: list[FitWarning]
     evaluation_summary: FitSummary | None
@@ -320,6 +324,13 @@ class CalibrationReport:
                 f"measurement scatter: {100 * scatter.relative:.2f} % (relative standard "
                 f"deviation, pooled over {scatter.groups} {source}, "
                 f"{scatter.degrees_of_freedom} degrees of freedom)"
+            )
+        if self.sample_interval is not None:
+            low, high = self.sample_interval
+            lines.append(
+                f"95 % interval of one sample: +-{100 * low:.2f} % to +-{100 * high:.2f} % "
+                "over the rows (the measurement scatter added; what prediction_tolerance: "
+                "auto takes)"
             )
         if self.evaluation_summary is not None:
             lines.append(f"evaluation: {self.evaluation_summary.text()}")
@@ -373,6 +384,13 @@ def calibration_report(
         scale=Estimate(fitted.scale, result.scale_stderr),
         intervals=None if uncertainty is None else _intervals(uncertainty, table, diameter),
         measurement_scatter=measurement_scatter,
+        sample_interval=None
+        if uncertainty is None or measurement_scatter is None
+        else _widths(
+            uncertainty.relative_half_width(
+                table.data.particle_size, diameter, scatter=measurement_scatter.relative
+            )
+        ),
         summary=FitSummary.of(table, result.relative_error, _inside(fit_rows)),
         warnings=warnings,
         evaluation_summary=None
@@ -395,10 +413,15 @@ def _intervals(uncertainty: FitUncertainty, table: CalibrationTable, diameter: f
         confidence=INTERVAL_CONFIDENCE,
         student_t=student_quantile(INTERVAL_CONFIDENCE, uncertainty.degrees_of_freedom),
         degrees_of_freedom=uncertainty.degrees_of_freedom,
-        prediction_relative=(float(prediction.min()), float(prediction.max())),
-        measurement_relative=(float(measurement.min()), float(measurement.max())),
+        prediction_relative=_widths(prediction),
+        measurement_relative=_widths(measurement),
         covariance=uncertainty,
     )
+
+
+def _widths(relative: FloatArray) -> tuple[float, float]:
+    """The narrowest and widest of ``relative`` half-widths."""
+    return float(relative.min()), float(relative.max())
 
 
 def _relative_half_widths(

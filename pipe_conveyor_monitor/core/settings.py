@@ -8,6 +8,10 @@ A field's parameter name is its own, after the group's prefix, unless the declar
 it (``name=``: a field in seconds ``idle_timeout_s`` set as ``idle_timeout``). A field with
 neither mark is not a parameter: the code that builds the settings gives it.
 
+A setting declared ``float | str`` is a number or one of its ``choices``, a word that
+says where the number comes from (``prediction_tolerance: auto``); as a ROS parameter it
+is dynamically typed.
+
 The texts of a declaration (meaning, unit, choices) may hold ``{label}`` fields, filled in
 with the labels of the group that holds it: one declaration serves each quantity of a node
 that reads three alike. A choice that fills in to ``a|b`` is the choices ``a`` and ``b``.
@@ -24,6 +28,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 __all__ = [
+    "NUMBER_OR_WORD",
     "DeclaredSetting",
     "ParameterSpec",
     "SettingValueError",
@@ -33,6 +38,8 @@ __all__ = [
     "settings_from",
 ]
 
+NUMBER_OR_WORD = float | str
+"""The type of a setting that is a number or one of its choices."""
 SPEC_KEY = "parameter_spec"
 GROUP_KEY = "parameter_group"
 T = TypeVar("T")
@@ -195,9 +202,26 @@ def _values_of(kind: type, values: Mapping[str, Any], prefix: str) -> dict[str, 
             kwargs[field.name] = dataclasses.replace(defaults, **changed)
         elif SPEC_KEY in field.metadata:
             name = prefix + (field.metadata[SPEC_KEY].name or field.name)
-            if name in values:
+            if name in values and hints[field.name] == NUMBER_OR_WORD:
+                choices = field.metadata[SPEC_KEY].choices
+                kwargs[field.name] = _number_or_word(values[name], name, choices)
+            elif name in values:
                 kwargs[field.name] = _typed(hints[field.name], values[name], name)
     return kwargs
+
+
+def _number_or_word(value: object, name: str, choices: tuple[str, ...]) -> float | str:
+    """``value`` as a number-or-word setting takes it: a number as a float, or one of
+    ``choices``.
+
+    Raises:
+        SettingValueError: anything else.
+    """
+    if isinstance(value, str) and value in choices:
+        return value
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise SettingValueError(f"{name} must be a number or {' or '.join(choices)}, got {value!r}")
+    return float(value)
 
 
 def _typed(kind: Any, value: Any, name: str) -> Any:  # noqa: ANN401 (a setting's type and value)

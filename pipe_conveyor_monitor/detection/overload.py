@@ -5,7 +5,11 @@ work). Each rule watches one value of one subject (a gauge, the feed, the predic
 
 - ``absolute_limit`` (ERROR, at once): measured force (N) above ``absolute_limit``;
 - ``exceeds_prediction`` (WARN, after ``debounce``): measured / predicted above
-  1 + ``prediction_tolerance``;
+  1 + ``prediction_tolerance``; with ``prediction_tolerance: auto``, the tolerance is the
+  half-width of a measurement's 95 % interval over the prediction of the same stamp (the
+  model's ``model/lateral_force_interval``, :meth:`OverloadDetector.prediction_interval`),
+  at least ``prediction_tolerance_floor``, and the floor while no interval was heard within
+  ``stale_timeout``;
 - ``overfeed`` (WARN, at once): fill ratio above ``fill_ratio_limit``;
 - ``oversize`` (WARN, at once): particle size (m) above ``max_lump_size``;
 - ``stale_measurement``, ``stale_prediction`` (STALE, at once): no input for longer than
@@ -64,7 +68,7 @@ import math
 from collections.abc import Callable
 
 from pipe_conveyor_monitor.core.levels import Level, rolled_up
-from pipe_conveyor_monitor.core.settings import setting
+from pipe_conveyor_monitor.core.settings import NUMBER_OR_WORD, setting
 from pipe_conveyor_monitor.detection.input_screen import InputScreen, ScreenLimits
 from pipe_conveyor_monitor.detection.numbers import fixed
 from pipe_conveyor_monitor.detection.overlap_trend import OverlapContinuity, OverlapTrend
@@ -79,6 +83,7 @@ from pipe_conveyor_monitor.detection.station_pattern import (
 )
 
 __all__ = [
+    "AUTO_TOLERANCE",
     "STATION_RULES",
     "DetectionLimits",
     "Incident",
@@ -88,6 +93,8 @@ __all__ = [
     "Transition",
 ]
 
+AUTO_TOLERANCE = "auto"
+"""``prediction_tolerance``'s word: the tolerance from the model's interval."""
 BEFORE_FIRST_MEASUREMENT = "measurement"
 """The subject of staleness while no gauge is known (gauges learnt from traffic)."""
 
@@ -142,9 +149,20 @@ class DetectionLimits:
     absolute_limit: float = setting(
         150.0, "measured force above which the belt is at risk (ERROR)", "N", 0.0, 1.0e6
     )
-    prediction_tolerance: float = setting(
+    prediction_tolerance: NUMBER_OR_WORD = setting(
         0.2,
-        "share by which measured may exceed predicted before a WARN; above the model's error",
+        "share by which measured may exceed predicted before a WARN; above the model's error. "
+        "auto: a measurement's 95 % interval over the prediction, from the model's "
+        "calibration (model/lateral_force_interval), at least prediction_tolerance_floor",
+        "1",
+        0.0,
+        10.0,
+        choices=(AUTO_TOLERANCE,),
+    )
+    prediction_tolerance_floor: float = setting(
+        0.05,
+        "the least tolerance auto takes, and the one it takes while the model publishes no "
+        "interval",
         "1",
         0.0,
         10.0,
@@ -221,6 +239,13 @@ class DetectionLimits:
         0.0,
         3600.0,
     )
+
+    def __post_init__(self) -> None:
+        tolerance = self.prediction_tolerance
+        if isinstance(tolerance, str) and tolerance != AUTO_TOLERANCE:
+            raise ValueError(
+                f"prediction_tolerance must be a number or {AUTO_TOLERANCE}, got {tolerance!r}"
+            )
 
 
 @dataclasses.dataclass
@@ -359,7 +384,12 @@ class OverloadDetector:
         """When detection (re)started: the clock began, or jumped, to this time (s)."""
         self._watches: dict[tuple[Rule, str], _Watch] = {}
         self._predicted: float | None = None
+        self._prediction_stamp: float | None = None
         self._last_prediction = now
+        self._interval: tuple[float, float] | None = None
+        """A measurement's interval over the prediction (1), and when it was heard (s)."""
+        self._pending_interval: tuple[float, float] | None = None
+        """An interval (stamp s, half-width N) heard before its prediction."""
         self._last_measurement = dict.fromkeys(self.screen.limits.gauges, now)
         self._no_gauge_since = now
         self._onset = DepartureOnset(max(self.limits.roller_band_debounce, MIN_ONSET_SPAN))
@@ -407,7 +437,7 @@ class OverloadDetector:
                 gauge,
                 stamp,
                 ratio,
-                1.0 + limits.prediction_tolerance,
+                1.0 + self.prediction_tolerance(),
                 debounce=limits.debounce,
                 measured=force,
                 predicted=self._predicted,
@@ -415,15 +445,58 @@ class OverloadDetector:
         transitions += self._refresh(Rule.STALE_MEASUREMENT, BEFORE_FIRST_MEASUREMENT, self._now)
         return transitions + self._refresh(Rule.STALE_MEASUREMENT, gauge, self._now)
 
-    def predict(self, force: float, arrival: float) -> Judgement:
-        """A predicted force (N) received at ``arrival``."""
+    def predict(self, force: float, arrival: float, stamp: float | None = None) -> Judgement:
+        """A predicted force (N) received at ``arrival``, stamped ``stamp`` (s)."""
         transitions = self._advance(arrival)
         if not self.screen.value("prediction", force, self._now, positive=False):
             return self._judged(False, transitions)
         self._predicted = force
+        self._prediction_stamp = stamp
         self._last_prediction = self._now
+        pending = self._pending_interval
+        if pending is not None and stamp is not None and pending[0] == stamp:
+            self._take_interval(pending[1])
         transitions += self._refresh(Rule.STALE_PREDICTION, "prediction", self._now)
         return self._judged(True, transitions)
+
+    def prediction_interval(self, half_width: float, stamp: float, arrival: float) -> Judgement:
+        """The half-width (N) of a measurement's 95 % interval about the prediction stamped
+        ``stamp`` (s), received at ``arrival``: before or after that prediction, it is
+        taken with it, as a share of it (:meth:`prediction_tolerance`).
+        """
+        transitions = self._advance(arrival)
+        if not self.screen.value("prediction_interval", half_width, self._now, positive=False):
+            return self._judged(False, transitions)
+        if stamp == self._prediction_stamp:
+            self._take_interval(half_width)
+        else:
+            self._pending_interval = (stamp, half_width)
+        return self._judged(True, transitions)
+
+    def _take_interval(self, half_width: float) -> None:
+        self._pending_interval = None
+        if self._predicted is not None and self._predicted > 0.0:
+            self._interval = (half_width / self._predicted, self._now)
+
+    def prediction_tolerance(self) -> float:
+        """The tolerance the relative rule takes now (1): ``prediction_tolerance``; for
+        ``auto``, the latest interval's share heard within ``stale_timeout``, at least the
+        floor, and the floor without one.
+        """
+        tolerance = self.limits.prediction_tolerance
+        if not isinstance(tolerance, str):
+            return tolerance
+        floor = self.limits.prediction_tolerance_floor
+        interval = self.interval_share()
+        return floor if interval is None else max(floor, interval)
+
+    def interval_share(self) -> float | None:
+        """The latest measurement interval's share of its prediction (1), if it was heard
+        within ``stale_timeout``.
+        """
+        if self._interval is None or self._now - self._interval[1] > self.limits.stale_timeout:
+            return None
+        return self._interval[0]
 
     def fill_ratio(self, value: float, arrival: float) -> Judgement:
         """The feed's fill ratio (1), received at ``arrival``."""

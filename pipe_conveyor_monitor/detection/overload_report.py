@@ -10,7 +10,12 @@ from collections.abc import Mapping
 
 from pipe_conveyor_monitor.core.levels import HealthReport, Level, rolled_up
 from pipe_conveyor_monitor.detection.numbers import fixed
-from pipe_conveyor_monitor.detection.overload import DetectionLimits, Incident, Transition
+from pipe_conveyor_monitor.detection.overload import (
+    AUTO_TOLERANCE,
+    DetectionLimits,
+    Incident,
+    Transition,
+)
 
 __all__ = [
     "TransitionReport",
@@ -109,6 +114,17 @@ def incident_record(incident: Incident) -> dict[str, object]:
     }
 
 
+def _tolerance_text(limits: DetectionLimits, tolerance: float, interval: float | None) -> str:
+    """The relative rule's tolerance in use, and for ``auto`` whence."""
+    if not isinstance(limits.prediction_tolerance, str):
+        return f"{tolerance:g}"
+    if interval is None:
+        return f"{AUTO_TOLERANCE}: {tolerance:g} (the floor: no interval heard)"
+    if interval < tolerance:
+        return f"{AUTO_TOLERANCE}: {tolerance:g} (the floor, above the interval {interval:.3g})"
+    return f"{AUTO_TOLERANCE}: {tolerance:.3g} (a measurement's 95 % interval)"
+
+
 def overload_report(
     open_incidents: list[Incident],
     *,
@@ -117,10 +133,14 @@ def overload_report(
     limits: DetectionLimits,
     predicted: float | None,
     measured: Mapping[str, float],
+    tolerance: float,
+    interval: float | None,
 ) -> HealthReport:
     """The overload status: ``level`` (detection's parts rolled up), every open incident in
     words, the counts, which parts are stale, the newest forces (N), each gauge's level (its
-    open incidents rolled up, ``level.<gauge>``) and the force thresholds.
+    open incidents rolled up, ``level.<gauge>``) and the force thresholds: the relative
+    rule's ``tolerance`` in use, and for ``auto`` where it comes from (``interval``: the
+    share of a measurement's interval heard, None: none).
     """
     stale = sorted({i.subject for i in open_incidents if i.level is Level.STALE})
     values = {
@@ -129,7 +149,7 @@ def overload_report(
         "stale": ", ".join(stale) or "none",
         "predicted_force_n": "none" if predicted is None else _number(predicted),
         "absolute_limit_n": f"{limits.absolute_limit:g}",
-        "prediction_tolerance": f"{limits.prediction_tolerance:g}",
+        "prediction_tolerance": _tolerance_text(limits, tolerance, interval),
     } | {f"measured_force_n.{gauge}": _number(force) for gauge, force in measured.items()}
     for gauge in measured:
         gauge_level = rolled_up(i.level for i in open_incidents if i.subject == gauge)

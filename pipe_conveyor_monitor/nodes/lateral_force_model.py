@@ -7,7 +7,8 @@ stamped with the receipt time of the newest feed input), after it, where the cal
 covariance is known (parameters ``uncertainty.*``, which ``calibrate --output`` writes, of
 the fit that gave ``fractal_dimension`` and ``scale``),
 ``model/lateral_force_interval`` (geometry_msgs/WrenchStamped, the same stamp and frame,
-force.x the half-width of the prediction's 95 % interval in N), ``model/fill_ratio``
+force.x the half-width of the prediction's 95 % interval in N, force.y a measurement's,
+which the supervisor's ``prediction_tolerance: auto`` takes), ``model/fill_ratio``
 (std_msgs/Float64) and its health on ``/diagnostics``, on each feed input, and only while
 every input it uses is younger than ``feed_timeout``: a PLC that stops answering leaves no
 prediction made from its last value (the supervisor's stale_prediction then opens). See
@@ -97,7 +98,8 @@ class LateralForceModelNode(SuiteNode[ModelNodeSettings]):
         self._apply_model(settings.model)
         self._fill_ratio: float | None = None
         self._force: float | None = None
-        self._interval: float | None = None
+        self._interval: tuple[float, float] | None = None
+        """The half-widths (N) of the prediction's 95 % interval and of a measurement's."""
         self._uncertainty = self._loaded(settings.uncertainty)
         self._feed_failure: ModelDomainError | None = None
         self._newest_stamp: Time | None = None
@@ -191,7 +193,7 @@ class LateralForceModelNode(SuiteNode[ModelNodeSettings]):
         if self._force is not None:
             self._force_pub.publish(self._stamped(self._force))
             if self._interval is not None:
-                self._interval_pub.publish(self._stamped(self._interval))
+                self._interval_pub.publish(self._stamped(*self._interval))
             self._activity.gave(now_s)
         self._diagnostics.publish_if_changed(self._reports())
 
@@ -204,23 +206,29 @@ class LateralForceModelNode(SuiteNode[ModelNodeSettings]):
             student_quantile(INTERVAL_CONFIDENCE, uncertainty.degrees_of_freedom)
         return uncertainty
 
-    def _half_width(self, particle_size: float, force: float) -> float | None:
-        """The prediction's 95 % interval's half-width (N); None where the calibration's
-        covariance is not known.
+    def _half_width(self, particle_size: float, force: float) -> tuple[float, float] | None:
+        """The half-widths (N) of the prediction's 95 % interval and of a measurement's;
+        None where the calibration's covariance is not known.
         """
         model = self._model_parameters
         if model is None or not self._uncertainty.belongs_to(model.fractal_dimension, model.scale):
             return None
         diameter = model.inner_diameter
-        return float(force * self._uncertainty.relative_half_width(particle_size, diameter))
+        return (
+            float(force * self._uncertainty.relative_half_width(particle_size, diameter)),
+            float(force * self._uncertainty.measurement_half_width(particle_size, diameter)),
+        )
 
-    def _stamped(self, value: float) -> WrenchStamped:
-        """``value`` (N) as force.x, stamped with the newest feed input's receipt time."""
+    def _stamped(self, value: float, other: float = 0.0) -> WrenchStamped:
+        """``value`` (N) as force.x (``other`` as force.y), stamped with the newest feed
+        input's receipt time.
+        """
         assert self._newest_stamp is not None  # as _predict checked
         message = WrenchStamped()
         message.header.stamp = self._newest_stamp.to_msg()
         message.header.frame_id = str(self.get_parameter("frame_id").value)
         message.wrench.force.x = value
+        message.wrench.force.y = other
         return message
 
     # --- diagnostics --------------------------------------------------------------------
@@ -231,13 +239,21 @@ class LateralForceModelNode(SuiteNode[ModelNodeSettings]):
             self._feed, now, fill_ratio=self._fill_ratio, defect=self._defect or self._feed_failure
         )
         predicted = "none" if self._force is None else f"{self._force:.6g}"
-        interval = "none" if self._interval is None else f"{self._interval:.6g}"
+        interval, measurement = (
+            ("none", "none")
+            if self._interval is None
+            else (f"{self._interval[0]:.6g}", f"{self._interval[1]:.6g}")
+        )
         return {
             STATUS_PART: HealthReport(
                 level=report.level,
                 message=report.message,
                 values=report.values
-                | {"predicted_force_n": predicted, "interval_half_width_n": interval}
+                | {
+                    "predicted_force_n": predicted,
+                    "interval_half_width_n": interval,
+                    "measurement_half_width_n": measurement,
+                }
                 | self._feed_origins()
                 | self._activity.values(now),
             )

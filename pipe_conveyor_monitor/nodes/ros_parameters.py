@@ -8,6 +8,8 @@ value and reason (the node's process prints it as one line):
 - a whole number where a double is declared is taken as that double (``absolute_limit:
   100``, ``ros2 param set ... publish_rate 7``), in lists too;
 - a value of the wrong type, outside its range or not among its choices is refused;
+- a setting that is a number or a word (``prediction_tolerance``: a share, or ``auto``) is
+  declared dynamically typed, and takes a number in its range or one of its words only;
 - an empty list (``gauges: []`` in a file, ``-p 'gauges:=[]'``, which rcl passes without a
   type) is taken as an empty list of the declared type, and refused where the list needs
   entries (every list but those that say what empty means); a list of names (``gauges``)
@@ -34,7 +36,12 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from pipe_conveyor_monitor.core.settings import DeclaredSetting, ParameterSpec, declared_settings
+from pipe_conveyor_monitor.core.settings import (
+    NUMBER_OR_WORD,
+    DeclaredSetting,
+    ParameterSpec,
+    declared_settings,
+)
 
 __all__ = [
     "NodeParameter",
@@ -97,6 +104,11 @@ class NodeParameter:
     def is_double(self) -> bool:
         """Declared as a double (or a list of doubles)."""
         return self.item_kind is float
+
+    @property
+    def is_number_or_word(self) -> bool:
+        """Declared as a number or one of its choices (dynamically typed)."""
+        return bool(self.setting.kind == NUMBER_OR_WORD)
 
     @property
     def is_integer(self) -> bool:
@@ -180,6 +192,12 @@ def _problem(name: str, value: Any, parameter: NodeParameter) -> str | None:  # 
     if parameter.is_list:
         return _list_problem([] if value is None else list(value), parameter)
     choices = parameter.spec.choices
+    if parameter.is_number_or_word:
+        if isinstance(value, str) and value in choices:
+            return None
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            return f"must be a number or {' or '.join(choices)}"
+        return None
     if choices and value not in choices:
         return f"must be one of {', '.join(choices)}"
     return None
@@ -241,7 +259,7 @@ def declare_node_parameters(node: Node, parameters: dict[str, NodeParameter]) ->
             # rclpy types an empty list as bytes: only a dynamically typed declaration takes it
             overrides[name] = Parameter(name, value=[])
             emptied.add(name)
-    doubles = {name for name, p in parameters.items() if p.is_double}
+    doubles = {name for name, p in parameters.items() if p.is_double or p.is_number_or_word}
     for name in doubles & set(overrides):
         overrides[name] = _as_double(overrides[name])
     for name, parameter in parameters.items():
@@ -249,7 +267,7 @@ def declare_node_parameters(node: Node, parameters: dict[str, NodeParameter]) ->
         describe = descriptor(parameter)
         # an empty list default has no type rclpy can see: its declaration takes any, and
         # _problem checks the entries
-        describe.dynamic_typing = name in emptied or value == []
+        describe.dynamic_typing = name in emptied or value == [] or parameter.is_number_or_word
         try:
             declared = node.declare_parameter(name, value, describe)
         except (InvalidParameterTypeException, InvalidParameterValueException) as error:
@@ -311,6 +329,8 @@ def reject_unknown_parameters(node: Node) -> None:
 
 
 def _type_name(parameter: NodeParameter) -> str:
+    if parameter.is_number_or_word:
+        return "double|string"
     names = {bool: "bool", int: "integer", float: "double"}
     name = names.get(parameter.item_kind, "string")
     return f"{name}[]" if parameter.is_list else name
@@ -326,27 +346,34 @@ def _default_text(value: Any) -> str:  # noqa: ANN401 (any parameter value)
     return str(value) if value != "" else '""'
 
 
+def allowed_values(parameter: NodeParameter) -> str:
+    """What a parameter may be set to, in words: its choices, its range, or both."""
+    spec = parameter.spec
+    words = "|".join(spec.choices)
+    span = (
+        f"[{_number(spec.low)}, {_number(spec.high)}]"
+        if math.isfinite(spec.low) and math.isfinite(spec.high)
+        else ""
+    )
+    if parameter.is_number_or_word:
+        return f"{span}|{words}"
+    return words or span
+
+
 def parameter_table(parameters: dict[str, NodeParameter]) -> str:
     """The declared parameters as aligned text: name, type, default, unit, range or
     choices, meaning (read-only marked), one line each.
     """
     rows = [("name", "type", "default", "unit", "range", "meaning")]
     for name, parameter in parameters.items():
-        spec = parameter.spec
-        if spec.choices:
-            allowed = "|".join(spec.choices)
-        elif math.isfinite(spec.low) and math.isfinite(spec.high):
-            allowed = f"[{_number(spec.low)}, {_number(spec.high)}]"
-        else:
-            allowed = ""
-        meaning = spec.description + (" (read-only)" if spec.read_only else "")
+        meaning = parameter.spec.description + (" (read-only)" if parameter.spec.read_only else "")
         rows.append(
             (
                 name,
                 _type_name(parameter),
                 _default_text(parameter.default),
-                spec.unit,
-                allowed,
+                parameter.spec.unit,
+                allowed_values(parameter),
                 meaning,
             )
         )

@@ -37,6 +37,7 @@ from pipe_conveyor_monitor.core.topics import (
     OVERLOAD,
     PARTICLE_SIZE,
     PREDICTED_FORCE,
+    PREDICTION_INTERVAL,
     STATION_NET_FORCE,
     STATION_PATTERN,
     STRAIN,
@@ -80,6 +81,7 @@ from pipe_conveyor_monitor.nodes.messages import (
     decoded,
     float64_of,
     stamp_from_ns,
+    stamp_ns,
     stamped_value,
 )
 from pipe_conveyor_monitor.nodes.process import NodeCommand, run_command
@@ -163,6 +165,7 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
             for name, handler in (
                 (MEASURED_FORCE.name, self._on_measured),
                 (PREDICTED_FORCE.name, self._on_predicted),
+                (PREDICTION_INTERVAL.name, self._on_interval),
                 (FILL_RATIO.name, self._on_fill_ratio),
                 (PARTICLE_SIZE.name, self._on_particle_size),
                 (MASS_FLOW.name, self._on_mass_flow),
@@ -270,12 +273,19 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
 
     def _on_predicted(self, data: bytes, arrival_ns: int, now: float) -> None:
         stamp, _, force = stamped_value(data, WrenchStamped)
-        judged = self._detector.predict(force, now)
+        judged = self._detector.predict(force, now, stamp / NS_PER_S)
         if judged.used:
             self._predicted = force
             limit = self._detector.limits.absolute_limit
             self._rerun.predicted_force(stamp, force, limit)
         self._handle(judged)
+
+    def _on_interval(self, data: bytes, arrival_ns: int, now: float) -> None:
+        message = decoded(data, WrenchStamped)
+        half_width = float(message.wrench.force.y)  # a measurement's: what auto takes
+        self._handle(
+            self._detector.prediction_interval(half_width, stamp_ns(message) / NS_PER_S, now)
+        )
 
     def _on_fill_ratio(self, data: bytes, arrival_ns: int, now: float) -> None:
         value = float64_of(data)
@@ -549,6 +559,8 @@ class SupervisorNode(SuiteNode[SupervisorSettings]):
                 limits=self._detector.limits,
                 predicted=self._predicted,
                 measured=self._measured,
+                tolerance=self._detector.prediction_tolerance(),
+                interval=self._detector.interval_share(),
             )
             now = self._now_s()
             screened = self._detector.screen.report(now, self._input_fault_hold)

@@ -260,6 +260,7 @@ def _uncertainty(
         q_log_scale_covariance=float(covariance[0, 1]),
         log_scale_variance=float(covariance[1, 1]),
         residual_scatter=variance**0.5,
+        measurement_scatter=variance**0.5,  # until a measured scatter says otherwise
         degrees_of_freedom=degrees_of_freedom,
         fractal_dimension=fractal_dimension,
         scale=scale,

@@ -13,7 +13,9 @@ quantile for the fit's N - 2 degrees of freedom. That interval is where the mode
 lies (what a plant would measure on average at that feed). A single measurement scatters
 about it besides, by a relative sigma (the fit's own residual scatter s, or the scatter
 that replicate rows or a recording's windows measured): a measurement's interval is
-F (1 +- t sqrt(u^2 + sigma^2)).
+F (1 +- t sqrt(u^2 + sigma^2)). The lateral_force_model publishes both half-widths, with
+sigma the calibration's ``measurement_scatter``; the supervisor's relative rule may take
+its tolerance from a measurement's.
 """
 
 from __future__ import annotations
@@ -54,9 +56,10 @@ def student_quantile(confidence: float, degrees_of_freedom: int) -> float:
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class FitUncertainty:
-    """The covariance of a fit's (Q, ln C), its relative residual scatter s (1), its
-    degrees of freedom (rows less 2; 0: not known, and then no interval) and the Q and C it
-    belongs to. Defaults: the fit of the study's DEM table, as ModelParameters' Q and C.
+    """The covariance of a fit's (Q, ln C), its relative residual scatter s (1), how far one
+    measurement scatters about the model's value sigma (1), its degrees of freedom (rows
+    less 2; 0: not known, and then no interval) and the Q and C it belongs to. Defaults: the
+    fit of the study's DEM table, as ModelParameters' Q and C.
 
     Raises:
         NonPhysicalInputError: a covariance that is no covariance (|Cov| above
@@ -74,6 +77,14 @@ class FitUncertainty:
     )
     residual_scatter: float = setting(
         0.0234359, "s, the calibration's relative residual scatter", "1", 0.0, 10.0
+    )
+    measurement_scatter: float = setting(
+        0.0234359,
+        "sigma, how far one measurement scatters about the model's value (relative): what "
+        "calibrate measured (replicate rows, a recording's windows), else s",
+        "1",
+        0.0,
+        10.0,
     )
     degrees_of_freedom: int = setting(
         3, "the calibration's rows less 2; 0: no interval known, none published", "1", 0, 1e9
@@ -136,6 +147,16 @@ class FitUncertainty:
         spread = u if scatter is None else np.hypot(u, scatter)
         return np.asarray(
             student_quantile(confidence, self.degrees_of_freedom) * spread, dtype=np.float64
+        )
+
+    def measurement_half_width(
+        self, particle_size: npt.ArrayLike, inner_diameter: float
+    ) -> FloatArray:
+        """A measurement's interval's half-width over the prediction (1), at 95 %:
+        t sqrt(u^2 + sigma^2) with sigma the ``measurement_scatter``.
+        """
+        return self.relative_half_width(
+            particle_size, inner_diameter, scatter=self.measurement_scatter
         )
 
 

@@ -21,6 +21,7 @@ import json
 import math
 from collections.abc import Iterable, Mapping
 
+from pipe_conveyor_monitor.core.settings import NUMBER_OR_WORD, declared_settings, settings_from
 from pipe_conveyor_monitor.detection.input_screen import ScreenLimits
 from pipe_conveyor_monitor.detection.overload import DetectionLimits, Incident, OverloadDetector
 from pipe_conveyor_monitor.detection.roller_band import FeedPoint
@@ -29,7 +30,7 @@ from pipe_conveyor_monitor.detection.station_pattern import station_pattern
 from pipe_conveyor_monitor.review.errors import ReviewError
 from pipe_conveyor_monitor.review.streams import Sample, Signal
 
-__all__ = ["DETECTION_SETTINGS", "detection_settings", "redetect"]
+__all__ = ["DETECTION_SETTINGS", "Setting", "detection_settings", "redetect"]
 
 DETECTION_SETTINGS = (
     *(f.name for f in dataclasses.fields(DetectionLimits)),
@@ -39,16 +40,21 @@ DETECTION_SETTINGS = (
 """The supervisor parameters detection depends on (``--set`` takes these)."""
 
 
+Setting = float | str
+"""A detection setting's value: a number, or a word a setting takes (``auto``)."""
+
+
 def detection_settings(
     recorded: Mapping[str, str], overrides: Mapping[str, str]
-) -> dict[str, float]:
+) -> dict[str, Setting]:
     """The detection settings: the recorded supervisor parameters, then ``overrides``.
 
     Raises:
-        ReviewError: an override that is not a detection setting or not a number.
+        ReviewError: an override that is not a detection setting, or a value its setting
+            cannot take.
     """
     defaults = DetectionLimits()
-    values: dict[str, float] = {
+    values: dict[str, Setting] = {
         f.name: getattr(defaults, f.name) for f in dataclasses.fields(defaults)
     }
     values |= {"stamp_tolerance": ScreenLimits().stamp_tolerance, "diagnostic_period": 1.0}
@@ -60,15 +66,38 @@ def detection_settings(
                     raise ReviewError(f"--set {name}: not a detection setting; one of {known}")
                 continue
             try:
-                values[name] = float(text)
-            except ValueError:
-                raise ReviewError(f"{source} {name}={text!r}: not a number") from None
+                values[name] = _setting_value(name, text)
+            except ValueError as error:
+                raise ReviewError(f"{source} {name}={text!r}: {error}") from None
     return values
+
+
+def _setting_value(name: str, text: str) -> Setting:
+    """``text`` as the value of the detection setting ``name``: a number, or a word the
+    setting takes.
+
+    Raises:
+        ValueError: neither, saying what it takes.
+    """
+    try:
+        return float(text)
+    except ValueError:
+        words = WORDS.get(name, ())
+        if text in words:
+            return text
+        raise ValueError(" or ".join(("not a number", *words))) from None
+
+
+LIMIT_NAMES = frozenset(f.name for f in dataclasses.fields(DetectionLimits))
+WORDS = {
+    s.name: s.spec.choices for s in declared_settings(DetectionLimits()) if s.kind == NUMBER_OR_WORD
+}
+"""The words the settings that are a number or a word take, by name."""
 
 
 def redetect(
     samples: Iterable[Sample],
-    settings: Mapping[str, float],
+    settings: Mapping[str, Setting],
     gauges: tuple[str, ...],
     *,
     supervisor: str = "/supervisor",
@@ -83,7 +112,7 @@ def redetect(
     settings = dict(settings)
     limits = _limits(settings)
     detector: OverloadDetector | None = None
-    period = settings["diagnostic_period"]
+    period = float(settings["diagnostic_period"])
     next_tick = 0.0
     ring = None if station is None else _Ring(station)
     for sample in samples:
@@ -93,7 +122,7 @@ def redetect(
                 if detector is not None:
                     detector.limits = limits
                     detector.screen.limits = ScreenLimits(
-                        gauges=gauges, stamp_tolerance=settings["stamp_tolerance"]
+                        gauges=gauges, stamp_tolerance=float(settings["stamp_tolerance"])
                     )
             continue
         if sample.signal is Signal.EVENT:
@@ -102,7 +131,7 @@ def redetect(
             detector = OverloadDetector(
                 limits,
                 sample.received_s,
-                ScreenLimits(gauges=gauges, stamp_tolerance=settings["stamp_tolerance"]),
+                ScreenLimits(gauges=gauges, stamp_tolerance=float(settings["stamp_tolerance"])),
                 tick_period=period,
             )
             next_tick = sample.received_s + period
@@ -111,7 +140,7 @@ def redetect(
             next_tick += period
         used = _feed(detector, sample)
         if ring is not None and (used or sample.signal is Signal.STATION_PATTERN):
-            ring.take(sample, detector, settings["stale_timeout"])
+            ring.take(sample, detector, float(settings["stale_timeout"]))
     return [] if detector is None else list(detector.incidents)
 
 
@@ -158,14 +187,12 @@ def _published_forces(text: str, gauges: tuple[str, ...]) -> list[float] | None:
     return forces if all(math.isfinite(f) for f in forces) else None
 
 
-def _limits(settings: Mapping[str, float]) -> DetectionLimits:
-    return DetectionLimits(
-        **{f.name: settings[f.name] for f in dataclasses.fields(DetectionLimits)}
-    )
+def _limits(settings: Mapping[str, Setting]) -> DetectionLimits:
+    return settings_from(DetectionLimits, {name: settings[name] for name in LIMIT_NAMES})
 
 
 def _takes(
-    sample: Sample, supervisor: str, fixed: frozenset[str], settings: dict[str, float]
+    sample: Sample, supervisor: str, fixed: frozenset[str], settings: dict[str, Setting]
 ) -> bool:
     """Whether the setting ``sample`` changes a detection setting of ``supervisor`` (then
     in ``settings``).
@@ -174,13 +201,13 @@ def _takes(
     if sample.gauge != supervisor or name not in DETECTION_SETTINGS or name in fixed:
         return False
     try:
-        settings[name] = float(sample.text)
+        settings[name] = _setting_value(name, sample.text)
     except ValueError:
         return False
     return True
 
 
-def _feed(detector: OverloadDetector, sample: Sample) -> bool:
+def _feed(detector: OverloadDetector, sample: Sample) -> bool:  # noqa: PLR0911 (one a signal)
     """Hand one sample to ``detector`` as the supervisor hands the message it came in;
     whether it was used (a belt speed is: the supervisor takes any finite one above 0).
     """
@@ -190,7 +217,9 @@ def _feed(detector: OverloadDetector, sample: Sample) -> bool:
                 sample.gauge, sample.value, sample.time_s, sample.received_s
             ).used
         case Signal.PREDICTED:
-            return detector.predict(sample.value, sample.received_s).used
+            return detector.predict(sample.value, sample.received_s, sample.time_s).used
+        case Signal.PREDICTION_INTERVAL:
+            return detector.prediction_interval(sample.value, sample.time_s, sample.received_s).used
         case Signal.FILL_RATIO:
             return detector.fill_ratio(sample.value, sample.received_s).used
         case Signal.PARTICLE_SIZE:

@@ -1,7 +1,8 @@
 """The suite's signals in a recording, decoded, in log-time order: measured force and strain
-per gauge and predicted force (at their stamps), fill ratio, particle size and mass flow (at their
-receipt: Float64 carries no stamp), belt speed when it was published, the overload events,
-the gauges' saturation reports, and a station's overlap offset from its pattern.
+per gauge, predicted force and a measurement's interval about it (at their stamps), fill
+ratio, particle size and mass flow (at their receipt: Float64 carries no stamp), belt speed
+when it was published, the overload events, the gauges' saturation reports, and a station's
+overlap offset from its pattern.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ class Signal(enum.Enum):
     MEASURED = "measured"
     STRAIN = "strain"
     PREDICTED = "predicted"
+    PREDICTION_INTERVAL = "prediction_interval"
     FILL_RATIO = "fill_ratio"
     PARTICLE_SIZE = "particle_size"
     MASS_FLOW = "mass_flow"
@@ -44,7 +46,8 @@ class Signal(enum.Enum):
 @dataclasses.dataclass(frozen=True)
 class Sample:
     """One value: its signal, the gauge (measured, strain, saturation), its time and its
-    receipt (s), the value (N, 1, m, kg/s, m/s, rad; 1.0 / 0.0 for saturation; a station's
+    receipt (s), the value (N, 1, m, kg/s, m/s, rad; 1.0 / 0.0 for saturation; a
+    measurement's interval's half-width about the prediction of its stamp; a station's
     overlap offset with the station as the gauge; a station's pattern as the supervisor
     published it, with the station as the gauge and its status's values as JSON in the
     text); an event's text, rule and
@@ -101,6 +104,8 @@ def _samples_of(  # noqa: PLR0911 (one return per kind of topic)
         )
         sec, nanosec = divmod(stamp_ns, NS_PER_S)  # s as the header gives them
         return [Sample(signal, frame_id, sec + nanosec / NS_PER_S, received, value)]
+    if topic == suite.prediction_interval:
+        return [_interval(message, received)]
     if topic in floats:
         return [Sample(floats[topic], "", received, received, message.float_value())]
     if topic == suite.overload:
@@ -140,6 +145,25 @@ def _samples_of(  # noqa: PLR0911 (one return per kind of topic)
             raise UnreadableMessageError(f"{topic}: not a diagnostic array") from None
         return found
     return []
+
+
+def _interval(message: RecordedMessage, received: float) -> Sample:
+    """A measurement's interval about a prediction: its half-width (force.y, N) at the
+    prediction's stamp.
+
+    Raises:
+        UnreadableMessageError: not a WrenchStamped.
+    """
+    try:
+        decoded = message.decoded()
+        stamp = decoded.header.stamp
+        time_s = stamp.sec + stamp.nanosec / NS_PER_S
+        half_width = float(decoded.wrench.force.y)
+    except (AttributeError, TypeError, ValueError):
+        raise UnreadableMessageError(f"{message.topic}: not a WrenchStamped") from None
+    return Sample(
+        Signal.PREDICTION_INTERVAL, str(decoded.header.frame_id), time_s, received, half_width
+    )
 
 
 STATION_PART = ": station "

@@ -13,6 +13,7 @@ from pipe_conveyor_monitor.core.topics import (
     OVERLOAD,
     PARTICLE_SIZE,
     PREDICTED_FORCE,
+    PREDICTION_INTERVAL,
     STATION_PATTERN,
     STRAIN,
 )
@@ -65,6 +66,10 @@ class SuiteTopics:
     @property
     def predicted(self) -> str:
         return self.topic(PREDICTED_FORCE.name)
+
+    @property
+    def prediction_interval(self) -> str:
+        return self.topic(PREDICTION_INTERVAL.name)
 
     @property
     def fill_ratio(self) -> str:

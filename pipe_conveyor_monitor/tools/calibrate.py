@@ -76,7 +76,11 @@ from pipe_conveyor_monitor.physics.parameters import (
     model_parameters_from,
     model_parameters_to_mapping,
 )
-from pipe_conveyor_monitor.physics.prediction_interval import FitUncertainty, pooled_scatter
+from pipe_conveyor_monitor.physics.prediction_interval import (
+    FitUncertainty,
+    MeasuredScatter,
+    pooled_scatter,
+)
 from pipe_conveyor_monitor.physics.predictor import LateralForceModel
 from pipe_conveyor_monitor.review.recordings import Recordings
 from pipe_conveyor_monitor.review.steady_windows import WindowSettings
@@ -210,12 +214,21 @@ def _run(arguments: argparse.Namespace) -> CalibrationReport | BandReport:
             arguments.evaluate, default_belt_speed=belt_speed, bounds=bounds
         )
         evaluation = (other, *evaluate(LateralForceModel(result.parameters), other.data))
+    scatter = (
+        replicate_scatter(table.data)
+        if windows is None
+        else pooled_scatter(
+            [w.point.lateral_force for w in windows],
+            [w.scatter_n for w in windows],
+            [w.samples for w in windows],
+        )
+    )
     if arguments.output:
         write_node_parameters(
             arguments.output,
             node_parameters
             | model_parameters_to_mapping(result.parameters)
-            | {"belt_speed": belt_speed, "uncertainty": _uncertainty_mapping(result)},
+            | {"belt_speed": belt_speed, "uncertainty": _uncertainty_mapping(result, scatter)},
             comment="lateral_force_model parameters calibrated by "
             f"`calibrate {_source(arguments)}`",
         )
@@ -229,13 +242,7 @@ def _run(arguments: argparse.Namespace) -> CalibrationReport | BandReport:
         output=None if arguments.output is None else str(arguments.output),
         rows=arguments.rows,
         windows=windows,
-        measurement_scatter=replicate_scatter(table.data)
-        if windows is None
-        else pooled_scatter(
-            [w.point.lateral_force for w in windows],
-            [w.scatter_n for w in windows],
-            [w.samples for w in windows],
-        ),
+        measurement_scatter=scatter,
     )
     if feeds is None:
         return report
@@ -286,9 +293,12 @@ def _feeds(
     return rows
 
 
-def _uncertainty_mapping(result: CalibrationResult) -> dict[str, float | int]:
-    """The fit's covariance as the node's ``uncertainty.*`` parameters (without degrees of
-    freedom: 0 of them, and the node publishes no interval).
+def _uncertainty_mapping(
+    result: CalibrationResult, scatter: MeasuredScatter | None
+) -> dict[str, float | int]:
+    """The fit's covariance as the node's ``uncertainty.*`` parameters, with the measured
+    ``scatter`` of one measurement where there is one (without degrees of freedom: 0 of
+    them, and the node publishes no interval).
     """
     fitted = result.parameters
     known = result.uncertainty or FitUncertainty(
@@ -296,10 +306,13 @@ def _uncertainty_mapping(result: CalibrationResult) -> dict[str, float | int]:
         q_log_scale_covariance=0.0,
         log_scale_variance=0.0,
         residual_scatter=0.0,
+        measurement_scatter=0.0,
         degrees_of_freedom=0,
         fractal_dimension=fitted.fractal_dimension,
         scale=fitted.scale,
     )
+    if scatter is not None:
+        known = dataclasses.replace(known, measurement_scatter=scatter.relative)
     return {setting.name: setting.default for setting in declared_settings(known)}
 
 

@@ -78,6 +78,8 @@ def test_the_overload_status_has_the_level_given_and_every_open_incident_in_word
         limits=DetectionLimits(),
         predicted=50.0,
         measured={"gauge_0": 75.0, "gauge_1": 40.25},
+        tolerance=0.2,
+        interval=None,
     )
     assert report.level is Level.WARN
     assert report.message == f"{LUMP.describe()}; {stale.describe()}"
@@ -90,10 +92,43 @@ def test_the_overload_status_has_the_level_given_and_every_open_incident_in_word
         "OK",
     )
     quiet = overload_report(
-        [], level=Level.OK, incident_count=0, limits=DetectionLimits(), predicted=None, measured={}
+        [],
+        level=Level.OK,
+        incident_count=0,
+        limits=DetectionLimits(),
+        predicted=None,
+        measured={},
+        tolerance=0.2,
+        interval=None,
     )
     assert (quiet.level, quiet.message, quiet.values["predicted_force_n"]) == (
         Level.OK,
         "no overload",
         "none",
     )
+
+
+@pytest.mark.parametrize(
+    ("setting", "tolerance", "interval", "shown"),
+    [
+        (0.2, 0.2, None, "0.2"),
+        (0.2, 0.2, 0.09, "0.2"),
+        ("auto", 0.05, None, "auto: 0.05 (the floor: no interval heard)"),
+        ("auto", 0.05, 0.0315, "auto: 0.05 (the floor, above the interval 0.0315)"),
+        ("auto", 0.0921, 0.0921, "auto: 0.0921 (a measurement's 95 % interval)"),
+    ],
+)
+def test_the_status_says_which_tolerance_the_relative_rule_takes_and_whence(
+    setting: float | str, tolerance: float, interval: float | None, shown: str
+) -> None:
+    report = overload_report(
+        [],
+        level=Level.OK,
+        incident_count=0,
+        limits=DetectionLimits(prediction_tolerance=setting),
+        predicted=50.0,
+        measured={},
+        tolerance=tolerance,
+        interval=interval,
+    )
+    assert report.values["prediction_tolerance"] == shown

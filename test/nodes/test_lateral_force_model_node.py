@@ -6,6 +6,7 @@ import dataclasses
 import math
 from typing import Any
 
+import numpy as np
 import pytest
 from malformed_messages import malformed_cases
 from model_probe import RATED_FLOW, ModelProbe, values
@@ -78,9 +79,18 @@ def test_with_the_calibrations_covariance_it_publishes_the_predictions_interval(
     relative = float(FitUncertainty().relative_half_width(0.03, ModelParameters().inner_diameter))
     assert interval.wrench.force.x == pytest.approx(force.wrench.force.x * relative, rel=1e-12)
     assert 0.02 < relative < 0.1  # the study's five rows: +-3.4 % to +-6.5 % at 10-50 mm
+    uncertainty = FitUncertainty()
+    measurement = float(uncertainty.measurement_half_width(0.03, ModelParameters().inner_diameter))
+    assert interval.wrench.force.y == pytest.approx(force.wrench.force.x * measurement, rel=1e-12)
+    assert measurement == pytest.approx(
+        float(np.hypot(relative, 3.182446 * uncertainty.measurement_scatter)), rel=1e-6
+    )  # t sqrt(u^2 + sigma^2), t = 3.18 for the table's 3 degrees of freedom
     status = probe.wait_for_status(Level.OK, "predicting")
     assert float(values(status)["interval_half_width_n"]) == pytest.approx(
         interval.wrench.force.x, rel=1e-5
+    )
+    assert float(values(status)["measurement_half_width_n"]) == pytest.approx(
+        interval.wrench.force.y, rel=1e-5
     )
 
 

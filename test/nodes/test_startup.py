@@ -103,6 +103,21 @@ def refusal(capsys: pytest.CaptureFixture[str], node: str, *ros_args: str) -> st
             {"station": {"band": {"terms": ["speed"]}}},
             "station.band.terms = ['speed']: holds 'speed': each entry must be one of constant,",
         ),
+        (
+            "supervisor",
+            {"prediction_tolerance": "automatic"},
+            "prediction_tolerance = 'automatic': must be a number or auto",
+        ),
+        (
+            "supervisor",
+            {"prediction_tolerance": True},
+            "prediction_tolerance = True: must be a number or auto",
+        ),
+        (
+            "supervisor",
+            {"prediction_tolerance": 11},
+            "prediction_tolerance = 11.0: must lie in [0, 10]",
+        ),
         ("strain_sensor", {"gauges": []}, "gauges = []: must name at least 1 entry"),
         ("strain_sensor", {"gauges": ["g", "g"]}, "gauges = ['g', 'g']: repeats g"),
         ("strain_sensor", {"filter_order": 4.5}, "filter_order = 4.5: expects a whole number"),
@@ -194,3 +209,27 @@ def test_ros2_param_set_takes_a_whole_number_for_a_double(ros: RosHarness, tmp_p
     answer = values.result()
     assert answer is not None
     assert answer.values[0].double_value == 50.0
+
+
+def test_the_prediction_tolerance_is_a_number_or_auto_by_every_route(ros: RosHarness) -> None:
+    supervisor = SupervisorNode(context=ros.context)
+    ros.add(supervisor)
+    client = AsyncParameterClient(ros.node("operator"), "/supervisor")
+    ros.spin_until(client.services_are_ready, awaiting="the parameter services")
+
+    def set_to(value: object) -> tuple[bool, str]:
+        future = client.set_parameters([Parameter("prediction_tolerance", value=value)])
+        ros.spin_until(future.done, awaiting="the answer")
+        result = future.result()
+        assert result is not None
+        return result.results[0].successful, result.results[0].reason
+
+    assert set_to("auto") == (True, "")
+    assert supervisor.get_parameter("prediction_tolerance").value == "auto"
+    assert supervisor.settings().detection.prediction_tolerance == "auto"
+    assert set_to(1) == (True, "")
+    assert supervisor.get_parameter("prediction_tolerance").value == 1.0
+    refused, reason = set_to("sometimes")
+    assert not refused
+    assert "prediction_tolerance: must be a number or auto" in reason
+    assert supervisor.get_parameter("prediction_tolerance").value == 1.0

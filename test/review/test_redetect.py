@@ -11,6 +11,8 @@ import pytest
 from mcap_files import small_recording
 
 from pipe_conveyor_monitor.detection.overload import Incident
+from pipe_conveyor_monitor.physics.parameters import ModelParameters
+from pipe_conveyor_monitor.physics.prediction_interval import FitUncertainty
 from pipe_conveyor_monitor.review.recordings import Recordings
 from pipe_conveyor_monitor.review.redetect import detection_settings, redetect
 from pipe_conveyor_monitor.review.report import review
@@ -72,11 +74,30 @@ def test_the_command_lists_each_incident_beside_the_recorded_ones(
     assert "GONE         exceeds_prediction on gauge_0" in out
 
 
+def test_auto_raises_the_recorded_lump_from_the_recorded_intervals(
+    feed_steps_recording: list[Path],
+) -> None:
+    recorded, _ = redetected(feed_steps_recording)
+    automatic, _ = redetected(feed_steps_recording, prediction_tolerance="auto")
+    assert [(i.rule, i.subject) for i in automatic] == [(i.rule, i.subject) for i in recorded]
+    (lump,) = automatic
+    assert lump.start == pytest.approx(recorded[0].start, abs=0.05)
+    # the lump at 30 mm: its limit 1 + a measurement's interval the model published there
+    interval = FitUncertainty().measurement_half_width(0.03, ModelParameters().inner_diameter)
+    assert lump.limit == pytest.approx(1.0 + float(interval), rel=1e-9)
+    assert lump.limit < recorded[0].limit == 1.2
+    floor, _ = redetected(  # a floor above the lump's 4.2 x: none
+        feed_steps_recording, prediction_tolerance="auto", prediction_tolerance_floor="4.5"
+    )
+    assert floor == []
+
+
 @pytest.mark.parametrize(
     ("setting", "said"),
     [
         ("lump_force=3", "--set lump_force: not a detection setting; one of"),
         ("debounce=soon", "--set debounce='soon': not a number"),
+        ("prediction_tolerance=soon", "--set prediction_tolerance='soon': not a number or auto"),
         ("debounce", "--set 'debounce': expected NAME=VALUE"),
     ],
 )

@@ -111,6 +111,7 @@ def test_each_row_has_its_predictions_interval_and_a_measurements_wider_one(
     assert max(widths) == widths[0]
     assert report["summary"]["inside_interval"] == 5
     assert report["measurement_scatter"] is None  # five distinct feeds: no replicates
+    assert report["sample_interval"] is None
 
 
 def test_the_text_rows_print_each_predictions_interval_beside_it(
@@ -384,6 +385,15 @@ def test_a_recording_of_feed_steps_recovers_the_rigs_q_within_its_standard_error
     written = read_node_parameters(output)
     assert written["fractal_dimension"] == pytest.approx(q["value"])
     assert written["inner_diameter"] == 0.25
+    # one sample scatters about the window's mean (the idlers' ripple) far more than the
+    # windows' means about the fit: the node's measurement interval takes the samples'
+    scatter = report["measurement_scatter"]["relative"]
+    assert written["uncertainty"]["measurement_scatter"] == pytest.approx(scatter)
+    assert scatter > 10 * written["uncertainty"]["residual_scatter"]
+    # what auto takes: t sqrt(u^2 + sigma^2), u a hundredth of sigma here
+    low, high = report["sample_interval"]
+    assert report["intervals"]["measurement_relative"][1] < low <= high
+    assert high == pytest.approx(report["intervals"]["student_t"] * scatter, rel=1e-3)
 
 
 def test_csv_and_mcap_together_or_neither_is_refused(
