@@ -210,8 +210,8 @@ class _ListedPart:
 class ChunkListing:
     """A file's chunks as its summary lists them, never all in memory at once: where each
     part of the summary's chunk index records lies, read again a part at a time
-    (:meth:`tables`), so that a year of half-second chunks costs a few hundred bytes of
-    memory, not a hundred MB. A summary whose chunks are not listed in the order they lie
+    (:meth:`tables`), so that a year of half-second chunks (8 GB of summary) costs a few
+    hundred kB of memory, not gigabytes. A summary whose chunks are not listed in the order they lie
     in the file and begin in time (another writer's) is held whole instead (``held``).
     """
 
