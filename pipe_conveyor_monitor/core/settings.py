@@ -34,6 +34,7 @@ __all__ = [
     "SettingValueError",
     "declared_settings",
     "group",
+    "number_or_word_problem",
     "setting",
     "settings_from",
 ]
@@ -210,6 +211,17 @@ def _values_of(kind: type, values: Mapping[str, Any], prefix: str) -> dict[str, 
     return kwargs
 
 
+def number_or_word_problem(value: object, choices: tuple[str, ...]) -> str | None:
+    """Why ``value`` cannot be a number-or-word setting's (None: it can): a number, or one
+    of ``choices``.
+    """
+    if isinstance(value, str) and value in choices:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return f"must be a number or {' or '.join(choices)}"
+    return None
+
+
 def _number_or_word(value: object, name: str, choices: tuple[str, ...]) -> float | str:
     """``value`` as a number-or-word setting takes it: a number as a float, or one of
     ``choices``.
@@ -217,10 +229,12 @@ def _number_or_word(value: object, name: str, choices: tuple[str, ...]) -> float
     Raises:
         SettingValueError: anything else.
     """
-    if isinstance(value, str) and value in choices:
+    problem = number_or_word_problem(value, choices)
+    if problem is not None:
+        raise SettingValueError(f"{name} {problem}, got {value!r}")
+    if isinstance(value, str):
         return value
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise SettingValueError(f"{name} must be a number or {' or '.join(choices)}, got {value!r}")
+    assert isinstance(value, int | float)  # as the problem check found
     return float(value)
 
 

@@ -41,6 +41,7 @@ from pipe_conveyor_monitor.core.settings import (
     DeclaredSetting,
     ParameterSpec,
     declared_settings,
+    number_or_word_problem,
 )
 
 __all__ = [
@@ -193,11 +194,7 @@ def _problem(name: str, value: Any, parameter: NodeParameter) -> str | None:  # 
         return _list_problem([] if value is None else list(value), parameter)
     choices = parameter.spec.choices
     if parameter.is_number_or_word:
-        if isinstance(value, str) and value in choices:
-            return None
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            return f"must be a number or {' or '.join(choices)}"
-        return None
+        return number_or_word_problem(value, choices)
     if choices and value not in choices:
         return f"must be one of {', '.join(choices)}"
     return None

@@ -393,8 +393,8 @@ class _ListingBuilder:
         """The chunk index records at ``positions`` of the first ``end`` bytes of ``data``
         (whole records, from byte ``base`` of the file).
         """
-        table = _table([_chunk_columns(data, base, positions, self._summary_at)], 0)
-        starts, offsets = table.start_ns, table.offset
+        columns = _chunk_columns(data, base, positions, self._summary_at)
+        starts, spans, offsets = columns[0], columns[1], columns[2]
         self._in_order = (
             self._in_order
             and int(starts[0]) >= self._last_start
@@ -403,7 +403,7 @@ class _ListingBuilder:
             and bool((starts[1:] >= starts[:-1]).all())
         )
         self._last_start, self._last_offset = int(starts[-1]), int(offsets[-1])
-        ends = table.end_ns(slice(None))
+        ends = starts + spans  # modulo 2^64, as ChunkTable.end_ns
         self._parts.append(
             _ListedPart(
                 base,
