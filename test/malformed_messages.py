@@ -46,6 +46,7 @@ def malformed_cases(kind: type[Any]) -> dict[str, bytes]:
 MALFORMED_TOPICS: dict[str, type[Any]] = {
     "belt/lateral_force": WrenchStamped,
     "model/lateral_force": WrenchStamped,
+    "model/lateral_force_interval": WrenchStamped,
     "model/fill_ratio": Float64,
     "feed/particle_size": Float64,
     "feed/mass_flow": Float64,
