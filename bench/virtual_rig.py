@@ -15,15 +15,12 @@ import os
 import tempfile
 from pathlib import Path
 
-import numpy as np
 from common import REPO, Result, arguments, report
 from rig_configs import study_rig
 
-from pipe_conveyor_monitor.virtual_rig.case_run import run_rig_case
+from pipe_conveyor_monitor.virtual_rig.case_run import case_cost, run_rig_case
 from pipe_conveyor_monitor.virtual_rig.config import RigConfig, load_rig_config, rig_config_from
 from pipe_conveyor_monitor.virtual_rig.engine import RunningProcesses, find_engine
-from pipe_conveyor_monitor.virtual_rig.lammps_input import step_plan
-from pipe_conveyor_monitor.virtual_rig.packing import draw_diameters, solid_volume
 
 SPHERES = 12_000
 STUDY_RIG = REPO / "config" / "virtual_rig" / "study_rig.yaml"
@@ -61,12 +58,7 @@ def particle_steps_per_second(config: RigConfig, ranks: int) -> tuple[float, int
 
 def sweep_particle_steps(config: RigConfig) -> list[int]:
     """Particle-steps of each case of ``config``."""
-    plan = step_plan(config)
-    steps = []
-    for index, case in enumerate(config.cases):
-        rng = np.random.default_rng(np.random.SeedSequence([config.seed, index]))
-        steps.append(len(draw_diameters(case, solid_volume(config), rng)) * plan.total_steps)
-    return steps
+    return [case_cost(config, case).particle_steps for case in config.cases]
 
 
 def main() -> None:

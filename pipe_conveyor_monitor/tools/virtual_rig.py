@@ -2,15 +2,17 @@
 
     virtual_rig CONFIG.yaml [--output DIR] [--jobs N] [--case NAME ...] [--yes]
 
-For each case (one particle size, or a fractal size distribution) the tool sizes the sphere
-count from the column, settles the bed on a floor in the tube, runs the belt past it and
+For each case (one particle size, or a fractal size distribution, with each column and belt
+speed the file lists) the tool sizes the sphere count from the column (or takes the count
+it fixes), settles the bed on a floor in the tube, runs the belt past it and
 reports the mean radial force on the patch over the steady window with its standard error
 (batch means), beside the bed's static force and Janssen's expectation for it. Cases run in
 parallel, ``--jobs`` at a time (the cores by default), each on cores / jobs MPI ranks.
 
 Into DIR (``virtual_rig/<config name>`` by default): ``forces.csv`` (the columns
 ``calibrate`` reads, plus the standard error, the bed and the stiffness note),
-``force_vs_size.png``, and per case ``<case>.mcap`` and ``<case>.rrd`` (the force over time,
+``force_vs_size.png`` (or ``force_vs_depth``, ``_fill_ratio``, ``_belt_speed``: the sweep's
+axis), and per case ``<case>.mcap`` and ``<case>.rrd`` (the force over time,
 for the suite's review tools and the rerun viewer) and the LAMMPS files in ``<case>/``. An
 unstable time step, a bad configuration, a missing engine or a directory another run is
 using is one line on standard error and exit status 2. Before LAMMPS starts, each case's
@@ -27,6 +29,7 @@ from __future__ import annotations
 import argparse
 import concurrent.futures
 import functools
+import math
 import os
 import signal
 import sys
@@ -35,6 +38,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import FrameType
 
+from pipe_conveyor_monitor.physics import janssen
 from pipe_conveyor_monitor.tools.cli import REFUSED, refuse
 from pipe_conveyor_monitor.tools.errors import ToolError
 from pipe_conveyor_monitor.virtual_rig.case_run import (
@@ -44,14 +48,22 @@ from pipe_conveyor_monitor.virtual_rig.case_run import (
     case_cost,
     run_rig_case,
 )
-from pipe_conveyor_monitor.virtual_rig.config import RigConfig, SizeCase, load_rig_config
+from pipe_conveyor_monitor.virtual_rig.config import RigCase, RigConfig, load_rig_config
 from pipe_conveyor_monitor.virtual_rig.engine import Engine, RunningProcesses, find_engine
 from pipe_conveyor_monitor.virtual_rig.errors import VirtualRigError
+from pipe_conveyor_monitor.virtual_rig.laws import (
+    RATE_TOLERANCE,
+    DepthCase,
+    RateCase,
+    fit_janssen,
+    fit_rate_law,
+)
 from pipe_conveyor_monitor.virtual_rig.outputs import (
+    plot_axis,
     write_case_mcap,
     write_case_rrd,
+    write_force_plot,
     write_results_csv,
-    write_size_plot,
 )
 from pipe_conveyor_monitor.virtual_rig.progress import ProgressBoard
 from pipe_conveyor_monitor.virtual_rig.stability import check_time_step
@@ -128,7 +140,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     try:
         return _run(
-            config, cases, engine=engine, output=output, jobs=jobs, ranks=max(1, cores // jobs)
+            config, costs, engine=engine, output=output, jobs=jobs, ranks=max(1, cores // jobs)
         )
     finally:
         lock.unlink(missing_ok=True)
@@ -158,7 +170,7 @@ def _costs(costs: list[CaseCost]) -> str:
     )
 
 
-def _selected(config: RigConfig, names: list[str]) -> list[SizeCase]:
+def _selected(config: RigConfig, names: list[str]) -> list[RigCase]:
     known = {case.name: case for case in config.cases}
     unknown = [name for name in names if name not in known]
     if unknown:
@@ -203,7 +215,7 @@ def _holder(path: Path) -> int | None:
 
 def _run(
     config: RigConfig,
-    cases: list[SizeCase],
+    costs: list[CaseCost],
     *,
     engine: Engine,
     output: Path,
@@ -217,13 +229,14 @@ def _run(
         running.terminate_all()
 
     previous = {s: signal.signal(s, stop) for s in (signal.SIGTERM, signal.SIGINT)}
-    board = ProgressBoard([case.name for case in cases], sys.stdout)
+    board = ProgressBoard([cost.case.name for cost in costs], sys.stdout)
     started = time.monotonic()
     results: list[CaseResult] = []
     failed: list[str] = []
     try:
         with concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool:
-            # the longest runs first, so that the short ones fill the cores at the end
+            # the longest runs first (the most particle-steps), so that the short ones fill
+            # the cores at the end
             futures = {
                 pool.submit(
                     run_rig_case,
@@ -235,7 +248,7 @@ def _run(
                     on_progress=functools.partial(board.update, case.name),
                     running=running,
                 ): case
-                for case in sorted(cases, key=lambda c: c.particle_size)
+                for case in (c.case for c in sorted(costs, key=lambda c: -c.particle_steps))
             }
             for future in concurrent.futures.as_completed(futures):
                 case = futures[future]
@@ -255,15 +268,17 @@ def _run(
         for signum, handler in previous.items():
             signal.signal(signum, handler)
     if len(results) > 1:
-        failed.extend(_written(write_size_plot, output / "force_vs_size.png", config, results))
-    _report(config, _by_size(results), output, time.monotonic() - started)
+        plot = output / f"force_vs_{plot_axis(config).name}.png"
+        failed.extend(_written(write_force_plot, plot, config, results))
+    _report(config, _in_order(config, results), output, time.monotonic() - started)
     for line in failed:
         print(f"virtual_rig: failed: {line}", file=sys.stderr)
     return 1 if failed else 0
 
 
-def _by_size(results: list[CaseResult]) -> list[CaseResult]:
-    return sorted(results, key=lambda r: r.case.particle_size)
+def _in_order(config: RigConfig, results: list[CaseResult]) -> list[CaseResult]:
+    """The results in the configuration's order of cases (by size, column, belt speed)."""
+    return sorted(results, key=lambda r: config.cases.index(r.case))
 
 
 def _written(
@@ -274,7 +289,7 @@ def _written(
 ) -> list[str]:
     """Write ``path`` with ``writer``; the failure, if any, as a line of the report."""
     try:
-        writer(path, config, _by_size(results))
+        writer(path, config, _in_order(config, results))
     except OSError as error:
         return [f"{path.name}: cannot write it: {error}"]
     return []
@@ -288,12 +303,14 @@ def _write_case(config: RigConfig, output: Path, result: CaseResult) -> None:
 def _report(config: RigConfig, results: list[CaseResult], output: Path, elapsed: float) -> None:
     print()
     print(
-        f"{'case':>24} {'spheres':>8} {'packing':>7} {'bed m':>6} {'force N':>8} {'+-SE':>6} "
+        f"{'case':>24} {'spheres':>8} {'column m':>8} {'patch m':>11} {'packing':>7} "
+        f"{'bed m':>6} {'force N':>8} {'+-SE':>6} "
         f"{'carried N':>9} {'at rest N':>9} {'Janssen N':>9} {'wall s':>7} {'Mps/s':>6}"
     )
     for r in results:
         print(
-            f"{r.case.name:>24} {r.bed.spheres:>8d} {r.bed.packing_fraction:>7.3f} "
+            f"{r.case.name:>24} {r.bed.spheres:>8d} {r.column_height:>8.3f} "
+            f"{f'{r.patch.bottom:.3g}-{r.patch.top:.3g}':>11} {r.bed.packing_fraction:>7.3f} "
             f"{r.bed.height:>6.3f} {r.steady.mean:>8.2f} {r.steady.standard_error:>6.2f} "
             f"{r.expectation.carried_force:>9.2f} {r.static_force:>9.2f} "
             f"{r.expectation.force:>9.2f} {r.wall_time:>6.0f}{'*' if r.reused else ' '} "
@@ -303,12 +320,109 @@ def _report(config: RigConfig, results: list[CaseResult], output: Path, elapsed:
         print("  * LAMMPS's wall time of a run found finished for the same input, not run again")
     print(f"\n{len(results)} case(s) in {elapsed:.0f} s; results in {output}/forces.csv")
     print(
+        f"  column: the height the case's amount stands for at packing "
+        f"{config.cases[0].column.packing_fraction:g}; bed: the settled bed's; patch: m above "
+        f"the floor\n"
         f"  force: mean radial force on the patch ({config.patch.angle:.4g} rad, "
-        f"{config.patch.bottom:g}-{config.patch.top:g} m) with the belt running, from "
+        f"{_patch_place(config)}) with the belt running, from "
         f"{config.timing.steady_from:g} s after it started; carried: the stress at which the "
         "belt's friction carries the column, rho_b g D1 / (4 f2); at rest: the bed before the "
         "belt started; Janssen: eq. 7 for the bed at rest (n of eq. 2, Walker ordering)"
     )
+    for line in _law_lines(config, results):
+        print(line)
+
+
+def _law_lines(config: RigConfig, results: list[CaseResult]) -> list[str]:
+    """What a depth sweep or a rate sweep says about the model's laws (:mod:`laws`); a fit
+    that cannot be made is one line saying why.
+    """
+    axis = plot_axis(config).name
+    try:
+        if axis == "depth" and len(results) >= 3:
+            return _depth_lines(config, results)
+        if axis == "fill_ratio" and len({r.case.column for r in results}) >= 2:
+            return _rate_lines(results)
+    except ValueError as error:
+        return [f"{axis} law: no fit: {error}"]
+    return []
+
+
+def _rate_lines(results: list[CaseResult]) -> list[str]:
+    fit = fit_rate_law(
+        [
+            RateCase(
+                r.case.column.fill_ratio or math.nan,
+                r.case.belt_speed,
+                r.steady.mean,
+                r.steady.standard_error,
+            )
+            for r in results
+        ]
+    )
+    verdict = {True: "holds", False: f"fails by more than {RATE_TOLERANCE:g}"}
+    speed = (
+        f", m = {fit.speed_exponent:.3f} +- {fit.speed_error:.3f} (the model's 0: "
+        f"{verdict[fit.speed_holds]})"
+        if not math.isnan(fit.speed_error)
+        else ""
+    )
+    return [
+        f"rate law, F = C phi^k v^m over {fit.cases} cases (phi the fill ratio, v the belt "
+        f"speed): k = {fit.fill_exponent:.3f} +- {fit.fill_error:.3f} (the model's 1: "
+        f"{verdict[fit.fill_holds]}){speed}"
+    ]
+
+
+def _depth_lines(config: RigConfig, results: list[CaseResult]) -> list[str]:
+    arc = config.patch.angle * config.tube_radius
+    f1, f2 = config.material.friction, config.belt.friction
+    n = float(janssen.stress_ratio(f1, f2, ordering=janssen.FrictionOrdering.WALKER))
+    balance = janssen.wall_friction_balance(f1, f2, config.inner_diameter, config.belt_thickness)
+    coefficient = float(janssen.janssen_coefficient(balance, n, config.inner_diameter))
+    bulk = sum(r.bed.bulk_density for r in results) / len(results)
+    lines = [
+        f"depth law, sigma(z) = sigma_inf (1 - exp(-z / lambda)) over {len(results)} cases "
+        "(z below the bed's top, integrated over each patch):"
+    ]
+    measured = {
+        "at rest": [(r.static_force, 0.0) for r in results],
+        "belt running": [(r.steady.mean, r.steady.standard_error) for r in results],
+    }
+    for label, forces in measured.items():
+        fit = fit_janssen(
+            [
+                DepthCase(
+                    max(0.0, r.bed.height - r.patch.top),
+                    max(0.0, r.bed.height - r.patch.bottom),
+                    arc,
+                    force,
+                    error,
+                )
+                for r, (force, error) in zip(results, forces, strict=True)
+            ]
+        )
+        lines.append(
+            f"  {label:>12}: sigma_inf = {fit.saturation:.4g} +- {fit.saturation_error:.2g} Pa, "
+            f"lambda = {fit.length:.3g} +- {fit.length_error:.2g} m "
+            f"(K = D1 / (4 f2 lambda) = {fit.stress_ratio(config.inner_diameter, f2):.3g})"
+        )
+    lines.append(
+        f"  Janssen: sigma_inf = rho_b g D1 / (4 f2) = "
+        f"{bulk * janssen.STANDARD_GRAVITY * config.inner_diameter / (4.0 * f2):.4g} Pa "
+        f"(rho_b {bulk:.0f} kg/m^3), lambda = D1 / (4 f2 n) = "
+        f"{config.inner_diameter / (4.0 * f2 * n):.3g} m (n = {n:.3f}, eq. 2, Walker); "
+        f"eq. 5-6: a' = {coefficient:.3g} 1/m"
+        + (", no saturation" if coefficient <= 0.0 else f", lambda = {1.0 / coefficient:.3g} m")
+    )
+    return lines
+
+
+def _patch_place(config: RigConfig) -> str:
+    patch = config.patch
+    if patch.length is not None:
+        return f"{patch.length:g} m at each column's mid-height"
+    return f"{patch.bottom:g}-{patch.top:g} m"
 
 
 if __name__ == "__main__":

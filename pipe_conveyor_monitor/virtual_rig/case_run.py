@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pipe_conveyor_monitor.virtual_rig.config import RigConfig, SizeCase
+from pipe_conveyor_monitor.virtual_rig.config import PatchSpan, RigCase, RigConfig
 from pipe_conveyor_monitor.virtual_rig.engine import (
     Engine,
     FinishedLog,
@@ -23,13 +23,12 @@ from pipe_conveyor_monitor.virtual_rig.engine import (
 from pipe_conveyor_monitor.virtual_rig.errors import SimulationFailedError
 from pipe_conveyor_monitor.virtual_rig.lammps_input import (
     CaseFiles,
-    StepPlan,
+    CaseInput,
     case_input,
     holds,
-    step_plan,
     write_case,
 )
-from pipe_conveyor_monitor.virtual_rig.packing import draw_diameters, loose_bed, solid_volume
+from pipe_conveyor_monitor.virtual_rig.packing import case_diameters, column_height, loose_bed
 from pipe_conveyor_monitor.virtual_rig.settled_bed import (
     JanssenExpectation,
     SettledBed,
@@ -63,9 +62,10 @@ x 21,667 steps in 2868 s, two cases at a time on its 2 cores (2026-12-17)."""
 class CaseCost:
     """What a case will take: its spheres and steps, before anything runs."""
 
-    case: SizeCase
+    case: RigCase
     spheres: int
     steps: int
+    column_height: float
 
     @property
     def particle_steps(self) -> int:
@@ -76,35 +76,57 @@ class CaseCost:
         return self.particle_steps / (MEASURED_PARTICLE_STEPS_PER_S * ranks)
 
 
-def case_cost(config: RigConfig, case: SizeCase) -> CaseCost:
-    """The spheres ``case`` will hold (drawn as its run draws them) and its steps.
+def case_cost(config: RigConfig, case: RigCase) -> CaseCost:
+    """The spheres ``case`` will hold (drawn as its run draws them), its steps and its
+    column's height (m).
 
     Raises:
         RigConfigError: the column would need more spheres than the rig takes.
     """
-    diameters = draw_diameters(case, solid_volume(config), _case_rng(config, case))
-    return CaseCost(case, len(diameters), step_plan(config).total_steps)
+    given, height = _case_input(config, case, CaseFiles(Path(case.name)))
+    return CaseCost(case, given.spheres, given.plan.total_steps, height)
 
 
-def _case_rng(config: RigConfig, case: SizeCase) -> np.random.Generator:
-    return np.random.default_rng(np.random.SeedSequence([config.seed, config.cases.index(case)]))
+def _same_bed(one: RigCase, other: RigCase) -> bool:
+    return (one.diameter, one.spread, one.fractal, one.column) == (
+        other.diameter,
+        other.spread,
+        other.fractal,
+        other.column,
+    )
+
+
+def _case_input(config: RigConfig, case: RigCase, files: CaseFiles) -> tuple[CaseInput, float]:
+    """The case's LAMMPS input and its column's height (m). Its spheres come from the seed
+    and the first case of its size and column: cases that differ only in belt speed start
+    from the same bed.
+    """
+    first = next(i for i, other in enumerate(config.cases) if _same_bed(other, case))
+    rng = np.random.default_rng(np.random.SeedSequence([config.seed, first]))
+    diameters = case_diameters(config, case, rng)
+    height = column_height(config, case, diameters)
+    bed = loose_bed(diameters, config.tube_radius, rng)
+    return case_input(config, case, bed, files, column_height=height), height
 
 
 @dataclasses.dataclass(frozen=True)
 class CaseResult:
     """A case's outcome: the settled bed, the force over time, the steady mean with the belt
     running, the static-bed force (N) before it started, Janssen's expectations, the
-    particle-steps simulated, LAMMPS's wall time and stepping time (s), the engine that ran
+    column's height (m) the case's amount stands for and its patch, the particle-steps
+    simulated, LAMMPS's wall time and stepping time (s), the engine that ran
     it, and whether the run was one found finished in the case's directory for the same
     input.
     """
 
-    case: SizeCase
+    case: RigCase
     bed: SettledBed
     series: ForceSeries
     steady: SteadyMean
     static_force: float
     expectation: JanssenExpectation
+    column_height: float
+    patch: PatchSpan
     particle_steps: int
     wall_time: float
     loop_time: float
@@ -114,7 +136,7 @@ class CaseResult:
 
 def run_rig_case(
     config: RigConfig,
-    case: SizeCase,
+    case: RigCase,
     *,
     directory: Path,
     engine: Engine,
@@ -128,10 +150,8 @@ def run_rig_case(
     Raises:
         SimulationFailedError: the run failed or gave no usable force.
     """
-    rng = _case_rng(config, case)
-    bed = loose_bed(draw_diameters(case, solid_volume(config), rng), config.tube_radius, rng)
     files = CaseFiles(directory)
-    given = case_input(config, case, bed, files)
+    given, height = _case_input(config, case, files)
     plan = given.plan
     log = finished_log(files.log) if holds(files, given) else None
     reused = log is not None
@@ -143,25 +163,26 @@ def run_rig_case(
             files.script,
             ranks=ranks,
             on_progress=lambda step, spheres: on_progress(spheres, step / plan.total_steps),
-            expected_spheres=bed.count,
+            expected_spheres=given.spheres,
             running=running,
         )
         log = finished_log(files.log)
         if log is None:
             raise SimulationFailedError(f"{files.log}: LAMMPS ended without its closing line")
-    return _result(config, case, files, plan=plan, spheres=bed.count, log=log, reused=reused)
+    return _result(config, case, files, given=given, height=height, log=log, reused=reused)
 
 
 def _result(
     config: RigConfig,
-    case: SizeCase,
+    case: RigCase,
     files: CaseFiles,
     *,
-    plan: StepPlan,
-    spheres: int,
+    given: CaseInput,
+    height: float,
     log: FinishedLog,
     reused: bool,
 ) -> CaseResult:
+    plan = given.plan
     step = config.timing.step
     belt_start = plan.settle_steps * step
     series = read_force_series(files.force, step, belt_start)
@@ -180,8 +201,10 @@ def _result(
         series=series,
         steady=steady,
         static_force=float(static.mean()),
-        expectation=janssen_expectation(config, settled),
-        particle_steps=spheres * plan.total_steps,
+        expectation=janssen_expectation(config, settled, given.patch),
+        column_height=height,
+        patch=given.patch,
+        particle_steps=given.spheres * plan.total_steps,
         wall_time=log.wall_time,
         loop_time=log.loop_time,
         engine=f"{log.version}, pair_style granular",

@@ -31,9 +31,10 @@ __all__ = [
     "Contact",
     "FractalSizes",
     "Patch",
+    "PatchSpan",
     "Reference",
+    "RigCase",
     "RigConfig",
-    "SizeCase",
     "Timing",
     "load_rig_config",
     "read_rig_document",
@@ -63,16 +64,27 @@ class Contact:
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class Column:
-    """How much material: a settled ``height`` (m) above the floor, or a ``fill_ratio`` (the
-    solid cross-section m_dot / (rho v) over the tube's, as the model defines it) over a
-    ``section_length`` (m) of tube. ``packing_fraction`` (solid share of the settled bed)
-    sizes the particle count for a height.
+    """How much material one case holds, exactly one of: a settled ``height`` (m) above the
+    floor; a fixed number of ``spheres`` (the column's height then follows from them); or a
+    ``fill_ratio`` (the solid cross-section m_dot / (rho v) over the tube's, as the model
+    defines it) over a ``section_length`` (m) of tube. ``packing_fraction`` (solid share of
+    the settled bed) sizes the count for a height and gives the height a count stands for.
     """
 
-    height: float | None
-    fill_ratio: float | None
-    section_length: float | None
+    height: float | None = None
+    spheres: int | None = None
+    fill_ratio: float | None = None
+    section_length: float | None = None
     packing_fraction: float
+
+    @property
+    def label(self) -> str:
+        """The amount in a case's name: ``h0.5m``, ``n12000``, ``fill0.4``."""
+        if self.height is not None:
+            return f"h{self.height:g}m"
+        if self.spheres is not None:
+            return f"n{self.spheres}"
+        return f"fill{self.fill_ratio:g}"
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -85,16 +97,21 @@ class FractalSizes:
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
-class SizeCase:
+class RigCase:
     """One simulated case: one size (``diameter``, m, drawn within +-``spread`` of it) or a
-    fractal distribution. ``particle_size`` (m) is the size written for calibration: the
-    diameter, or the distribution's top size.
+    fractal distribution, with its ``column``, ``belt_speed`` (m/s) and the ``mass_flow``
+    (kg/s) it stands for (given, or fill ratio x tube area x density x belt speed).
+    ``particle_size`` (m) is the size written for calibration: the diameter, or the
+    distribution's top size.
     """
 
     name: str
     diameter: float | None = None
     spread: float = 0.0
     fractal: FractalSizes | None = None
+    column: Column
+    belt_speed: float
+    mass_flow: float
 
     @property
     def particle_size(self) -> float:
@@ -121,15 +138,39 @@ class SizeCase:
         return self.diameter * (1.0 + self.spread)
 
 
+@dataclasses.dataclass(frozen=True)
+class PatchSpan:
+    """Where a case's patch lies: from ``bottom`` to ``top``, m above the floor."""
+
+    bottom: float
+    top: float
+
+    @property
+    def centre(self) -> float:
+        """Mid-height of the patch, m above the floor."""
+        return (self.bottom + self.top) / 2.0
+
+
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class Patch:
     """The wall patch whose radial force is the "lateral force": ``angle`` (rad) around the
-    tube, centred on +x, between ``bottom`` and ``top`` (m above the floor).
+    tube, centred on +x; either between ``bottom`` and ``top`` (m above the floor), or
+    ``length`` (m) tall centred on each case's column at mid-height.
     """
 
     angle: float
-    bottom: float
-    top: float
+    bottom: float | None = None
+    top: float | None = None
+    length: float | None = None
+
+    def span(self, column_height: float) -> PatchSpan:
+        """The patch of a case whose column stands ``column_height`` (m) tall."""
+        if self.length is None:
+            assert self.bottom is not None
+            assert self.top is not None
+            return PatchSpan(self.bottom, self.top)
+        bottom = max(0.0, column_height / 2.0 - self.length / 2.0)
+        return PatchSpan(bottom, bottom + self.length)
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -137,6 +178,12 @@ class Timing:
     """Time ``step`` (s); ``settle`` (s) of the bed under gravity with the wall at rest;
     ``belt`` (s) of the belt running; the steady window from ``steady_from`` (s after the
     belt starts) to the end; forces averaged over each ``sample_period`` (s).
+
+    ``fall_speed`` (m/s), if given: while the bed settles a drag m g / v caps each sphere's
+    fall at about this speed, so that a tall loose column does not land on its own bed at
+    free-fall speed (a softened sphere hit so would pass through another); the fall's time,
+    the loose arrangement's height above the column's over this speed, is added to
+    ``settle``, and the drag is removed before the belt starts.
     """
 
     step: float
@@ -144,6 +191,7 @@ class Timing:
     belt: float
     steady_from: float
     sample_period: float
+    fall_speed: float | None = None
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -159,10 +207,9 @@ class Reference:
 class RigConfig:
     """The whole rig: tube (inner diameter, belt thickness, m), bulk material (density
     kg/m^3 and its contact with itself), belt (the tube wall's contact with the material),
-    belt speed (m/s), column, mass flow the cases stand for (kg/s, written for calibration;
-    with a fill ratio it follows from it),
-    cases, patch, timing, an optional softened shear modulus of the material (Pa), the random
-    seed and an optional reference curve.
+    the cases (every size with every column and every belt speed), patch, timing, an
+    optional softened shear modulus of the material (Pa), the random seed and the reference
+    curves to plot beside the rig's (none or more).
     """
 
     name: str
@@ -171,15 +218,12 @@ class RigConfig:
     density: float
     material: Contact
     belt: Contact
-    belt_speed: float
-    column: Column
-    mass_flow: float
-    cases: tuple[SizeCase, ...]
+    cases: tuple[RigCase, ...]
     patch: Patch
     timing: Timing
     softened_shear_modulus: float | None
     seed: int
-    reference: Reference | None
+    references: tuple[Reference, ...]
 
     @property
     def tube_radius(self) -> float:
@@ -245,13 +289,10 @@ def rig_config_from(document: object) -> RigConfig:
     if problem is not None:
         raise RigConfigError(_said(problem))
     top = cast(dict[str, Any], document)  # a mapping: the schema says so
-    tube, material, column = top["tube"], top["material"], top["column"]
-    amount = _column(column)
+    tube, material = top["tube"], top["material"]
     scaling = top.get("stiffness_scaling")
     reference = top.get("reference")
-    full_tube = (
-        math.pi * tube["inner_diameter"] ** 2 / 4.0 * material["density"] * top["belt_speed"]
-    )
+    full_tube = math.pi * tube["inner_diameter"] ** 2 / 4.0 * material["density"]
     config = RigConfig(
         name=top["name"],
         inner_diameter=float(tube["inner_diameter"]),
@@ -259,20 +300,18 @@ def rig_config_from(document: object) -> RigConfig:
         density=float(material["density"]),
         material=_contact(material),
         belt=_contact(top["belt"]),
-        belt_speed=float(top["belt_speed"]),
-        column=amount,
-        mass_flow=_mass_flow(top, amount, full_tube),
-        cases=_cases(top["sizes"]),
+        cases=_cases(top, full_tube),
         patch=Patch(**_floats(top["patch"])),
         timing=Timing(**_floats(top["time"])),
         softened_shear_modulus=None if scaling is None else float(scaling["shear_modulus"]),
         seed=top["seed"],
-        reference=None
-        if reference is None
-        else Reference(
-            label=reference["label"],
-            diameters=tuple(float(d) for d in reference["diameters"]),
-            forces=tuple(float(f) for f in reference["forces"]),
+        references=tuple(
+            Reference(
+                label=curve["label"],
+                diameters=tuple(float(d) for d in curve["diameters"]),
+                forces=tuple(float(f) for f in curve["forces"]),
+            )
+            for curve in ([] if reference is None else _listed_curves(reference))
         ),
     )
     _check_consistency(config)
@@ -294,26 +333,45 @@ def _contact(section: Mapping[str, Any]) -> Contact:
     return Contact(**{name: float(section[name]) for name in fields})
 
 
-def _column(section: Mapping[str, Any]) -> Column:
-    given = [key for key in ("height", "fill_ratio") if key in section]
+def _listed_curves(value: dict[str, Any] | list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One reference curve or a list of them, as a list."""
+    return value if isinstance(value, list) else [value]
+
+
+def _listed(value: float | list[float]) -> list[float]:
+    """A number or a list of them, as a list (a list is one case each)."""
+    return [float(v) for v in value] if isinstance(value, list) else [float(value)]
+
+
+def _columns(section: Mapping[str, Any]) -> list[Column]:
+    given = [key for key in ("height", "spheres", "fill_ratio") if key in section]
     if len(given) != 1:
-        raise RigConfigError("column: give exactly one of height (m) or fill_ratio")
-    return Column(
-        height=section.get("height"),
-        fill_ratio=section.get("fill_ratio"),
-        section_length=section.get("section_length"),
-        packing_fraction=float(section["packing_fraction"]),
-    )
+        raise RigConfigError(
+            "column: give exactly one of height (m), spheres (a count) or fill_ratio"
+        )
+    packing = float(section["packing_fraction"])
+    if "spheres" in section:
+        return [Column(spheres=int(section["spheres"]), packing_fraction=packing)]
+    if "height" in section:
+        return [Column(height=h, packing_fraction=packing) for h in _listed(section["height"])]
+    return [
+        Column(
+            fill_ratio=f,
+            section_length=float(section["section_length"]),  # the schema: with fill_ratio
+            packing_fraction=packing,
+        )
+        for f in _listed(section["fill_ratio"])
+    ]
 
 
 def _mass_flow(top: Mapping[str, Any], column: Column, full_tube: float) -> float:
-    """The feed the cases stand for, kg/s: given with a column height; with a fill ratio it
-    follows from it, m_dot = fill ratio x ``full_tube`` (pi D1^2 / 4 x rho x v, kg/s), and
-    may not be given.
+    """The feed a case stands for, kg/s: given with a column height or count; with a fill
+    ratio it follows from it, m_dot = fill ratio x ``full_tube`` (pi D1^2 / 4 x rho x v,
+    kg/s with the case's belt speed), and may not be given.
     """
     if column.fill_ratio is None:
         if "mass_flow" not in top:
-            raise RigConfigError("mass_flow: missing (with column.height)")
+            raise RigConfigError("mass_flow: missing (with column.height or column.spheres)")
         return float(top["mass_flow"])
     if "mass_flow" in top:
         raise RigConfigError(
@@ -323,19 +381,40 @@ def _mass_flow(top: Mapping[str, Any], column: Column, full_tube: float) -> floa
     return column.fill_ratio * full_tube
 
 
-def _cases(section: Mapping[str, Any]) -> tuple[SizeCase, ...]:
-    cases = [
-        SizeCase(name=f"d{diameter * 1e3:g}mm", diameter=diameter, spread=section["spread"])
+def _sizes(section: Mapping[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+    """Each size's name and its fields of :class:`RigCase`."""
+    sizes: list[tuple[str, dict[str, Any]]] = [
+        (f"d{diameter * 1e3:g}mm", {"diameter": diameter, "spread": section["spread"]})
         for diameter in section.get("diameters", ())
     ]
     for index, item in enumerate(section.get("fractal", ())):
-        sizes = FractalSizes(**_floats(item))
-        if sizes.d_max <= sizes.d_min:
+        fractal = FractalSizes(**_floats(item))
+        if fractal.d_max <= fractal.d_min:
             raise RigConfigError(f"sizes.fractal[{index}]: d_max must exceed d_min")
-        name = f"fractal_q{sizes.q:g}_{sizes.d_min * 1e3:g}-{sizes.d_max * 1e3:g}mm"
-        cases.append(SizeCase(name=name, fractal=sizes))
-    if not cases:
+        name = f"fractal_q{fractal.q:g}_{fractal.d_min * 1e3:g}-{fractal.d_max * 1e3:g}mm"
+        sizes.append((name, {"fractal": fractal}))
+    if not sizes:
         raise RigConfigError("sizes: give diameters (m) and/or fractal distributions")
+    return sizes
+
+
+def _cases(top: Mapping[str, Any], full_tube: float) -> tuple[RigCase, ...]:
+    """Every size with every column and every belt speed; a case's name is its size's, with
+    the column (``_h0.5m``) and the speed (``_v1m_s``) where the file lists several.
+    """
+    columns = _columns(top["column"])
+    speeds = _listed(top["belt_speed"])
+    cases = []
+    for size_name, size in _sizes(top["sizes"]):
+        for column in columns:
+            for speed in speeds:
+                name = size_name
+                name += f"_{column.label}" if len(columns) > 1 else ""
+                name += f"_v{speed:g}m_s" if len(speeds) > 1 else ""
+                mass_flow = _mass_flow(top, column, full_tube * speed)
+                cases.append(
+                    RigCase(name=name, column=column, belt_speed=speed, mass_flow=mass_flow, **size)
+                )
     names = [case.name for case in cases]
     if len(set(names)) != len(names):
         raise RigConfigError(f"sizes: two cases of the same size ({', '.join(names)})")
@@ -343,7 +422,14 @@ def _cases(section: Mapping[str, Any]) -> tuple[SizeCase, ...]:
 
 
 def _check_consistency(config: RigConfig) -> None:
-    if config.patch.top <= config.patch.bottom:
+    patch = config.patch
+    if (patch.length is None) == (patch.bottom is None and patch.top is None):
+        raise RigConfigError(
+            "patch: give bottom and top (m above the floor), or length (m, at mid-column)"
+        )
+    if patch.length is None and (patch.bottom is None or patch.top is None):
+        raise RigConfigError("patch: give both bottom and top")
+    if patch.top is not None and patch.bottom is not None and patch.top <= patch.bottom:
         raise RigConfigError("patch: top must lie above bottom")
     if config.timing.steady_from >= config.timing.belt:
         raise RigConfigError("time: steady_from must end before the belt run does")
@@ -439,6 +525,8 @@ def _outside(failure: _Failure) -> str:
 
 def _wrong_type(failure: _Failure) -> str:
     kinds = failure.rule_value if isinstance(failure.rule_value, list) else [failure.rule_value]
+    if kinds == ["number", "array"]:
+        return f"{failure.key} = {_shown(failure.value)}: expected a number or a list of them"
     if "object" in kinds:
         return (
             f"{failure.key or 'the file'}: expected a mapping, got {type(failure.value).__name__}"

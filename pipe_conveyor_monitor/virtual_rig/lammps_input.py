@@ -1,5 +1,6 @@
 """The LAMMPS input of one case: a data file of the loose spheres and a script that settles
-them on a fixed floor inside the tube, then slides the tube wall (the belt) upward past
+them on a fixed floor inside the tube (their fall capped by a drag if the timing asks for
+it), then slides the tube wall (the belt) upward past
 them at belt speed, writing the radial force on the patch over time.
 
 Contact model: Hertz (``hertz/material``) normal, Mindlin tangential with Coulomb
@@ -21,7 +22,7 @@ import math
 from pathlib import Path
 
 from pipe_conveyor_monitor.physics.janssen import STANDARD_GRAVITY
-from pipe_conveyor_monitor.virtual_rig.config import Contact, RigConfig, SizeCase
+from pipe_conveyor_monitor.virtual_rig.config import Contact, PatchSpan, RigCase, RigConfig
 from pipe_conveyor_monitor.virtual_rig.packing import Bed
 
 __all__ = [
@@ -30,6 +31,7 @@ __all__ = [
     "RollingSpring",
     "StepPlan",
     "case_input",
+    "fall_time",
     "holds",
     "rolling_spring",
     "step_plan",
@@ -95,10 +97,20 @@ class RollingSpring:
     damping: float
 
 
-def step_plan(config: RigConfig) -> StepPlan:
-    """Whole steps for the timing's durations (each rounded to the nearest step)."""
+def fall_time(config: RigConfig, bed: Bed, column_height: float) -> float:
+    """The fall's time (s) a capped fall adds to settling: the loose arrangement's height
+    above the column's (m) over ``time.fall_speed`` (m/s); 0 without a cap.
+    """
+    speed = config.timing.fall_speed
+    return 0.0 if speed is None else max(0.0, bed.height - column_height) / speed
+
+
+def step_plan(config: RigConfig, fall: float = 0.0) -> StepPlan:
+    """Whole steps for the timing's durations, settling lengthened by ``fall`` (s), each
+    rounded to the nearest step.
+    """
     step = config.timing.step
-    settle = max(1, round(config.timing.settle / step))
+    settle = max(1, round((config.timing.settle + fall) / step))
     belt = max(1, round(config.timing.belt / step))
     return StepPlan(
         settle_steps=settle,
@@ -133,17 +145,25 @@ def belt_wall_modulus(material: Contact, belt: Contact) -> float:
 
 @dataclasses.dataclass(frozen=True)
 class CaseInput:
-    """A case's steps, LAMMPS script and data file (text)."""
+    """A case's steps, its patch, LAMMPS script and data file (text), and its sphere count."""
 
     plan: StepPlan
+    patch: PatchSpan
     script: str
     data: str
+    spheres: int
 
 
-def case_input(config: RigConfig, case: SizeCase, bed: Bed, files: CaseFiles) -> CaseInput:
-    """The input of ``case`` with the spheres of ``bed``."""
-    plan = step_plan(config)
-    return CaseInput(plan, _script(config, case, bed, files, plan), _data_file(config, bed))
+def case_input(
+    config: RigConfig, case: RigCase, bed: Bed, files: CaseFiles, *, column_height: float
+) -> CaseInput:
+    """The input of ``case`` with the spheres of ``bed``, its column ``column_height`` (m)
+    tall once settled.
+    """
+    plan = step_plan(config, fall_time(config, bed, column_height))
+    patch = config.patch.span(column_height)
+    script = _script(config, case, bed, files, plan=plan, patch=patch)
+    return CaseInput(plan, patch, script, _data_file(config, bed), bed.count)
 
 
 def write_case(files: CaseFiles, given: CaseInput) -> None:
@@ -209,19 +229,45 @@ def _granular(contact: Contact, modulus: float, rolling: RollingSpring) -> str:
     )
 
 
-def _script(config: RigConfig, case: SizeCase, bed: Bed, files: CaseFiles, plan: StepPlan) -> str:
+def _settle_drag(config: RigConfig, bed: Bed) -> tuple[str, str]:
+    """The drag that caps the fall, gamma = m g / v for the lightest sphere's mass m (kg) and
+    ``time.fall_speed`` v (m/s), as the lines that set it and remove it; none without a cap.
+    The lightest sphere falls at v, the others faster by their mass over its (LAMMPS's
+    drag is one gamma for all), so that the fall's time is an upper bound.
+    """
+    speed = config.timing.fall_speed
+    if speed is None:
+        return "", ""
+    mass = config.density * math.pi / 6.0 * float(bed.diameters.min()) ** 3
+    gamma = mass * STANDARD_GRAVITY / speed
+    return (
+        f"# the fall capped at about {speed!r} m/s while the bed settles (removed below)\n"
+        f"fix settle_drag all viscous {gamma!r}\n",
+        "unfix settle_drag\n",
+    )
+
+
+def _script(
+    config: RigConfig,
+    case: RigCase,
+    bed: Bed,
+    files: CaseFiles,
+    *,
+    plan: StepPlan,
+    patch: PatchSpan,
+) -> str:
     material = config.simulated_material
     rolling = rolling_spring(material, config.density, case.smallest_diameter)
     belt_contact = _granular(config.belt, belt_wall_modulus(material, config.belt), rolling)
     material_contact = _granular(material, material.youngs_modulus, rolling)
     radius = config.tube_radius
-    patch = config.patch
+    drag, undrag = _settle_drag(config, bed)
     settle_time = plan.settle_steps * config.timing.step
     skin = 0.2 * case.smallest_diameter
     every = plan.sample_every
     in_patch = (
         f"f_belt[1]*(f_belt[7]>={patch.bottom!r})*(f_belt[7]<{patch.top!r})"
-        f"*(abs(atan2(f_belt[6],f_belt[5]))<={patch.angle / 2.0!r})"
+        f"*(abs(atan2(f_belt[6],f_belt[5]))<={config.patch.angle / 2.0!r})"
     )
     return f"""\
 # virtual rig {config.name}, case {case.name}: {bed.count} spheres
@@ -240,8 +286,8 @@ neigh_modify delay 0 every 1 check yes
 timestep {config.timing.step!r}
 fix integrate all nve/sphere
 fix gravity all gravity {STANDARD_GRAVITY!r} vector 0 0 -1
-# the belt: the tube wall, at rest while the bed settles, then moving up at belt speed
-variable belt_z equal (time>{settle_time!r})*{config.belt_speed!r}*(time-{settle_time!r})
+{drag}# the belt: the tube wall, at rest while the bed settles, then moving up at belt speed
+variable belt_z equal (time>{settle_time!r})*{case.belt_speed!r}*(time-{settle_time!r})
 region tube cylinder z 0 0 {radius!r} INF INF side in move NULL NULL v_belt_z units box
 fix belt all wall/gran/region granular {belt_contact} region tube contacts
 fix floor all wall/gran granular {material_contact} zplane 0.0 NULL
@@ -254,5 +300,5 @@ thermo_style custom step time atoms c_patch
 thermo_modify lost ignore norm no flush yes
 run {plan.settle_steps}
 write_dump all custom {files.bed.name} id x y z diameter mass modify sort id
-run {plan.belt_steps}
+{undrag}run {plan.belt_steps}
 """

@@ -1,14 +1,16 @@
 """The rig's results out: a CSV that ``calibrate`` reads as it is, each case's force over
 time as MCAP (the suite's own topics and standard types) and as a rerun recording (the
-review tool's layout), and a plot of force against size. Every file is written beside its
+review tool's layout), and a plot of force against the sweep's axis (size, depth, fill ratio
+or belt speed). Every file is written beside its
 final name and renamed into place, so an interrupted run never leaves half a file.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -29,10 +31,12 @@ from pipe_conveyor_monitor.virtual_rig.config import RigConfig
 
 __all__ = [
     "CSV_COLUMNS",
+    "PlotAxis",
+    "plot_axis",
     "write_case_mcap",
     "write_case_rrd",
+    "write_force_plot",
     "write_results_csv",
-    "write_size_plot",
 ]
 
 CONFIDENCE = 1.96
@@ -50,6 +54,9 @@ CSV_COLUMNS = (
     "carried_force_n",
     "wall_time_s",
     "stiffness",
+    "column_height_m",
+    "patch_bottom_m",
+    "patch_top_m",
 )
 FORCE_TOPIC = MEASURED_FORCE.under("/")
 FEED_TOPICS = {
@@ -72,8 +79,9 @@ def _replacing(path: Path) -> Iterator[Path]:
 
 def write_results_csv(path: Path, config: RigConfig, results: Sequence[CaseResult]) -> None:
     """One row per case: the calibration columns (m, kg/s, N, m/s), then the steady mean's
-    standard error (N), the bed and the static-bed forces, the wall time and the stiffness
-    note (``calibrate`` ignores the extra columns and names them).
+    standard error (N), the bed and the static-bed forces, the wall time, the stiffness
+    note, the column's height its amount stands for and the patch (m) (``calibrate``
+    ignores the extra columns and names them).
     """
     with _replacing(path) as partial, partial.open("w", newline="", encoding="utf-8") as stream:
         writer = csv.writer(stream)
@@ -82,9 +90,9 @@ def write_results_csv(path: Path, config: RigConfig, results: Sequence[CaseResul
             writer.writerow(
                 [
                     f"{result.case.particle_size:.6g}",
-                    f"{config.mass_flow:.6g}",
+                    f"{result.case.mass_flow:.6g}",
                     f"{result.steady.mean:.6g}",
-                    f"{config.belt_speed:.6g}",
+                    f"{result.case.belt_speed:.6g}",
                     f"{result.steady.standard_error:.3g}",
                     result.case.name,
                     result.bed.spheres,
@@ -95,20 +103,23 @@ def write_results_csv(path: Path, config: RigConfig, results: Sequence[CaseResul
                     f"{result.expectation.carried_force:.6g}",
                     f"{result.wall_time:.1f}",
                     config.scaling_note,
+                    f"{result.column_height:.4f}",
+                    f"{result.patch.bottom:.4f}",
+                    f"{result.patch.top:.4f}",
                 ]
             )
 
 
-def _samples(config: RigConfig, result: CaseResult) -> Iterator[Sample]:
+def _samples(result: CaseResult) -> Iterator[Sample]:
     """The case as the suite's signals: the patch force as the measured force of a gauge
     named after the case; the feed it stands for; the belt speed (0 while settling).
     """
     name = result.case.name
     for time, force in zip(result.series.time.tolist(), result.series.force.tolist(), strict=True):
-        speed = config.belt_speed if time > result.series.belt_start else 0.0
+        speed = result.case.belt_speed if time > result.series.belt_start else 0.0
         yield Sample(Signal.MEASURED, name, time, time, force)
         yield Sample(Signal.PARTICLE_SIZE, name, time, time, result.case.particle_size)
-        yield Sample(Signal.MASS_FLOW, name, time, time, config.mass_flow)
+        yield Sample(Signal.MASS_FLOW, name, time, time, result.case.mass_flow)
         yield Sample(Signal.BELT_SPEED, name, time, time, speed)
 
 
@@ -126,7 +137,7 @@ def write_case_rrd(path: Path, config: RigConfig, result: CaseResult) -> None:
     )
     with _replacing(path) as partial:
         # no prediction is written, so no limit is drawn
-        failure = write_rrd(partial, [*notes, *_samples(config, result)], absolute_limit=math.nan)
+        failure = write_rrd(partial, [*notes, *_samples(result)], absolute_limit=math.nan)
         if failure is not None:
             raise OSError(f"cannot write {path}: {failure}")
 
@@ -157,7 +168,7 @@ def write_case_mcap(path: Path, config: RigConfig, result: CaseResult) -> None:
                 "engine": result.engine,
             },
         )
-        for sequence, sample in enumerate(_samples(config, result)):
+        for sequence, sample in enumerate(_samples(result)):
             stamp = round(sample.time_s * NS_PER_S)
             if sample.signal is Signal.MEASURED:
                 message = {
@@ -183,41 +194,97 @@ def write_case_mcap(path: Path, config: RigConfig, result: CaseResult) -> None:
         writer.finish()  # type: ignore[no-untyped-call]
 
 
-def write_size_plot(path: Path, config: RigConfig, results: Sequence[CaseResult]) -> None:
-    """Steady force against particle size with 95 % error bars, the static-bed force, and
-    the configuration's reference curve (e.g. the study's DEM table) beside them.
+@dataclasses.dataclass(frozen=True)
+class PlotAxis:
+    """What a sweep's plot draws force against: a name for the file (``force_vs_<name>``),
+    the axis label, each case's value on it and the series a case belongs to (the cases
+    that differ only along the axis).
     """
-    figure, axes = plt.subplots(figsize=(7.5, 5))
-    ordered = sorted(results, key=lambda r: r.case.particle_size)
-    sizes = [r.case.particle_size * 1e3 for r in ordered]
-    axes.errorbar(
-        sizes,
-        [r.steady.mean for r in ordered],
-        yerr=[CONFIDENCE * r.steady.standard_error for r in ordered],
-        fmt="o-",
-        capsize=4,
-        label=f"virtual rig, belt at {config.belt_speed:g} m/s (95 % interval)",
-    )
-    axes.plot(sizes, [r.static_force for r in ordered], "s--", label="virtual rig, bed at rest")
-    axes.plot(
-        sizes,
-        [r.expectation.carried_force for r in ordered],
-        ":",
-        color="grey",
-        label="column carried by the belt's friction, rho_b g D1 / (4 f2)",
-    )
-    if config.reference is not None:
-        axes.plot(
-            [d * 1e3 for d in config.reference.diameters],
-            config.reference.forces,
-            "k^-",
-            label=config.reference.label,
+
+    name: str
+    label: str
+    value: Callable[[CaseResult], float]
+    series: Callable[[CaseResult], str]
+
+
+def _column_value(result: CaseResult) -> float:
+    return result.case.column.fill_ratio or result.bed.height - result.patch.centre
+
+
+def plot_axis(config: RigConfig) -> PlotAxis:
+    """Particle size if the sweep has several; else the column (the patch's depth below the
+    settled top, or the fill ratio); else the belt speed.
+    """
+    cases = config.cases
+    if len({case.particle_size for case in cases}) > 1:
+        return PlotAxis(
+            "size",
+            "particle size (mm)",
+            lambda r: r.case.particle_size * 1e3,
+            lambda r: f"{r.case.column.label}, belt at {r.case.belt_speed:g} m/s",
         )
-    axes.set_xlabel("particle size (mm)")
+    if len({case.column for case in cases}) > 1:
+        by_fill = cases[0].column.fill_ratio is not None
+        return PlotAxis(
+            "fill_ratio" if by_fill else "depth",
+            "fill ratio" if by_fill else "depth of the patch's centre below the bed's top (m)",
+            _column_value,
+            lambda r: f"belt at {r.case.belt_speed:g} m/s",
+        )
+    return PlotAxis(
+        "belt_speed", "belt speed (m/s)", lambda r: r.case.belt_speed, lambda r: r.case.column.label
+    )
+
+
+def write_force_plot(path: Path, config: RigConfig, results: Sequence[CaseResult]) -> None:
+    """Steady force against the sweep's axis (:func:`plot_axis`) with 95 % error bars, per
+    series, the static-bed force and the force at which the belt carries the column beside
+    it, each point of a fixed-count column marked with the column's height, and the
+    configuration's reference curves (against size).
+    """
+    axis = plot_axis(config)
+    figure, axes = plt.subplots(figsize=(7.5, 5))
+    for series in dict.fromkeys(axis.series(r) for r in results):
+        members = sorted((r for r in results if axis.series(r) == series), key=axis.value)
+        values = [axis.value(r) for r in members]
+        axes.errorbar(
+            values,
+            [r.steady.mean for r in members],
+            yerr=[CONFIDENCE * r.steady.standard_error for r in members],
+            fmt="o-",
+            capsize=4,
+            label=f"virtual rig, {series} (95 % interval)",
+        )
+        axes.plot(values, [r.static_force for r in members], "s--", label=f"at rest, {series}")
+        axes.plot(
+            values,
+            [r.expectation.carried_force for r in members],
+            ":",
+            color="grey",
+            label=f"carried by the belt's friction, rho_b g D1 / (4 f2), {series}",
+        )
+        for r, value in zip(members, values, strict=True):
+            if r.case.column.spheres is not None:
+                axes.annotate(
+                    f"h {r.column_height:.3g} m",
+                    (value, r.steady.mean),
+                    textcoords="offset points",
+                    xytext=(4, -12),
+                    fontsize=7,
+                )
+    if axis.name == "size":
+        for reference in config.references:
+            axes.plot(
+                [d * 1e3 for d in reference.diameters],
+                reference.forces,
+                "^-",
+                label=reference.label,
+            )
+    axes.set_xlabel(axis.label)
     axes.set_ylabel("lateral force on the patch (N)")
     axes.set_title(f"{config.name}: {config.scaling_note}", fontsize=8)
     axes.grid(alpha=0.3)
-    axes.legend(fontsize=8)
+    axes.legend(fontsize=7)
     figure.tight_layout()
     with _replacing(path) as partial:
         figure.savefig(partial, format=path.suffix.lstrip(".") or "png", dpi=110)

@@ -10,10 +10,10 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from pipe_conveyor_monitor.virtual_rig.config import RigConfig, SizeCase
+from pipe_conveyor_monitor.virtual_rig.config import RigCase, RigConfig
 from pipe_conveyor_monitor.virtual_rig.errors import RigConfigError
 
-__all__ = ["Bed", "draw_diameters", "loose_bed", "solid_volume"]
+__all__ = ["Bed", "case_diameters", "column_height", "draw_diameters", "loose_bed", "solid_volume"]
 
 FloatArray = npt.NDArray[np.float64]
 GAP = 1.05
@@ -37,11 +37,12 @@ class Bed:
         return len(self.diameters)
 
 
-def solid_volume(config: RigConfig) -> float:
-    """Volume of solid (m^3) the column holds: packing x tube area x height, or fill ratio x
-    tube area x section length.
+def solid_volume(config: RigConfig, case: RigCase) -> float:
+    """Volume of solid (m^3) the case's column holds: packing x tube area x height, or fill
+    ratio x tube area x section length (a column of a fixed count holds what its spheres
+    hold).
     """
-    column = config.column
+    column = case.column
     if column.height is not None:
         return column.packing_fraction * config.tube_area * column.height
     assert column.fill_ratio is not None
@@ -49,7 +50,26 @@ def solid_volume(config: RigConfig) -> float:
     return column.fill_ratio * config.tube_area * column.section_length
 
 
-def draw_diameters(case: SizeCase, volume: float, rng: np.random.Generator) -> FloatArray:
+def case_diameters(config: RigConfig, case: RigCase, rng: np.random.Generator) -> FloatArray:
+    """The case's sphere diameters (m): its fixed count, or as many as its column holds."""
+    if case.column.spheres is not None:
+        if case.column.spheres > MAX_PARTICLES:
+            raise RigConfigError(f"column: more than {MAX_PARTICLES:,d} spheres")
+        return _draw(case, case.column.spheres, rng)
+    return draw_diameters(case, solid_volume(config, case), rng)
+
+
+def column_height(config: RigConfig, case: RigCase, diameters: FloatArray) -> float:
+    """The settled column's height (m): the given height, else the spheres' solid volume
+    over packing x tube area, h = sum(pi d^3 / 6) / (phi pi D1^2 / 4).
+    """
+    if case.column.height is not None:
+        return case.column.height
+    solid = float((math.pi / 6.0 * diameters**3).sum())
+    return solid / (case.column.packing_fraction * config.tube_area)
+
+
+def draw_diameters(case: RigCase, volume: float, rng: np.random.Generator) -> FloatArray:
     """Diameters (m), drawn until their spheres hold ``volume`` (m^3) of solid.
 
     One size: uniform within +-spread of it. Fractal: N(> d) ~ d^(-Q) on [d_min, d_max],
@@ -77,7 +97,7 @@ def draw_diameters(case: SizeCase, volume: float, rng: np.random.Generator) -> F
     return np.concatenate(drawn)
 
 
-def _draw(case: SizeCase, count: int, rng: np.random.Generator) -> FloatArray:
+def _draw(case: RigCase, count: int, rng: np.random.Generator) -> FloatArray:
     uniform = rng.random(count)
     if case.fractal is None:
         assert case.diameter is not None

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from pipe_conveyor_monitor.physics import janssen
-from pipe_conveyor_monitor.virtual_rig.config import RigConfig
+from pipe_conveyor_monitor.virtual_rig.config import PatchSpan, RigConfig
 from pipe_conveyor_monitor.virtual_rig.errors import SimulationFailedError
 
 __all__ = ["JanssenExpectation", "SettledBed", "janssen_expectation", "read_settled_bed"]
@@ -74,7 +74,7 @@ def read_settled_bed(path: Path, config: RigConfig) -> SettledBed:
     )
 
 
-def janssen_expectation(config: RigConfig, bed: SettledBed) -> JanssenExpectation:
+def janssen_expectation(config: RigConfig, bed: SettledBed, patch: PatchSpan) -> JanssenExpectation:
     """sigma_c(h) of eq. 7 at depths h = H - z over the patch (z from bottom to top),
     integrated over its arc: F = angle R integral sigma_c dz. n from eq. 2 with the Walker
     ordering (the material's friction f1 above the belt's f2), mu = 1 (a column at rest),
@@ -84,14 +84,13 @@ def janssen_expectation(config: RigConfig, bed: SettledBed) -> JanssenExpectatio
     n = float(janssen.stress_ratio(f1, f2, ordering=janssen.FrictionOrdering.WALKER))
     balance = janssen.wall_friction_balance(f1, f2, config.inner_diameter, config.belt_thickness)
     coefficient = float(janssen.janssen_coefficient(balance, n, config.inner_diameter))
-    patch = config.patch
     top = min(patch.top, bed.height)
     if top <= patch.bottom:
         return JanssenExpectation(force=0.0, carried_force=0.0)
     heights = np.linspace(patch.bottom, top, 101)
     depths = np.maximum(bed.height - heights, 1e-12)
     stress = janssen.lateral_stress(depths, bed.bulk_density, n, 1.0, coefficient)
-    arc = patch.angle * config.tube_radius
+    arc = config.patch.angle * config.tube_radius
     weight = bed.bulk_density * janssen.STANDARD_GRAVITY
     carried = weight * config.inner_diameter / (4.0 * f2) if f2 > 0.0 else math.inf
     return JanssenExpectation(

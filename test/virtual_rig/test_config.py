@@ -8,12 +8,13 @@ from pathlib import Path
 
 import pytest
 from jsonschema import Draft202012Validator
-from rig_configs import REPO, STUDY_RIG, study_rig, tiny_rig, write_rig
+from rig_configs import REPO, STUDY_RIG, TINY_RIG, study_rig, tiny_rig, write_rig
 
 import pipe_conveyor_monitor
 from pipe_conveyor_monitor.core.feed import BELT_SPEED_RANGE
 from pipe_conveyor_monitor.virtual_rig.config import (
     SCHEMA,
+    PatchSpan,
     load_rig_config,
     read_rig_document,
     rig_config_from,
@@ -32,8 +33,8 @@ def test_the_study_rig_is_the_studys_setup_with_softened_coal() -> None:
     assert config.softened_shear_modulus == 2.0e5
     assert [case.particle_size for case in config.cases] == [0.01, 0.02, 0.03, 0.04, 0.05]
     assert config.timing.step == 3.0e-4
-    assert config.reference is not None
-    assert config.reference.forces[0] == 31.5
+    (reference,) = config.references
+    assert reference.forces[0] == 31.5
     assert config.scaling_note == (
         "stiffness scaled: material shear modulus 1.98e+09 Pa simulated as 2e+05 Pa (x 0.000101)"
     )
@@ -63,7 +64,7 @@ def test_a_missing_key_and_a_value_out_of_range_are_named() -> None:
         rig_config_from(document)
 
 
-def test_the_column_is_a_height_or_a_fill_ratio_never_both() -> None:
+def test_the_column_is_one_of_a_height_a_count_or_a_fill_ratio() -> None:
     both = {"height": 1.0, "fill_ratio": 0.7, "section_length": 1.0, "packing_fraction": 0.6}
     with pytest.raises(RigConfigError, match="exactly one of height"):
         rig_config_from(tiny_rig(column=both))
@@ -71,11 +72,54 @@ def test_the_column_is_a_height_or_a_fill_ratio_never_both() -> None:
     with pytest.raises(RigConfigError, match=r"mass_flow: follows from column\.fill_ratio"):
         rig_config_from(by_fill)
     del by_fill["mass_flow"]
-    fill = rig_config_from(by_fill)
-    assert fill.column.fill_ratio == 0.7
-    assert fill.column.height is None
+    first = rig_config_from(by_fill).cases[0]
+    assert first.column.fill_ratio == 0.7
+    assert first.column.height is None
     # m_dot = fill x pi D1^2 / 4 x rho x v: 0.7 x 5.027e-3 m^2 x 1200 kg/m^3 x 2 m/s
-    assert fill.mass_flow == pytest.approx(8.4446, rel=1e-4)
+    assert first.mass_flow == pytest.approx(8.4446, rel=1e-4)
+    count_and_height = {"spheres": 12000, "height": 1.0, "packing_fraction": 0.6}
+    with pytest.raises(RigConfigError, match="exactly one of height"):
+        rig_config_from(tiny_rig(column=count_and_height))
+
+
+def test_listed_heights_fill_ratios_and_belt_speeds_are_one_case_each() -> None:
+    heights = rig_config_from(tiny_rig(column={"height": [0.05, 0.1], "packing_fraction": 0.6}))
+    assert [c.name for c in heights.cases] == [
+        "d8mm_h0.05m",
+        "d8mm_h0.1m",
+        "d6mm_h0.05m",
+        "d6mm_h0.1m",
+    ]
+    fills = tiny_rig(
+        column={"fill_ratio": [0.4, 1.0], "section_length": 0.1, "packing_fraction": 0.6},
+        belt_speed=[1.0, 2.0],
+        sizes={"diameters": [0.008], "spread": 0.05},
+    )
+    del fills["mass_flow"]
+    cases = rig_config_from(fills).cases
+    assert [c.name for c in cases] == [
+        "d8mm_fill0.4_v1m_s",
+        "d8mm_fill0.4_v2m_s",
+        "d8mm_fill1_v1m_s",
+        "d8mm_fill1_v2m_s",
+    ]
+    # the mass flow follows each case's fill ratio and belt speed
+    full_tube = math.pi * 0.08**2 / 4.0 * 1200.0
+    assert [c.mass_flow for c in cases] == pytest.approx(
+        [0.4 * full_tube, 0.8 * full_tube, full_tube, 2.0 * full_tube]
+    )
+    assert [c.belt_speed for c in cases] == [1.0, 2.0, 1.0, 2.0]
+
+
+def test_a_patch_by_length_sits_at_each_columns_mid_height() -> None:
+    config = rig_config_from(tiny_rig(patch={"angle": 1.0, "length": 0.02}))
+    span = config.patch.span(0.3)
+    assert (span.bottom, span.top) == pytest.approx((0.14, 0.16))
+    assert config.patch.span(0.01) == PatchSpan(0.0, 0.02)  # never below the floor
+    with pytest.raises(RigConfigError, match="give bottom and top"):
+        rig_config_from(tiny_rig(patch={"angle": 1.0, "bottom": 0.0, "top": 0.1, "length": 0.1}))
+    with pytest.raises(RigConfigError, match=r"patch\.top: missing \(with bottom\)"):
+        rig_config_from(tiny_rig(patch={"angle": 1.0, "bottom": 0.0}))
 
 
 def test_a_sphere_too_large_for_the_tube_and_a_window_after_the_run_are_refused() -> None:
@@ -138,6 +182,32 @@ def test_a_file_that_is_not_yaml_is_one_error(tmp_path: Path) -> None:
             {"reference": {"label": " ", "diameters": [0.01], "forces": [1.0]}},
             "reference.label = ' ': expected a non-empty text",
         ),
+        (
+            {"reference": [{"label": "a", "diameters": [0.01]}]},
+            "reference[0].forces: missing",
+        ),
+        (
+            {"column": {"height": [0.1, -0.2], "packing_fraction": 0.6}},
+            "column.height[1] = -0.2: outside (0, inf)",
+        ),
+        (
+            {"column": {"height": "tall", "packing_fraction": 0.6}},
+            "column.height = 'tall': expected a number or a list of them",
+        ),
+        (
+            {"column": {"spheres": 0, "packing_fraction": 0.6}},
+            "column.spheres = 0: outside [1, inf)",
+        ),
+        (
+            {"column": {"spheres": 1.5, "packing_fraction": 0.6}},
+            "column.spheres = 1.5: expected an integer",
+        ),
+        ({"belt_speed": [2.0, 25.0]}, "belt_speed[1] = 25: outside (0, 20)"),
+        ({"belt_speed": []}, "belt_speed: expected a non-empty list"),
+        (
+            {"time": {**TINY_RIG["time"], "fall_speed": 0.0}},
+            "time.fall_speed = 0: outside (0, inf)",
+        ),
     ],
 )
 def test_each_mistake_is_said_by_its_key_in_the_files_own_words(
@@ -151,7 +221,9 @@ def test_each_mistake_is_said_by_its_key_in_the_files_own_words(
 def test_a_column_by_height_needs_the_mass_flow_it_stands_for() -> None:
     document = tiny_rig()
     del document["mass_flow"]
-    with pytest.raises(RigConfigError, match=r"^mass_flow: missing \(with column\.height\)$"):
+    with pytest.raises(
+        RigConfigError, match=r"^mass_flow: missing \(with column\.height or column\.spheres\)$"
+    ):
         rig_config_from(document)
 
 

@@ -1,5 +1,5 @@
-"""The sphere count follows from the column, not from a fixed number, and the loose start
-has every sphere inside the tube and apart from every other.
+"""The sphere count follows from the column, or the column's height from a fixed count, and
+the loose start has every sphere inside the tube and apart from every other.
 """
 
 from __future__ import annotations
@@ -11,14 +11,20 @@ import pytest
 from rig_configs import study_rig, tiny_rig
 
 from pipe_conveyor_monitor.virtual_rig.config import rig_config_from
-from pipe_conveyor_monitor.virtual_rig.packing import draw_diameters, loose_bed, solid_volume
+from pipe_conveyor_monitor.virtual_rig.packing import (
+    case_diameters,
+    column_height,
+    draw_diameters,
+    loose_bed,
+    solid_volume,
+)
 
 pytestmark = pytest.mark.unit
 
 
 def test_a_one_metre_column_of_10_mm_coal_needs_about_62000_spheres_not_12000() -> None:
     config = rig_config_from(study_rig())
-    volume = solid_volume(config)
+    volume = solid_volume(config, config.cases[0])
     assert volume == pytest.approx(0.66 * math.pi * 0.125**2 * 1.0)
     counts = {}
     for case in config.cases:
@@ -31,6 +37,23 @@ def test_a_one_metre_column_of_10_mm_coal_needs_about_62000_spheres_not_12000() 
     # and 12,000 spheres of 10 mm stand about 0.25 m tall at the same packing
     height = 12_000 * math.pi / 6.0 * 0.01**3 / (0.66 * config.tube_area)
     assert height == pytest.approx(0.19, abs=0.02)
+
+
+def test_a_fixed_count_of_12000_spheres_stands_0_19_m_tall_at_10_mm_and_24_m_at_50_mm() -> None:
+    document = study_rig()
+    document["column"] = {"spheres": 12_000, "packing_fraction": 0.66}
+    config = rig_config_from(document)
+    heights = {}
+    for case in config.cases:
+        diameters = case_diameters(config, case, np.random.default_rng(1))
+        assert len(diameters) == 12_000
+        heights[case.name] = column_height(config, case, diameters)
+    # h = N pi d^3 / 6 / (0.66 pi D1^2 / 4), the spread's mean d^3 within 1 %
+    for case in config.cases:
+        expected = 12_000 * case.particle_size**3 / 0.25**2 * 4.0 / (6.0 * 0.66)
+        assert heights[case.name] == pytest.approx(expected, rel=0.01)
+    assert heights["d10mm"] == pytest.approx(0.194, abs=0.002)
+    assert heights["d50mm"] == pytest.approx(24.2, abs=0.3)
 
 
 def test_fractal_sizes_follow_the_power_law_of_their_q() -> None:

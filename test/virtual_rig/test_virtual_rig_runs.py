@@ -214,3 +214,88 @@ def test_a_fractal_distribution_settles_with_the_sizes_it_was_drawn_with(tmp_pat
     assert np.median(diameters) < 0.006  # N(> d) ~ d^-2.5: most spheres are small
     assert result.steady.samples >= 20
     assert result.steady.mean > 0.0
+
+
+def run_rig(directory: Path, document: dict[str, Any]) -> tuple[Path, str]:
+    """``virtual_rig`` on ``document``: its results directory and what it printed."""
+    config = write_rig(directory / "rig.yaml", document)
+    result = subprocess.run(
+        [str(BIN / "virtual_rig"), str(config), "--output", str(directory / "out")],
+        cwd=directory,
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    return directory / "out", result.stdout
+
+
+def test_a_fixed_count_sets_the_columns_height_and_the_report_states_it(tmp_path: Path) -> None:
+    document = tiny_rig(
+        column={"spheres": 500, "packing_fraction": 0.6},
+        sizes={"diameters": [0.008], "spread": 0.05},
+        patch={"angle": 2.0 * math.pi, "length": 0.01},
+    )
+    document["time"]["fall_speed"] = 1.0
+    output, printed = run_rig(tmp_path, document)
+    (row,) = rows(output).values()
+    assert int(row["spheres"]) == 500
+    settled = np.loadtxt(output / "d8mm" / "settled_bed.txt", skiprows=9)
+    # h = sum(pi d^3 / 6) / (0.6 pi D1^2 / 4), from the spheres the run settled
+    height = float((math.pi / 6.0 * settled[:, 4] ** 3).sum()) / (0.6 * math.pi * 0.04**2)
+    assert float(row["column_height_m"]) == pytest.approx(height, abs=1e-4)
+    assert 0.75 < float(row["bed_height_m"]) / height < 1.25
+    # the patch, 0.01 m tall, at the column's mid-height
+    assert float(row["patch_bottom_m"]) == pytest.approx(height / 2.0 - 0.005, abs=1e-4)
+    assert float(row["patch_top_m"]) == pytest.approx(height / 2.0 + 0.005, abs=1e-4)
+    report = printed[printed.index("case  spheres column m") :]
+    (line,) = [line for line in report.splitlines() if line.strip().startswith("d8mm ")]
+    assert line.split()[1:4] == [
+        "500",
+        f"{height:.3f}",
+        f"{height / 2 - 0.005:.3g}-{height / 2 + 0.005:.3g}",
+    ]
+    assert "patch (6.283 rad, 0.01 m at each column's mid-height)" in printed
+    # the fall was capped while settling, and only then
+    script = (output / "d8mm" / "in.virtual_rig").read_text(encoding="utf-8").splitlines()
+    drag, undrag, belt_run = (
+        script.index(next(s for s in script if s.startswith("fix settle_drag all viscous"))),
+        script.index("unfix settle_drag"),
+        len(script) - 1,
+    )
+    assert drag < undrag < belt_run
+    assert script[belt_run].startswith("run ")
+
+
+def test_force_rises_with_depth_below_a_fluids_at_rest_and_with_the_belt_running(
+    tmp_path: Path,
+) -> None:
+    """Tolerance, stated: each deeper patch presses harder than the one above it, and every
+    patch less than a fluid of the bed's bulk density would (stress ratio 1), at rest and
+    with the belt running; the report fits Janssen's saturation to both.
+    """
+    output, printed = run_rig(
+        tmp_path,
+        tiny_rig(
+            column={"height": [0.02, 0.04, 0.08], "packing_fraction": 0.6},
+            sizes={"diameters": [0.008], "spread": 0.05},
+            patch={"angle": 2.0 * math.pi, "length": 0.01},
+        ),
+    )
+    table = sorted(rows(output).values(), key=lambda row: float(row["bed_height_m"]))
+    assert [row["case"] for row in table] == ["d8mm_h0.02m", "d8mm_h0.04m", "d8mm_h0.08m"]
+    for column in ("static_force_n", "lateral_force_n"):
+        forces = [float(row[column]) for row in table]
+        assert forces[0] < forces[1] < forces[2], column
+        for row, force in zip(table, forces, strict=True):
+            top = float(row["bed_height_m"])
+            bottom_depth = top - float(row["patch_bottom_m"])
+            top_depth = max(0.0, top - float(row["patch_top_m"]))
+            weight = float(row["packing_fraction"]) * 1200.0 * janssen.STANDARD_GRAVITY
+            fluid = 2.0 * math.pi * 0.04 * weight * (bottom_depth**2 - top_depth**2) / 2.0
+            assert 0.0 < force < fluid, (column, row["case"])
+    assert re.search(r"depth law, .* over 3 cases", printed)
+    assert re.search(r"at rest: sigma_inf = \S+ \+- \S+ Pa, lambda = \S+ \+- \S+ m", printed)
+    assert re.search(r"belt running: sigma_inf = \S+ \+- \S+ Pa", printed)
+    assert (output / "force_vs_depth.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
