@@ -239,14 +239,16 @@ def plot_axis(config: RigConfig) -> PlotAxis:
 def write_force_plot(path: Path, config: RigConfig, results: Sequence[CaseResult]) -> None:
     """Steady force against the sweep's axis (:func:`plot_axis`) with 95 % error bars, per
     series, the static-bed force and the force at which the belt carries the column beside
-    it, each point of a fixed-count column marked with the column's height, and the
-    configuration's reference curves (against size).
+    it (and eq. 7's force at rest against depth), each point of a fixed-count column marked
+    with the column's height, and the configuration's reference curves (against size).
     """
     axis = plot_axis(config)
     figure, axes = plt.subplots(figsize=(7.5, 5))
-    for series in dict.fromkeys(axis.series(r) for r in results):
+    every_series = list(dict.fromkeys(axis.series(r) for r in results))
+    for series in every_series:
         members = sorted((r for r in results if axis.series(r) == series), key=axis.value)
         values = [axis.value(r) for r in members]
+        named = f", {series}" if len(every_series) > 1 else ""
         axes.errorbar(
             values,
             [r.steady.mean for r in members],
@@ -255,14 +257,22 @@ def write_force_plot(path: Path, config: RigConfig, results: Sequence[CaseResult
             capsize=4,
             label=f"virtual rig, {series} (95 % interval)",
         )
-        axes.plot(values, [r.static_force for r in members], "s--", label=f"at rest, {series}")
+        axes.plot(values, [r.static_force for r in members], "s--", label=f"bed at rest{named}")
         axes.plot(
             values,
             [r.expectation.carried_force for r in members],
             ":",
             color="grey",
-            label=f"carried by the belt's friction, rho_b g D1 / (4 f2), {series}",
+            label=f"carried by the belt's friction, rho_b g D1 / (4 f2){named}",
         )
+        if axis.name == "depth":
+            axes.plot(
+                values,
+                [r.expectation.force for r in members],
+                "-.",
+                color="grey",
+                label=f"eq. 7 at rest (n of eq. 2, Walker ordering){named}",
+            )
         for r, value in zip(members, values, strict=True):
             if r.case.column.spheres is not None:
                 axes.annotate(
