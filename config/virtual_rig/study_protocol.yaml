@@ -4,7 +4,7 @@
 #
 #   virtual_rig config/virtual_rig/study_protocol.yaml
 #
-# Everything else is study_rig.yaml's, with three changes the count forces:
+# Everything else is study_rig.yaml's, with four changes the count forces:
 # 1. The time step is the study's 3e-4 s, made stable as in study_rig.yaml: the coal is
 #    softened to 2e5 Pa (the study's 1.98 GPa needs a step 23 x shorter at 10 mm).
 # 2. The gauge (0.1 m, a quarter of the tube) sits at each column's mid-height, as it does
@@ -14,6 +14,9 @@
 #    settling caps the fall near 3 m/s (fall_speed: the lightest sphere's speed, the
 #    heaviest of +-5 % falls 1.35 x as fast), settling lasts the fall's time longer (and
 #    2 s after it, not 1.5 s), and the drag is removed before the belt starts.
+# 4. The tall columns take longer to run steady: at 40 and 50 mm the force holds near
+#    90 N for about 3 s after the belt starts, then turns intermittent. The belt runs 15 s
+#    (it slides 30 m past the column, more than the tallest is high), steady from 5 s.
 name: study_protocol
 tube:
   inner_diameter: 0.25      # m, D1
@@ -48,8 +51,8 @@ time:
   step: 3.0e-4              # s, the study's step
   settle: 2.0               # s of the bed settling with the belt at rest, after its fall
   fall_speed: 3.0           # m/s: the fall capped so (a drag while settling), see 3. above
-  belt: 5.0                 # s of the belt running
-  steady_from: 1.0          # s after the belt starts: the steady window's start
+  belt: 15.0                # s of the belt running (see 4. above)
+  steady_from: 5.0          # s after the belt starts: the steady window's start
   sample_period: 0.01       # s, each force sample the mean over this period
 stiffness_scaling:
   shear_modulus: 2.0e5      # Pa: the coal as simulated (see 1. above)

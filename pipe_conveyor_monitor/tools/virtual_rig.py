@@ -383,7 +383,8 @@ def _depth_lines(config: RigConfig, results: list[CaseResult]) -> list[str]:
     bulk = sum(r.bed.bulk_density for r in results) / len(results)
     lines = [
         f"depth law, sigma(z) = sigma_inf (1 - exp(-z / lambda)) over {len(results)} cases "
-        "(z below the bed's top, integrated over each patch):"
+        "(z below the bed's top, integrated over each patch; wall friction "
+        "rho_b g D1 / (4 sigma_inf) and stress ratio sigma_inf / (rho_b g lambda), Janssen's):"
     ]
     measured = {
         "at rest": [(r.static_force, 0.0) for r in results],
@@ -404,11 +405,12 @@ def _depth_lines(config: RigConfig, results: list[CaseResult]) -> list[str]:
         )
         lines.append(
             f"  {label:>12}: sigma_inf = {fit.saturation:.4g} +- {fit.saturation_error:.2g} Pa, "
-            f"lambda = {fit.length:.3g} +- {fit.length_error:.2g} m "
-            f"(K = D1 / (4 f2 lambda) = {fit.stress_ratio(config.inner_diameter, f2):.3g})"
+            f"lambda = {fit.length:.3g} +- {fit.length_error:.2g} m: wall friction "
+            f"{fit.wall_friction(bulk, config.inner_diameter):.3g}, stress ratio "
+            f"{fit.stress_ratio(bulk):.3g}"
         )
     lines.append(
-        f"  Janssen: sigma_inf = rho_b g D1 / (4 f2) = "
+        f"  Janssen with the belt's friction f2 = {f2:g}: sigma_inf = rho_b g D1 / (4 f2) = "
         f"{bulk * janssen.STANDARD_GRAVITY * config.inner_diameter / (4.0 * f2):.4g} Pa "
         f"(rho_b {bulk:.0f} kg/m^3), lambda = D1 / (4 f2 n) = "
         f"{config.inner_diameter / (4.0 * f2 * n):.3g} m (n = {n:.3f}, eq. 2, Walker); "

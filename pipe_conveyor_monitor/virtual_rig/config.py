@@ -86,6 +86,15 @@ class Column:
             return f"n{self.spheres}"
         return f"fill{self.fill_ratio:g}"
 
+    @property
+    def description(self) -> str:
+        """The amount in words: ``a 1 m column``, ``12,000 spheres``, ``fill ratio 0.4``."""
+        if self.height is not None:
+            return f"a {self.height:g} m column"
+        if self.spheres is not None:
+            return f"{self.spheres:,d} spheres"
+        return f"fill ratio {self.fill_ratio:g}"
+
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class FractalSizes:

@@ -3,8 +3,9 @@ their standard errors.
 
 - The depth law: Janssen's saturation, the lateral stress at depth z below the bed's top
   sigma(z) = sigma_inf (1 - exp(-z / lambda)), integrated over each case's patch. Janssen's
-  own analysis gives sigma_inf = rho_b g D1 / (4 f2) (the belt's friction carries the
-  column) and lambda = D1 / (4 f2 K), K the stress ratio; so the fit's lambda gives K.
+  own analysis gives sigma_inf = rho_b g D1 / (4 mu) and lambda = D1 / (4 mu K), with mu
+  the wall friction the bed mobilises (the belt's f2 at most) and K the stress ratio; so
+  the two fitted constants give mu and K.
 - The rate law: F = C phi^k v^m over the cases' fill ratios phi and belt speeds v (m/s).
   The model takes k = 1 (force proportional to the fill ratio) and m = 0 (the belt speed
   enters only through the fill ratio).
@@ -19,6 +20,8 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 from scipy.optimize import curve_fit
+
+from pipe_conveyor_monitor.physics.janssen import STANDARD_GRAVITY
 
 __all__ = [
     "RATE_TOLERANCE",
@@ -61,9 +64,15 @@ class JanssenFit:
     length_error: float
     cases: int
 
-    def stress_ratio(self, inner_diameter: float, wall_friction: float) -> float:
-        """K = D1 / (4 f2 lambda), the stress ratio the fitted length implies."""
-        return inner_diameter / (4.0 * wall_friction * self.length)
+    def wall_friction(self, bulk_density: float, inner_diameter: float) -> float:
+        """The wall friction mu = rho_b g D1 / (4 sigma_inf) the saturation implies, for a
+        bed of ``bulk_density`` (kg/m^3) in a tube of ``inner_diameter`` (m).
+        """
+        return bulk_density * STANDARD_GRAVITY * inner_diameter / (4.0 * self.saturation)
+
+    def stress_ratio(self, bulk_density: float) -> float:
+        """K = sigma_inf / (rho_b g lambda), the stress ratio both constants imply."""
+        return self.saturation / (bulk_density * STANDARD_GRAVITY * self.length)
 
 
 def _patch_force(

@@ -221,7 +221,7 @@ def plot_axis(config: RigConfig) -> PlotAxis:
             "size",
             "particle size (mm)",
             lambda r: r.case.particle_size * 1e3,
-            lambda r: f"{r.case.column.label}, belt at {r.case.belt_speed:g} m/s",
+            lambda r: f"{r.case.column.description}, belt at {r.case.belt_speed:g} m/s",
         )
     if len({case.column for case in cases}) > 1:
         by_fill = cases[0].column.fill_ratio is not None
@@ -232,7 +232,10 @@ def plot_axis(config: RigConfig) -> PlotAxis:
             lambda r: f"belt at {r.case.belt_speed:g} m/s",
         )
     return PlotAxis(
-        "belt_speed", "belt speed (m/s)", lambda r: r.case.belt_speed, lambda r: r.case.column.label
+        "belt_speed",
+        "belt speed (m/s)",
+        lambda r: r.case.belt_speed,
+        lambda r: r.case.column.description,
     )
 
 

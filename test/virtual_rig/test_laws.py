@@ -36,11 +36,14 @@ def janssen_cases(saturation: float, length: float, noise: float, seed: int) -> 
 
 
 def test_janssens_constants_are_recovered_from_exact_forces() -> None:
-    fit = fit_janssen(janssen_cases(1100.0, 0.42, 0.0, 1))
-    assert fit.saturation == pytest.approx(1100.0, rel=1e-6)
-    assert fit.length == pytest.approx(0.42, rel=1e-6)
-    # K = D1 / (4 f2 lambda): 0.25 / (4 x 0.5 x 0.42)
-    assert fit.stress_ratio(0.25, 0.5) == pytest.approx(0.2976, rel=1e-3)
+    # a bed of 800 kg/m^3 in a 250 mm tube, wall friction 0.5 and stress ratio 0.3:
+    # sigma_inf = rho g D1 / (4 mu) = 981 Pa, lambda = D1 / (4 mu K) = 0.4167 m
+    saturation = 800.0 * 9.80665 * 0.25 / (4.0 * 0.5)
+    fit = fit_janssen(janssen_cases(saturation, 0.25 / (4.0 * 0.5 * 0.3), 0.0, 1))
+    assert fit.saturation == pytest.approx(980.665, rel=1e-6)
+    assert fit.length == pytest.approx(0.41667, rel=1e-4)
+    assert fit.wall_friction(800.0, 0.25) == pytest.approx(0.5, rel=1e-6)
+    assert fit.stress_ratio(800.0) == pytest.approx(0.3, rel=1e-6)
 
 
 def test_janssens_length_is_within_two_errors_of_the_truth_in_most_noisy_sweeps() -> None:
