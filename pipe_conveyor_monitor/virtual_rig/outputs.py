@@ -242,7 +242,8 @@ def plot_axis(config: RigConfig) -> PlotAxis:
 def write_force_plot(path: Path, config: RigConfig, results: Sequence[CaseResult]) -> None:
     """Steady force against the sweep's axis (:func:`plot_axis`) with 95 % error bars, per
     series, the static-bed force and the force at which the belt carries the column beside
-    it (and eq. 7's force at rest against depth), each point of a fixed-count column marked
+    it (and eq. 7's force at rest against depth; the model's law, force proportional to the
+    fill ratio, against the fill ratio), each point of a fixed-count column marked
     with the column's height, and the configuration's reference curves (against size).
     """
     axis = plot_axis(config)
@@ -268,6 +269,17 @@ def write_force_plot(path: Path, config: RigConfig, results: Sequence[CaseResult
             color="grey",
             label=f"carried by the belt's friction, rho_b g D1 / (4 f2){named}",
         )
+        if axis.name == "fill_ratio":
+            # the model's law through the largest fill ratio's force
+            largest = members[-1]
+            axes.plot(
+                [0.0, values[-1]],
+                [0.0, largest.steady.mean],
+                "--",
+                color="black",
+                linewidth=0.8,
+                label=f"proportional to the fill ratio (the model's law){named}",
+            )
         if axis.name == "depth":
             axes.plot(
                 values,
@@ -293,6 +305,7 @@ def write_force_plot(path: Path, config: RigConfig, results: Sequence[CaseResult
                 "^-",
                 label=reference.label,
             )
+    axes.set_ylim(bottom=0.0)
     axes.set_xlabel(axis.label)
     axes.set_ylabel("lateral force on the patch (N)")
     axes.set_title(f"{config.name}: {config.scaling_note}", fontsize=8)
