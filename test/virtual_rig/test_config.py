@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 from pathlib import Path
@@ -234,7 +235,29 @@ def test_the_schema_is_a_valid_json_schema_and_bounds_the_belt_speed_as_the_suit
     assert schema["properties"]["patch"]["properties"]["angle"]["maximum"] == 2 * math.pi
 
 
-def test_the_shipped_rig_and_the_docs_sample_rig_are_valid_by_the_schema_alone() -> None:
+def test_the_shipped_rigs_and_the_docs_sample_rig_are_valid_by_the_schema_alone() -> None:
     schema = json.loads((PACKAGE / "virtual_rig" / SCHEMA).read_text(encoding="utf-8"))
-    for path in [STUDY_RIG, REPO / "docs" / "samples" / "deep_column.yaml"]:
+    shipped = sorted((REPO / "config" / "virtual_rig").glob("*.yaml"))
+    assert len(shipped) == 4
+    for path in [*shipped, REPO / "docs" / "samples" / "deep_column.yaml"]:
         Draft202012Validator(schema).validate(read_rig_document(path))
+        load_rig_config(path)
+
+
+def test_the_studys_protocol_keeps_12000_spheres_and_the_study_rigs_setup() -> None:
+    protocol = load_rig_config(REPO / "config" / "virtual_rig" / "study_protocol.yaml")
+    rig = load_rig_config(STUDY_RIG)
+    assert {case.column.spheres for case in protocol.cases} == {12_000}
+    assert [c.particle_size for c in protocol.cases] == [c.particle_size for c in rig.cases]
+    for same in ("inner_diameter", "density", "material", "belt", "softened_shear_modulus"):
+        assert getattr(protocol, same) == getattr(rig, same), same
+    assert protocol.timing.step == rig.timing.step
+    assert {case.belt_speed for case in protocol.cases} == {2.0}
+    assert protocol.patch.length == 0.1
+    assert protocol.patch.angle == rig.patch.angle
+    labels = [curve.label for curve in protocol.references]
+    assert labels == ["study's DEM (rated 600 t/h)", "virtual rig, 1 m column (study_rig.yaml)"]
+    # the 1 m column's curve is the study rig's shipped results
+    with (REPO / "config" / "calibration" / "virtual_rig_study_rig.csv").open() as stream:
+        measured = [round(float(row["lateral_force_n"]), 2) for row in csv.DictReader(stream)]
+    assert list(protocol.references[1].forces) == measured
