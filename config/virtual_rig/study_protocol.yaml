@@ -14,9 +14,10 @@
 #    settling caps the fall near 3 m/s (fall_speed: the lightest sphere's speed, the
 #    heaviest of +-5 % falls 1.35 x as fast), settling lasts the fall's time longer (and
 #    2 s after it, not 1.5 s), and the drag is removed before the belt starts.
-# 4. The tall columns take longer to run steady: at 40 and 50 mm the force holds near
-#    90 N for about 3 s after the belt starts, then turns intermittent. The belt runs 15 s
-#    (it slides 30 m past the column, more than the tallest is high), steady from 5 s.
+# 4. The tall columns take longer to run steady: after the belt starts the force holds at
+#    100-140 N for 1.5 s at 40 mm and 80-97 N for 3 s at 50 mm, then turns intermittent.
+#    The belt runs 15 s (it slides 30 m past the column, more than the tallest is high),
+#    steady from 5 s.
 name: study_protocol
 tube:
   inner_diameter: 0.25      # m, D1
