@@ -426,7 +426,10 @@ def _cases(top: Mapping[str, Any], full_tube: float) -> tuple[RigCase, ...]:
                 )
     names = [case.name for case in cases]
     if len(set(names)) != len(names):
-        raise RigConfigError(f"sizes: two cases of the same size ({', '.join(names)})")
+        twice = list(dict.fromkeys(name for name in names if names.count(name) > 1))
+        raise RigConfigError(
+            f"two cases named {', '.join(twice)}: a size, column or belt speed listed twice"
+        )
     return tuple(cases)
 
 

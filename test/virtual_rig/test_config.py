@@ -13,6 +13,7 @@ from rig_configs import REPO, STUDY_RIG, TINY_RIG, study_rig, tiny_rig, write_ri
 
 import pipe_conveyor_monitor
 from pipe_conveyor_monitor.core.feed import BELT_SPEED_RANGE
+from pipe_conveyor_monitor.virtual_rig.case_run import case_cost
 from pipe_conveyor_monitor.virtual_rig.config import (
     SCHEMA,
     PatchSpan,
@@ -110,6 +111,19 @@ def test_listed_heights_fill_ratios_and_belt_speeds_are_one_case_each() -> None:
         [0.4 * full_tube, 0.8 * full_tube, full_tube, 2.0 * full_tube]
     )
     assert [c.belt_speed for c in cases] == [1.0, 2.0, 1.0, 2.0]
+
+
+def test_a_size_height_or_speed_listed_twice_is_refused_by_the_case_it_makes_twice() -> None:
+    with pytest.raises(RigConfigError, match=r"^two cases named d8mm_v2m_s, d6mm_v2m_s: a size"):
+        rig_config_from(tiny_rig(belt_speed=[2.0, 2.0]))
+    with pytest.raises(RigConfigError, match=r"^two cases named d8mm: a size, column or belt"):
+        rig_config_from(tiny_rig(sizes={"diameters": [0.008, 0.008], "spread": 0.05}))
+
+
+def test_a_count_beyond_what_the_rig_takes_is_refused_before_anything_runs() -> None:
+    config = rig_config_from(tiny_rig(column={"spheres": 3_000_000, "packing_fraction": 0.6}))
+    with pytest.raises(RigConfigError, match=r"^column: more than 2,000,000 spheres$"):
+        case_cost(config, config.cases[0])
 
 
 def test_a_patch_by_length_sits_at_each_columns_mid_height() -> None:
