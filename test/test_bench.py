@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -35,6 +36,14 @@ BENCHMARKS = {
 """The benchmarks that give rows; ``site`` only where network namespaces can be made."""
 
 
+def tracebacks(stderr: str) -> str:
+    """Every traceback in ``stderr`` (a failed benchmark's own, not only the runner's, which
+    may come after other benchmarks' output), each to 2,000 characters, and the tail.
+    """
+    starts = [found.start() for found in re.finditer(r"^Traceback \(", stderr, re.MULTILINE)]
+    return "\n...\n".join([*(stderr[k : k + 2000] for k in starts), stderr[-1500:]])
+
+
 def test_every_benchmark_runs_and_the_table_lists_its_rows(tmp_path: Path) -> None:
     results = tmp_path / "results.json"
     done = subprocess.run(
@@ -53,7 +62,7 @@ def test_every_benchmark_runs_and_the_table_lists_its_rows(tmp_path: Path) -> No
         env=os.environ | {"PYTHONPATH": f"{REPO / 'test'}:{REPO / 'bench'}"},
         check=False,
     )
-    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.returncode == 0, tracebacks(done.stderr)
     document = json.loads(results.read_text("utf-8"))
     rows = document["rows"]
     expected = BENCHMARKS - ({"site"} if namespaces_unavailable() else set())
