@@ -32,11 +32,9 @@ BIN = Path(sys.prefix) / "bin"
 CASES = ("d6mm", "d8mm")
 
 
-@pytest.fixture(scope="module")
-def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
-    """The tiny rig's results directory and what the command printed."""
-    directory = tmp_path_factory.mktemp("rig")
-    config = write_rig(directory / "tiny.yaml", tiny_rig())
+def run_rig(directory: Path, document: dict[str, Any]) -> tuple[Path, str]:
+    """``virtual_rig`` on ``document``: its results directory and what it printed."""
+    config = write_rig(directory / "rig.yaml", document)
     result = subprocess.run(
         [str(BIN / "virtual_rig"), str(config), "--output", str(directory / "out")],
         cwd=directory,
@@ -47,6 +45,12 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
     )
     assert result.returncode == 0, result.stdout + result.stderr
     return directory / "out", result.stdout
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    """The tiny rig's results directory and what the command printed."""
+    return run_rig(tmp_path_factory.mktemp("rig"), tiny_rig())
 
 
 def rows(output: Path) -> dict[str, dict[str, Any]]:
@@ -214,21 +218,6 @@ def test_a_fractal_distribution_settles_with_the_sizes_it_was_drawn_with(tmp_pat
     assert np.median(diameters) < 0.006  # N(> d) ~ d^-2.5: most spheres are small
     assert result.steady.samples >= 20
     assert result.steady.mean > 0.0
-
-
-def run_rig(directory: Path, document: dict[str, Any]) -> tuple[Path, str]:
-    """``virtual_rig`` on ``document``: its results directory and what it printed."""
-    config = write_rig(directory / "rig.yaml", document)
-    result = subprocess.run(
-        [str(BIN / "virtual_rig"), str(config), "--output", str(directory / "out")],
-        cwd=directory,
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=300,
-    )
-    assert result.returncode == 0, result.stdout + result.stderr
-    return directory / "out", result.stdout
 
 
 def test_a_fixed_count_sets_the_columns_height_and_the_report_states_it(tmp_path: Path) -> None:
