@@ -66,6 +66,7 @@ from pipe_conveyor_monitor.virtual_rig.outputs import (
     write_results_csv,
 )
 from pipe_conveyor_monitor.virtual_rig.progress import ProgressBoard
+from pipe_conveyor_monitor.virtual_rig.settled_bed import study_constants
 from pipe_conveyor_monitor.virtual_rig.stability import check_time_step
 
 __all__ = ["main"]
@@ -376,10 +377,9 @@ def _rate_lines(results: list[CaseResult]) -> list[str]:
 
 def _depth_lines(config: RigConfig, results: list[CaseResult]) -> list[str]:
     arc = config.patch.angle * config.tube_radius
-    f1, f2 = config.material.friction, config.belt.friction
-    n = float(janssen.stress_ratio(f1, f2, ordering=janssen.FrictionOrdering.WALKER))
-    balance = janssen.wall_friction_balance(f1, f2, config.inner_diameter, config.belt_thickness)
-    coefficient = float(janssen.janssen_coefficient(balance, n, config.inner_diameter))
+    f2 = config.belt.friction
+    constants = study_constants(config)
+    n, coefficient = constants.stress_ratio, constants.coefficient
     bulk = sum(r.bed.bulk_density for r in results) / len(results)
     lines = [
         f"depth law, sigma(z) = sigma_inf (1 - exp(-z / lambda)) over {len(results)} cases "

@@ -16,7 +16,14 @@ from pipe_conveyor_monitor.physics import janssen
 from pipe_conveyor_monitor.virtual_rig.config import PatchSpan, RigConfig
 from pipe_conveyor_monitor.virtual_rig.errors import SimulationFailedError
 
-__all__ = ["JanssenExpectation", "SettledBed", "janssen_expectation", "read_settled_bed"]
+__all__ = [
+    "JanssenExpectation",
+    "SettledBed",
+    "StudyConstants",
+    "janssen_expectation",
+    "read_settled_bed",
+    "study_constants",
+]
 
 SLAB = (0.15, 0.7)
 """Share of the bed's top height between which the bulk density is measured (clear of the
@@ -74,22 +81,41 @@ def read_settled_bed(path: Path, config: RigConfig) -> SettledBed:
     )
 
 
+@dataclasses.dataclass(frozen=True)
+class StudyConstants:
+    """The study's constants for the rig's frictions: the stress ratio n of eq. 2 (Walker
+    ordering, the material's friction f1 above the belt's f2) and the Janssen coefficient
+    a' = 4 (f2 L2 - f1 L1) n / (pi D1^2) of eq. 5-6, 1/m (negative where f2 L2 < f1 L1).
+    """
+
+    stress_ratio: float
+    coefficient: float
+
+
+def study_constants(config: RigConfig) -> StudyConstants:
+    """N and a' (eq. 2, 5-6) of ``config``'s frictions and tube."""
+    f1, f2 = config.material.friction, config.belt.friction
+    n = float(janssen.stress_ratio(f1, f2, ordering=janssen.FrictionOrdering.WALKER))
+    balance = janssen.wall_friction_balance(f1, f2, config.inner_diameter, config.belt_thickness)
+    return StudyConstants(n, float(janssen.janssen_coefficient(balance, n, config.inner_diameter)))
+
+
 def janssen_expectation(config: RigConfig, bed: SettledBed, patch: PatchSpan) -> JanssenExpectation:
     """sigma_c(h) of eq. 7 at depths h = H - z over the patch (z from bottom to top),
     integrated over its arc: F = angle R integral sigma_c dz. n from eq. 2 with the Walker
     ordering (the material's friction f1 above the belt's f2), mu = 1 (a column at rest),
     a' = 4 (f2 L2 - f1 L1) n / (pi D1^2).
     """
-    f1, f2 = config.material.friction, config.belt.friction
-    n = float(janssen.stress_ratio(f1, f2, ordering=janssen.FrictionOrdering.WALKER))
-    balance = janssen.wall_friction_balance(f1, f2, config.inner_diameter, config.belt_thickness)
-    coefficient = float(janssen.janssen_coefficient(balance, n, config.inner_diameter))
+    constants = study_constants(config)
+    f2 = config.belt.friction
     top = min(patch.top, bed.height)
     if top <= patch.bottom:
         return JanssenExpectation(force=0.0, carried_force=0.0)
     heights = np.linspace(patch.bottom, top, 101)
     depths = np.maximum(bed.height - heights, 1e-12)
-    stress = janssen.lateral_stress(depths, bed.bulk_density, n, 1.0, coefficient)
+    stress = janssen.lateral_stress(
+        depths, bed.bulk_density, constants.stress_ratio, 1.0, constants.coefficient
+    )
     arc = config.patch.angle * config.tube_radius
     weight = bed.bulk_density * janssen.STANDARD_GRAVITY
     carried = weight * config.inner_diameter / (4.0 * f2) if f2 > 0.0 else math.inf
